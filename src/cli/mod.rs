@@ -1,0 +1,37 @@
+//! The command line: raw flags parsed once with clap, then handed to one module per command.
+//! This is an edge: errors are `anyhow`, exit codes are decided here.
+
+use clap::{Parser, Subcommand};
+
+/// Exit codes (a contract: scripts call them exactly so).
+pub mod exit {
+    pub const OK: i32 = 0;
+    /// `validate`: the plan is invalid. `check`: diagnostics were printed.
+    pub const INVALID: i32 = 1;
+    pub const INPUT_ERROR: i32 = 2;
+    pub const UNSOLVABLE: i32 = 10;
+    pub const EXHAUSTED: i32 = 11;
+    pub const LIMIT: i32 = 12;
+}
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "cogent",
+    version,
+    about = "Robot task planning with commonsense: classical planner first, LLM review and repair, validated and cached."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {}
+
+/// Runs the program; returns the process exit code.
+pub fn main() -> i32 {
+    let cli = Cli::parse();
+    match cli.command {
+        None => 0,
+    }
+}

@@ -1,0 +1,1 @@
+//! TODO(ground): being built.

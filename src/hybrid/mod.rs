@@ -1,0 +1,1 @@
+//! TODO(hybrid): being built.

@@ -1,0 +1,1 @@
+//! Facade: parse, ground, search, validate. Being built.
