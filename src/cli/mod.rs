@@ -3,6 +3,8 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod cache;
+
 /// Exit codes (a contract: scripts call them exactly so).
 pub mod exit {
     pub const OK: i32 = 0;
@@ -26,12 +28,24 @@ pub struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-pub enum Command {}
+pub enum Command {
+    /// Browse and prune the known-plans and known-flaws caches.
+    Cache(cache::CacheArgs),
+}
 
 /// Runs the program; returns the process exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
     match cli.command {
         None => 0,
+        Some(Command::Cache(a)) => report(cache::run(a)),
     }
+}
+
+/// Turns a command's `anyhow` error into a message and exit code 2.
+fn report(r: anyhow::Result<i32>) -> i32 {
+    r.unwrap_or_else(|e| {
+        eprintln!("error: {e:#}");
+        exit::INPUT_ERROR
+    })
 }
