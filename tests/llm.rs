@@ -557,6 +557,7 @@ fn openai_falls_back_when_json_schema_is_refused() {
 enum Expect {
     Ok,
     Connect,
+    Request,
     Timeout,
     Status(u16),
     Protocol,
@@ -569,6 +570,7 @@ fn classify(r: &Result<ReviewReply, LlmError>) -> String {
     match r {
         Ok(_) => "Ok".into(),
         Err(LlmError::Transport(TransportError::Connect { .. })) => "Connect".into(),
+        Err(LlmError::Transport(TransportError::Request { .. })) => "Request".into(),
         Err(LlmError::Transport(TransportError::Timeout { .. })) => "Timeout".into(),
         Err(LlmError::Transport(TransportError::Status { status, .. })) => {
             format!("Status({status})")
@@ -748,7 +750,7 @@ fn cases() -> Vec<Case> {
         Case {
             name: "hang-up without a response",
             script: |_| vec![raw(200, Body::Hangup)],
-            expect: Expect::Connect,
+            expect: Expect::Request,
             requests: 3,
             exchanges: 1,
             at_least: z,
@@ -954,6 +956,7 @@ fn wrong_schema_retry_sends_the_validation_error_back() {
         .expect("user prompt");
         assert!(user.starts_with(&req.prompt));
         assert!(user.contains("previous reply was rejected"));
+        assert!(user.contains("Previous reply:"));
         assert!(user.contains("feedback is empty"));
     }
 }
@@ -1395,9 +1398,9 @@ fn config_file_and_environment() {
     let d = LlmConfig::resolve(None, none).expect("defaults");
     assert_eq!(d.provider, ProviderKind::Offline);
     assert_eq!(d.anthropic.model, "claude-sonnet-4-5");
-    assert!(d.network_provider(&ProviderKind::Offline, CancelFlag::new()).expect("ok").is_none());
+    assert!(d.build_provider(&ProviderKind::Offline, CancelFlag::new()).expect("ok").is_none());
     assert!(matches!(
-        d.network_provider(&ProviderKind::Anthropic, CancelFlag::new()),
+        d.build_provider(&ProviderKind::Anthropic, CancelFlag::new()),
         Err(LlmError::MissingKey { .. })
     ));
     let replay: ProviderKind = "replay:sessions/a.jsonl".parse().expect("replay");
@@ -1440,7 +1443,7 @@ fn providers_from_config_speak_to_the_configured_base() {
     };
     let c = LlmConfig::resolve(None, env).expect("config");
     let p = c
-        .network_provider(&ProviderKind::Anthropic, CancelFlag::new())
+        .build_provider(&ProviderKind::Anthropic, CancelFlag::new())
         .expect("build")
         .expect("network provider");
     assert_eq!((p.name(), p.model()), ("anthropic", "claude-sonnet-4-5"));
@@ -1448,4 +1451,197 @@ fn providers_from_config_speak_to_the_configured_base() {
     assert!(!r.is_good);
     assert_eq!(server.requests()[0].header("x-api-key"), Some(KEY));
     assert!(server.requests()[0].raw_head.starts_with("POST /v1/messages HTTP/1.1"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Replay.
+
+use cogent::llm::replay::ReplayProvider;
+
+#[test]
+fn replay_answers_a_recorded_session_faithfully() {
+    // Record: an invalid reply, then a valid one, against the local server.
+    let server = Server::start(vec![
+        envelope(Wire::OpenAi, &json!({"is_good": "yes"})),
+        envelope(Wire::OpenAi, &beer_review()),
+    ]);
+    let p = provider(Wire::OpenAi, &server.base, fast_transport(), CancelFlag::new());
+    let req = review_request();
+    let mut log = Vec::new();
+    let live = complete_typed_logged::<ReviewReply, _>(p.as_ref(), &req, 3, |_| Ok(()), &mut log)
+        .expect("live");
+    assert_eq!(log.len(), 2);
+
+    // A session file: exchanges nested in events, other events around them, a cut last line.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("session.jsonl");
+    let mut text = String::from("{\"kind\": \"start\", \"problem\": \"beer\"}\n");
+    for ex in &log {
+        text.push_str(&json!({"t": 1, "event": {"kind": "llm", "exchange": ex}}).to_string());
+        text.push('\n');
+    }
+    text.push_str("{\"kind\": \"plan\", \"steps\": [\"(open-fri");
+    std::fs::write(&path, &text).expect("write");
+
+    let replay = ReplayProvider::open(&path).expect("open session");
+    assert_eq!(replay.len(), 2);
+    assert_eq!(replay.truncated_line(), Some(4));
+    let mut log2 = Vec::new();
+    let again = complete_typed_logged::<ReviewReply, _>(&replay, &req, 3, |_| Ok(()), &mut log2)
+        .expect("replayed");
+    assert_eq!(again, live);
+    assert_eq!(
+        log2.iter().map(|e| &e.prompt_sha).collect::<Vec<_>>(),
+        log.iter().map(|e| &e.prompt_sha).collect::<Vec<_>>()
+    );
+    assert_eq!(server.requests().len(), 2, "replay never touches the network");
+
+    // Unknown prompt: strict refuses, lenient takes the next unused one of the mode.
+    let other = LlmRequest::new(Mode::ReviewCommonsense, "s", "a prompt never recorded");
+    let strict = ReplayProvider::open(&path).expect("open");
+    assert!(
+        matches!(strict.complete(&other), Err(LlmError::Other { ref what, .. }) if what.contains("no recorded review-commonsense reply"))
+    );
+    let lenient = ReplayProvider::open(&path).expect("open").lenient();
+    assert_eq!(lenient.complete(&other).map(|r| r.text).ok(), log[0].response.clone());
+    let wrong_mode = LlmRequest::new(Mode::ParseGoal, "s", "p");
+    assert!(lenient.complete(&wrong_mode).is_err());
+
+    // A recorded failure replays as a failure.
+    let mut failed = log[0].clone();
+    failed.response = None;
+    failed.error = Some("cannot connect to http://127.0.0.1:1".into());
+    let r = ReplayProvider::from_exchanges(vec![failed], "memory");
+    assert!(
+        matches!(r.complete(&req), Err(LlmError::Other { ref what, .. }) if what.contains("cannot connect"))
+    );
+
+    // Damage in the middle of the file is an error naming the line.
+    std::fs::write(
+        &path,
+        format!("{{\"kind\": \"start\"}}\nnot json\n{}\n", json!({"exchange": log[0]})),
+    )
+    .expect("write");
+    let e = ReplayProvider::open(&path).expect_err("damaged");
+    assert!(e.to_string().contains("session.jsonl:2"), "{e}");
+
+    // The config builds it from replay:FILE.
+    std::fs::write(&path, format!("{}\n", json!(log[1]))).expect("write");
+    let kind: ProviderKind = format!("replay:{}", path.display()).parse().expect("kind");
+    let built = LlmConfig::default()
+        .build_provider(&kind, CancelFlag::new())
+        .expect("build")
+        .expect("some");
+    assert_eq!(built.name(), "replay");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Secrets never reach a written byte, and parsers never panic.
+
+#[test]
+fn the_key_never_reaches_a_written_byte() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cfg_path = dir.path().join("config.toml");
+    std::fs::write(&cfg_path, format!("[openai]\napi_key = \"{KEY}\"\n")).expect("write config");
+    let server = Server::start(vec![
+        status(500, "oops"),
+        envelope(Wire::Anthropic, &json!({"wrong": true})),
+        envelope(Wire::Anthropic, &full_gap_reply()),
+    ]);
+    let base = server.base.clone();
+    let env = move |k: &str| match k {
+        "ANTHROPIC_API_KEY" => Some(KEY.to_string()),
+        "ANTHROPIC_BASE_URL" => Some(base.clone()),
+        _ => None,
+    };
+    let cfg = LlmConfig::resolve(Some(&cfg_path), env).expect("config");
+    let p = cfg
+        .build_provider(&ProviderKind::Anthropic, CancelFlag::new())
+        .expect("build")
+        .expect("provider");
+    let mut log = Vec::new();
+    let req = gap_request();
+    let reply =
+        complete_typed_logged::<GapAnalysisReply, _>(p.as_ref(), &req, 3, |_| Ok(()), &mut log)
+            .expect("reply");
+
+    // Everything a session would write: the exchange log, the cache file (and its WAL), an export.
+    let session = dir.path().join("session.jsonl");
+    let lines: Vec<String> = log.iter().map(|e| serde_json::to_string(e).expect("json")).collect();
+    std::fs::write(&session, lines.join("\n")).expect("write session");
+    let cache = cogent::cache::Cache::open(dir.path().join("cache.sqlite")).expect("cache");
+    cache
+        .put_flaw(&cogent::cache::KnownFlaw {
+            signature: "ab".repeat(32),
+            domain_fp: "cd".repeat(32),
+            fixes: reply.fixes.clone().expect("fixes"),
+            rationale: reply.rationale.clone(),
+            model: log.last().map(|e| e.model.clone()),
+            prompt_sha: log.last().map(|e| e.prompt_sha.clone()),
+            approved_by: "test".into(),
+            approved_at: cogent::cache::now_rfc3339(),
+        })
+        .expect("put");
+    std::fs::write(
+        dir.path().join("export.json"),
+        serde_json::to_string(&cache.export().expect("export")).expect("json"),
+    )
+    .expect("write export");
+    let debug_dump = format!("{cfg:?} {log:?} {reply:?}");
+    assert_no_key("Debug output", &debug_dump);
+
+    let mut scanned = 0;
+    for entry in std::fs::read_dir(dir.path()).expect("read dir") {
+        let path = entry.expect("entry").path();
+        if path == cfg_path {
+            continue; // the user's own config file holds the key by their choice
+        }
+        let bytes = std::fs::read(&path).expect("read");
+        let hay = String::from_utf8_lossy(&bytes);
+        assert!(!hay.contains(KEY), "{} contains the key", path.display());
+        assert!(
+            !hay.to_lowercase().contains("x-api-key"),
+            "{} contains an auth header",
+            path.display()
+        );
+        assert!(
+            !hay.to_lowercase().contains("authorization"),
+            "{} contains an auth header",
+            path.display()
+        );
+        scanned += 1;
+    }
+    assert!(scanned >= 3, "scanned {scanned} files");
+    // The key did go where it belongs: the request header.
+    assert!(server.requests().iter().all(|r| r.header("x-api-key") == Some(KEY)));
+}
+
+#[test]
+fn reply_parsers_never_panic_on_prefixes_or_noise() {
+    let texts = [
+        full_gap_reply().to_string(),
+        beer_review().to_string(),
+        format!("Prose ü ✓ before\n```json\n{}\n```\ntrailing «»", beer_fixed_plan()),
+        "{\"a\": \"\\\"}\\\\\", \"b\": [{\"c\": \"}\"}]}".to_string(),
+    ];
+    for text in &texts {
+        for (i, _) in text.char_indices() {
+            let prefix = &text[..i];
+            let _ = parse_reply::<GapAnalysisReply>(prefix);
+            let _ = parse_reply::<ReviewReply>(prefix);
+            let _ = parse_reply::<FixedPlanReply>(prefix);
+            let _ = parse_reply::<ParseGoalReply>(prefix);
+            let _ = parse_reply::<SubgoalsReply>(prefix);
+            if i + 1 < text.len() && text.starts_with('{') {
+                assert!(
+                    parse_reply::<GapAnalysisReply>(prefix).is_err(),
+                    "a strict prefix parsed: {prefix}"
+                );
+            }
+        }
+        for s in text.split_whitespace() {
+            let _ = normalize_step(s);
+            let _ = cogent::llm::reply::is_pddl_literal(s);
+        }
+    }
 }

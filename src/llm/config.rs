@@ -361,9 +361,9 @@ impl LlmConfig {
         Ok(())
     }
 
-    /// Builds the network provider `kind` (`anthropic` or `openai`); `None` for `offline` and
-    /// `replay`, which the hybrid layer builds.
-    pub fn network_provider(
+    /// Builds the provider `kind`: `anthropic`, `openai` or `replay`. `None` for `offline`,
+    /// which the hybrid layer builds (it needs the planner).
+    pub fn build_provider(
         &self,
         kind: &ProviderKind,
         cancel: CancelFlag,
@@ -375,7 +375,10 @@ impl LlmConfig {
             ProviderKind::OpenAi => {
                 Some(Box::new(OpenAiProvider::new(self.openai.clone(), cancel)?))
             }
-            ProviderKind::Offline | ProviderKind::Replay(_) => None,
+            ProviderKind::Replay(path) => {
+                Some(Box::new(super::replay::ReplayProvider::open(path)?))
+            }
+            ProviderKind::Offline => None,
         })
     }
 }

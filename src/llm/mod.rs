@@ -16,6 +16,7 @@ pub mod anthropic;
 pub mod config;
 pub mod openai;
 pub mod prompt;
+pub mod replay;
 pub mod reply;
 pub mod transport;
 
@@ -279,14 +280,26 @@ where
 
 /// The original request with the rejected reply and the reason appended.
 fn retry_request(original: &LlmRequest, bad_reply: &str, err: &ReplyError) -> LlmRequest {
-    let quoted: String = bad_reply.chars().take(QUOTE_LIMIT).collect();
-    let ellipsis = if bad_reply.chars().count() > QUOTE_LIMIT { "\n[...]" } else { "" };
-    let prompt = format!(
-        "{}\n\n---\nYour previous reply was rejected.\n\nPrevious reply:\n{}{}\n\nReason: {}\n\n\
-         Reply again with a single JSON object that matches the required schema exactly, and \
-         nothing else.",
-        original.prompt, quoted, ellipsis, err
+    let instruction = format!(
+        "Your previous reply was rejected.\n\nReason: {err}\n\nReply again with a single JSON \
+         object that matches the required schema exactly, and nothing else."
     );
+    follow_up_request(original, bad_reply, &instruction)
+}
+
+/// A follow-up to `original`: its prompt, then the model's previous reply (quoted, at most 2000
+/// characters) and a new instruction. Used for invalid-reply retries and for asking the full
+/// action schema after a gap analysis that only named the action
+/// ([`GapAnalysisReply::follow_up_prompt`]).
+pub fn follow_up_request(
+    original: &LlmRequest,
+    previous_reply: &str,
+    instruction: &str,
+) -> LlmRequest {
+    let quoted: String = previous_reply.chars().take(QUOTE_LIMIT).collect();
+    let ellipsis = if previous_reply.chars().count() > QUOTE_LIMIT { "\n[...]" } else { "" };
+    let prompt =
+        format!("{}\n\n---\nPrevious reply:\n{quoted}{ellipsis}\n\n{instruction}", original.prompt);
     let prompt_sha = prompt::prompt_sha(&original.system, &prompt);
     LlmRequest {
         mode: original.mode,

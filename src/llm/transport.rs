@@ -80,6 +80,9 @@ pub enum TransportError {
     Setup { what: String },
     #[error("cannot connect to {url} after {attempts} attempt(s): {what}")]
     Connect { url: String, attempts: u32, what: String },
+    /// Connected, but the exchange broke before a status line (reset, closed, bad headers).
+    #[error("the request to {url} failed after {attempts} attempt(s): {what}")]
+    Request { url: String, attempts: u32, what: String },
     #[error("{url} timed out after {attempts} attempt(s) (timeout {timeout_secs:.1} s)")]
     Timeout { url: String, attempts: u32, timeout_secs: f64 },
     #[error("{url} answered HTTP {status} after {attempts} attempt(s): {body}")]
@@ -130,6 +133,7 @@ enum AttemptError {
     Cancelled,
     Setup(String),
     Connect(String),
+    Request(String),
     Timeout,
     Status { status: u16, retry_after: Option<Duration>, body: String },
     TooLarge,
@@ -139,7 +143,10 @@ enum AttemptError {
 impl AttemptError {
     fn retryable(&self) -> bool {
         match self {
-            AttemptError::Connect(_) | AttemptError::Timeout | AttemptError::Body(_) => true,
+            AttemptError::Connect(_)
+            | AttemptError::Request(_)
+            | AttemptError::Timeout
+            | AttemptError::Body(_) => true,
             AttemptError::Status { status, .. } => {
                 matches!(status, 408 | 409 | 429 | 500 | 502 | 503 | 504 | 529)
             }
@@ -225,7 +232,9 @@ impl Transport {
         let mut map = HeaderMap::new();
         map.insert(CONTENT_TYPE, HeaderValue::from_static("application/json"));
         for h in headers {
-            let name = HeaderName::from_static(h.name);
+            let name = HeaderName::from_bytes(h.name.as_bytes()).map_err(|_| {
+                TransportError::Setup { what: format!("invalid header name {:?}", h.name) }
+            })?;
             let mut value = HeaderValue::from_str(&h.value).map_err(|_| TransportError::Setup {
                 // Never echo the value: it may be a key.
                 what: format!("header {} has a value that is not valid in HTTP", h.name),
@@ -280,6 +289,7 @@ impl Transport {
             AttemptError::Cancelled => TransportError::Cancelled,
             AttemptError::Setup(what) => TransportError::Setup { what },
             AttemptError::Connect(what) => TransportError::Connect { url: url_s, attempts, what },
+            AttemptError::Request(what) => TransportError::Request { url: url_s, attempts, what },
             AttemptError::Timeout => TransportError::Timeout {
                 url: url_s,
                 attempts,
@@ -361,7 +371,7 @@ fn classify_send(e: &reqwest::Error) -> AttemptError {
         AttemptError::Setup(error_chain(e))
     } else {
         // Connection reset, closed before the status line, broken headers: worth a retry.
-        AttemptError::Connect(error_chain(e))
+        AttemptError::Request(error_chain(e))
     }
 }
 
