@@ -1,0 +1,139 @@
+//! The public vocabulary of the hybrid loop: branches, events, feedback, patches, decisions.
+//! The TUI and the session recorder consume exactly these types.
+
+use serde::{Deserialize, Serialize};
+
+/// Which branch of GetPlan produced the result (a contract: `cogent solve --json` prints it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Branch {
+    /// Branch 1: the signature was in known-plans and the plan re-validated.
+    CachedPlan,
+    /// Branch 2: the signature was in known-flaws; the cached fixes were applied and re-solved.
+    KnownFlaw,
+    /// Branch 3A: solved, and the review found nothing to fix.
+    ReviewedOk,
+    /// Branch 3A: solved, the review found omissions, and a fixed plan was produced and validated.
+    ReviewedFixed,
+    /// Branch 3B: proved unsolvable, and a domain repair made it solvable.
+    Repaired,
+    /// Branch 3B: proved unsolvable and no fix was found (or none was approved).
+    Unsolvable,
+    /// The search hit its limits and no subgoals helped.
+    LimitReached,
+}
+
+impl std::fmt::Display for Branch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = match self {
+            Branch::CachedPlan => "cached-plan",
+            Branch::KnownFlaw => "known-flaw",
+            Branch::ReviewedOk => "reviewed-ok",
+            Branch::ReviewedFixed => "reviewed-fixed",
+            Branch::Repaired => "repaired",
+            Branch::Unsolvable => "unsolvable",
+            Branch::LimitReached => "limit",
+        };
+        f.write_str(s)
+    }
+}
+
+/// One piece of commonsense feedback from the review (e.g. "the fridge is left open").
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Feedback {
+    /// Stable id within one run (`f1`, `f2`, ...).
+    pub id: String,
+    /// One-line description for the operator.
+    pub issue: String,
+    /// Why it matters.
+    pub reason: String,
+    /// The PDDL literal that should hold at the end, e.g. `(fridge-closed)` or `(not (fridge-open))`.
+    pub literal: String,
+    /// Weight as a soft goal; `None` means a hard goal.
+    pub weight: Option<i64>,
+}
+
+/// A proposed domain/problem patch from the gap analysis (or the review's compiled goals).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PatchProposal {
+    pub id: String,
+    pub fixes: crate::pddl::patch::FixSet,
+    pub rationale: String,
+    /// Unified diff of the canonical PDDL (domain, then problem).
+    pub diff: String,
+    /// True when the patched task was re-solved and its plan validated.
+    pub resolves: bool,
+    /// The validated plan on the patched task, when `resolves`.
+    pub plan: Vec<String>,
+}
+
+/// The operator's answer to a proposal.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "decision")]
+pub enum Decision {
+    Accept,
+    Reject,
+    /// Accept with an edited literal / weight (feedback only).
+    Edit {
+        literal: String,
+        weight: Option<i64>,
+    },
+}
+
+/// Who approves. The TUI asks the operator; the CLI asks on stdin or answers by flag; the
+/// replayer answers from the recording. Calls block the hybrid loop until answered.
+pub trait Approver: Send {
+    /// One piece of review feedback, with the original plan and the fixed plan it leads to.
+    fn feedback(&mut self, feedback: &Feedback, original: &[String], fixed: &[String]) -> Decision;
+    /// A domain patch that was type-checked and (if `resolves`) re-solved and validated.
+    fn patch(&mut self, patch: &PatchProposal) -> Decision;
+    /// A plan about to be cached (review found nothing): approve caching it.
+    fn plan(&mut self, plan: &[String], branch: Branch) -> Decision;
+    /// The name recorded as `approved_by` (e.g. `operator:alice`, `cli:--approve=all`).
+    fn who(&self) -> String;
+}
+
+/// What the loop reports as it goes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "kebab-case")]
+pub enum Event {
+    /// The problem signature and domain fingerprint were computed.
+    Signature { signature: String, domain_fp: String },
+    /// A cache lookup.
+    CacheLookup { table: String, hit: bool },
+    /// A cached entry did not re-validate against the current domain and was skipped.
+    StaleCacheEntry { table: String, reason: String },
+    /// The loop entered a branch.
+    Branch { branch: Branch },
+    /// A solver run starts (`purpose`: "initial", "fixed-plan", "repair", "known-flaw", "subgoal").
+    SolverStarted { purpose: String, search: String },
+    /// Live search statistics.
+    SolverProgress {
+        expanded: u64,
+        generated: u64,
+        evaluated: u64,
+        best_h: Option<u64>,
+        f_layer: Option<u64>,
+        elapsed_ms: u64,
+    },
+    /// A solver run ended (`status`: solved / unsolvable / exhausted / limit).
+    SolverFinished { status: String, cost: Option<u64>, plan_len: usize, expanded: u64, ms: u64 },
+    /// A request to the language model (or the offline provider).
+    LlmRequest { mode: String, prompt_sha: String, prompt: String },
+    /// Its reply (raw text, as received).
+    LlmResponse { mode: String, model: String, text: String, ms: u64 },
+    /// An LLM reply was rejected (schema, names, validation) and maybe retried.
+    LlmRejected { mode: String, reason: String },
+    /// A plan went through the validator.
+    Validation { plan: Vec<String>, valid: bool, detail: String },
+    /// Review feedback produced.
+    FeedbackProposed { feedback: Feedback, fixed_plan: Vec<String> },
+    /// A patch produced.
+    PatchProposed { patch: PatchProposal },
+    /// The approver answered.
+    Approval { item: String, decision: Decision, by: String },
+    /// Something was written to a cache.
+    CacheWrite { table: String, signature: String },
+    /// Free-form progress note.
+    Log { message: String },
+}
