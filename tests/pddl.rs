@@ -1,7 +1,10 @@
 //! PDDL front-end tests: the IPC suite parses, the bad-input corpus gives the expected
 //! diagnostics, the printer round-trips.
 
-use cogent::pddl::{parse_domain, parse_problem};
+use cogent::pddl::{
+    check_domain, check_problem, parse_domain, parse_problem, print_domain, print_problem,
+    render_all,
+};
 use std::path::{Path, PathBuf};
 
 /// `../shared` from the repository root; from a worktree under `/work/wt/NAME`, `../../shared`.
@@ -66,6 +69,84 @@ fn every_ipc_file_parses() {
         let text = std::fs::read_to_string(f).unwrap();
         if let Err(e) = parse_problem(&text) {
             failures.push(e.render(&f.display().to_string(), &text));
+        }
+    }
+    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
+}
+
+/// `domains/*/*.pddl` of this repository (may be empty while nobody has written them yet).
+fn bundled_files() -> (Vec<PathBuf>, Vec<PathBuf>) {
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/domains"));
+    if !dir.is_dir() {
+        return (Vec::new(), Vec::new());
+    }
+    ipc_files(dir)
+}
+
+#[test]
+fn printer_round_trips_every_file() {
+    let (mut domains, mut problems) = bundled_files();
+    if let Some(dir) = ipc_dir() {
+        let (d, p) = ipc_files(&dir);
+        domains.extend(d);
+        problems.extend(p);
+    }
+    let mut checked = 0;
+    for f in &domains {
+        let text = std::fs::read_to_string(f).unwrap();
+        let d = parse_domain(&text).unwrap();
+        let printed = print_domain(&d);
+        let again = parse_domain(&printed).unwrap_or_else(|e| {
+            panic!("{}: reprint does not parse: {}", f.display(), e.render("printed", &printed))
+        });
+        assert_eq!(again.without_spans(), d.without_spans(), "{}", f.display());
+        assert_eq!(print_domain(&again), printed, "{}: printing is not a fixpoint", f.display());
+        checked += 1;
+    }
+    for f in &problems {
+        let text = std::fs::read_to_string(f).unwrap();
+        let p = parse_problem(&text).unwrap();
+        let printed = print_problem(&p);
+        let again = parse_problem(&printed).unwrap_or_else(|e| {
+            panic!("{}: reprint does not parse: {}", f.display(), e.render("printed", &printed))
+        });
+        assert_eq!(again.without_spans(), p.without_spans(), "{}", f.display());
+        assert_eq!(print_problem(&again), printed, "{}: printing is not a fixpoint", f.display());
+        checked += 1;
+    }
+    println!("round-tripped {checked} files");
+}
+
+/// The domain file a problem of an IPC folder belongs to.
+fn domain_of(problem: &Path) -> PathBuf {
+    problem.with_file_name("domain.pddl")
+}
+
+#[test]
+fn every_ipc_file_checks_clean() {
+    let Some(dir) = ipc_dir() else { return };
+    let (domains, problems) = ipc_files(&dir);
+    let mut failures = Vec::new();
+    let mut parsed = std::collections::HashMap::new();
+    for f in &domains {
+        let text = std::fs::read_to_string(f).unwrap();
+        let d = parse_domain(&text).unwrap();
+        // `orig-domain.pddl` files are historical originals no problem uses (miconic-fulladl's
+        // uses unary predicates as types, an old ADL idiom); they only have to parse.
+        if f.file_name().is_some_and(|n| n.to_string_lossy().starts_with("orig-")) {
+            continue;
+        }
+        if let Err(es) = check_domain(&d) {
+            failures.push(render_all(&es, &f.display().to_string(), &text));
+        }
+        parsed.insert(f.clone(), d);
+    }
+    for f in &problems {
+        let text = std::fs::read_to_string(f).unwrap();
+        let p = parse_problem(&text).unwrap();
+        let d = &parsed[&domain_of(f)];
+        if let Err(es) = check_problem(d, &p) {
+            failures.push(render_all(&es, &f.display().to_string(), &text));
         }
     }
     assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));

@@ -142,7 +142,8 @@ impl PddlError {
         let mut buffer = String::new();
         let config = Config::default();
         match term::emit_to_string(&mut buffer, &config, &file, &diagnostic) {
-            Ok(()) => out.push_str(&buffer),
+            // The first line repeats the header above ("error[kind]: message"); keep the body.
+            Ok(()) => out.push_str(buffer.split_once('\n').map(|(_, body)| body).unwrap_or("")),
             Err(_) => {
                 // The snippet is a convenience; the location line above is already complete.
             }

@@ -2,14 +2,22 @@
 //! diagnostics rendering, canonical printer, and the soft-goal compilation.
 
 pub mod ast;
+pub mod check;
 pub mod error;
 pub mod parser;
 pub mod patch;
+pub mod printer;
 pub mod sexpr;
+mod spans;
 
 pub use ast::*;
+pub use check::{
+    check_condition, check_domain, check_effect, check_goal_condition, check_init_atom,
+    check_problem,
+};
 pub use error::{line_col, render_all, ErrorKind, PddlError};
 pub use parser::{
     parse_condition, parse_domain, parse_effect, parse_literal, parse_preference_snippet,
     parse_problem, Literal,
 };
+pub use printer::{print_domain, print_problem};

@@ -2,7 +2,7 @@
 //!
 //! No recursion: lists are built with an explicit stack, and nesting deeper than [`MAX_DEPTH`]
 //! is an error, so later recursive passes (parser, checker, printer, `Drop`) stay shallow.
-//! `;` starts a comment that runs to the end of the line.
+//! `;` starts a comment that runs to the end of the line; `?` always starts a new atom.
 
 use super::ast::Span;
 use super::error::{ErrorKind, PddlError};
@@ -128,7 +128,10 @@ pub fn read_all(text: &str) -> Result<Vec<SExpr<'_>>, PddlError> {
             }
             _ if is_atom_byte(b) => {
                 let start = i;
-                while i < bytes.len() && is_atom_byte(bytes[i]) {
+                i += 1;
+                // `?` always starts a new token, as in Fast Downward and VAL: `(aircraft?a)`
+                // (the IPC's zenotravel) reads as `(aircraft ?a)`.
+                while i < bytes.len() && is_atom_byte(bytes[i]) && bytes[i] != b'?' {
                     i += 1;
                 }
                 // Atom bytes are ASCII, so `start..i` is on char boundaries.
