@@ -6,5 +6,6 @@
 //! caches or hands on has passed the validator.
 
 pub mod events;
+pub mod signature;
 
 pub use events::*;
