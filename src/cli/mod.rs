@@ -3,6 +3,8 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod check;
+
 /// Exit codes (a contract: scripts call them exactly so).
 pub mod exit {
     pub const OK: i32 = 0;
@@ -26,12 +28,24 @@ pub struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-pub enum Command {}
+pub enum Command {
+    /// Parse and type-check a domain [and problem]; exit 0 iff clean, 1 on diagnostics, 2 if unreadable.
+    Check(check::CheckArgs),
+}
 
 /// Runs the program; returns the process exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
     match cli.command {
         None => 0,
+        Some(Command::Check(args)) => report(check::run(args)),
     }
+}
+
+/// Turns a command's result into an exit code, printing unexpected errors.
+fn report(result: anyhow::Result<i32>) -> i32 {
+    result.unwrap_or_else(|e| {
+        eprintln!("error: {e:#}");
+        exit::INPUT_ERROR
+    })
 }

@@ -125,7 +125,7 @@ struct Checker<'a> {
     errors: Errors,
 }
 
-fn first_by_name<'a, T>(items: &'a [T], key: impl Fn(&T) -> &str) -> HashMap<&'a str, &'a T> {
+fn first_by_name<T>(items: &[T], key: impl Fn(&T) -> &str) -> HashMap<&str, &T> {
     let mut m = HashMap::with_capacity(items.len());
     for it in items {
         m.entry(key(it)).or_insert(it);

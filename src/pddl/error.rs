@@ -123,16 +123,19 @@ impl PddlError {
             "{file_name}:{line}:{col}: error[{}]: {}\n",
             self.kind, self.message
         ));
-        let file = SimpleFile::new(file_name, source);
+        let (shown, primary, windowed) = display_source(source, self.span);
+        let file = SimpleFile::new(file_name, shown.as_str());
         let clamp = |s: Span| {
-            let start = floor_char_boundary(source, s.start.min(source.len()));
-            let end = floor_char_boundary(source, s.end.min(source.len())).max(start);
+            let start = floor_char_boundary(&shown, s.start.min(shown.len()));
+            let end = floor_char_boundary(&shown, s.end.min(shown.len())).max(start);
             start..end
         };
-        let mut labels = vec![Label::primary((), clamp(self.span))];
-        for (span, note) in &self.notes {
-            if !span.is_synthetic() {
-                labels.push(Label::secondary((), clamp(*span)).with_message(note.clone()));
+        let mut labels = vec![Label::primary((), clamp(primary))];
+        if !windowed {
+            for (span, note) in &self.notes {
+                if !span.is_synthetic() {
+                    labels.push(Label::secondary((), clamp(*span)).with_message(note.clone()));
+                }
             }
         }
         let diagnostic = Diagnostic::error()
@@ -150,6 +153,33 @@ impl PddlError {
         }
         out
     }
+}
+
+/// Lines longer than this are shown as a window around the error.
+const MAX_SHOWN_LINE: usize = 200;
+
+/// The text to show in snippets: control characters blanked (so binary junk cannot drive the
+/// terminal), and a very long line cut to a window around `span` (line numbers preserved).
+/// Returns the text, the span in it, and whether it was windowed.
+fn display_source(source: &str, span: Span) -> (String, Span, bool) {
+    let blank = |s: &str| -> String {
+        s.chars().map(|c| if c.is_control() && c != '\n' && c != '\t' { ' ' } else { c }).collect()
+    };
+    let start = floor_char_boundary(source, span.start.min(source.len()));
+    let line_start = source[..start].rfind('\n').map(|i| i + 1).unwrap_or(0);
+    let line_end = source[start..].find('\n').map(|i| start + i).unwrap_or(source.len());
+    if line_end - line_start <= MAX_SHOWN_LINE {
+        // Blanking maps each control character (one byte) to a space: offsets are unchanged.
+        return (blank(source), span, false);
+    }
+    let ws = floor_char_boundary(source, start.saturating_sub(MAX_SHOWN_LINE / 2).max(line_start));
+    let we = floor_char_boundary(source, (start + MAX_SHOWN_LINE / 2).min(line_end));
+    let lines_before = source[..line_start].bytes().filter(|&b| b == b'\n').count();
+    let mut shown = "\n".repeat(lines_before);
+    let offset = shown.len();
+    shown.push_str(&blank(&source[ws..we]));
+    let end = span.end.clamp(start, we);
+    (shown, Span::new(offset + start - ws, offset + end - ws), true)
 }
 
 /// The largest char boundary `<= i` (so spans into non-ASCII text never split a character).

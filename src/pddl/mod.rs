@@ -4,6 +4,7 @@
 pub mod ast;
 pub mod check;
 pub mod error;
+pub mod load;
 pub mod parser;
 pub mod patch;
 pub mod printer;
@@ -16,6 +17,7 @@ pub use check::{
     check_problem,
 };
 pub use error::{line_col, render_all, ErrorKind, PddlError};
+pub use load::{load_domain, load_files, LoadError};
 pub use parser::{
     parse_condition, parse_domain, parse_effect, parse_literal, parse_preference_snippet,
     parse_problem, Literal,
