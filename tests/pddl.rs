@@ -2,8 +2,8 @@
 //! diagnostics, the printer round-trips.
 
 use cogent::pddl::{
-    check_domain, check_problem, parse_domain, parse_problem, print_domain, print_problem,
-    render_all,
+    check_domain, check_problem, load_domain, load_files, parse_domain, parse_problem,
+    print_domain, print_problem, render_all, LoadError,
 };
 use std::path::{Path, PathBuf};
 
@@ -150,4 +150,74 @@ fn every_ipc_file_checks_clean() {
         }
     }
     assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
+}
+
+/// One case of `tests/pddl/bad/`: `NAME.pddl` plus `NAME.toml` with the expected first
+/// diagnostic (`kind`, `at = "line:col"`) and, for problem files, the `domain` to check against.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BadCase {
+    kind: String,
+    at: String,
+    domain: Option<String>,
+}
+
+#[test]
+fn bad_input_corpus_gives_expected_diagnostics() {
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/pddl/bad"));
+    let mut cases: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    cases.sort();
+    assert!(cases.len() >= 20, "only {} cases", cases.len());
+    let mut failures = Vec::new();
+    for case_file in &cases {
+        let case: BadCase = toml::from_str(&std::fs::read_to_string(case_file).unwrap())
+            .unwrap_or_else(|e| panic!("{}: {e}", case_file.display()));
+        let pddl = case_file.with_extension("pddl");
+        let result = match &case.domain {
+            Some(domain) => load_files(&dir.join(domain), &pddl).map(|_| ()),
+            None => load_domain(&pddl).map(|_| ()),
+        };
+        let name = pddl.file_name().unwrap().to_string_lossy().to_string();
+        let Err(LoadError::Invalid { rendered, diagnostics }) = result else {
+            failures.push(format!("{name}: expected {} at {}, got {result:?}", case.kind, case.at));
+            continue;
+        };
+        let Some((file, first)) = diagnostics.first() else {
+            failures.push(format!("{name}: no diagnostics"));
+            continue;
+        };
+        let source = String::from_utf8_lossy(&std::fs::read(file).unwrap()).into_owned();
+        let (line, col) = first.line_col(&source);
+        let got = format!("{} at {line}:{col} in {}", first.kind, file.display());
+        let want = format!("{} at {} in {}", case.kind, case.at, pddl.display());
+        if got != want {
+            failures.push(format!("{name}: expected {want}\n  got {got}\n{rendered}"));
+        } else if !rendered.contains(&format!("{name}:{line}:{col}: error[{}]", case.kind)) {
+            failures.push(format!("{name}: rendering lacks the location line:\n{rendered}"));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases failed:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn kitchen_fixture_is_clean_and_has_its_soft_goal() {
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/pddl"));
+    let (d, p) = load_files(&dir.join("kitchen-domain.pddl"), &dir.join("kitchen-problem.pddl"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(d.actions.len(), 2);
+    assert_eq!(p.preferences.len(), 1);
+    assert_eq!(p.preferences[0].name.as_str(), "warm");
+    let m = p.metric.as_ref().unwrap();
+    assert_eq!((m.cost_weight, m.preference_weights.get("warm").copied()), (1, Some(5)));
 }

@@ -1,0 +1,5 @@
+(define (domain kitchen)
+  (:requirements :strips)
+  (:predicates (at ?r ?l))
+  (:action move :parameters (?r ?a ?b) :precondition (at ?r ?a) :effect (at ?r ?b))
+  (:action MOVE :parameters (?r ?a ?b) :precondition (at ?r ?b) :effect (at ?r ?a)))

@@ -1,0 +1,5 @@
+(define (problem kitchen-1)
+  (:domain kitchen)
+  (:objects panda - robot soup-bowl - bowl table - location panda - robot)
+  (:init (at panda table))
+  (:goal (at panda counter)))

@@ -1,0 +1,5 @@
+(define (domain kitchen)
+  (:requirements :strips)
+  (:predicates (at ?r ?l)
+               (holding ?r ?i)
+               (at ?x ?y)))

@@ -1,0 +1,5 @@
+(define (problem kitchen-1)
+  (:domain kitchen)
+  (:objects panda - robot soup-bowl - bowl table - location)
+  (:init (at soup-bowl table))
+  (:goal (at panda table)))

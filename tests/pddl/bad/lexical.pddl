@@ -1,0 +1,2 @@
+(define (domain kitchen)
+  (:predicates (at ?r, ?l)))

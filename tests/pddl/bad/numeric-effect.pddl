@@ -1,0 +1,6 @@
+(define (domain kitchen)
+  (:requirements :strips :action-costs)
+  (:predicates (at ?r ?l))
+  (:functions (total-cost))
+  (:action move :parameters (?r ?a ?b) :precondition (at ?r ?a)
+    :effect (and (at ?r ?b) (assign (total-cost) 1))))

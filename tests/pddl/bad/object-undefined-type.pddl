@@ -1,0 +1,5 @@
+(define (problem kitchen-1)
+  (:domain kitchen)
+  (:objects panda - robot oven - microwave)
+  (:init)
+  (:goal (at panda counter)))

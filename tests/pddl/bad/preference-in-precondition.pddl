@@ -1,0 +1,5 @@
+(define (problem kitchen-1)
+  (:domain kitchen)
+  (:objects panda - robot)
+  (:init)
+  (:goal (or (at panda counter) (preference p (at panda counter)))))

@@ -1,0 +1,3 @@
+(define (domain kitchen)
+  (:predicates (at ?r ?l)))
+  )

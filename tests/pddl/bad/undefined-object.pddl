@@ -1,0 +1,5 @@
+(define (problem kitchen-1)
+  (:domain kitchen)
+  (:objects panda - robot soup-bowl - bowl table - location)
+  (:init (at panda table) (item-at soup-bowl table) (hand-empty panda))
+  (:goal (holding panda mug)))

@@ -1,0 +1,6 @@
+(define (problem kitchen-1)
+  (:domain kitchen)
+  (:objects panda - robot soup-bowl - bowl)
+  (:init (= (total-cost) 0))
+  (:goal (and (preference warm (hot soup-bowl))))
+  (:metric minimize (+ (total-cost) (* 3 (is-violated cold)))))

@@ -1,0 +1,4 @@
+(define (domain kitchen)
+  (:requirements :typing)
+  (:types robot location)
+  (:predicates (at ?r - robot ?l - place)))

@@ -1,0 +1,3 @@
+(define (domain kitchen)
+  (:requirements :strips :durative-actions)
+  (:predicates (at ?r ?l)))

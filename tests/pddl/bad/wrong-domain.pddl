@@ -1,0 +1,5 @@
+(define (problem kitchen-1)
+  (:domain bakery)
+  (:objects panda - robot)
+  (:init)
+  (:goal (at panda counter)))

@@ -1,0 +1,7 @@
+(define (problem kitchen-1)
+  (:domain kitchen)
+  (:objects panda - robot soup-bowl - bowl table - location)
+  (:init (at panda table) (item-at soup-bowl table) (hand-empty panda) (= (total-cost) 0))
+  (:goal (and (holding panda soup-bowl)
+              (preference warm (hot soup-bowl))))
+  (:metric minimize (+ (total-cost) (* 5 (is-violated warm)))))
