@@ -2,6 +2,7 @@
 
 use crate::cli::exit;
 use crate::pddl::load::{load_domain, load_files, LoadError};
+use crate::pddl::printer::{print_domain, print_problem};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -15,12 +16,18 @@ pub struct CheckArgs {
     pub domain: PathBuf,
     /// A problem file to check against the domain.
     pub problem: Option<PathBuf>,
+    /// When clean, print the canonical PDDL (as fingerprinted) instead of the summary.
+    #[arg(long)]
+    pub print: bool,
 }
 
 /// Runs `cogent check`; returns the exit code.
 pub fn run(args: CheckArgs) -> anyhow::Result<i32> {
     let result = match &args.problem {
         Some(problem) => load_files(&args.domain, problem).map(|(d, p)| {
+            if args.print {
+                return format!("{}\n{}", print_domain(&d), print_problem(&p));
+            }
             format!(
                 "{}: ok (domain `{}`: {} actions, {} predicates)\n{}: ok (problem `{}`: {} objects, {} initial facts, {} preferences)",
                 args.domain.display(),
@@ -35,6 +42,9 @@ pub fn run(args: CheckArgs) -> anyhow::Result<i32> {
             )
         }),
         None => load_domain(&args.domain).map(|d| {
+            if args.print {
+                return print_domain(&d);
+            }
             format!(
                 "{}: ok (domain `{}`: {} actions, {} predicates)",
                 args.domain.display(),
@@ -46,7 +56,7 @@ pub fn run(args: CheckArgs) -> anyhow::Result<i32> {
     };
     match result {
         Ok(summary) => {
-            println!("{summary}");
+            println!("{}", summary.trim_end());
             Ok(exit::OK)
         }
         Err(e @ LoadError::Io { .. }) => {

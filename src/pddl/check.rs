@@ -26,6 +26,7 @@ fn finish(errors: Errors) -> Result<(), Errors> {
 /// Checks a domain on its own.
 pub fn check_domain(domain: &Domain) -> Result<(), Vec<PddlError>> {
     let mut c = Checker::new(domain);
+    c.in_domain_file = true;
     c.domain_declarations();
     for a in &domain.actions {
         c.action(a);
@@ -122,6 +123,8 @@ struct Checker<'a> {
     constants: HashMap<&'a str, &'a TypedName>,
     /// The kind reported for an unknown name in argument position.
     undefined_name: ErrorKind,
+    /// Whether the text being checked is the domain file, so notes may point into it.
+    in_domain_file: bool,
     errors: Errors,
 }
 
@@ -160,7 +163,18 @@ impl<'a> Checker<'a> {
             functions: first_by_name(&domain.functions, |f| f.name.as_str()),
             constants: first_by_name(&domain.constants, |c| c.name.as_str()),
             undefined_name: ErrorKind::UndefinedConstant,
+            in_domain_file: false,
             errors: Vec::new(),
+        }
+    }
+
+    /// A span of the domain file usable as a note: synthetic unless the domain file is the one
+    /// being checked (a problem's or snippet's diagnostics render against another source).
+    fn domain_span(&self, span: Span) -> Span {
+        if self.in_domain_file {
+            span
+        } else {
+            Span::SYNTHETIC
         }
     }
 
@@ -323,7 +337,7 @@ impl<'a> Checker<'a> {
                     ),
                     span,
                 )
-                .with_note(decl_span, "declared here"),
+                .with_note(self.domain_span(decl_span), "declared here"),
             );
             for a in args {
                 self.term_type(a, scope);
@@ -346,7 +360,7 @@ impl<'a> Checker<'a> {
                         ),
                         arg.name().span,
                     )
-                    .with_note(param.name.span, "parameter declared here"),
+                    .with_note(self.domain_span(param.name.span), "parameter declared here"),
                 );
             }
         }
@@ -496,7 +510,7 @@ impl<'a> Checker<'a> {
                     ),
                     p.domain_name.span,
                 )
-                .with_note(d.name.span, "domain name"),
+                .with_note(self.domain_span(d.name.span), "domain name"),
             );
         }
         // Objects: types exist, unique, and not clashing with a constant of another type.
@@ -513,7 +527,7 @@ impl<'a> Checker<'a> {
                             ),
                             o.name.span,
                         )
-                        .with_note(c.name.span, "constant declared here"),
+                        .with_note(self.domain_span(c.name.span), "constant declared here"),
                     );
                 }
             }

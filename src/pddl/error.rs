@@ -146,7 +146,16 @@ impl PddlError {
         let config = Config::default();
         match term::emit_to_string(&mut buffer, &config, &file, &diagnostic) {
             // The first line repeats the header above ("error[kind]: message"); keep the body.
-            Ok(()) => out.push_str(buffer.split_once('\n').map(|(_, body)| body).unwrap_or("")),
+            // A windowed snippet's `┌─` line would give the window's column, not the real one.
+            Ok(()) => {
+                let body = buffer.split_once('\n').map(|(_, body)| body).unwrap_or("");
+                for line in body.lines() {
+                    if !(windowed && line.contains("┌─")) {
+                        out.push_str(line);
+                        out.push('\n');
+                    }
+                }
+            }
             Err(_) => {
                 // The snippet is a convenience; the location line above is already complete.
             }
