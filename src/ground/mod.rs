@@ -1,1 +1,707 @@
-//! TODO(ground): being built.
+//! Grounding: PDDL domain + problem → the integer [`Task`] that search works on.
+//!
+//! Pipeline: [`normalize`] (ADL → literal conjunctions, flat conditional effects) →
+//! [`reach`] (relaxed-reachability fixpoint: only reachable atoms and action instances) →
+//! instantiation here (static facts folded away, costs resolved, negative literals compiled into
+//! complementary facts `(not (p a))`, add-wins normalisation). [`explain`] reuses the fixpoint to
+//! say why a task is unsolvable in the relaxed sense.
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::pddl::ast::{Domain, InitItem, Problem, Requirement, Term};
+use crate::task::{CondEffect, FactId, Operator, Task};
+
+pub mod explain;
+pub mod normalize;
+pub mod reach;
+
+pub use explain::{explain, BlockedAction, Explanation, PredicateInfo};
+
+use normalize::{Arg, CostTerm, NLit, NormGoal, Normalized};
+use reach::{ground_args, Query, Reach, UNBOUND};
+
+/// The most action instances grounding will produce before giving up.
+pub const MAX_GROUND_ACTIONS: usize = 5_000_000;
+/// The most conditional effects one complementary fact may need (see `complement_effects`).
+pub const MAX_COMPLEMENT_EFFECTS: usize = 4096;
+
+/// Why grounding failed.
+#[derive(Debug, Error, Clone, PartialEq, Eq)]
+pub enum GroundError {
+    #[error("unknown type `{name}`")]
+    UnknownType { name: String },
+    #[error("unknown object or constant `{name}`")]
+    UnknownObject { name: String },
+    #[error("variable `{name}` is not bound by a parameter or quantifier")]
+    UnboundVariable { name: String },
+    #[error("the condition of `{action}` expands to {disjuncts} disjuncts (limit {limit})")]
+    DnfTooLarge { action: String, disjuncts: usize, limit: usize },
+    #[error("`{action}` changes numeric function `{function}`; only (increase (total-cost) ..) is supported")]
+    UnsupportedNumeric { action: String, function: String },
+    #[error("`{action}` increases total-cost inside a conditional effect, which is not supported")]
+    ConditionalCost { action: String },
+    #[error("no value for `{function}` in the initial state (needed by `{operator}`)")]
+    UndefinedFunctionValue { function: String, operator: String },
+    #[error("operator `{operator}` has negative cost {cost}")]
+    NegativeCost { operator: String, cost: i64 },
+    #[error("{what} is too large (more than {limit})")]
+    TooLarge { what: String, limit: usize },
+}
+
+/// Grounding statistics.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GroundStats {
+    /// Action schemas in the domain.
+    pub schemas: usize,
+    /// Normalised actions (schemas split into DNF disjuncts, plus the goal action).
+    pub normalized_actions: usize,
+    /// Ground operators in the task.
+    pub operators: usize,
+    /// Facts in the task (complementary facts included).
+    pub facts: usize,
+    /// Of those, complementary `(not ..)` facts.
+    pub negated_facts: usize,
+    /// Wall time of grounding in milliseconds.
+    pub ms: f64,
+}
+
+/// A grounded task plus statistics.
+#[derive(Clone, Debug)]
+pub struct Grounded {
+    pub task: Task,
+    pub stats: GroundStats,
+}
+
+/// Grounds `problem` against `domain`.
+pub fn ground(domain: &Domain, problem: &Problem) -> Result<Grounded, GroundError> {
+    let start = Instant::now();
+    let n = normalize::normalize(domain, problem)?;
+    let init = init_atoms(&n, problem);
+    let r = reach::reach(&n, &init, MAX_GROUND_ACTIONS).map_err(|_| GroundError::TooLarge {
+        what: "the set of reachable action instances".into(),
+        limit: MAX_GROUND_ACTIONS,
+    })?;
+    let general_cost = domain.has_requirement(Requirement::ActionCosts)
+        || problem.requirements.contains(&Requirement::ActionCosts)
+        || problem.metric.is_some();
+    let task = Instantiator::new(&n, &r, problem, &init, general_cost).run()?;
+    let stats = GroundStats {
+        schemas: domain.actions.len(),
+        normalized_actions: n.actions.len(),
+        operators: task.operators.len(),
+        facts: task.facts.len(),
+        negated_facts: task.facts.iter().filter(|f| f.starts_with("(not ")).count(),
+        ms: start.elapsed().as_secs_f64() * 1000.0,
+    };
+    Ok(Grounded { task, stats })
+}
+
+/// The initial atoms as (predicate, objects); atoms over unknown objects are skipped (the
+/// normaliser registers every init object, so this only drops malformed input).
+pub(crate) fn init_atoms(n: &Normalized, problem: &Problem) -> Vec<(u32, Vec<u32>)> {
+    let mut out = Vec::new();
+    for a in problem.init_atoms() {
+        let Some(&p) = n.predicate_index.get(a.predicate.as_str()) else {
+            // A predicate nobody uses: still an atom of the initial state, but irrelevant.
+            continue;
+        };
+        let args: Option<Vec<u32>> = a
+            .args
+            .iter()
+            .map(|t| match t {
+                Term::Const(c) | Term::Var(c) => n.object_index.get(c.as_str()).copied(),
+            })
+            .collect();
+        if let Some(args) = args {
+            out.push((p, args));
+        }
+    }
+    out
+}
+
+/// Index of a reachable fluent atom.
+type AtomId = u32;
+
+/// A literal over atom ids: `(atom, positive)`.
+type Lit = (AtomId, bool);
+
+#[derive(Clone, Debug, Default)]
+struct ProtoCond {
+    cond: Vec<Lit>,
+    add: Vec<AtomId>,
+    del: Vec<AtomId>,
+}
+
+#[derive(Clone, Debug)]
+struct ProtoOp {
+    name: String,
+    pre: Vec<Lit>,
+    add: Vec<AtomId>,
+    del: Vec<AtomId>,
+    conds: Vec<ProtoCond>,
+    cost: u64,
+    internal: bool,
+}
+
+struct Instantiator<'a> {
+    n: &'a Normalized,
+    r: &'a Reach,
+    init: &'a [(u32, Vec<u32>)],
+    general_cost: bool,
+    atoms: Vec<(u32, Box<[u32]>)>,
+    atom_index: HashMap<(u32, Box<[u32]>), AtomId>,
+    /// Atoms whose complement is needed.
+    negated: HashSet<AtomId>,
+    /// Facts nothing can achieve (unreachable goal atoms).
+    extra_goal_facts: Vec<String>,
+    functions: HashMap<(String, Vec<u32>), i64>,
+}
+
+impl<'a> Instantiator<'a> {
+    fn new(
+        n: &'a Normalized,
+        r: &'a Reach,
+        problem: &'a Problem,
+        init: &'a [(u32, Vec<u32>)],
+        general_cost: bool,
+    ) -> Self {
+        let mut functions = HashMap::new();
+        for i in &problem.init {
+            if let InitItem::Assign { function, value, .. } = i {
+                let args: Option<Vec<u32>> = function
+                    .args
+                    .iter()
+                    .map(|t| n.object_index.get(t.name().as_str()).copied())
+                    .collect();
+                if let Some(args) = args {
+                    functions.insert((function.name.text.clone(), args), *value);
+                }
+            }
+        }
+        let mut atoms = Vec::new();
+        let mut atom_index = HashMap::new();
+        for (p, rel) in r.store.rels.iter().enumerate() {
+            if r.is_static[p] {
+                continue;
+            }
+            for t in &rel.tuples {
+                let id = atoms.len() as AtomId;
+                atoms.push((p as u32, t.clone()));
+                atom_index.insert((p as u32, t.clone()), id);
+            }
+        }
+        Instantiator {
+            n,
+            r,
+            init,
+            general_cost,
+            atoms,
+            atom_index,
+            negated: HashSet::new(),
+            extra_goal_facts: Vec::new(),
+            functions,
+        }
+    }
+
+    fn atom_id(&self, pred: u32, args: &[u32]) -> Option<AtomId> {
+        // Boxed-slice keys: build the key once per lookup.
+        self.atom_index.get(&(pred, args.into())).copied()
+    }
+
+    /// A condition literal under a binding: `Ok(None)` when it is always true (static, or a
+    /// negated atom that is never true), `Err(())` when it can never hold.
+    fn lit(&self, l: &NLit, binding: &[u32]) -> Result<Option<Lit>, ()> {
+        let Some(args) = ground_args(&l.atom, binding) else {
+            return Ok(None);
+        };
+        if self.r.is_static[l.atom.pred as usize] {
+            let holds = self.r.store.contains(l.atom.pred, &args) == l.positive;
+            return if holds { Ok(None) } else { Err(()) };
+        }
+        match self.atom_id(l.atom.pred, &args) {
+            Some(id) => Ok(Some((id, l.positive))),
+            None if l.positive => Err(()),
+            None => Ok(None),
+        }
+    }
+
+    fn run(mut self) -> Result<Task, GroundError> {
+        let mut ops = Vec::new();
+        for (ai, a) in self.n.actions.iter().enumerate() {
+            for binding in &self.r.instances[ai] {
+                if let Some(op) = self.instantiate(a, binding)? {
+                    ops.push(op);
+                }
+            }
+        }
+        let goal_lits = self.goal_lits();
+        for op in &ops {
+            for &(a, pos) in op.pre.iter().chain(op.conds.iter().flat_map(|c| c.cond.iter())) {
+                if !pos {
+                    self.negated.insert(a);
+                }
+            }
+        }
+        for &(a, pos) in &goal_lits {
+            if !pos {
+                self.negated.insert(a);
+            }
+        }
+        // Complements needed to resolve add/delete conflicts may need further complements.
+        loop {
+            let mut needed = Vec::new();
+            for op in &ops {
+                for a in touched(op) {
+                    if self.negated.contains(&a) {
+                        let (_, need) = complement_effects(op, a)?;
+                        needed.extend(need.into_iter().filter(|x| !self.negated.contains(x)));
+                    }
+                }
+            }
+            if needed.is_empty() {
+                break;
+            }
+            self.negated.extend(needed);
+        }
+        self.build(ops, goal_lits)
+    }
+
+    fn instantiate(
+        &self,
+        a: &normalize::NormAction,
+        binding: &[u32],
+    ) -> Result<Option<ProtoOp>, GroundError> {
+        let mut name = String::from("(");
+        name.push_str(&a.schema);
+        for &v in &a.params {
+            let o = binding.get(v as usize).copied().unwrap_or(UNBOUND);
+            name.push(' ');
+            name.push_str(self.n.objects.get(o as usize).map_or("?", |s| s.as_str()));
+        }
+        name.push(')');
+        let mut pre = Vec::new();
+        for l in &a.pre.lits {
+            match self.lit(l, binding) {
+                Ok(Some(x)) => pre.push(x),
+                Ok(None) => {}
+                Err(()) => return Ok(None),
+            }
+        }
+        pre.sort_unstable();
+        pre.dedup();
+        if pre.windows(2).any(|w| w[0].0 == w[1].0) {
+            return Ok(None); // p and (not p)
+        }
+        let cost = self.cost(a, binding, &name)?;
+        let mut op = ProtoOp {
+            name,
+            pre,
+            add: Vec::new(),
+            del: Vec::new(),
+            conds: Vec::new(),
+            cost,
+            internal: a.internal,
+        };
+        let mut conds: BTreeMap<Vec<Lit>, ProtoCond> = BTreeMap::new();
+        for e in &a.effects {
+            let simple = e.vars.is_empty() && e.cond.lits.is_empty() && e.cond.constraints.is_empty();
+            if simple {
+                if let Some(args) = ground_args(&e.atom, binding) {
+                    if let Some(id) = self.atom_id(e.atom.pred, &args) {
+                        if e.add {
+                            op.add.push(id);
+                        } else {
+                            op.del.push(id);
+                        }
+                    }
+                }
+                continue;
+            }
+            let q = Query::new(&e.cond.lits, &e.cond.constraints, &self.r.is_static);
+            let mut b = binding.to_vec();
+            for &v in &e.vars {
+                if let Some(x) = b.get_mut(v as usize) {
+                    *x = UNBOUND;
+                }
+            }
+            let mut found: Vec<Vec<u32>> = Vec::new();
+            q.run(&self.r.store, &mut b, None, &mut |full| {
+                found.push(full.to_vec());
+                true
+            });
+            for full in found {
+                let Some(args) = ground_args(&e.atom, &full) else { continue };
+                let Some(id) = self.atom_id(e.atom.pred, &args) else { continue };
+                let mut c = Vec::new();
+                let mut possible = true;
+                for l in &e.cond.lits {
+                    match self.lit(l, &full) {
+                        Ok(Some(x)) => c.push(x),
+                        Ok(None) => {}
+                        Err(()) => {
+                            possible = false;
+                            break;
+                        }
+                    }
+                }
+                if !possible {
+                    continue;
+                }
+                // Literals implied by the precondition are dropped; contradicted ones kill it.
+                c.retain(|x| op.pre.binary_search(x).is_err());
+                if c.iter().any(|&(a, p)| op.pre.binary_search(&(a, !p)).is_ok()) {
+                    continue;
+                }
+                c.sort_unstable();
+                c.dedup();
+                if c.windows(2).any(|w| w[0].0 == w[1].0) {
+                    continue;
+                }
+                if c.is_empty() {
+                    if e.add {
+                        op.add.push(id);
+                    } else {
+                        op.del.push(id);
+                    }
+                } else {
+                    let pc = conds.entry(c.clone()).or_insert_with(|| ProtoCond {
+                        cond: c,
+                        ..Default::default()
+                    });
+                    if e.add {
+                        pc.add.push(id);
+                    } else {
+                        pc.del.push(id);
+                    }
+                }
+            }
+        }
+        sort_dedup(&mut op.add);
+        sort_dedup(&mut op.del);
+        op.del.retain(|x| op.add.binary_search(x).is_err());
+        for (_, mut pc) in conds {
+            sort_dedup(&mut pc.add);
+            sort_dedup(&mut pc.del);
+            pc.add.retain(|x| op.add.binary_search(x).is_err());
+            pc.del.retain(|x| op.add.binary_search(x).is_err() && pc.add.binary_search(x).is_err());
+            if !pc.add.is_empty() || !pc.del.is_empty() {
+                op.conds.push(pc);
+            }
+        }
+        Ok(Some(op))
+    }
+
+    fn cost(&self, a: &normalize::NormAction, binding: &[u32], name: &str) -> Result<u64, GroundError> {
+        if a.schema_index.is_none() {
+            return Ok(0);
+        }
+        if !self.general_cost {
+            return Ok(if a.internal { 0 } else { 1 });
+        }
+        let mut total: i64 = 0;
+        for t in &a.cost {
+            let v = match t {
+                CostTerm::Const(c) => *c,
+                CostTerm::Func { name: f, args } => {
+                    let objs: Vec<u32> = args
+                        .iter()
+                        .map(|x| match *x {
+                            Arg::Obj(o) => o,
+                            Arg::Var(v) => binding.get(v as usize).copied().unwrap_or(UNBOUND),
+                        })
+                        .collect();
+                    match self.functions.get(&(f.clone(), objs.clone())) {
+                        Some(&v) => v,
+                        None => {
+                            let mut fname = format!("({f}");
+                            for o in objs {
+                                fname.push(' ');
+                                fname.push_str(self.n.objects.get(o as usize).map_or("?", |s| s));
+                            }
+                            fname.push(')');
+                            return Err(GroundError::UndefinedFunctionValue {
+                                function: fname,
+                                operator: name.to_string(),
+                            });
+                        }
+                    }
+                }
+            };
+            total = total.saturating_add(v);
+        }
+        if total < 0 {
+            return Err(GroundError::NegativeCost { operator: name.to_string(), cost: total });
+        }
+        Ok(total as u64)
+    }
+
+    /// The goal as literals over atoms; unreachable parts become `extra_goal_facts`.
+    fn goal_lits(&mut self) -> Vec<Lit> {
+        let mut out = Vec::new();
+        match &self.n.goal {
+            NormGoal::False => self.extra_goal_facts.push("(goal@unreachable)".to_string()),
+            NormGoal::Compiled => {
+                if let Some(gp) = self.n.goal_predicate {
+                    match self.atom_id(gp, &[]) {
+                        Some(id) => out.push((id, true)),
+                        None => self.extra_goal_facts.push(self.n.atom_name(gp, &[])),
+                    }
+                }
+            }
+            NormGoal::Literals(lits) => {
+                for (atom, positive) in lits {
+                    let Some(args) = ground_args(atom, &[]) else { continue };
+                    let name = self.n.atom_name(atom.pred, &args);
+                    if self.r.is_static[atom.pred as usize] {
+                        if self.r.store.contains(atom.pred, &args) != *positive {
+                            self.extra_goal_facts.push(if *positive {
+                                name
+                            } else {
+                                format!("(not {name})")
+                            });
+                        }
+                        continue;
+                    }
+                    match self.atom_id(atom.pred, &args) {
+                        Some(id) => out.push((id, *positive)),
+                        None if *positive => self.extra_goal_facts.push(name),
+                        None => {}
+                    }
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    fn build(self, ops: Vec<ProtoOp>, goal_lits: Vec<Lit>) -> Result<Task, GroundError> {
+        // Fact ids: atoms sorted by name, then complements sorted by name, then extras.
+        let names: Vec<String> =
+            self.atoms.iter().map(|(p, args)| self.n.atom_name(*p, args)).collect();
+        let mut order: Vec<AtomId> = (0..self.atoms.len() as AtomId).collect();
+        order.sort_by(|&a, &b| names[a as usize].cmp(&names[b as usize]));
+        let mut pos_fact = vec![0 as FactId; self.atoms.len()];
+        let mut facts = Vec::with_capacity(self.atoms.len() + self.negated.len());
+        for &a in &order {
+            pos_fact[a as usize] = facts.len() as FactId;
+            facts.push(names[a as usize].clone());
+        }
+        let mut neg_fact: HashMap<AtomId, FactId> = HashMap::new();
+        let mut negs: Vec<AtomId> = self.negated.iter().copied().collect();
+        negs.sort_by(|&a, &b| names[a as usize].cmp(&names[b as usize]));
+        for a in negs {
+            neg_fact.insert(a, facts.len() as FactId);
+            facts.push(format!("(not {})", names[a as usize]));
+        }
+        let fact = |(a, pos): Lit| -> FactId {
+            if pos {
+                pos_fact[a as usize]
+            } else {
+                neg_fact.get(&a).copied().unwrap_or(pos_fact[a as usize])
+            }
+        };
+        let mut goal: Vec<FactId> = goal_lits.iter().map(|&l| fact(l)).collect();
+        let mut extra = self.extra_goal_facts.clone();
+        extra.sort();
+        extra.dedup();
+        for e in extra {
+            goal.push(facts.len() as FactId);
+            facts.push(e);
+        }
+        goal.sort_unstable();
+        goal.dedup();
+
+        let mut init_atoms: HashSet<AtomId> = HashSet::new();
+        for (p, args) in self.init {
+            if let Some(id) = self.atom_id(*p, args) {
+                init_atoms.insert(id);
+            }
+        }
+        let mut init: Vec<FactId> = init_atoms.iter().map(|&a| pos_fact[a as usize]).collect();
+        for (&a, &f) in &neg_fact {
+            if !init_atoms.contains(&a) {
+                init.push(f);
+            }
+        }
+        init.sort_unstable();
+
+        let mut operators = Vec::with_capacity(ops.len());
+        for op in ops {
+            let mut o = Operator {
+                name: op.name.clone(),
+                pre: op.pre.iter().map(|&l| fact(l)).collect(),
+                add: op.add.iter().map(|&a| pos_fact[a as usize]).collect(),
+                del: op.del.iter().map(|&a| pos_fact[a as usize]).collect(),
+                cond_effects: Vec::new(),
+                cost: op.cost,
+                internal: op.internal,
+            };
+            let mut conds: BTreeMap<Vec<FactId>, CondEffect> = BTreeMap::new();
+            for c in &op.conds {
+                let key: Vec<FactId> = sorted(c.cond.iter().map(|&l| fact(l)).collect());
+                let ce = conds.entry(key.clone()).or_insert_with(|| CondEffect {
+                    condition: key,
+                    ..Default::default()
+                });
+                ce.add.extend(c.add.iter().map(|&a| pos_fact[a as usize]));
+                ce.del.extend(c.del.iter().map(|&a| pos_fact[a as usize]));
+            }
+            for a in touched(&op) {
+                let Some(&nf) = neg_fact.get(&a) else { continue };
+                let (effects, _) = complement_effects(&op, a)?;
+                for (cond, add) in effects {
+                    let key: Vec<FactId> = sorted(cond.iter().map(|&l| fact(l)).collect());
+                    if key.is_empty() {
+                        if add {
+                            o.add.push(nf);
+                        } else {
+                            o.del.push(nf);
+                        }
+                        continue;
+                    }
+                    let ce = conds.entry(key.clone()).or_insert_with(|| CondEffect {
+                        condition: key,
+                        ..Default::default()
+                    });
+                    if add {
+                        ce.add.push(nf);
+                    } else {
+                        ce.del.push(nf);
+                    }
+                }
+            }
+            o.pre = sorted(o.pre);
+            o.add = sorted(o.add);
+            o.del = sorted(o.del);
+            o.del.retain(|x| o.add.binary_search(x).is_err());
+            for (_, mut ce) in conds {
+                // Conditions implied by the precondition go; contradicted ones drop the effect.
+                ce.condition.retain(|x| o.pre.binary_search(x).is_err());
+                ce.add = sorted(ce.add);
+                ce.del = sorted(ce.del);
+                ce.add.retain(|x| o.add.binary_search(x).is_err());
+                ce.del.retain(|x| o.add.binary_search(x).is_err() && ce.add.binary_search(x).is_err());
+                if ce.add.is_empty() && ce.del.is_empty() {
+                    continue;
+                }
+                if ce.condition.is_empty() {
+                    // Only reachable via conditions implied by pre: it is unconditional.
+                    o.add.extend(ce.add);
+                    o.del.extend(ce.del);
+                    o.add = sorted(std::mem::take(&mut o.add));
+                    o.del = sorted(std::mem::take(&mut o.del));
+                    o.del.retain(|x| o.add.binary_search(x).is_err());
+                    continue;
+                }
+                o.cond_effects.push(ce);
+            }
+            operators.push(o);
+        }
+        Ok(Task { facts, operators, init, goal, general_cost: self.general_cost })
+    }
+}
+
+/// Atoms an operator adds or deletes (under any condition).
+fn touched(op: &ProtoOp) -> Vec<AtomId> {
+    let mut v: Vec<AtomId> = op
+        .add
+        .iter()
+        .chain(op.del.iter())
+        .chain(op.conds.iter().flat_map(|c| c.add.iter().chain(c.del.iter())))
+        .copied()
+        .collect();
+    sort_dedup(&mut v);
+    v
+}
+
+/// The effects on the complement `(not p)` of atom `p` for one operator, as (condition, add?).
+///
+/// `(not p)` must become false whenever `p` is added (condition `A_i` of each add), and true
+/// whenever `p` is deleted under `D_j` but no add fires: `D_j ∧ ¬A_1 ∧ … ∧ ¬A_k`, multiplied
+/// out by choosing one negated literal from each `A_i`. The second value lists atoms whose
+/// complement that needs (positive literals chosen for negation).
+fn complement_effects(op: &ProtoOp, p: AtomId) -> Result<(Vec<(Vec<Lit>, bool)>, Vec<AtomId>), GroundError> {
+    let empty: Vec<Lit> = Vec::new();
+    let mut adds: Vec<&Vec<Lit>> = Vec::new();
+    let mut dels: Vec<&Vec<Lit>> = Vec::new();
+    if op.add.binary_search(&p).is_ok() {
+        adds.push(&empty);
+    }
+    if op.del.binary_search(&p).is_ok() {
+        dels.push(&empty);
+    }
+    for c in &op.conds {
+        if c.add.contains(&p) {
+            adds.push(&c.cond);
+        }
+        if c.del.contains(&p) {
+            dels.push(&c.cond);
+        }
+    }
+    let mut out: Vec<(Vec<Lit>, bool)> = adds.iter().map(|a| ((*a).clone(), false)).collect();
+    let mut needed = Vec::new();
+    for d in dels {
+        // Add conditions that can still fail given d.
+        let mut open: Vec<Vec<Lit>> = Vec::new();
+        let mut blocked = false;
+        for a in &adds {
+            let rest: Vec<Lit> = a.iter().copied().filter(|l| !d.contains(l)).collect();
+            if rest.is_empty() {
+                blocked = true; // this add fires whenever d does
+                break;
+            }
+            open.push(rest);
+        }
+        if blocked {
+            continue;
+        }
+        let mut combos: Vec<Vec<Lit>> = vec![d.clone()];
+        for rest in &open {
+            let mut next = Vec::new();
+            for c in &combos {
+                for &(atom, pos) in rest {
+                    let neg = (atom, !pos);
+                    if c.contains(&(atom, pos)) {
+                        continue; // contradiction
+                    }
+                    if pos {
+                        needed.push(atom);
+                    }
+                    let mut m = c.clone();
+                    if !m.contains(&neg) {
+                        m.push(neg);
+                    }
+                    next.push(m);
+                }
+            }
+            if next.len() > MAX_COMPLEMENT_EFFECTS {
+                return Err(GroundError::TooLarge {
+                    what: format!("the complement effects of `{}`", op.name),
+                    limit: MAX_COMPLEMENT_EFFECTS,
+                });
+            }
+            combos = next;
+        }
+        out.extend(combos.into_iter().map(|c| (c, true)));
+    }
+    sort_dedup(&mut needed);
+    Ok((out, needed))
+}
+
+fn sort_dedup<T: Ord>(v: &mut Vec<T>) {
+    v.sort_unstable();
+    v.dedup();
+}
+
+fn sorted<T: Ord>(mut v: Vec<T>) -> Vec<T> {
+    sort_dedup(&mut v);
+    v
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,445 @@
+//! Relaxed reachability: a semi-naive Datalog fixpoint over the normalised actions.
+//!
+//! Every action disjunct is a rule `pre ⇒ action instance`, and every effect that is
+//! conditional or has `forall` variables a rule `pre ∧ cond ⇒ added atom`; unconditional
+//! adds are produced from the action instance directly. Negative literals over fluent
+//! predicates are ignored (relaxation); over static predicates they are checked exactly.
+//!
+//! Round 0 joins every rule once against the initial facts; afterwards each newly derived fact
+//! triggers only the joins in which it takes one body position, so a binding is found when its
+//! last fact arrives. The join orders literals greedily (fully bound first, then the smallest
+//! candidate list from a per-position index).
+
+use std::collections::{HashMap, HashSet};
+
+use super::normalize::{Arg, Constraint, NAtom, NLit, NormAction, Normalized};
+
+/// Value of an unbound variable in a binding.
+pub const UNBOUND: u32 = u32::MAX;
+
+/// The ground atoms of one predicate, with a per-argument-position index.
+#[derive(Clone, Debug, Default)]
+pub struct Relation {
+    pub tuples: Vec<Box<[u32]>>,
+    set: HashSet<Box<[u32]>>,
+    /// `index[pos][obj]` = tuple indices with `obj` at `pos`.
+    index: Vec<HashMap<u32, Vec<u32>>>,
+}
+
+impl Relation {
+    fn insert(&mut self, args: &[u32]) -> bool {
+        if self.set.contains(args) {
+            return false;
+        }
+        let t: Box<[u32]> = args.into();
+        let i = self.tuples.len() as u32;
+        if self.index.len() < args.len() {
+            self.index.resize_with(args.len(), HashMap::new);
+        }
+        for (pos, &o) in args.iter().enumerate() {
+            self.index[pos].entry(o).or_default().push(i);
+        }
+        self.set.insert(t.clone());
+        self.tuples.push(t);
+        true
+    }
+
+    pub fn contains(&self, args: &[u32]) -> bool {
+        self.set.contains(args)
+    }
+
+    pub fn len(&self) -> usize {
+        self.tuples.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.tuples.is_empty()
+    }
+}
+
+/// All known ground atoms, by predicate.
+#[derive(Clone, Debug, Default)]
+pub struct Store {
+    pub rels: Vec<Relation>,
+}
+
+impl Store {
+    pub fn new(num_preds: usize) -> Self {
+        Store { rels: vec![Relation::default(); num_preds] }
+    }
+
+    pub fn insert(&mut self, pred: u32, args: &[u32]) -> bool {
+        self.rels[pred as usize].insert(args)
+    }
+
+    pub fn contains(&self, pred: u32, args: &[u32]) -> bool {
+        self.rels.get(pred as usize).is_some_and(|r| r.contains(args))
+    }
+}
+
+/// Grounds `atom` under `binding`; `None` if a variable is unbound.
+pub fn ground_args(atom: &NAtom, binding: &[u32]) -> Option<Vec<u32>> {
+    atom.args
+        .iter()
+        .map(|a| match *a {
+            Arg::Obj(o) => Some(o),
+            Arg::Var(v) => {
+                let x = binding.get(v as usize).copied().unwrap_or(UNBOUND);
+                (x != UNBOUND).then_some(x)
+            }
+        })
+        .collect()
+}
+
+fn arg_value(a: Arg, binding: &[u32]) -> u32 {
+    match a {
+        Arg::Obj(o) => o,
+        Arg::Var(v) => binding.get(v as usize).copied().unwrap_or(UNBOUND),
+    }
+}
+
+/// A conjunctive query: positive atoms to match, constraints and negated static atoms to
+/// check once their variables are bound.
+pub struct Query<'a> {
+    pub pos: Vec<&'a NAtom>,
+    pub constraints: Vec<Constraint>,
+    pub neg_static: Vec<&'a NAtom>,
+}
+
+impl<'a> Query<'a> {
+    /// Builds the query of a conjunction of literals; `is_static` says which predicates never
+    /// change (their negative literals are checked, fluent negative ones are relaxed away).
+    pub fn new(
+        lits: impl IntoIterator<Item = &'a NLit>,
+        constraints: impl IntoIterator<Item = &'a Constraint>,
+        is_static: &[bool],
+    ) -> Self {
+        let mut q = Query { pos: Vec::new(), constraints: Vec::new(), neg_static: Vec::new() };
+        for l in lits {
+            if l.positive {
+                q.pos.push(&l.atom);
+            } else if is_static.get(l.atom.pred as usize).copied().unwrap_or(false) {
+                q.neg_static.push(&l.atom);
+            }
+        }
+        q.constraints.extend(constraints.into_iter().copied());
+        q
+    }
+
+    /// True when no constraint or negated static atom is violated by `binding` (unbound
+    /// parts are not checked).
+    fn checks_ok(&self, store: &Store, binding: &[u32]) -> bool {
+        for c in &self.constraints {
+            let (a, b, eq) = match *c {
+                Constraint::Eq(a, b) => (a, b, true),
+                Constraint::Neq(a, b) => (a, b, false),
+            };
+            let (x, y) = (arg_value(a, binding), arg_value(b, binding));
+            if x != UNBOUND && y != UNBOUND && (x == y) != eq {
+                return false;
+            }
+        }
+        for n in &self.neg_static {
+            if let Some(args) = ground_args(n, binding) {
+                if store.contains(n.pred, &args) {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// Enumerates all extensions of `binding` satisfying the query, skipping position `skip`
+    /// (already matched by the caller). `out` returns false to stop early. Returns false if
+    /// stopped.
+    pub fn run(
+        &self,
+        store: &Store,
+        binding: &mut Vec<u32>,
+        skip: Option<usize>,
+        out: &mut dyn FnMut(&[u32]) -> bool,
+    ) -> bool {
+        if !self.checks_ok(store, binding) {
+            return true;
+        }
+        let mut remaining: Vec<usize> = (0..self.pos.len()).filter(|&i| Some(i) != skip).collect();
+        self.step(store, binding, &mut remaining, out)
+    }
+
+    fn step(
+        &self,
+        store: &Store,
+        binding: &mut Vec<u32>,
+        remaining: &mut Vec<usize>,
+        out: &mut dyn FnMut(&[u32]) -> bool,
+    ) -> bool {
+        if remaining.is_empty() {
+            return out(binding);
+        }
+        // Choose the literal with the fewest candidates.
+        let mut best: Option<(usize, usize, Option<(usize, u32)>)> = None; // (slot, count, key)
+        for (slot, &li) in remaining.iter().enumerate() {
+            let atom = self.pos[li];
+            let Some(rel) = store.rels.get(atom.pred as usize) else {
+                return true;
+            };
+            let mut count = rel.len();
+            let mut key = None;
+            let mut all_bound = true;
+            for (pos, &a) in atom.args.iter().enumerate() {
+                let v = arg_value(a, binding);
+                if v == UNBOUND {
+                    all_bound = false;
+                    continue;
+                }
+                let n = rel.index.get(pos).and_then(|m| m.get(&v)).map_or(0, |l| l.len());
+                if n < count || key.is_none() {
+                    count = n.min(count);
+                    key = Some((pos, v));
+                }
+            }
+            if all_bound {
+                count = 0;
+            }
+            if best.is_none_or(|(_, c, _)| count < c) {
+                best = Some((slot, count, key));
+            }
+        }
+        let Some((slot, _, key)) = best else {
+            return true;
+        };
+        let li = remaining.swap_remove(slot);
+        let atom = self.pos[li];
+        let rel = &store.rels[atom.pred as usize];
+        let keep_going = if let Some(args) = ground_args(atom, binding) {
+            if rel.contains(&args) {
+                self.step(store, binding, remaining, out)
+            } else {
+                true
+            }
+        } else {
+            let candidates: Box<dyn Iterator<Item = u32>> = match key {
+                Some((pos, v)) => match rel.index.get(pos).and_then(|m| m.get(&v)) {
+                    Some(l) => Box::new(l.iter().copied()),
+                    None => Box::new(std::iter::empty()),
+                },
+                None => Box::new(0..rel.len() as u32),
+            };
+            let mut cont = true;
+            let mut newly: Vec<u32> = Vec::with_capacity(atom.args.len());
+            for ti in candidates {
+                let tuple = &rel.tuples[ti as usize];
+                if unify(atom, tuple, binding, &mut newly) {
+                    if self.checks_ok(store, binding) {
+                        cont = self.step(store, binding, remaining, out);
+                    }
+                    for &v in &newly {
+                        binding[v as usize] = UNBOUND;
+                    }
+                }
+                newly.clear();
+                if !cont {
+                    break;
+                }
+            }
+            cont
+        };
+        remaining.push(li);
+        let last = remaining.len() - 1;
+        remaining.swap(slot, last);
+        keep_going
+    }
+}
+
+/// Matches `atom` against `tuple`, binding unbound variables (recorded in `newly`). On
+/// failure the new bindings are already undone.
+pub fn unify(atom: &NAtom, tuple: &[u32], binding: &mut [u32], newly: &mut Vec<u32>) -> bool {
+    if atom.args.len() != tuple.len() {
+        return false;
+    }
+    for (a, &o) in atom.args.iter().zip(tuple.iter()) {
+        let ok = match *a {
+            Arg::Obj(x) => x == o,
+            Arg::Var(v) => {
+                let slot = &mut binding[v as usize];
+                if *slot == UNBOUND {
+                    *slot = o;
+                    newly.push(v);
+                    true
+                } else {
+                    *slot == o
+                }
+            }
+        };
+        if !ok {
+            for &v in newly.iter() {
+                binding[v as usize] = UNBOUND;
+            }
+            newly.clear();
+            return false;
+        }
+    }
+    true
+}
+
+/// Which predicates are static (never in any effect) and which are never added.
+pub fn predicate_kinds(n: &Normalized) -> (Vec<bool>, Vec<bool>) {
+    let mut added = vec![false; n.predicates.len()];
+    let mut deleted = vec![false; n.predicates.len()];
+    for a in &n.actions {
+        for e in &a.effects {
+            if e.add {
+                added[e.atom.pred as usize] = true;
+            } else {
+                deleted[e.atom.pred as usize] = true;
+            }
+        }
+    }
+    let is_static = added.iter().zip(&deleted).map(|(a, d)| !a && !d).collect();
+    (is_static, added)
+}
+
+/// The result of the fixpoint.
+pub struct Reach {
+    /// Reachable atoms (initial, static and derived).
+    pub store: Store,
+    /// Per normalised action: the reachable bindings (full length, `UNBOUND` where unused).
+    pub instances: Vec<Vec<Box<[u32]>>>,
+    pub is_static: Vec<bool>,
+    pub ever_added: Vec<bool>,
+}
+
+struct Rule<'a> {
+    action: usize,
+    /// `None` for the action rule, else the effect whose atom the rule derives.
+    effect: Option<usize>,
+    query: Query<'a>,
+}
+
+/// Runs relaxed reachability from the initial atoms.
+pub fn reach(n: &Normalized, init: &[(u32, Vec<u32>)], max_instances: usize) -> Result<Reach, usize> {
+    let (is_static, ever_added) = predicate_kinds(n);
+    let mut store = Store::new(n.predicates.len());
+    for (&p, objs) in &n.type_objects {
+        for &o in objs {
+            store.insert(p, &[o]);
+        }
+    }
+    for (p, args) in init {
+        store.insert(*p, args);
+    }
+    let mut rules: Vec<Rule> = Vec::new();
+    for (ai, a) in n.actions.iter().enumerate() {
+        rules.push(Rule {
+            action: ai,
+            effect: None,
+            query: Query::new(&a.pre.lits, &a.pre.constraints, &is_static),
+        });
+        for (ei, e) in a.effects.iter().enumerate() {
+            if e.add && !(e.vars.is_empty() && e.cond.lits.is_empty() && e.cond.constraints.is_empty())
+            {
+                rules.push(Rule {
+                    action: ai,
+                    effect: Some(ei),
+                    query: Query::new(
+                        a.pre.lits.iter().chain(e.cond.lits.iter()),
+                        a.pre.constraints.iter().chain(e.cond.constraints.iter()),
+                        &is_static,
+                    ),
+                });
+            }
+        }
+    }
+    let mut triggers: Vec<Vec<(usize, usize)>> = vec![Vec::new(); n.predicates.len()];
+    for (ri, r) in rules.iter().enumerate() {
+        for (li, atom) in r.query.pos.iter().enumerate() {
+            triggers[atom.pred as usize].push((ri, li));
+        }
+    }
+    let mut seen: Vec<HashSet<Box<[u32]>>> = vec![HashSet::new(); n.actions.len()];
+    let mut instances: Vec<Vec<Box<[u32]>>> = vec![Vec::new(); n.actions.len()];
+    let mut queue: Vec<(u32, Box<[u32]>)> = Vec::new();
+    let mut total = 0usize;
+
+    // Handles one rule head; new atoms go into the store and the queue.
+    let fire = |rule: &Rule,
+                binding: &[u32],
+                store: &mut Store,
+                queue: &mut Vec<(u32, Box<[u32]>)>,
+                seen: &mut Vec<HashSet<Box<[u32]>>>,
+                instances: &mut Vec<Vec<Box<[u32]>>>,
+                total: &mut usize| {
+        let a: &NormAction = &n.actions[rule.action];
+        match rule.effect {
+            None => {
+                let key: Box<[u32]> = binding.into();
+                if seen[rule.action].insert(key.clone()) {
+                    instances[rule.action].push(key);
+                    *total += 1;
+                    for e in &a.effects {
+                        if e.add
+                            && e.vars.is_empty()
+                            && e.cond.lits.is_empty()
+                            && e.cond.constraints.is_empty()
+                        {
+                            if let Some(args) = ground_args(&e.atom, binding) {
+                                if store.insert(e.atom.pred, &args) {
+                                    queue.push((e.atom.pred, args.into()));
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            Some(ei) => {
+                let e = &a.effects[ei];
+                if let Some(args) = ground_args(&e.atom, binding) {
+                    if store.insert(e.atom.pred, &args) {
+                        queue.push((e.atom.pred, args.into()));
+                    }
+                }
+            }
+        }
+    };
+
+    // Round 0: full joins against the initial atoms.
+    let mut heads: Vec<(usize, Vec<u32>)> = Vec::new();
+    for (ri, r) in rules.iter().enumerate() {
+        let nv = n.actions[r.action].num_vars as usize;
+        let mut binding = vec![UNBOUND; nv];
+        r.query.run(&store, &mut binding, None, &mut |b| {
+            heads.push((ri, b.to_vec()));
+            true
+        });
+        for (ri, b) in heads.drain(..) {
+            fire(&rules[ri], &b, &mut store, &mut queue, &mut seen, &mut instances, &mut total);
+        }
+        if total > max_instances {
+            return Err(total);
+        }
+    }
+    // Semi-naive rounds.
+    let mut newly = Vec::new();
+    while let Some((pred, args)) = queue.pop() {
+        for &(ri, li) in &triggers[pred as usize] {
+            let r = &rules[ri];
+            let nv = n.actions[r.action].num_vars as usize;
+            let mut binding = vec![UNBOUND; nv];
+            newly.clear();
+            if !unify(r.query.pos[li], &args, &mut binding, &mut newly) {
+                continue;
+            }
+            r.query.run(&store, &mut binding, Some(li), &mut |b| {
+                heads.push((ri, b.to_vec()));
+                true
+            });
+            for (ri, b) in heads.drain(..) {
+                fire(&rules[ri], &b, &mut store, &mut queue, &mut seen, &mut instances, &mut total);
+            }
+        }
+        if total > max_instances {
+            return Err(total);
+        }
+    }
+    Ok(Reach { store, instances, is_static, ever_added })
+}
