@@ -1,1 +1,426 @@
-//! TODO(search): being built.
+//! Heuristic search over the grounded [`Task`]: one driver loop ([`search`]) runs an engine
+//! step by step, checking the time and node limits, cancellation, and reporting progress.
+//!
+//! Engines (one file each): eager best-first ([`best_first`]: A*, weighted A*, GBFS), lazy
+//! GBFS ([`lazy`]), breadth-first ([`bfs`]), IDA* ([`idastar`]) and enforced hill-climbing
+//! ([`ehc`]). Heuristics live in [`heuristic`]. States are interned in a [`registry`]; the
+//! applicable operators come from a [`successor`] generator.
+
+pub mod best_first;
+pub mod bfs;
+pub mod ehc;
+pub mod heuristic;
+pub mod idastar;
+pub mod lazy;
+pub mod registry;
+pub mod successor;
+
+use std::fmt;
+use std::str::FromStr;
+use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+use crate::task::{FactId, OpId, Task};
+
+/// How often (at most) the progress callback is called during a search.
+pub const PROGRESS_INTERVAL: Duration = Duration::from_millis(50);
+
+/// A search algorithm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub enum Algorithm {
+    /// A*: order by g + h, ties on lower h; reopens closed nodes.
+    #[serde(rename = "astar")]
+    Astar,
+    /// Weighted A*: order by g + W·h, ties on lower h; reopens closed nodes.
+    #[serde(rename = "wastar")]
+    WAstar,
+    /// Eager greedy best-first search: order by h.
+    #[serde(rename = "gbfs")]
+    Gbfs,
+    /// Lazy greedy best-first search (deferred evaluation).
+    #[serde(rename = "lazy-gbfs")]
+    LazyGbfs,
+    /// Breadth-first search (blind; optimal for unit costs).
+    #[serde(rename = "bfs")]
+    Bfs,
+    /// Iterative-deepening A*.
+    #[serde(rename = "idastar")]
+    IdaStar,
+    /// Enforced hill-climbing with helpful actions.
+    #[serde(rename = "ehc")]
+    Ehc,
+}
+
+impl Algorithm {
+    /// Every algorithm, in CLI order.
+    pub const ALL: [Algorithm; 7] = [
+        Algorithm::Astar,
+        Algorithm::WAstar,
+        Algorithm::Gbfs,
+        Algorithm::LazyGbfs,
+        Algorithm::Bfs,
+        Algorithm::IdaStar,
+        Algorithm::Ehc,
+    ];
+
+    /// The CLI name (`astar`, `lazy-gbfs`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Algorithm::Astar => "astar",
+            Algorithm::WAstar => "wastar",
+            Algorithm::Gbfs => "gbfs",
+            Algorithm::LazyGbfs => "lazy-gbfs",
+            Algorithm::Bfs => "bfs",
+            Algorithm::IdaStar => "idastar",
+            Algorithm::Ehc => "ehc",
+        }
+    }
+
+    /// True for methods that explore the whole (non-dead-end) reachable space before giving
+    /// up, so that an empty frontier proves unsolvability.
+    pub fn is_complete(self) -> bool {
+        !matches!(self, Algorithm::Ehc)
+    }
+}
+
+impl fmt::Display for Algorithm {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A name that is not a known algorithm or heuristic.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ParseConfigError {
+    #[error("unknown search algorithm `{value}` (expected one of: {expected})")]
+    UnknownAlgorithm { value: String, expected: String },
+    #[error("unknown heuristic `{value}` (expected one of: {expected})")]
+    UnknownHeuristic { value: String, expected: String },
+}
+
+impl FromStr for Algorithm {
+    type Err = ParseConfigError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Algorithm::ALL.iter().copied().find(|a| a.name() == s).ok_or_else(|| {
+            ParseConfigError::UnknownAlgorithm {
+                value: s.to_string(),
+                expected: Algorithm::ALL.map(Algorithm::name).join("|"),
+            }
+        })
+    }
+}
+
+/// A heuristic function.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub enum HeuristicKind {
+    /// 0 in goal states, the cheapest operator cost elsewhere (admissible).
+    #[serde(rename = "blind")]
+    Blind,
+    /// Number of unsatisfied goal facts (not admissible).
+    #[serde(rename = "goalcount")]
+    GoalCount,
+    /// h_max (admissible).
+    #[serde(rename = "hmax")]
+    HMax,
+    /// h_add (not admissible).
+    #[serde(rename = "hadd")]
+    HAdd,
+    /// h_FF: cost of a relaxed plan from h_add best supporters, with preferred operators.
+    #[serde(rename = "ff")]
+    Ff,
+    /// LM-cut (admissible, also with conditional effects).
+    #[serde(rename = "lmcut")]
+    LmCut,
+}
+
+impl HeuristicKind {
+    /// Every heuristic, in CLI order.
+    pub const ALL: [HeuristicKind; 6] = [
+        HeuristicKind::Blind,
+        HeuristicKind::GoalCount,
+        HeuristicKind::HMax,
+        HeuristicKind::HAdd,
+        HeuristicKind::Ff,
+        HeuristicKind::LmCut,
+    ];
+
+    /// The CLI name (`blind`, `lmcut`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            HeuristicKind::Blind => "blind",
+            HeuristicKind::GoalCount => "goalcount",
+            HeuristicKind::HMax => "hmax",
+            HeuristicKind::HAdd => "hadd",
+            HeuristicKind::Ff => "ff",
+            HeuristicKind::LmCut => "lmcut",
+        }
+    }
+
+    /// True when the heuristic never overestimates the optimal cost.
+    pub fn is_admissible(self) -> bool {
+        matches!(self, HeuristicKind::Blind | HeuristicKind::HMax | HeuristicKind::LmCut)
+    }
+}
+
+impl fmt::Display for HeuristicKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for HeuristicKind {
+    type Err = ParseConfigError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        HeuristicKind::ALL.iter().copied().find(|h| h.name() == s).ok_or_else(|| {
+            ParseConfigError::UnknownHeuristic {
+                value: s.to_string(),
+                expected: HeuristicKind::ALL.map(HeuristicKind::name).join("|"),
+            }
+        })
+    }
+}
+
+/// What to run.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct SearchConfig {
+    pub algorithm: Algorithm,
+    pub heuristic: HeuristicKind,
+    /// The weight W of weighted A* (values below 1 count as 1); ignored by other engines.
+    pub weight: u32,
+    /// Use the heuristic's preferred operators (GBFS, lazy GBFS: alternation with a boosted
+    /// preferred open list; EHC: helpful actions first).
+    pub preferred_operators: bool,
+}
+
+impl Default for SearchConfig {
+    /// Satisficing: lazy GBFS with h_FF and preferred operators (LAMA-first style).
+    fn default() -> Self {
+        SearchConfig {
+            algorithm: Algorithm::LazyGbfs,
+            heuristic: HeuristicKind::Ff,
+            weight: 5,
+            preferred_operators: true,
+        }
+    }
+}
+
+impl SearchConfig {
+    /// Cost-optimal: A* with LM-cut.
+    pub fn optimal() -> Self {
+        SearchConfig {
+            algorithm: Algorithm::Astar,
+            heuristic: HeuristicKind::LmCut,
+            weight: 1,
+            preferred_operators: false,
+        }
+    }
+
+    /// True when a returned plan is guaranteed cost-optimal: A* or IDA* (or weighted A* with
+    /// W ≤ 1) with an admissible heuristic.
+    pub fn is_optimal(&self) -> bool {
+        let engine_ok = match self.algorithm {
+            Algorithm::Astar | Algorithm::IdaStar => true,
+            Algorithm::WAstar => self.weight <= 1,
+            _ => false,
+        };
+        engine_ok && self.heuristic.is_admissible()
+    }
+}
+
+/// Resource limits of one search; `None` means unlimited.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Limits {
+    /// Wall-clock limit on the search (heuristic set-up included).
+    pub time: Option<Duration>,
+    /// Limit on expanded nodes.
+    pub nodes: Option<u64>,
+}
+
+/// A cancellation flag shared between the search and another thread.
+#[derive(Clone, Debug, Default)]
+pub struct CancelToken(Arc<AtomicBool>);
+
+impl CancelToken {
+    pub fn new() -> Self {
+        CancelToken::default()
+    }
+    /// Asks the search to stop at its next step.
+    pub fn cancel(&self) {
+        self.0.store(true, AtomicOrdering::Relaxed);
+    }
+    pub fn is_cancelled(&self) -> bool {
+        self.0.load(AtomicOrdering::Relaxed)
+    }
+}
+
+/// Search statistics, reported live and at the end.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct Progress {
+    pub expanded: u64,
+    pub generated: u64,
+    /// Heuristic evaluations.
+    pub evaluated: u64,
+    /// Lowest heuristic value seen so far.
+    pub best_h: Option<u64>,
+    /// Current f bound (A*: highest f expanded; IDA*: the iteration's bound).
+    pub f_layer: Option<u64>,
+    pub elapsed: Duration,
+}
+
+/// Which limit stopped a search.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum LimitKind {
+    Time,
+    Nodes,
+    Cancelled,
+}
+
+/// How a search ended.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub enum Outcome {
+    /// A plan (operator ids, internal operators included) and its cost.
+    Solved {
+        plan: Vec<OpId>,
+        cost: u64,
+    },
+    /// A complete method exhausted the reachable, non-dead-end space.
+    ProvedUnsolvable,
+    /// An incomplete method gave up.
+    Exhausted,
+    LimitReached(LimitKind),
+}
+
+/// The outcome and the final statistics.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct SearchResult {
+    pub outcome: Outcome,
+    pub stats: Progress,
+}
+
+/// Counters every engine keeps; the driver turns them into [`Progress`].
+#[derive(Clone, Debug, Default)]
+pub struct Counters {
+    pub expanded: u64,
+    pub generated: u64,
+    pub evaluated: u64,
+    pub best_h: Option<u64>,
+    pub f_layer: Option<u64>,
+}
+
+impl Counters {
+    /// Records a heuristic value; true when it is a new best.
+    pub fn note_h(&mut self, h: u64) -> bool {
+        if self.best_h.is_none_or(|b| h < b) {
+            self.best_h = Some(h);
+            true
+        } else {
+            false
+        }
+    }
+
+    fn progress(&self, elapsed: Duration) -> Progress {
+        Progress {
+            expanded: self.expanded,
+            generated: self.generated,
+            evaluated: self.evaluated,
+            best_h: self.best_h,
+            f_layer: self.f_layer,
+            elapsed,
+        }
+    }
+}
+
+/// A search engine run by [`search`]'s driver loop.
+pub trait Engine {
+    /// One unit of work (usually one expansion); `Some` when the search is over.
+    fn step(&mut self) -> Option<Outcome>;
+    fn counters(&self) -> &Counters;
+}
+
+/// Builds the engine for `config` (heuristic construction included).
+pub fn make_engine<'a>(task: &'a Task, config: &SearchConfig) -> Box<dyn Engine + 'a> {
+    let h = heuristic::make(config.heuristic, task);
+    let pref = config.preferred_operators;
+    match config.algorithm {
+        Algorithm::Astar => {
+            Box::new(best_first::BestFirst::new(task, h, best_first::Ordering::Astar, false))
+        }
+        Algorithm::WAstar => Box::new(best_first::BestFirst::new(
+            task,
+            h,
+            best_first::Ordering::Weighted(u64::from(config.weight.max(1))),
+            false,
+        )),
+        Algorithm::Gbfs => {
+            Box::new(best_first::BestFirst::new(task, h, best_first::Ordering::Greedy, pref))
+        }
+        Algorithm::LazyGbfs => Box::new(lazy::LazyGbfs::new(task, h, pref)),
+        Algorithm::Bfs => Box::new(bfs::BreadthFirst::new(task)),
+        Algorithm::IdaStar => Box::new(idastar::IdaStar::new(task, h)),
+        Algorithm::Ehc => Box::new(ehc::Ehc::new(task, h, pref)),
+    }
+}
+
+/// Runs one search to its end or to a limit. `progress` is called at most every
+/// [`PROGRESS_INTERVAL`] and once at the end with the final statistics.
+pub fn search(
+    task: &Task,
+    config: &SearchConfig,
+    limits: &Limits,
+    cancel: &CancelToken,
+    progress: &mut dyn FnMut(&Progress),
+) -> SearchResult {
+    let start = Instant::now();
+    let mut engine = make_engine(task, config);
+    let mut last_report = start;
+    let outcome = loop {
+        if cancel.is_cancelled() {
+            break Outcome::LimitReached(LimitKind::Cancelled);
+        }
+        let now = Instant::now();
+        let elapsed = now - start;
+        if limits.time.is_some_and(|t| elapsed >= t) {
+            break Outcome::LimitReached(LimitKind::Time);
+        }
+        if limits.nodes.is_some_and(|n| engine.counters().expanded >= n) {
+            break Outcome::LimitReached(LimitKind::Nodes);
+        }
+        if now - last_report >= PROGRESS_INTERVAL {
+            progress(&engine.counters().progress(elapsed));
+            last_report = now;
+        }
+        if let Some(outcome) = engine.step() {
+            break outcome;
+        }
+    };
+    let stats = engine.counters().progress(start.elapsed());
+    progress(&stats);
+    SearchResult { outcome, stats }
+}
+
+/// True when every fact of `facts` is set in the packed state `words`.
+#[inline]
+pub(crate) fn holds(words: &[u64], facts: &[FactId]) -> bool {
+    facts.iter().all(|&f| words[f as usize / 64] >> (f % 64) & 1 == 1)
+}
+
+/// A solved outcome for `plan`, with its cost.
+pub(crate) fn solved(task: &Task, plan: Vec<OpId>) -> Outcome {
+    let cost = task.plan_cost(&plan);
+    Outcome::Solved { plan, cost }
+}
+
+/// Follows parent pointers back from `id` to the root (`parent` returns `None` there) and
+/// returns the operators in order.
+pub(crate) fn trace_plan(mut id: u32, parent: impl Fn(u32) -> Option<(u32, OpId)>) -> Vec<OpId> {
+    let mut plan = Vec::new();
+    while let Some((p, op)) = parent(id) {
+        plan.push(op);
+        id = p;
+    }
+    plan.reverse();
+    plan
+}

@@ -1,0 +1,248 @@
+//! Eager best-first search, one engine for A*, weighted A* and GBFS: states are evaluated
+//! when generated and expanded in the order of an [`Ordering`].
+//!
+//! A* and weighted A* reopen closed states when a cheaper path is found (LM-cut is not
+//! consistent), so A* with an admissible heuristic returns optimal plans. GBFS never reopens.
+//! With preferred operators (GBFS), successors reached by a preferred operator also go to a
+//! second open list; the two lists alternate, the preferred one boosted by 1000 expansions
+//! whenever the best h improves (as in LAMA).
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use crate::task::{OpId, State, Task};
+
+use super::heuristic::Heuristic;
+use super::registry::{StateId, StateRegistry};
+use super::successor::{apply_into, SuccessorGenerator};
+use super::{holds, solved, trace_plan, Counters, Engine, Outcome};
+
+/// Expansions the preferred open list gets after each heuristic improvement.
+pub const BOOST: u32 = 1000;
+
+/// The expansion order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ordering {
+    /// g + h, ties on lower h.
+    Astar,
+    /// g + W·h, ties on lower h.
+    Weighted(u64),
+    /// h (ties first-in first-out).
+    Greedy,
+}
+
+impl Ordering {
+    #[inline]
+    fn key(self, g: u64, h: u64) -> (u64, u64) {
+        match self {
+            Ordering::Astar => (g.saturating_add(h), h),
+            Ordering::Weighted(w) => (g.saturating_add(w.saturating_mul(h)), h),
+            Ordering::Greedy => (h, 0),
+        }
+    }
+}
+
+const NEW: u8 = 0;
+const OPEN: u8 = 1;
+const CLOSED: u8 = 2;
+const DEAD: u8 = 3;
+const ROOT: u32 = u32::MAX;
+
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    g: u64,
+    h: u64,
+    parent: StateId,
+    op: OpId,
+    status: u8,
+}
+
+/// (key, tie, insertion order, g at insertion, state)
+type Entry = Reverse<(u64, u64, u64, u64, StateId)>;
+
+/// Eager best-first search.
+pub struct BestFirst<'a> {
+    task: &'a Task,
+    h: Box<dyn Heuristic>,
+    succ: SuccessorGenerator,
+    reg: StateRegistry,
+    nodes: Vec<Node>,
+    order: Ordering,
+    reopen: bool,
+    use_pref: bool,
+    open: BinaryHeap<Entry>,
+    pref_open: BinaryHeap<Entry>,
+    boost: u32,
+    pref_turn: bool,
+    seq: u64,
+    started: bool,
+    counters: Counters,
+    cur: Vec<u64>,
+    next: Vec<u64>,
+    ops: Vec<OpId>,
+    pref_mark: Vec<u64>,
+}
+
+impl<'a> BestFirst<'a> {
+    /// `preferred` only matters for [`Ordering::Greedy`].
+    pub fn new(task: &'a Task, h: Box<dyn Heuristic>, order: Ordering, preferred: bool) -> Self {
+        let words = task.initial_state().words().len();
+        BestFirst {
+            task,
+            h,
+            succ: SuccessorGenerator::new(task),
+            reg: StateRegistry::new(words),
+            nodes: Vec::new(),
+            order,
+            reopen: order != Ordering::Greedy,
+            use_pref: preferred && order == Ordering::Greedy,
+            open: BinaryHeap::new(),
+            pref_open: BinaryHeap::new(),
+            boost: 0,
+            pref_turn: false,
+            seq: 0,
+            started: false,
+            counters: Counters::default(),
+            cur: Vec::new(),
+            next: Vec::new(),
+            ops: Vec::new(),
+            pref_mark: vec![0; task.operators.len()],
+        }
+    }
+
+    fn push(&mut self, id: StateId, preferred: bool) {
+        let n = self.nodes[id as usize];
+        let (k, tie) = self.order.key(n.g, n.h);
+        self.seq += 1;
+        self.open.push(Reverse((k, tie, self.seq, n.g, id)));
+        if preferred {
+            self.pref_open.push(Reverse((k, tie, self.seq, n.g, id)));
+        }
+    }
+
+    fn pop(&mut self) -> Option<StateId> {
+        loop {
+            let from_pref = self.use_pref
+                && !self.pref_open.is_empty()
+                && (self.boost > 0 || self.pref_turn || self.open.is_empty());
+            self.pref_turn = !self.pref_turn;
+            let entry = if from_pref {
+                self.boost = self.boost.saturating_sub(1);
+                self.pref_open.pop()
+            } else {
+                self.open.pop()
+            };
+            let Reverse((_, _, _, g, id)) = entry?;
+            let n = &self.nodes[id as usize];
+            if n.status == OPEN && n.g == g {
+                return Some(id);
+            }
+        }
+    }
+
+    fn evaluate(&mut self, words: &[u64]) -> Option<u64> {
+        self.counters.evaluated += 1;
+        self.h.evaluate(&State::from_words(words.to_vec()))
+    }
+
+    fn start(&mut self) -> Option<Outcome> {
+        self.started = true;
+        let init = self.task.initial_state();
+        let (id, _) = self.reg.insert(init.words());
+        let h = self.evaluate(init.words());
+        self.nodes.push(Node { g: 0, h: h.unwrap_or(0), parent: ROOT, op: 0, status: OPEN });
+        match h {
+            None => Some(Outcome::ProvedUnsolvable),
+            Some(h) => {
+                self.counters.note_h(h);
+                self.push(id, false);
+                None
+            }
+        }
+    }
+
+    fn plan_to(&self, id: StateId) -> Vec<OpId> {
+        trace_plan(id, |s| {
+            let n = &self.nodes[s as usize];
+            (n.parent != ROOT).then_some((n.parent, n.op))
+        })
+    }
+}
+
+impl Engine for BestFirst<'_> {
+    fn step(&mut self) -> Option<Outcome> {
+        if !self.started {
+            return self.start();
+        }
+        let Some(id) = self.pop() else {
+            return Some(Outcome::ProvedUnsolvable);
+        };
+        let node = self.nodes[id as usize];
+        self.nodes[id as usize].status = CLOSED;
+        self.counters.expanded += 1;
+        if self.order != Ordering::Greedy {
+            let (f, _) = self.order.key(node.g, node.h);
+            if self.counters.f_layer.is_none_or(|l| f > l) {
+                self.counters.f_layer = Some(f);
+            }
+        }
+        let mut cur = std::mem::take(&mut self.cur);
+        cur.clear();
+        cur.extend_from_slice(self.reg.get(id));
+        if holds(&cur, &self.task.goal) {
+            self.cur = cur;
+            return Some(solved(self.task, self.plan_to(id)));
+        }
+        let mut ops = std::mem::take(&mut self.ops);
+        self.succ.applicable(&cur, &mut ops);
+        let stamp = self.counters.expanded;
+        if self.use_pref {
+            // Preferred operators are not stored per node: re-evaluate at expansion.
+            self.h.evaluate(&State::from_words(cur.clone()));
+            for &op in self.h.preferred_operators() {
+                self.pref_mark[op as usize] = stamp;
+            }
+        }
+        let mut next = std::mem::take(&mut self.next);
+        for &op in &ops {
+            apply_into(self.task, op, &cur, &mut next);
+            self.counters.generated += 1;
+            let (sid, is_new) = self.reg.insert(&next);
+            let g = node.g.saturating_add(self.task.operators[op as usize].cost);
+            let preferred = self.use_pref && self.pref_mark[op as usize] == stamp;
+            if is_new {
+                self.nodes.push(Node { g, h: 0, parent: id, op, status: NEW });
+                match self.evaluate(&next) {
+                    None => self.nodes[sid as usize].status = DEAD,
+                    Some(h) => {
+                        if self.counters.note_h(h) && self.use_pref {
+                            self.boost = BOOST;
+                        }
+                        let n = &mut self.nodes[sid as usize];
+                        n.h = h;
+                        n.status = OPEN;
+                        self.push(sid, preferred);
+                    }
+                }
+            } else {
+                let n = &mut self.nodes[sid as usize];
+                if n.status == DEAD || g >= n.g || (n.status == CLOSED && !self.reopen) {
+                    continue;
+                }
+                n.g = g;
+                n.parent = id;
+                n.op = op;
+                n.status = OPEN;
+                self.push(sid, preferred);
+            }
+        }
+        self.cur = cur;
+        self.ops = ops;
+        self.next = next;
+        None
+    }
+
+    fn counters(&self) -> &Counters {
+        &self.counters
+    }
+}

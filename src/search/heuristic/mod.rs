@@ -1,0 +1,42 @@
+//! Heuristic functions: one trait, one file per implementation.
+
+pub mod blind;
+pub mod ff;
+pub mod goal_count;
+pub mod lmcut;
+pub mod queue;
+pub mod relaxation;
+
+use crate::task::{OpId, State, Task};
+
+use super::HeuristicKind;
+
+/// A state evaluator.
+pub trait Heuristic {
+    /// The heuristic value of `state`, or `None` when `state` is a dead end (no plan from
+    /// it exists). Dead ends reported by every heuristic here are relaxed-reachability dead
+    /// ends, hence safe: pruning them keeps a search complete.
+    fn evaluate(&mut self, state: &State) -> Option<u64>;
+    /// Operators worth trying first in the last evaluated state (applicable there).
+    fn preferred_operators(&self) -> &[OpId] {
+        &[]
+    }
+    /// True when the value never exceeds the optimal cost from the state.
+    fn is_admissible(&self) -> bool;
+}
+
+/// Builds the heuristic `kind` for `task`.
+pub fn make(kind: HeuristicKind, task: &Task) -> Box<dyn Heuristic> {
+    match kind {
+        HeuristicKind::Blind => Box::new(blind::Blind::new(task)),
+        HeuristicKind::GoalCount => Box::new(goal_count::GoalCount::new(task)),
+        HeuristicKind::HMax => {
+            Box::new(relaxation::Relaxation::new(task, relaxation::Combine::Max))
+        }
+        HeuristicKind::HAdd => {
+            Box::new(relaxation::Relaxation::new(task, relaxation::Combine::Sum))
+        }
+        HeuristicKind::Ff => Box::new(ff::Ff::new(task)),
+        HeuristicKind::LmCut => Box::new(lmcut::LmCut::new(task)),
+    }
+}
