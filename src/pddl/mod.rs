@@ -9,6 +9,7 @@ pub mod parser;
 pub mod patch;
 pub mod printer;
 pub mod sexpr;
+pub mod soft_goals;
 mod spans;
 
 pub use ast::*;
@@ -23,3 +24,4 @@ pub use parser::{
     parse_problem, Literal,
 };
 pub use printer::{print_domain, print_problem};
+pub use soft_goals::compile_soft_goals;
