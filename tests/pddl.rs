@@ -221,3 +221,117 @@ fn kitchen_fixture_is_clean_and_has_its_soft_goal() {
     let m = p.metric.as_ref().unwrap();
     assert_eq!((m.cost_weight, m.preference_weights.get("warm").copied()), (1, Some(5)));
 }
+
+#[test]
+fn snippets_parse_and_check_against_the_kitchen_domain() {
+    use cogent::pddl::{
+        check_condition, check_effect, parse_condition, parse_effect, parse_literal,
+    };
+    use cogent::pddl::{Name, TypeSpec, TypedName};
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/pddl"));
+    let d = load_domain(&dir.join("kitchen-domain.pddl")).unwrap();
+    let params = |list: &[(&str, &str)]| -> Vec<TypedName> {
+        list.iter()
+            .map(|(n, t)| TypedName {
+                name: Name::synthetic(*n),
+                ty: TypeSpec::single(Name::synthetic(*t)),
+            })
+            .collect()
+    };
+    let robot_at = params(&[("?r", "robot"), ("?l", "location")]);
+    // (snippet, "condition" | "effect" | "literal", expected first error kind or "ok")
+    let cases = [
+        ("(and (at ?r ?l) (not (hot ?r)))", "condition", "type-mismatch"),
+        ("(and (at ?r ?l) (hand-empty ?r))", "condition", "ok"),
+        ("(exists (?i - item) (item-at ?i ?l))", "condition", "ok"),
+        ("(at ?r ?x)", "condition", "undefined-variable"),
+        ("(at ?r counter)", "condition", "ok"),
+        ("(at ?r kitchen)", "condition", "undefined-constant"),
+        ("(near ?r ?l)", "condition", "undefined-predicate"),
+        ("(at ?r)", "condition", "arity-mismatch"),
+        ("(and (at ?r ?l) (increase (total-cost) 1))", "effect", "ok"),
+        ("(and (not (hand-empty ?r)) (when (at ?r counter) (hot ?r)))", "effect", "type-mismatch"),
+        ("(or (at ?r ?l))", "effect", "syntax"),
+        ("(not (hand-empty ?r))", "literal", "ok"),
+        ("(hand-empty ?r ?l)", "literal", "arity-mismatch"),
+        ("(and (hand-empty ?r))", "literal", "syntax"),
+        ("(at ?r ?l", "literal", "truncated"),
+        ("", "condition", "empty"),
+    ];
+    for (text, what, want) in cases {
+        let got = match what {
+            "condition" => parse_condition(text)
+                .map_err(|e| vec![e])
+                .and_then(|c| check_condition(&d, &robot_at, &c)),
+            "effect" => parse_effect(text)
+                .map_err(|e| vec![e])
+                .and_then(|e| check_effect(&d, &robot_at, &e)),
+            _ => parse_literal(text)
+                .map_err(|e| vec![e])
+                .and_then(|l| check_condition(&d, &robot_at, &l.to_condition())),
+        };
+        let got = match got {
+            Ok(()) => "ok".to_string(),
+            Err(es) => es[0].kind.as_str().to_string(),
+        };
+        assert_eq!(got, want, "{what} {text:?}");
+    }
+}
+
+#[test]
+fn requirements_expand_and_metrics_normalise() {
+    let d = parse_domain("(define (domain d) (:requirements :adl) (:predicates (p)))").unwrap();
+    let reqs: Vec<_> = d.requirements.iter().map(|r| r.keyword()).collect();
+    assert_eq!(
+        reqs.join(" "),
+        ":strips :typing :negative-preconditions :disjunctive-preconditions :equality \
+         :existential-preconditions :universal-preconditions :quantified-preconditions \
+         :conditional-effects :adl"
+    );
+    let d = parse_domain("(define (domain d) (:requirements :quantified-preconditions))").unwrap();
+    assert_eq!(d.requirements.len(), 3);
+    // (metric, cost weight, weights, constant) or the error kind.
+    let cases: [(&str, Result<(i64, &str, i64), &str>); 7] = [
+        ("(total-cost)", Ok((1, "", 0))),
+        ("(+ (total-cost) (* 5 (is-violated a)) (is-violated b))", Ok((1, "a=5 b=1", 0))),
+        ("(- (* 2 (+ (total-cost) 3)) (* -1 (is-violated a)))", Ok((2, "a=1", 6))),
+        ("(/ (* 4 (total-cost)) 2)", Ok((2, "", 0))),
+        ("(* (total-cost) (is-violated a))", Err("non-linear-metric")),
+        ("(/ (total-cost) 3)", Err("non-linear-metric")),
+        ("(total-time)", Err("unsupported")),
+    ];
+    for (metric, want) in cases {
+        let text = format!(
+            "(define (problem p) (:domain d) (:init) (:goal (and (preference a (p)) (preference b (p)))) (:metric minimize {metric}))"
+        );
+        let got = parse_problem(&text).map(|p| {
+            let m = p.metric.unwrap();
+            let w: Vec<_> = m.preference_weights.iter().map(|(k, v)| format!("{k}={v}")).collect();
+            (m.cost_weight, w.join(" "), m.constant)
+        });
+        match (got, want) {
+            (Ok((c, w, k)), Ok((c2, w2, k2))) => {
+                assert_eq!((c, w.as_str(), k), (c2, w2, k2), "{metric}")
+            }
+            (Err(e), Err(kind)) => assert_eq!(e.kind.as_str(), kind, "{metric}"),
+            (got, want) => panic!("{metric}: got {got:?}, want {want:?}"),
+        }
+    }
+}
+
+#[test]
+fn parsing_the_largest_ipc_problem_is_fast() {
+    let Some(dir) = ipc_dir() else { return };
+    let (_, problems) = ipc_files(&dir);
+    let largest =
+        problems.iter().max_by_key(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).unwrap();
+    let text = std::fs::read_to_string(largest).unwrap();
+    let d = parse_domain(&std::fs::read_to_string(domain_of(largest)).unwrap()).unwrap();
+    let start = std::time::Instant::now();
+    let p = parse_problem(&text).unwrap();
+    check_problem(&d, &p).unwrap();
+    let elapsed = start.elapsed();
+    println!("{}: {} bytes parsed and checked in {elapsed:?}", largest.display(), text.len());
+    // Generous for unoptimised test builds on a shared machine; release builds take ~1 ms.
+    assert!(elapsed.as_millis() < 2000, "{elapsed:?}");
+}
