@@ -291,7 +291,8 @@ fn requirements_expand_and_metrics_normalise() {
     let d = parse_domain("(define (domain d) (:requirements :quantified-preconditions))").unwrap();
     assert_eq!(d.requirements.len(), 3);
     // (metric, cost weight, weights, constant) or the error kind.
-    let cases: [(&str, Result<(i64, &str, i64), &str>); 7] = [
+    type Expected = Result<(i64, &'static str, i64), &'static str>;
+    let cases: [(&str, Expected); 7] = [
         ("(total-cost)", Ok((1, "", 0))),
         ("(+ (total-cost) (* 5 (is-violated a)) (is-violated b))", Ok((1, "a=5 b=1", 0))),
         ("(- (* 2 (+ (total-cost) 3)) (* -1 (is-violated a)))", Ok((2, "a=1", 6))),
