@@ -322,10 +322,11 @@ fn apply_one(d: &mut Domain, p: &mut Problem, index: usize, fix: &Fix) -> Result
                     span: Span::SYNTHETIC,
                 }),
             }
-            let uses_costs = d.has_requirement(Requirement::ActionCosts);
             let metric = p.metric.get_or_insert_with(|| Metric {
                 minimize: true,
-                cost_weight: i64::from(uses_costs),
+                // A unit-cost domain has no `(total-cost)` to weigh (the compilation then
+                // counts steps); a costed one keeps its costs in the metric.
+                cost_weight: i64::from(d.functions.iter().any(|f| f.name.as_str() == "total-cost")),
                 preference_weights: Default::default(),
                 constant: 0,
                 span: Span::SYNTHETIC,

@@ -81,7 +81,9 @@ pub fn compile_soft_goals_with_names(
         if had_costs {
             scale_costs(&mut a.effect, cost_weight);
         } else {
-            add_to_effect(&mut a.effect, cost(cost_weight));
+            // A unit-cost domain's metric cannot name `(total-cost)`, so its weight is 0; the
+            // search still trades plan length against the soft goals' weights, one per step.
+            add_to_effect(&mut a.effect, cost(cost_weight.max(1)));
         }
         let pre = std::mem::replace(&mut a.precondition, Condition::truth());
         a.precondition = match pre {
