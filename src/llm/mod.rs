@@ -108,6 +108,11 @@ pub struct LlmRequest {
     pub schema: serde_json::Value,
     /// SHA-256 (hex) of the rendered system and user prompt (see [`prompt::Rendered`]).
     pub prompt_sha: String,
+    /// The structured inputs the prompt was rendered from (canonical PDDL of the domain and
+    /// problem, the plan, the feedback, the explanation). Network providers send only the
+    /// prompt; the offline provider reasons over this.
+    #[serde(default)]
+    pub context: serde_json::Value,
 }
 
 impl LlmRequest {
@@ -116,7 +121,7 @@ impl LlmRequest {
         let system = system.into();
         let prompt = prompt.into();
         let prompt_sha = prompt::prompt_sha(&system, &prompt);
-        LlmRequest { mode, system, prompt, schema: mode.schema(), prompt_sha }
+        LlmRequest { mode, system, prompt, schema: mode.schema(), prompt_sha, context: serde_json::Value::Null }
     }
 }
 

@@ -51,6 +51,7 @@ impl Rendered {
             prompt: self.prompt.clone(),
             schema: self.mode.schema(),
             prompt_sha: self.prompt_sha.clone(),
+            context: serde_json::Value::Null,
         }
     }
 }
