@@ -299,5 +299,6 @@ fn retry_request(original: &LlmRequest, bad_reply: &str, err: &ReplyError) -> Ll
         prompt,
         schema: original.schema.clone(),
         prompt_sha,
+        context: original.context.clone(),
     }
 }
