@@ -4,6 +4,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod cache;
+pub mod check;
 
 /// Exit codes (a contract: scripts call them exactly so).
 pub mod exit {
@@ -29,6 +30,8 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// Parse and type-check a domain [and problem]; exit 0 iff clean, 1 on diagnostics, 2 if unreadable.
+    Check(check::CheckArgs),
     /// Browse and prune the known-plans and known-flaws caches.
     Cache(cache::CacheArgs),
 }
@@ -38,6 +41,7 @@ pub fn main() -> i32 {
     let cli = Cli::parse();
     match cli.command {
         None => 0,
+        Some(Command::Check(args)) => report(check::run(args)),
         Some(Command::Cache(a)) => report(cache::run(a)),
     }
 }
