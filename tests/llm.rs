@@ -1645,3 +1645,54 @@ fn reply_parsers_never_panic_on_prefixes_or_noise() {
         }
     }
 }
+
+#[test]
+fn retry_observer_sees_each_retry_with_its_wait() {
+    let server = Server::start(vec![
+        with_header(status(429, "{}"), "retry-after", "1"),
+        status(503, ""),
+        ok_json(&anthropic_envelope(&beer_review())),
+    ]);
+    let seen: Arc<Mutex<Vec<cogent::llm::transport::RetryNotice>>> = Arc::default();
+    let sink = Arc::clone(&seen);
+    let cfg = AnthropicConfig {
+        base_url: server.base.clone(),
+        api_key: Some(ApiKey::new(KEY)),
+        transport: fast_transport(),
+        ..Default::default()
+    };
+    let p = AnthropicProvider::new(cfg, CancelFlag::new())
+        .expect("provider")
+        .with_retry_observer(Arc::new(move |n| sink.lock().expect("lock").push(n.clone())));
+    p.complete(&review_request()).expect("third attempt succeeds");
+    let seen = seen.lock().expect("lock").clone();
+    assert_eq!(seen.len(), 2, "{seen:?}");
+    assert_eq!(
+        (seen[0].attempt, seen[0].reason.as_str(), seen[0].wait),
+        (1, "HTTP 429", Duration::from_secs(1))
+    );
+    assert_eq!((seen[1].attempt, seen[1].reason.as_str()), (2, "HTTP 503"));
+    assert!(
+        seen[1].wait <= Duration::from_millis(40),
+        "backoff is the configured one: {:?}",
+        seen[1].wait
+    );
+    assert!(seen.iter().all(|n| n.url.ends_with("/v1/messages")));
+}
+
+#[test]
+fn config_prompt_set_uses_the_prompts_dir() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::write(dir.path().join("parse_goal.md"), "<!-- user -->\nCustom {{goal_text}}\n")
+        .expect("write");
+    let d = dir.path().display().to_string();
+    let c = LlmConfig::resolve(None, move |k| (k == "COGENT_PROMPTS").then(|| d.clone()))
+        .expect("config");
+    let r = c.prompt_set().render(Mode::ParseGoal, &[("goal_text", "beer")]).expect("render");
+    assert_eq!(r.prompt, "Custom beer");
+    let b = LlmConfig::default()
+        .prompt_set()
+        .render(Mode::ParseGoal, &vars_for(Mode::ParseGoal))
+        .expect("builtin");
+    assert!(b.prompt.contains("put the beer on the table"));
+}

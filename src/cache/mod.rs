@@ -153,6 +153,12 @@ pub enum CacheError {
         #[source]
         source: rusqlite::Error,
     },
+    #[error("{path}: cannot create the cache folder: {source}")]
+    CreateDir {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("{path}: not a Cogent cache ({what}); it was left untouched")]
     Foreign { path: PathBuf, what: String },
     #[error(
@@ -209,12 +215,9 @@ impl Cache {
         let path = path.as_ref().to_path_buf();
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             if !parent.exists() {
-                std::fs::create_dir_all(parent).map_err(|e| CacheError::Open {
-                    path: path.clone(),
-                    source: rusqlite::Error::InvalidPath(PathBuf::from(format!(
-                        "{}: {e}",
-                        parent.display()
-                    ))),
+                std::fs::create_dir_all(parent).map_err(|source| CacheError::CreateDir {
+                    path: parent.to_path_buf(),
+                    source,
                 })?;
             }
         }

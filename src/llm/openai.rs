@@ -128,6 +128,12 @@ impl OpenAiProvider {
         body
     }
 
+    /// Calls `observer` before each transport retry (429, 5xx, timeouts...).
+    pub fn with_retry_observer(mut self, observer: super::transport::RetryObserver) -> Self {
+        self.transport.set_retry_observer(observer);
+        self
+    }
+
     fn protocol(what: impl Into<String>) -> LlmError {
         LlmError::Protocol { provider: "openai".into(), what: what.into() }
     }

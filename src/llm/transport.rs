@@ -141,6 +141,20 @@ enum AttemptError {
 }
 
 impl AttemptError {
+    /// A short description for a retry notice (never contains header values).
+    fn describe(&self) -> String {
+        match self {
+            AttemptError::Cancelled => "cancelled".into(),
+            AttemptError::Setup(w) => format!("setup: {w}"),
+            AttemptError::Connect(w) => format!("cannot connect: {w}"),
+            AttemptError::Request(w) => format!("request failed: {w}"),
+            AttemptError::Timeout => "timed out".into(),
+            AttemptError::Status { status, .. } => format!("HTTP {status}"),
+            AttemptError::TooLarge => "reply too large".into(),
+            AttemptError::Body(w) => format!("body cut off: {w}"),
+        }
+    }
+
     fn retryable(&self) -> bool {
         match self {
             AttemptError::Connect(_)
@@ -169,11 +183,27 @@ pub fn install_crypto_provider() {
     });
 }
 
+/// What a retry observer is told before each backoff sleep.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RetryNotice {
+    pub url: String,
+    /// The attempt that failed (1-based).
+    pub attempt: u32,
+    /// Why (`HTTP 429`, `timed out`, ...).
+    pub reason: String,
+    /// How long the transport waits before the next attempt.
+    pub wait: Duration,
+}
+
+/// Called before each retry (for progress events in the TUI and session).
+pub type RetryObserver = Arc<dyn Fn(&RetryNotice) + Send + Sync>;
+
 /// A blocking HTTP client with the retry policy. Build one per provider and reuse it.
 pub struct Transport {
     client: reqwest::blocking::Client,
     config: TransportConfig,
     cancel: CancelFlag,
+    observer: Option<RetryObserver>,
 }
 
 impl std::fmt::Debug for Transport {
@@ -207,7 +237,12 @@ impl Transport {
             b = b.no_proxy();
         }
         let client = b.build().map_err(|e| TransportError::Setup { what: e.to_string() })?;
-        Ok(Transport { client, config, cancel })
+        Ok(Transport { client, config, cancel, observer: None })
+    }
+
+    /// Installs a function called before each retry.
+    pub fn set_retry_observer(&mut self, observer: RetryObserver) {
+        self.observer = Some(observer);
     }
 
     /// The configuration in use.
@@ -278,6 +313,18 @@ impl Transport {
                 cancellable_sleep(wait, &sleeper_cancel);
             })
             .when(move |e: &AttemptError| e.retryable() && !cancel.is_cancelled())
+            .notify(|e: &AttemptError, d: Duration| {
+                if let Some(observer) = &self.observer {
+                    let wait = retry_after.lock().ok().and_then(|s| *s).unwrap_or(d);
+                    let attempt = attempts.lock().map(|n| *n).unwrap_or(0);
+                    observer(&RetryNotice {
+                        url: url.to_string(),
+                        attempt,
+                        reason: e.describe(),
+                        wait,
+                    });
+                }
+            })
             .call();
         let attempts = attempts.lock().map(|n| *n).unwrap_or(1);
         // A reply that arrived is still returned; a failure after cancellation is "cancelled".
