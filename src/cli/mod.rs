@@ -4,6 +4,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod check;
+pub mod validate;
 
 /// Exit codes (a contract: scripts call them exactly so).
 pub mod exit {
@@ -31,6 +32,8 @@ pub struct Cli {
 pub enum Command {
     /// Parse and type-check a domain [and problem]; exit 0 iff clean, 1 on diagnostics, 2 if unreadable.
     Check(check::CheckArgs),
+    /// Validate a plan file against a domain and problem; exit 0 iff valid, 1 invalid, 2 input error.
+    Validate(validate::ValidateArgs),
 }
 
 /// Runs the program; returns the process exit code.
@@ -39,6 +42,7 @@ pub fn main() -> i32 {
     match cli.command {
         None => 0,
         Some(Command::Check(args)) => report(check::run(args)),
+        Some(Command::Validate(args)) => report(validate::run(args)),
     }
 }
 
