@@ -5,7 +5,11 @@
 //! Nothing enters a cache without the approver's consent, and every plan it returns,
 //! caches or hands on has passed the validator.
 
+pub mod approve;
 pub mod events;
+pub mod goal;
+pub mod run;
 pub mod signature;
 
 pub use events::*;
+pub use run::{get_plan, Context, HybridError, Input, Memory, Options, Outcome};
