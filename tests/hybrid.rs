@@ -1,0 +1,238 @@
+//! Acceptance of the hybrid loop (issue 3) with the offline provider: beer review, microwave
+//! repair, both again from the cache with no LLM call, and a task with nothing to fix.
+
+use std::path::Path;
+use std::sync::Mutex;
+
+use cogent::cache::Cache;
+use cogent::hybrid::approve::{ApproveAll, ApproveNone};
+use cogent::hybrid::{self, Approver, Branch, Context, Decision, Event, Input, Options, Outcome};
+use cogent::llm::offline::Offline;
+use cogent::llm::{LlmError, LlmRequest, LlmResponse, Mode, Provider};
+use cogent::search::CancelToken;
+use cogent::validate::{parse_plan, validate};
+
+fn input(dir: &str, problem: &str) -> Input {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains").join(dir);
+    let (domain, problem) =
+        cogent::pddl::load_files(&root.join("domain.pddl"), &root.join(problem))
+            .expect("bundled domain loads");
+    Input { domain, problem, label: dir.to_string() }
+}
+
+fn run(
+    input: &Input,
+    provider: &dyn Provider,
+    cache: Option<&Cache>,
+    approver: &mut dyn Approver,
+) -> (Outcome, Vec<Event>) {
+    let mut events = Vec::new();
+    let mut sink = |e: &Event| events.push(e.clone());
+    let mut ctx = Context {
+        provider,
+        cache,
+        approver,
+        events: &mut sink,
+        cancel: CancelToken::new(),
+        memory: hybrid::Memory::default(),
+    };
+    let out = hybrid::get_plan(input, &Options::default(), &mut ctx).expect("the loop runs");
+    (out, events)
+}
+
+fn assert_valid(input: &Input, plan: &[String]) {
+    let steps = parse_plan(&plan.join("\n")).expect("plan parses");
+    let v = validate(&input.domain, &input.problem, &steps);
+    assert!(v.valid, "plan must validate: {:?}", v.failure);
+}
+
+#[test]
+fn beer_review_flags_the_open_fridge_and_the_fixed_plan_closes_it() {
+    let beer = input("beer", "problem.pddl");
+    let cache = Cache::open_in_memory().unwrap();
+    let (out, events) = run(&beer, &Offline::new(), Some(&cache), &mut ApproveAll);
+    assert_eq!(out.branch, Branch::ReviewedFixed);
+    assert_eq!(out.original_plan.len(), 7, "the classical plan has the seed's 7 steps");
+    assert!(!out.original_plan.iter().any(|s| s.contains("close-fridge")));
+    assert_eq!(out.feedback.len(), 1, "{:?}", out.feedback);
+    assert!(out.feedback[0].literal.contains("fridge-closed"), "{:?}", out.feedback);
+    assert_eq!(out.plan.len(), 8, "the seed's 8-step plan: {:?}", out.plan);
+    assert!(out.plan.iter().any(|s| s == "(close-fridge robot)"));
+    let close = out.plan.iter().position(|s| s == "(close-fridge robot)").unwrap();
+    let pick = out.plan.iter().position(|s| s.starts_with("(pick-up-beer")).unwrap();
+    assert!(close > pick, "the fridge is closed after the beer is taken");
+    assert!(out.validated);
+    assert_valid(&beer, &out.plan);
+    assert!(out.cached);
+    assert!(events
+        .iter()
+        .any(|e| matches!(e, Event::CacheWrite { table, .. } if table == "known_plans")));
+    // Again: branch 1, no LLM call.
+    let (again, _) = run(&beer, &Offline::new(), Some(&cache), &mut ApproveAll);
+    assert_eq!(again.branch, Branch::CachedPlan);
+    assert_eq!(again.llm_calls, 0);
+    assert!(again.cache_hit);
+    assert_eq!(again.plan, out.plan);
+}
+
+#[test]
+fn flawed_microwave_is_repaired_with_an_action_that_turns_it_on() {
+    let mw = input("microwave-flawed", "problem.pddl");
+    let cache = Cache::open_in_memory().unwrap();
+    let (out, _) = run(&mw, &Offline::new(), Some(&cache), &mut ApproveAll);
+    assert_eq!(out.branch, Branch::Repaired);
+    let expl = out.explanation.as_ref().expect("an explanation");
+    assert!(expl.to_string().contains("microwave-on"), "{expl}");
+    assert_eq!(out.fixes.len(), 1);
+    let fix = &out.fixes[0];
+    assert!(fix.resolves);
+    let json = serde_json::to_string(&fix.fixes).unwrap();
+    assert!(json.contains("add-action") && json.contains("(microwave-on ?m)"), "{json}");
+    assert!(fix.diff.contains("+  (:action"), "{}", fix.diff);
+    assert!(out.validated);
+    // The plan is valid on the patched domain, and uses the new action.
+    let (d2, p2) = cogent::pddl::patch::apply(&mw.domain, &mw.problem, &fix.fixes).unwrap();
+    let steps = parse_plan(&out.plan.join("\n")).unwrap();
+    assert!(validate(&d2, &p2, &steps).valid);
+    assert!(out.plan.iter().any(|s| s.starts_with("(turn-on-microwave")), "{:?}", out.plan);
+    // Again: branch 2 with the cached fix, no LLM call.
+    let (again, _) = run(&mw, &Offline::new(), Some(&cache), &mut ApproveAll);
+    assert_eq!(again.branch, Branch::KnownFlaw);
+    assert_eq!(again.llm_calls, 0);
+    assert!(again.validated);
+    assert_eq!(again.plan, out.plan);
+}
+
+#[test]
+fn a_task_with_nothing_to_fix_is_reviewed_ok() {
+    let tidy = input("tidy-table", "problem.pddl");
+    let cache = Cache::open_in_memory().unwrap();
+    let (out, _) = run(&tidy, &Offline::new(), Some(&cache), &mut ApproveAll);
+    assert_eq!(out.branch, Branch::ReviewedOk, "no false flag: {:?}", out.feedback);
+    assert!(out.feedback.is_empty());
+    assert!(out.validated);
+    assert_valid(&tidy, &out.plan);
+}
+
+#[test]
+fn nothing_enters_the_cache_without_approval() {
+    let cache = Cache::open_in_memory().unwrap();
+    for (dir, p) in [
+        ("beer", "problem.pddl"),
+        ("microwave-flawed", "problem.pddl"),
+        ("tidy-table", "problem.pddl"),
+    ] {
+        let t = input(dir, p);
+        let (out, _) = run(&t, &Offline::new(), Some(&cache), &mut ApproveNone);
+        assert!(!out.cached, "{dir}");
+    }
+    assert!(cache.list().unwrap().is_empty());
+}
+
+/// A provider that answers from a script, recording every request it was sent: the boundary
+/// where a language model would be.
+struct Scripted {
+    replies: Mutex<Vec<String>>,
+    seen: Mutex<Vec<LlmRequest>>,
+}
+
+impl Provider for Scripted {
+    fn name(&self) -> &str {
+        "scripted"
+    }
+    fn model(&self) -> &str {
+        "script"
+    }
+    fn complete(&self, req: &LlmRequest) -> Result<LlmResponse, LlmError> {
+        self.seen.lock().unwrap().push(req.clone());
+        let mut r = self.replies.lock().unwrap();
+        let text = if r.len() > 1 { r.remove(0) } else { r[0].clone() };
+        Ok(LlmResponse { text, model: "script".into(), usage: None, raw: None })
+    }
+}
+
+/// The seed's published gap-analysis reply (section 4.1): a name, no schema.
+const SEED_REPLY: &str = r#"{
+  "missing_actions": ["turn-on-microwave"],
+  "missing_preconditions": [{"action": "wait-finish", "atom": "microwave-on(microwave1)", "why": "There is no action to turn on the microwave"}],
+  "suggested_plan": ["move(robot1, kitchen-counter, microwave-loc)", "open-door(robot1, microwave1, microwave-loc)",
+    "put-in(robot1, soup-bowl, microwave1, microwave-loc)", "turn-on-microwave(robot1, microwave1, microwave-loc)",
+    "wait-finish(robot1, microwave1, soup-bowl, microwave-loc)", "close-door(robot1, microwave1, microwave-loc)"],
+  "rationale": "The main issue is that there is no action to turn the microwave on."
+}"#;
+
+#[test]
+fn a_seed_shaped_reply_without_a_schema_is_followed_up_then_rejected() {
+    let mw = input("microwave-flawed", "problem.pddl");
+    let cache = Cache::open_in_memory().unwrap();
+    let p = Scripted {
+        replies: Mutex::new(vec![SEED_REPLY.to_string()]),
+        seen: Mutex::new(Vec::new()),
+    };
+    let (out, events) = run(&mw, &p, Some(&cache), &mut ApproveAll);
+    assert_eq!(out.branch, Branch::Unsolvable);
+    assert!(out.plan.is_empty() && !out.validated);
+    let seen = p.seen.lock().unwrap();
+    assert!(seen.len() >= 2, "a follow-up request was sent");
+    assert_eq!(seen[0].mode, Mode::GapAnalysisForDomain);
+    assert!(seen[1].prompt.contains("gives no schema"), "the follow-up asks for the schema");
+    assert!(events.iter().any(|e| matches!(e, Event::LlmRejected { .. })));
+    assert!(cache.list().unwrap().is_empty(), "nothing cached");
+}
+
+#[test]
+fn the_seed_suggested_plan_does_not_validate_even_with_the_action_added() {
+    // The seed's plan never picks the bowl up and never brings it back.
+    let mw = input("microwave-flawed", "problem.pddl");
+    let cache = Cache::open_in_memory().unwrap();
+    let (out, _) = run(&mw, &Offline::new(), Some(&cache), &mut ApproveAll);
+    let (d2, p2) =
+        cogent::pddl::patch::apply(&mw.domain, &mw.problem, &out.fixes[0].fixes).unwrap();
+    let seed_plan = "(move robot1 kitchen-counter microwave-loc)\n(open-door robot1 microwave1 microwave-loc)\n(put-in robot1 soup-bowl microwave1 microwave-loc)\n(turn-on-microwave robot1 microwave1 soup-bowl microwave-loc)\n(wait-finish robot1 microwave1 soup-bowl microwave-loc)\n(close-door robot1 microwave1 microwave-loc)";
+    let v = validate(&d2, &p2, &parse_plan(seed_plan).unwrap());
+    assert!(!v.valid);
+    let f = v.failure.unwrap();
+    assert_eq!(f.step, Some(3), "put-in fails: the robot never picked the bowl up: {f:?}");
+}
+
+/// An approver that rejects feedback once, then would accept it.
+struct RejectFeedback(u32);
+impl Approver for RejectFeedback {
+    fn feedback(&mut self, _: &hybrid::Feedback, _: &[String], _: &[String]) -> Decision {
+        self.0 += 1;
+        Decision::Reject
+    }
+    fn patch(&mut self, _: &hybrid::PatchProposal) -> Decision {
+        Decision::Accept
+    }
+    fn plan(&mut self, _: &[String], _: Branch) -> Decision {
+        Decision::Reject
+    }
+    fn who(&self) -> String {
+        "test".into()
+    }
+}
+
+#[test]
+fn rejected_feedback_is_not_proposed_again_in_the_session() {
+    let beer = input("beer", "problem.pddl");
+    let provider = Offline::new();
+    let mut approver = RejectFeedback(0);
+    let mut events = Vec::new();
+    let mut sink = |e: &Event| events.push(e.clone());
+    let mut ctx = Context {
+        provider: &provider,
+        cache: None,
+        approver: &mut approver,
+        events: &mut sink,
+        cancel: CancelToken::new(),
+        memory: hybrid::Memory::default(),
+    };
+    let first = hybrid::get_plan(&beer, &Options::default(), &mut ctx).unwrap();
+    assert_eq!(first.branch, Branch::ReviewedOk);
+    assert_eq!(first.plan.len(), 7, "the original plan stands");
+    let second = hybrid::get_plan(&beer, &Options::default(), &mut ctx).unwrap();
+    assert!(second.feedback.is_empty(), "not proposed again");
+    drop(ctx);
+    assert_eq!(approver.0, 1, "asked once");
+}
