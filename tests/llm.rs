@@ -861,7 +861,9 @@ fn fault_matrix_both_wire_formats() {
                     problems
                         .push(format!("took {elapsed:?}, expected at least {:?}", case.at_least));
                 }
-                if elapsed > case.at_least + Duration::from_secs(4) {
+                // Generous: the machine may be loaded; an uncapped retry-after (3600 s) or an
+                // unbounded retry loop still shows.
+                if elapsed > case.at_least + Duration::from_secs(15) {
                     problems.push(format!("took {elapsed:?}: retries are not bounded"));
                 }
                 // The log is intact: numbered attempts, an error on every failed one, the

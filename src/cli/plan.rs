@@ -1,0 +1,162 @@
+//! `cogent plan DOMAIN PROBLEM [--search S] [--heuristic H] [--weight W] [--time-limit SEC]
+//! [--plan-file FILE] [--json]`.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use clap::Args;
+use serde_json::json;
+
+use super::exit;
+use crate::planner::{self, PlanOptions, Status};
+use crate::search::{Algorithm, CancelToken, HeuristicKind, SearchConfig};
+
+#[derive(Args, Debug, Clone)]
+#[command(after_help = "Exit codes: 0 solved; 10 proved unsolvable; 11 exhausted (an incomplete \
+method gave up); 12 limit reached (time, nodes); 2 input error.")]
+pub struct PlanArgs {
+    /// The domain file.
+    pub domain: PathBuf,
+    /// The problem file.
+    pub problem: PathBuf,
+    /// Search algorithm: astar, wastar, gbfs, lazy-gbfs, bfs, idastar, ehc.
+    #[arg(long)]
+    pub search: Option<Algorithm>,
+    /// Heuristic: blind, goalcount, hmax, hadd, ff, lmcut.
+    #[arg(long)]
+    pub heuristic: Option<HeuristicKind>,
+    /// Weight for weighted A*.
+    #[arg(long)]
+    pub weight: Option<u32>,
+    /// Time limit for the search, in seconds.
+    #[arg(long, value_name = "SECONDS")]
+    pub time_limit: Option<f64>,
+    /// Node (expansion) limit.
+    #[arg(long)]
+    pub node_limit: Option<u64>,
+    /// Also write the plan to FILE in IPC form.
+    #[arg(long, value_name = "FILE")]
+    pub plan_file: Option<PathBuf>,
+    /// Print one JSON object instead of the plan.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl PlanArgs {
+    /// The search configuration these flags ask for (defaults filled in).
+    pub fn options(&self) -> anyhow::Result<PlanOptions> {
+        let mut config = SearchConfig::default();
+        match (self.search, self.heuristic) {
+            (Some(a), Some(h)) => {
+                config.algorithm = a;
+                config.heuristic = h;
+            }
+            (Some(a), None) => {
+                config.algorithm = a;
+                if matches!(a, Algorithm::Astar | Algorithm::IdaStar) {
+                    config.heuristic = HeuristicKind::LmCut;
+                }
+                if a == Algorithm::Bfs {
+                    config.heuristic = HeuristicKind::Blind;
+                }
+            }
+            (None, Some(h)) => config.heuristic = h,
+            (None, None) => {}
+        }
+        if let Some(w) = self.weight {
+            anyhow::ensure!(w >= 1, "--weight must be at least 1");
+            config.weight = w;
+        }
+        let mut options = PlanOptions { search: config, ..Default::default() };
+        if let Some(t) = self.time_limit {
+            anyhow::ensure!(t.is_finite() && t > 0.0, "--time-limit must be a positive number");
+            options = options.with_time_limit(t);
+        }
+        options.limits.nodes = self.node_limit;
+        Ok(options)
+    }
+}
+
+pub fn run(args: PlanArgs) -> anyhow::Result<i32> {
+    let options = match args.options() {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(exit::INPUT_ERROR);
+        }
+    };
+    let (domain, problem) = match crate::pddl::load_files(&args.domain, &args.problem) {
+        Ok(x) => x,
+        Err(e) => {
+            eprintln!("{e}");
+            return Ok(exit::INPUT_ERROR);
+        }
+    };
+    let report = match planner::plan(&domain, &problem, &options, &CancelToken::new(), &mut |_| {})
+    {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(exit::INPUT_ERROR);
+        }
+    };
+    let code = match report.status {
+        Status::Solved => exit::OK,
+        Status::Unsolvable => exit::UNSOLVABLE,
+        Status::Exhausted => exit::EXHAUSTED,
+        Status::Limit => exit::LIMIT,
+    };
+    let text =
+        crate::validate::format_plan(&report.plan, report.cost.unwrap_or(0), report.general_cost);
+    if let Some(path) = &args.plan_file {
+        if report.status == Status::Solved {
+            std::fs::write(path, &text)
+                .with_context(|| format!("cannot write the plan to {}", path.display()))?;
+        }
+    }
+    if args.json {
+        let v = json!({
+            "status": report.status.as_str(),
+            "plan": report.plan_strings(),
+            "cost": report.cost,
+            "expanded": report.expanded,
+            "generated": report.generated,
+            "evaluated": report.evaluated,
+            "ground_ms": report.ground_ms,
+            "search_ms": report.search_ms,
+            "total_ms": report.total_ms,
+            "facts": report.facts,
+            "operators": report.operators,
+            "limit": report.limit,
+            "explanation": report.explanation,
+            "search": crate::planner::describe(&options.search),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(code);
+    }
+    match report.status {
+        Status::Solved => print!("{text}"),
+        Status::Unsolvable => {
+            println!("; proved unsolvable");
+            if let Some(e) = &report.explanation {
+                for line in e.to_string().lines() {
+                    println!("; {line}");
+                }
+            }
+        }
+        Status::Exhausted => {
+            println!("; search exhausted: {} gave up", crate::planner::describe(&options.search))
+        }
+        Status::Limit => println!(
+            "; limit reached ({}) after {} expansions",
+            report.limit.as_deref().unwrap_or("?"),
+            report.expanded
+        ),
+    }
+    eprintln!(
+        "; {} facts, {} operators; ground {:.1} ms, search {:.1} ms, total {:.1} ms; expanded {}, generated {}",
+        report.facts, report.operators, report.ground_ms, report.search_ms, report.total_ms,
+        report.expanded, report.generated
+    );
+    Ok(code)
+}
