@@ -89,6 +89,15 @@ impl Recorded {
     }
 }
 
+/// Answers a request given every request so far (the current one last).
+type Router = Box<dyn Fn(&[Recorded]) -> Canned + Send + Sync>;
+
+/// Decides each response: a script served in order, or a function of every request so far.
+enum Responder {
+    Script(Mutex<VecDeque<Canned>>),
+    Route(Router),
+}
+
 struct Server {
     base: String,
     requests: Arc<Mutex<Vec<Recorded>>>,
@@ -97,17 +106,26 @@ struct Server {
 impl Server {
     /// Serves `script` in order; the last response repeats once the script runs out.
     fn start(script: Vec<Canned>) -> Server {
+        Server::with(Responder::Script(Mutex::new(VecDeque::from(script))))
+    }
+
+    /// Answers each request with `f(all requests so far, this one last)`.
+    fn route(f: impl Fn(&[Recorded]) -> Canned + Send + Sync + 'static) -> Server {
+        Server::with(Responder::Route(Box::new(f)))
+    }
+
+    fn with(responder: Responder) -> Server {
         let listener = TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
         let base = format!("http://{}", listener.local_addr().expect("local addr"));
         let requests = Arc::new(Mutex::new(Vec::new()));
-        let script = Arc::new(Mutex::new(VecDeque::from(script)));
+        let responder = Arc::new(responder);
         let reqs = Arc::clone(&requests);
         std::thread::spawn(move || {
             for stream in listener.incoming() {
                 let Ok(stream) = stream else { continue };
                 let reqs = Arc::clone(&reqs);
-                let script = Arc::clone(&script);
-                std::thread::spawn(move || serve(stream, &reqs, &script));
+                let responder = Arc::clone(&responder);
+                std::thread::spawn(move || serve(stream, &reqs, &responder));
             }
         });
         Server { base, requests }
@@ -118,7 +136,7 @@ impl Server {
     }
 }
 
-fn serve(stream: TcpStream, reqs: &Mutex<Vec<Recorded>>, script: &Mutex<VecDeque<Canned>>) {
+fn serve(stream: TcpStream, reqs: &Mutex<Vec<Recorded>>, responder: &Responder) {
     let mut reader = BufReader::new(stream.try_clone().expect("clone stream"));
     let mut head = String::new();
     let mut request_line = String::new();
@@ -157,12 +175,18 @@ fn serve(stream: TcpStream, reqs: &Mutex<Vec<Recorded>>, script: &Mutex<VecDeque
         body: serde_json::from_slice(&body).unwrap_or(Value::Null),
         raw_head: head,
     });
-    let canned = {
-        let mut s = script.lock().expect("lock");
-        if s.len() > 1 {
-            s.pop_front()
-        } else {
-            s.front().cloned()
+    let canned = match responder {
+        Responder::Script(script) => {
+            let mut s = script.lock().expect("lock");
+            if s.len() > 1 {
+                s.pop_front()
+            } else {
+                s.front().cloned()
+            }
+        }
+        Responder::Route(f) => {
+            let all = reqs.lock().expect("lock").clone();
+            Some(f(&all))
         }
     };
     let Some(c) = canned else { return };
@@ -1697,4 +1721,261 @@ fn config_prompt_set_uses_the_prompts_dir() {
         .render(Mode::ParseGoal, &vars_for(Mode::ParseGoal))
         .expect("builtin");
     assert!(b.prompt.contains("put the beer on the table"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The hybrid loop over the network providers (issue 6's LLM fault table, end to end): each
+// fault gives a clear outcome, nothing is cached, nothing unvalidated is offered as applicable,
+// and the exchanges are all recorded.
+
+mod through_the_loop {
+    use super::*;
+    use cogent::cache::Cache;
+    use cogent::hybrid::approve::ApproveAll;
+    use cogent::hybrid::{self, Branch, Context, Event, Input, Options, Outcome};
+    use cogent::search::CancelToken;
+
+    fn input(dir: &str) -> Option<Input> {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("domains").join(dir);
+        let (domain, problem) =
+            cogent::pddl::load_files(&root.join("domain.pddl"), &root.join("problem.pddl")).ok()?;
+        Some(Input { domain, problem, label: dir.to_string() })
+    }
+
+    /// The mode a request asks for, read from the reply schema it carries.
+    fn mode_of(r: &Recorded) -> Option<Mode> {
+        let schema = r.body["tools"][0]["input_schema"].clone();
+        let schema = if schema.is_null() {
+            r.body["response_format"]["json_schema"]["schema"].clone()
+        } else {
+            schema
+        };
+        Mode::ALL.into_iter().find(|m| m.schema() == schema)
+    }
+
+    fn run(input: &Input, p: &dyn Provider, cache: &Cache) -> (Outcome, Vec<Event>) {
+        let mut events = Vec::new();
+        let mut sink = |e: &Event| events.push(e.clone());
+        let mut approver = ApproveAll;
+        let mut ctx = Context {
+            provider: p,
+            cache: Some(cache),
+            approver: &mut approver,
+            events: &mut sink,
+            cancel: CancelToken::new(),
+            memory: hybrid::Memory::default(),
+        };
+        let out = hybrid::get_plan(input, &Options::default(), &mut ctx).expect("the loop runs");
+        (out, events)
+    }
+
+    fn good_fix() -> Value {
+        json!({"version": 1, "fixes": [{
+            "kind": "add-action", "name": "start-microwave",
+            "parameters": [{"name": "?r", "type": "robot"}, {"name": "?m", "type": "microwave"}, {"name": "?l", "type": "location"}],
+            "precondition": "(and (at ?r ?l) (microwave-at ?m ?l) (door-closed ?m))",
+            "effect": "(and (microwave-on ?m))"
+        }]})
+    }
+
+    fn gap_with(fixes: Value) -> Value {
+        let mut v = seed_gap_reply();
+        v["fixes"] = fixes;
+        v
+    }
+
+    fn with_effect(effect: &str) -> Value {
+        let mut f = good_fix();
+        f["fixes"][0]["effect"] = json!(effect);
+        f
+    }
+
+    struct LoopCase {
+        name: &'static str,
+        reply: fn(Wire) -> Canned,
+        repaired: bool,
+        /// LLM attempts the loop made (a rejected reply is retried up to 3 times).
+        llm_calls: u32,
+    }
+
+    fn loop_cases() -> Vec<LoopCase> {
+        vec![
+            LoopCase {
+                name: "a good fix",
+                reply: |w| envelope(w, &gap_with(good_fix())),
+                repaired: true,
+                llm_calls: 1,
+            },
+            LoopCase {
+                name: "the seed's shape: a name, no schema",
+                reply: |w| envelope(w, &seed_gap_reply()),
+                repaired: false,
+                llm_calls: 3,
+            },
+            LoopCase {
+                name: "a hallucinated predicate",
+                reply: |w| envelope(w, &gap_with(with_effect("(and (microwave-running ?m))"))),
+                repaired: false,
+                llm_calls: 3,
+            },
+            LoopCase {
+                name: "a hallucinated action in add-precondition",
+                reply: |w| {
+                    envelope(
+                        w,
+                        &gap_with(
+                            json!({"version": 1, "fixes": [{"kind": "add-precondition", "action": "heat-soup", "literal": "(door-closed ?m)"}]}),
+                        ),
+                    )
+                },
+                repaired: false,
+                llm_calls: 3,
+            },
+            LoopCase {
+                name: "a fix that breaks the domain (unknown type)",
+                reply: |w| {
+                    let mut f = good_fix();
+                    f["fixes"][0]["parameters"][1]["type"] = json!("toaster");
+                    envelope(w, &gap_with(f))
+                },
+                repaired: false,
+                llm_calls: 3,
+            },
+            LoopCase {
+                name: "a fix that does not make the task solvable",
+                reply: |w| envelope(w, &gap_with(with_effect("(and (door-open ?m))"))),
+                repaired: false,
+                llm_calls: 1,
+            },
+            LoopCase {
+                name: "500 forever",
+                reply: |_| status(500, "boom"),
+                repaired: false,
+                llm_calls: 1,
+            },
+            LoopCase {
+                name: "malformed envelope",
+                reply: |_| status(200, "{\"content\": [tr"),
+                repaired: false,
+                llm_calls: 1,
+            },
+            LoopCase {
+                name: "a several-MB reply",
+                reply: |_| raw(200, Body::Full(big_body())),
+                repaired: false,
+                llm_calls: 1,
+            },
+        ]
+    }
+
+    #[test]
+    fn gap_analysis_faults_through_the_hybrid_loop() {
+        let Some(mw) = input("microwave-flawed") else {
+            println!("skipped: domains/microwave-flawed is not in this tree");
+            return;
+        };
+        let mut failures = Vec::new();
+        for wire in [Wire::Anthropic, Wire::OpenAi] {
+            for case in loop_cases() {
+                let reply = case.reply;
+                let server = Server::route(move |_| reply(wire));
+                let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
+                let cache = Cache::open_in_memory().expect("cache");
+                let (out, events) = run(&mw, p.as_ref(), &cache);
+                let mut problems = Vec::new();
+                let entries = cache.list().expect("list").len();
+                if case.repaired {
+                    if out.branch != Branch::Repaired || !out.validated || entries != 2 {
+                        problems.push(format!(
+                            "not repaired and cached: {:?}, {entries} entries",
+                            out.branch
+                        ));
+                    }
+                } else {
+                    if out.branch != Branch::Unsolvable {
+                        problems.push(format!("branch {:?}", out.branch));
+                    }
+                    if entries != 0 {
+                        problems.push(format!("{entries} cache entries"));
+                    }
+                    if out.validated || !out.plan.is_empty() {
+                        problems.push("a plan is offered".into());
+                    }
+                    if out.fixes.iter().any(|f| f.resolves) {
+                        problems.push("an unvalidated fix is offered as applicable".into());
+                    }
+                }
+                if out.llm_calls != case.llm_calls || out.exchanges.len() as u32 != case.llm_calls {
+                    problems.push(format!(
+                        "{} calls / {} exchanges, expected {}",
+                        out.llm_calls,
+                        out.exchanges.len(),
+                        case.llm_calls
+                    ));
+                }
+                if !server.requests().iter().all(|r| mode_of(r) == Some(Mode::GapAnalysisForDomain))
+                {
+                    problems.push("a request is not a gap analysis".into());
+                }
+                if !case.repaired
+                    && !out.exchanges.iter().any(|e| e.error.is_some())
+                    && out.fixes.is_empty()
+                {
+                    problems.push("the failure is not in the exchange log".into());
+                }
+                let recorded = format!(
+                    "{} {:?}",
+                    serde_json::to_string(&out.exchanges).unwrap_or_default(),
+                    events
+                );
+                if recorded.contains(KEY) {
+                    problems.push("the key is in the exchanges or events".into());
+                }
+                for p in problems {
+                    failures.push(format!("{wire:?} / {}: {p}", case.name));
+                }
+            }
+        }
+        assert!(failures.is_empty(), "{}", failures.join("\n"));
+    }
+
+    #[test]
+    fn beer_review_through_the_hybrid_loop_on_both_wire_formats() {
+        let Some(beer) = input("beer") else {
+            println!("skipped: domains/beer is not in this tree");
+            return;
+        };
+        for wire in [Wire::Anthropic, Wire::OpenAi] {
+            let server = Server::route(move |reqs| {
+                let last = reqs.last().and_then(mode_of);
+                match last {
+                    Some(Mode::ReviewCommonsense) => envelope(wire, &beer_review()),
+                    Some(Mode::GenerateFixedPlan) => envelope(wire, &beer_fixed_plan()),
+                    _ => status(400, "unexpected mode"),
+                }
+            });
+            let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
+            let cache = Cache::open_in_memory().expect("cache");
+            let (out, _) = run(&beer, p.as_ref(), &cache);
+            assert_eq!(out.branch, Branch::ReviewedFixed, "{wire:?}");
+            assert!(
+                out.feedback.iter().any(|f| f.literal.contains("fridge-closed")),
+                "{wire:?}: {:?}",
+                out.feedback
+            );
+            assert!(out.validated && out.cached, "{wire:?}");
+            assert!(
+                out.plan.iter().any(|s| s == "(close-fridge robot)"),
+                "{wire:?}: {:?}",
+                out.plan
+            );
+            let modes: Vec<Option<Mode>> = server.requests().iter().map(mode_of).collect();
+            assert_eq!(modes.first(), Some(&Some(Mode::ReviewCommonsense)), "{wire:?}");
+            // Again: the cached plan, no network at all.
+            let before = server.requests().len();
+            let (again, _) = run(&beer, p.as_ref(), &cache);
+            assert_eq!((again.branch, again.llm_calls), (Branch::CachedPlan, 0), "{wire:?}");
+            assert_eq!(server.requests().len(), before, "{wire:?}");
+        }
+    }
 }
