@@ -1978,4 +1978,125 @@ mod through_the_loop {
             assert_eq!(server.requests().len(), before, "{wire:?}");
         }
     }
+
+    #[test]
+    fn review_faults_through_the_hybrid_loop() {
+        let Some(beer) = input("beer") else {
+            println!("skipped: domains/beer is not in this tree");
+            return;
+        };
+        for wire in [Wire::Anthropic, Wire::OpenAi] {
+            // A fixed plan with a hallucinated action is rejected (three times); the feedback is
+            // then compiled into goals and the classical planner closes the fridge itself.
+            let server = Server::route(move |reqs| match reqs.last().and_then(mode_of) {
+                Some(Mode::ReviewCommonsense) => envelope(wire, &beer_review()),
+                _ => envelope(
+                    wire,
+                    &json!({"plan": ["(teleport robot fridge)", "(pick-up-beer robot beer-bottle)"]}),
+                ),
+            });
+            let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
+            let cache = Cache::open_in_memory().expect("cache");
+            let (out, _) = run(&beer, p.as_ref(), &cache);
+            assert_eq!(out.branch, Branch::ReviewedFixed, "{wire:?}");
+            assert_eq!(out.llm_calls, 4, "{wire:?}: 1 review + 3 rejected fixed plans");
+            assert!(
+                out.validated && !out.plan.iter().any(|s| s.contains("teleport")),
+                "{wire:?}: {:?}",
+                out.plan
+            );
+            assert!(out.plan.iter().any(|s| s == "(close-fridge robot)"), "{wire:?}");
+            let cached = cache.export().expect("export").plans;
+            assert_eq!(cached.len(), 1);
+            assert_eq!(cached[0].source, cogent::cache::PlanSource::Compiled, "{wire:?}");
+            assert!(
+                out.exchanges
+                    .iter()
+                    .filter(|e| e.error.as_deref().is_some_and(|m| m.contains("teleport")))
+                    .count()
+                    == 3
+            );
+
+            // Feedback over a predicate the domain does not have: a clear error or a plain
+            // outcome, and nothing cached either way.
+            let server = Server::route(move |_| {
+                envelope(
+                    wire,
+                    &json!({"is_good": false, "feedback": [{"issue": "i", "literal": "(fridge-shut)", "reason": "r", "weight": 3}]}),
+                )
+            });
+            let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
+            let cache = Cache::open_in_memory().expect("cache");
+            let mut sink = |_: &Event| {};
+            let mut approver = ApproveAll;
+            let mut ctx = Context {
+                provider: p.as_ref(),
+                cache: Some(&cache),
+                approver: &mut approver,
+                events: &mut sink,
+                cancel: CancelToken::new(),
+                memory: hybrid::Memory::default(),
+            };
+            match hybrid::get_plan(&beer, &Options::default(), &mut ctx) {
+                Err(e) => assert!(e.to_string().contains("fridge-shut"), "{wire:?}: {e}"),
+                Ok(o) => assert!(
+                    !o.feedback.iter().any(|f| f.literal.contains("fridge-shut")),
+                    "{wire:?}"
+                ),
+            }
+            assert_eq!(server.requests().len(), 3, "{wire:?}: the review is retried, bounded");
+            assert!(cache.list().expect("list").is_empty(), "{wire:?}: nothing cached");
+        }
+    }
+
+    /// The seed's amortised analysis over real HTTP: a server that takes `COGENT_BENCH_DELAY_MS`
+    /// (default 1000) per call; first pass versus second pass over beer and the flawed
+    /// microwave. `cargo test --test llm amortised -- --ignored --nocapture`
+    #[test]
+    #[ignore = "benchmark: takes several seconds by design"]
+    fn amortised_workload_over_http() {
+        let (Some(beer), Some(mw)) = (input("beer"), input("microwave-flawed")) else {
+            println!("skipped: bundled domains missing");
+            return;
+        };
+        let delay = std::env::var("COGENT_BENCH_DELAY_MS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(1000u64);
+        for wire in [Wire::Anthropic, Wire::OpenAi] {
+            let server = Server::route(move |reqs| {
+                let mut c = match reqs.last().and_then(mode_of) {
+                    Some(Mode::ReviewCommonsense) => envelope(wire, &beer_review()),
+                    Some(Mode::GenerateFixedPlan) => envelope(wire, &beer_fixed_plan()),
+                    Some(Mode::GapAnalysisForDomain) => envelope(wire, &gap_with(good_fix())),
+                    _ => status(400, "unexpected"),
+                };
+                c.delay = Duration::from_millis(delay);
+                c
+            });
+            let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
+            let cache = Cache::open_in_memory().expect("cache");
+            for pass in 1..=3 {
+                let started = Instant::now();
+                let (a, _) = run(&beer, p.as_ref(), &cache);
+                let (b, _) = run(&mw, p.as_ref(), &cache);
+                println!(
+                    "{wire:?} pass {pass}: {:>9.1?} | beer {:?} ({} LLM calls) | microwave {:?} ({} LLM calls)",
+                    started.elapsed(), a.branch, a.llm_calls, b.branch, b.llm_calls
+                );
+            }
+        }
+        // Transport overhead on loopback, no delay.
+        let server = Server::start(vec![ok_json(&openai_envelope(&beer_review().to_string()))]);
+        let p = provider(Wire::OpenAi, &server.base, fast_transport(), CancelFlag::new());
+        let n = 200u32;
+        let started = Instant::now();
+        for _ in 0..n {
+            complete_typed::<ReviewReply>(p.as_ref(), &review_request(), 1).expect("reply");
+        }
+        println!(
+            "loopback round trip incl. parse: {:?} per call over {n} calls",
+            started.elapsed() / n
+        );
+    }
 }
