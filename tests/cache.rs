@@ -462,6 +462,12 @@ fn cogent_cache_command() {
     assert_eq!(code, 0);
     assert!(out.contains("empty cache"), "{out}");
 
+    let absent = dir.path().join("absent.sqlite");
+    let (code, out, _) =
+        cogent(&["cache", "list", "--json", "--cache", absent.to_str().expect("utf-8")]);
+    assert_eq!((code, out.trim()), (0, "[]"));
+    assert!(!absent.exists(), "browsing must not create a cache");
+
     let foreign = dir.path().join("notes.txt");
     std::fs::write(&foreign, "not a database at all, just words ".repeat(100)).expect("write");
     let (code, _, err) = cogent(&["cache", "list", "--cache", foreign.to_str().expect("utf-8")]);

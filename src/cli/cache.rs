@@ -39,13 +39,18 @@ pub enum CacheAction {
     Export,
 }
 
-fn open(args: &CacheArgs) -> anyhow::Result<Result<Cache, CacheError>> {
+fn open(args: &CacheArgs) -> anyhow::Result<(PathBuf, Result<Cache, CacheError>)> {
     let path = match &args.cache {
         Some(p) => p.clone(),
         None => crate::cache::default_path()
             .context("no cache location: give --cache PATH or set COGENT_CACHE")?,
     };
-    Ok(Cache::open(&path))
+    // Browsing a cache that does not exist yet must not create one: use an empty one.
+    if !path.exists() {
+        return Ok((path, Cache::open_in_memory()));
+    }
+    let cache = Cache::open(&path);
+    Ok((path, cache))
 }
 
 fn short(s: &str) -> &str {
@@ -87,7 +92,8 @@ fn print_entries(out: &mut impl Write, e: &Entries) -> anyhow::Result<()> {
 
 /// Runs `cogent cache ...`; returns the exit code.
 pub fn run(args: CacheArgs) -> anyhow::Result<i32> {
-    let cache = match open(&args)? {
+    let (path, cache) = open(&args)?;
+    let cache = match cache {
         Ok(c) => c,
         Err(e) => {
             eprintln!("error: {e}");
@@ -112,11 +118,7 @@ pub fn run(args: CacheArgs) -> anyhow::Result<i32> {
             if args.json {
                 writeln!(out, "{}", serde_json::to_string_pretty(&entries)?)?;
             } else if entries.is_empty() {
-                writeln!(
-                    out,
-                    "(empty cache: {})",
-                    cache.path().map_or("in memory".into(), |p| p.display().to_string())
-                )?;
+                writeln!(out, "(empty cache: {})", path.display())?;
             } else {
                 for e in &entries {
                     let kind = match e.kind {
