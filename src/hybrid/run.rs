@@ -479,6 +479,9 @@ fn satisfies(domain: &Domain, problem: &Problem, plan: &[String], items: &[Feedb
     }
 }
 
+/// A validated fixed plan: steps, cost, where it came from, the prompt that produced it.
+type FixedPlan = (Vec<String>, i64, PlanSource, Option<String>);
+
 /// Produces a validated plan that satisfies the feedback: first the provider's fixed plan;
 /// when it does not validate, the feedback compiled into (soft) goals and solved.
 fn fixed_plan(
@@ -487,7 +490,7 @@ fn fixed_plan(
     original: &[String],
     items: &[Feedback],
     ask_llm: bool,
-) -> Result<Option<(Vec<String>, i64, PlanSource, Option<String>)>, HybridError> {
+) -> Result<Option<FixedPlan>, HybridError> {
     let (domain, problem) = (&input.domain, &input.problem);
     if ask_llm {
         let fb_json = serde_json::to_string_pretty(items).unwrap_or_default();

@@ -61,7 +61,7 @@ fn words(s: &str) -> Vec<String> {
 }
 
 fn name_tokens(s: &str) -> Vec<String> {
-    s.split(|c: char| c == '-' || c == '_')
+    s.split(['-', '_'])
         .filter(|w| !w.is_empty())
         .map(str::to_lowercase)
         .collect()
@@ -100,7 +100,7 @@ pub fn parse_goal(text: &str, atoms: &[String]) -> Vec<GoalMatch> {
         .collect();
     let lower = text.to_lowercase();
     let clauses: Vec<String> = lower
-        .split(|c| c == ',' || c == ';' || c == '.')
+        .split([',', ';', '.'])
         .flat_map(|c| c.split(" and ").map(str::to_string).collect::<Vec<_>>())
         .flat_map(|c| c.split(" then ").map(str::to_string).collect::<Vec<_>>())
         .map(|c| c.trim().to_string())
