@@ -3,9 +3,12 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod bench;
+pub mod bench_cache;
 pub mod cache;
 pub mod check;
 pub mod plan;
+pub mod seeded;
 pub mod solve;
 pub mod validate;
 
@@ -46,6 +49,8 @@ pub enum Command {
     Solve(solve::SolveArgs),
     /// Browse and prune the known-plans and known-flaws caches.
     Cache(cache::CacheArgs),
+    /// Benchmarks: planner vs Fast Downward, cache vs solver, seeded flaws.
+    Bench(bench::BenchArgs),
 }
 
 /// Runs the program; returns the process exit code.
@@ -58,6 +63,7 @@ pub fn main() -> i32 {
         Some(Command::Check(a)) => report(check::run(a)),
         Some(Command::Solve(a)) => report(solve::run(a)),
         Some(Command::Cache(a)) => report(cache::run(a)),
+        Some(Command::Bench(a)) => report(bench::run(a)),
     }
 }
 

@@ -270,49 +270,116 @@ fn is_subtype(domain: &Domain, sub: &str, sup: &str) -> bool {
     false
 }
 
-/// Candidate added effects: an existing action whose parameters can carry the predicate's
-/// arguments gets `(pred ...)` as an effect.
-fn add_effect_candidates(domain: &Domain, decl: &PredicateDecl, rank: u32) -> Vec<Candidate> {
-    let pred = decl.name.as_str();
-    let ptoks = tokens(pred);
+fn effect_literals(e: &Effect, positive: bool) -> Vec<crate::pddl::Atom> {
     let mut out = Vec::new();
-    for a in domain.actions.iter().filter(|a| !a.internal) {
-        // Assign each predicate argument a distinct parameter of a fitting type (first fit).
-        let mut used = BTreeSet::new();
-        let mut args = Vec::new();
-        for p in &decl.params {
-            let want = p.ty.0.first().map(|t| t.text.clone()).unwrap_or_else(|| "object".into());
-            let pick = a.params.iter().find(|q| {
-                !used.contains(q.name.as_str())
-                    && q.ty.0.iter().any(|t| is_subtype(domain, t.as_str(), &want))
-            });
-            match pick {
-                Some(q) => {
-                    used.insert(q.name.text.clone());
-                    args.push(q.name.text.clone());
+    fn walk(e: &Effect, positive: bool, out: &mut Vec<crate::pddl::Atom>) {
+        match e {
+            Effect::And(v) => v.iter().for_each(|x| walk(x, positive, out)),
+            Effect::Add(a) if positive => out.push(a.clone()),
+            Effect::Delete(a) if !positive => out.push(a.clone()),
+            Effect::Forall { body, .. } | Effect::When { body, .. } => walk(body, positive, out),
+            _ => {}
+        }
+    }
+    walk(e, positive, &mut out);
+    out
+}
+
+/// All injective assignments of the predicate's arguments to fitting parameters (bounded).
+fn mappings(
+    domain: &Domain,
+    decl: &PredicateDecl,
+    params: &[TypedName],
+    max: usize,
+) -> Vec<Vec<String>> {
+    let mut out: Vec<Vec<String>> = vec![Vec::new()];
+    for p in &decl.params {
+        let want = p.ty.0.first().map(|t| t.text.clone()).unwrap_or_else(|| "object".into());
+        let mut next = Vec::new();
+        for prefix in &out {
+            for q in params {
+                if prefix.contains(&q.name.text)
+                    || !q.ty.0.iter().any(|t| is_subtype(domain, t.as_str(), &want))
+                {
+                    continue;
                 }
-                None => break,
+                let mut v = prefix.clone();
+                v.push(q.name.text.clone());
+                next.push(v);
+                if next.len() >= max {
+                    break;
+                }
             }
         }
-        if args.len() != decl.params.len() {
-            continue;
+        out = next;
+    }
+    out
+}
+
+/// Candidate added effects: an existing action whose parameters can carry the predicate's
+/// arguments gets `(pred ...)` as an effect. What makes an action the likely owner of a lost
+/// effect: it adds nothing at all (an action that only deletes), its name shares a word with the
+/// predicate, or it undoes an action that deletes the predicate (the inverse of pick is drop).
+fn add_effect_candidates(domain: &Domain, decl: &PredicateDecl, base: u32) -> Vec<Candidate> {
+    let pred = decl.name.as_str();
+    let ptoks = tokens(pred);
+    // Predicates added by actions that delete `pred` (their inverse deletes those).
+    let mut inverse_marks: BTreeSet<String> = BTreeSet::new();
+    for b in &domain.actions {
+        if effect_literals(&b.effect, false).iter().any(|a| a.predicate.as_str() == pred) {
+            inverse_marks
+                .extend(effect_literals(&b.effect, true).iter().map(|a| a.predicate.text.clone()));
         }
+    }
+    let mut out = Vec::new();
+    for a in domain.actions.iter().filter(|a| !a.internal) {
+        let adds = effect_literals(&a.effect, true);
+        let dels = effect_literals(&a.effect, false);
+        let no_adds = adds.is_empty();
         let overlap = !tokens(a.name.as_str()).is_disjoint(&ptoks);
-        let literal = if args.is_empty() {
-            format!("({pred})")
+        let inverse = dels.iter().any(|d| inverse_marks.contains(d.predicate.as_str()));
+        let positive_pre: Vec<String> = pre_literals(&a.precondition)
+            .iter()
+            .filter(|(pos, _)| *pos)
+            .map(|(_, x)| literal_text(true, x))
+            .collect();
+        // An action that adds nothing, or whose name fits, beats a new action; one that merely
+        // undoes a deleter is a weaker hint (close-door undoes open-door, which stops the
+        // microwave) and comes after it.
+        let bonus = if no_adds {
+            10
+        } else if overlap {
+            30
+        } else if inverse {
+            150
         } else {
-            format!("({pred} {})", args.join(" "))
+            200
         };
-        out.push(Candidate {
-            rank: if overlap { rank } else { rank + 50 },
-            fixes: vec![Fix::AddEffect { action: a.name.text.clone(), literal: literal.clone() }],
-            rationale: format!(
-                "No action makes `{pred}` true. `{}` is the action that fits it{}; added the effect {literal}.",
-                a.name,
-                if overlap { " by name" } else { " by its parameters" }
-            ),
-            missing_actions: vec![],
-        });
+        for args in mappings(domain, decl, &a.params, 12) {
+            let literal = if args.is_empty() {
+                format!("({pred})")
+            } else {
+                format!("({pred} {})", args.join(" "))
+            };
+            if positive_pre.contains(&literal) {
+                continue; // adding what the action requires changes nothing
+            }
+            let why = if no_adds {
+                "it adds nothing at all"
+            } else if overlap {
+                "its name fits"
+            } else if inverse {
+                "it undoes an action that deletes it"
+            } else {
+                "its parameters fit"
+            };
+            out.push(Candidate {
+                rank: base + bonus + out.len() as u32 % 10,
+                fixes: vec![Fix::AddEffect { action: a.name.text.clone(), literal: literal.clone() }],
+                rationale: format!("No action makes `{pred}` true. `{}` is the likely owner of the lost effect ({why}); added the effect {literal}.", a.name),
+                missing_actions: vec![],
+            });
+        }
     }
     out
 }
@@ -363,6 +430,22 @@ fn ground_atoms(
         .collect()
 }
 
+fn collect_atoms(c: &Condition, out: &mut BTreeSet<String>) {
+    match c {
+        Condition::And(v) | Condition::Or(v) => v.iter().for_each(|x| collect_atoms(x, out)),
+        Condition::Not(b) => collect_atoms(b, out),
+        Condition::Imply(a, b) => {
+            collect_atoms(a, out);
+            collect_atoms(b, out);
+        }
+        Condition::Atom(a) => {
+            out.insert(literal_text(true, a));
+        }
+        Condition::Exists { body, .. } | Condition::Forall { body, .. } => collect_atoms(body, out),
+        Condition::Equal { .. } => {}
+    }
+}
+
 /// Proposes verified repairs for an unsolvable task, best first.
 pub fn repair(
     domain: &Domain,
@@ -375,34 +458,51 @@ pub fn repair(
     let targets = target_predicates(domain, problem, explanation);
     let init_preds: BTreeSet<String> =
         problem.init_atoms().map(|a| a.predicate.text.clone()).collect();
+    let reachable: BTreeSet<String> = crate::ground::ground(domain, problem)
+        .map(|g| g.task.facts.into_iter().collect())
+        .unwrap_or_default();
+    let goal_atoms: BTreeSet<String> = {
+        let mut g = BTreeSet::new();
+        collect_atoms(&problem.goal, &mut g);
+        g
+    };
     let mut candidates: Vec<Candidate> = Vec::new();
+    let goal_preds: BTreeSet<String> = goal_atoms.iter().filter_map(|a| predicate_of(a)).collect();
     for (i, decl) in targets.iter().enumerate() {
-        let base = (i as u32) * 1000;
         let pred = decl.name.as_str();
+        // Repairs that make a goal predicate true directly come after those that mend the
+        // chain leading to it (an action that conjures the goal explains nothing).
+        let penalty = if goal_preds.contains(pred) && targets.len() > 1 { 5000 } else { 0 };
+        let base = (i as u32) * 1000 + penalty;
         let no_adder = adders(domain, pred).is_empty();
-        let static_like = no_adder && init_preds.contains(pred);
-        // The kind of repair that fits the diagnosis comes first.
-        let (action_rank, effect_rank, init_rank) = if static_like {
-            (base + 300, base + 200, base)
-        } else if no_adder {
-            (base + 100, base + 150, base + 400)
-        } else {
-            (base + 300, base + 200, base + 100)
-        };
-        let mut effect = add_effect_candidates(domain, decl, effect_rank);
-        // An effect on an action that shares a name with the predicate beats a new action.
-        for c in &mut effect {
-            if c.rank == effect_rank && no_adder && !static_like {
-                c.rank = base + 50;
-            }
-        }
-        candidates.extend(new_action_candidates(domain, decl, action_rank));
-        candidates.extend(effect);
+        let no_deleter = !domain.actions.iter().any(|a| {
+            effect_literals(&a.effect, false).iter().any(|x| x.predicate.as_str() == pred)
+        });
+        let is_static = no_adder && no_deleter && init_preds.contains(pred);
         let atoms = ground_atoms(domain, problem, decl, options.max_init_atoms);
-        if !atoms.is_empty() {
+        // Initial facts: never a goal atom (that would assume the goal), only atoms that are
+        // unreachable now.
+        let missing: Vec<String> = atoms
+            .into_iter()
+            .filter(|a| !reachable.contains(a) && !goal_atoms.contains(a))
+            .collect();
+        // The kind of repair that fits the diagnosis comes first: a static fact missing from
+        // the initial state; some atoms of a fluent reachable but not these (a lost initial
+        // fact); or nothing adds the fluent at all (a lost effect or a lost action).
+        let (action_rank, effect_base, init_rank) = if is_static {
+            (base + 500, base + 300, base)
+        } else if !no_adder {
+            // The domain can make it true but the start state lacks what it takes.
+            (base + 500, base + 300, base + 5)
+        } else {
+            (base + 100, base, base + 600)
+        };
+        candidates.extend(new_action_candidates(domain, decl, action_rank));
+        candidates.extend(add_effect_candidates(domain, decl, effect_base));
+        if !missing.is_empty() {
             candidates.push(Candidate {
                 rank: init_rank,
-                fixes: atoms.into_iter().map(|atom| Fix::AddInitFact { atom }).collect(),
+                fixes: missing.into_iter().map(|atom| Fix::AddInitFact { atom }).collect(),
                 rationale: format!(
                     "`{pred}` facts the task needs are missing from the initial state."
                 ),

@@ -1,0 +1,470 @@
+//! `cogent bench seeded-flaws`: seed flaws the way Gragera et al. (2023) do (delete one action,
+//! one add effect, or one initial fact), keep those that make a solvable task unsolvable, and
+//! measure the offline repairer through the hybrid loop; then seed commonsense omissions (a
+//! toggled fact such as a door, a tap or a fridge left changed) and measure the reviewer's
+//! precision and recall.
+
+use std::collections::BTreeSet;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use clap::Args;
+
+use crate::hybrid::approve::ApproveAll;
+use crate::hybrid::{self, Branch, Context, Event, Input, Options};
+use crate::llm::offline::Offline;
+use crate::pddl::patch::{self, Fix};
+use crate::pddl::printer::print_atom;
+use crate::pddl::{Domain, Effect, InitItem, Problem};
+use crate::planner::{self, PlanOptions, Status};
+use crate::search::{CancelToken, Limits, SearchConfig};
+use crate::validate;
+
+#[derive(Args, Debug, Clone)]
+pub struct SeededArgs {
+    /// The bundled domains folder.
+    #[arg(long, default_value = "domains")]
+    pub domains: PathBuf,
+    /// The IPC suite (skipped when absent).
+    #[arg(long, default_value = "../shared/benchmarks/ipc")]
+    pub suite: PathBuf,
+    /// IPC domains to use (comma-separated); default: all STRIPS-like ones of the suite.
+    #[arg(long)]
+    pub ipc_domains: Option<String>,
+    /// Flaws of each kind tried per task.
+    #[arg(long, default_value_t = 3)]
+    pub per_kind: usize,
+    /// Time limit of each solve that classifies a flawed task, in seconds.
+    #[arg(long, default_value_t = 3.0)]
+    pub solve_limit: f64,
+    /// Budget of each repair, in seconds.
+    #[arg(long, default_value_t = 10.0)]
+    pub repair_budget: f64,
+    /// Write the per-flaw table (tab-separated) here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// A seeded flaw.
+#[derive(Clone, Debug)]
+enum Flaw {
+    DeleteAction { action: String },
+    DeleteEffect { action: String, literal: String },
+    DeleteInit { atom: String },
+}
+
+impl Flaw {
+    fn kind(&self) -> &'static str {
+        match self {
+            Flaw::DeleteAction { .. } => "delete-action",
+            Flaw::DeleteEffect { .. } => "delete-effect",
+            Flaw::DeleteInit { .. } => "delete-init",
+        }
+    }
+    fn describe(&self) -> String {
+        match self {
+            Flaw::DeleteAction { action } => format!("-action {action}"),
+            Flaw::DeleteEffect { action, literal } => format!("-effect {literal} of {action}"),
+            Flaw::DeleteInit { atom } => format!("-init {atom}"),
+        }
+    }
+}
+
+fn top_adds(e: &Effect) -> Vec<crate::pddl::Atom> {
+    match e {
+        Effect::And(v) => v
+            .iter()
+            .filter_map(|x| if let Effect::Add(a) = x { Some(a.clone()) } else { None })
+            .collect(),
+        Effect::Add(a) => vec![a.clone()],
+        _ => Vec::new(),
+    }
+}
+
+fn remove_add(e: &Effect, atom: &crate::pddl::Atom) -> Effect {
+    match e {
+        Effect::And(v) => Effect::And(
+            v.iter().filter(|x| !matches!(x, Effect::Add(a) if a == atom)).cloned().collect(),
+        ),
+        Effect::Add(a) if a == atom => Effect::And(Vec::new()),
+        other => other.clone(),
+    }
+}
+
+/// Every k-th element so that at most `n` are taken, deterministically spread.
+fn spread<T: Clone>(v: &[T], n: usize) -> Vec<T> {
+    if v.len() <= n {
+        return v.to_vec();
+    }
+    let step = v.len() as f64 / n as f64;
+    (0..n).map(|i| v[(i as f64 * step) as usize].clone()).collect()
+}
+
+fn flaws_of(domain: &Domain, problem: &Problem, per_kind: usize) -> Vec<(Flaw, Domain, Problem)> {
+    let mut out = Vec::new();
+    let actions: Vec<_> = domain.actions.iter().filter(|a| !a.internal).collect();
+    for a in spread(&actions, per_kind) {
+        let mut d = domain.clone();
+        d.actions.retain(|x| x.name != a.name);
+        out.push((Flaw::DeleteAction { action: a.name.text.clone() }, d, problem.clone()));
+    }
+    let mut effects = Vec::new();
+    for a in &actions {
+        for atom in top_adds(&a.effect) {
+            effects.push((a.name.text.clone(), atom));
+        }
+    }
+    for (name, atom) in spread(&effects, per_kind) {
+        let mut d = domain.clone();
+        if let Some(x) = d.actions.iter_mut().find(|x| x.name.as_str() == name) {
+            x.effect = remove_add(&x.effect, &atom);
+        }
+        out.push((
+            Flaw::DeleteEffect { action: name, literal: print_atom(&atom) },
+            d,
+            problem.clone(),
+        ));
+    }
+    let init: Vec<_> = problem.init_atoms().cloned().collect();
+    for atom in spread(&init, per_kind) {
+        let mut p = problem.clone();
+        p.init.retain(|i| !matches!(i, InitItem::Atom(a) if *a == atom));
+        out.push((Flaw::DeleteInit { atom: print_atom(&atom) }, domain.clone(), p));
+    }
+    out
+}
+
+fn solve_status(d: &Domain, p: &Problem, limit: f64) -> Option<Status> {
+    let opts = PlanOptions { search: SearchConfig::default(), ..Default::default() }
+        .with_time_limit(limit);
+    planner::plan(d, p, &opts, &CancelToken::new(), &mut |_| {}).ok().map(|r| r.status)
+}
+
+/// Does the repair put back exactly what was deleted?
+fn restores(flaw: &Flaw, original: &Domain, fixes: &[Fix]) -> bool {
+    match flaw {
+        Flaw::DeleteEffect { action, literal } => fixes.iter().any(|f| matches!(f, Fix::AddEffect { action: a, literal: l } if a == action && l.split_whitespace().collect::<Vec<_>>() == literal.split_whitespace().collect::<Vec<_>>())),
+        Flaw::DeleteInit { atom } => fixes.iter().any(|f| matches!(f, Fix::AddInitFact { atom: a } if a == atom)),
+        Flaw::DeleteAction { action } => {
+            let Some(orig) = original.action(action) else { return false };
+            let want: BTreeSet<String> = top_adds(&orig.effect).iter().map(|a| a.predicate.text.clone()).collect();
+            fixes.iter().any(|f| match f {
+                Fix::AddAction { effect, .. } => crate::pddl::parse_effect(effect)
+                    .map(|e| top_adds(&e).iter().map(|a| a.predicate.text.clone()).collect::<BTreeSet<_>>() == want)
+                    .unwrap_or(false),
+                _ => false,
+            })
+        }
+    }
+}
+
+struct Source {
+    name: String,
+    domain: Domain,
+    problem: Problem,
+}
+
+fn sources(args: &SeededArgs) -> anyhow::Result<Vec<Source>> {
+    let mut out = Vec::new();
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&args.domains)
+        .with_context(|| format!("reading {}", args.domains.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("domain.pddl").exists() && p.join("problem.pddl").exists())
+        .collect();
+    dirs.sort();
+    for d in dirs {
+        let name = d.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+        if name.ends_with("-flawed") || name.ends_with("-large") {
+            continue;
+        }
+        if let Ok((domain, problem)) =
+            crate::pddl::load_files(&d.join("domain.pddl"), &d.join("problem.pddl"))
+        {
+            out.push(Source { name, domain, problem });
+        }
+    }
+    if args.suite.exists() {
+        let wanted: Vec<String> = match &args.ipc_domains {
+            Some(s) => s.split(',').map(|x| x.trim().to_string()).collect(),
+            None => [
+                "blocks",
+                "gripper",
+                "logistics00",
+                "depot",
+                "driverlog",
+                "miconic",
+                "rovers",
+                "satellite",
+                "zenotravel",
+                "storage",
+                "tpp",
+                "visitall-opt11-strips",
+            ]
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        };
+        let refs =
+            super::bench::read_reference(&args.suite.join("reference.tsv")).unwrap_or_default();
+        for w in wanted {
+            let Some(r) = refs.iter().find(|r| r.domain == w) else { continue };
+            let dir = args.suite.join(&r.domain);
+            if let Ok((domain, problem)) =
+                crate::pddl::load_files(&dir.join(&r.domain_file), &dir.join(&r.problem))
+            {
+                out.push(Source { name: format!("{}/{}", r.domain, r.problem), domain, problem });
+            }
+        }
+    } else {
+        eprintln!("note: {} not found; only the bundled domains are used", args.suite.display());
+    }
+    Ok(out)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+pub fn run(args: SeededArgs) -> anyhow::Result<i32> {
+    let srcs = sources(&args)?;
+    let mut table =
+        String::from("source\tflaw\tkind\trepaired\trestores\tvalid_offered\trepair_s\tfix\n");
+    let mut n = 0usize;
+    let (mut repaired, mut exact, mut invalid_offered) = (0usize, 0usize, 0usize);
+    let mut times = Vec::new();
+    let mut per_kind: std::collections::BTreeMap<&str, (usize, usize, usize)> = Default::default();
+    let mut options = Options::default();
+    options.limits = Limits { time: Some(Duration::from_secs_f64(args.solve_limit)), nodes: None };
+    options.search = SearchConfig::default();
+    let mut provider = Offline::new();
+    provider.repair.budget = Duration::from_secs_f64(args.repair_budget);
+    for s in &srcs {
+        if solve_status(&s.domain, &s.problem, args.solve_limit) != Some(Status::Solved) {
+            eprintln!("{}: not solved within the limit; skipped", s.name);
+            continue;
+        }
+        for (flaw, d, p) in flaws_of(&s.domain, &s.problem, args.per_kind) {
+            if solve_status(&d, &p, args.solve_limit) != Some(Status::Unsolvable) {
+                continue;
+            }
+            n += 1;
+            let input = Input { domain: d.clone(), problem: p.clone(), label: s.name.clone() };
+            let mut approver = ApproveAll;
+            let mut sink = |_: &Event| {};
+            let mut ctx = Context {
+                provider: &provider,
+                cache: None,
+                approver: &mut approver,
+                events: &mut sink,
+                cancel: CancelToken::new(),
+                memory: hybrid::Memory::default(),
+            };
+            let t = Instant::now();
+            let out = hybrid::get_plan(&input, &options, &mut ctx);
+            let secs = t.elapsed().as_secs_f64();
+            times.push(secs);
+            let (ok, fixes) = match &out {
+                Ok(o) => (
+                    o.branch == Branch::Repaired && o.validated,
+                    o.fixes.first().map(|f| f.fixes.fixes.clone()).unwrap_or_default(),
+                ),
+                Err(_) => (false, Vec::new()),
+            };
+            // Every offered fix must give a plan that validates on the patched task.
+            let mut offered_valid = true;
+            if let Ok(o) = &out {
+                for prop in o.fixes.iter().filter(|f| f.resolves) {
+                    let valid = patch::apply(&d, &p, &prop.fixes).ok().and_then(|(d2, p2)| {
+                        validate::parse_plan(&prop.plan.join("\n"))
+                            .ok()
+                            .map(|st| validate::validate(&d2, &p2, &st).valid)
+                    });
+                    if valid != Some(true) {
+                        offered_valid = false;
+                        invalid_offered += 1;
+                    }
+                }
+            }
+            let is_exact = ok && restores(&flaw, &s.domain, &fixes);
+            repaired += usize::from(ok);
+            exact += usize::from(is_exact);
+            let e = per_kind.entry(flaw.kind()).or_default();
+            e.0 += 1;
+            e.1 += usize::from(ok);
+            e.2 += usize::from(is_exact);
+            let fix_text = fixes.iter().map(Fix::summary).collect::<Vec<_>>().join("; ");
+            let _ = writeln!(
+                table,
+                "{}\t{}\t{}\t{ok}\t{is_exact}\t{offered_valid}\t{secs:.3}\t{fix_text}",
+                s.name,
+                flaw.describe(),
+                flaw.kind()
+            );
+            eprintln!(
+                "{} {}: {}{}",
+                s.name,
+                flaw.describe(),
+                if ok { "repaired" } else { "NOT repaired" },
+                if is_exact { " (exact)" } else { "" }
+            );
+        }
+    }
+    let pct = |a: usize, b: usize| if b == 0 { f64::NAN } else { 100.0 * a as f64 / b as f64 };
+    let mut summary = String::new();
+    let _ = writeln!(
+        summary,
+        "\nseeded flaws that made a solvable task unsolvable: {n} (from {} tasks)",
+        srcs.len()
+    );
+    let _ = writeln!(
+        summary,
+        "repaired (patched task solvable, plan validates): {repaired}/{n} = {:.1}%",
+        pct(repaired, n)
+    );
+    let _ = writeln!(
+        summary,
+        "repair restores the deleted element: {exact}/{n} = {:.1}%",
+        pct(exact, n)
+    );
+    let _ = writeln!(summary, "invalid fixes offered: {invalid_offered}");
+    let _ = writeln!(summary, "median repair time: {:.3} s", median(times));
+    for (k, (t, r, e)) in &per_kind {
+        let _ = writeln!(summary, "  {k}: {r}/{t} repaired ({:.0}%), {e} exact", pct(*r, *t));
+    }
+    let (tp, fp, fneg, cases) = review_benchmark(&args.domains)?;
+    let precision = if tp + fp == 0 { f64::NAN } else { tp as f64 / (tp + fp) as f64 };
+    let recall = if tp + fneg == 0 { f64::NAN } else { tp as f64 / (tp + fneg) as f64 };
+    let _ = writeln!(summary, "\nreviewer on {cases} seeded-omission tasks: TP {tp}, FP {fp}, FN {fneg}; precision {:.1}%, recall {:.1}%", precision * 100.0, recall * 100.0);
+    if let Some(out) = &args.out {
+        std::fs::write(out, &table)?;
+        let _ = writeln!(summary, "table written to {}", out.display());
+    } else {
+        print!("{table}");
+    }
+    print!("{summary}");
+    Ok(0)
+}
+
+/// Predicate names that describe a household toggle (the ground truth of an omission).
+fn is_toggle(pred: &str) -> bool {
+    ["open", "closed", "-on", "-off", "lid", "tap", "door", "running"]
+        .iter()
+        .any(|w| pred.contains(w))
+}
+
+fn atom_pred(atom: &str) -> String {
+    atom.trim_start_matches("(not ")
+        .trim_start_matches('(')
+        .split_whitespace()
+        .next()
+        .unwrap_or("")
+        .trim_end_matches(')')
+        .to_string()
+}
+
+/// Seeds omissions into the bundled household tasks: each task as written (its plan leaves
+/// toggles changed), the same task with the toggles already required by the goal (nothing to
+/// flag), and with the toggles starting as the plan leaves them (nothing to flag). Labels come
+/// from the toggle vocabulary, not from the reviewer.
+fn review_benchmark(domains: &Path) -> anyhow::Result<(usize, usize, usize, usize)> {
+    let (mut tp, mut fp, mut fneg, mut cases) = (0, 0, 0, 0);
+    let provider_opts = crate::llm::offline::review::ReviewOptions::default();
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(domains)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.join("domain.pddl").exists() && p.join("problem.pddl").exists())
+        .collect();
+    dirs.sort();
+    for dir in dirs {
+        let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+        if name.ends_with("-flawed") || name.starts_with("cube") {
+            continue;
+        }
+        let Ok((domain, problem)) =
+            crate::pddl::load_files(&dir.join("domain.pddl"), &dir.join("problem.pddl"))
+        else {
+            continue;
+        };
+        let opts = PlanOptions { search: SearchConfig::optimal(), ..Default::default() }
+            .with_time_limit(5.0);
+        let Ok(r) = planner::plan(&domain, &problem, &opts, &CancelToken::new(), &mut |_| {})
+        else {
+            continue;
+        };
+        if r.status != Status::Solved {
+            continue;
+        }
+        let init: BTreeSet<String> =
+            validate::initial_state(&domain, &problem).unwrap_or_default().into_iter().collect();
+        let fin: BTreeSet<String> = r
+            .validation
+            .as_ref()
+            .map(|v| v.final_state.iter().cloned().collect())
+            .unwrap_or_default();
+        let changed_toggles: Vec<String> =
+            init.difference(&fin).filter(|a| is_toggle(&atom_pred(a))).cloned().collect();
+        let added_toggles: Vec<String> =
+            fin.difference(&init).filter(|a| is_toggle(&atom_pred(a))).cloned().collect();
+        // Variant A: as written. Variant B: toggles restored by the goal. Variant C: toggles
+        // start as the plan leaves them.
+        let truth: BTreeSet<String> = changed_toggles
+            .iter()
+            .cloned()
+            .chain(added_toggles.iter().map(|a| format!("(not {a})")))
+            .collect();
+        let mut variants: Vec<(Problem, BTreeSet<String>)> = vec![(problem.clone(), truth)];
+        if !changed_toggles.is_empty() {
+            let fixes = patch::FixSet::new(
+                changed_toggles.iter().map(|t| Fix::AddGoal { literal: t.clone() }).collect(),
+            );
+            if let Ok((_, pb)) = patch::apply(&domain, &problem, &fixes) {
+                variants.push((pb, BTreeSet::new()));
+            }
+            let mut pc = problem.clone();
+            let flipped: BTreeSet<String> = added_toggles.iter().cloned().collect();
+            pc.init.retain(
+                |i| !matches!(i, InitItem::Atom(a) if changed_toggles.contains(&print_atom(a))),
+            );
+            for f in &flipped {
+                if let Ok(l) = crate::pddl::parse_literal(f) {
+                    pc.init.push(InitItem::Atom(l.atom));
+                }
+            }
+            variants.push((pc, BTreeSet::new()));
+        }
+        for (p, truth) in variants {
+            let opts = PlanOptions { search: SearchConfig::optimal(), ..Default::default() }
+                .with_time_limit(5.0);
+            let Ok(r) = planner::plan(&domain, &p, &opts, &CancelToken::new(), &mut |_| {}) else {
+                continue;
+            };
+            if r.status != Status::Solved {
+                continue;
+            }
+            cases += 1;
+            let effects = crate::llm::offline::review::side_effects(
+                &domain,
+                &p,
+                &r.plan,
+                &provider_opts,
+                &CancelToken::new(),
+            )
+            .unwrap_or_default();
+            let flagged: BTreeSet<String> = effects
+                .iter()
+                .flat_map(|e| {
+                    std::iter::once(e.literal.clone()).chain(e.also_restores.iter().cloned())
+                })
+                .collect();
+            tp += flagged.intersection(&truth).count();
+            fp += flagged.difference(&truth).count();
+            fneg += truth.difference(&flagged).count();
+        }
+    }
+    Ok((tp, fp, fneg, cases))
+}
