@@ -336,3 +336,109 @@ fn parsing_the_largest_ipc_problem_is_fast() {
     // Generous for unoptimised test builds on a shared machine; release builds take ~1 ms.
     assert!(elapsed.as_millis() < 2000, "{elapsed:?}");
 }
+
+#[test]
+fn nesting_just_under_the_limit_parses_checks_and_prints() {
+    use cogent::pddl::sexpr::MAX_DEPTH;
+    // define > action body > (not (not ... (p))) : the condition takes the remaining depth.
+    let nots = MAX_DEPTH - 3;
+    let cond = format!("{}(p){}", "(not ".repeat(nots), ")".repeat(nots));
+    let text = format!("(define (domain d) (:predicates (p)) (:action a :parameters () :precondition {cond} :effect (p)))");
+    // Run on half the default thread stack (2 MiB), in an unoptimised build.
+    let handle = std::thread::Builder::new()
+        .stack_size(1024 * 1024)
+        .spawn(move || {
+            let d = parse_domain(&text).unwrap();
+            check_domain(&d).unwrap();
+            let printed = print_domain(&d);
+            assert_eq!(parse_domain(&printed).unwrap().without_spans(), d.without_spans());
+            let deeper = text.replacen("(p)", "(not (p))", 2);
+            parse_domain(&deeper).unwrap_err().kind
+        })
+        .unwrap();
+    assert_eq!(handle.join().unwrap().as_str(), "too-deep");
+}
+
+#[test]
+fn mutated_inputs_never_panic() {
+    // Deterministic mutations (truncations, deletions, insertions, byte swaps) of real files;
+    // every result must be Ok or a diagnostic that renders, never a panic.
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/pddl"));
+    let mut sources = vec![
+        std::fs::read_to_string(dir.join("kitchen-domain.pddl")).unwrap(),
+        std::fs::read_to_string(dir.join("kitchen-problem.pddl")).unwrap(),
+    ];
+    if let Some(ipc) = ipc_dir() {
+        for f in
+            ["miconic-fulladl/domain.pddl", "citycar-opt14-adl/domain.pddl", "storage/p05.pddl"]
+        {
+            if let Ok(t) = std::fs::read_to_string(ipc.join(f)) {
+                sources.push(t);
+            }
+        }
+    }
+    let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move |n: usize| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed % n.max(1) as u64) as usize
+    };
+    let junk = [
+        b"(".as_slice(),
+        b")",
+        b"?",
+        b"-",
+        b" - ",
+        b"(either",
+        b"\xff",
+        b"\x00",
+        b";",
+        b"(and",
+        b"(:",
+        b"1.5",
+    ];
+    let mut outcomes = [0usize; 2];
+    for src in &sources {
+        for _ in 0..300 {
+            let mut bytes = src.as_bytes().to_vec();
+            for _ in 0..1 + next(3) {
+                let at = next(bytes.len() + 1);
+                match next(4) {
+                    0 => bytes.truncate(at),
+                    1 => {
+                        let end = (at + 1 + next(20)).min(bytes.len());
+                        bytes.drain(at.min(end)..end);
+                    }
+                    2 => {
+                        let j = junk[next(junk.len())];
+                        bytes.splice(at..at, j.iter().copied());
+                    }
+                    _ => {
+                        if at < bytes.len() {
+                            bytes[at] = bytes[at].wrapping_add(1 + next(200) as u8);
+                        }
+                    }
+                }
+            }
+            let text = String::from_utf8_lossy(&bytes).into_owned();
+            let result = if text.contains("(problem") {
+                let d = parse_domain(&sources[0]).unwrap();
+                parse_problem(&text).map_err(|e| vec![e]).and_then(|p| check_problem(&d, &p))
+            } else {
+                parse_domain(&text).map_err(|e| vec![e]).and_then(|d| check_domain(&d))
+            };
+            match result {
+                Ok(()) => outcomes[0] += 1,
+                Err(es) => {
+                    assert!(!es.is_empty());
+                    let rendered = render_all(&es, "mutant.pddl", &text);
+                    assert!(rendered.starts_with("mutant.pddl:"), "{rendered}");
+                    outcomes[1] += 1;
+                }
+            }
+        }
+    }
+    println!("mutants: {} accepted, {} rejected", outcomes[0], outcomes[1]);
+    assert!(outcomes[1] > outcomes[0], "most mutants should be rejected: {outcomes:?}");
+}

@@ -7,9 +7,10 @@
 use super::ast::Span;
 use super::error::{ErrorKind, PddlError};
 
-/// The deepest parenthesis nesting accepted. Real PDDL stays far below (the IPC's ADL domains
-/// nest about 15 deep).
-pub const MAX_DEPTH: usize = 200;
+/// The deepest parenthesis nesting accepted. The IPC's files nest at most 10 deep; the limit keeps
+/// every recursive pass over the AST (here and downstream) far from stack overflow, even in debug
+/// builds on small thread stacks.
+pub const MAX_DEPTH: usize = 64;
 
 /// One s-expression. Atoms borrow their text from the source (not lower-cased).
 #[derive(Clone, Debug, PartialEq, Eq)]
