@@ -5,6 +5,7 @@
 use super::ast::*;
 use super::error::{ErrorKind, PddlError};
 use super::sexpr::{read_one, SExpr};
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 
 type R<T> = Result<T, PddlError>;
@@ -37,6 +38,17 @@ impl Literal {
     }
 }
 
+/// A lower-cased name. Atoms are ASCII (the reader guarantees it), so ASCII lower-casing is
+/// exact, and most PDDL is lower-case already: no second allocation then.
+fn name(text: &str, span: Span) -> Name {
+    let text = if text.bytes().any(|b| b.is_ascii_uppercase()) {
+        text.to_ascii_lowercase()
+    } else {
+        text.to_string()
+    };
+    Name { text, span }
+}
+
 fn err(kind: ErrorKind, message: impl Into<String>, span: Span) -> PddlError {
     PddlError::new(kind, message, span)
 }
@@ -49,9 +61,16 @@ fn is_kw(e: &SExpr<'_>, kw: &str) -> bool {
     matches!(e, SExpr::Atom(t, _) if t.eq_ignore_ascii_case(kw))
 }
 
-/// The head keyword of a list, lower-cased, if it starts with an atom.
-fn head_of<'a>(items: &[SExpr<'a>]) -> Option<String> {
-    items.first().and_then(|e| e.as_atom()).map(|t| t.to_ascii_lowercase())
+/// The head keyword of a list, lower-cased, if it starts with an atom (borrowed when it is
+/// lower-case already).
+fn head_of<'a>(items: &[SExpr<'a>]) -> Option<Cow<'a, str>> {
+    items.first().and_then(|e| e.as_atom()).map(|t| {
+        if t.bytes().any(|b| b.is_ascii_uppercase()) {
+            Cow::Owned(t.to_ascii_lowercase())
+        } else {
+            Cow::Borrowed(t)
+        }
+    })
 }
 
 fn expect_list<'s, 'a>(e: &'s SExpr<'a>, what: &str) -> R<&'s [SExpr<'a>]> {
@@ -62,7 +81,7 @@ fn expect_list<'s, 'a>(e: &'s SExpr<'a>, what: &str) -> R<&'s [SExpr<'a>]> {
 fn expect_name(e: &SExpr<'_>, what: &str) -> R<Name> {
     match e {
         SExpr::Atom(t, span) if !t.starts_with('?') && !t.starts_with(':') && *t != "-" => {
-            Ok(Name::new(*t, *span))
+            Ok(name(t, *span))
         }
         _ => Err(syntax(format!("expected {what}, found {}", e.describe()), e.span())),
     }
@@ -70,7 +89,7 @@ fn expect_name(e: &SExpr<'_>, what: &str) -> R<Name> {
 
 fn expect_variable(e: &SExpr<'_>) -> R<Name> {
     match e {
-        SExpr::Atom(t, span) if t.starts_with('?') && t.len() > 1 => Ok(Name::new(*t, *span)),
+        SExpr::Atom(t, span) if t.starts_with('?') && t.len() > 1 => Ok(name(t, *span)),
         _ => Err(syntax(format!("expected a variable `?name`, found {}", e.describe()), e.span())),
     }
 }
@@ -81,9 +100,9 @@ fn parse_term(e: &SExpr<'_>) -> R<Term> {
             if t.len() == 1 {
                 return Err(syntax("`?` needs a variable name", *span));
             }
-            Ok(Term::Var(Name::new(*t, *span)))
+            Ok(Term::Var(name(t, *span)))
         }
-        SExpr::Atom(t, span) if !t.starts_with(':') && *t != "-" => Ok(Term::Const(Name::new(*t, *span))),
+        SExpr::Atom(t, span) if !t.starts_with(':') && *t != "-" => Ok(Term::Const(name(t, *span))),
         SExpr::List(..) => Err(err(
             ErrorKind::Unsupported,
             format!("expected a variable or object name, found {} (function terms as arguments are not supported)", e.describe()),
@@ -258,7 +277,7 @@ fn parse_condition_expr(e: &SExpr<'_>) -> R<Condition> {
         }
         return Err(syntax("expected a condition, found a list starting with a list", span));
     };
-    match head.as_str() {
+    match &*head {
         "and" => Ok(Condition::And(items[1..].iter().map(parse_condition_expr).collect::<R<_>>()?)),
         "or" => Ok(Condition::Or(items[1..].iter().map(parse_condition_expr).collect::<R<_>>()?)),
         "not" => {
@@ -324,7 +343,7 @@ fn parse_effect_expr(e: &SExpr<'_>) -> R<Effect> {
         }
         return Err(syntax("expected an effect, found a list starting with a list", span));
     };
-    match head.as_str() {
+    match &*head {
         "and" => Ok(Effect::And(items[1..].iter().map(parse_effect_expr).collect::<R<_>>()?)),
         "not" => {
             arity(items, 1, "not", span)?;
@@ -413,7 +432,7 @@ fn parse_define<'s, 'a>(root: &'s SExpr<'a>, kind: &str) -> R<(Name, &'s [SExpr<
 fn section<'s, 'a>(e: &'s SExpr<'a>) -> R<(String, &'s [SExpr<'a>])> {
     let items = expect_list(e, "a section like `(:predicates ...)`")?;
     match head_of(items) {
-        Some(h) if h.starts_with(':') => Ok((h, &items[1..])),
+        Some(h) if h.starts_with(':') => Ok((h.into_owned(), &items[1..])),
         _ => Err(syntax(
             format!("expected a section like `(:predicates ...)`, found {}", e.describe()),
             e.span(),
@@ -710,7 +729,7 @@ fn parse_metric_expr(e: &SExpr<'_>) -> R<Linear> {
         )));
     };
     let head = head_of(items).unwrap_or_default();
-    match head.as_str() {
+    match &*head {
         "total-cost" if items.len() == 1 => Ok(Linear { cost: 1, ..Linear::default() }),
         "is-violated" => {
             arity(items, 1, "is-violated", span)?;

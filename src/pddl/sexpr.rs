@@ -56,33 +56,46 @@ impl<'a> SExpr<'a> {
     }
 }
 
-/// Whether `b` may appear in an atom (name, variable, keyword or number).
+/// Which bytes may appear in an atom (name, variable, keyword or number).
+const ATOM_BYTES: [bool; 256] = {
+    let mut t = [false; 256];
+    let mut b = 0;
+    while b < 256 {
+        let c = b as u8;
+        t[b] = c.is_ascii_alphanumeric()
+            || matches!(
+                c,
+                b'-' | b'_'
+                    | b'?'
+                    | b':'
+                    | b'='
+                    | b'<'
+                    | b'>'
+                    | b'+'
+                    | b'*'
+                    | b'/'
+                    | b'.'
+                    | b'!'
+                    | b'@'
+                    | b'['
+                    | b']'
+                    | b'#'
+                    | b'$'
+                    | b'%'
+                    | b'&'
+                    | b'^'
+                    | b'~'
+                    | b'\''
+            );
+        b += 1;
+    }
+    t
+};
+
+/// Whether `b` may appear in an atom.
+#[inline]
 fn is_atom_byte(b: u8) -> bool {
-    b.is_ascii_alphanumeric()
-        || matches!(
-            b,
-            b'-' | b'_'
-                | b'?'
-                | b':'
-                | b'='
-                | b'<'
-                | b'>'
-                | b'+'
-                | b'*'
-                | b'/'
-                | b'.'
-                | b'!'
-                | b'@'
-                | b'['
-                | b']'
-                | b'#'
-                | b'$'
-                | b'%'
-                | b'&'
-                | b'^'
-                | b'~'
-                | b'\''
-        )
+    ATOM_BYTES[b as usize]
 }
 
 /// Reads all top-level s-expressions of `text`.
