@@ -8,7 +8,8 @@
 
 use super::ast::*;
 use super::error::{ErrorKind, PddlError};
-use std::collections::{HashMap, HashSet};
+use super::types::TypeHierarchy;
+use std::collections::HashMap;
 
 /// The cost function of `:action-costs`.
 pub const TOTAL_COST: &str = "total-cost";
@@ -115,8 +116,7 @@ impl<'a> Scope<'a> {
 
 struct Checker<'a> {
     domain: &'a Domain,
-    /// Every declared type with all its strict ancestors (`object` implicit).
-    ancestors: HashMap<&'a str, HashSet<&'a str>>,
+    types: TypeHierarchy,
     predicates: HashMap<&'a str, &'a PredicateDecl>,
     functions: HashMap<&'a str, &'a FunctionDecl>,
     /// Domain constants, plus problem objects in problem context.
@@ -138,27 +138,9 @@ fn first_by_name<T>(items: &[T], key: impl Fn(&T) -> &str) -> HashMap<&str, &T> 
 
 impl<'a> Checker<'a> {
     fn new(domain: &'a Domain) -> Self {
-        let mut parents: HashMap<&'a str, Vec<&'a str>> = HashMap::new();
-        for t in &domain.types {
-            let e = parents.entry(t.name.as_str()).or_default();
-            e.extend(t.parent.0.iter().map(|p| p.as_str()));
-        }
-        let mut ancestors = HashMap::with_capacity(parents.len());
-        for &t in parents.keys() {
-            let mut seen: HashSet<&'a str> = HashSet::new();
-            let mut stack: Vec<&'a str> = parents.get(t).cloned().unwrap_or_default();
-            while let Some(p) = stack.pop() {
-                if seen.insert(p) {
-                    if let Some(pp) = parents.get(p) {
-                        stack.extend(pp.iter().copied());
-                    }
-                }
-            }
-            ancestors.insert(t, seen);
-        }
         Checker {
             domain,
-            ancestors,
+            types: TypeHierarchy::new(domain),
             predicates: first_by_name(&domain.predicates, |p| p.name.as_str()),
             functions: first_by_name(&domain.functions, |f| f.name.as_str()),
             constants: first_by_name(&domain.constants, |c| c.name.as_str()),
@@ -182,31 +164,9 @@ impl<'a> Checker<'a> {
         self.errors.push(PddlError::new(kind, message, span));
     }
 
-    fn type_defined(&self, t: &str) -> bool {
-        t == "object" || self.ancestors.contains_key(t)
-    }
-
-    fn is_subtype(&self, a: &str, b: &str) -> bool {
-        a == b || b == "object" || self.ancestors.get(a).is_some_and(|s| s.contains(b))
-    }
-
-    /// Every member of `arg` is a subtype of some member of `param`.
-    fn within(&self, arg: &TypeSpec, param: &TypeSpec) -> bool {
-        arg.0.iter().all(|a| param.0.iter().any(|p| self.is_subtype(a.as_str(), p.as_str())))
-    }
-
-    /// Some member of `arg` is a sub- or supertype of some member of `param`.
-    fn related(&self, arg: &TypeSpec, param: &TypeSpec) -> bool {
-        arg.0.iter().any(|a| {
-            param.0.iter().any(|p| {
-                self.is_subtype(a.as_str(), p.as_str()) || self.is_subtype(p.as_str(), a.as_str())
-            })
-        })
-    }
-
     fn type_spec(&mut self, spec: &TypeSpec) {
         for t in &spec.0 {
-            if !self.type_defined(t.as_str()) {
+            if !self.types.is_defined(t.as_str()) {
                 self.error(ErrorKind::UndefinedType, format!("undefined type `{t}`"), t.span);
             }
         }
@@ -254,9 +214,7 @@ impl<'a> Checker<'a> {
         // inheritance, as Fast Downward reads the IPC's storage domain).
         for t in &d.types {
             self.type_spec(&t.parent);
-            if t.name.as_str() != "object"
-                && self.ancestors.get(t.name.as_str()).is_some_and(|a| a.contains(t.name.as_str()))
-            {
+            if t.name.as_str() != "object" && self.types.is_cyclic(t.name.as_str()) {
                 self.error(
                     ErrorKind::TypeMismatch,
                     format!("type `{}` is its own ancestor (cyclic type hierarchy)", t.name),
@@ -346,7 +304,11 @@ impl<'a> Checker<'a> {
         }
         for (i, (arg, param)) in args.iter().zip(params).enumerate() {
             let Some((ty, is_var)) = self.term_type(arg, scope) else { continue };
-            let ok = if is_var { self.related(ty, &param.ty) } else { self.within(ty, &param.ty) };
+            let ok = if is_var {
+                self.types.may_fit(ty, &param.ty)
+            } else {
+                self.types.fits(ty, &param.ty)
+            };
             if !ok {
                 self.errors.push(
                     PddlError::new(

@@ -11,6 +11,7 @@ pub mod printer;
 pub mod sexpr;
 pub mod soft_goals;
 mod spans;
+pub mod types;
 
 pub use ast::*;
 pub use check::{
@@ -25,3 +26,4 @@ pub use parser::{
 };
 pub use printer::{print_domain, print_problem};
 pub use soft_goals::compile_soft_goals;
+pub use types::TypeHierarchy;
