@@ -3,6 +3,7 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod cache;
 pub mod check;
 
 /// Exit codes (a contract: scripts call them exactly so).
@@ -31,6 +32,8 @@ pub struct Cli {
 pub enum Command {
     /// Parse and type-check a domain [and problem]; exit 0 iff clean, 1 on diagnostics, 2 if unreadable.
     Check(check::CheckArgs),
+    /// Browse and prune the known-plans and known-flaws caches.
+    Cache(cache::CacheArgs),
 }
 
 /// Runs the program; returns the process exit code.
@@ -39,12 +42,13 @@ pub fn main() -> i32 {
     match cli.command {
         None => 0,
         Some(Command::Check(args)) => report(check::run(args)),
+        Some(Command::Cache(a)) => report(cache::run(a)),
     }
 }
 
-/// Turns a command's result into an exit code, printing unexpected errors.
-fn report(result: anyhow::Result<i32>) -> i32 {
-    result.unwrap_or_else(|e| {
+/// Turns a command's `anyhow` error into a message and exit code 2.
+fn report(r: anyhow::Result<i32>) -> i32 {
+    r.unwrap_or_else(|e| {
         eprintln!("error: {e:#}");
         exit::INPUT_ERROR
     })
