@@ -11,8 +11,9 @@
 //! soft goals are settled once, in the final state of the original plan. Original costs are
 //! multiplied by the metric's `(total-cost)` weight (integer initial values of cost functions
 //! too), so `total-cost` of the compiled plan = `cost_weight·cost + Σ w·violated(p)`, and the
-//! compiled metric keeps the original constant. A domain without action costs gets unit costs
-//! (`(increase (total-cost) cost_weight)`), matching plan-length semantics.
+//! compiled metric keeps the original constant. A domain without action costs gets unit step
+//! costs (`(increase (total-cost) max(cost_weight, 1))`): its metric cannot name `total-cost`,
+//! so the search trades plan length, one per step, against the soft goals' weights.
 
 use super::ast::*;
 use super::check::TOTAL_COST;
