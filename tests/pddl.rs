@@ -442,3 +442,46 @@ fn mutated_inputs_never_panic() {
     println!("mutants: {} accepted, {} rejected", outcomes[0], outcomes[1]);
     assert!(outcomes[1] > outcomes[0], "most mutants should be rejected: {outcomes:?}");
 }
+
+#[test]
+fn cogent_check_exit_codes() {
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/pddl"));
+    let s = |p: &str| dir.join(p).display().to_string();
+    // (arguments, exit code, text the output must contain)
+    let cases: Vec<(Vec<String>, i32, String)> = vec![
+        (vec![s("kitchen-domain.pddl")], 0, "ok (domain `kitchen`: 2 actions".into()),
+        (vec![s("kitchen-domain.pddl"), s("kitchen-problem.pddl")], 0, "1 preferences)".into()),
+        (
+            vec![s("kitchen-domain.pddl"), s("bad/wrong-domain.pddl")],
+            1,
+            "wrong-domain.pddl:2:12: error[domain-mismatch]".into(),
+        ),
+        (
+            vec![s("bad/type-mismatch.pddl")],
+            1,
+            "type-mismatch.pddl:8:27: error[type-mismatch]".into(),
+        ),
+        (vec![s("bad/binary-junk.pddl")], 1, "1 error".into()),
+        (vec![s("missing.pddl")], 2, "cannot read".into()),
+        (vec![s("kitchen-domain.pddl"), s("missing.pddl")], 2, "cannot read".into()),
+        (
+            vec![s("kitchen-domain.pddl"), "--print".into()],
+            0,
+            "(define (domain kitchen)\n  (:requirements".into(),
+        ),
+    ];
+    for (args, code, needle) in cases {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"))
+            .arg("check")
+            .args(&args)
+            .output()
+            .unwrap();
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(out.status.code(), Some(code), "{args:?}:\n{text}");
+        assert!(text.contains(&needle), "{args:?}: missing {needle:?} in:\n{text}");
+    }
+}
