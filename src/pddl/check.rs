@@ -167,7 +167,8 @@ impl<'a> Checker<'a> {
     fn type_spec(&mut self, spec: &TypeSpec) {
         for t in &spec.0 {
             if !self.types.is_defined(t.as_str()) {
-                self.error(ErrorKind::UndefinedType, format!("undefined type `{t}`"), t.span);
+                let hint = suggest(t.as_str(), self.domain.types.iter().map(|d| d.name.as_str()));
+                self.error(ErrorKind::UndefinedType, format!("undefined type `{t}`{hint}"), t.span);
             }
         }
     }
@@ -257,9 +258,10 @@ impl<'a> Checker<'a> {
             Term::Var(v) => match scope.lookup(v.as_str()) {
                 Some(tn) => Some((&tn.ty, true)),
                 None => {
+                    let hint = suggest(v.as_str(), scope.vars.iter().map(|t| t.name.as_str()));
                     self.error(
                         ErrorKind::UndefinedVariable,
-                        format!("undefined variable `{v}`"),
+                        format!("undefined variable `{v}`{hint}"),
                         v.span,
                     );
                     None
@@ -273,7 +275,12 @@ impl<'a> Checker<'a> {
                     } else {
                         "constant"
                     };
-                    self.error(self.undefined_name, format!("undefined {what} `{c}`"), c.span);
+                    let hint = suggest(c.as_str(), self.constants.keys().copied());
+                    self.error(
+                        self.undefined_name,
+                        format!("undefined {what} `{c}`{hint}"),
+                        c.span,
+                    );
                     None
                 }
             },
@@ -330,9 +337,13 @@ impl<'a> Checker<'a> {
 
     fn atom(&mut self, a: &Atom, scope: &mut Scope<'a>) {
         let Some(decl) = self.predicates.get(a.predicate.as_str()).copied() else {
+            let hint = suggest(
+                a.predicate.as_str(),
+                self.domain.predicates.iter().map(|p| p.name.as_str()),
+            );
             self.error(
                 ErrorKind::UndefinedPredicate,
-                format!("undefined predicate `{}`", a.predicate),
+                format!("undefined predicate `{}`{hint}", a.predicate),
                 a.predicate.span,
             );
             for t in &a.args {
@@ -580,6 +591,48 @@ struct Signature<'s> {
     decl_span: Span,
 }
 
+/// ` (did you mean `x`?)` for the closest candidate within a small edit distance, else "".
+/// Ties go to the alphabetically first candidate, so messages are deterministic.
+fn suggest<'c>(name: &str, candidates: impl Iterator<Item = &'c str>) -> String {
+    let limit = (name.chars().count() / 3).clamp(1, 3);
+    let best = candidates
+        .filter(|c| *c != name)
+        .map(|c| (edit_distance(name, c), c))
+        .filter(|(d, _)| *d <= limit)
+        .min();
+    match best {
+        Some((_, c)) => format!(" (did you mean `{c}`?)"),
+        None => String::new(),
+    }
+}
+
+/// Edit distance over characters, a swap of neighbours counting as one edit (optimal string
+/// alignment), since transposed letters are the commonest typo.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.chars().collect();
+    let b: Vec<char> = b.chars().collect();
+    let w = b.len() + 1;
+    // d[i * w + j] = distance between a[..i] and b[..j].
+    let mut d = vec![0usize; (a.len() + 1) * w];
+    for i in 0..=a.len() {
+        for j in 0..=b.len() {
+            d[i * w + j] = if i == 0 || j == 0 {
+                i + j
+            } else {
+                let cost = usize::from(a[i - 1] != b[j - 1]);
+                let mut v = (d[(i - 1) * w + j] + 1)
+                    .min(d[i * w + j - 1] + 1)
+                    .min(d[(i - 1) * w + j - 1] + cost);
+                if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                    v = v.min(d[(i - 2) * w + j - 2] + 1);
+                }
+                v
+            };
+        }
+    }
+    d[a.len() * w + b.len()]
+}
+
 fn show_type(t: &TypeSpec) -> String {
     match t.0.as_slice() {
         [one] => one.to_string(),
@@ -587,5 +640,39 @@ fn show_type(t: &TypeSpec) -> String {
             let names: Vec<_> = many.iter().map(|n| n.as_str()).collect();
             format!("(either {})", names.join(" "))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pddl::{parse_condition, parse_domain};
+
+    #[test]
+    fn undefined_names_suggest_close_candidates() {
+        let d = parse_domain(
+            "(define (domain d) (:requirements :typing) (:types item place)
+               (:constants counter - place)
+               (:predicates (item-at ?i - item ?l - place) (holding ?i - item)))",
+        )
+        .unwrap();
+        let params = [TypedName {
+            name: Name::synthetic("?item"),
+            ty: TypeSpec::single(Name::synthetic("item")),
+        }];
+        let cases = [
+            ("(itme-at ?item counter)", "undefined predicate `itme-at` (did you mean `item-at`?)"),
+            ("(item-at ?itme counter)", "undefined variable `?itme` (did you mean `?item`?)"),
+            ("(item-at ?item countr)", "undefined constant `countr` (did you mean `counter`?)"),
+            ("(grasped ?item)", "undefined predicate `grasped`"),
+        ];
+        for (text, want) in cases {
+            let c = parse_condition(text).unwrap();
+            let errs = check_condition(&d, &params, &c).unwrap_err();
+            assert_eq!(errs[0].message, want);
+        }
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(edit_distance("?itme", "?item"), 1);
+        assert_eq!(edit_distance("", "abc"), 3);
     }
 }
