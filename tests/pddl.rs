@@ -53,27 +53,6 @@ fn ipc_files(dir: &Path) -> (Vec<PathBuf>, Vec<PathBuf>) {
     (domains, problems)
 }
 
-#[test]
-fn every_ipc_file_parses() {
-    let Some(dir) = ipc_dir() else { return };
-    let (domains, problems) = ipc_files(&dir);
-    assert!(domains.len() >= 20, "found only {} domain files", domains.len());
-    let mut failures = Vec::new();
-    for f in &domains {
-        let text = std::fs::read_to_string(f).unwrap();
-        if let Err(e) = parse_domain(&text) {
-            failures.push(e.render(&f.display().to_string(), &text));
-        }
-    }
-    for f in &problems {
-        let text = std::fs::read_to_string(f).unwrap();
-        if let Err(e) = parse_problem(&text) {
-            failures.push(e.render(&f.display().to_string(), &text));
-        }
-    }
-    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
-}
-
 /// `domains/*/*.pddl` of this repository (may be empty while nobody has written them yet).
 fn bundled_files() -> (Vec<PathBuf>, Vec<PathBuf>) {
     let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/domains"));
@@ -83,72 +62,88 @@ fn bundled_files() -> (Vec<PathBuf>, Vec<PathBuf>) {
     ipc_files(dir)
 }
 
-#[test]
-fn printer_round_trips_every_file() {
-    let (mut domains, mut problems) = bundled_files();
-    if let Some(dir) = ipc_dir() {
-        let (d, p) = ipc_files(&dir);
-        domains.extend(d);
-        problems.extend(p);
-    }
-    let mut checked = 0;
-    for f in &domains {
-        let text = std::fs::read_to_string(f).unwrap();
-        let d = parse_domain(&text).unwrap();
-        let printed = print_domain(&d);
-        let again = parse_domain(&printed).unwrap_or_else(|e| {
-            panic!("{}: reprint does not parse: {}", f.display(), e.render("printed", &printed))
-        });
-        assert_eq!(again.without_spans(), d.without_spans(), "{}", f.display());
-        assert_eq!(print_domain(&again), printed, "{}: printing is not a fixpoint", f.display());
-        checked += 1;
-    }
-    for f in &problems {
-        let text = std::fs::read_to_string(f).unwrap();
-        let p = parse_problem(&text).unwrap();
-        let printed = print_problem(&p);
-        let again = parse_problem(&printed).unwrap_or_else(|e| {
-            panic!("{}: reprint does not parse: {}", f.display(), e.render("printed", &printed))
-        });
-        assert_eq!(again.without_spans(), p.without_spans(), "{}", f.display());
-        assert_eq!(print_problem(&again), printed, "{}: printing is not a fixpoint", f.display());
-        checked += 1;
-    }
-    println!("round-tripped {checked} files");
-}
-
-/// The domain file a problem of an IPC folder belongs to.
+/// The domain file a problem of an IPC or `domains/` folder belongs to.
 fn domain_of(problem: &Path) -> PathBuf {
     problem.with_file_name("domain.pddl")
 }
 
+/// Every IPC and bundled file: parses; checks clean (problems against their folder's
+/// `domain.pddl`); prints canonically with `parse(print(x)) == x` and printing a fixpoint.
+/// One pass per file, so the suite is parsed once.
 #[test]
-fn every_ipc_file_checks_clean() {
-    let Some(dir) = ipc_dir() else { return };
-    let (domains, problems) = ipc_files(&dir);
+fn every_ipc_and_bundled_file_parses_checks_clean_and_round_trips() {
+    let (mut domains, mut problems) = bundled_files();
+    match ipc_dir() {
+        Some(dir) => {
+            let (d, p) = ipc_files(&dir);
+            assert!(d.len() >= 20, "found only {} IPC domain files", d.len());
+            domains.extend(d);
+            problems.extend(p);
+        }
+        None => println!("(checking only the bundled domains)"),
+    }
     let mut failures = Vec::new();
     let mut parsed = std::collections::HashMap::new();
     for f in &domains {
+        let name = f.display().to_string();
         let text = std::fs::read_to_string(f).unwrap();
-        let d = parse_domain(&text).unwrap();
+        let d = match parse_domain(&text) {
+            Ok(d) => d,
+            Err(e) => {
+                failures.push(format!("parse: {}", e.render(&name, &text)));
+                continue;
+            }
+        };
         // `orig-domain.pddl` files are historical originals no problem uses (miconic-fulladl's
-        // uses unary predicates as types, an old ADL idiom); they only have to parse.
-        if f.file_name().is_some_and(|n| n.to_string_lossy().starts_with("orig-")) {
-            continue;
+        // uses unary predicates as types, an old ADL idiom); they only have to parse and print.
+        let original = f.file_name().is_some_and(|n| n.to_string_lossy().starts_with("orig-"));
+        if let (false, Err(es)) = (original, check_domain(&d)) {
+            failures.push(format!("check: {}", render_all(&es, &name, &text)));
         }
-        if let Err(es) = check_domain(&d) {
-            failures.push(render_all(&es, &f.display().to_string(), &text));
+        let printed = print_domain(&d);
+        match parse_domain(&printed) {
+            Ok(again) if again.without_spans() != d.without_spans() => {
+                failures.push(format!("{name}: reprint parses to another domain"))
+            }
+            Ok(again) if print_domain(&again) != printed => {
+                failures.push(format!("{name}: printing is not a fixpoint"))
+            }
+            Ok(_) => {}
+            Err(e) => failures.push(format!("{name}: reprint: {}", e.render("printed", &printed))),
         }
         parsed.insert(f.clone(), d);
     }
     for f in &problems {
+        let name = f.display().to_string();
         let text = std::fs::read_to_string(f).unwrap();
-        let p = parse_problem(&text).unwrap();
-        let d = &parsed[&domain_of(f)];
-        if let Err(es) = check_problem(d, &p) {
-            failures.push(render_all(&es, &f.display().to_string(), &text));
+        let p = match parse_problem(&text) {
+            Ok(p) => p,
+            Err(e) => {
+                failures.push(format!("parse: {}", e.render(&name, &text)));
+                continue;
+            }
+        };
+        match parsed.get(&domain_of(f)) {
+            Some(d) => {
+                if let Err(es) = check_problem(d, &p) {
+                    failures.push(format!("check: {}", render_all(&es, &name, &text)));
+                }
+            }
+            None => failures.push(format!("{name}: no parsed domain.pddl beside it")),
+        }
+        let printed = print_problem(&p);
+        match parse_problem(&printed) {
+            Ok(again) if again.without_spans() != p.without_spans() => {
+                failures.push(format!("{name}: reprint parses to another problem"))
+            }
+            Ok(again) if print_problem(&again) != printed => {
+                failures.push(format!("{name}: printing is not a fixpoint"))
+            }
+            Ok(_) => {}
+            Err(e) => failures.push(format!("{name}: reprint: {}", e.render("printed", &printed))),
         }
     }
+    println!("{} domain and {} problem files", domains.len(), problems.len());
     assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
 }
 
