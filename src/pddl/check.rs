@@ -507,7 +507,7 @@ impl<'a> Checker<'a> {
         }
         self.add_objects(p);
         let mut scope = Scope::default();
-        let mut assigned: HashMap<(String, Vec<String>), Span> = HashMap::new();
+        let mut assigned: HashMap<(String, Vec<String>), (Span, i64)> = HashMap::new();
         for item in &p.init {
             match item {
                 InitItem::Atom(a) => self.atom(a, &mut scope),
@@ -519,17 +519,24 @@ impl<'a> Checker<'a> {
                         function.name.text.clone(),
                         function.args.iter().map(|t| t.name().text.clone()).collect(),
                     );
-                    if let Some(&first) = assigned.get(&key) {
-                        self.errors.push(
+                    // Repeating the same value is harmless (Fast Downward warns); a different
+                    // value is a contradiction.
+                    match assigned.get(&key) {
+                        Some(&(first, v)) if v != *value => self.errors.push(
                             PddlError::new(
                                 ErrorKind::Duplicate,
-                                format!("function value assigned twice: `({})`", key.0),
+                                format!(
+                                    "conflicting initial values for `({})`: {v} and {value}",
+                                    key.0
+                                ),
                                 *span,
                             )
                             .with_note(first, "first assigned here"),
-                        );
-                    } else {
-                        assigned.insert(key, *span);
+                        ),
+                        Some(_) => {}
+                        None => {
+                            assigned.insert(key, (*span, *value));
+                        }
                     }
                     if *value < 0 {
                         self.error(

@@ -608,6 +608,7 @@ pub fn parse_domain(text: &str) -> Result<Domain, PddlError> {
 
 fn parse_init(items: &[SExpr<'_>]) -> R<Vec<InitItem>> {
     let mut out = Vec::with_capacity(items.len());
+    let mut negatives: Vec<Atom> = Vec::new();
     for item in items {
         let span = item.span();
         let l = expect_list(item, "an initial fact")?;
@@ -625,11 +626,12 @@ fn parse_init(items: &[SExpr<'_>]) -> R<Vec<InitItem>> {
             continue;
         }
         if l.first().is_some_and(|h| is_kw(h, "not")) {
-            return Err(err(
-                ErrorKind::Unsupported,
-                "negative initial facts are not supported (the initial state is closed-world)",
-                span,
-            ));
+            // Closed world: `(not (p a))` says what is already implied. Accepted and dropped,
+            // as Fast Downward does, after checking it contradicts no positive fact.
+            arity(l, 1, "not", span)?;
+            let atom = parse_atom(&l[1])?;
+            negatives.push(atom);
+            continue;
         }
         let atom = parse_atom_items(l, span)?;
         if let Some(Term::Var(v)) = atom.args.iter().find(|t| matches!(t, Term::Var(_))) {
@@ -639,6 +641,22 @@ fn parse_init(items: &[SExpr<'_>]) -> R<Vec<InitItem>> {
             ));
         }
         out.push(InitItem::Atom(atom));
+    }
+    if !negatives.is_empty() {
+        let key = |a: &Atom| (a.predicate.clone(), a.args.clone());
+        let positives: std::collections::HashSet<_> = out
+            .iter()
+            .filter_map(|i| if let InitItem::Atom(a) = i { Some(key(a)) } else { None })
+            .collect();
+        if let Some(n) = negatives.iter().find(|n| positives.contains(&key(n))) {
+            return Err(syntax(
+                format!(
+                    "initial fact `{}` is stated both true and false",
+                    super::printer::print_atom(n)
+                ),
+                n.span,
+            ));
+        }
     }
     Ok(out)
 }

@@ -1,0 +1,5 @@
+(define (problem kitchen-1)
+  (:domain kitchen)
+  (:objects panda - robot table - location)
+  (:init (= (total-cost) 0) (at panda table) (= (total-cost) 0) (= (total-cost) 2))
+  (:goal (at panda counter)))

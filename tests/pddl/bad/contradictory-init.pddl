@@ -1,0 +1,5 @@
+(define (problem kitchen-1)
+  (:domain kitchen)
+  (:objects panda - robot table - location)
+  (:init (at panda table) (not (hand-empty panda)) (not (at panda table)))
+  (:goal (at panda counter)))
