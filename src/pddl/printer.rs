@@ -356,7 +356,7 @@ fn metric_expr(m: &Metric) -> String {
     }
     match terms.len() {
         0 => "0".to_string(),
-        1 => terms.remove(0),
+        1 => terms.pop().unwrap_or_default(),
         _ => format!("(+ {})", terms.join(" ")),
     }
 }
