@@ -104,7 +104,8 @@ pub fn read_all(text: &str) -> Result<Vec<SExpr<'_>>, PddlError> {
     let mut top: Vec<SExpr<'_>> = Vec::new();
     // Open lists: their start offset and items so far.
     let mut stack: Vec<(usize, Vec<SExpr<'_>>)> = Vec::new();
-    let mut i = 0;
+    // A UTF-8 byte-order mark (editors on Windows write one) is not part of the text.
+    let mut i = if text.starts_with('\u{feff}') { 3 } else { 0 };
     while i < bytes.len() {
         let b = bytes[i];
         match b {
@@ -217,6 +218,8 @@ mod tests {
         assert_eq!(items.len(), 3);
         assert_eq!(items[1].span(), Span::new(3, 8));
         assert_eq!(items[2].as_atom(), Some("d"));
+        let bom = read_one("\u{feff}(a)").unwrap();
+        assert_eq!(bom.span(), Span::new(3, 6));
     }
 
     #[test]
@@ -228,6 +231,7 @@ mod tests {
             ("(a) (b)", ErrorKind::Unbalanced),
             ("(a \u{1} b)", ErrorKind::Lexical),
             ("(a \"s\")", ErrorKind::Lexical),
+            ("(a \u{feff})", ErrorKind::Lexical),
         ];
         for (text, kind) in cases {
             assert_eq!(read_one(text).unwrap_err().kind, kind, "{text:?}");
