@@ -5,6 +5,9 @@ use clap::{Parser, Subcommand};
 
 pub mod cache;
 pub mod check;
+pub mod plan;
+pub mod solve;
+pub mod validate;
 
 /// Exit codes (a contract: scripts call them exactly so).
 pub mod exit {
@@ -21,7 +24,10 @@ pub mod exit {
 #[command(
     name = "cogent",
     version,
-    about = "Robot task planning with commonsense: classical planner first, LLM review and repair, validated and cached."
+    about = "Robot task planning with commonsense: classical planner first, LLM review and repair, validated and cached.",
+    after_help = "With no command, cogent opens the operator TUI on the bundled domains/.\n\
+Exit codes: 0 success; 1 invalid plan (validate) or diagnostics (check); 2 input error; \
+10 proved unsolvable; 11 search exhausted; 12 limit reached."
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -30,8 +36,14 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// Classical planning: ground, search, validate; prints the plan in IPC form.
+    Plan(plan::PlanArgs),
+    /// Validate an IPC plan file against a domain and problem; exit 0 iff valid.
+    Validate(validate::ValidateArgs),
     /// Parse and type-check a domain [and problem]; exit 0 iff clean, 1 on diagnostics, 2 if unreadable.
     Check(check::CheckArgs),
+    /// Run the hybrid loop (GetPlan): solve, review or repair, approve, cache.
+    Solve(solve::SolveArgs),
     /// Browse and prune the known-plans and known-flaws caches.
     Cache(cache::CacheArgs),
 }
@@ -41,7 +53,10 @@ pub fn main() -> i32 {
     let cli = Cli::parse();
     match cli.command {
         None => 0,
-        Some(Command::Check(args)) => report(check::run(args)),
+        Some(Command::Plan(a)) => report(plan::run(a)),
+        Some(Command::Validate(a)) => report(validate::run(a)),
+        Some(Command::Check(a)) => report(check::run(a)),
+        Some(Command::Solve(a)) => report(solve::run(a)),
         Some(Command::Cache(a)) => report(cache::run(a)),
     }
 }

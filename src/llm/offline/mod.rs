@@ -1,0 +1,252 @@
+//! The offline provider: deterministic and symbolic, the default with no key and no network.
+//!
+//! It implements the same [`Provider`] trait as the HTTP clients and answers with the same JSON
+//! replies, so its answers go through the same strict parsing, checks, approval, caching and
+//! session recording as a language model's. It reads the structured `context` of the request
+//! (the canonical PDDL of the domain and problem, the plan, the feedback, the explanation) rather
+//! than the prose prompt.
+//!
+//! - review: [`review::side_effects`]: facts the plan changed that the goal does not need changed
+//!   and that can be restored, each proposed as a soft goal;
+//! - fixed plan: the feedback compiled into soft goals and solved optimally;
+//! - gap analysis: [`repair::repair`]: the smallest verified repair;
+//! - goal parsing: [`goal::parse_goal`]: lexical matching against reachable ground atoms;
+//! - subgoals: the goal's conjuncts ordered by their relaxed (h_add) cost from the start.
+
+pub mod goal;
+pub mod repair;
+pub mod review;
+
+use std::time::Duration;
+
+use serde_json::{json, Value};
+
+use super::{LlmError, LlmRequest, LlmResponse, Mode, Provider};
+use crate::pddl::patch::{self, Fix, FixSet};
+use crate::pddl::{parse_domain, parse_problem, Condition, Domain, Problem};
+use crate::planner::{self, PlanOptions, Status};
+use crate::search::{CancelToken, Limits, SearchConfig};
+use crate::validate::{self, PlanStep};
+
+/// The offline provider.
+#[derive(Clone, Debug)]
+pub struct Offline {
+    pub review: review::ReviewOptions,
+    pub repair: repair::RepairOptions,
+    /// Time for the optimal solve of a fixed plan (then a satisficing one).
+    pub fixed_plan_time: Duration,
+    cancel: CancelToken,
+}
+
+impl Default for Offline {
+    fn default() -> Self {
+        Offline {
+            review: review::ReviewOptions::default(),
+            repair: repair::RepairOptions::default(),
+            fixed_plan_time: Duration::from_secs(10),
+            cancel: CancelToken::new(),
+        }
+    }
+}
+
+/// The model name the offline provider reports.
+pub const OFFLINE_MODEL: &str = "symbolic-1";
+
+fn bad(what: impl Into<String>) -> LlmError {
+    LlmError::Other { provider: "offline".into(), what: what.into() }
+}
+
+impl Offline {
+    pub fn new() -> Self {
+        Offline::default()
+    }
+
+    /// A provider whose long computations stop when `cancel` fires.
+    pub fn with_cancel(cancel: CancelToken) -> Self {
+        Offline { cancel, ..Offline::default() }
+    }
+
+    fn task(&self, ctx: &Value) -> Result<(Domain, Problem), LlmError> {
+        let d = ctx["domain"]
+            .as_str()
+            .ok_or_else(|| bad("the request has no domain in its context"))?;
+        let p = ctx["problem"]
+            .as_str()
+            .ok_or_else(|| bad("the request has no problem in its context"))?;
+        let domain = parse_domain(d).map_err(|e| bad(format!("domain: {}", e.message)))?;
+        let problem = parse_problem(p).map_err(|e| bad(format!("problem: {}", e.message)))?;
+        Ok((domain, problem))
+    }
+
+    fn plan(&self, ctx: &Value) -> Result<Vec<PlanStep>, LlmError> {
+        let steps: Vec<String> = ctx["plan"]
+            .as_array()
+            .ok_or_else(|| bad("the request has no plan in its context"))?
+            .iter()
+            .filter_map(|s| s.as_str().map(str::to_string))
+            .collect();
+        validate::parse_plan(&steps.join("\n")).map_err(|e| bad(format!("plan: {e}")))
+    }
+
+    fn review(&self, ctx: &Value) -> Result<Value, LlmError> {
+        let (domain, problem) = self.task(ctx)?;
+        let plan = self.plan(ctx)?;
+        let effects = review::side_effects(&domain, &problem, &plan, &self.review, &self.cancel)
+            .map_err(|e| bad(e.to_string()))?;
+        let feedback: Vec<Value> = effects
+            .iter()
+            .map(|e| {
+                let mut reason = e.reason();
+                if !e.also_restores.is_empty() {
+                    reason.push_str(&format!("; restoring it also restores {}", e.also_restores.join(", ")));
+                }
+                json!({"issue": e.issue(), "literal": e.literal, "reason": reason, "weight": e.weight()})
+            })
+            .collect();
+        Ok(json!({"is_good": feedback.is_empty(), "feedback": feedback}))
+    }
+
+    fn fixed_plan(&self, ctx: &Value) -> Result<Value, LlmError> {
+        let (domain, problem) = self.task(ctx)?;
+        let items = ctx["feedback"].as_array().cloned().unwrap_or_default();
+        let mut fixes = Vec::new();
+        for (i, f) in items.iter().enumerate() {
+            let literal =
+                f["literal"].as_str().ok_or_else(|| bad("feedback without a literal"))?.to_string();
+            match f["weight"].as_i64() {
+                Some(w) => fixes.push(Fix::AddSoftGoal {
+                    name: format!("feedback-{}", i + 1),
+                    literal,
+                    weight: w.max(1),
+                }),
+                None => fixes.push(Fix::AddGoal { literal }),
+            }
+        }
+        let (d2, p2) =
+            patch::apply(&domain, &problem, &FixSet::new(fixes)).map_err(|e| bad(e.to_string()))?;
+        let mut plan = Vec::new();
+        for search in [SearchConfig::optimal(), SearchConfig::default()] {
+            let options = PlanOptions {
+                search,
+                limits: Limits { time: Some(self.fixed_plan_time), nodes: None },
+            };
+            let r = planner::plan(&d2, &p2, &options, &self.cancel, &mut |_| {})
+                .map_err(|e| bad(e.to_string()))?;
+            if r.status == Status::Solved {
+                plan = r.plan_strings();
+                break;
+            }
+        }
+        Ok(json!({ "plan": plan }))
+    }
+
+    fn gap_analysis(&self, ctx: &Value) -> Result<Value, LlmError> {
+        let (domain, problem) = self.task(ctx)?;
+        let explanation = match serde_json::from_value::<crate::ground::explain::Explanation>(
+            ctx["explanation"].clone(),
+        ) {
+            Ok(e) => e,
+            Err(_) => crate::ground::explain::explain(&domain, &problem),
+        };
+        let repairs = repair::repair(&domain, &problem, &explanation, &self.repair, &self.cancel);
+        let missing_preconditions: Vec<Value> = repair::blamed(&explanation)
+            .into_iter()
+            .map(|(action, atom, why)| json!({"action": action, "atom": atom, "why": why}))
+            .collect();
+        Ok(match repairs.first() {
+            Some(r) => json!({
+                "missing_actions": r.missing_actions,
+                "missing_preconditions": missing_preconditions,
+                "fixes": r.fixes,
+                "suggested_plan": r.plan,
+                "rationale": r.rationale,
+            }),
+            None => json!({
+                "missing_actions": [],
+                "missing_preconditions": missing_preconditions,
+                "fixes": null,
+                "suggested_plan": [],
+                "rationale": "No single repair (a new action, an added effect, added initial facts) made the task solvable within the budget: it looks truly unsolvable.",
+            }),
+        })
+    }
+
+    fn parse_goal(&self, ctx: &Value) -> Result<Value, LlmError> {
+        let (domain, problem) = self.task(ctx)?;
+        let text = ctx["goal_text"].as_str().unwrap_or("");
+        let atoms = reachable_atoms(&domain, &problem)?;
+        let matches = goal::parse_goal(text, &atoms);
+        let atoms: Vec<String> = matches.into_iter().map(|m| m.atom).collect();
+        Ok(json!({ "atoms": atoms }))
+    }
+
+    fn subgoals(&self, ctx: &Value) -> Result<Value, LlmError> {
+        let (domain, problem) = self.task(ctx)?;
+        let conjuncts: Vec<Condition> = match &problem.goal {
+            Condition::And(v) => v.clone(),
+            other => vec![other.clone()],
+        };
+        let mut scored: Vec<(u64, String)> = Vec::new();
+        for c in &conjuncts {
+            let Condition::Atom(_) = c else { continue };
+            let text = crate::pddl::printer::print_condition(c);
+            let mut single = problem.clone();
+            single.goal = c.clone();
+            let cost = relaxed_cost(&domain, &single).unwrap_or(u64::MAX);
+            scored.push((cost, text));
+        }
+        scored.sort();
+        // Cumulative subgoals: achieve the cheapest first, keep what was achieved.
+        let mut subgoals = Vec::new();
+        let mut acc: Vec<String> = Vec::new();
+        for (_, g) in scored.iter().take(scored.len().saturating_sub(1)) {
+            acc.push(g.clone());
+            subgoals.push(if acc.len() == 1 {
+                acc[0].clone()
+            } else {
+                format!("(and {})", acc.join(" "))
+            });
+        }
+        Ok(json!({ "subgoals": subgoals, "preconditions": [] }))
+    }
+}
+
+/// The reachable ground atoms of a task (positive facts of the grounded task).
+fn reachable_atoms(domain: &Domain, problem: &Problem) -> Result<Vec<String>, LlmError> {
+    let g = crate::ground::ground(domain, problem).map_err(|e| bad(e.to_string()))?;
+    Ok(g.task.facts.iter().filter(|f| !f.starts_with("(not ")).cloned().collect())
+}
+
+/// h_add of the initial state of a (single-goal) problem.
+fn relaxed_cost(domain: &Domain, problem: &Problem) -> Option<u64> {
+    let g = crate::ground::ground(domain, problem).ok()?;
+    let mut h = crate::search::heuristic::make(crate::search::HeuristicKind::HAdd, &g.task);
+    h.evaluate(&g.task.initial_state())
+}
+
+impl Provider for Offline {
+    fn name(&self) -> &str {
+        "offline"
+    }
+
+    fn model(&self) -> &str {
+        OFFLINE_MODEL
+    }
+
+    fn complete(&self, req: &LlmRequest) -> Result<LlmResponse, LlmError> {
+        let ctx = &req.context;
+        let value = match req.mode {
+            Mode::ReviewCommonsense => self.review(ctx)?,
+            Mode::GenerateFixedPlan => self.fixed_plan(ctx)?,
+            Mode::GapAnalysisForDomain => self.gap_analysis(ctx)?,
+            Mode::ParseGoal => self.parse_goal(ctx)?,
+            Mode::SuggestSubgoals => self.subgoals(ctx)?,
+        };
+        Ok(LlmResponse {
+            text: serde_json::to_string_pretty(&value).map_err(|e| bad(e.to_string()))?,
+            model: OFFLINE_MODEL.to_string(),
+            usage: None,
+            raw: None,
+        })
+    }
+}
