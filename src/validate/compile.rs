@@ -22,6 +22,8 @@ pub(super) enum Arg {
 pub(super) struct QVar {
     pub slot: usize,
     pub candidates: Vec<ObjId>,
+    /// The type as written, for rendering.
+    pub type_text: String,
 }
 
 /// A compiled condition.
@@ -170,7 +172,11 @@ fn bind_vars(world: &World, scope: &mut Scope, params: &[TypedName]) -> Result<V
         let types =
             world.resolve_types(&p.ty).map_err(|t| format!("unknown type `{t}` of {}", p.name))?;
         let candidates = world.objects_of(&types);
-        out.push(QVar { slot: scope.bind(p.name.as_str()), candidates });
+        out.push(QVar {
+            slot: scope.bind(p.name.as_str()),
+            candidates,
+            type_text: type_text(&p.ty),
+        });
     }
     Ok(out)
 }

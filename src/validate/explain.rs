@@ -13,6 +13,16 @@ use super::world::{ObjId, State};
 pub(super) struct Unsat {
     pub literal: String,
     pub advice: String,
+    /// False when no action can make the literal hold (preferred less as an example).
+    pub achievable: bool,
+    /// The concrete literal-level advice behind `advice` (itself, for a literal).
+    pub leaves: Vec<String>,
+}
+
+impl Unsat {
+    fn leaf(literal: String, advice: String, achievable: bool) -> Unsat {
+        Unsat { literal, leaves: vec![advice.clone()], advice, achievable }
+    }
 }
 
 /// How many options of a disjunction (or bindings of an `exists`) are listed.
@@ -57,15 +67,15 @@ impl Explainer<'_> {
                 } else {
                     (&self.task.achievers.deleters, "false")
                 };
-                let note = match map.get(pred) {
+                let (note, achievable) = match map.get(pred) {
                     Some(names) if !names.is_empty() => {
                         let how = if want { "achieved by" } else { "made false by" };
-                        format!(" ({how}: {})", names.join(", "))
+                        (format!(" ({how}: {})", names.join(", ")), true)
                     }
-                    _ => format!(" (no action makes it {verb})"),
+                    _ => (format!(" (no action makes it {verb})"), false),
                 };
                 let literal = if want { lit.clone() } else { format!("(not {lit})") };
-                vec![Unsat { literal, advice: format!("Set {lit} to {verb}{note}") }]
+                vec![Unsat::leaf(literal, format!("Set {lit} to {verb}{note}"), achievable)]
             }
             Cond::Not(x) => self.explain(x, !want, frame),
             Cond::And(cs) if want => self.failing_parts(cs.iter().map(|x| (x, true)), frame),
@@ -96,17 +106,17 @@ impl Explainer<'_> {
             Cond::Eq(a, b) => {
                 let (x, y) = (self.term(*a, frame), self.term(*b, frame));
                 if want {
-                    vec![Unsat {
-                        literal: format!("(= {x} {y})"),
-                        advice: format!(
-                            "{x} and {y} are different objects: use the same object for both"
-                        ),
-                    }]
+                    vec![Unsat::leaf(
+                        format!("(= {x} {y})"),
+                        format!("{x} and {y} are different objects: use the same object for both"),
+                        false,
+                    )]
                 } else {
-                    vec![Unsat {
-                        literal: format!("(not (= {x} {y}))"),
-                        advice: format!("the arguments must be different objects, both are {x}"),
-                    }]
+                    vec![Unsat::leaf(
+                        format!("(not (= {x} {y}))"),
+                        format!("the arguments must be different objects, both are {x}"),
+                        false,
+                    )]
                 }
             }
             Cond::Forall(vars, body) if want => self.counterexample(vars, body, true, frame),
@@ -116,10 +126,11 @@ impl Explainer<'_> {
                 let body_want = matches!(c, Cond::Exists(..));
                 let whole = self.polar(c, want, frame);
                 if vars.iter().any(|v| v.candidates.is_empty()) {
-                    let u = Unsat {
-                        literal: whole,
-                        advice: "no object of the quantified variable's type exists".to_string(),
-                    };
+                    let u = Unsat::leaf(
+                        whole,
+                        "no object of the quantified variable's type exists".to_string(),
+                        false,
+                    );
                     self.reset(vars, frame);
                     return vec![u];
                 }
@@ -170,8 +181,9 @@ impl Explainer<'_> {
                     .explain(body, want, f)
                     .into_iter()
                     .map(|u| Unsat {
-                        literal: u.literal,
                         advice: format!("{} (for {at})", u.advice),
+                        leaves: u.leaves.iter().map(|l| format!("{l} (for {at})")).collect(),
+                        ..u
                     })
                     .collect();
                 true
@@ -191,17 +203,26 @@ impl Explainer<'_> {
         } else {
             String::new()
         };
-        let best = options.iter().filter(|(_, u)| !u.is_empty()).min_by_key(|(_, u)| u.len());
-        let example = match best {
-            Some((_, us)) => {
-                let a: Vec<&str> = us.iter().map(|u| u.advice.as_str()).collect();
-                format!("; e.g. {}", a.join("; "))
-            }
-            None => String::new(),
+        // The cheapest option whose literals can all be achieved, else the cheapest.
+        let best = options
+            .iter()
+            .filter(|(_, u)| !u.is_empty())
+            .min_by_key(|(_, u)| (u.iter().filter(|x| !x.achievable).count(), u.len()));
+        let achievable = best.is_some_and(|(_, u)| u.iter().all(|x| x.achievable));
+        let example: Vec<String> = match best {
+            Some((_, us)) => us.iter().flat_map(|u| u.leaves.iter().cloned()).collect(),
+            None => Vec::new(),
+        };
+        let example_text = if example.is_empty() {
+            String::new()
+        } else {
+            format!("; e.g. {}", example.join("; "))
         };
         Unsat {
             literal: whole,
-            advice: format!("Make one of these hold: {}{more}{example}", listed.join(", ")),
+            advice: format!("Make one of these hold: {}{more}{example_text}", listed.join(", ")),
+            achievable,
+            leaves: example,
         }
     }
 
@@ -271,7 +292,10 @@ impl Explainer<'_> {
             Cond::Exists(vars, body) | Cond::Forall(vars, body) => {
                 let mut inner = frame.to_vec();
                 self.reset(vars, &mut inner);
-                let vs: Vec<&str> = vars.iter().map(|v| self.slot_name(v.slot)).collect();
+                let vs: Vec<String> = vars
+                    .iter()
+                    .map(|v| format!("{} - {}", self.slot_name(v.slot), v.type_text))
+                    .collect();
                 let q = if matches!(c, Cond::Exists(..)) { "exists" } else { "forall" };
                 format!("({q} ({}) {})", vs.join(" "), self.render(body, &inner))
             }

@@ -37,7 +37,8 @@ pub struct ValidationReport {
     pub metric: i64,
     /// True when the cost is 1 per step (the domain has no `increase (total-cost)` effect).
     pub unit_cost: bool,
-    /// Names of the preferences violated in the final state (one entry per violated instance).
+    /// Names of the preferences violated in the final state (one entry per violated instance;
+    /// empty when a step failed).
     pub violated_preferences: Vec<String>,
     /// Why the plan is invalid; `None` when valid.
     pub failure: Option<Failure>,
@@ -138,10 +139,11 @@ pub fn validate(domain: &Domain, problem: &Problem, plan: &[PlanStep]) -> Valida
             }
         }
     }
+    // Preferences are judged on the final state of a fully executed plan only.
+    let violated = if failure.is_none() { task.violated_preferences(&state) } else { Vec::new() };
     if failure.is_none() {
         failure = task.check_goal(&state);
     }
-    let violated = task.violated_preferences(&state);
     let metric = task.metric_value(cost, &violated);
     ValidationReport {
         valid: failure.is_none(),
