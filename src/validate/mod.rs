@@ -98,7 +98,7 @@ pub enum TraceError {
     /// A step does not apply (or the task itself is inconsistent, `failure.step == None`).
     #[error("{failure}")]
     StepFailed {
-        failure: Failure,
+        failure: Box<Failure>,
         /// The traces of the steps before the failing one.
         applied: Vec<StepTrace>,
     },
@@ -183,8 +183,9 @@ pub fn trace_steps(
     problem: &Problem,
     plan: &[PlanStep],
 ) -> Result<Vec<StepTrace>, TraceError> {
-    let mut task = CompiledTask::new(domain, problem)
-        .map_err(|failure| TraceError::StepFailed { failure, applied: Vec::new() })?;
+    let mut task = CompiledTask::new(domain, problem).map_err(|failure| {
+        TraceError::StepFailed { failure: Box::new(failure), applied: Vec::new() }
+    })?;
     let mut state = task.initial_state();
     let mut out = Vec::with_capacity(plan.len());
     for (i, step) in plan.iter().enumerate() {
@@ -202,7 +203,7 @@ pub fn trace_steps(
             }
             Err(e) => {
                 return Err(TraceError::StepFailed {
-                    failure: step_failure(i + 1, step, e),
+                    failure: Box::new(step_failure(i + 1, step, e)),
                     applied: out,
                 })
             }

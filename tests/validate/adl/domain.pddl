@@ -1,6 +1,8 @@
 ; Fixture: full ADL semantics. The bag carries whatever is in it (forall + when); the vault
 ; opens only with a key in the bag (or + exists); tidying a place needs every document there
-; out of the bag (forall + imply); moving needs two different places (equality).
+; out of the bag (forall + imply); moving needs two different places (equality). flip-lamp's
+; conditional effects are both judged in the state before the step (a toggle); revisit deletes
+; and adds the same atom (adds win).
 (define (domain adl-briefcase)
   (:requirements :adl :typing :equality)
   (:types
@@ -12,7 +14,8 @@
     (in ?x - portable)
     (locked ?p - place)
     (tidy ?p - place)
-    (visited ?p - place))
+    (visited ?p - place)
+    (lamp-on))
   (:action move
     :parameters (?from ?to - place)
     :precondition (and (at bag ?from) (not (= ?from ?to))
@@ -32,4 +35,12 @@
     :parameters (?p - place)
     :precondition (and (at bag ?p)
                        (forall (?x - document) (imply (at ?x ?p) (not (in ?x)))))
-    :effect (tidy ?p)))
+    :effect (tidy ?p))
+  (:action flip-lamp
+    :parameters ()
+    :precondition (and)
+    :effect (and (when (lamp-on) (not (lamp-on))) (when (not (lamp-on)) (lamp-on))))
+  (:action revisit
+    :parameters (?p - place)
+    :precondition (at bag ?p)
+    :effect (and (not (visited ?p)) (visited ?p))))
