@@ -1,1 +1,195 @@
-//! Facade: parse, ground, search, validate. Being built.
+//! The planner facade: PDDL in, validated plan out. It compiles soft goals away, grounds,
+//! searches, maps the plan back to IPC steps, and runs every plan through the independent
+//! validator on the *original* domain and problem before anyone sees it. An unsolvable task is
+//! explained from relaxed reachability.
+
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+use crate::ground::{self, explain::Explanation};
+use crate::pddl::{Domain, Problem};
+use crate::search::{self, CancelToken, LimitKind, Limits, Outcome, Progress, SearchConfig};
+use crate::validate::{self, PlanStep, ValidationReport};
+
+/// How a planner run ended (a contract: `cogent plan --json` prints these names).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Status {
+    Solved,
+    Unsolvable,
+    Exhausted,
+    Limit,
+}
+
+impl Status {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Status::Solved => "solved",
+            Status::Unsolvable => "unsolvable",
+            Status::Exhausted => "exhausted",
+            Status::Limit => "limit",
+        }
+    }
+}
+
+/// The result of one planner run.
+#[derive(Clone, Debug, Serialize)]
+pub struct PlanReport {
+    pub status: Status,
+    /// The validated plan (empty unless solved).
+    pub plan: Vec<PlanStep>,
+    /// The plan's metric value as computed by the validator (action costs plus violated
+    /// preference weights); the search's own cost when not solved is absent.
+    pub cost: Option<i64>,
+    /// True when the task has action costs or a metric.
+    pub general_cost: bool,
+    pub expanded: u64,
+    pub generated: u64,
+    pub evaluated: u64,
+    pub ground_ms: f64,
+    pub search_ms: f64,
+    pub total_ms: f64,
+    /// Why the task is unsolvable (present when `status` is unsolvable).
+    pub explanation: Option<Explanation>,
+    /// Which limit stopped the search, when `status` is limit.
+    pub limit: Option<String>,
+    /// The validator's report on the plan (present when solved).
+    pub validation: Option<ValidationReport>,
+    pub facts: usize,
+    pub operators: usize,
+}
+
+impl PlanReport {
+    /// The plan as `(action arg ...)` strings.
+    pub fn plan_strings(&self) -> Vec<String> {
+        self.plan.iter().map(|s| s.to_string()).collect()
+    }
+}
+
+/// Errors that are not search outcomes.
+#[derive(Debug, thiserror::Error)]
+pub enum PlannerError {
+    #[error("grounding failed: {0}")]
+    Ground(#[from] ground::GroundError),
+    /// A plan found by search did not pass the validator: a bug in grounding or search,
+    /// reported rather than shown.
+    #[error("internal error: the plan found by search failed validation: {0}")]
+    InvalidPlan(String),
+    #[error(
+        "internal error: the plan found by search names an operator that is not an IPC step: {0}"
+    )]
+    BadOperatorName(String),
+}
+
+/// Everything a planner run needs besides the task.
+#[derive(Clone, Debug, Default)]
+pub struct PlanOptions {
+    pub search: SearchConfig,
+    pub limits: Limits,
+}
+
+impl PlanOptions {
+    pub fn with_time_limit(mut self, seconds: f64) -> Self {
+        self.limits.time = Some(Duration::from_secs_f64(seconds));
+        self
+    }
+}
+
+/// Parses an operator name `(move robot a b)` into a step.
+fn step_of(name: &str) -> Result<PlanStep, PlannerError> {
+    let inner = name
+        .trim()
+        .strip_prefix('(')
+        .and_then(|s| s.strip_suffix(')'))
+        .ok_or_else(|| PlannerError::BadOperatorName(name.to_string()))?;
+    let mut parts = inner.split_whitespace().map(str::to_string);
+    let action = parts.next().ok_or_else(|| PlannerError::BadOperatorName(name.to_string()))?;
+    Ok(PlanStep { action, args: parts.collect(), line: 0 })
+}
+
+/// Plans for `problem` in `domain`: the whole pipeline, with live progress and cancellation.
+pub fn plan(
+    domain: &Domain,
+    problem: &Problem,
+    options: &PlanOptions,
+    cancel: &CancelToken,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<PlanReport, PlannerError> {
+    let start = Instant::now();
+    let (cd, cp) = crate::pddl::compile_soft_goals(domain, problem);
+    let grounded = ground::ground(&cd, &cp)?;
+    let ground_ms = ms(start.elapsed());
+    let task = &grounded.task;
+    let search_start = Instant::now();
+    let result = search::search(task, &options.search, &options.limits, cancel, progress);
+    let search_ms = ms(search_start.elapsed());
+    let stats = &result.stats;
+    let mut report = PlanReport {
+        status: Status::Exhausted,
+        plan: Vec::new(),
+        cost: None,
+        general_cost: task.general_cost || problem.metric.is_some(),
+        expanded: stats.expanded,
+        generated: stats.generated,
+        evaluated: stats.evaluated,
+        ground_ms,
+        search_ms,
+        total_ms: 0.0,
+        explanation: None,
+        limit: None,
+        validation: None,
+        facts: task.num_facts(),
+        operators: task.operators.len(),
+    };
+    match result.outcome {
+        Outcome::Solved { plan, .. } => {
+            let steps =
+                task.plan_names(&plan).iter().map(|n| step_of(n)).collect::<Result<Vec<_>, _>>()?;
+            let v = validate::validate(domain, problem, &steps);
+            if !v.valid {
+                let why = v.failure.as_ref().map(|f| f.reason.clone()).unwrap_or_default();
+                return Err(PlannerError::InvalidPlan(why));
+            }
+            report.status = Status::Solved;
+            report.cost = Some(v.metric);
+            report.plan = steps;
+            report.validation = Some(v);
+        }
+        Outcome::ProvedUnsolvable => {
+            report.status = Status::Unsolvable;
+            report.explanation = Some(ground::explain::explain(domain, problem));
+        }
+        Outcome::Exhausted => report.status = Status::Exhausted,
+        Outcome::LimitReached(kind) => {
+            report.status = Status::Limit;
+            report.limit = Some(
+                match kind {
+                    LimitKind::Time => "time",
+                    LimitKind::Nodes => "nodes",
+                    LimitKind::Cancelled => "cancelled",
+                }
+                .to_string(),
+            );
+        }
+    }
+    report.total_ms = ms(start.elapsed());
+    Ok(report)
+}
+
+/// A short name for a search configuration, e.g. `astar(lmcut)` or `gbfs(ff, preferred)`.
+pub fn describe(config: &SearchConfig) -> String {
+    let mut s = format!("{}({}", config.algorithm, config.heuristic);
+    if config.algorithm == search::Algorithm::WAstar {
+        s.push_str(&format!(", w={}", config.weight));
+    }
+    if config.preferred_operators {
+        s.push_str(", preferred");
+    }
+    s.push(')');
+    s
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1000.0
+}
