@@ -719,6 +719,11 @@ fn cli_exit_codes_and_json() {
     let (code, out, _) = cogent(&mwj);
     assert_eq!(code, 1);
     let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    // The JSON is exactly the library's report.
+    let report: ValidationReport = serde_json::from_value(v.clone()).expect("a report");
+    let (d, p) = load_files(&path(mw[1]), &path(mw[2])).expect("loads");
+    let plan = parse_plan(&std::fs::read_to_string(path(mw[3])).expect("plan")).expect("parses");
+    assert_eq!(report, validate(&d, &p, &plan));
     assert_eq!(v["failure"]["step"], 3);
     assert_eq!(v["failure"]["unsatisfied"][0], "(holding robot1 soup-bowl)");
 

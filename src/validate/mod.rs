@@ -20,10 +20,10 @@ pub use plan::{format_plan, parse_plan, PlanParseError, PlanStep};
 
 use crate::pddl::{Domain, Problem};
 use compile::{CompiledTask, StepError};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The outcome of validating a plan.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ValidationReport {
     /// True iff every step applies and the hard goal holds at the end.
     pub valid: bool,
@@ -48,7 +48,7 @@ pub struct ValidationReport {
 }
 
 /// Why a plan is invalid.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Failure {
     /// The 1-based failing step; `None` when every step applied but the goal does not hold (or
     /// the initial state itself could not be built).
@@ -78,7 +78,7 @@ impl std::fmt::Display for Failure {
 }
 
 /// The trace of one applied step.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct StepTrace {
     /// 1-based.
     pub step: usize,
