@@ -743,3 +743,105 @@ fn cli_exit_codes_and_json() {
     assert_eq!(code, 2);
     assert!(err.contains("garbage.plan:"), "{err}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// The bundled domains have the properties their READMEs claim (solved with Cogent's planner;
+// every plan it returns has passed the validator).
+
+fn solve(
+    domain: &str,
+    problem: &str,
+    algorithm: cogent::search::Algorithm,
+    heuristic: cogent::search::HeuristicKind,
+    nodes: Option<u64>,
+) -> cogent::planner::PlanReport {
+    let (d, p) = load_files(&path(domain), &path(problem)).expect("loads");
+    let mut options = cogent::planner::PlanOptions::default().with_time_limit(60.0);
+    options.search.algorithm = algorithm;
+    options.search.heuristic = heuristic;
+    options.limits.nodes = nodes;
+    cogent::planner::plan(&d, &p, &options, &cogent::search::CancelToken::new(), &mut |_| {})
+        .expect("plans")
+}
+
+#[test]
+fn bundled_domains_have_their_stated_properties() {
+    use cogent::planner::Status;
+    use cogent::search::{Algorithm::Astar, HeuristicKind::*};
+    let optimal = |dir: &str, problem: &str| {
+        solve(
+            &format!("domains/{dir}/domain.pddl"),
+            &format!("domains/{dir}/{problem}"),
+            Astar,
+            LmCut,
+            None,
+        )
+    };
+    let final_state = |r: &cogent::planner::PlanReport| {
+        r.validation.as_ref().map(|v| v.final_state.clone()).unwrap_or_default()
+    };
+    // (domain, problem, optimal cost, facts true at the end, facts false at the end)
+    let expectations: &[(&str, &str, i64, &[&str], &[&str])] = &[
+        ("beer", "problem.pddl", 7, &["(fridge-open)"], &["(fridge-closed)"]),
+        ("beer", "problem-fridge-closed.pddl", 8, &["(fridge-closed)"], &[]),
+        (
+            "microwave",
+            "problem.pddl",
+            11,
+            &["(door-open microwave1)", "(food-hot soup-bowl)"],
+            &["(door-closed microwave1)"],
+        ),
+        ("microwave", "problem-door-closed.pddl", 12, &["(door-closed microwave1)"], &[]),
+        (
+            "cube-black-dot",
+            "problem.pddl",
+            7,
+            &["(correct-cube-on-platform cube-a platform-b)"],
+            &[],
+        ),
+        ("cube-black-dot-large", "problem.pddl", 15, &[], &[]),
+        ("cube-black-dot-large", "problem-three-dots.pddl", 23, &[], &[]),
+        ("tidy-table", "problem.pddl", 7, &["(hand-empty robot1)"], &[]),
+        (
+            "glass-of-water",
+            "problem.pddl",
+            5,
+            &["(tap-open kitchen-tap)"],
+            &["(tap-closed kitchen-tap)"],
+        ),
+    ];
+    for (dir, problem, cost, has, lacks) in expectations {
+        let r = optimal(dir, problem);
+        assert_eq!(r.status, Status::Solved, "{dir}/{problem}");
+        assert_eq!(r.cost, Some(*cost), "{dir}/{problem}: {:?}", r.plan_strings());
+        assert_eq!(r.plan.len() as i64, *cost, "{dir}/{problem}: unit cost");
+        let state = final_state(&r);
+        for a in *has {
+            assert!(
+                state.contains(&a.to_string()),
+                "{dir}/{problem}: optimal plan should end with {a}"
+            );
+        }
+        for a in *lacks {
+            assert!(
+                !state.contains(&a.to_string()),
+                "{dir}/{problem}: optimal plan should end without {a}"
+            );
+        }
+    }
+    // The flawed microwave is unsolvable, and the explanation points at microwave-on.
+    let r = optimal("microwave-flawed", "problem.pddl");
+    assert_eq!(r.status, Status::Unsolvable);
+    let why = serde_json::to_string(&r.explanation).expect("json");
+    assert!(why.contains("microwave-on"), "{why}");
+    // The large cube task is hard for blind search and easy for LM-cut and h_FF.
+    let large =
+        ("domains/cube-black-dot-large/domain.pddl", "domains/cube-black-dot-large/problem.pddl");
+    let blind = solve(large.0, large.1, Astar, Blind, Some(20_000));
+    assert_eq!(blind.status, Status::Limit, "blind A* should need more than 20,000 expansions");
+    for h in [LmCut, Ff] {
+        let r = solve(large.0, large.1, Astar, h, None);
+        assert_eq!(r.status, Status::Solved);
+        assert!(r.expanded < 100, "{h:?}: {} expansions", r.expanded);
+    }
+}
