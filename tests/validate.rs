@@ -781,7 +781,9 @@ fn bundled_domains_have_their_stated_properties() {
         r.validation.as_ref().map(|v| v.final_state.clone()).unwrap_or_default()
     };
     // (domain, problem, optimal cost, facts true at the end, facts false at the end)
-    let expectations: &[(&str, &str, i64, &[&str], &[&str])] = &[
+    type Expectation =
+        (&'static str, &'static str, i64, &'static [&'static str], &'static [&'static str]);
+    let expectations: &[Expectation] = &[
         ("beer", "problem.pddl", 7, &["(fridge-open)"], &["(fridge-closed)"]),
         ("beer", "problem-fridge-closed.pddl", 8, &["(fridge-closed)"], &[]),
         (
