@@ -17,11 +17,12 @@ use crate::task::{CondEffect, FactId, Operator, Task};
 
 pub mod explain;
 pub mod normalize;
+pub mod prune;
 pub mod reach;
 
 pub use explain::{explain, BlockedAction, Explanation, PredicateInfo};
 
-use normalize::{Arg, CostTerm, NLit, NormGoal, Normalized};
+use normalize::{Arg, Constraint, CostTerm, NLit, NormGoal, Normalized, F};
 use reach::{ground_args, Query, Reach, UNBOUND};
 
 /// The most action instances grounding will produce before giving up.
@@ -88,7 +89,8 @@ pub fn ground(domain: &Domain, problem: &Problem) -> Result<Grounded, GroundErro
     let general_cost = domain.has_requirement(Requirement::ActionCosts)
         || problem.requirements.contains(&Requirement::ActionCosts)
         || problem.metric.is_some();
-    let task = Instantiator::new(&n, &r, problem, &init, general_cost).run()?;
+    let mut task = Instantiator::new(&n, &r, problem, &init, general_cost).run()?;
+    prune::prune(&mut task);
     let stats = GroundStats {
         schemas: domain.actions.len(),
         normalized_actions: n.actions.len(),
@@ -233,8 +235,14 @@ impl<'a> Instantiator<'a> {
         let mut ops = Vec::new();
         for (ai, a) in self.n.actions.iter().enumerate() {
             for binding in &self.r.instances[ai] {
-                if let Some(op) = self.instantiate(a, binding)? {
-                    ops.push(op);
+                let extras = match &a.residual {
+                    None => vec![Vec::new()],
+                    Some(f) => self.residual(f, binding, &a.schema)?,
+                };
+                for extra in extras {
+                    if let Some(op) = self.instantiate(a, binding, &extra)? {
+                        ops.push(op);
+                    }
                 }
             }
         }
@@ -270,10 +278,125 @@ impl<'a> Instantiator<'a> {
         self.build(ops, goal_lits)
     }
 
+    /// The disjuncts of a residual formula under a binding (empty: it never holds).
+    fn residual(&self, f: &F, binding: &[u32], what: &str) -> Result<Vec<Vec<Lit>>, GroundError> {
+        let mut b = binding.to_vec();
+        let g = self.eval(f, &mut b);
+        g_dnf(g).map_err(|n| GroundError::DnfTooLarge {
+            action: what.to_string(),
+            disjuncts: n,
+            limit: normalize::MAX_DISJUNCTS,
+        })
+    }
+
+    /// Simplifies a formula under a binding: static literals and equalities decided,
+    /// existentials expanded over their type's objects.
+    fn eval(&self, f: &F, binding: &mut Vec<u32>) -> G {
+        match f {
+            F::True => G::True,
+            F::False => G::False,
+            F::Lit(l) => match self.lit(l, binding) {
+                Ok(Some(x)) => G::Lit(x),
+                Ok(None) => G::True,
+                Err(()) => G::False,
+            },
+            F::Cons(c) => {
+                let v = |a: Arg| match a {
+                    Arg::Obj(o) => o,
+                    Arg::Var(v) => binding.get(v as usize).copied().unwrap_or(UNBOUND),
+                };
+                let (x, y, eq) = match *c {
+                    Constraint::Eq(a, b) => (v(a), v(b), true),
+                    Constraint::Neq(a, b) => (v(a), v(b), false),
+                };
+                if (x == y) == eq {
+                    G::True
+                } else {
+                    G::False
+                }
+            }
+            F::And(fs) => {
+                let mut parts = Vec::new();
+                for x in fs {
+                    match self.eval(x, binding) {
+                        G::True => {}
+                        G::False => return G::False,
+                        g => parts.push(g),
+                    }
+                }
+                if parts.is_empty() {
+                    G::True
+                } else {
+                    G::And(parts)
+                }
+            }
+            F::Or(fs) => {
+                let mut parts = Vec::new();
+                for x in fs {
+                    match self.eval(x, binding) {
+                        G::False => {}
+                        G::True => return G::True,
+                        g => parts.push(g),
+                    }
+                }
+                if parts.is_empty() {
+                    G::False
+                } else {
+                    G::Or(parts)
+                }
+            }
+            F::Exists(vars, body) => {
+                let mut parts = Vec::new();
+                let holds = self.eval_exists(vars, body, binding, &mut parts);
+                for &(v, _) in vars {
+                    if let Some(x) = binding.get_mut(v as usize) {
+                        *x = UNBOUND;
+                    }
+                }
+                if holds {
+                    G::True
+                } else if parts.is_empty() {
+                    G::False
+                } else {
+                    G::Or(parts)
+                }
+            }
+        }
+    }
+
+    /// Expands an existential; true when some instance is trivially true.
+    fn eval_exists(
+        &self,
+        vars: &[(u32, u32)],
+        body: &F,
+        binding: &mut Vec<u32>,
+        out: &mut Vec<G>,
+    ) -> bool {
+        let Some(((v, tp), rest)) = vars.split_first() else {
+            match self.eval(body, binding) {
+                G::True => return true,
+                G::False => {}
+                g => out.push(g),
+            }
+            return false;
+        };
+        let objs = self.n.type_objects.get(tp).map(|v| v.as_slice()).unwrap_or(&[]);
+        for &o in objs {
+            if let Some(x) = binding.get_mut(*v as usize) {
+                *x = o;
+            }
+            if self.eval_exists(rest, body, binding, out) {
+                return true;
+            }
+        }
+        false
+    }
+
     fn instantiate(
         &self,
         a: &normalize::NormAction,
         binding: &[u32],
+        extra_pre: &[Lit],
     ) -> Result<Option<ProtoOp>, GroundError> {
         let mut name = String::from("(");
         name.push_str(&a.schema);
@@ -291,6 +414,7 @@ impl<'a> Instantiator<'a> {
                 Err(()) => return Ok(None),
             }
         }
+        pre.extend_from_slice(extra_pre);
         pre.sort_unstable();
         pre.dedup();
         if pre.windows(2).any(|w| w[0].0 == w[1].0) {
@@ -308,8 +432,7 @@ impl<'a> Instantiator<'a> {
         };
         let mut conds: BTreeMap<Vec<Lit>, ProtoCond> = BTreeMap::new();
         for e in &a.effects {
-            let simple = e.vars.is_empty() && e.cond.lits.is_empty() && e.cond.constraints.is_empty();
-            if simple {
+            if e.is_simple() {
                 if let Some(args) = ground_args(&e.atom, binding) {
                     if let Some(id) = self.atom_id(e.atom.pred, &args) {
                         if e.add {
@@ -351,36 +474,21 @@ impl<'a> Instantiator<'a> {
                 if !possible {
                     continue;
                 }
-                // Literals implied by the precondition are dropped; contradicted ones kill it.
-                c.retain(|x| op.pre.binary_search(x).is_err());
-                if c.iter().any(|&(a, p)| op.pre.binary_search(&(a, !p)).is_ok()) {
-                    continue;
-                }
-                c.sort_unstable();
-                c.dedup();
-                if c.windows(2).any(|w| w[0].0 == w[1].0) {
-                    continue;
-                }
-                if c.is_empty() {
-                    if e.add {
-                        op.add.push(id);
-                    } else {
-                        op.del.push(id);
-                    }
-                } else {
-                    let pc = conds.entry(c.clone()).or_insert_with(|| ProtoCond {
-                        cond: c,
-                        ..Default::default()
-                    });
-                    if e.add {
-                        pc.add.push(id);
-                    } else {
-                        pc.del.push(id);
-                    }
+                let variants = match &e.residual {
+                    None => vec![c],
+                    Some(f) => self
+                        .residual(f, &full, &a.schema)?
+                        .into_iter()
+                        .map(|d| c.iter().copied().chain(d).collect())
+                        .collect(),
+                };
+                for c in variants {
+                    self.add_effect(&mut op, &mut conds, c, e.add, id);
                 }
             }
         }
         sort_dedup(&mut op.add);
+
         sort_dedup(&mut op.del);
         op.del.retain(|x| op.add.binary_search(x).is_err());
         for (_, mut pc) in conds {
@@ -395,7 +503,49 @@ impl<'a> Instantiator<'a> {
         Ok(Some(op))
     }
 
-    fn cost(&self, a: &normalize::NormAction, binding: &[u32], name: &str) -> Result<u64, GroundError> {
+    /// Adds one ground effect under condition `c` (simplified against the precondition).
+    fn add_effect(
+        &self,
+        op: &mut ProtoOp,
+        conds: &mut BTreeMap<Vec<Lit>, ProtoCond>,
+        mut c: Vec<Lit>,
+        add: bool,
+        id: AtomId,
+    ) {
+        // Literals implied by the precondition are dropped; contradicted ones kill it.
+        c.retain(|x| op.pre.binary_search(x).is_err());
+        if c.iter().any(|&(a, p)| op.pre.binary_search(&(a, !p)).is_ok()) {
+            return;
+        }
+        c.sort_unstable();
+        c.dedup();
+        if c.windows(2).any(|w| w[0].0 == w[1].0) {
+            return;
+        }
+        if c.is_empty() {
+            if add {
+                op.add.push(id);
+            } else {
+                op.del.push(id);
+            }
+        } else {
+            let pc = conds
+                .entry(c.clone())
+                .or_insert_with(|| ProtoCond { cond: c, ..Default::default() });
+            if add {
+                pc.add.push(id);
+            } else {
+                pc.del.push(id);
+            }
+        }
+    }
+
+    fn cost(
+        &self,
+        a: &normalize::NormAction,
+        binding: &[u32],
+        name: &str,
+    ) -> Result<u64, GroundError> {
         if a.schema_index.is_none() {
             return Ok(0);
         }
@@ -544,10 +694,9 @@ impl<'a> Instantiator<'a> {
             let mut conds: BTreeMap<Vec<FactId>, CondEffect> = BTreeMap::new();
             for c in &op.conds {
                 let key: Vec<FactId> = sorted(c.cond.iter().map(|&l| fact(l)).collect());
-                let ce = conds.entry(key.clone()).or_insert_with(|| CondEffect {
-                    condition: key,
-                    ..Default::default()
-                });
+                let ce = conds
+                    .entry(key.clone())
+                    .or_insert_with(|| CondEffect { condition: key, ..Default::default() });
                 ce.add.extend(c.add.iter().map(|&a| pos_fact[a as usize]));
                 ce.del.extend(c.del.iter().map(|&a| pos_fact[a as usize]));
             }
@@ -564,10 +713,9 @@ impl<'a> Instantiator<'a> {
                         }
                         continue;
                     }
-                    let ce = conds.entry(key.clone()).or_insert_with(|| CondEffect {
-                        condition: key,
-                        ..Default::default()
-                    });
+                    let ce = conds
+                        .entry(key.clone())
+                        .or_insert_with(|| CondEffect { condition: key, ..Default::default() });
                     if add {
                         ce.add.push(nf);
                     } else {
@@ -585,7 +733,9 @@ impl<'a> Instantiator<'a> {
                 ce.add = sorted(ce.add);
                 ce.del = sorted(ce.del);
                 ce.add.retain(|x| o.add.binary_search(x).is_err());
-                ce.del.retain(|x| o.add.binary_search(x).is_err() && ce.add.binary_search(x).is_err());
+                ce.del.retain(|x| {
+                    o.add.binary_search(x).is_err() && ce.add.binary_search(x).is_err()
+                });
                 if ce.add.is_empty() && ce.del.is_empty() {
                     continue;
                 }
@@ -599,6 +749,13 @@ impl<'a> Instantiator<'a> {
                     continue;
                 }
                 o.cond_effects.push(ce);
+            }
+            // An operator that cannot change any state is useless to search.
+            let no_op = o.del.is_empty()
+                && o.cond_effects.is_empty()
+                && o.add.iter().all(|f| o.pre.binary_search(f).is_ok());
+            if no_op {
+                continue;
             }
             operators.push(o);
         }
@@ -625,7 +782,10 @@ fn touched(op: &ProtoOp) -> Vec<AtomId> {
 /// whenever `p` is deleted under `D_j` but no add fires: `D_j ∧ ¬A_1 ∧ … ∧ ¬A_k`, multiplied
 /// out by choosing one negated literal from each `A_i`. The second value lists atoms whose
 /// complement that needs (positive literals chosen for negation).
-fn complement_effects(op: &ProtoOp, p: AtomId) -> Result<(Vec<(Vec<Lit>, bool)>, Vec<AtomId>), GroundError> {
+fn complement_effects(
+    op: &ProtoOp,
+    p: AtomId,
+) -> Result<(Vec<(Vec<Lit>, bool)>, Vec<AtomId>), GroundError> {
     let empty: Vec<Lit> = Vec::new();
     let mut adds: Vec<&Vec<Lit>> = Vec::new();
     let mut dels: Vec<&Vec<Lit>> = Vec::new();
@@ -691,6 +851,60 @@ fn complement_effects(op: &ProtoOp, p: AtomId) -> Result<(Vec<(Vec<Lit>, bool)>,
     }
     sort_dedup(&mut needed);
     Ok((out, needed))
+}
+
+/// A ground formula over atom literals.
+enum G {
+    And(Vec<G>),
+    Or(Vec<G>),
+    Lit(Lit),
+    True,
+    False,
+}
+
+/// DNF of a ground formula, contradictory disjuncts dropped; `Err(n)` past the guard.
+fn g_dnf(g: G) -> Result<Vec<Vec<Lit>>, usize> {
+    let limit = normalize::MAX_DISJUNCTS;
+    Ok(match g {
+        G::True => vec![Vec::new()],
+        G::False => Vec::new(),
+        G::Lit(l) => vec![vec![l]],
+        G::Or(gs) => {
+            let mut out = Vec::new();
+            for x in gs {
+                out.extend(g_dnf(x)?);
+                if out.len() > limit {
+                    return Err(out.len());
+                }
+            }
+            out
+        }
+        G::And(gs) => {
+            let mut acc: Vec<Vec<Lit>> = vec![Vec::new()];
+            for x in gs {
+                let d = g_dnf(x)?;
+                let n = acc.len().saturating_mul(d.len());
+                if n > limit {
+                    return Err(n);
+                }
+                let mut next = Vec::with_capacity(n);
+                for a in &acc {
+                    for c in &d {
+                        let mut m = a.clone();
+                        m.extend(c.iter().copied());
+                        m.sort_unstable();
+                        m.dedup();
+                        if m.windows(2).any(|w| w[0].0 == w[1].0) {
+                            continue; // p and (not p)
+                        }
+                        next.push(m);
+                    }
+                }
+                acc = next;
+            }
+            acc
+        }
+    })
 }
 
 fn sort_dedup<T: Ord>(v: &mut Vec<T>) {

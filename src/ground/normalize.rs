@@ -22,8 +22,7 @@
 use std::collections::HashMap;
 
 use crate::pddl::ast::{
-    ActionSchema, Atom, Condition, Domain, Effect, NumericExpr, Problem, Term, TypeSpec,
-    TypedName,
+    ActionSchema, Atom, Condition, Domain, Effect, NumericExpr, Problem, Term, TypeSpec, TypedName,
 };
 
 use super::GroundError;
@@ -82,8 +81,20 @@ pub struct NormEffect {
     pub vars: Vec<u32>,
     /// The condition (with type literals of `vars`); empty for an unconditional effect.
     pub cond: Conj,
+    /// The part of the condition left for per-instance evaluation.
+    pub residual: Option<F>,
     pub add: bool,
     pub atom: NAtom,
+}
+
+impl NormEffect {
+    /// Unconditional and without effect variables: produced straight from the action instance.
+    pub fn is_simple(&self) -> bool {
+        self.vars.is_empty()
+            && self.cond.lits.is_empty()
+            && self.cond.constraints.is_empty()
+            && self.residual.is_none()
+    }
 }
 
 /// One summand of an action's cost.
@@ -91,7 +102,10 @@ pub struct NormEffect {
 pub enum CostTerm {
     Const(i64),
     /// A static numeric function, looked up in `(:init (= (f a b) N))`.
-    Func { name: String, args: Vec<Arg> },
+    Func {
+        name: String,
+        args: Vec<Arg>,
+    },
 }
 
 /// A normalised action: one disjunct of one schema's precondition.
@@ -108,6 +122,8 @@ pub struct NormAction {
     /// Variable names, for diagnostics.
     pub var_names: Vec<String>,
     pub pre: Conj,
+    /// The part of the precondition left for per-instance evaluation (see [`LIFTED_DNF_LIMIT`]).
+    pub residual: Option<F>,
     pub effects: Vec<NormEffect>,
     pub cost: Vec<CostTerm>,
     pub internal: bool,
@@ -159,15 +175,77 @@ impl Normalized {
     }
 }
 
-/// A formula in negation normal form over normalised literals.
-#[derive(Clone, Debug)]
-enum F {
+/// A formula in negation normal form over normalised literals. `Exists` binds variables
+/// (with their type predicates); its body already contains their type literals.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum F {
     And(Vec<F>),
     Or(Vec<F>),
     Lit(NLit),
     Cons(Constraint),
+    Exists(Vec<(u32, u32)>, Box<F>),
     True,
     False,
+}
+
+/// Formulas whose DNF has at most this many disjuncts are split into lifted actions/effects;
+/// bigger ones keep their literal conjuncts for the reachability join and the rest as a
+/// residual formula, simplified and multiplied out per ground instance (where static literals
+/// are decided, which usually collapses it).
+pub const LIFTED_DNF_LIMIT: usize = 16;
+
+/// The number of disjuncts of the DNF of `f` (saturating).
+fn dnf_size(f: &F) -> usize {
+    match f {
+        F::And(fs) => fs.iter().fold(1usize, |acc, x| acc.saturating_mul(dnf_size(x))),
+        F::Or(fs) => fs.iter().fold(0usize, |acc, x| acc.saturating_add(dnf_size(x))),
+        F::Exists(_, b) => dnf_size(b),
+        F::False => 0,
+        _ => 1,
+    }
+}
+
+/// Removes `Exists` nodes (their variables become free: lifted parameters).
+fn lift(f: F) -> F {
+    match f {
+        F::And(fs) => F::And(fs.into_iter().map(lift).collect()),
+        F::Or(fs) => F::Or(fs.into_iter().map(lift).collect()),
+        F::Exists(_, b) => lift(*b),
+        x => x,
+    }
+}
+
+/// Splits `f` into its top-level literal conjuncts (top-level `Exists` lifted) and the rest.
+fn split_conj(f: F, conj: &mut Conj, rest: &mut Vec<F>) {
+    match f {
+        F::And(fs) => {
+            for x in fs {
+                split_conj(x, conj, rest);
+            }
+        }
+        F::Exists(_, b) => split_conj(*b, conj, rest),
+        F::Lit(l) => conj.lits.push(l),
+        F::Cons(c) => conj.constraints.push(c),
+        F::True => {}
+        x => rest.push(x),
+    }
+}
+
+/// Lifted DNF when small, else (literal conjunction, residual) as one disjunct.
+fn normal_form(f: F, what: &str) -> Result<Vec<(Conj, Option<F>)>, GroundError> {
+    if dnf_size(&f) <= LIFTED_DNF_LIMIT {
+        let d = dnf(lift(f)).map_err(|n| GroundError::DnfTooLarge {
+            action: what.to_string(),
+            disjuncts: n,
+            limit: MAX_DISJUNCTS,
+        })?;
+        return Ok(d.into_iter().map(|c| (c, None)).collect());
+    }
+    let mut conj = Conj::default();
+    let mut rest = Vec::new();
+    split_conj(f, &mut conj, &mut rest);
+    let residual = if rest.is_empty() { None } else { Some(F::And(rest)) };
+    Ok(vec![(conj, residual)])
 }
 
 /// Where new variables for lifted existentials go.
@@ -332,11 +410,8 @@ impl<'a> Builder<'a> {
     fn type_lit(&mut self, var: u32, name: &str, spec: &TypeSpec) -> Result<NLit, GroundError> {
         let p = self.type_pred(spec)?;
         let ty: Vec<&str> = spec.0.iter().map(|n| n.as_str()).collect();
-        let ty = if ty.len() == 1 {
-            ty[0].to_string()
-        } else {
-            format!("(either {})", ty.join(" "))
-        };
+        let ty =
+            if ty.len() == 1 { ty[0].to_string() } else { format!("(either {})", ty.join(" ")) };
         Ok(NLit {
             atom: NAtom { pred: p, args: vec![Arg::Var(var)] },
             positive: true,
@@ -379,8 +454,10 @@ impl<'a> Builder<'a> {
         Ok(match c {
             Condition::And(cs) | Condition::Or(cs) => {
                 let is_and = matches!(c, Condition::And(_)) == positive;
-                let parts =
-                    cs.iter().map(|x| self.nnf(x, positive, scope)).collect::<Result<Vec<_>, _>>()?;
+                let parts = cs
+                    .iter()
+                    .map(|x| self.nnf(x, positive, scope))
+                    .collect::<Result<Vec<_>, _>>()?;
                 if is_and {
                     F::And(parts)
                 } else {
@@ -424,7 +501,9 @@ impl<'a> Builder<'a> {
                             F::False
                         }
                     }
-                    _ => F::Cons(if positive { Constraint::Eq(l, r) } else { Constraint::Neq(l, r) }),
+                    _ => {
+                        F::Cons(if positive { Constraint::Eq(l, r) } else { Constraint::Neq(l, r) })
+                    }
                 }
             }
             Condition::Exists { params, body, .. } | Condition::Forall { params, body, .. } => {
@@ -438,14 +517,17 @@ impl<'a> Builder<'a> {
                         .map(|p| (p.name.text.clone(), scope.vars.get(&p.name.text).copied()))
                         .collect();
                     let mut parts = Vec::new();
+                    let mut bound = Vec::new();
                     for p in params {
                         let v = Self::new_var(scope, &p.name.text);
                         scope.vars.insert(p.name.text.clone(), Arg::Var(v));
-                        parts.push(F::Lit(self.type_lit(v, &p.name.text, &p.ty)?));
+                        let tl = self.type_lit(v, &p.name.text, &p.ty)?;
+                        bound.push((v, tl.atom.pred));
+                        parts.push(F::Lit(tl));
                     }
                     parts.push(self.nnf(body, positive, scope)?);
                     restore(scope, saved);
-                    F::And(parts)
+                    F::Exists(bound, Box::new(F::And(parts)))
                 }
             }
         })
@@ -520,16 +602,12 @@ impl<'a> Builder<'a> {
         let pre = self.nnf(&a.precondition, true, &mut scope)?;
         let mut conj = type_lits;
         conj.push(pre);
-        let dnf = dnf(F::And(conj)).map_err(|n| GroundError::DnfTooLarge {
-            action: a.name.text.clone(),
-            disjuncts: n,
-            limit: MAX_DISJUNCTS,
-        })?;
+        let dnf = normal_form(F::And(conj), &a.name.text)?;
         let mut effects = Vec::new();
         let mut cost = Vec::new();
         self.effect(&a.effect, &mut scope, &mut Vec::new(), &F::True, &mut effects, &mut cost, a)?;
         let num_vars = var_names.len() as u32;
-        for pre in dnf {
+        for (pre, residual) in dnf {
             self.n.actions.push(NormAction {
                 schema: a.name.text.clone(),
                 schema_index: Some(index),
@@ -537,6 +615,7 @@ impl<'a> Builder<'a> {
                 num_vars,
                 var_names: var_names.clone(),
                 pre,
+                residual,
                 effects: effects.clone(),
                 cost: cost.clone(),
                 internal: a.internal,
@@ -564,16 +643,13 @@ impl<'a> Builder<'a> {
             }
             Effect::Add(atom) | Effect::Delete(atom) => {
                 let na = self.atom(atom, scope)?;
-                let disjuncts = dnf(cond.clone()).map_err(|n| GroundError::DnfTooLarge {
-                    action: a.name.text.clone(),
-                    disjuncts: n,
-                    limit: MAX_DISJUNCTS,
-                })?;
-                for c in disjuncts {
+                let disjuncts = normal_form(cond.clone(), &a.name.text)?;
+                for (c, residual) in disjuncts {
                     // Lifted condition existentials are effect variables too.
                     out.push(NormEffect {
                         vars: evars.clone(),
                         cond: c,
+                        residual,
                         add: matches!(e, Effect::Add(_)),
                         atom: na.clone(),
                     });
@@ -633,26 +709,27 @@ impl<'a> Builder<'a> {
     fn goal(&mut self, goal: &Condition) -> Result<(), GroundError> {
         let mut var_names = Vec::new();
         let mut lifted = Vec::new();
-        let mut scope = Scope { vars: HashMap::new(), var_names: &mut var_names, lifted: &mut lifted };
+        let mut scope =
+            Scope { vars: HashMap::new(), var_names: &mut var_names, lifted: &mut lifted };
         let f = self.nnf(goal, true, &mut scope)?;
-        let dnf = dnf(f).map_err(|n| GroundError::DnfTooLarge {
-            action: "goal".into(),
-            disjuncts: n,
-            limit: MAX_DISJUNCTS,
-        })?;
+        let dnf = normal_form(f, "goal")?;
         if dnf.is_empty() {
             self.n.goal = NormGoal::False;
             return Ok(());
         }
-        if dnf.len() == 1 && var_names.is_empty() && dnf[0].constraints.is_empty() {
-            let lits = dnf[0].lits.iter().map(|l| (l.atom.clone(), l.positive)).collect();
+        if dnf.len() == 1
+            && var_names.is_empty()
+            && dnf[0].0.constraints.is_empty()
+            && dnf[0].1.is_none()
+        {
+            let lits = dnf[0].0.lits.iter().map(|l| (l.atom.clone(), l.positive)).collect();
             self.n.goal = NormGoal::Literals(lits);
             return Ok(());
         }
         let gp = self.pred(GOAL_PREDICATE);
         self.n.goal_predicate = Some(gp);
         let num_vars = var_names.len() as u32;
-        for pre in dnf {
+        for (pre, residual) in dnf {
             self.n.actions.push(NormAction {
                 schema: GOAL_ACTION.to_string(),
                 schema_index: None,
@@ -660,9 +737,11 @@ impl<'a> Builder<'a> {
                 num_vars,
                 var_names: var_names.clone(),
                 pre,
+                residual,
                 effects: vec![NormEffect {
                     vars: Vec::new(),
                     cond: Conj::default(),
+                    residual: None,
                     add: true,
                     atom: NAtom { pred: gp, args: Vec::new() },
                 }],
@@ -702,6 +781,7 @@ fn dnf(f: F) -> Result<Vec<Conj>, usize> {
         F::True => Ok(vec![Conj::default()]),
         F::False => Ok(Vec::new()),
         F::Lit(l) => Ok(vec![Conj { lits: vec![l], constraints: Vec::new() }]),
+        F::Exists(_, b) => dnf(*b),
         F::Cons(c) => Ok(vec![Conj { lits: Vec::new(), constraints: vec![c] }]),
         F::Or(fs) => {
             let mut out = Vec::new();

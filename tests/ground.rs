@@ -1,0 +1,198 @@
+//! Grounder tests: the IPC suite grounds, with stable counts and no unreachable preconditions;
+//! hand-checked counts on tiny tasks; the unsolvability explanation.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use cogent::ground::{explain, ground};
+use cogent::pddl::{parse_domain, parse_problem};
+use cogent::task::Task;
+
+/// `../shared` from the repository root; from a worktree under `/work/wt/NAME`, `../../shared`.
+fn shared_dir(sub: &str) -> Option<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let candidates = [root.join("../shared").join(sub), root.join("../../shared").join(sub)];
+    let found = candidates.iter().find(|d| d.is_dir()).cloned();
+    if found.is_none() {
+        println!("skipping: {} is absent", candidates[0].display());
+    }
+    found
+}
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ground").join(name)
+}
+
+/// (domain folder, domain file, problem file) for every IPC problem, sorted.
+fn ipc_problems(dir: &Path) -> Vec<(String, PathBuf, PathBuf)> {
+    let mut out = Vec::new();
+    let mut folders: Vec<PathBuf> = std::fs::read_dir(dir)
+        .expect("readable benchmark dir")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    folders.sort();
+    for f in folders {
+        let name = f.file_name().unwrap().to_string_lossy().to_string();
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&f)
+            .unwrap()
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "pddl"))
+            .collect();
+        files.sort();
+        for p in files {
+            let fname = p.file_name().unwrap().to_string_lossy().to_string();
+            if fname.contains("domain") {
+                continue;
+            }
+            out.push((name.clone(), f.join("domain.pddl"), p));
+        }
+    }
+    out
+}
+
+fn load(domain: &Path, problem: &Path) -> (cogent::pddl::Domain, cogent::pddl::Problem) {
+    let d = std::fs::read_to_string(domain).unwrap();
+    let p = std::fs::read_to_string(problem).unwrap();
+    let d = parse_domain(&d).unwrap_or_else(|e| panic!("{}: {e:?}", domain.display()));
+    let p = parse_problem(&p).unwrap_or_else(|e| panic!("{}: {e:?}", problem.display()));
+    (d, p)
+}
+
+/// Facts reachable from init ignoring deletes (on the grounded task itself).
+fn relaxed_reachable(task: &Task) -> Vec<bool> {
+    let mut r = vec![false; task.facts.len()];
+    for &f in &task.init {
+        r[f as usize] = true;
+    }
+    loop {
+        let mut changed = false;
+        for o in &task.operators {
+            if !o.pre.iter().all(|&f| r[f as usize]) {
+                continue;
+            }
+            for &f in &o.add {
+                if !r[f as usize] {
+                    r[f as usize] = true;
+                    changed = true;
+                }
+            }
+            for ce in &o.cond_effects {
+                if ce.condition.iter().all(|&f| r[f as usize]) {
+                    for &f in &ce.add {
+                        if !r[f as usize] {
+                            r[f as usize] = true;
+                            changed = true;
+                        }
+                    }
+                }
+            }
+        }
+        if !changed {
+            return r;
+        }
+    }
+}
+
+/// Structural invariants every grounded task must satisfy.
+fn check_task(label: &str, task: &Task) {
+    let n = task.facts.len() as u32;
+    let sorted = |v: &[u32]| v.windows(2).all(|w| w[0] < w[1]) && v.iter().all(|&f| f < n);
+    assert!(sorted(&task.init), "{label}: init sorted and in range");
+    assert!(sorted(&task.goal), "{label}: goal sorted and in range");
+    let reach = relaxed_reachable(task);
+    for o in &task.operators {
+        assert!(o.name.starts_with('(') && o.name.ends_with(')'), "{label}: op name {}", o.name);
+        assert_eq!(o.name, o.name.to_lowercase(), "{label}: lower-case name");
+        assert!(sorted(&o.pre) && sorted(&o.add) && sorted(&o.del), "{label}: {} sorted", o.name);
+        assert!(
+            o.del.iter().all(|d| !o.add.contains(d)),
+            "{label}: {} add and del overlap",
+            o.name
+        );
+        for &f in &o.pre {
+            assert!(
+                reach[f as usize],
+                "{label}: {} needs unreachable {}",
+                o.name, task.facts[f as usize]
+            );
+        }
+        for ce in &o.cond_effects {
+            assert!(!ce.condition.is_empty(), "{label}: {} empty condition", o.name);
+            assert!(sorted(&ce.condition), "{label}: {} condition sorted", o.name);
+        }
+    }
+}
+
+/// Expected (operators, facts) per IPC problem, regenerated with `COGENT_BLESS=1`.
+const COUNTS: &str = "tests/ground/ipc_counts.tsv";
+
+#[test]
+fn ipc_suite_grounds() {
+    let Some(dir) = shared_dir("benchmarks/ipc") else { return };
+    let counts_path = Path::new(env!("CARGO_MANIFEST_DIR")).join(COUNTS);
+    let expected: BTreeMap<String, (usize, usize)> = std::fs::read_to_string(&counts_path)
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| {
+            let c: Vec<&str> = l.split('\t').collect();
+            Some((c.first()?.to_string(), (c.get(1)?.parse().ok()?, c.get(2)?.parse().ok()?)))
+        })
+        .collect();
+    let bless = std::env::var("COGENT_BLESS").is_ok();
+    let mut got = BTreeMap::new();
+    let mut slowest: Vec<(f64, String, usize)> = Vec::new();
+    let only = std::env::var("COGENT_GROUND_ONLY").ok();
+    let mut failures: Vec<String> = Vec::new();
+    for (dom, dfile, pfile) in ipc_problems(&dir) {
+        let key = format!("{dom}/{}", pfile.file_name().unwrap().to_string_lossy());
+        if only.as_ref().is_some_and(|o| !key.contains(o.as_str())) {
+            continue;
+        }
+        let (d, p) = load(&dfile, &pfile);
+        let g = match ground(&d, &p) {
+            Ok(g) => g,
+            Err(e) => {
+                failures.push(format!("{key}: {e}"));
+                continue;
+            }
+        };
+        if g.stats.ms > 300.0 {
+            println!("slow: {key} {:.0} ms {} ops", g.stats.ms, g.stats.operators);
+        }
+        check_task(&key, &g.task);
+        assert!(
+            !g.task.goal.is_empty()
+                || matches!(p.goal, cogent::pddl::Condition::And(ref v) if v.is_empty()),
+            "{key}: empty goal"
+        );
+        slowest.push((g.stats.ms, key.clone(), g.stats.operators));
+        got.insert(key, (g.stats.operators, g.stats.facts));
+    }
+    assert!(failures.is_empty(), "grounding failed:\n{}", failures.join("\n"));
+    slowest.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for (ms, k, ops) in slowest.iter().take(15) {
+        println!("ground {k}: {ms:.1} ms, {ops} operators");
+    }
+    if bless {
+        let mut s = String::new();
+        for (k, (o, f)) in &got {
+            s.push_str(&format!("{k}\t{o}\t{f}\n"));
+        }
+        std::fs::write(&counts_path, s).unwrap();
+        return;
+    }
+    let mut mismatches = Vec::new();
+    for (k, v) in &got {
+        match expected.get(k) {
+            Some(e) if e != v => mismatches.push(format!("{k}: expected {e:?}, got {v:?}")),
+            Some(_) => {}
+            None => println!("no recorded counts for {k} (bless with COGENT_BLESS=1)"),
+        }
+    }
+    assert!(
+        mismatches.is_empty(),
+        "count changes (re-bless with COGENT_BLESS=1 if intended):\n{}",
+        mismatches.join("\n")
+    );
+}
