@@ -157,9 +157,8 @@ impl Engine for Ehc<'_> {
             });
         };
         self.counters.evaluated += 1;
-        let Some(h) = self.h.evaluate(&State::from_words(self.reg.get(id).to_vec())) else {
-            return None;
-        };
+        // A dead end (`None`) is dropped.
+        let h = self.h.evaluate(&State::from_words(self.reg.get(id).to_vec()))?;
         if holds(self.reg.get(id), &self.task.goal) {
             self.commit(id);
             return Some(solved(self.task, std::mem::take(&mut self.plan)));

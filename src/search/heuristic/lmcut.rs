@@ -12,7 +12,9 @@
 //! A cut's landmark is the set of task operators owning a cut relaxed operator; each
 //! one's cost is reduced once per landmark. Every cut is a landmark of the relaxed task,
 //! every real plan yields a relaxed plan over the same task operators, and no task
-//! operator pays more than its cost in total, so the sum stays admissible.
+//! operator pays more than its cost in total, so the sum stays admissible. Sharing costs
+//! can let the sum fall below h_max (a cheaper task operator lowers the cost of relaxed
+//! operators outside the cut), so [`LmCut`] returns the max of the sum and h_max.
 //!
 //! Speed follows Fast Downward: an adaptive bucket queue, h_max recomputed incrementally
 //! after each cut, zone membership kept with round stamps instead of resets.
@@ -63,6 +65,7 @@ pub struct LandmarkCut {
     cut: Vec<u32>,
     cut_ops: Vec<u32>,
     init: Vec<u32>,
+    first_hmax: u64,
 }
 
 /// Builds CSR `(start, items)` of `lists`.
@@ -164,6 +167,7 @@ impl LandmarkCut {
             cut: Vec::new(),
             cut_ops: Vec::new(),
             init: Vec::new(),
+            first_hmax: INF,
         }
     }
 
@@ -356,6 +360,7 @@ impl LandmarkCut {
         self.cost.copy_from_slice(&self.base_cost);
         self.first_exploration();
         let goal = self.goal_fact as usize;
+        self.first_hmax = self.hmax[goal];
         if self.hmax[goal] == INF {
             return None;
         }
@@ -396,6 +401,11 @@ impl LandmarkCut {
         Some(h)
     }
 
+    /// h_max of the goal in the state of the last [`LandmarkCut::compute`] (before any cut).
+    pub fn last_hmax(&self) -> Option<u64> {
+        (self.first_hmax != INF).then_some(self.first_hmax)
+    }
+
     /// Number of task operators.
     pub fn num_ops(&self) -> usize {
         self.num_ops
@@ -416,7 +426,11 @@ impl LmCut {
 
 impl Heuristic for LmCut {
     fn evaluate(&mut self, state: &State) -> Option<u64> {
-        self.cut.compute(state, |_, _| {})
+        let h = self.cut.compute(state, |_, _| {})?;
+        // Without conditional effects the landmark sum is at least h_max; with them the
+        // shared costs can make it smaller, and the max of two admissible values is
+        // admissible.
+        Some(h.max(self.cut.last_hmax().unwrap_or(0)))
     }
     fn is_admissible(&self) -> bool {
         true

@@ -1,0 +1,752 @@
+//! Integration tests of `cogent::search` on generated tasks: gripper, blocks, costed grids,
+//! a briefcase world with conditional effects, random small tasks (conditional effects and
+//! zero-cost operators included) and unsolvable tasks.
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use cogent::search::heuristic;
+use cogent::search::heuristic::lmcut::LandmarkCut;
+use cogent::search::{
+    search, Algorithm, CancelToken, HeuristicKind, LimitKind, Limits, Outcome, Progress,
+    SearchConfig, SearchResult,
+};
+use cogent::task::{CondEffect, FactId, OpId, Operator, Task};
+
+// ---------------------------------------------------------------------------------------
+// Task building
+
+#[derive(Default)]
+struct Builder {
+    facts: Vec<String>,
+    index: HashMap<String, FactId>,
+    ops: Vec<Operator>,
+    init: Vec<FactId>,
+    goal: Vec<FactId>,
+}
+
+fn sorted(mut v: Vec<FactId>) -> Vec<FactId> {
+    v.sort_unstable();
+    v.dedup();
+    v
+}
+
+impl Builder {
+    fn f(&mut self, name: &str) -> FactId {
+        if let Some(&id) = self.index.get(name) {
+            return id;
+        }
+        let id = self.facts.len() as FactId;
+        self.facts.push(name.to_string());
+        self.index.insert(name.to_string(), id);
+        id
+    }
+
+    fn op(&mut self, name: &str, pre: &[&str], add: &[&str], del: &[&str], cost: u64) -> usize {
+        let pre = sorted(pre.iter().map(|n| self.f(n)).collect());
+        let add = sorted(add.iter().map(|n| self.f(n)).collect());
+        let del = sorted(del.iter().map(|n| self.f(n)).collect());
+        self.ops.push(Operator {
+            name: format!("({name})"),
+            pre,
+            add,
+            del,
+            cond_effects: Vec::new(),
+            cost,
+            internal: false,
+        });
+        self.ops.len() - 1
+    }
+
+    fn cond(&mut self, op: usize, condition: &[&str], add: &[&str], del: &[&str]) {
+        let ce = CondEffect {
+            condition: sorted(condition.iter().map(|n| self.f(n)).collect()),
+            add: sorted(add.iter().map(|n| self.f(n)).collect()),
+            del: sorted(del.iter().map(|n| self.f(n)).collect()),
+        };
+        self.ops[op].cond_effects.push(ce);
+    }
+
+    fn init(&mut self, facts: &[&str]) {
+        let v: Vec<FactId> = facts.iter().map(|n| self.f(n)).collect();
+        self.init = sorted(v);
+    }
+
+    fn goal(&mut self, facts: &[&str]) {
+        let v: Vec<FactId> = facts.iter().map(|n| self.f(n)).collect();
+        self.goal = sorted(v);
+    }
+
+    fn build(self, general_cost: bool) -> Task {
+        Task {
+            facts: self.facts,
+            operators: self.ops,
+            init: self.init,
+            goal: self.goal,
+            general_cost,
+        }
+    }
+}
+
+/// Gripper with `n` balls in room a, to be carried to room b. Optimal cost 3n - 1 (n even).
+fn gripper(n: usize) -> Task {
+    let mut b = Builder::default();
+    let rooms = ["a", "b"];
+    let grippers = ["left", "right"];
+    for r1 in rooms {
+        for r2 in rooms {
+            if r1 != r2 {
+                b.op(
+                    &format!("move {r1} {r2}"),
+                    &[&format!("at-robby {r1}")],
+                    &[&format!("at-robby {r2}")],
+                    &[&format!("at-robby {r1}")],
+                    1,
+                );
+            }
+        }
+    }
+    for i in 0..n {
+        for r in rooms {
+            for g in grippers {
+                let at = format!("at ball{i} {r}");
+                let robby = format!("at-robby {r}");
+                let free = format!("free {g}");
+                let carry = format!("carry ball{i} {g}");
+                b.op(
+                    &format!("pick ball{i} {r} {g}"),
+                    &[&at, &robby, &free],
+                    &[&carry],
+                    &[&at, &free],
+                    1,
+                );
+                b.op(
+                    &format!("drop ball{i} {r} {g}"),
+                    &[&carry, &robby],
+                    &[&at, &free],
+                    &[&carry],
+                    1,
+                );
+            }
+        }
+    }
+    let mut init = vec!["at-robby a".to_string(), "free left".into(), "free right".into()];
+    init.extend((0..n).map(|i| format!("at ball{i} a")));
+    let init: Vec<&str> = init.iter().map(String::as_str).collect();
+    b.init(&init);
+    let goal: Vec<String> = (0..n).map(|i| format!("at ball{i} b")).collect();
+    let goal: Vec<&str> = goal.iter().map(String::as_str).collect();
+    b.goal(&goal);
+    b.build(false)
+}
+
+/// Four-operator blocksworld: `init` and `goal` as towers (bottom first).
+fn blocks(n: usize, init: &[Vec<usize>], goal: &[Vec<usize>]) -> Task {
+    let mut b = Builder::default();
+    let name = |i: usize| format!("b{i}");
+    for x in 0..n {
+        let (bx, on_table, clear, holding) = (
+            name(x),
+            format!("ontable {}", name(x)),
+            format!("clear {}", name(x)),
+            format!("holding {}", name(x)),
+        );
+        b.op(
+            &format!("pick-up {bx}"),
+            &[&clear, &on_table, "handempty"],
+            &[&holding],
+            &[&clear, &on_table, "handempty"],
+            1,
+        );
+        b.op(
+            &format!("put-down {bx}"),
+            &[&holding],
+            &[&clear, &on_table, "handempty"],
+            &[&holding],
+            1,
+        );
+        for y in 0..n {
+            if x == y {
+                continue;
+            }
+            let on = format!("on {} {}", name(x), name(y));
+            let clear_y = format!("clear {}", name(y));
+            b.op(
+                &format!("stack {bx} {}", name(y)),
+                &[&holding, &clear_y],
+                &[&on, &clear, "handempty"],
+                &[&holding, &clear_y],
+                1,
+            );
+            b.op(
+                &format!("unstack {bx} {}", name(y)),
+                &[&on, &clear, "handempty"],
+                &[&holding, &clear_y],
+                &[&on, &clear, "handempty"],
+                1,
+            );
+        }
+    }
+    let towers = |towers: &[Vec<usize>], with_clear: bool| {
+        let mut facts = Vec::new();
+        for t in towers {
+            for (k, &x) in t.iter().enumerate() {
+                if k == 0 {
+                    facts.push(format!("ontable {}", name(x)));
+                } else {
+                    facts.push(format!("on {} {}", name(x), name(t[k - 1])));
+                }
+            }
+            if with_clear {
+                if let Some(&top) = t.last() {
+                    facts.push(format!("clear {}", name(top)));
+                }
+            }
+        }
+        facts
+    };
+    let mut init_facts = towers(init, true);
+    init_facts.push("handempty".into());
+    let init_facts: Vec<&str> = init_facts.iter().map(String::as_str).collect();
+    b.init(&init_facts);
+    let goal_facts = towers(goal, false);
+    let goal_facts: Vec<&str> = goal_facts.iter().map(String::as_str).collect();
+    b.goal(&goal_facts);
+    b.build(false)
+}
+
+/// A `w`×`h` grid with walls and random entry costs in 1..=5 (some 0 with `zero`); the
+/// robot goes from (0,0) to the opposite corner.
+fn grid(w: usize, h: usize, seed: u64, zero: bool) -> Task {
+    let mut rng = Rng(seed);
+    let mut b = Builder::default();
+    let cell = |x: usize, y: usize| format!("at {x} {y}");
+    let wall: Vec<bool> =
+        (0..w * h).map(|i| i != 0 && i != w * h - 1 && rng.below(5) == 0).collect();
+    let cost: Vec<u64> =
+        (0..w * h).map(|_| if zero { rng.below(3) } else { 1 + rng.below(5) }).collect();
+    for y in 0..h {
+        for x in 0..w {
+            if wall[y * w + x] {
+                continue;
+            }
+            let mut nbrs = Vec::new();
+            if x + 1 < w {
+                nbrs.push((x + 1, y));
+            }
+            if x > 0 {
+                nbrs.push((x - 1, y));
+            }
+            if y + 1 < h {
+                nbrs.push((x, y + 1));
+            }
+            if y > 0 {
+                nbrs.push((x, y - 1));
+            }
+            for (nx, ny) in nbrs {
+                if wall[ny * w + nx] {
+                    continue;
+                }
+                b.op(
+                    &format!("move c{x}-{y} c{nx}-{ny}"),
+                    &[&cell(x, y)],
+                    &[&cell(nx, ny)],
+                    &[&cell(x, y)],
+                    cost[ny * w + nx],
+                );
+            }
+        }
+    }
+    b.init(&[&cell(0, 0)]);
+    b.goal(&[&cell(w - 1, h - 1)]);
+    b.build(true)
+}
+
+/// Briefcase world: moving the briefcase moves the objects inside (conditional effects).
+/// Objects start at l0 and must reach their target locations; the briefcase must return.
+fn briefcase(objects: usize, locations: usize, seed: u64) -> Task {
+    let mut rng = Rng(seed);
+    let mut b = Builder::default();
+    for l1 in 0..locations {
+        for l2 in 0..locations {
+            if l1 == l2 {
+                continue;
+            }
+            let (a1, a2) = (format!("bc-at l{l1}"), format!("bc-at l{l2}"));
+            let op = b.op(&format!("move l{l1} l{l2}"), &[&a1], &[&a2], &[&a1], 1 + rng.below(4));
+            for o in 0..objects {
+                let (in_o, o1, o2) =
+                    (format!("in o{o}"), format!("at o{o} l{l1}"), format!("at o{o} l{l2}"));
+                b.cond(op, &[&in_o, &o1], &[&o2], &[&o1]);
+            }
+        }
+    }
+    for o in 0..objects {
+        let (in_o, out_o) = (format!("in o{o}"), format!("not-in o{o}"));
+        for l in 0..locations {
+            let (at, bc) = (format!("at o{o} l{l}"), format!("bc-at l{l}"));
+            b.op(&format!("put-in o{o} l{l}"), &[&at, &bc, &out_o], &[&in_o], &[&out_o], 1);
+        }
+        b.op(&format!("take-out o{o}"), &[&in_o], &[&out_o], &[&in_o], 1);
+    }
+    let mut init = vec!["bc-at l0".to_string()];
+    for o in 0..objects {
+        init.push(format!("at o{o} l0"));
+        init.push(format!("not-in o{o}"));
+    }
+    let init: Vec<&str> = init.iter().map(String::as_str).collect();
+    b.init(&init);
+    let mut goal = vec!["bc-at l0".to_string()];
+    for o in 0..objects {
+        goal.push(format!("at o{o} l{}", 1 + (o % (locations - 1))));
+        goal.push(format!("not-in o{o}"));
+    }
+    let goal: Vec<&str> = goal.iter().map(String::as_str).collect();
+    b.goal(&goal);
+    b.build(true)
+}
+
+/// A random small task (at most 2^facts states). Costs in 0..=3 when `costs`, else 1.
+fn random_task(seed: u64, costs: bool, cond: bool) -> Task {
+    let mut rng = Rng(seed);
+    let n = 5 + rng.below(5) as usize;
+    let m = 4 + rng.below(10) as usize;
+    let facts: Vec<String> = (0..n).map(|i| format!("(p{i})")).collect();
+    // `lo + below(span)` random facts
+    let pick = |rng: &mut Rng, lo: u64, span: u64| -> Vec<FactId> {
+        let k = lo + rng.below(span);
+        sorted((0..k).map(|_| rng.below(n as u64) as FactId).collect())
+    };
+    let mut operators = Vec::new();
+    for i in 0..m {
+        let pre = pick(&mut rng, 0, 3);
+        let add = pick(&mut rng, 1, 2);
+        let del: Vec<FactId> =
+            pick(&mut rng, 0, 3).into_iter().filter(|f| !add.contains(f)).collect();
+        let mut cond_effects = Vec::new();
+        if cond && rng.below(3) == 0 {
+            for _ in 0..1 + rng.below(2) {
+                let condition = pick(&mut rng, 1, 2);
+                let cadd = pick(&mut rng, 0, 2);
+                let cdel: Vec<FactId> =
+                    pick(&mut rng, 0, 2).into_iter().filter(|f| !cadd.contains(f)).collect();
+                cond_effects.push(CondEffect { condition, add: cadd, del: cdel });
+            }
+        }
+        operators.push(Operator {
+            name: format!("(op{i})"),
+            pre,
+            add,
+            del,
+            cond_effects,
+            cost: if costs { rng.below(4) } else { 1 },
+            internal: false,
+        });
+    }
+    let init = pick(&mut rng, 1, 3);
+    let goal = pick(&mut rng, 1, 3);
+    Task { facts, operators, init, goal, general_cost: costs }
+}
+
+/// Two doors, one key that is used up: relaxed-solvable, really unsolvable.
+fn one_key_two_doors() -> Task {
+    let mut b = Builder::default();
+    b.op("open door1", &["key"], &["open1"], &["key"], 1);
+    b.op("open door2", &["key"], &["open2"], &["key"], 1);
+    b.op("wander", &["here"], &["there"], &["here"], 1);
+    b.op("wander back", &["there"], &["here"], &["there"], 1);
+    b.init(&["key", "here"]);
+    b.goal(&["open1", "open2"]);
+    b.build(false)
+}
+
+/// A goal fact no operator adds (relaxed-unreachable).
+fn unreachable_goal() -> Task {
+    let mut b = Builder::default();
+    b.op("a", &["p"], &["q"], &["p"], 1);
+    b.op("b", &["q"], &["p"], &["q"], 1);
+    b.f("never");
+    b.init(&["p"]);
+    b.goal(&["q", "never"]);
+    b.build(false)
+}
+
+/// xorshift64*: deterministic test randomness.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        let mut x = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.0 = x;
+        x.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    fn below(&mut self, n: u64) -> u64 {
+        self.next() % n.max(1)
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Helpers
+
+fn config(algorithm: Algorithm, heuristic: HeuristicKind) -> SearchConfig {
+    SearchConfig { algorithm, heuristic, weight: 2, preferred_operators: true }
+}
+
+fn run(task: &Task, config: &SearchConfig) -> SearchResult {
+    // IDA* re-expands; on small tasks with cycles its tree can still be large.
+    let nodes = if config.algorithm == Algorithm::IdaStar { 100_000 } else { 2_000_000 };
+    let limits = Limits { time: Some(Duration::from_secs(60)), nodes: Some(nodes) };
+    search(task, config, &limits, &CancelToken::new(), &mut |_| {})
+}
+
+/// Checks a plan step by step with `Task::apply`; returns its cost.
+fn check_plan(task: &Task, plan: &[OpId], cost: u64, what: &str) -> u64 {
+    let mut s = task.initial_state();
+    for (i, &op) in plan.iter().enumerate() {
+        assert!(
+            task.is_applicable(op, &s),
+            "{what}: step {i} ({}) not applicable",
+            task.operators[op as usize].name
+        );
+        s = task.apply(op, &s);
+    }
+    assert!(task.is_goal(&s), "{what}: plan does not reach the goal");
+    assert_eq!(task.plan_cost(plan), cost, "{what}: reported cost differs from the plan's");
+    cost
+}
+
+/// The optimal cost (uniform-cost search), `None` if unsolvable.
+fn optimal_cost(task: &Task) -> Option<u64> {
+    match run(task, &config(Algorithm::Astar, HeuristicKind::Blind)).outcome {
+        Outcome::Solved { plan, cost } => Some(check_plan(task, &plan, cost, "blind A*")),
+        Outcome::ProvedUnsolvable => None,
+        other => panic!("blind A* did not finish: {other:?}"),
+    }
+}
+
+fn solved_cost(task: &Task, cfg: &SearchConfig, what: &str) -> Option<u64> {
+    match run(task, cfg).outcome {
+        Outcome::Solved { plan, cost } => Some(check_plan(task, &plan, cost, what)),
+        _ => None,
+    }
+}
+
+fn named_tasks() -> Vec<(&'static str, Task, bool)> {
+    // (name, task, unit cost)
+    vec![
+        ("gripper-2", gripper(2), true),
+        ("gripper-4", gripper(4), true),
+        ("blocks-4", blocks(4, &[vec![0, 1, 2, 3]], &[vec![3, 2, 1, 0]]), true),
+        ("blocks-5", blocks(5, &[vec![2, 0], vec![4, 1, 3]], &[vec![0, 1, 2, 3, 4]]), true),
+        ("grid-6x6", grid(6, 6, 7, false), false),
+        ("grid-7x5-zero", grid(7, 5, 3, true), false),
+        ("briefcase-2x3", briefcase(2, 3, 11), false),
+        ("briefcase-3x3", briefcase(3, 3, 5), false),
+    ]
+}
+
+// ---------------------------------------------------------------------------------------
+// Tests
+
+#[test]
+fn gripper_optimal_cost_is_known() {
+    for n in [2usize, 4] {
+        let task = gripper(n);
+        let cost = solved_cost(&task, &SearchConfig::optimal(), "gripper A*+LM-cut");
+        assert_eq!(cost, Some(3 * n as u64 - 1), "gripper {n}");
+    }
+}
+
+#[test]
+fn admissible_astar_and_idastar_agree_with_uniform_cost_search() {
+    for (name, task, unit) in named_tasks() {
+        let opt = optimal_cost(&task);
+        assert!(opt.is_some(), "{name} should be solvable");
+        for h in [HeuristicKind::Blind, HeuristicKind::HMax, HeuristicKind::LmCut] {
+            let got = solved_cost(&task, &config(Algorithm::Astar, h), name);
+            assert_eq!(got, opt, "{name}: A* with {h}");
+        }
+        if task.operators.len() < 200 {
+            let got = solved_cost(&task, &config(Algorithm::IdaStar, HeuristicKind::LmCut), name);
+            assert_eq!(got, opt, "{name}: IDA* with lmcut");
+        }
+        if unit {
+            let got = solved_cost(&task, &config(Algorithm::Bfs, HeuristicKind::Blind), name);
+            assert_eq!(got, opt, "{name}: BFS");
+        }
+    }
+}
+
+#[test]
+fn satisficing_engines_find_valid_plans() {
+    for (name, task, _) in named_tasks() {
+        let opt = optimal_cost(&task).unwrap_or(0);
+        for alg in [Algorithm::Gbfs, Algorithm::LazyGbfs, Algorithm::WAstar, Algorithm::Ehc] {
+            for h in [HeuristicKind::Ff, HeuristicKind::HAdd, HeuristicKind::GoalCount] {
+                for pref in [true, false] {
+                    let cfg = SearchConfig {
+                        algorithm: alg,
+                        heuristic: h,
+                        weight: 3,
+                        preferred_operators: pref,
+                    };
+                    let what = format!("{name} {alg} {h} pref={pref}");
+                    let cost = solved_cost(&task, &cfg, &what);
+                    if alg != Algorithm::Ehc {
+                        let cost = cost.unwrap_or_else(|| panic!("{what}: no plan"));
+                        assert!(cost >= opt, "{what}: cost {cost} below optimal {opt}");
+                    }
+                }
+            }
+        }
+        let default = solved_cost(&task, &SearchConfig::default(), name);
+        assert!(default.is_some(), "{name}: default config found no plan");
+    }
+}
+
+#[test]
+fn ehc_with_ff_solves_gripper_and_blocks() {
+    for (name, task, _) in named_tasks()
+        .into_iter()
+        .filter(|(n, _, _)| n.starts_with("gripper") || n.starts_with("blocks"))
+    {
+        let cfg = config(Algorithm::Ehc, HeuristicKind::Ff);
+        assert!(solved_cost(&task, &cfg, name).is_some(), "{name}: EHC failed");
+    }
+}
+
+#[test]
+fn random_tasks_all_admissible_methods_agree() {
+    let mut solvable = 0;
+    for seed in 0..300u64 {
+        let costs = seed % 2 == 0;
+        let cond = seed % 3 != 0;
+        let task = random_task(seed, costs, cond);
+        let opt = optimal_cost(&task);
+        solvable += usize::from(opt.is_some());
+        for h in [HeuristicKind::HMax, HeuristicKind::LmCut, HeuristicKind::Blind] {
+            for alg in [Algorithm::Astar, Algorithm::IdaStar] {
+                if alg == Algorithm::IdaStar && h == HeuristicKind::Blind {
+                    continue; // exponential tree with zero-cost operators
+                }
+                let r = run(&task, &config(alg, h));
+                match (r.outcome, opt) {
+                    // IDA*'s tree search may blow up on unsolvable tasks with cycles.
+                    (Outcome::LimitReached(LimitKind::Nodes), None)
+                        if alg == Algorithm::IdaStar => {}
+                    (Outcome::Solved { plan, cost }, Some(o)) => {
+                        check_plan(&task, &plan, cost, "random");
+                        assert_eq!(cost, o, "seed {seed}: {alg} {h} not optimal");
+                    }
+                    (Outcome::ProvedUnsolvable, None) => {}
+                    (other, o) => panic!("seed {seed}: {alg} {h} gave {other:?}, optimal {o:?}"),
+                }
+            }
+        }
+        for alg in [Algorithm::Gbfs, Algorithm::LazyGbfs, Algorithm::Bfs] {
+            let r = run(&task, &config(alg, HeuristicKind::Ff));
+            match (r.outcome, opt) {
+                (Outcome::Solved { plan, cost }, Some(o)) => {
+                    check_plan(&task, &plan, cost, "random");
+                    assert!(cost >= o);
+                }
+                (Outcome::ProvedUnsolvable, None) => {}
+                (other, o) => panic!("seed {seed}: {alg} gave {other:?}, optimal {o:?}"),
+            }
+        }
+        if let (Outcome::Solved { plan, cost }, _) =
+            (run(&task, &config(Algorithm::Ehc, HeuristicKind::Ff)).outcome, ())
+        {
+            check_plan(&task, &plan, cost, "random EHC");
+        }
+    }
+    assert!(solvable > 100, "too few solvable random tasks ({solvable}) for the test to mean much");
+}
+
+#[test]
+fn hmax_le_lmcut_le_hstar_and_landmarks_hit_optimal_plans() {
+    let mut strict = 0;
+    for seed in 1000..1400u64 {
+        let task = random_task(seed, seed % 2 == 0, seed % 4 != 1);
+        let init = task.initial_state();
+        let hmax = heuristic::make(HeuristicKind::HMax, &task).evaluate(&init);
+        let lmcut = heuristic::make(HeuristicKind::LmCut, &task).evaluate(&init);
+        let mut cut = LandmarkCut::new(&task);
+        assert_eq!(cut.hmax(&init), hmax, "seed {seed}: LM-cut's h_max differs from h_max");
+        let mut landmarks = Vec::new();
+        let total = cut.compute(&init, |ops, c| landmarks.push((ops.to_vec(), c)));
+        assert_eq!(total.is_some(), lmcut.is_some());
+        let r = run(&task, &config(Algorithm::Astar, HeuristicKind::Blind));
+        match r.outcome {
+            Outcome::Solved { plan, cost } => {
+                let (hm, lc) = (
+                    hmax.expect("solvable ⇒ not a dead end"),
+                    lmcut.expect("solvable ⇒ not a dead end"),
+                );
+                let has_ce = task.operators.iter().any(|o| o.has_cond_effects());
+                assert!(hm <= lc, "seed {seed}: hmax {hm} > lmcut {lc} (cond effects: {has_ce})");
+                assert!(lc <= cost, "seed {seed}: lmcut {lc} > h* {cost}");
+                strict += usize::from(hm < lc);
+                let sum = landmarks.iter().map(|(_, c)| c).sum::<u64>();
+                assert_eq!(sum.max(hm), lc, "seed {seed}: LM-cut is max(landmark sum, h_max)");
+                if !has_ce {
+                    assert!(
+                        sum >= hm,
+                        "seed {seed}: without conditional effects the sum dominates h_max"
+                    );
+                }
+                for (ops, _) in &landmarks {
+                    assert!(
+                        plan.iter().any(|o| ops.contains(o)),
+                        "seed {seed}: landmark {ops:?} missed by optimal plan {plan:?}"
+                    );
+                }
+            }
+            Outcome::ProvedUnsolvable => assert_eq!(hmax.is_none(), lmcut.is_none(), "seed {seed}"),
+            other => panic!("{other:?}"),
+        }
+    }
+    assert!(strict > 10, "LM-cut should beat h_max on some tasks (only {strict})");
+}
+
+#[test]
+fn lmcut_is_admissible_with_conditional_effects_on_briefcase() {
+    for (objects, seed) in [(2usize, 1u64), (3, 2), (3, 9)] {
+        let task = briefcase(objects, 3, seed);
+        let opt = optimal_cost(&task).expect("briefcase is solvable");
+        let h = heuristic::make(HeuristicKind::LmCut, &task).evaluate(&task.initial_state());
+        let h = h.expect("not a dead end");
+        assert!(h <= opt, "lmcut {h} > h* {opt}");
+        assert!(h > 0);
+    }
+}
+
+#[test]
+fn ff_prefers_applicable_relaxed_plan_operators() {
+    let task = gripper(4);
+    let mut ff = heuristic::make(HeuristicKind::Ff, &task);
+    let init = task.initial_state();
+    let h = ff.evaluate(&init).expect("solvable");
+    assert!(h >= 4, "h_FF of gripper-4 is at least 4 picks ({h})");
+    let pref = ff.preferred_operators();
+    assert!(!pref.is_empty());
+    for &op in pref {
+        assert!(
+            task.is_applicable(op, &init),
+            "{} preferred but not applicable",
+            task.operators[op as usize].name
+        );
+    }
+}
+
+#[test]
+fn unsolvable_tasks_are_proved_unsolvable_by_complete_methods() {
+    for (name, task) in [("one-key", one_key_two_doors()), ("unreachable-goal", unreachable_goal())]
+    {
+        for alg in [
+            Algorithm::Astar,
+            Algorithm::WAstar,
+            Algorithm::Gbfs,
+            Algorithm::LazyGbfs,
+            Algorithm::Bfs,
+            Algorithm::IdaStar,
+        ] {
+            for h in HeuristicKind::ALL {
+                let r = run(&task, &config(alg, h));
+                assert_eq!(r.outcome, Outcome::ProvedUnsolvable, "{name}: {alg} {h}");
+            }
+        }
+        let r = run(&task, &config(Algorithm::Ehc, HeuristicKind::Ff));
+        assert!(
+            matches!(r.outcome, Outcome::ProvedUnsolvable | Outcome::Exhausted),
+            "{name}: EHC gave {:?}",
+            r.outcome
+        );
+    }
+}
+
+#[test]
+fn zero_cost_cycles_do_not_break_searches() {
+    let mut b = Builder::default();
+    b.op("spin a b", &["a"], &["b"], &["a"], 0);
+    b.op("spin b a", &["b"], &["a"], &["b"], 0);
+    b.op("finish", &["b"], &["done"], &[], 3);
+    b.op("shortcut", &["a"], &["done"], &[], 5);
+    b.init(&["a"]);
+    b.goal(&["done"]);
+    let task = b.build(true);
+    for alg in Algorithm::ALL {
+        for h in HeuristicKind::ALL {
+            let cost = solved_cost(&task, &config(alg, h), "zero-cost")
+                .unwrap_or_else(|| panic!("{alg} {h}: no plan"));
+            if config(alg, h).is_optimal() {
+                assert_eq!(cost, 3, "{alg} {h}");
+            }
+        }
+    }
+}
+
+#[test]
+fn node_and_time_limits_stop_the_search() {
+    let task = gripper(12);
+    let cfg = config(Algorithm::Astar, HeuristicKind::Blind);
+    let limits = Limits { time: None, nodes: Some(500) };
+    let r = search(&task, &cfg, &limits, &CancelToken::new(), &mut |_| {});
+    assert_eq!(r.outcome, Outcome::LimitReached(LimitKind::Nodes));
+    assert_eq!(r.stats.expanded, 500);
+    let limits = Limits { time: Some(Duration::from_millis(200)), nodes: None };
+    let t = Instant::now();
+    let r = search(&task, &cfg, &limits, &CancelToken::new(), &mut |_| {});
+    assert_eq!(r.outcome, Outcome::LimitReached(LimitKind::Time));
+    assert!(t.elapsed() < Duration::from_secs(2), "time limit overrun: {:?}", t.elapsed());
+}
+
+#[test]
+fn cancel_from_another_thread_stops_quickly_and_progress_is_reported() {
+    let task = gripper(14);
+    let cancel = CancelToken::new();
+    let remote = cancel.clone();
+    let cfg = config(Algorithm::Astar, HeuristicKind::Blind);
+    let started = Instant::now();
+    let canceller = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(300));
+        remote.cancel();
+        Instant::now()
+    });
+    let mut reports: Vec<Progress> = Vec::new();
+    let r = search(&task, &cfg, &Limits::default(), &cancel, &mut |p| reports.push(p.clone()));
+    let stopped = Instant::now();
+    let cancelled_at = canceller.join().expect("canceller thread");
+    assert_eq!(r.outcome, Outcome::LimitReached(LimitKind::Cancelled));
+    assert!(stopped.duration_since(cancelled_at) < Duration::from_millis(500), "slow to stop");
+    assert!(reports.len() >= 2, "progress reported during the search, got {}", reports.len());
+    assert_eq!(reports.last(), Some(&r.stats), "final report is the final statistics");
+    for w in reports.windows(2) {
+        assert!(w[0].expanded <= w[1].expanded);
+        assert!(w[1].elapsed >= w[0].elapsed);
+    }
+    let gaps: Vec<Duration> = reports.windows(2).map(|w| w[1].elapsed - w[0].elapsed).collect();
+    assert!(
+        gaps[..gaps.len() - 1].iter().all(|&g| g >= Duration::from_millis(45)),
+        "reports too frequent: {gaps:?}"
+    );
+    assert!(started.elapsed() < Duration::from_secs(5));
+}
+
+#[test]
+fn names_round_trip_and_configs_classify() {
+    for a in Algorithm::ALL {
+        assert_eq!(a.to_string().parse::<Algorithm>(), Ok(a));
+    }
+    for h in HeuristicKind::ALL {
+        assert_eq!(h.to_string().parse::<HeuristicKind>(), Ok(h));
+    }
+    assert!("dfs".parse::<Algorithm>().is_err());
+    assert!("lm-cut".parse::<HeuristicKind>().is_err());
+    assert!(SearchConfig::optimal().is_optimal());
+    assert!(!SearchConfig::default().is_optimal());
+    assert_eq!("lazy-gbfs".parse::<Algorithm>(), Ok(Algorithm::LazyGbfs));
+}
