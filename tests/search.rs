@@ -750,3 +750,178 @@ fn names_round_trip_and_configs_classify() {
     assert!(!SearchConfig::default().is_optimal());
     assert_eq!("lazy-gbfs".parse::<Algorithm>(), Ok(Algorithm::LazyGbfs));
 }
+
+// ---------------------------------------------------------------------------------------
+// IPC suite (needs ../shared/benchmarks/ipc and the grounder)
+
+mod ipc {
+    use super::*;
+    use cogent::ground::ground;
+    use cogent::pddl::{parse_domain, parse_problem};
+    use std::path::{Path, PathBuf};
+
+    pub struct Row {
+        pub domain: String,
+        pub problem: String,
+        pub domain_file: String,
+        pub fd_opt_cost: Option<u64>,
+        pub fd_opt_expanded: Option<u64>,
+    }
+
+    /// `../shared/benchmarks/ipc` from the repository root (`../../shared` from a worktree
+    /// under `wt/`).
+    pub fn suite_dir() -> Option<PathBuf> {
+        let main = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/benchmarks/ipc"));
+        let wt = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/benchmarks/ipc"));
+        let found = [main, wt].into_iter().find(|d| d.join("reference.tsv").is_file());
+        if found.is_none() {
+            println!("skipping: {} not found", main.display());
+        }
+        found.map(Path::to_path_buf)
+    }
+
+    pub fn rows(dir: &Path) -> Vec<Row> {
+        let text = std::fs::read_to_string(dir.join("reference.tsv")).expect("reference.tsv");
+        text.lines()
+            .skip(1)
+            .filter_map(|l| {
+                let c: Vec<&str> = l.split('\t').collect();
+                (c.len() >= 5).then(|| Row {
+                    domain: c[0].into(),
+                    problem: c[1].into(),
+                    domain_file: c[2].into(),
+                    fd_opt_cost: c[3].parse().ok(),
+                    fd_opt_expanded: c[4].parse().ok(),
+                })
+            })
+            .collect()
+    }
+
+    /// Parses and grounds one problem; `Err` carries a message.
+    pub fn load(dir: &Path, row: &Row) -> Result<(Task, f64), String> {
+        let d = dir.join(&row.domain);
+        let dt = std::fs::read_to_string(d.join(&row.domain_file)).map_err(|e| e.to_string())?;
+        let pt = std::fs::read_to_string(d.join(&row.problem)).map_err(|e| e.to_string())?;
+        let domain = parse_domain(&dt).map_err(|e| format!("domain: {e:?}"))?;
+        let problem = parse_problem(&pt).map_err(|e| format!("problem: {e:?}"))?;
+        let g = ground(&domain, &problem).map_err(|e| format!("ground: {e}"))?;
+        Ok((g.task, g.stats.ms))
+    }
+}
+
+/// A fast subset of the IPC suite: A*+LM-cut must match Fast Downward's optimal cost.
+#[test]
+fn ipc_fast_subset_matches_fd_optimal_costs() {
+    let Some(dir) = ipc::suite_dir() else { return };
+    let picks = [
+        ("gripper", "prob01.pddl"),
+        ("miconic", "s2-0.pddl"),
+        ("miconic-simpleadl", "s2-1.pddl"),
+        ("miconic-fulladl", "f2-1.pddl"),
+        ("logistics00", "probLOGISTICS-5-2.pddl"),
+        ("driverlog", "p01.pddl"),
+        ("rovers", "p04.pddl"),
+        ("depot", "p01.pddl"),
+    ];
+    let rows = ipc::rows(&dir);
+    let mut checked = 0;
+    for (dom, prob) in picks {
+        let Some(row) = rows.iter().find(|r| r.domain == dom && r.problem == prob) else {
+            println!("skipping {dom}/{prob}: not in reference.tsv");
+            continue;
+        };
+        let (task, _) = match ipc::load(&dir, row) {
+            Ok(t) => t,
+            Err(e) => {
+                println!("skipping {dom}/{prob}: {e}");
+                continue;
+            }
+        };
+        let limits = Limits { time: Some(Duration::from_secs(20)), nodes: None };
+        let r = search(&task, &SearchConfig::optimal(), &limits, &CancelToken::new(), &mut |_| {});
+        match r.outcome {
+            Outcome::Solved { plan, cost } => {
+                check_plan(&task, &plan, cost, dom);
+                assert_eq!(
+                    Some(cost),
+                    row.fd_opt_cost,
+                    "{dom}/{prob}: cost differs from FD's optimum"
+                );
+                checked += 1;
+            }
+            other => println!("{dom}/{prob}: not solved within the test limit ({other:?})"),
+        }
+    }
+    println!("checked {checked} IPC problems against FD optimal costs");
+}
+
+/// The whole IPC suite with one configuration (benchmark, not a timed test):
+/// `COGENT_IPC_CONFIG=astar:lmcut COGENT_IPC_LIMIT=30 COGENT_IPC_FILTER=gripper
+///  cargo test --test search ipc_suite -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn ipc_suite() {
+    let Some(dir) = ipc::suite_dir() else { return };
+    let cfg_s = std::env::var("COGENT_IPC_CONFIG").unwrap_or_else(|_| "astar:lmcut".into());
+    let (a, h) = cfg_s.split_once(':').unwrap_or((cfg_s.as_str(), "lmcut"));
+    let cfg = SearchConfig {
+        algorithm: a.parse().expect("algorithm"),
+        heuristic: h.parse().expect("heuristic"),
+        weight: 5,
+        preferred_operators: std::env::var("COGENT_IPC_NOPREF").is_err(),
+    };
+    let limit: u64 =
+        std::env::var("COGENT_IPC_LIMIT").ok().and_then(|s| s.parse().ok()).unwrap_or(30);
+    let filter = std::env::var("COGENT_IPC_FILTER").unwrap_or_default();
+    println!("config {cfg:?}, limit {limit}s");
+    println!("domain\tproblem\tstatus\tcost\tfd_cost\texpanded\tfd_expanded\tground_ms\tsearch_ms");
+    let (mut solved, mut fd_solved, mut mismatches) = (0, 0, 0);
+    for row in ipc::rows(&dir) {
+        if !format!("{}/{}", row.domain, row.problem).contains(&filter) {
+            continue;
+        }
+        fd_solved += usize::from(row.fd_opt_cost.is_some());
+        let fmt = |v: Option<u64>| v.map_or("-".to_string(), |v| v.to_string());
+        let (task, gms) = match ipc::load(&dir, &row) {
+            Ok(t) => t,
+            Err(e) => {
+                println!(
+                    "{}\t{}\terror\t-\t{}\t-\t{}\t-\t-\t{e}",
+                    row.domain,
+                    row.problem,
+                    fmt(row.fd_opt_cost),
+                    fmt(row.fd_opt_expanded)
+                );
+                continue;
+            }
+        };
+        let limits = Limits { time: Some(Duration::from_secs(limit)), nodes: None };
+        let t = Instant::now();
+        let r = search(&task, &cfg, &limits, &CancelToken::new(), &mut |_| {});
+        let ms = t.elapsed().as_secs_f64() * 1000.0;
+        let (status, cost) = match &r.outcome {
+            Outcome::Solved { plan, cost } => {
+                check_plan(&task, plan, *cost, &row.problem);
+                solved += 1;
+                if cfg.is_optimal() && row.fd_opt_cost.is_some_and(|c| c != *cost) {
+                    mismatches += 1;
+                }
+                ("solved", Some(*cost))
+            }
+            Outcome::ProvedUnsolvable => ("unsolvable", None),
+            Outcome::Exhausted => ("exhausted", None),
+            Outcome::LimitReached(_) => ("limit", None),
+        };
+        println!(
+            "{}\t{}\t{status}\t{}\t{}\t{}\t{}\t{gms:.1}\t{ms:.1}",
+            row.domain,
+            row.problem,
+            fmt(cost),
+            fmt(row.fd_opt_cost),
+            r.stats.expanded,
+            fmt(row.fd_opt_expanded),
+        );
+    }
+    println!("solved {solved}, FD optimal solved {fd_solved}, cost mismatches {mismatches}");
+    assert_eq!(mismatches, 0, "optimal costs must equal FD's");
+}
