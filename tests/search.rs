@@ -7,9 +7,10 @@ use std::time::{Duration, Instant};
 
 use cogent::search::heuristic;
 use cogent::search::heuristic::lmcut::LandmarkCut;
+use cogent::search::mutex::{prune, H2};
 use cogent::search::{
-    search, Algorithm, CancelToken, HeuristicKind, LimitKind, Limits, Outcome, Progress,
-    SearchConfig, SearchResult,
+    search, search_task, Algorithm, CancelToken, HeuristicKind, LimitKind, Limits, Outcome,
+    Progress, SearchConfig, SearchResult,
 };
 use cogent::task::{CondEffect, FactId, OpId, Operator, Task};
 
@@ -418,9 +419,13 @@ fn check_plan(task: &Task, plan: &[OpId], cost: u64, what: &str) -> u64 {
     cost
 }
 
-/// The optimal cost (uniform-cost search), `None` if unsolvable.
+/// The optimal cost (uniform-cost search on the unpruned task, so that it also checks the
+/// h² pruning `search` does), `None` if unsolvable.
 fn optimal_cost(task: &Task) -> Option<u64> {
-    match run(task, &config(Algorithm::Astar, HeuristicKind::Blind)).outcome {
+    let cfg = config(Algorithm::Astar, HeuristicKind::Blind);
+    let limits = Limits { time: Some(Duration::from_secs(60)), nodes: Some(2_000_000) };
+    let r = search_task(task, &cfg, &limits, &CancelToken::new(), &mut |_| {}, Instant::now());
+    match r.outcome {
         Outcome::Solved { plan, cost } => Some(check_plan(task, &plan, cost, "blind A*")),
         Outcome::ProvedUnsolvable => None,
         other => panic!("blind A* did not finish: {other:?}"),
@@ -669,6 +674,37 @@ fn unsolvable_tasks_are_proved_unsolvable_by_complete_methods() {
 }
 
 #[test]
+fn h2_finds_blocks_mutexes_and_prunes_impossible_operators() {
+    let task = blocks(3, &[vec![0, 1, 2]], &[vec![2, 1, 0]]);
+    let id = |name: &str| task.facts.iter().position(|f| f == name).expect(name) as FactId;
+    let h2 = H2::compute(&task, Duration::from_secs(5)).expect("small task");
+    assert!(!h2.pair(id("holding b0"), id("handempty")));
+    assert!(!h2.pair(id("on b0 b1"), id("on b1 b0")));
+    assert!(!h2.pair(id("clear b1"), id("on b0 b1")));
+    assert!(h2.pair(id("on b0 b1"), id("handempty")));
+    // An operator that needs two mutex facts is removed; plans map back to original ids.
+    let mut b = Builder::default();
+    b.op("flip a", &["a"], &["b"], &["a"], 1);
+    b.op("flip b", &["b"], &["a"], &["b"], 1);
+    b.op("impossible", &["a", "b"], &["goal"], &[], 1);
+    b.op("honest", &["b"], &["goal"], &[], 5);
+    b.init(&["a"]);
+    b.goal(&["goal"]);
+    let task = b.build(true);
+    let pruned = prune(&task, Duration::from_secs(5)).expect("something to prune");
+    assert_eq!(pruned.task.operators.len(), 3);
+    assert!(pruned.task.operators.iter().all(|o| o.name != "(impossible)"));
+    let r = run(&task, &SearchConfig::optimal());
+    let Outcome::Solved { plan, cost } = r.outcome else { panic!("{:?}", r.outcome) };
+    assert_eq!(task.plan_names(&plan), vec!["(flip a)", "(honest)"]);
+    assert_eq!(check_plan(&task, &plan, cost, "pruned"), 6);
+    // Without pruning h_max would count the impossible shortcut.
+    let h = heuristic::make(HeuristicKind::HMax, &task).evaluate(&task.initial_state());
+    let hp = heuristic::make(HeuristicKind::HMax, &pruned.task).evaluate(&task.initial_state());
+    assert_eq!((h, hp), (Some(2), Some(6)));
+}
+
+#[test]
 fn zero_cost_cycles_do_not_break_searches() {
     let mut b = Builder::default();
     b.op("spin a b", &["a"], &["b"], &["a"], 0);
@@ -896,8 +932,31 @@ fn ipc_suite() {
             }
         };
         let limits = Limits { time: Some(Duration::from_secs(limit)), nodes: None };
+        let verbose = std::env::var("COGENT_IPC_VERBOSE").is_ok();
+        if verbose {
+            let h0 = heuristic::make(cfg.heuristic, &task).evaluate(&task.initial_state());
+            let ce = task.operators.iter().filter(|o| o.has_cond_effects()).count();
+            println!(
+                "# {} facts, {} operators ({ce} with conditional effects), h(init) = {h0:?}",
+                task.facts.len(),
+                task.operators.len()
+            );
+            if let Ok(path) = std::env::var("COGENT_IPC_DUMP") {
+                let names: Vec<String> = task.operators.iter().map(|o| o.name.clone()).collect();
+                std::fs::write(path, names.join("\n")).expect("dump operators");
+            }
+        }
+        let mut layer = None;
         let t = Instant::now();
-        let r = search(&task, &cfg, &limits, &CancelToken::new(), &mut |_| {});
+        let r = search(&task, &cfg, &limits, &CancelToken::new(), &mut |p| {
+            if verbose && p.f_layer != layer {
+                layer = p.f_layer;
+                println!(
+                    "# f = {layer:?}: {} expanded, {} evaluated, {:?}",
+                    p.expanded, p.evaluated, p.elapsed
+                );
+            }
+        });
         let ms = t.elapsed().as_secs_f64() * 1000.0;
         let (status, cost) = match &r.outcome {
             Outcome::Solved { plan, cost } => {

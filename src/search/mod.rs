@@ -12,6 +12,7 @@ pub mod ehc;
 pub mod heuristic;
 pub mod idastar;
 pub mod lazy;
+pub mod mutex;
 pub mod registry;
 pub mod successor;
 
@@ -24,6 +25,9 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 
 use crate::task::{FactId, OpId, Task};
+
+/// Most wall time spent on h² operator pruning before a search.
+pub const H2_BUDGET: Duration = Duration::from_secs(1);
 
 /// How often (at most) the progress callback is called during a search.
 pub const PROGRESS_INTERVAL: Duration = Duration::from_millis(50);
@@ -366,6 +370,10 @@ pub fn make_engine<'a>(task: &'a Task, config: &SearchConfig) -> Box<dyn Engine 
 
 /// Runs one search to its end or to a limit. `progress` is called at most every
 /// [`PROGRESS_INTERVAL`] and once at the end with the final statistics.
+///
+/// The task is first pruned with h² mutexes ([`mutex::prune`]: operators that can never be
+/// applied are dropped, within [`H2_BUDGET`]); plans are reported in the original
+/// operator ids.
 pub fn search(
     task: &Task,
     config: &SearchConfig,
@@ -374,6 +382,36 @@ pub fn search(
     progress: &mut dyn FnMut(&Progress),
 ) -> SearchResult {
     let start = Instant::now();
+    let budget = limits.time.map_or(H2_BUDGET, |t| H2_BUDGET.min(t / 4));
+    let pruned = mutex::prune(task, budget);
+    if pruned.as_ref().is_some_and(|p| p.goal_unreachable) {
+        let stats = Progress { elapsed: start.elapsed(), ..Progress::default() };
+        progress(&stats);
+        return SearchResult { outcome: Outcome::ProvedUnsolvable, stats };
+    }
+    let mut result = search_task(
+        pruned.as_ref().map_or(task, |p| &p.task),
+        config,
+        limits,
+        cancel,
+        progress,
+        start,
+    );
+    if let (Some(p), Outcome::Solved { plan, .. }) = (&pruned, &mut result.outcome) {
+        *plan = p.map_plan(plan);
+    }
+    result
+}
+
+/// [`search`] without pruning; `start` is when the limits started counting.
+pub fn search_task(
+    task: &Task,
+    config: &SearchConfig,
+    limits: &Limits,
+    cancel: &CancelToken,
+    progress: &mut dyn FnMut(&Progress),
+    start: Instant,
+) -> SearchResult {
     let mut engine = make_engine(task, config);
     let mut last_report = start;
     let outcome = loop {
