@@ -361,9 +361,9 @@ impl LlmConfig {
         Ok(())
     }
 
-    /// Builds the network provider `kind` (`anthropic` or `openai`); `None` for `offline` and
-    /// `replay`, which the hybrid layer builds.
-    pub fn network_provider(
+    /// Builds the provider `kind`: `anthropic`, `openai` or `replay`. `None` for `offline`,
+    /// which the hybrid layer builds (it needs the planner).
+    pub fn build_provider(
         &self,
         kind: &ProviderKind,
         cancel: CancelFlag,
@@ -375,7 +375,28 @@ impl LlmConfig {
             ProviderKind::OpenAi => {
                 Some(Box::new(OpenAiProvider::new(self.openai.clone(), cancel)?))
             }
-            ProviderKind::Offline | ProviderKind::Replay(_) => None,
+            ProviderKind::Replay(path) => {
+                Some(Box::new(super::replay::ReplayProvider::open(path)?))
+            }
+            ProviderKind::Offline => None,
         })
+    }
+
+    /// The same as [`LlmConfig::build_provider`] (the name callers were first written against).
+    pub fn network_provider(
+        &self,
+        kind: &ProviderKind,
+        cancel: CancelFlag,
+    ) -> Result<Option<Box<dyn Provider>>, LlmError> {
+        self.build_provider(kind, cancel)
+    }
+
+    /// The prompt templates to use: `prompts_dir` (config or `COGENT_PROMPTS`) over the
+    /// built-in ones.
+    pub fn prompt_set(&self) -> super::prompt::PromptSet {
+        match &self.prompts_dir {
+            Some(d) => super::prompt::PromptSet::with_dir(d),
+            None => super::prompt::PromptSet::builtin(),
+        }
     }
 }
