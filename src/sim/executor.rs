@@ -1,0 +1,559 @@
+//! Plan execution in sim time with execution monitoring.
+//!
+//! For each step: look the action up in the [`SkillTable`] (no entry is an error, never a
+//! skip), compile the skill against the current world, track it with the joint motors at
+//! 1 kHz, settle, then perceive the facts and compare them with the facts the plan expected
+//! after that step. A mismatch stops execution and reports the step, the differing facts and
+//! the perceived state, so the caller can re-plan from it.
+//!
+//! [`run_plan`] runs on the caller's thread; [`spawn_execution`] on a background thread that
+//! streams [`SimEvent`]s (joint states, action progress, sim time, real-time factor).
+
+use super::mcap_log::{McapLog, PlanEvent};
+use super::perception::{compare_facts, perceive};
+use super::plan_file::Step;
+use super::skills::{compile, Segment, SkillKind, SkillTable};
+use super::world::{SimWorld, DT};
+use super::SimError;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{channel, Receiver};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// Shared flag that stops a running execution at the next physics step.
+#[derive(Clone, Debug, Default)]
+pub struct CancelToken(Arc<AtomicBool>);
+
+impl CancelToken {
+    /// A fresh, un-cancelled token.
+    pub fn new() -> Self {
+        CancelToken::default()
+    }
+    /// Requests cancellation.
+    pub fn cancel(&self) {
+        self.0.store(true, Ordering::Relaxed)
+    }
+    /// Whether cancellation was requested.
+    pub fn is_cancelled(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+/// A change to the world made from outside after a step (before its perception): the
+/// "environment changes" of the hybrid loop, used by tests and demos.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Perturbation {
+    /// Index of the step after which the cube is moved.
+    pub after_step: usize,
+    pub cube: String,
+    /// New centre position (m).
+    pub position: [f64; 3],
+}
+
+/// How to run a plan.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Facts expected to hold after step `i` (`expected[i]`); missing entries check nothing.
+    /// Atoms of predicates the scene cannot perceive are ignored.
+    pub expected: Vec<Vec<String>>,
+    /// Goal atoms checked on the final perceived state.
+    pub goal: Vec<String>,
+    /// Pace the simulation to wall-clock time.
+    pub realtime: bool,
+    /// Write an MCAP log here.
+    pub mcap: Option<PathBuf>,
+    pub perturbations: Vec<Perturbation>,
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Outcome {
+    /// Every step ran and its expected facts held.
+    Completed,
+    /// Perception after `step` disagreed with the plan.
+    Mismatch { step: usize, missing: Vec<String>, unexpected: Vec<String> },
+    /// The skill table has no entry for this action.
+    NoSkill { step: usize, action: String },
+    /// The skill could not be carried out (unreachable pose, nothing held, ...).
+    SkillFailed { step: usize, action: String, message: String },
+    /// Cancelled during `step`.
+    Cancelled { step: usize },
+}
+
+/// What happened in one step.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StepReport {
+    pub index: usize,
+    /// IPC form `(action args...)`.
+    pub step: String,
+    pub skill: Option<SkillKind>,
+    pub sim_start: f64,
+    pub sim_duration: f64,
+    pub wall_seconds: f64,
+    /// `None` when nothing perceivable was expected after this step.
+    pub expected_held: Option<bool>,
+    pub missing: Vec<String>,
+    pub unexpected: Vec<String>,
+    pub perceived: Vec<String>,
+    pub notes: Vec<String>,
+}
+
+/// The result of a run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SimReport {
+    pub outcome: Outcome,
+    pub steps: Vec<StepReport>,
+    /// Facts perceived at the end (the state to re-plan from).
+    pub final_facts: Vec<String>,
+    /// Goal atoms (perceivable ones) not perceived at the end.
+    pub goal_missing: Vec<String>,
+    /// Whether every perceivable goal atom holds at the end.
+    pub goal_held: bool,
+    pub sim_time: f64,
+    pub wall_time: f64,
+    /// Sim seconds per wall second over the whole run.
+    pub real_time_factor: f64,
+    pub physics_steps: u64,
+}
+
+/// What the background execution streams.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum SimEvent {
+    /// The plan, in IPC form.
+    Started { steps: Vec<String> },
+    /// Joint state, about every 20 ms of sim time.
+    Joints {
+        sim_time: f64,
+        names: Vec<String>,
+        position: Vec<f64>,
+        velocity: Vec<f64>,
+        effort: Vec<f64>,
+    },
+    /// The current action and its progress in `[0, 1]`.
+    Progress { index: usize, step: String, progress: f64, sim_time: f64, real_time_factor: f64 },
+    /// A step finished (with its perception).
+    StepDone(StepReport),
+    /// The run ended.
+    Finished(SimReport),
+}
+
+/// Streaming period of `SimEvent::Joints` and `Progress` (sim steps).
+const EVENT_EVERY: u64 = 20;
+/// `/joint_states` logging period (sim steps): 100 Hz.
+const JOINTS_LOG_EVERY: u64 = 10;
+/// `/tf` logging period (sim steps): 20 Hz.
+const TF_LOG_EVERY: u64 = 50;
+/// Settling after each trajectory: until all arm joints are within this of their target (rad)...
+const SETTLE_TOL: f64 = 0.01;
+/// ...or this long (s).
+const SETTLE_MAX: f64 = 0.6;
+/// Rest after a step before perceiving (s).
+const REST_TIME: f64 = 0.2;
+
+struct Ctx<'a> {
+    sink: &'a mut dyn FnMut(SimEvent),
+    log: Option<McapLog>,
+    cancel: &'a CancelToken,
+    realtime: bool,
+    wall_start: Instant,
+    sim_start: f64,
+    index: usize,
+    step_text: String,
+    progress_base: f64,
+    progress_total: f64,
+    names: Vec<String>,
+}
+
+enum Stop {
+    Cancelled,
+    Error(SimError),
+}
+
+impl From<SimError> for Stop {
+    fn from(e: SimError) -> Self {
+        Stop::Error(e)
+    }
+}
+
+impl Ctx<'_> {
+    fn rtf(&self, world: &SimWorld) -> f64 {
+        let wall = self.wall_start.elapsed().as_secs_f64();
+        if wall > 0.0 {
+            (world.time - self.sim_start) / wall
+        } else {
+            0.0
+        }
+    }
+
+    fn tick(&mut self, world: &mut SimWorld, segment_elapsed: f64) -> Result<(), Stop> {
+        if self.cancel.is_cancelled() {
+            return Err(Stop::Cancelled);
+        }
+        world.step();
+        let n = world.steps;
+        if n % JOINTS_LOG_EVERY == 0 || n % EVENT_EVERY == 0 {
+            let st = world.robot.joint_state(&mut world.physics, true);
+            if n % JOINTS_LOG_EVERY == 0 {
+                if let Some(log) = &mut self.log {
+                    log.joint_state(
+                        world.time,
+                        &self.names,
+                        &st.position,
+                        &st.velocity,
+                        &st.effort,
+                    )?;
+                }
+            }
+            if n % EVENT_EVERY == 0 {
+                let progress = if self.progress_total > 0.0 {
+                    ((self.progress_base + segment_elapsed) / self.progress_total).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                let rtf = self.rtf(world);
+                (self.sink)(SimEvent::Joints {
+                    sim_time: world.time,
+                    names: self.names.clone(),
+                    position: st.position,
+                    velocity: st.velocity,
+                    effort: st.effort,
+                });
+                (self.sink)(SimEvent::Progress {
+                    index: self.index,
+                    step: self.step_text.clone(),
+                    progress,
+                    sim_time: world.time,
+                    real_time_factor: rtf,
+                });
+            }
+        }
+        if n % TF_LOG_EVERY == 0 {
+            if let Some(log) = &mut self.log {
+                log.tf(world.time, &world.frames())?;
+            }
+        }
+        if self.realtime {
+            let ahead = (world.time - self.sim_start) - self.wall_start.elapsed().as_secs_f64();
+            if ahead > 0.005 {
+                std::thread::sleep(Duration::from_secs_f64(ahead));
+            }
+        }
+        Ok(())
+    }
+
+    fn hold(&mut self, world: &mut SimWorld, duration: f64) -> Result<(), Stop> {
+        let n = (duration / DT).round() as usize;
+        for k in 0..n {
+            self.tick(world, k as f64 * DT)?;
+        }
+        Ok(())
+    }
+}
+
+fn set_arm(world: &mut SimWorld, q: &[f64; 7], qd: &[f64; 7]) {
+    let mut tq = world.robot.target_q.clone();
+    let mut tqd = world.robot.target_qd.clone();
+    for i in 0..7 {
+        if let (Some(a), Some(b)) = (tq.get_mut(i), tqd.get_mut(i)) {
+            *a = q[i];
+            *b = qd[i];
+        }
+    }
+    world.robot.set_targets(&mut world.physics, &tq, &tqd);
+}
+
+fn set_fingers(world: &mut SimWorld, pos: f64, vel: f64) {
+    let mut tq = world.robot.target_q.clone();
+    let mut tqd = world.robot.target_qd.clone();
+    for i in 7..tq.len() {
+        tq[i] = pos;
+        if let Some(v) = tqd.get_mut(i) {
+            *v = vel;
+        }
+    }
+    world.robot.set_targets(&mut world.physics, &tq, &tqd);
+}
+
+fn run_segment(
+    world: &mut SimWorld,
+    seg: &Segment,
+    ctx: &mut Ctx,
+    notes: &mut Vec<String>,
+) -> Result<(), Stop> {
+    match seg {
+        Segment::Arm { samples, dt, .. } => {
+            let total = seg.duration();
+            let n = (total / DT).round() as usize;
+            for k in 0..n {
+                let t = k as f64 * DT;
+                let i = ((t / dt) as usize).min(samples.len().saturating_sub(2));
+                let (Some(a), Some(b)) = (samples.get(i), samples.get(i + 1)) else { break };
+                let s = ((t - i as f64 * dt) / dt).clamp(0.0, 1.0);
+                let mut q = [0.0; 7];
+                let mut qd = [0.0; 7];
+                for j in 0..7 {
+                    q[j] = a[j] + (b[j] - a[j]) * s;
+                    qd[j] = (b[j] - a[j]) / dt;
+                }
+                set_arm(world, &q, &qd);
+                ctx.tick(world, t)?;
+            }
+            if let Some(last) = samples.last() {
+                set_arm(world, last, &[0.0; 7]);
+                let mut waited = 0.0;
+                while waited < SETTLE_MAX {
+                    let q = world.arm_q();
+                    let err = q.iter().zip(last).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                    if err < SETTLE_TOL {
+                        break;
+                    }
+                    ctx.tick(world, total)?;
+                    waited += DT;
+                }
+            }
+        }
+        Segment::Gripper { position, duration } => {
+            let start = world.robot.target_q.get(7).copied().unwrap_or(*position);
+            let n = ((duration / DT).round() as usize).max(1);
+            let vel = (position - start) / duration.max(DT);
+            for k in 0..n {
+                let s = (k + 1) as f64 / n as f64;
+                set_fingers(world, start + (position - start) * s, vel);
+                ctx.tick(world, k as f64 * DT)?;
+            }
+            set_fingers(world, *position, 0.0);
+        }
+        Segment::Attach { cube } => {
+            if world.try_attach(cube) {
+                notes.push(format!("grasped {cube} (both fingers in contact)"));
+            } else {
+                notes.push(format!("grasp failed: the fingers do not both touch {cube}"));
+            }
+        }
+        Segment::Release => {
+            if let Some(c) = world.detach() {
+                notes.push(format!("released {c}"));
+            }
+        }
+        Segment::TurnHeld { axis, angle, duration, label } => {
+            let n = ((duration / DT).round() as usize).max(1);
+            let inc = angle / n as f64;
+            for k in 0..n {
+                if !world.rotate_held(*axis, inc) {
+                    notes.push("nothing held to turn".into());
+                    break;
+                }
+                ctx.tick(world, k as f64 * DT)?;
+            }
+            notes.push(format!("turned {label}"));
+        }
+        Segment::Dwell { duration } => ctx.hold(world, *duration)?,
+    }
+    Ok(())
+}
+
+/// Runs `plan` on `world` on this thread, calling `sink` with every event.
+pub fn execute(
+    world: &mut SimWorld,
+    plan: &[Step],
+    skills: &SkillTable,
+    opts: &RunOptions,
+    cancel: &CancelToken,
+    sink: &mut dyn FnMut(SimEvent),
+) -> Result<SimReport, SimError> {
+    let log = match &opts.mcap {
+        Some(p) => Some(McapLog::create(p)?),
+        None => None,
+    };
+    sink(SimEvent::Started { steps: plan.iter().map(|s| s.to_string()).collect() });
+    let names = world.joint_names();
+    let mut ctx = Ctx {
+        sink,
+        log,
+        cancel,
+        realtime: opts.realtime,
+        wall_start: Instant::now(),
+        sim_start: world.time,
+        index: 0,
+        step_text: String::new(),
+        progress_base: 0.0,
+        progress_total: 0.0,
+        names,
+    };
+    let perceivable: Vec<String> =
+        world.scene.perception.predicates().iter().map(|s| s.to_string()).collect();
+    let perceivable: Vec<&str> = perceivable.iter().map(|s| s.as_str()).collect();
+    let start_steps = world.steps;
+    let mut reports = Vec::new();
+    let mut outcome = Outcome::Completed;
+
+    for (index, step) in plan.iter().enumerate() {
+        let step_wall = Instant::now();
+        let sim_start = world.time;
+        ctx.index = index;
+        ctx.step_text = step.to_string();
+        let mut plan_ev = PlanEvent {
+            event: "start".into(),
+            step: index,
+            action: step.action.clone(),
+            args: step.args.clone(),
+            sim_time: world.time,
+            ..PlanEvent::default()
+        };
+        if let Some(log) = &mut ctx.log {
+            log.plan_event(&plan_ev)?;
+        }
+        let Some(kind) = skills.skill(&step.action) else {
+            outcome = Outcome::NoSkill { step: index, action: step.action.clone() };
+            break;
+        };
+        let compiled = match compile(kind, step, world, &skills.params) {
+            Ok(c) => c,
+            Err(message) => {
+                outcome =
+                    Outcome::SkillFailed { step: index, action: step.action.clone(), message };
+                break;
+            }
+        };
+        let mut notes = compiled.notes.clone();
+        ctx.progress_total =
+            compiled.segments.iter().map(|s| s.duration()).sum::<f64>() + REST_TIME;
+        ctx.progress_base = 0.0;
+        let rtf = ctx.rtf(world);
+        (ctx.sink)(SimEvent::Progress {
+            index,
+            step: ctx.step_text.clone(),
+            progress: 0.0,
+            sim_time: world.time,
+            real_time_factor: rtf,
+        });
+        let mut stopped = None;
+        for seg in &compiled.segments {
+            if let Err(stop) = run_segment(world, seg, &mut ctx, &mut notes) {
+                stopped = Some(stop);
+                break;
+            }
+            ctx.progress_base += seg.duration();
+        }
+        if stopped.is_none() {
+            if let Err(stop) = ctx.hold(world, REST_TIME) {
+                stopped = Some(stop);
+            }
+        }
+        match stopped {
+            Some(Stop::Cancelled) => {
+                outcome = Outcome::Cancelled { step: index };
+                break;
+            }
+            Some(Stop::Error(e)) => return Err(e),
+            None => {}
+        }
+        for p in opts.perturbations.iter().filter(|p| p.after_step == index) {
+            world.teleport_cube(&p.cube, p.position)?;
+            notes.push(format!("perturbation: moved {} to {:?}", p.cube, p.position));
+            // Let it come to rest.
+            for _ in 0..100 {
+                world.step();
+            }
+        }
+        let perceived = perceive(world);
+        let expected = opts.expected.get(index).cloned().unwrap_or_default();
+        let diff = compare_facts(&expected, &perceived, &perceivable);
+        let checked =
+            expected.iter().any(|a| perceivable.contains(&super::perception::predicate_of(a)));
+        let report = StepReport {
+            index,
+            step: step.to_string(),
+            skill: Some(kind),
+            sim_start,
+            sim_duration: world.time - sim_start,
+            wall_seconds: step_wall.elapsed().as_secs_f64(),
+            expected_held: checked.then(|| diff.holds()),
+            missing: diff.missing.clone(),
+            unexpected: diff.unexpected.clone(),
+            perceived: perceived.clone(),
+            notes,
+        };
+        plan_ev.event = if diff.holds() { "end".into() } else { "mismatch".into() };
+        plan_ev.sim_time = world.time;
+        plan_ev.facts = perceived;
+        plan_ev.missing = diff.missing.clone();
+        plan_ev.notes = report.notes.clone();
+        if let Some(log) = &mut ctx.log {
+            log.plan_event(&plan_ev)?;
+        }
+        (ctx.sink)(SimEvent::StepDone(report.clone()));
+        reports.push(report);
+        if !diff.holds() {
+            outcome = Outcome::Mismatch {
+                step: index,
+                missing: diff.missing,
+                unexpected: diff.unexpected,
+            };
+            break;
+        }
+    }
+
+    let final_facts = perceive(world);
+    let goal_diff = compare_facts(&opts.goal, &final_facts, &perceivable);
+    let wall_time = ctx.wall_start.elapsed().as_secs_f64();
+    let sim_time = world.time - ctx.sim_start;
+    let report = SimReport {
+        outcome,
+        steps: reports,
+        goal_held: goal_diff.holds(),
+        goal_missing: goal_diff.missing,
+        final_facts: final_facts.clone(),
+        sim_time,
+        wall_time,
+        real_time_factor: if wall_time > 0.0 { sim_time / wall_time } else { 0.0 },
+        physics_steps: world.steps - start_steps,
+    };
+    if let Some(mut log) = ctx.log.take() {
+        log.plan_event(&PlanEvent {
+            event: "finished".into(),
+            step: report.steps.len(),
+            sim_time: world.time,
+            facts: final_facts,
+            ..PlanEvent::default()
+        })?;
+        log.finish()?;
+    }
+    (ctx.sink)(SimEvent::Finished(report.clone()));
+    Ok(report)
+}
+
+/// Runs `plan` synchronously (for the CLI and tests).
+pub fn run_plan(
+    world: &mut SimWorld,
+    plan: &[Step],
+    skills: &SkillTable,
+    opts: &RunOptions,
+) -> Result<SimReport, SimError> {
+    execute(world, plan, skills, opts, &CancelToken::new(), &mut |_| {})
+}
+
+/// Runs `plan` on a background thread. Events stream through the receiver (dropped events
+/// are fine: a closed receiver does not stop the run); the handle returns the world (to
+/// continue or re-plan from) and the report. Cancel with `cancel`.
+pub fn spawn_execution(
+    mut world: SimWorld,
+    plan: Vec<Step>,
+    skills: SkillTable,
+    opts: RunOptions,
+    cancel: CancelToken,
+) -> (JoinHandle<(SimWorld, Result<SimReport, SimError>)>, Receiver<SimEvent>) {
+    let (tx, rx) = channel();
+    let handle = std::thread::spawn(move || {
+        let mut sink = |ev: SimEvent| {
+            let _ = tx.send(ev);
+        };
+        let result = execute(&mut world, &plan, &skills, &opts, &cancel, &mut sink);
+        (world, result)
+    });
+    (handle, rx)
+}

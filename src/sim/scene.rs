@@ -1,0 +1,221 @@
+//! A scene as data: the table, platforms and cubes, where the robot starts, and which PDDL
+//! predicates perception produces. Read from TOML (`assets/scenes/*.toml`); the bundled
+//! cube tabletop is compiled in, so the binary runs from any directory.
+
+use super::SimError;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The bundled cube tabletop scene (TOML text).
+pub const CUBE_TABLETOP_TOML: &str = include_str!("../../assets/scenes/cube-tabletop.toml");
+/// The bundled Panda URDF (primitive shapes only).
+pub const PANDA_URDF: &str = include_str!("../../assets/panda/panda.urdf");
+
+/// A fixed box: the table top.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BoxSpec {
+    pub center: [f64; 3],
+    pub half_extents: [f64; 3],
+}
+
+/// A platform a cube can stand on.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlatformSpec {
+    pub name: String,
+    pub center: [f64; 3],
+    pub half_extents: [f64; 3],
+    /// Standing places `(x, y)` on the platform.
+    pub slots: Vec<[f64; 2]>,
+}
+
+impl PlatformSpec {
+    /// Height of the top surface.
+    pub fn top(&self) -> f64 {
+        self.center[2] + self.half_extents[2]
+    }
+}
+
+/// A cube with named sides.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CubeSpec {
+    pub name: String,
+    /// Edge length (m).
+    pub size: f64,
+    /// Mass (kg).
+    pub mass: f64,
+    /// Platform it starts on.
+    pub platform: String,
+    /// Slot index on that platform.
+    pub slot: usize,
+    /// The side that carries the black dot.
+    pub black_dot: String,
+    /// Face normal in the cube frame (`+x`, `-x`, `+y`, `-y`, `+z`, `-z`) → side name.
+    pub sides: BTreeMap<String, String>,
+}
+
+impl CubeSpec {
+    /// The local outward normal of the face carrying `side`.
+    pub fn face_normal(&self, side: &str) -> Option<[f64; 3]> {
+        self.sides.iter().find(|(_, s)| s.as_str() == side).and_then(|(k, _)| face_key_normal(k))
+    }
+}
+
+/// `+x` → (1,0,0) and so on.
+pub fn face_key_normal(key: &str) -> Option<[f64; 3]> {
+    Some(match key {
+        "+x" => [1.0, 0.0, 0.0],
+        "-x" => [-1.0, 0.0, 0.0],
+        "+y" => [0.0, 1.0, 0.0],
+        "-y" => [0.0, -1.0, 0.0],
+        "+z" => [0.0, 0.0, 1.0],
+        "-z" => [0.0, 0.0, -1.0],
+        _ => return None,
+    })
+}
+
+/// Which predicates perception emits, and its tolerances.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PerceptionSpec {
+    /// `(on-platform ?cube ?platform)`.
+    pub on_platform: String,
+    /// `(holding ?cube)`.
+    pub holding: String,
+    /// `(cube-side-up ?cube ?side)`.
+    pub side_up: String,
+    /// `(hand-empty)`, or empty if the domain has none.
+    #[serde(default)]
+    pub hand_empty: String,
+    /// Horizontal slack beyond a platform's edge (m).
+    pub position_tolerance: f64,
+    /// Vertical slack of "standing on the top surface" (m).
+    pub height_tolerance: f64,
+    /// Largest tilt of a face normal from +z that still counts as "up" (degrees).
+    pub angle_tolerance_deg: f64,
+}
+
+impl PerceptionSpec {
+    /// The predicate names this scene can perceive.
+    pub fn predicates(&self) -> Vec<&str> {
+        [&self.on_platform, &self.holding, &self.side_up, &self.hand_empty]
+            .into_iter()
+            .filter(|s| !s.is_empty())
+            .map(|s| s.as_str())
+            .collect()
+    }
+}
+
+/// A whole scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Scene {
+    pub name: String,
+    /// URDF path relative to the assets folder (informational for the bundled scene).
+    pub urdf: String,
+    /// Arm start configuration (rad).
+    pub start: [f64; 7],
+    /// Finger start position (m, each).
+    pub finger_start: f64,
+    pub table: BoxSpec,
+    pub platforms: Vec<PlatformSpec>,
+    pub cubes: Vec<CubeSpec>,
+    pub perception: PerceptionSpec,
+}
+
+impl Scene {
+    /// Parses and checks a scene from TOML text.
+    pub fn from_toml(text: &str) -> Result<Scene, SimError> {
+        let scene: Scene = toml::from_str(text)
+            .map_err(|e| SimError::Data { what: "scene".into(), message: e.to_string() })?;
+        scene.check()?;
+        Ok(scene)
+    }
+
+    /// Reads a scene file.
+    pub fn from_file(path: &Path) -> Result<Scene, SimError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
+        Scene::from_toml(&text)
+    }
+
+    /// The bundled cube tabletop.
+    pub fn cube_tabletop() -> Result<Scene, SimError> {
+        Scene::from_toml(CUBE_TABLETOP_TOML)
+    }
+
+    /// A platform by name.
+    pub fn platform(&self, name: &str) -> Option<&PlatformSpec> {
+        self.platforms.iter().find(|p| p.name == name)
+    }
+
+    /// A cube by name.
+    pub fn cube(&self, name: &str) -> Option<&CubeSpec> {
+        self.cubes.iter().find(|c| c.name == name)
+    }
+
+    fn check(&self) -> Result<(), SimError> {
+        let bad =
+            |message: String| SimError::Data { what: format!("scene {}", self.name), message };
+        for c in &self.cubes {
+            let Some(p) = self.platform(&c.platform) else {
+                return Err(bad(format!(
+                    "cube {} stands on unknown platform {}",
+                    c.name, c.platform
+                )));
+            };
+            if c.slot >= p.slots.len() {
+                return Err(bad(format!(
+                    "cube {} uses slot {} of {}, which has {}",
+                    c.name,
+                    c.slot,
+                    p.name,
+                    p.slots.len()
+                )));
+            }
+            if !(c.size > 0.0 && c.mass > 0.0) {
+                return Err(bad(format!("cube {} needs a positive size and mass", c.name)));
+            }
+            for key in c.sides.keys() {
+                if face_key_normal(key).is_none() {
+                    return Err(bad(format!(
+                        "cube {}: face {key:?} is not one of +x -x +y -y +z -z",
+                        c.name
+                    )));
+                }
+            }
+            if c.face_normal(&c.black_dot).is_none() {
+                return Err(bad(format!(
+                    "cube {}: black dot on unnamed side {}",
+                    c.name, c.black_dot
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bundled_scene_parses_and_names_its_objects() {
+        let scene = match Scene::cube_tabletop() {
+            Ok(s) => s,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(scene.platforms.len(), 2);
+        assert_eq!(scene.cubes.len(), 2);
+        assert_eq!(
+            scene.cube("cube-a").and_then(|c| c.face_normal("side-green")),
+            Some([1.0, 0.0, 0.0])
+        );
+        assert!(scene.perception.predicates().contains(&"on-platform"));
+    }
+
+    #[test]
+    fn rejects_a_cube_on_a_missing_platform() {
+        let text =
+            CUBE_TABLETOP_TOML.replacen("platform = \"platform-a\"", "platform = \"shelf\"", 1);
+        assert!(matches!(Scene::from_toml(&text), Err(SimError::Data { .. })));
+    }
+}

@@ -1,0 +1,405 @@
+//! Skills: what each symbolic action does physically. A [`SkillTable`] (data, TOML) maps
+//! PDDL action names to a [`SkillKind`]; [`compile`] turns one plan step into
+//! [`Segment`]s (joint trajectories from IK, gripper moves, attach/release, in-hand turns,
+//! dwells) against the current world.
+//!
+//! Arguments are resolved by name: the first argument naming a scene cube is the cube, the
+//! first naming a platform is the platform, the first naming a side of that cube the side.
+
+use super::kinematics::{self, solve_ik, top_down, IkOptions, JointVector, ARM_DOF};
+use super::perception;
+use super::plan_file::Step;
+use super::world::SimWorld;
+use super::SimError;
+use nalgebra::{Isometry3, Translation3, Unit, Vector3};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::f64::consts::FRAC_PI_2;
+use std::path::Path;
+
+/// The bundled skill table for `domains/cube-black-dot`.
+pub const CUBE_SKILLS_TOML: &str = include_str!("../../assets/scenes/cube-black-dot.skills.toml");
+
+/// What a skill does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SkillKind {
+    /// Approach above the cube, descend, close the gripper, lift.
+    Pick,
+    /// Move above a free slot of the platform, descend, open, retreat.
+    Place,
+    /// Quarter-turn the held cube about world X/Y/Z until the named side is up.
+    Rotate,
+    /// Put the hand camera above the cube.
+    Inspect,
+    /// No motion: a symbolic (knowledge) action; dwell and look.
+    Perceive,
+}
+
+/// Tunable skill parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SkillParams {
+    pub approach_height: f64,
+    pub lift_height: f64,
+    pub inspect_height: f64,
+    pub cartesian_speed: f64,
+    pub joint_speed_fraction: f64,
+    pub quarter_turn_time: f64,
+    pub finger_open: f64,
+    pub finger_closed: f64,
+    pub gripper_time: f64,
+    pub dwell_time: f64,
+}
+
+/// Action name → skill, plus parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SkillTable {
+    pub actions: BTreeMap<String, SkillKind>,
+    pub params: SkillParams,
+}
+
+impl SkillTable {
+    /// Parses a skill table.
+    pub fn from_toml(text: &str) -> Result<SkillTable, SimError> {
+        toml::from_str(text)
+            .map_err(|e| SimError::Data { what: "skill table".into(), message: e.to_string() })
+    }
+
+    /// Reads a skill table file.
+    pub fn from_file(path: &Path) -> Result<SkillTable, SimError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
+        SkillTable::from_toml(&text)
+    }
+
+    /// The bundled table for the cube domain.
+    pub fn cube_black_dot() -> Result<SkillTable, SimError> {
+        SkillTable::from_toml(CUBE_SKILLS_TOML)
+    }
+
+    /// The skill of an action, if the table has one.
+    pub fn skill(&self, action: &str) -> Option<SkillKind> {
+        self.actions.get(&action.to_lowercase()).copied()
+    }
+}
+
+/// One piece of motion.
+#[derive(Clone, Debug)]
+pub enum Segment {
+    /// Arm joint trajectory sampled every `dt` seconds (the first sample is the start).
+    Arm { samples: Vec<JointVector>, dt: f64, label: &'static str },
+    /// Move both fingers to `position` (m each) in `duration`.
+    Gripper { position: f64, duration: f64 },
+    /// Attach `cube` if both fingers touch it.
+    Attach { cube: String },
+    /// Release the held cube.
+    Release,
+    /// Turn the held cube by `angle` about a world `axis` in `duration`.
+    TurnHeld { axis: Unit<Vector3<f64>>, angle: f64, duration: f64, label: String },
+    /// Hold still.
+    Dwell { duration: f64 },
+}
+
+impl Segment {
+    /// Nominal duration (s).
+    pub fn duration(&self) -> f64 {
+        match self {
+            Segment::Arm { samples, dt, .. } => samples.len().saturating_sub(1) as f64 * dt,
+            Segment::Gripper { duration, .. }
+            | Segment::TurnHeld { duration, .. }
+            | Segment::Dwell { duration } => *duration,
+            Segment::Attach { .. } | Segment::Release => 0.0,
+        }
+    }
+}
+
+/// Sampling period of arm trajectories (s).
+pub const SAMPLE_DT: f64 = 0.01;
+
+fn min_jerk(s: f64) -> f64 {
+    let s = s.clamp(0.0, 1.0);
+    s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+}
+
+/// A min-jerk joint-space move from `a` to `b`, timed so no joint exceeds `fraction` of its
+/// velocity limit (min-jerk peaks at 1.875 × the mean speed).
+pub fn joint_move(a: &JointVector, b: &JointVector, fraction: f64, label: &'static str) -> Segment {
+    let mut t: f64 = 0.3;
+    for i in 0..ARM_DOF {
+        t = t.max(1.875 * (b[i] - a[i]).abs() / (fraction * kinematics::QD_MAX[i]));
+    }
+    let n = (t / SAMPLE_DT).ceil() as usize;
+    let samples = (0..=n)
+        .map(|k| {
+            let s = min_jerk(k as f64 / n as f64);
+            let mut q = *a;
+            for i in 0..ARM_DOF {
+                q[i] = a[i] + (b[i] - a[i]) * s;
+            }
+            q
+        })
+        .collect();
+    Segment::Arm { samples, dt: SAMPLE_DT, label }
+}
+
+fn ik(target: &Isometry3<f64>, seed: &JointVector, what: &str) -> Result<JointVector, String> {
+    solve_ik(target, seed, &IkOptions::default()).map(|s| s.q).map_err(|e| format!("{what}: {e}"))
+}
+
+/// A straight-line TCP move (min-jerk timed) from the TCP pose at `seed` to `to`, solved by
+/// IK at every sample. Returns the segment and the final configuration.
+pub fn cartesian_move(
+    seed: &JointVector,
+    to: &Isometry3<f64>,
+    speed: f64,
+    label: &'static str,
+) -> Result<(Segment, JointVector), String> {
+    let from = kinematics::tcp_pose(seed);
+    let dist = (to.translation.vector - from.translation.vector).norm();
+    let t = (1.875 * dist / speed).max(0.3);
+    let n = (t / SAMPLE_DT).ceil() as usize;
+    let mut q = *seed;
+    let mut samples = vec![q];
+    for k in 1..=n {
+        let s = min_jerk(k as f64 / n as f64);
+        let p = from.translation.vector.lerp(&to.translation.vector, s);
+        let r = from.rotation.slerp(&to.rotation, s);
+        let pose = Isometry3::from_parts(Translation3::from(p), r);
+        q = ik(&pose, &q, label)?;
+        samples.push(q);
+    }
+    Ok((Segment::Arm { samples, dt: SAMPLE_DT, label }, q))
+}
+
+/// Yaw of a cube about z, folded into `[-π/4, π/4]` (a cube looks the same every quarter turn).
+fn grasp_yaw(pose: &Isometry3<f64>) -> f64 {
+    let x = pose.rotation * Vector3::x();
+    let y = pose.rotation * Vector3::y();
+    // Use whichever body axis lies most horizontal.
+    let a = if x.z.abs() < y.z.abs() { x } else { y };
+    let yaw = a.y.atan2(a.x);
+    let q = FRAC_PI_2;
+    yaw - (yaw / q).round() * q
+}
+
+fn resolve<'a>(step: &'a Step, pred: impl Fn(&str) -> bool) -> Option<&'a str> {
+    step.args.iter().map(|s| s.as_str()).find(|a| pred(a))
+}
+
+/// What a compiled step does, plus notes for the report.
+#[derive(Clone, Debug, Default)]
+pub struct Compiled {
+    pub segments: Vec<Segment>,
+    pub notes: Vec<String>,
+}
+
+/// Compiles one step into segments against the current world.
+pub fn compile(
+    kind: SkillKind,
+    step: &Step,
+    world: &SimWorld,
+    p: &SkillParams,
+) -> Result<Compiled, String> {
+    let cube_name = resolve(step, |a| world.scene.cube(a).is_some());
+    let platform_name = resolve(step, |a| world.scene.platform(a).is_some());
+    let q0 = world.robot.arm_target();
+    let need_cube =
+        || cube_name.ok_or_else(|| format!("no argument of {step} names a cube of the scene"));
+    let mut out = Compiled::default();
+    match kind {
+        SkillKind::Pick => {
+            let cube = need_cube()?;
+            if world.attached.is_some() {
+                return Err("the gripper already holds a cube".into());
+            }
+            let pose = world.cube_pose(cube).ok_or("cube has no body")?;
+            let c = pose.translation.vector;
+            let rot = top_down(grasp_yaw(&pose));
+            let above =
+                Isometry3::from_parts(Translation3::new(c.x, c.y, c.z + p.approach_height), rot);
+            let grasp = Isometry3::from_parts(Translation3::new(c.x, c.y, c.z), rot);
+            let lifted =
+                Isometry3::from_parts(Translation3::new(c.x, c.y, c.z + p.lift_height), rot);
+            let q_above = ik(&above, &q0, "approach")?;
+            out.segments
+                .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
+            out.segments.push(joint_move(&q0, &q_above, p.joint_speed_fraction, "approach"));
+            let (down, q_grasp) = cartesian_move(&q_above, &grasp, p.cartesian_speed, "descend")?;
+            out.segments.push(down);
+            out.segments
+                .push(Segment::Gripper { position: p.finger_closed, duration: p.gripper_time });
+            out.segments.push(Segment::Attach { cube: cube.to_string() });
+            let (up, _) = cartesian_move(&q_grasp, &lifted, p.cartesian_speed, "lift")?;
+            out.segments.push(up);
+        }
+        SkillKind::Place => {
+            let cube = need_cube()?;
+            let platform = platform_name
+                .and_then(|n| world.scene.platform(n))
+                .ok_or_else(|| format!("no argument of {step} names a platform of the scene"))?;
+            if world.attached.as_ref().map(|a| a.cube.as_str()) != Some(cube) {
+                out.notes.push(format!("{cube} is not held; placing an empty gripper"));
+            }
+            let spec = world.scene.cube(cube).ok_or("unknown cube")?;
+            let half = spec.size / 2.0;
+            // The first slot with no other cube within one cube size.
+            let slot = platform
+                .slots
+                .iter()
+                .find(|s| {
+                    world.scene.cubes.iter().filter(|o| o.name != cube).all(|o| {
+                        world
+                            .cube_pose(&o.name)
+                            .map(|pp| {
+                                let v = pp.translation.vector;
+                                ((v.x - s[0]).powi(2) + (v.y - s[1]).powi(2)).sqrt()
+                                    > spec.size * 1.5
+                            })
+                            .unwrap_or(true)
+                    })
+                })
+                .ok_or_else(|| format!("no free slot on {}", platform.name))?;
+            let tcp_now = kinematics::tcp_pose(&q0);
+            // Keep the cube's offset below the TCP (measured on the simulated hand).
+            let offset = world
+                .cube_pose(cube)
+                .filter(|_| world.attached.is_some())
+                .map(|cp| cp.translation.vector - world.tcp_pose().translation.vector)
+                .unwrap_or_else(Vector3::zeros);
+            let rot = tcp_now.rotation;
+            let release_z = platform.top() + half + 0.004 - offset.z;
+            let x = slot[0] - offset.x;
+            let y = slot[1] - offset.y;
+            let above =
+                Isometry3::from_parts(Translation3::new(x, y, release_z + p.approach_height), rot);
+            let down_pose = Isometry3::from_parts(Translation3::new(x, y, release_z), rot);
+            let q_above = ik(&above, &q0, "move")?;
+            out.segments.push(joint_move(&q0, &q_above, p.joint_speed_fraction, "move"));
+            let (down, q_down) =
+                cartesian_move(&q_above, &down_pose, p.cartesian_speed, "descend")?;
+            out.segments.push(down);
+            out.segments.push(Segment::Release);
+            out.segments
+                .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
+            let (up, _) = cartesian_move(&q_down, &above, p.cartesian_speed, "retreat")?;
+            out.segments.push(up);
+        }
+        SkillKind::Rotate => {
+            let cube = need_cube()?;
+            let spec = world.scene.cube(cube).ok_or("unknown cube")?;
+            let side = resolve(step, |a| spec.face_normal(a).is_some())
+                .ok_or_else(|| format!("no argument of {step} names a side of {cube}"))?;
+            if world.attached.as_ref().map(|a| a.cube.as_str()) != Some(cube) {
+                return Err(format!("rotate-cube needs {cube} in the gripper"));
+            }
+            let pose = world.cube_pose(cube).ok_or("cube has no body")?;
+            let n = spec.face_normal(side).ok_or("unknown side")?;
+            let wn = pose.rotation * Vector3::new(n[0], n[1], n[2]);
+            for (axis, turns) in quarter_turns(&wn) {
+                let label = format!("{}{}", axis_name(&axis), turns);
+                let angle = turns as f64 * FRAC_PI_2;
+                out.segments.push(Segment::TurnHeld {
+                    axis,
+                    angle,
+                    duration: p.quarter_turn_time * turns.unsigned_abs() as f64,
+                    label,
+                });
+            }
+            if out.segments.is_empty() {
+                out.notes.push(format!("{side} of {cube} is already up"));
+            }
+            out.segments.push(Segment::Dwell { duration: p.dwell_time });
+        }
+        SkillKind::Inspect => {
+            let cube = need_cube()?;
+            let pose = world.cube_pose(cube).ok_or("cube has no body")?;
+            let c = pose.translation.vector;
+            let cam = Isometry3::from_parts(
+                Translation3::new(c.x, c.y, c.z + p.inspect_height),
+                top_down(grasp_yaw(&pose)),
+            );
+            let q_cam = ik(&cam, &q0, "camera pose")?;
+            out.segments.push(joint_move(&q0, &q_cam, p.joint_speed_fraction, "camera"));
+            out.segments.push(Segment::Dwell { duration: p.dwell_time });
+            out.notes.push(look_note(world, cube));
+        }
+        SkillKind::Perceive => {
+            out.segments.push(Segment::Dwell { duration: p.dwell_time });
+            if let Some(cube) = cube_name {
+                out.notes.push(look_note(world, cube));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// "cube-a shows side-red up (black dot on side-green)".
+fn look_note(world: &SimWorld, cube: &str) -> String {
+    let up = perception::side_up(world, cube).unwrap_or_else(|| "an unnamed side".into());
+    let dot = world.scene.cube(cube).map(|c| c.black_dot.clone()).unwrap_or_default();
+    if up == dot {
+        format!("{cube} shows {up} up: the black dot is visible")
+    } else {
+        format!("{cube} shows {up} up; no black dot visible")
+    }
+}
+
+fn axis_name(a: &Unit<Vector3<f64>>) -> &'static str {
+    let v = a.into_inner();
+    if v.x.abs() > 0.9 {
+        "X"
+    } else if v.y.abs() > 0.9 {
+        "Y"
+    } else {
+        "Z"
+    }
+}
+
+/// Quarter turns about world X or Y that bring the world normal `n` to +z:
+/// none if it is up, one if it is horizontal, two if it points down.
+pub fn quarter_turns(n: &Vector3<f64>) -> Vec<(Unit<Vector3<f64>>, i32)> {
+    if n.z > 0.7 {
+        return Vec::new();
+    }
+    if n.z < -0.7 {
+        return vec![(Vector3::y_axis(), 2)];
+    }
+    // Horizontal: rotate about the world axis perpendicular to it.
+    if n.x.abs() >= n.y.abs() {
+        // n ≈ ±x: about Y by -sign(x) quarter turns (R_y(-π/2) takes +x to +z).
+        vec![(Vector3::y_axis(), if n.x > 0.0 { -1 } else { 1 })]
+    } else {
+        // n ≈ ±y: R_x(π/2) takes +y to +z.
+        vec![(Vector3::x_axis(), if n.y > 0.0 { 1 } else { -1 })]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::UnitQuaternion;
+
+    #[test]
+    fn quarter_turns_bring_each_face_up() {
+        for n in
+            [Vector3::x(), -Vector3::x(), Vector3::y(), -Vector3::y(), -Vector3::z(), Vector3::z()]
+        {
+            let mut v = n;
+            for (axis, turns) in quarter_turns(&n) {
+                v = UnitQuaternion::from_axis_angle(&axis, turns as f64 * FRAC_PI_2) * v;
+            }
+            assert!((v - Vector3::z()).norm() < 1e-9, "{n} ended at {v}");
+        }
+    }
+
+    #[test]
+    fn bundled_table_maps_every_cube_domain_action() {
+        let t = match SkillTable::cube_black_dot() {
+            Ok(t) => t,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(t.skill("pick-up"), Some(SkillKind::Pick));
+        assert_eq!(t.skill("discover-black-dot"), Some(SkillKind::Perceive));
+        assert_eq!(t.skill("fly"), None);
+    }
+}

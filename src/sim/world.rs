@@ -1,0 +1,255 @@
+//! The simulated world: a rapier [`PhysicsWorld`] holding the Panda, the scene's fixed boxes
+//! and its dynamic cubes, stepped at a fixed 1 kHz.
+//!
+//! Grasping: closing the fingers on a cube is simulated with contact; once both fingers
+//! touch the cube with the gripper closed, the cube is *attached*: it becomes a kinematic
+//! body that follows the hand at its grasp offset until released (see `docs/arch-sim.md`).
+
+use super::kinematics::JointVector;
+use super::robot::{Robot, JOINT_NAMES};
+use super::scene::Scene;
+use super::SimError;
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use rapier3d::prelude::*;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Physics time step (s): 1 kHz.
+pub const DT: f64 = 0.001;
+
+/// A cube in the world.
+#[derive(Clone, Debug)]
+pub struct CubeBody {
+    pub name: String,
+    pub body: RigidBodyHandle,
+    pub collider: ColliderHandle,
+    pub half: f64,
+}
+
+/// A held cube: its pose in the hand frame.
+#[derive(Clone, Debug)]
+pub struct Attachment {
+    pub cube: String,
+    pub in_hand: Pose,
+}
+
+/// The whole simulation state.
+pub struct SimWorld {
+    pub physics: PhysicsWorld,
+    pub robot: Robot,
+    pub scene: Scene,
+    pub cubes: BTreeMap<String, CubeBody>,
+    pub attached: Option<Attachment>,
+    /// Sim time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub steps: u64,
+}
+
+/// Converts a rapier pose to an f64 nalgebra isometry.
+pub fn to_iso(p: &Pose) -> Isometry3<f64> {
+    let t = p.translation;
+    let r = p.rotation;
+    Isometry3::from_parts(
+        Translation3::new(t.x as f64, t.y as f64, t.z as f64),
+        UnitQuaternion::from_quaternion(Quaternion::new(
+            r.w as f64, r.x as f64, r.y as f64, r.z as f64,
+        )),
+    )
+}
+
+/// Converts an f64 nalgebra isometry to a rapier pose.
+pub fn from_iso(p: &Isometry3<f64>) -> Pose {
+    let t = p.translation.vector;
+    let q = p.rotation.quaternion();
+    Pose::from_parts(
+        Vector::new(t.x as f32, t.y as f32, t.z as f32),
+        Rotation::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32).normalize(),
+    )
+}
+
+fn v3(a: [f64; 3]) -> Vector {
+    Vector::new(a[0] as f32, a[1] as f32, a[2] as f32)
+}
+
+impl SimWorld {
+    /// Builds the world for `scene` with the bundled Panda URDF.
+    pub fn new(scene: Scene) -> Result<SimWorld, SimError> {
+        SimWorld::with_urdf(scene, super::scene::PANDA_URDF, Path::new("."))
+    }
+
+    /// Builds the world for `scene` with the given URDF text.
+    pub fn with_urdf(scene: Scene, urdf: &str, mesh_dir: &Path) -> Result<SimWorld, SimError> {
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::new(0.0, 0.0, -9.81);
+        physics.integration_parameters.dt = DT as f32;
+
+        let mut robot = Robot::load(&mut physics, urdf, mesh_dir, Pose::IDENTITY)?;
+        let mut start: Vec<f64> = scene.start.to_vec();
+        start.extend([scene.finger_start, scene.finger_start]);
+        robot.set_configuration(&mut physics, &start)?;
+
+        let fixed_box = |center: [f64; 3], half: [f64; 3]| {
+            ColliderBuilder::cuboid(half[0] as f32, half[1] as f32, half[2] as f32)
+                .translation(v3(center))
+                .friction(0.8)
+                .build()
+        };
+        physics.insert_collider(fixed_box(scene.table.center, scene.table.half_extents), None);
+        for p in &scene.platforms {
+            physics.insert_collider(fixed_box(p.center, p.half_extents), None);
+        }
+        let mut cubes = BTreeMap::new();
+        for c in &scene.cubes {
+            let p = scene.platform(&c.platform).ok_or_else(|| SimError::Data {
+                what: "scene".into(),
+                message: format!("unknown platform {}", c.platform),
+            })?;
+            let slot = p.slots.get(c.slot).copied().unwrap_or([p.center[0], p.center[1]]);
+            let half = c.size / 2.0;
+            let body = RigidBodyBuilder::dynamic()
+                .translation(v3([slot[0], slot[1], p.top() + half]))
+                .can_sleep(false)
+                .build();
+            let handle = physics.insert_body(body);
+            let collider = ColliderBuilder::cuboid(half as f32, half as f32, half as f32)
+                .mass(c.mass as f32)
+                .friction(1.0)
+                .build();
+            let ch = physics.insert_collider(collider, Some(handle));
+            cubes.insert(
+                c.name.clone(),
+                CubeBody { name: c.name.clone(), body: handle, collider: ch, half },
+            );
+        }
+        Ok(SimWorld { physics, robot, scene, cubes, attached: None, time: 0.0, steps: 0 })
+    }
+
+    /// Advances one physics step (a held cube follows the hand).
+    pub fn step(&mut self) {
+        if let Some(att) = &self.attached {
+            let hand = self.robot.hand_pose(&self.physics);
+            if let Some(c) = self.cubes.get(&att.cube) {
+                if let Some(b) = self.physics.bodies.get_mut(c.body) {
+                    b.set_next_kinematic_position(hand * att.in_hand);
+                }
+            }
+        }
+        self.physics.step();
+        self.time += DT;
+        self.steps += 1;
+    }
+
+    /// World pose of a cube.
+    pub fn cube_pose(&self, name: &str) -> Option<Isometry3<f64>> {
+        let c = self.cubes.get(name)?;
+        self.physics.bodies.get(c.body).map(|b| to_iso(b.position()))
+    }
+
+    /// Pose of the TCP from the simulated hand.
+    pub fn tcp_pose(&self) -> Isometry3<f64> {
+        to_iso(&self.robot.hand_pose(&self.physics))
+            * Translation3::new(0.0, 0.0, super::kinematics::TCP_OFFSET)
+    }
+
+    /// Whether both fingers touch the cube.
+    pub fn fingers_touch(&self, cube: &str) -> bool {
+        let Some(c) = self.cubes.get(cube) else { return false };
+        !self.robot.finger_colliders.is_empty()
+            && self.robot.finger_colliders.iter().all(|&f| {
+                self.physics
+                    .contact_pair(f, c.collider)
+                    .map(|p| p.has_any_active_contact())
+                    .unwrap_or(false)
+            })
+    }
+
+    /// Attaches `cube` to the hand if both fingers touch it. Returns whether it did.
+    pub fn try_attach(&mut self, cube: &str) -> bool {
+        if self.attached.is_some() || !self.fingers_touch(cube) {
+            return false;
+        }
+        let hand = self.robot.hand_pose(&self.physics);
+        let Some(c) = self.cubes.get(cube) else { return false };
+        let Some(b) = self.physics.bodies.get_mut(c.body) else { return false };
+        let in_hand = hand.inverse() * *b.position();
+        b.set_body_type(RigidBodyType::KinematicPositionBased, true);
+        self.attached = Some(Attachment { cube: cube.to_string(), in_hand });
+        true
+    }
+
+    /// Releases the held cube (it becomes dynamic again, at rest).
+    pub fn detach(&mut self) -> Option<String> {
+        let att = self.attached.take()?;
+        if let Some(c) = self.cubes.get(&att.cube) {
+            if let Some(b) = self.physics.bodies.get_mut(c.body) {
+                b.set_body_type(RigidBodyType::Dynamic, true);
+                b.set_linvel(Vector::ZERO, true);
+                b.set_angvel(Vector::ZERO, true);
+            }
+        }
+        Some(att.cube)
+    }
+
+    /// Turns the held cube about a world axis through its centre (in-hand re-orientation).
+    pub fn rotate_held(
+        &mut self,
+        axis: nalgebra::Unit<nalgebra::Vector3<f64>>,
+        angle: f64,
+    ) -> bool {
+        let Some(att) = &mut self.attached else { return false };
+        let hand = to_iso(&self.robot.hand_pose(&self.physics));
+        let cube = hand * to_iso(&att.in_hand);
+        let rot = UnitQuaternion::from_axis_angle(&axis, angle);
+        let turned = Isometry3::from_parts(cube.translation, rot * cube.rotation);
+        att.in_hand = from_iso(&(hand.inverse() * turned));
+        true
+    }
+
+    /// Moves a cube to a new position, at rest and upright as it is (a perturbation from outside).
+    pub fn teleport_cube(&mut self, name: &str, position: [f64; 3]) -> Result<(), SimError> {
+        if self.attached.as_ref().map(|a| a.cube == name).unwrap_or(false) {
+            self.detach();
+        }
+        let c = self.cubes.get(name).ok_or_else(|| SimError::Data {
+            what: "perturbation".into(),
+            message: format!("no cube {name}"),
+        })?;
+        let b = self.physics.bodies.get_mut(c.body).ok_or_else(|| SimError::Data {
+            what: "perturbation".into(),
+            message: format!("cube {name} has no body"),
+        })?;
+        let mut pose = *b.position();
+        pose.translation = v3(position);
+        b.set_position(pose, true);
+        b.set_linvel(Vector::ZERO, true);
+        b.set_angvel(Vector::ZERO, true);
+        Ok(())
+    }
+
+    /// The simulated arm configuration.
+    pub fn arm_q(&self) -> JointVector {
+        self.robot.arm_q(&self.physics)
+    }
+
+    /// Names of the controlled joints.
+    pub fn joint_names(&self) -> Vec<String> {
+        JOINT_NAMES.iter().map(|s| s.to_string()).collect()
+    }
+
+    /// World poses of every robot link and cube, for `/tf`.
+    pub fn frames(&self) -> Vec<(String, Isometry3<f64>)> {
+        let mut out = Vec::new();
+        for l in &self.robot.links {
+            if let Some(b) = self.physics.bodies.get(l.body) {
+                out.push((l.name.clone(), to_iso(b.position())));
+            }
+        }
+        for (name, c) in &self.cubes {
+            if let Some(b) = self.physics.bodies.get(c.body) {
+                out.push((name.clone(), to_iso(b.position())));
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,391 @@
+//! Simulation tests: the rapier Panda against the DH model, holding under gravity, the cube
+//! task end to end, execution monitoring with a perturbed world and a re-plan, the MCAP log,
+//! and the ROS 2 export.
+
+use cogent::sim::kinematics::{self, hand_pose, link_frames, JointVector};
+use cogent::sim::mcap_log::read_run_log;
+use cogent::sim::world::to_iso;
+use cogent::sim::{
+    run_plan, spawn_execution, CancelToken, Outcome, Perturbation, RunOptions, Scene, SimEvent,
+    SimWorld, SkillTable, Step,
+};
+
+fn world() -> SimWorld {
+    let scene = Scene::cube_tabletop().unwrap_or_else(|e| panic!("scene: {e}"));
+    SimWorld::new(scene).unwrap_or_else(|e| panic!("world: {e}"))
+}
+
+fn skills() -> SkillTable {
+    SkillTable::cube_black_dot().unwrap_or_else(|e| panic!("skills: {e}"))
+}
+
+fn facts(atoms: &[&str]) -> Vec<String> {
+    atoms.iter().map(|s| s.to_string()).collect()
+}
+
+/// Configurations inside the limits, spread over the workspace.
+const CONFIGS: [JointVector; 5] = [
+    kinematics::Q_READY,
+    [0.0, 0.0, 0.0, -0.1, 0.0, 0.0, 0.0],
+    [0.5, -0.3, 0.4, -1.8, 0.6, 1.2, -0.7],
+    [-1.2, 0.8, -0.9, -2.5, -1.1, 2.8, 1.9],
+    [2.0, 1.2, 2.2, -0.5, 2.5, 0.4, -2.4],
+];
+
+#[test]
+fn rapier_model_matches_dh_forward_kinematics() {
+    let mut w = world();
+    for q in CONFIGS {
+        let mut full = q.to_vec();
+        full.extend([0.02, 0.02]);
+        w.robot.set_configuration(&mut w.physics, &full).unwrap_or_else(|e| panic!("{e}"));
+        let frames = link_frames(&q);
+        for (i, name) in [
+            "panda_link1",
+            "panda_link2",
+            "panda_link3",
+            "panda_link4",
+            "panda_link5",
+            "panda_link6",
+            "panda_link7",
+        ]
+        .iter()
+        .enumerate()
+        {
+            let body = w
+                .robot
+                .links
+                .iter()
+                .find(|l| l.name == *name)
+                .map(|l| l.body)
+                .unwrap_or_else(|| panic!("no {name}"));
+            let pose = to_iso(w.physics.bodies[body].position());
+            let err = (pose.translation.vector - frames[i].translation.vector).norm();
+            assert!(err < 1e-3, "{name} at {q:?}: {err:.5} m off");
+        }
+        let hand = to_iso(&w.robot.hand_pose(&w.physics));
+        let expected = hand_pose(&q);
+        let err = (hand.translation.vector - expected.translation.vector).norm();
+        let ang = hand.rotation.angle_to(&expected.rotation);
+        assert!(err < 1e-3 && ang < 1e-3, "hand at {q:?}: {err:.5} m, {ang:.5} rad off");
+        // The joint coordinates read back are the ones set.
+        let back = w.arm_q();
+        for k in 0..7 {
+            assert!((back[k] - q[k]).abs() < 1e-5, "joint {k}: {} vs {}", back[k], q[k]);
+        }
+    }
+}
+
+#[test]
+fn arm_holds_a_pose_under_gravity() {
+    let mut w = world();
+    let q0 = w.arm_q();
+    let tcp0 = w.tcp_pose().translation.vector;
+    for _ in 0..2000 {
+        w.step();
+    }
+    let q = w.arm_q();
+    let drift = q.iter().zip(&q0).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    let tcp_drift = (w.tcp_pose().translation.vector - tcp0).norm();
+    assert!(drift < 0.01, "joints drifted {drift} rad in 2 s");
+    assert!(tcp_drift < 0.005, "TCP drifted {tcp_drift} m in 2 s");
+    let st = w.robot.joint_state(&mut w.physics, true);
+    // Holding the arm up takes effort at the shoulder (joint 2), within its limit.
+    assert!(
+        st.effort[1].abs() > 0.5 && st.effort[1].abs() <= 87.0,
+        "joint 2 effort {}",
+        st.effort[1]
+    );
+}
+
+fn cube_plan() -> Vec<Step> {
+    vec![
+        Step::new("inspect-cube-on-platform-a", &["cube-a"]),
+        Step::new("discover-black-dot", &["cube-a", "side-green"]),
+        Step::new("identify-correct-cube", &["cube-a", "side-green"]),
+        Step::new("pick-up", &["cube-a", "platform-a"]),
+        Step::new("rotate-cube", &["cube-a", "side-green"]),
+        Step::new("place", &["cube-a", "platform-b"]),
+        Step::new("mark-correctly-placed", &["cube-a"]),
+    ]
+}
+
+fn cube_expected() -> Vec<Vec<String>> {
+    let start = facts(&[
+        "(on-platform cube-a platform-a)",
+        "(on-platform cube-b platform-a)",
+        "(cube-side-up cube-a side-red)",
+    ]);
+    vec![
+        start.clone(),
+        start.clone(),
+        start.clone(),
+        facts(&[
+            "(holding cube-a)",
+            "(on-platform cube-b platform-a)",
+            "(cube-side-up cube-a side-red)",
+        ]),
+        facts(&["(holding cube-a)", "(cube-side-up cube-a side-green)"]),
+        facts(&[
+            "(on-platform cube-a platform-b)",
+            "(on-platform cube-b platform-a)",
+            "(cube-side-up cube-a side-green)",
+        ]),
+        facts(&["(on-platform cube-a platform-b)", "(cube-side-up cube-a side-green)"]),
+    ]
+}
+
+#[test]
+fn cube_task_runs_with_every_expectation_met_and_logs_mcap() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let path = dir.path().join("run.mcap");
+    let mut w = world();
+    let opts = RunOptions {
+        expected: cube_expected(),
+        goal: facts(&["(on-platform cube-a platform-b)", "(cube-side-up cube-a side-green)"]),
+        mcap: Some(path.clone()),
+        ..RunOptions::default()
+    };
+    let report = run_plan(&mut w, &cube_plan(), &skills(), &opts).unwrap_or_else(|e| panic!("{e}"));
+    for s in &report.steps {
+        eprintln!(
+            "{} {:.2}s held={:?} missing={:?} notes={:?}",
+            s.step, s.sim_duration, s.expected_held, s.missing, s.notes
+        );
+    }
+    assert_eq!(report.outcome, Outcome::Completed, "final facts {:?}", report.final_facts);
+    assert!(report.goal_held, "goal missing {:?}", report.goal_missing);
+    assert_eq!(report.steps.len(), 7);
+    assert!(report.steps.iter().all(|s| s.expected_held == Some(true)));
+
+    // The log reads back: schemas, channels, monotonic sim-time stamps.
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{e}"));
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .unwrap_or_else(|| panic!("no summary"));
+    let mut topics: Vec<(String, String, String)> = summary
+        .channels
+        .values()
+        .map(|c| {
+            (
+                c.topic.clone(),
+                c.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
+                c.message_encoding.clone(),
+            )
+        })
+        .collect();
+    topics.sort();
+    assert_eq!(
+        topics,
+        vec![
+            ("/cogent/plan".to_string(), "cogent/PlanEvent".to_string(), "json".to_string()),
+            (
+                "/joint_states".to_string(),
+                "sensor_msgs/msg/JointState".to_string(),
+                "cdr".to_string()
+            ),
+            ("/tf".to_string(), "tf2_msgs/msg/TFMessage".to_string(), "cdr".to_string()),
+        ]
+    );
+    for s in summary.schemas.values().filter(|s| s.encoding == "ros2msg") {
+        let text = String::from_utf8_lossy(&s.data);
+        assert!(text.contains("MSG: std_msgs/Header"), "{} schema lacks its dependencies", s.name);
+    }
+    let stats = summary.stats.unwrap_or_else(|| panic!("no statistics"));
+    assert_eq!(stats.channel_count, 3);
+    let mut last = 0u64;
+    let mut count = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap_or_else(|e| panic!("{e}")) {
+        let m = m.unwrap_or_else(|e| panic!("{e}"));
+        assert!(m.log_time >= last, "timestamps go back: {} after {last}", m.log_time);
+        last = m.log_time;
+        count += 1;
+    }
+    assert_eq!(count as u64, stats.message_count);
+    let log = read_run_log(&bytes).unwrap_or_else(|e| panic!("{e}"));
+    // 100 Hz joint states over the run's sim time.
+    let expected_js = (report.sim_time * 100.0) as usize;
+    assert!(
+        log.joint_states.len() + 5 >= expected_js && log.joint_states.len() <= expected_js + 5,
+        "{} joint states for {} s",
+        log.joint_states.len(),
+        report.sim_time
+    );
+    assert!(
+        (last as f64 * 1e-9 - report.sim_time).abs() < 0.2,
+        "last stamp {} vs sim time {}",
+        last as f64 * 1e-9,
+        report.sim_time
+    );
+    assert_eq!(log.plan_events.iter().filter(|e| e.event == "start").count(), 7);
+    assert!(log.tf_messages > 10);
+
+    // The ROS 2 export compiles as Python.
+    let py = cogent::sim::ros2_export::rclpy_script(&log, "run.mcap");
+    let script = dir.path().join("replay.py");
+    std::fs::write(&script, &py).unwrap_or_else(|e| panic!("{e}"));
+    match std::process::Command::new("python3").arg("-m").arg("py_compile").arg(&script).output() {
+        Ok(out) => {
+            assert!(out.status.success(), "py_compile: {}", String::from_utf8_lossy(&out.stderr))
+        }
+        Err(e) => eprintln!("SKIP py_compile: python3 not available ({e})"),
+    }
+    assert!(py.contains("(pick-up cube-a platform-a)"));
+}
+
+#[test]
+fn perturbed_world_is_detected_and_a_replan_from_the_perceived_state_succeeds() {
+    let mut w = world();
+    let plan = vec![
+        Step::new("pick-up", &["cube-a", "platform-a"]),
+        Step::new("place", &["cube-a", "platform-b"]),
+        Step::new("pick-up", &["cube-b", "platform-a"]),
+        Step::new("place", &["cube-b", "platform-b"]),
+    ];
+    let expected = vec![
+        facts(&["(holding cube-a)", "(on-platform cube-b platform-a)"]),
+        facts(&["(on-platform cube-a platform-b)", "(on-platform cube-b platform-a)"]),
+        facts(&["(holding cube-b)", "(on-platform cube-a platform-b)"]),
+        facts(&["(on-platform cube-a platform-b)", "(on-platform cube-b platform-b)"]),
+    ];
+    let goal = facts(&["(on-platform cube-a platform-b)", "(on-platform cube-b platform-b)"]);
+    // Someone moves cube-b onto platform-b while cube-a is in the gripper.
+    let opts = RunOptions {
+        expected: expected.clone(),
+        goal: goal.clone(),
+        perturbations: vec![Perturbation {
+            after_step: 0,
+            cube: "cube-b".into(),
+            position: [0.56, 0.25, 0.046],
+        }],
+        ..RunOptions::default()
+    };
+    let report = run_plan(&mut w, &plan, &skills(), &opts).unwrap_or_else(|e| panic!("{e}"));
+    match &report.outcome {
+        Outcome::Mismatch { step, missing, .. } => {
+            assert_eq!(*step, 0);
+            assert_eq!(missing, &facts(&["(on-platform cube-b platform-a)"]));
+        }
+        other => panic!("expected a mismatch, got {other:?}"),
+    }
+    assert!(
+        report.final_facts.contains(&"(holding cube-a)".to_string()),
+        "{:?}",
+        report.final_facts
+    );
+    assert!(
+        report.final_facts.contains(&"(on-platform cube-b platform-b)".to_string()),
+        "{:?}",
+        report.final_facts
+    );
+
+    // Re-plan from the perceived state: a tiny planner over this domain's two actions.
+    let replan = replan_pick_place(&report.final_facts, &goal);
+    assert_eq!(replan, vec![Step::new("place", &["cube-a", "platform-b"])]);
+    let opts =
+        RunOptions { expected: vec![goal.clone()], goal: goal.clone(), ..RunOptions::default() };
+    let report = run_plan(&mut w, &replan, &skills(), &opts).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(report.outcome, Outcome::Completed, "{:?}", report.final_facts);
+    assert!(report.goal_held);
+}
+
+/// Breadth-first search over pick-up/place on `(on-platform c p)` / `(holding c)` facts.
+fn replan_pick_place(state: &[String], goal: &[String]) -> Vec<Step> {
+    use std::collections::{BTreeSet, VecDeque};
+    let cubes = ["cube-a", "cube-b"];
+    let platforms = ["platform-a", "platform-b"];
+    let start: BTreeSet<String> = state
+        .iter()
+        .filter(|f| f.starts_with("(on-platform") || f.starts_with("(holding"))
+        .cloned()
+        .collect();
+    let mut seen = BTreeSet::new();
+    let mut queue = VecDeque::from([(start, Vec::<Step>::new())]);
+    while let Some((s, plan)) = queue.pop_front() {
+        if goal.iter().all(|g| s.contains(g)) {
+            return plan;
+        }
+        if !seen.insert(s.clone()) || plan.len() > 4 {
+            continue;
+        }
+        let holding = cubes.iter().find(|c| s.contains(&format!("(holding {c})")));
+        for c in cubes {
+            for p in platforms {
+                let on = format!("(on-platform {c} {p})");
+                let mut next = s.clone();
+                let step = match holding {
+                    None if s.contains(&on) => {
+                        next.remove(&on);
+                        next.insert(format!("(holding {c})"));
+                        Step::new("pick-up", &[c, p])
+                    }
+                    Some(h) if *h == c => {
+                        next.remove(&format!("(holding {c})"));
+                        next.insert(on);
+                        Step::new("place", &[c, p])
+                    }
+                    _ => continue,
+                };
+                let mut plan2 = plan.clone();
+                plan2.push(step);
+                queue.push_back((next, plan2));
+            }
+        }
+    }
+    Vec::new()
+}
+
+#[test]
+fn an_action_without_a_skill_is_reported_not_skipped() {
+    let mut w = world();
+    let plan = vec![
+        Step::new("discover-black-dot", &["cube-a", "side-red"]),
+        Step::new("teleport", &["cube-a"]),
+    ];
+    let report = run_plan(&mut w, &plan, &skills(), &RunOptions::default())
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(report.outcome, Outcome::NoSkill { step: 1, action: "teleport".into() });
+    assert_eq!(report.steps.len(), 1);
+}
+
+#[test]
+fn background_execution_streams_joint_states_and_can_be_cancelled() {
+    let w = world();
+    let plan = vec![
+        Step::new("pick-up", &["cube-a", "platform-a"]),
+        Step::new("place", &["cube-a", "platform-b"]),
+    ];
+    let cancel = CancelToken::new();
+    let (handle, events) =
+        spawn_execution(w, plan, skills(), RunOptions::default(), cancel.clone());
+    let mut joints = 0;
+    let mut last_time = -1.0;
+    let mut progress_seen = false;
+    for ev in events.iter() {
+        match ev {
+            SimEvent::Joints { sim_time, position, effort, .. } => {
+                assert_eq!(position.len(), 9);
+                assert_eq!(effort.len(), 9);
+                assert!(sim_time > last_time);
+                last_time = sim_time;
+                joints += 1;
+                if joints == 50 {
+                    cancel.cancel();
+                }
+            }
+            SimEvent::Progress { real_time_factor, .. } => {
+                progress_seen = real_time_factor >= 0.0;
+            }
+            SimEvent::Finished(report) => {
+                assert_eq!(report.outcome, Outcome::Cancelled { step: 0 });
+            }
+            _ => {}
+        }
+    }
+    let (_world, result) = handle.join().unwrap_or_else(|_| panic!("sim thread panicked"));
+    let report = result.unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(report.outcome, Outcome::Cancelled { step: 0 });
+    assert!(joints >= 50 && progress_seen);
+    // Cancelled after about 50 × 20 ms of sim time.
+    assert!(report.sim_time < 1.5, "ran {} s after cancel", report.sim_time);
+}
