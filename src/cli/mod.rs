@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 
 pub mod cache;
 pub mod check;
+pub mod validate;
 
 /// Exit codes (a contract: scripts call them exactly so).
 pub mod exit {
@@ -34,6 +35,8 @@ pub enum Command {
     Check(check::CheckArgs),
     /// Browse and prune the known-plans and known-flaws caches.
     Cache(cache::CacheArgs),
+    /// Validate a plan file against a domain and problem; exit 0 iff valid, 1 invalid, 2 input error.
+    Validate(validate::ValidateArgs),
 }
 
 /// Runs the program; returns the process exit code.
@@ -43,6 +46,7 @@ pub fn main() -> i32 {
         None => 0,
         Some(Command::Check(args)) => report(check::run(args)),
         Some(Command::Cache(a)) => report(cache::run(a)),
+        Some(Command::Validate(args)) => report(validate::run(args)),
     }
 }
 
