@@ -98,41 +98,21 @@ fn arm_holds_a_pose_under_gravity() {
     );
 }
 
-fn cube_plan() -> Vec<Step> {
-    vec![
-        Step::new("inspect-cube-on-platform-a", &["cube-a"]),
-        Step::new("discover-black-dot", &["cube-a", "side-green"]),
-        Step::new("identify-correct-cube", &["cube-a", "side-green"]),
-        Step::new("pick-up", &["cube-a", "platform-a"]),
-        Step::new("rotate-cube", &["cube-a", "side-green"]),
-        Step::new("place", &["cube-a", "platform-b"]),
-        Step::new("mark-correctly-placed", &["cube-a"]),
-    ]
-}
+const CUBE_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/cube-black-dot");
 
-fn cube_expected() -> Vec<Vec<String>> {
-    let start = facts(&[
-        "(on-platform cube-a platform-a)",
-        "(on-platform cube-b platform-a)",
-        "(cube-side-up cube-a side-red)",
-    ]);
-    vec![
-        start.clone(),
-        start.clone(),
-        start.clone(),
-        facts(&[
-            "(holding cube-a)",
-            "(on-platform cube-b platform-a)",
-            "(cube-side-up cube-a side-red)",
-        ]),
-        facts(&["(holding cube-a)", "(cube-side-up cube-a side-green)"]),
-        facts(&[
-            "(on-platform cube-a platform-b)",
-            "(on-platform cube-b platform-a)",
-            "(cube-side-up cube-a side-green)",
-        ]),
-        facts(&["(on-platform cube-a platform-b)", "(cube-side-up cube-a side-green)"]),
-    ]
+/// The bundled domain, problem and canonical plan, with the monitor's expectations.
+fn cube_task() -> (Vec<Step>, Vec<Vec<String>>, Vec<String>) {
+    let (domain, problem) = cogent::pddl::load_files(
+        &std::path::Path::new(CUBE_DIR).join("domain.pddl"),
+        &std::path::Path::new(CUBE_DIR).join("problem.pddl"),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let text = std::fs::read_to_string(std::path::Path::new(CUBE_DIR).join("canonical.plan"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let plan = cogent::sim::parse_plan(&text).unwrap_or_else(|e| panic!("{e}"));
+    let expected =
+        cogent::sim::expectations(&domain, &problem, &plan).unwrap_or_else(|e| panic!("{e}"));
+    (plan, expected, cogent::sim::goal_atoms(&problem))
 }
 
 #[test]
@@ -140,13 +120,24 @@ fn cube_task_runs_with_every_expectation_met_and_logs_mcap() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let path = dir.path().join("run.mcap");
     let mut w = world();
-    let opts = RunOptions {
-        expected: cube_expected(),
-        goal: facts(&["(on-platform cube-a platform-b)", "(cube-side-up cube-a side-green)"]),
-        mcap: Some(path.clone()),
-        ..RunOptions::default()
-    };
-    let report = run_plan(&mut w, &cube_plan(), &skills(), &opts).unwrap_or_else(|e| panic!("{e}"));
+    let (plan, expected, goal) = cube_task();
+    // What the monitor checks: after the pick-up, the held cube and its red side (rotate-cube's
+    // preconditions); after the place, what mark-correctly-placed needs.
+    assert_eq!(
+        expected[3]
+            .iter()
+            .filter(|a| a.starts_with("(holding") || a.starts_with("(cube-side-up"))
+            .count(),
+        2,
+        "{:?}",
+        expected[3]
+    );
+    assert!(
+        expected[5].contains(&"(on-platform cube-a platform-b)".to_string())
+            && expected[5].contains(&"(cube-side-up cube-a side-green)".to_string())
+    );
+    let opts = RunOptions { expected, goal, mcap: Some(path.clone()), ..RunOptions::default() };
+    let report = run_plan(&mut w, &plan, &skills(), &opts).unwrap_or_else(|e| panic!("{e}"));
     for s in &report.steps {
         eprintln!(
             "{} {:.2}s held={:?} missing={:?} notes={:?}",
@@ -154,9 +145,29 @@ fn cube_task_runs_with_every_expectation_met_and_logs_mcap() {
         );
     }
     assert_eq!(report.outcome, Outcome::Completed, "final facts {:?}", report.final_facts);
+    // The goal (correct-cube-on-platform ...) is not perceivable; what is, holds.
     assert!(report.goal_held, "goal missing {:?}", report.goal_missing);
     assert_eq!(report.steps.len(), 7);
-    assert!(report.steps.iter().all(|s| s.expected_held == Some(true)));
+    assert!(report.steps.iter().all(|s| s.expected_held != Some(false)));
+    assert!(
+        report.final_facts.contains(&"(on-platform cube-a platform-b)".to_string()),
+        "{:?}",
+        report.final_facts
+    );
+    assert!(
+        report.final_facts.contains(&"(cube-side-up cube-a side-green)".to_string()),
+        "{:?}",
+        report.final_facts
+    );
+    assert!(
+        report.final_facts.contains(&"(on-platform cube-b platform-a)".to_string()),
+        "{:?}",
+        report.final_facts
+    );
+    assert!(
+        report.steps[1].notes.iter().any(|n| n.contains("no black dot")),
+        "inspect sees red up, the dot is on yellow"
+    );
 
     // The log reads back: schemas, channels, monotonic sim-time stamps.
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{e}"));

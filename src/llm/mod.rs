@@ -121,7 +121,14 @@ impl LlmRequest {
         let system = system.into();
         let prompt = prompt.into();
         let prompt_sha = prompt::prompt_sha(&system, &prompt);
-        LlmRequest { mode, system, prompt, schema: mode.schema(), prompt_sha, context: serde_json::Value::Null }
+        LlmRequest {
+            mode,
+            system,
+            prompt,
+            schema: mode.schema(),
+            prompt_sha,
+            context: serde_json::Value::Null,
+        }
     }
 }
 

@@ -11,6 +11,7 @@
 pub mod executor;
 pub mod kinematics;
 pub mod mcap_log;
+pub mod monitor;
 pub mod perception;
 pub mod plan_file;
 pub mod robot;
@@ -23,6 +24,7 @@ pub use executor::{
     run_plan, spawn_execution, CancelToken, Outcome, Perturbation, RunOptions, SimEvent, SimReport,
     StepReport,
 };
+pub use monitor::{expectations, goal_atoms};
 pub use perception::{compare_facts, perceive, FactDiff};
 pub use plan_file::{parse_plan, Step};
 pub use scene::Scene;

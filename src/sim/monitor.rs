@@ -37,7 +37,9 @@ fn ground(atom: &Atom, binding: &BTreeMap<String, String>) -> String {
     for t in &atom.args {
         s.push(' ');
         match t {
-            Term::Var(v) => s.push_str(binding.get(v.as_str()).map(|x| x.as_str()).unwrap_or(v.as_str())),
+            Term::Var(v) => {
+                s.push_str(binding.get(v.as_str()).map(|x| x.as_str()).unwrap_or(v.as_str()))
+            }
             Term::Const(c) => s.push_str(c.as_str()),
         }
     }
@@ -46,19 +48,37 @@ fn ground(atom: &Atom, binding: &BTreeMap<String, String>) -> String {
 }
 
 /// Ground precondition atoms and add effects of one step.
-fn step_atoms(domain: &Domain, step: &Step, index: usize) -> Result<(Vec<String>, Vec<String>), SimError> {
-    let bad = |message: String| SimError::Skill { step: index, action: step.action.clone(), message };
-    let schema = domain.action(&step.action).ok_or_else(|| bad(format!("domain {} has no action {}", domain.name, step.action)))?;
+fn step_atoms(
+    domain: &Domain,
+    step: &Step,
+    index: usize,
+) -> Result<(Vec<String>, Vec<String>), SimError> {
+    let bad =
+        |message: String| SimError::Skill { step: index, action: step.action.clone(), message };
+    let schema = domain
+        .action(&step.action)
+        .ok_or_else(|| bad(format!("domain {} has no action {}", domain.name, step.action)))?;
     if schema.params.len() != step.args.len() {
-        return Err(bad(format!("takes {} arguments, the plan gives {}", schema.params.len(), step.args.len())));
+        return Err(bad(format!(
+            "takes {} arguments, the plan gives {}",
+            schema.params.len(),
+            step.args.len()
+        )));
     }
-    let binding: BTreeMap<String, String> =
-        schema.params.iter().zip(&step.args).map(|(p, a)| (p.name.as_str().to_string(), a.clone())).collect();
+    let binding: BTreeMap<String, String> = schema
+        .params
+        .iter()
+        .zip(&step.args)
+        .map(|(p, a)| (p.name.as_str().to_string(), a.clone()))
+        .collect();
     let mut pre = Vec::new();
     collect_condition(&schema.precondition, &mut pre);
     let mut add = Vec::new();
     collect_adds(&schema.effect, &mut add);
-    Ok((pre.iter().map(|a| ground(a, &binding)).collect(), add.iter().map(|a| ground(a, &binding)).collect()))
+    Ok((
+        pre.iter().map(|a| ground(a, &binding)).collect(),
+        add.iter().map(|a| ground(a, &binding)).collect(),
+    ))
 }
 
 /// Positive atoms of the problem's (hard) goal conjunction.
@@ -70,7 +90,11 @@ pub fn goal_atoms(problem: &Problem) -> Vec<String> {
 }
 
 /// The facts expected after each step of `plan` (see the module docs).
-pub fn expectations(domain: &Domain, problem: &Problem, plan: &[Step]) -> Result<Vec<Vec<String>>, SimError> {
+pub fn expectations(
+    domain: &Domain,
+    problem: &Problem,
+    plan: &[Step],
+) -> Result<Vec<Vec<String>>, SimError> {
     let mut pres = Vec::new();
     let mut adds = Vec::new();
     for (i, s) in plan.iter().enumerate() {
@@ -116,8 +140,14 @@ mod tests {
 
     #[test]
     fn kernels_check_what_the_rest_of_the_plan_needs() {
-        let (Ok(d), Ok(p)) = (parse_domain(DOMAIN), parse_problem(PROBLEM)) else { panic!("parse") };
-        let plan = vec![Step::new("pick", &["x", "a"]), Step::new("put", &["x", "b"]), Step::new("finish", &["x"])];
+        let (Ok(d), Ok(p)) = (parse_domain(DOMAIN), parse_problem(PROBLEM)) else {
+            panic!("parse")
+        };
+        let plan = vec![
+            Step::new("pick", &["x", "a"]),
+            Step::new("put", &["x", "b"]),
+            Step::new("finish", &["x"]),
+        ];
         let e = match expectations(&d, &p, &plan) {
             Ok(e) => e,
             Err(err) => panic!("{err}"),
@@ -132,8 +162,16 @@ mod tests {
 
     #[test]
     fn unknown_actions_and_wrong_arity_are_errors() {
-        let (Ok(d), Ok(p)) = (parse_domain(DOMAIN), parse_problem(PROBLEM)) else { panic!("parse") };
-        assert!(matches!(expectations(&d, &p, &[Step::new("fly", &["x"])]), Err(SimError::Skill { step: 0, .. })));
-        assert!(matches!(expectations(&d, &p, &[Step::new("pick", &["x"])]), Err(SimError::Skill { step: 0, .. })));
+        let (Ok(d), Ok(p)) = (parse_domain(DOMAIN), parse_problem(PROBLEM)) else {
+            panic!("parse")
+        };
+        assert!(matches!(
+            expectations(&d, &p, &[Step::new("fly", &["x"])]),
+            Err(SimError::Skill { step: 0, .. })
+        ));
+        assert!(matches!(
+            expectations(&d, &p, &[Step::new("pick", &["x"])]),
+            Err(SimError::Skill { step: 0, .. })
+        ));
     }
 }

@@ -48,8 +48,9 @@ pub struct CubeSpec {
     pub platform: String,
     /// Slot index on that platform.
     pub slot: usize,
-    /// The side that carries the black dot.
-    pub black_dot: String,
+    /// The side that carries the black dot, if this cube has one.
+    #[serde(default)]
+    pub black_dot: Option<String>,
     /// Face normal in the cube frame (`+x`, `-x`, `+y`, `-y`, `+z`, `-z`) → side name.
     pub sides: BTreeMap<String, String>,
 }
@@ -182,11 +183,10 @@ impl Scene {
                     )));
                 }
             }
-            if c.face_normal(&c.black_dot).is_none() {
-                return Err(bad(format!(
-                    "cube {}: black dot on unnamed side {}",
-                    c.name, c.black_dot
-                )));
+            if let Some(dot) = &c.black_dot {
+                if c.face_normal(dot).is_none() {
+                    return Err(bad(format!("cube {}: black dot on unnamed side {dot}", c.name)));
+                }
             }
         }
         Ok(())
@@ -207,7 +207,7 @@ mod tests {
         assert_eq!(scene.cubes.len(), 2);
         assert_eq!(
             scene.cube("cube-a").and_then(|c| c.face_normal("side-green")),
-            Some([1.0, 0.0, 0.0])
+            Some([0.0, 1.0, 0.0])
         );
         assert!(scene.perception.predicates().contains(&"on-platform"));
     }

@@ -39,6 +39,7 @@ pub enum SkillKind {
 /// Tunable skill parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SkillParams {
+    pub grasp_yaw_deg: f64,
     pub approach_height: f64,
     pub lift_height: f64,
     pub inspect_height: f64,
@@ -186,6 +187,10 @@ fn resolve<'a>(step: &'a Step, pred: impl Fn(&str) -> bool) -> Option<&'a str> {
     step.args.iter().map(|s| s.as_str()).find(|a| pred(a))
 }
 
+fn resolve_last<'a>(step: &'a Step, pred: impl Fn(&str) -> bool) -> Option<&'a str> {
+    step.args.iter().map(|s| s.as_str()).rev().find(|a| pred(a))
+}
+
 /// What a compiled step does, plus notes for the report.
 #[derive(Clone, Debug, Default)]
 pub struct Compiled {
@@ -214,7 +219,7 @@ pub fn compile(
             }
             let pose = world.cube_pose(cube).ok_or("cube has no body")?;
             let c = pose.translation.vector;
-            let rot = top_down(grasp_yaw(&pose));
+            let rot = top_down(grasp_yaw(&pose) + p.grasp_yaw_deg.to_radians());
             let above =
                 Isometry3::from_parts(Translation3::new(c.x, c.y, c.z + p.approach_height), rot);
             let grasp = Isometry3::from_parts(Translation3::new(c.x, c.y, c.z), rot);
@@ -287,7 +292,7 @@ pub fn compile(
         SkillKind::Rotate => {
             let cube = need_cube()?;
             let spec = world.scene.cube(cube).ok_or("unknown cube")?;
-            let side = resolve(step, |a| spec.face_normal(a).is_some())
+            let side = resolve_last(step, |a| spec.face_normal(a).is_some())
                 .ok_or_else(|| format!("no argument of {step} names a side of {cube}"))?;
             if world.attached.as_ref().map(|a| a.cube.as_str()) != Some(cube) {
                 return Err(format!("rotate-cube needs {cube} in the gripper"));
@@ -295,8 +300,17 @@ pub fn compile(
             let pose = world.cube_pose(cube).ok_or("cube has no body")?;
             let n = spec.face_normal(side).ok_or("unknown side")?;
             let wn = pose.rotation * Vector3::new(n[0], n[1], n[2]);
+            let plan_axis = resolve(step, |a| matches!(a, "x" | "y" | "z"));
             for (axis, turns) in quarter_turns(&wn) {
                 let label = format!("{}{}", axis_name(&axis), turns);
+                if let Some(pa) = plan_axis {
+                    if !axis_name(&axis).eq_ignore_ascii_case(pa) {
+                        out.notes.push(format!(
+                            "the plan turns about {pa}; the cube needs a turn about {}",
+                            axis_name(&axis)
+                        ));
+                    }
+                }
                 let angle = turns as f64 * FRAC_PI_2;
                 out.segments.push(Segment::TurnHeld {
                     axis,
@@ -336,8 +350,8 @@ pub fn compile(
 /// "cube-a shows side-red up (black dot on side-green)".
 fn look_note(world: &SimWorld, cube: &str) -> String {
     let up = perception::side_up(world, cube).unwrap_or_else(|| "an unnamed side".into());
-    let dot = world.scene.cube(cube).map(|c| c.black_dot.clone()).unwrap_or_default();
-    if up == dot {
+    let dot = world.scene.cube(cube).and_then(|c| c.black_dot.clone());
+    if dot.as_deref() == Some(up.as_str()) {
         format!("{cube} shows {up} up: the black dot is visible")
     } else {
         format!("{cube} shows {up} up; no black dot visible")
@@ -362,7 +376,7 @@ pub fn quarter_turns(n: &Vector3<f64>) -> Vec<(Unit<Vector3<f64>>, i32)> {
         return Vec::new();
     }
     if n.z < -0.7 {
-        return vec![(Vector3::y_axis(), 2)];
+        return vec![(Vector3::x_axis(), 2)];
     }
     // Horizontal: rotate about the world axis perpendicular to it.
     if n.x.abs() >= n.y.abs() {
