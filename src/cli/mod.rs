@@ -5,6 +5,8 @@ use clap::{Parser, Subcommand};
 
 pub mod cache;
 pub mod check;
+pub mod export_ros2;
+pub mod sim;
 pub mod validate;
 
 /// Exit codes (a contract: scripts call them exactly so).
@@ -37,6 +39,11 @@ pub enum Command {
     Cache(cache::CacheArgs),
     /// Validate a plan file against a domain and problem; exit 0 iff valid, 1 invalid, 2 input error.
     Validate(validate::ValidateArgs),
+    /// Run a plan on the simulated Panda; exit 0 iff every step's expected facts and the goal hold.
+    Sim(sim::SimArgs),
+    /// Write a ROS 2 rclpy script replaying a simulated run (from its MCAP log or a plan).
+    #[command(name = "export-ros2")]
+    ExportRos2(export_ros2::ExportRos2Args),
 }
 
 /// Runs the program; returns the process exit code.
@@ -47,6 +54,8 @@ pub fn main() -> i32 {
         Some(Command::Check(args)) => report(check::run(args)),
         Some(Command::Cache(a)) => report(cache::run(a)),
         Some(Command::Validate(args)) => report(validate::run(args)),
+        Some(Command::Sim(a)) => report(sim::run(a)),
+        Some(Command::ExportRos2(a)) => report(export_ros2::run(a)),
     }
 }
 

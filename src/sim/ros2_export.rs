@@ -85,7 +85,7 @@ pub fn rclpy_script(log: &RunLog, source: &str) -> String {
         let _ = writeln!(
             py,
             "    ({}, {}, {}),",
-            py_float(ev.sim_time - t0),
+            py_float((ev.sim_time - t0).max(0.0)),
             py_str(&step_text(ev)),
             py_str(&ev.event)
         );

@@ -1,0 +1,191 @@
+//! `cogent sim DOMAIN PROBLEM PLANFILE [--mcap FILE] [--realtime] [--json] [--bench]`: run a
+//! plan on the simulated Panda, monitoring each step against what the plan expects.
+//!
+//! Exit codes: 0 every step's expected facts held and the perceivable goal atoms hold in the
+//! perceived final state; 1 otherwise (mismatch, missing skill, failed skill, goal not held);
+//! 2 input error.
+
+use crate::cli::exit;
+use crate::pddl::load::load_files;
+use crate::sim::world::DT;
+use crate::sim::{
+    expectations, goal_atoms, parse_plan, run_plan, Outcome, RunOptions, Scene, SimReport,
+    SimWorld, SkillTable,
+};
+use anyhow::{bail, Context};
+use clap::Args;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Run a plan on the simulated Franka Panda (rapier3d, 1 kHz) and check, after every step, the
+/// facts perceived from the world against the facts the plan relies on.
+#[derive(Args, Debug)]
+pub struct SimArgs {
+    /// The domain file.
+    pub domain: PathBuf,
+    /// The problem file (its goal is checked on the perceived final state).
+    pub problem: PathBuf,
+    /// The plan, IPC form: one `(action args...)` per line, `;` comments.
+    pub plan: Option<PathBuf>,
+    /// Write the run's MCAP log (/joint_states, /tf, /cogent/plan) here.
+    #[arg(long)]
+    pub mcap: Option<PathBuf>,
+    /// Pace the simulation to wall-clock time.
+    #[arg(long)]
+    pub realtime: bool,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Also measure the headless real-time factor and print the timings.
+    #[arg(long)]
+    pub bench: bool,
+    /// Scene file (TOML); default: the bundled cube tabletop.
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Skill table (TOML); default: the bundled cube-black-dot table.
+    #[arg(long)]
+    pub skills: Option<PathBuf>,
+}
+
+/// Loads the scene and skill table from the options or the bundled defaults.
+pub fn load_scene_and_skills(
+    scene: Option<&Path>,
+    skills: Option<&Path>,
+) -> anyhow::Result<(Scene, SkillTable)> {
+    let scene = match scene {
+        Some(p) => Scene::from_file(p)?,
+        None => Scene::cube_tabletop()?,
+    };
+    let skills = match skills {
+        Some(p) => SkillTable::from_file(p)?,
+        None => SkillTable::cube_black_dot()?,
+    };
+    Ok((scene, skills))
+}
+
+/// Headless stepping benchmark: `seconds` of sim time holding the start pose.
+pub fn bench_stepping(scene: &Scene, seconds: f64) -> anyhow::Result<(f64, f64)> {
+    let mut world = SimWorld::new(scene.clone())?;
+    let n = (seconds / DT).round() as u64;
+    let t0 = Instant::now();
+    for _ in 0..n {
+        world.step();
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let micros_per_step = wall * 1e6 / n.max(1) as f64;
+    Ok((micros_per_step, seconds / wall.max(1e-9)))
+}
+
+/// Runs `cogent sim`; returns the exit code.
+pub fn run(args: SimArgs) -> anyhow::Result<i32> {
+    let (domain, problem) = match load_files(&args.domain, &args.problem) {
+        Ok(dp) => dp,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(exit::INPUT_ERROR);
+        }
+    };
+    let Some(plan_path) = &args.plan else {
+        bail!("no PLANFILE given: `cogent sim` needs a plan file (planning first is not wired in yet)");
+    };
+    let text = std::fs::read_to_string(plan_path)
+        .with_context(|| format!("cannot read {}", plan_path.display()))?;
+    let plan = parse_plan(&text).with_context(|| plan_path.display().to_string())?;
+    let expected = expectations(&domain, &problem, &plan)?;
+    let goal = goal_atoms(&problem);
+    let (scene, skills) = load_scene_and_skills(args.scene.as_deref(), args.skills.as_deref())?;
+    let bench = if args.bench { Some(bench_stepping(&scene, 10.0)?) } else { None };
+    let mut world = SimWorld::new(scene)?;
+    let opts = RunOptions {
+        expected,
+        goal: goal.clone(),
+        realtime: args.realtime,
+        mcap: args.mcap.clone(),
+        perturbations: Vec::new(),
+    };
+    let report = run_plan(&mut world, &plan, &skills, &opts)?;
+    let perceivable =
+        world.scene.perception.predicates().iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let ok = report.outcome == Outcome::Completed && report.goal_held;
+
+    if args.json {
+        let mut v = serde_json::to_value(&report)?;
+        if let serde_json::Value::Object(m) = &mut v {
+            m.insert("goal".into(), serde_json::json!(goal));
+            m.insert("perceivable_predicates".into(), serde_json::json!(perceivable));
+            if let Some((us, rtf)) = bench {
+                m.insert("bench".into(), serde_json::json!({"micros_per_step": us, "headless_real_time_factor": rtf, "task_wall_seconds": report.wall_time}));
+            }
+            m.insert("ok".into(), serde_json::json!(ok));
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print_human(&report, &goal, &perceivable);
+        if let Some(p) = &args.mcap {
+            println!("log: {}", p.display());
+        }
+        if let Some((us, rtf)) = bench {
+            println!(
+                "bench: {us:.1} µs per physics step at 1 kHz = {rtf:.1}x real time (headless, one thread); cube task {:.2} s sim in {:.3} s wall ({:.1}x)",
+                report.sim_time, report.wall_time, report.real_time_factor
+            );
+        }
+    }
+    Ok(if ok { exit::OK } else { exit::INVALID })
+}
+
+fn print_human(report: &SimReport, goal: &[String], perceivable: &[String]) {
+    println!("{:>4}  {:<46} {:>7} {:>7}  expected facts", "step", "action", "sim s", "wall s");
+    for s in &report.steps {
+        let held = match s.expected_held {
+            Some(true) => "held".to_string(),
+            Some(false) => format!("NOT HELD: missing {}", s.missing.join(" ")),
+            None => "-".to_string(),
+        };
+        println!(
+            "{:>4}  {:<46} {:>7.2} {:>7.3}  {held}",
+            s.index + 1,
+            s.step,
+            s.sim_duration,
+            s.wall_seconds
+        );
+        for n in &s.notes {
+            println!("      {n}");
+        }
+    }
+    match &report.outcome {
+        Outcome::Completed => println!("outcome: completed"),
+        Outcome::Mismatch { step, missing, unexpected } => {
+            println!("outcome: MISMATCH after step {}: missing {}", step + 1, missing.join(" "));
+            if !unexpected.is_empty() {
+                println!("         perceived instead: {}", unexpected.join(" "));
+            }
+        }
+        Outcome::NoSkill { step, action } => {
+            println!("outcome: step {} ({action}) has no skill in the skill table", step + 1)
+        }
+        Outcome::SkillFailed { step, action, message } => {
+            println!("outcome: step {} ({action}) failed: {message}", step + 1)
+        }
+        Outcome::Cancelled { step } => println!("outcome: cancelled during step {}", step + 1),
+    }
+    println!("perceived facts:");
+    for f in &report.final_facts {
+        println!("  {f}");
+    }
+    let checked: Vec<&String> = goal
+        .iter()
+        .filter(|g| perceivable.iter().any(|p| crate::sim::perception::predicate_of(g) == p))
+        .collect();
+    if checked.is_empty() {
+        println!("goal: no perceivable atoms ({}); judged by the steps' checks", goal.join(" "));
+    } else if report.goal_held {
+        println!("goal: holds ({} perceivable atoms)", checked.len());
+    } else {
+        println!("goal: NOT held, missing {}", report.goal_missing.join(" "));
+    }
+    println!(
+        "sim {:.2} s in {:.3} s wall ({:.1}x real time, {} steps at 1 kHz)",
+        report.sim_time, report.wall_time, report.real_time_factor, report.physics_steps
+    );
+}
