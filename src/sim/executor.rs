@@ -269,12 +269,8 @@ fn set_arm(world: &mut SimWorld, q: &[f64; 7], qd: &[f64; 7]) {
 fn set_fingers(world: &mut SimWorld, pos: f64, vel: f64) {
     let mut tq = world.robot.target_q.clone();
     let mut tqd = world.robot.target_qd.clone();
-    for i in 7..tq.len() {
-        tq[i] = pos;
-        if let Some(v) = tqd.get_mut(i) {
-            *v = vel;
-        }
-    }
+    tq.iter_mut().skip(7).for_each(|q| *q = pos);
+    tqd.iter_mut().skip(7).for_each(|v| *v = vel);
     world.robot.set_targets(&mut world.physics, &tq, &tqd);
 }
 
@@ -537,6 +533,9 @@ pub fn run_plan(
     execute(world, plan, skills, opts, &CancelToken::new(), &mut |_| {})
 }
 
+/// The background thread's result: the world (to continue or re-plan from) and the report.
+pub type SimJoinHandle = JoinHandle<(SimWorld, Result<SimReport, SimError>)>;
+
 /// Runs `plan` on a background thread. Events stream through the receiver (dropped events
 /// are fine: a closed receiver does not stop the run); the handle returns the world (to
 /// continue or re-plan from) and the report. Cancel with `cancel`.
@@ -546,7 +545,7 @@ pub fn spawn_execution(
     skills: SkillTable,
     opts: RunOptions,
     cancel: CancelToken,
-) -> (JoinHandle<(SimWorld, Result<SimReport, SimError>)>, Receiver<SimEvent>) {
+) -> (SimJoinHandle, Receiver<SimEvent>) {
     let (tx, rx) = channel();
     let handle = std::thread::spawn(move || {
         let mut sink = |ev: SimEvent| {

@@ -21,8 +21,8 @@ pub mod skills;
 pub mod world;
 
 pub use executor::{
-    run_plan, spawn_execution, CancelToken, Outcome, Perturbation, RunOptions, SimEvent, SimReport,
-    StepReport,
+    run_plan, spawn_execution, CancelToken, Outcome, Perturbation, RunOptions, SimEvent,
+    SimJoinHandle, SimReport, StepReport,
 };
 pub use monitor::{expectations, goal_atoms};
 pub use perception::{compare_facts, perceive, FactDiff};

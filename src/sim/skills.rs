@@ -183,11 +183,11 @@ fn grasp_yaw(pose: &Isometry3<f64>) -> f64 {
     yaw - (yaw / q).round() * q
 }
 
-fn resolve<'a>(step: &'a Step, pred: impl Fn(&str) -> bool) -> Option<&'a str> {
+fn resolve(step: &Step, pred: impl Fn(&str) -> bool) -> Option<&str> {
     step.args.iter().map(|s| s.as_str()).find(|a| pred(a))
 }
 
-fn resolve_last<'a>(step: &'a Step, pred: impl Fn(&str) -> bool) -> Option<&'a str> {
+fn resolve_last(step: &Step, pred: impl Fn(&str) -> bool) -> Option<&str> {
     step.args.iter().map(|s| s.as_str()).rev().find(|a| pred(a))
 }
 
