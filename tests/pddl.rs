@@ -53,27 +53,6 @@ fn ipc_files(dir: &Path) -> (Vec<PathBuf>, Vec<PathBuf>) {
     (domains, problems)
 }
 
-#[test]
-fn every_ipc_file_parses() {
-    let Some(dir) = ipc_dir() else { return };
-    let (domains, problems) = ipc_files(&dir);
-    assert!(domains.len() >= 20, "found only {} domain files", domains.len());
-    let mut failures = Vec::new();
-    for f in &domains {
-        let text = std::fs::read_to_string(f).unwrap();
-        if let Err(e) = parse_domain(&text) {
-            failures.push(e.render(&f.display().to_string(), &text));
-        }
-    }
-    for f in &problems {
-        let text = std::fs::read_to_string(f).unwrap();
-        if let Err(e) = parse_problem(&text) {
-            failures.push(e.render(&f.display().to_string(), &text));
-        }
-    }
-    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
-}
-
 /// `domains/*/*.pddl` of this repository (may be empty while nobody has written them yet).
 fn bundled_files() -> (Vec<PathBuf>, Vec<PathBuf>) {
     let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/domains"));
@@ -83,72 +62,88 @@ fn bundled_files() -> (Vec<PathBuf>, Vec<PathBuf>) {
     ipc_files(dir)
 }
 
-#[test]
-fn printer_round_trips_every_file() {
-    let (mut domains, mut problems) = bundled_files();
-    if let Some(dir) = ipc_dir() {
-        let (d, p) = ipc_files(&dir);
-        domains.extend(d);
-        problems.extend(p);
-    }
-    let mut checked = 0;
-    for f in &domains {
-        let text = std::fs::read_to_string(f).unwrap();
-        let d = parse_domain(&text).unwrap();
-        let printed = print_domain(&d);
-        let again = parse_domain(&printed).unwrap_or_else(|e| {
-            panic!("{}: reprint does not parse: {}", f.display(), e.render("printed", &printed))
-        });
-        assert_eq!(again.without_spans(), d.without_spans(), "{}", f.display());
-        assert_eq!(print_domain(&again), printed, "{}: printing is not a fixpoint", f.display());
-        checked += 1;
-    }
-    for f in &problems {
-        let text = std::fs::read_to_string(f).unwrap();
-        let p = parse_problem(&text).unwrap();
-        let printed = print_problem(&p);
-        let again = parse_problem(&printed).unwrap_or_else(|e| {
-            panic!("{}: reprint does not parse: {}", f.display(), e.render("printed", &printed))
-        });
-        assert_eq!(again.without_spans(), p.without_spans(), "{}", f.display());
-        assert_eq!(print_problem(&again), printed, "{}: printing is not a fixpoint", f.display());
-        checked += 1;
-    }
-    println!("round-tripped {checked} files");
-}
-
-/// The domain file a problem of an IPC folder belongs to.
+/// The domain file a problem of an IPC or `domains/` folder belongs to.
 fn domain_of(problem: &Path) -> PathBuf {
     problem.with_file_name("domain.pddl")
 }
 
+/// Every IPC and bundled file: parses; checks clean (problems against their folder's
+/// `domain.pddl`); prints canonically with `parse(print(x)) == x` and printing a fixpoint.
+/// One pass per file, so the suite is parsed once.
 #[test]
-fn every_ipc_file_checks_clean() {
-    let Some(dir) = ipc_dir() else { return };
-    let (domains, problems) = ipc_files(&dir);
+fn every_ipc_and_bundled_file_parses_checks_clean_and_round_trips() {
+    let (mut domains, mut problems) = bundled_files();
+    match ipc_dir() {
+        Some(dir) => {
+            let (d, p) = ipc_files(&dir);
+            assert!(d.len() >= 20, "found only {} IPC domain files", d.len());
+            domains.extend(d);
+            problems.extend(p);
+        }
+        None => println!("(checking only the bundled domains)"),
+    }
     let mut failures = Vec::new();
     let mut parsed = std::collections::HashMap::new();
     for f in &domains {
+        let name = f.display().to_string();
         let text = std::fs::read_to_string(f).unwrap();
-        let d = parse_domain(&text).unwrap();
+        let d = match parse_domain(&text) {
+            Ok(d) => d,
+            Err(e) => {
+                failures.push(format!("parse: {}", e.render(&name, &text)));
+                continue;
+            }
+        };
         // `orig-domain.pddl` files are historical originals no problem uses (miconic-fulladl's
-        // uses unary predicates as types, an old ADL idiom); they only have to parse.
-        if f.file_name().is_some_and(|n| n.to_string_lossy().starts_with("orig-")) {
-            continue;
+        // uses unary predicates as types, an old ADL idiom); they only have to parse and print.
+        let original = f.file_name().is_some_and(|n| n.to_string_lossy().starts_with("orig-"));
+        if let (false, Err(es)) = (original, check_domain(&d)) {
+            failures.push(format!("check: {}", render_all(&es, &name, &text)));
         }
-        if let Err(es) = check_domain(&d) {
-            failures.push(render_all(&es, &f.display().to_string(), &text));
+        let printed = print_domain(&d);
+        match parse_domain(&printed) {
+            Ok(again) if again.without_spans() != d.without_spans() => {
+                failures.push(format!("{name}: reprint parses to another domain"))
+            }
+            Ok(again) if print_domain(&again) != printed => {
+                failures.push(format!("{name}: printing is not a fixpoint"))
+            }
+            Ok(_) => {}
+            Err(e) => failures.push(format!("{name}: reprint: {}", e.render("printed", &printed))),
         }
         parsed.insert(f.clone(), d);
     }
     for f in &problems {
+        let name = f.display().to_string();
         let text = std::fs::read_to_string(f).unwrap();
-        let p = parse_problem(&text).unwrap();
-        let d = &parsed[&domain_of(f)];
-        if let Err(es) = check_problem(d, &p) {
-            failures.push(render_all(&es, &f.display().to_string(), &text));
+        let p = match parse_problem(&text) {
+            Ok(p) => p,
+            Err(e) => {
+                failures.push(format!("parse: {}", e.render(&name, &text)));
+                continue;
+            }
+        };
+        match parsed.get(&domain_of(f)) {
+            Some(d) => {
+                if let Err(es) = check_problem(d, &p) {
+                    failures.push(format!("check: {}", render_all(&es, &name, &text)));
+                }
+            }
+            None => failures.push(format!("{name}: no parsed domain.pddl beside it")),
+        }
+        let printed = print_problem(&p);
+        match parse_problem(&printed) {
+            Ok(again) if again.without_spans() != p.without_spans() => {
+                failures.push(format!("{name}: reprint parses to another problem"))
+            }
+            Ok(again) if print_problem(&again) != printed => {
+                failures.push(format!("{name}: printing is not a fixpoint"))
+            }
+            Ok(_) => {}
+            Err(e) => failures.push(format!("{name}: reprint: {}", e.render("printed", &printed))),
         }
     }
+    println!("{} domain and {} problem files", domains.len(), problems.len());
     assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
 }
 
@@ -335,4 +330,153 @@ fn parsing_the_largest_ipc_problem_is_fast() {
     println!("{}: {} bytes parsed and checked in {elapsed:?}", largest.display(), text.len());
     // Generous for unoptimised test builds on a shared machine; release builds take ~1 ms.
     assert!(elapsed.as_millis() < 2000, "{elapsed:?}");
+}
+
+#[test]
+fn nesting_just_under_the_limit_parses_checks_and_prints() {
+    use cogent::pddl::sexpr::MAX_DEPTH;
+    // define > action body > (not (not ... (p))) : the condition takes the remaining depth.
+    let nots = MAX_DEPTH - 3;
+    let cond = format!("{}(p){}", "(not ".repeat(nots), ")".repeat(nots));
+    let text = format!("(define (domain d) (:predicates (p)) (:action a :parameters () :precondition {cond} :effect (p)))");
+    // Run on half the default thread stack (2 MiB), in an unoptimised build.
+    let handle = std::thread::Builder::new()
+        .stack_size(1024 * 1024)
+        .spawn(move || {
+            let d = parse_domain(&text).unwrap();
+            check_domain(&d).unwrap();
+            let printed = print_domain(&d);
+            assert_eq!(parse_domain(&printed).unwrap().without_spans(), d.without_spans());
+            let deeper = text.replacen("(p)", "(not (p))", 2);
+            parse_domain(&deeper).unwrap_err().kind
+        })
+        .unwrap();
+    assert_eq!(handle.join().unwrap().as_str(), "too-deep");
+}
+
+#[test]
+fn mutated_inputs_never_panic() {
+    // Deterministic mutations (truncations, deletions, insertions, byte swaps) of real files;
+    // every result must be Ok or a diagnostic that renders, never a panic.
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/pddl"));
+    let mut sources = vec![
+        std::fs::read_to_string(dir.join("kitchen-domain.pddl")).unwrap(),
+        std::fs::read_to_string(dir.join("kitchen-problem.pddl")).unwrap(),
+    ];
+    if let Some(ipc) = ipc_dir() {
+        for f in
+            ["miconic-fulladl/domain.pddl", "citycar-opt14-adl/domain.pddl", "storage/p05.pddl"]
+        {
+            if let Ok(t) = std::fs::read_to_string(ipc.join(f)) {
+                sources.push(t);
+            }
+        }
+    }
+    let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = move |n: usize| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed % n.max(1) as u64) as usize
+    };
+    let junk = [
+        b"(".as_slice(),
+        b")",
+        b"?",
+        b"-",
+        b" - ",
+        b"(either",
+        b"\xff",
+        b"\x00",
+        b";",
+        b"(and",
+        b"(:",
+        b"1.5",
+    ];
+    let mut outcomes = [0usize; 2];
+    for src in &sources {
+        for _ in 0..300 {
+            let mut bytes = src.as_bytes().to_vec();
+            for _ in 0..1 + next(3) {
+                let at = next(bytes.len() + 1);
+                match next(4) {
+                    0 => bytes.truncate(at),
+                    1 => {
+                        let end = (at + 1 + next(20)).min(bytes.len());
+                        bytes.drain(at.min(end)..end);
+                    }
+                    2 => {
+                        let j = junk[next(junk.len())];
+                        bytes.splice(at..at, j.iter().copied());
+                    }
+                    _ => {
+                        if at < bytes.len() {
+                            bytes[at] = bytes[at].wrapping_add(1 + next(200) as u8);
+                        }
+                    }
+                }
+            }
+            let text = String::from_utf8_lossy(&bytes).into_owned();
+            let result = if text.contains("(problem") {
+                let d = parse_domain(&sources[0]).unwrap();
+                parse_problem(&text).map_err(|e| vec![e]).and_then(|p| check_problem(&d, &p))
+            } else {
+                parse_domain(&text).map_err(|e| vec![e]).and_then(|d| check_domain(&d))
+            };
+            match result {
+                Ok(()) => outcomes[0] += 1,
+                Err(es) => {
+                    assert!(!es.is_empty());
+                    let rendered = render_all(&es, "mutant.pddl", &text);
+                    assert!(rendered.starts_with("mutant.pddl:"), "{rendered}");
+                    outcomes[1] += 1;
+                }
+            }
+        }
+    }
+    println!("mutants: {} accepted, {} rejected", outcomes[0], outcomes[1]);
+    assert!(outcomes[1] > outcomes[0], "most mutants should be rejected: {outcomes:?}");
+}
+
+#[test]
+fn cogent_check_exit_codes() {
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/pddl"));
+    let s = |p: &str| dir.join(p).display().to_string();
+    // (arguments, exit code, text the output must contain)
+    let cases: Vec<(Vec<String>, i32, String)> = vec![
+        (vec![s("kitchen-domain.pddl")], 0, "ok (domain `kitchen`: 2 actions".into()),
+        (vec![s("kitchen-domain.pddl"), s("kitchen-problem.pddl")], 0, "1 preferences)".into()),
+        (
+            vec![s("kitchen-domain.pddl"), s("bad/wrong-domain.pddl")],
+            1,
+            "wrong-domain.pddl:2:12: error[domain-mismatch]".into(),
+        ),
+        (
+            vec![s("bad/type-mismatch.pddl")],
+            1,
+            "type-mismatch.pddl:8:27: error[type-mismatch]".into(),
+        ),
+        (vec![s("bad/binary-junk.pddl")], 1, "1 error".into()),
+        (vec![s("missing.pddl")], 2, "cannot read".into()),
+        (vec![s("kitchen-domain.pddl"), s("missing.pddl")], 2, "cannot read".into()),
+        (
+            vec![s("kitchen-domain.pddl"), "--print".into()],
+            0,
+            "(define (domain kitchen)\n  (:requirements".into(),
+        ),
+    ];
+    for (args, code, needle) in cases {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"))
+            .arg("check")
+            .args(&args)
+            .output()
+            .unwrap();
+        let text = format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(out.status.code(), Some(code), "{args:?}:\n{text}");
+        assert!(text.contains(&needle), "{args:?}: missing {needle:?} in:\n{text}");
+    }
 }

@@ -340,9 +340,7 @@ pub fn reach(
             query: Query::new(&a.pre.lits, &a.pre.constraints, &is_static),
         });
         for (ei, e) in a.effects.iter().enumerate() {
-            if e.add
-                && !(e.vars.is_empty() && e.cond.lits.is_empty() && e.cond.constraints.is_empty())
-            {
+            if e.add && !e.is_simple() {
                 rules.push(Rule {
                     action: ai,
                     effect: Some(ei),
@@ -382,11 +380,7 @@ pub fn reach(
                     instances[rule.action].push(key);
                     *total += 1;
                     for e in &a.effects {
-                        if e.add
-                            && e.vars.is_empty()
-                            && e.cond.lits.is_empty()
-                            && e.cond.constraints.is_empty()
-                        {
+                        if e.add && e.is_simple() {
                             if let Some(args) = ground_args(&e.atom, binding) {
                                 if store.insert(e.atom.pred, &args) {
                                     queue.push((e.atom.pred, args.into()));
