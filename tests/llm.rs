@@ -611,8 +611,9 @@ struct Case {
     name: &'static str,
     script: fn(Wire) -> Vec<Canned>,
     expect: Expect,
-    /// Requests the server must have seen.
-    requests: usize,
+    /// Requests the server must have seen (a range: a timed-out request may still be unread
+    /// by the server when the client gives up).
+    requests: (usize, usize),
     /// Exchanges in the log.
     exchanges: usize,
     /// Lower bound on elapsed time (retry-after honoured).
@@ -631,7 +632,7 @@ fn cases() -> Vec<Case> {
             name: "ok",
             script: |w| vec![envelope(w, &beer_review())],
             expect: Expect::Ok,
-            requests: 1,
+            requests: (1, 1),
             exchanges: 1,
             at_least: z,
         },
@@ -644,7 +645,7 @@ fn cases() -> Vec<Case> {
                 ]
             },
             expect: Expect::Ok,
-            requests: 2,
+            requests: (2, 2),
             exchanges: 1,
             at_least: Duration::from_millis(950),
         },
@@ -659,7 +660,7 @@ fn cases() -> Vec<Case> {
                 ]
             },
             expect: Expect::Ok,
-            requests: 2,
+            requests: (2, 2),
             exchanges: 1,
             at_least: Duration::from_millis(2900),
         },
@@ -667,7 +668,7 @@ fn cases() -> Vec<Case> {
             name: "429 without retry-after, then ok",
             script: |w| vec![status(429, "{}"), envelope(w, &beer_review())],
             expect: Expect::Ok,
-            requests: 2,
+            requests: (2, 2),
             exchanges: 1,
             at_least: z,
         },
@@ -675,7 +676,7 @@ fn cases() -> Vec<Case> {
             name: "429 forever",
             script: |_| vec![status(429, "{}")],
             expect: Expect::Status(429),
-            requests: 3,
+            requests: (3, 3),
             exchanges: 1,
             at_least: z,
         },
@@ -683,7 +684,7 @@ fn cases() -> Vec<Case> {
             name: "500, then ok",
             script: |w| vec![status(500, "boom"), envelope(w, &beer_review())],
             expect: Expect::Ok,
-            requests: 2,
+            requests: (2, 2),
             exchanges: 1,
             at_least: z,
         },
@@ -691,7 +692,7 @@ fn cases() -> Vec<Case> {
             name: "500 forever",
             script: |_| vec![status(500, "boom")],
             expect: Expect::Status(500),
-            requests: 3,
+            requests: (3, 3),
             exchanges: 1,
             at_least: z,
         },
@@ -699,7 +700,7 @@ fn cases() -> Vec<Case> {
             name: "503, 503, then ok",
             script: |w| vec![status(503, ""), status(503, ""), envelope(w, &beer_review())],
             expect: Expect::Ok,
-            requests: 3,
+            requests: (3, 3),
             exchanges: 1,
             at_least: z,
         },
@@ -707,7 +708,7 @@ fn cases() -> Vec<Case> {
             name: "503 forever",
             script: |_| vec![status(503, "")],
             expect: Expect::Status(503),
-            requests: 3,
+            requests: (3, 3),
             exchanges: 1,
             at_least: z,
         },
@@ -715,7 +716,7 @@ fn cases() -> Vec<Case> {
             name: "400 is not retried",
             script: |_| vec![status(400, "bad request")],
             expect: Expect::Status(400),
-            requests: 1,
+            requests: (1, 1),
             exchanges: 1,
             at_least: z,
         },
@@ -723,7 +724,7 @@ fn cases() -> Vec<Case> {
             name: "401 is not retried",
             script: |_| vec![status(401, "no key")],
             expect: Expect::Status(401),
-            requests: 1,
+            requests: (1, 1),
             exchanges: 1,
             at_least: z,
         },
@@ -731,7 +732,7 @@ fn cases() -> Vec<Case> {
             name: "malformed envelope",
             script: |_| vec![status(200, "{\"content\": [oops")],
             expect: Expect::Protocol,
-            requests: 1,
+            requests: (1, 1),
             exchanges: 1,
             at_least: z,
         },
@@ -739,7 +740,7 @@ fn cases() -> Vec<Case> {
             name: "empty body",
             script: |_| vec![status(200, "")],
             expect: Expect::Protocol,
-            requests: 1,
+            requests: (1, 1),
             exchanges: 1,
             at_least: z,
         },
@@ -753,7 +754,7 @@ fn cases() -> Vec<Case> {
                 vec![raw(200, Body::Truncated(b, n)), envelope(w, &beer_review())]
             },
             expect: Expect::Ok,
-            requests: 2,
+            requests: (2, 2),
             exchanges: 1,
             at_least: z,
         },
@@ -767,7 +768,7 @@ fn cases() -> Vec<Case> {
                 vec![raw(200, Body::Truncated(b, n))]
             },
             expect: Expect::Body,
-            requests: 3,
+            requests: (3, 3),
             exchanges: 1,
             at_least: z,
         },
@@ -775,7 +776,7 @@ fn cases() -> Vec<Case> {
             name: "hang-up without a response",
             script: |_| vec![raw(200, Body::Hangup)],
             expect: Expect::Request,
-            requests: 3,
+            requests: (3, 3),
             exchanges: 1,
             at_least: z,
         },
@@ -790,7 +791,7 @@ fn cases() -> Vec<Case> {
                 ))],
             },
             expect: Expect::InvalidReply,
-            requests: 3,
+            requests: (3, 3),
             exchanges: 3,
             at_least: z,
         },
@@ -798,7 +799,7 @@ fn cases() -> Vec<Case> {
             name: "valid JSON of the wrong schema, three times",
             script: |w| vec![envelope(w, &json!({"verdict": "fine", "notes": []}))],
             expect: Expect::InvalidReply,
-            requests: 3,
+            requests: (3, 3),
             exchanges: 3,
             at_least: z,
         },
@@ -806,7 +807,7 @@ fn cases() -> Vec<Case> {
             name: "wrong schema, then right",
             script: |w| vec![envelope(w, &json!({"is_good": "yes"})), envelope(w, &beer_review())],
             expect: Expect::Ok,
-            requests: 2,
+            requests: (2, 2),
             exchanges: 2,
             at_least: z,
         },
@@ -814,7 +815,7 @@ fn cases() -> Vec<Case> {
             name: "several-MB reply with content-length",
             script: |_| vec![raw(200, Body::Full(big_body()))],
             expect: Expect::TooLarge,
-            requests: 1,
+            requests: (1, 1),
             exchanges: 1,
             at_least: z,
         },
@@ -822,7 +823,7 @@ fn cases() -> Vec<Case> {
             name: "several-MB reply without content-length",
             script: |_| vec![raw(200, Body::UntilClose(big_body()))],
             expect: Expect::TooLarge,
-            requests: 1,
+            requests: (1, 1),
             exchanges: 1,
             at_least: z,
         },
@@ -834,7 +835,7 @@ fn cases() -> Vec<Case> {
                 vec![c]
             },
             expect: Expect::Timeout,
-            requests: 2,
+            requests: (1, 2),
             exchanges: 1,
             at_least: z,
         },
@@ -875,8 +876,24 @@ fn fault_matrix_both_wire_formats() {
                     ));
                 }
                 let n = server.requests().len();
-                if n != case.requests {
-                    problems.push(format!("{n} requests, expected {}", case.requests));
+                if n < case.requests.0 || n > case.requests.1 {
+                    problems.push(format!("{n} requests, expected {:?}", case.requests));
+                }
+                // Attempts as the transport counted them (exact, unlike the server's count).
+                let attempts = match &r {
+                    Err(LlmError::Transport(
+                        TransportError::Connect { attempts, .. }
+                        | TransportError::Request { attempts, .. }
+                        | TransportError::Timeout { attempts, .. }
+                        | TransportError::Status { attempts, .. }
+                        | TransportError::Body { attempts, .. },
+                    )) => Some(*attempts as usize),
+                    _ => None,
+                };
+                if let Some(a) = attempts {
+                    if a != case.requests.1 {
+                        problems.push(format!("{a} attempts, expected {}", case.requests.1));
+                    }
                 }
                 if log.len() != case.exchanges {
                     problems.push(format!("{} exchanges, expected {}", log.len(), case.exchanges));
@@ -1047,36 +1064,57 @@ fn hallucinated_action_names_are_rejected_by_the_caller_check_and_retried() {
 }
 
 #[test]
-fn cancellation_stops_a_backoff_sleep() {
+fn cancellation_stops_a_backoff_sleep_and_a_request_in_flight() {
+    let slow = {
+        let mut c = ok_json(&json!({}));
+        c.delay = Duration::from_secs(30);
+        c
+    };
+    let cases = [
+        ("backoff sleep", with_header(status(429, "{}"), "retry-after", "30")),
+        ("in flight", slow),
+    ];
     for wire in [Wire::Anthropic, Wire::OpenAi] {
-        let server = Server::start(vec![with_header(status(429, "{}"), "retry-after", "30")]);
-        let mut t = fast_transport();
-        t.retry_after_cap = Duration::from_secs(30);
-        let cancel = CancelFlag::new();
-        let p = provider(wire, &server.base, t, cancel.clone());
-        let c2 = cancel.clone();
-        std::thread::spawn(move || {
-            std::thread::sleep(Duration::from_millis(300));
-            c2.cancel();
-        });
-        let started = Instant::now();
-        let r = p.complete(&review_request());
-        assert!(
-            matches!(r, Err(LlmError::Transport(TransportError::Cancelled))),
-            "{wire:?}: {r:?}"
-        );
-        assert!(
-            started.elapsed() < Duration::from_secs(3),
-            "{wire:?}: cancel took {:?}",
-            started.elapsed()
-        );
-        assert_eq!(server.requests().len(), 1, "no attempt after cancellation");
-        // A cancelled flag refuses the next request outright until reset.
-        assert!(matches!(
-            p.complete(&review_request()),
-            Err(LlmError::Transport(TransportError::Cancelled))
-        ));
-        cancel.reset();
+        for (what, canned) in cases.iter().cloned() {
+            let server = Server::start(vec![canned]);
+            let mut t = fast_transport();
+            t.retry_after_cap = Duration::from_secs(30);
+            t.connect_timeout = Duration::from_secs(5);
+            t.timeout = Duration::from_secs(60);
+            let cancel = CancelFlag::new();
+            let p = provider(wire, &server.base, t, cancel.clone());
+            let c2 = cancel.clone();
+            let seen = Arc::clone(&server.requests);
+            // Cancel once the first attempt has reached the server.
+            std::thread::spawn(move || {
+                while seen.lock().map_or(0, |r| r.len()) == 0 {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+                std::thread::sleep(Duration::from_millis(100));
+                c2.cancel();
+            });
+            let started = Instant::now();
+            let r = p.complete(&review_request());
+            assert!(
+                matches!(r, Err(LlmError::Transport(TransportError::Cancelled))),
+                "{wire:?} / {what}: {r:?}"
+            );
+            assert!(
+                started.elapsed() < Duration::from_secs(3),
+                "{wire:?} / {what}: cancel took {:?}",
+                started.elapsed()
+            );
+            assert_eq!(
+                server.requests().len(),
+                1,
+                "{wire:?} / {what}: no attempt after cancellation"
+            );
+            // A cancelled flag refuses the next request outright until reset.
+            assert!(matches!(
+                p.complete(&review_request()),
+                Err(LlmError::Transport(TransportError::Cancelled))
+            ));
+        }
     }
 }
 

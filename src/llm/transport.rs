@@ -1,8 +1,8 @@
 //! HTTP transport shared by the network providers: a blocking `reqwest` client with connect and
 //! total timeouts, bounded retries with exponential backoff (`backon`) on 429, 5xx, connection
 //! errors, timeouts and cut-off bodies, honouring `retry-after` (seconds or HTTP date) and
-//! `retry-after-ms` up to a cap, a size cap on replies, and a cancel flag checked between
-//! attempts and during backoff sleeps.
+//! `retry-after-ms` up to a cap, a size cap on replies, and a cancel flag that stops a request
+//! at once: in flight, between attempts, or during a backoff sleep.
 //!
 //! The blocking client runs its own runtime thread, so it works from a plain thread and from
 //! `tokio::task::spawn_blocking`; it must not be called directly on an async task.
@@ -17,8 +17,8 @@ use backon::{BlockingRetryable, ExponentialBuilder};
 use reqwest::header::{HeaderMap, HeaderName, HeaderValue, CONTENT_TYPE};
 
 /// A cancel flag shared between the caller (a TUI key, Ctrl-C) and a running request. Checked
-/// before each attempt and every few milliseconds during a backoff sleep; an attempt already in
-/// flight ends at its timeout.
+/// every 10 ms while an attempt is in flight and during backoff sleeps: a cancelled request
+/// returns at once (an in-flight HTTP exchange is abandoned and ends at its timeout).
 #[derive(Clone, Debug, Default)]
 pub struct CancelFlag(Arc<AtomicBool>);
 
@@ -352,6 +352,8 @@ impl Transport {
         })
     }
 
+    /// One attempt, run on its own thread so that cancellation is immediate even while the
+    /// request is in flight (the abandoned thread ends at the request timeout).
     fn attempt(
         &self,
         url: &str,
@@ -361,35 +363,64 @@ impl Transport {
         if self.cancel.is_cancelled() {
             return Err(AttemptError::Cancelled);
         }
-        let resp = self
-            .client
-            .post(url)
-            .headers(headers.clone())
-            .body(body.to_vec())
-            .send()
-            .map_err(|e| classify_send(&e))?;
-        let status = resp.status().as_u16();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let client = self.client.clone();
+        let (url_owned, headers, body) = (url.to_string(), headers.clone(), body.to_vec());
         let limit = self.config.max_reply_bytes;
-        if resp.content_length().is_some_and(|n| n > limit as u64) {
-            return Err(AttemptError::TooLarge);
-        }
-        let retry_after = parse_retry_after(resp.headers());
-        let mut buf = Vec::new();
-        let read = resp.take(limit as u64 + 1).read_to_end(&mut buf);
-        if buf.len() > limit {
-            return Err(AttemptError::TooLarge);
-        }
-        if let Err(e) = read {
-            if is_timeout_io(&e) {
-                return Err(AttemptError::Timeout);
+        std::thread::Builder::new()
+            .name("cogent-llm-http".into())
+            .spawn(move || {
+                let _ = tx.send(send_once(&client, &url_owned, headers, body, limit));
+            })
+            .map_err(|e| AttemptError::Setup(format!("cannot start the request thread: {e}")))?;
+        loop {
+            match rx.recv_timeout(Duration::from_millis(10)) {
+                Ok(r) => return r,
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    if self.cancel.is_cancelled() {
+                        return Err(AttemptError::Cancelled);
+                    }
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    return Err(AttemptError::Request(
+                        "the request thread ended without a result".into(),
+                    ))
+                }
             }
-            return Err(AttemptError::Body(e.to_string()));
         }
-        if (200..300).contains(&status) {
-            Ok((status, buf))
-        } else {
-            Err(AttemptError::Status { status, retry_after, body: excerpt(&buf) })
+    }
+}
+
+/// Sends one request and reads at most `limit` bytes of the reply.
+fn send_once(
+    client: &reqwest::blocking::Client,
+    url: &str,
+    headers: HeaderMap,
+    body: Vec<u8>,
+    limit: usize,
+) -> Result<(u16, Vec<u8>), AttemptError> {
+    let resp =
+        client.post(url).headers(headers).body(body).send().map_err(|e| classify_send(&e))?;
+    let status = resp.status().as_u16();
+    if resp.content_length().is_some_and(|n| n > limit as u64) {
+        return Err(AttemptError::TooLarge);
+    }
+    let retry_after = parse_retry_after(resp.headers());
+    let mut buf = Vec::new();
+    let read = resp.take(limit as u64 + 1).read_to_end(&mut buf);
+    if buf.len() > limit {
+        return Err(AttemptError::TooLarge);
+    }
+    if let Err(e) = read {
+        if is_timeout_io(&e) {
+            return Err(AttemptError::Timeout);
         }
+        return Err(AttemptError::Body(e.to_string()));
+    }
+    if (200..300).contains(&status) {
+        Ok((status, buf))
+    } else {
+        Err(AttemptError::Status { status, retry_after, body: excerpt(&buf) })
     }
 }
 
