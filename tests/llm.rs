@@ -1119,6 +1119,34 @@ fn cancellation_stops_a_backoff_sleep_and_a_request_in_flight() {
 }
 
 #[test]
+fn a_linked_search_token_cancels_requests() {
+    let token = cogent::search::CancelToken::new();
+    let flag = CancelFlag::linked(token.clone());
+    assert!(!flag.is_cancelled());
+    let server = Server::start(vec![with_header(status(429, "{}"), "retry-after", "30")]);
+    let mut t = fast_transport();
+    t.retry_after_cap = Duration::from_secs(30);
+    let p = provider(Wire::OpenAi, &server.base, t, flag.clone());
+    let seen = Arc::clone(&server.requests);
+    let tk = token.clone();
+    std::thread::spawn(move || {
+        while seen.lock().map_or(0, |r| r.len()) == 0 {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        tk.cancel();
+    });
+    let started = Instant::now();
+    let r = p.complete(&review_request());
+    assert!(matches!(r, Err(LlmError::Transport(TransportError::Cancelled))), "{r:?}");
+    assert!(started.elapsed() < Duration::from_secs(3));
+    assert!(flag.is_cancelled());
+    // And the other way: cancelling the flag stops the search too.
+    let token2 = cogent::search::CancelToken::new();
+    CancelFlag::linked(token2.clone()).cancel();
+    assert!(token2.is_cancelled());
+}
+
+#[test]
 fn cut_off_replies_are_reported() {
     let a = json!({"model": "m", "content": [{"type": "tool_use", "name": "reply", "input": {}}], "stop_reason": "max_tokens"});
     let server = Server::start(vec![ok_json(&a)]);

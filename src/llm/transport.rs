@@ -20,24 +20,36 @@ use reqwest::header::{HeaderMap, HeaderName, HeaderValue, CONTENT_TYPE};
 /// every 10 ms while an attempt is in flight and during backoff sleeps: a cancelled request
 /// returns at once (an in-flight HTTP exchange is abandoned and ends at its timeout).
 #[derive(Clone, Debug, Default)]
-pub struct CancelFlag(Arc<AtomicBool>);
+pub struct CancelFlag {
+    own: Arc<AtomicBool>,
+    /// The search's token, when linked: cancelling either stops the request.
+    linked: Option<crate::search::CancelToken>,
+}
 
 impl CancelFlag {
     /// A fresh, unset flag.
     pub fn new() -> Self {
         Self::default()
     }
-    /// Requests cancellation.
+    /// A flag that is also set whenever `token` (the search's cancel token, which the TUI and
+    /// Ctrl-C already drive) is cancelled, so one key stops both planning and LLM requests.
+    pub fn linked(token: crate::search::CancelToken) -> Self {
+        CancelFlag { own: Arc::default(), linked: Some(token) }
+    }
+    /// Requests cancellation (of the linked token too).
     pub fn cancel(&self) {
-        self.0.store(true, Ordering::SeqCst);
+        self.own.store(true, Ordering::SeqCst);
+        if let Some(t) = &self.linked {
+            t.cancel();
+        }
     }
-    /// Clears the flag so the next request may run.
+    /// Clears this flag so the next request may run (a linked token is the search's to clear).
     pub fn reset(&self) {
-        self.0.store(false, Ordering::SeqCst);
+        self.own.store(false, Ordering::SeqCst);
     }
-    /// Has cancellation been requested?
+    /// Has cancellation been requested, here or on the linked token?
     pub fn is_cancelled(&self) -> bool {
-        self.0.load(Ordering::SeqCst)
+        self.own.load(Ordering::SeqCst) || self.linked.as_ref().is_some_and(|t| t.is_cancelled())
     }
 }
 
