@@ -1,0 +1,96 @@
+//! The one message enum: everything that can happen to the TUI, from the keyboard, the tick or
+//! the background work (hybrid loop, approvals, cache, simulation), arrives as a [`Msg`].
+
+use crossterm::event::KeyEvent;
+
+use crate::hybrid::{Decision, Event};
+
+use super::model::{ApprovalItem, CacheRow, DomainEntry, RunSummary};
+
+/// Where the operator's answer to an approval goes: the hybrid loop's thread blocks on the
+/// other end. Dropping it unanswered makes the approver see a rejection.
+pub struct Reply(pub std::sync::mpsc::Sender<Decision>);
+
+impl Reply {
+    /// A reply channel and the receiver the approver blocks on.
+    pub fn channel() -> (Reply, std::sync::mpsc::Receiver<Decision>) {
+        let (tx, rx) = std::sync::mpsc::channel();
+        (Reply(tx), rx)
+    }
+
+    /// Sends the decision; false when the asking side is gone.
+    pub fn send(self, decision: Decision) -> bool {
+        self.0.send(decision).is_ok()
+    }
+}
+
+impl std::fmt::Debug for Reply {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Reply(..)")
+    }
+}
+
+/// One joint sample from the simulation.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct JointSample {
+    pub name: String,
+    pub position: f64,
+    pub min: f64,
+    pub max: f64,
+    pub velocity: f64,
+    pub effort: f64,
+}
+
+/// A snapshot of the simulated robot.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SimSample {
+    pub joints: Vec<JointSample>,
+    pub gripper: Option<JointSample>,
+    /// Index of the plan step being executed.
+    pub step: Option<usize>,
+    pub action: Option<String>,
+    /// Progress of the current action, 0..=1.
+    pub progress: f64,
+    pub sim_time: f64,
+    pub real_time_factor: Option<f64>,
+}
+
+/// What the simulation task reports.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SimUpdate {
+    Started { mcap_path: Option<String> },
+    Sample(SimSample),
+    Finished { summary: String },
+    Failed { error: String },
+}
+
+/// Everything that can happen.
+#[derive(Debug)]
+pub enum Msg {
+    /// A key press.
+    Key(KeyEvent),
+    /// The terminal was resized (the next frame adapts; nothing to store).
+    Resize(u16, u16),
+    /// The periodic tick (spinner).
+    Tick,
+    /// The domains catalogue was (re)read.
+    Scenes(Result<Vec<DomainEntry>, String>),
+    /// A hybrid-loop event.
+    Hybrid(Event),
+    /// PARSE_GOAL answered for `text`.
+    GoalParsed { text: String, result: Result<Vec<String>, String> },
+    /// The hybrid loop asks the operator.
+    Approval { item: ApprovalItem, reply: Reply },
+    /// The hybrid loop returned.
+    SolveFinished(Result<RunSummary, String>),
+    /// The cache was read.
+    Cache(Result<Vec<CacheRow>, String>),
+    /// A cache entry was deleted (table, signature) or the deletion failed.
+    CacheDeleted(Result<(String, String), String>),
+    /// The simulation reported.
+    Sim(SimUpdate),
+    /// A background failure that is not tied to one request.
+    Error(String),
+    /// A note for the log pane.
+    Log(String),
+}

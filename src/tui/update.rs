@@ -1,0 +1,703 @@
+//! `update(&mut Model, Msg) -> Vec<Command>`: the only place the Model changes. It does no I/O;
+//! what must happen outside (solve, cancel, answer an approval, touch the cache, run the sim) is
+//! returned as [`Command`]s for the runtime to carry out.
+
+use crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+
+use crate::hybrid::{Decision, Event};
+
+use super::keys::{self, Action};
+use super::model::*;
+use super::msg::{Msg, Reply, SimUpdate};
+
+/// What the runtime must do.
+#[derive(Debug)]
+pub enum Command {
+    /// Re-read the domains folder.
+    LoadScenes,
+    /// Run PARSE_GOAL on `text` for the scene.
+    ParseGoal { scene: SceneRef, text: String },
+    /// Run the hybrid loop.
+    StartSolve { scene: SceneRef, goal: GoalChoice },
+    /// Ask the running hybrid loop to stop.
+    CancelSolve,
+    /// Answer a pending approval.
+    Reply { reply: Reply, item: ApprovalItem, decision: Decision },
+    /// Re-read the cache rows.
+    LoadCache,
+    /// Delete one cache entry.
+    DeleteCacheEntry { table: String, signature: String },
+    /// Execute the plan in the simulator.
+    StartSim { plan: Vec<String> },
+    /// Leave the program.
+    Quit,
+}
+
+const PAGE: u16 = 10;
+
+/// Applies one message.
+pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
+    let mut cmds = Vec::new();
+    match msg {
+        Msg::Key(ev) => on_key(model, ev, &mut cmds),
+        Msg::Resize(..) => {}
+        Msg::Tick => model.ticks = model.ticks.wrapping_add(1),
+        Msg::Scenes(Ok(domains)) => {
+            model.log(Level::Info, format!("{} domains loaded", domains.len()));
+            model.scenes.domains = domains;
+            model.scenes.error = None;
+            clamp_scene_selection(&mut model.scenes);
+        }
+        Msg::Scenes(Err(e)) => {
+            model.log(Level::Error, format!("domains: {e}"));
+            model.scenes.error = Some(e);
+        }
+        Msg::Hybrid(event) => on_event(model, event, &mut cmds),
+        Msg::GoalParsed { text, result } => {
+            if text == model.goal.text {
+                model.goal.parsing = false;
+                match result {
+                    Ok(atoms) => {
+                        model.log(Level::Info, format!("goal parsed: {}", atoms.join(" ")));
+                        model.goal.parsed = Some(atoms);
+                        model.goal.error = None;
+                    }
+                    Err(e) => {
+                        model.log(Level::Warn, format!("goal not understood: {e}"));
+                        model.goal.parsed = None;
+                        model.goal.error = Some(e);
+                    }
+                }
+            }
+        }
+        Msg::Approval { item, reply } => {
+            if let Some(old) = model.pending.take() {
+                if let Some(r) = old.reply {
+                    cmds.push(Command::Reply {
+                        reply: r,
+                        item: old.item,
+                        decision: Decision::Reject,
+                    });
+                }
+            }
+            model.screen = match item {
+                ApprovalItem::Feedback { .. } => Screen::Review,
+                ApprovalItem::Patch { .. } => Screen::Patch,
+                ApprovalItem::Plan { .. } => Screen::Plan,
+            };
+            model.scroll.review = 0;
+            model.scroll.patch = 0;
+            model.log(Level::Info, format!("approval requested: {}", item.describe()));
+            model.pending = Some(Pending { item, reply: Some(reply), edit: None });
+            if model.run.status == RunStatus::Solving {
+                model.run.status = RunStatus::AwaitingApproval;
+            }
+        }
+        Msg::SolveFinished(result) => {
+            model.pending = None;
+            let cancelled = model.run.status == RunStatus::Cancelling;
+            match result {
+                Ok(summary) => {
+                    let branch = summary.branch.map(|b| b.to_string()).unwrap_or_default();
+                    model.log(
+                        Level::Info,
+                        format!(
+                            "done: {branch}, {} steps, validated {}, {} LLM calls{}",
+                            summary.plan.len(),
+                            summary.validated,
+                            summary.llm_calls,
+                            if summary.cache_hit { ", cache hit" } else { "" }
+                        ),
+                    );
+                    model.run.branch = summary.branch.or(model.run.branch);
+                    model.run.summary = Some(summary);
+                    model.run.status = RunStatus::Done;
+                    model.screen = Screen::Plan;
+                    model.scroll.plan = 0;
+                }
+                Err(e) => {
+                    let e = if cancelled { format!("cancelled: {e}") } else { e };
+                    model.log(Level::Error, format!("solve failed: {e}"));
+                    model.run.status = RunStatus::Failed(e);
+                }
+            }
+            cmds.push(Command::LoadCache);
+        }
+        Msg::Cache(Ok(rows)) => {
+            model.cache.rows = rows;
+            model.cache.loaded = true;
+            model.cache.error = None;
+            model.cache.confirm_delete = None;
+            model.cache.selected =
+                model.cache.selected.min(model.cache.rows.len().saturating_sub(1));
+        }
+        Msg::Cache(Err(e)) => {
+            model.log(Level::Error, format!("cache: {e}"));
+            model.cache.error = Some(e);
+            model.cache.loaded = true;
+        }
+        Msg::CacheDeleted(Ok((table, sig))) => {
+            model.log(Level::Info, format!("deleted {table} {}", short(&sig)));
+            model.flash = Some(format!("deleted {table} {}", short(&sig)));
+            cmds.push(Command::LoadCache);
+        }
+        Msg::CacheDeleted(Err(e)) => {
+            model.log(Level::Error, format!("delete failed: {e}"));
+            model.flash = Some(format!("delete failed: {e}"));
+        }
+        Msg::Sim(u) => on_sim(model, u),
+        Msg::Error(e) => {
+            model.log(Level::Error, e.clone());
+            model.flash = Some(e);
+        }
+        Msg::Log(s) => model.log(Level::Info, s),
+    }
+    cmds
+}
+
+/// The first 12 chars of a hash.
+pub fn short(s: &str) -> &str {
+    s.get(..12).unwrap_or(s)
+}
+
+fn clamp_scene_selection(s: &mut ScenesState) {
+    s.selected_domain = s.selected_domain.min(s.domains.len().saturating_sub(1));
+    let n = s.domain().map(|d| d.problems.len()).unwrap_or(0);
+    s.selected_problem = s.selected_problem.min(n.saturating_sub(1));
+}
+
+fn on_key(model: &mut Model, ev: KeyEvent, cmds: &mut Vec<Command>) {
+    if ev.kind == KeyEventKind::Release {
+        return;
+    }
+    model.flash = None;
+    if model.help {
+        match keys::lookup(model.screen, &ev) {
+            Some(Action::Quit) => quit(model, cmds),
+            _ => model.help = false,
+        }
+        return;
+    }
+    // A text field has the focus: the goal text or the feedback literal.
+    let goal_typing = model.screen == Screen::Goal && model.goal.editing;
+    let edit_typing = model.pending.as_ref().is_some_and(|p| p.edit.is_some());
+    if goal_typing || edit_typing {
+        match keys::lookup_text(&ev) {
+            Some(Action::Quit) => quit(model, cmds),
+            Some(Action::TextSubmit) => {
+                if goal_typing {
+                    submit_goal(model, cmds)
+                } else {
+                    submit_edit(model, cmds)
+                }
+            }
+            Some(Action::TextCancel) => {
+                if goal_typing {
+                    model.goal.editing = false;
+                } else if let Some(p) = model.pending.as_mut() {
+                    p.edit = None;
+                }
+            }
+            _ => {
+                if goal_typing {
+                    let mut buf =
+                        TextBuffer { text: model.goal.text.clone(), cursor: model.goal.cursor };
+                    if edit_text(&mut buf, &ev) {
+                        model.goal.parsed = None;
+                        model.goal.error = None;
+                    }
+                    model.goal.text = buf.text;
+                    model.goal.cursor = buf.cursor;
+                } else if let Some(buf) = model.pending.as_mut().and_then(|p| p.edit.as_mut()) {
+                    edit_text(buf, &ev);
+                }
+            }
+        }
+        return;
+    }
+    if model.cache.confirm_delete.is_some()
+        && !(model.screen == Screen::Cache
+            && keys::lookup(model.screen, &ev) == Some(Action::ConfirmDelete))
+    {
+        model.cache.confirm_delete = None;
+        model.flash = Some("delete cancelled".into());
+        return;
+    }
+    let Some(action) = keys::lookup(model.screen, &ev) else {
+        return;
+    };
+    on_action(model, action, cmds);
+}
+
+/// Applies a text-editing key; true when the text changed.
+fn edit_text(buf: &mut TextBuffer, ev: &KeyEvent) -> bool {
+    match ev.code {
+        KeyCode::Char(c) if !ev.modifiers.contains(KeyModifiers::CONTROL) => {
+            buf.insert(c);
+            true
+        }
+        KeyCode::Backspace => {
+            buf.backspace();
+            true
+        }
+        KeyCode::Delete => {
+            buf.delete();
+            true
+        }
+        KeyCode::Left => {
+            buf.move_cursor(-1);
+            false
+        }
+        KeyCode::Right => {
+            buf.move_cursor(1);
+            false
+        }
+        KeyCode::Home => {
+            buf.home_end(false);
+            false
+        }
+        KeyCode::End => {
+            buf.home_end(true);
+            false
+        }
+        _ => false,
+    }
+}
+
+fn quit(model: &mut Model, cmds: &mut Vec<Command>) {
+    if model.busy() {
+        cancel(model, cmds);
+    }
+    model.quit = true;
+    cmds.push(Command::Quit);
+}
+
+fn cancel(model: &mut Model, cmds: &mut Vec<Command>) {
+    if !model.busy() {
+        model.flash = Some("nothing is running".into());
+        return;
+    }
+    if let Some(p) = model.pending.take() {
+        if let Some(reply) = p.reply {
+            cmds.push(Command::Reply { reply, item: p.item, decision: Decision::Reject });
+        }
+    }
+    model.run.status = RunStatus::Cancelling;
+    model.log(Level::Warn, "cancel requested");
+    cmds.push(Command::CancelSolve);
+}
+
+fn submit_goal(model: &mut Model, cmds: &mut Vec<Command>) {
+    model.goal.editing = false;
+    let text = model.goal.text.trim().to_string();
+    if text.is_empty() {
+        model.flash = Some("type a goal first, or press p for the problem's goal".into());
+        return;
+    }
+    let Some(scene) = model.selected_scene() else {
+        model.flash = Some("pick a scene first".into());
+        return;
+    };
+    model.goal.parsing = true;
+    model.goal.parsed = None;
+    model.goal.error = None;
+    model.log(Level::Info, format!("parsing goal: {text}"));
+    cmds.push(Command::ParseGoal { scene, text: model.goal.text.clone() });
+}
+
+fn submit_edit(model: &mut Model, cmds: &mut Vec<Command>) {
+    let Some(p) = model.pending.as_mut() else { return };
+    let Some(buf) = p.edit.take() else { return };
+    let weight = match &p.item {
+        ApprovalItem::Feedback { feedback, .. } => feedback.weight,
+        _ => None,
+    };
+    let literal = buf.text.trim().to_string();
+    if literal.is_empty() {
+        model.flash = Some("the literal is empty".into());
+        return;
+    }
+    answer(model, Decision::Edit { literal, weight }, cmds);
+}
+
+fn answer(model: &mut Model, decision: Decision, cmds: &mut Vec<Command>) {
+    let Some(p) = model.pending.take() else { return };
+    model.log(Level::Info, format!("{}: {}", p.item.describe(), decision_word(&decision)));
+    model.decided.push(Decided { item: p.item.clone(), decision: decision.clone() });
+    if let Some(reply) = p.reply {
+        cmds.push(Command::Reply { reply, item: p.item, decision });
+    }
+    if model.run.status == RunStatus::AwaitingApproval {
+        model.run.status = RunStatus::Solving;
+    }
+}
+
+/// `accepted`, `rejected`, `edited`.
+pub fn decision_word(d: &Decision) -> &'static str {
+    match d {
+        Decision::Accept => "accepted",
+        Decision::Reject => "rejected",
+        Decision::Edit { .. } => "edited",
+    }
+}
+
+fn pending_on(model: &Model, screen: Screen) -> bool {
+    match model.pending.as_ref().map(|p| &p.item) {
+        Some(ApprovalItem::Feedback { .. }) => screen == Screen::Review,
+        Some(ApprovalItem::Patch { .. }) => screen == Screen::Patch,
+        Some(ApprovalItem::Plan { .. }) => screen == Screen::Plan,
+        None => false,
+    }
+}
+
+fn go_to(model: &mut Model, screen: Screen, cmds: &mut Vec<Command>) {
+    model.screen = screen;
+    if screen == Screen::Cache && !model.cache.loaded {
+        cmds.push(Command::LoadCache);
+    }
+}
+
+fn scroll(v: &mut u16, delta: i32) {
+    *v = (*v as i32 + delta).clamp(0, u16::MAX as i32) as u16;
+}
+
+fn move_vertical(model: &mut Model, delta: i32) {
+    match model.screen {
+        Screen::Scenes => {
+            let s = &mut model.scenes;
+            match s.focus {
+                SceneFocus::Domains => {
+                    let n = s.domains.len();
+                    s.selected_domain = step_index(s.selected_domain, delta, n);
+                    s.selected_problem = 0;
+                    s.detail_scroll = 0;
+                }
+                SceneFocus::Problems => {
+                    let n = s.domain().map(|d| d.problems.len()).unwrap_or(0);
+                    s.selected_problem = step_index(s.selected_problem, delta, n);
+                    s.detail_scroll = 0;
+                }
+                SceneFocus::Detail => scroll(&mut s.detail_scroll, delta),
+            }
+        }
+        Screen::Cache => {
+            if model.cache.inspecting && delta.abs() >= PAGE as i32 {
+                scroll(&mut model.cache.detail_scroll, delta);
+            } else {
+                let n = model.cache.rows.len();
+                model.cache.selected = step_index(model.cache.selected, delta, n);
+                model.cache.detail_scroll = 0;
+            }
+        }
+        Screen::Goal => {}
+        Screen::Solve => scroll(&mut model.scroll.solve, delta),
+        Screen::Plan => scroll(&mut model.scroll.plan, delta),
+        Screen::Review => scroll(&mut model.scroll.review, delta),
+        Screen::Patch => scroll(&mut model.scroll.patch, delta),
+        Screen::Sim => scroll(&mut model.scroll.sim, delta),
+        Screen::Log => scroll(&mut model.scroll.log, -delta),
+    }
+}
+
+fn step_index(i: usize, delta: i32, n: usize) -> usize {
+    if n == 0 {
+        return 0;
+    }
+    (i as i64 + delta as i64).clamp(0, n as i64 - 1) as usize
+}
+
+fn on_action(model: &mut Model, action: Action, cmds: &mut Vec<Command>) {
+    match action {
+        Action::Quit => quit(model, cmds),
+        Action::Help => model.help = !model.help,
+        Action::NextScreen => go_to(model, model.screen.cycle(1), cmds),
+        Action::PrevScreen => go_to(model, model.screen.cycle(-1), cmds),
+        Action::GoTo(s) => go_to(model, s, cmds),
+        Action::Up => move_vertical(model, -1),
+        Action::Down => move_vertical(model, 1),
+        Action::PageUp => move_vertical(model, -(PAGE as i32)),
+        Action::PageDown => move_vertical(model, PAGE as i32),
+        Action::Top => move_vertical(model, -(u16::MAX as i32)),
+        Action::Bottom => move_vertical(model, u16::MAX as i32),
+        Action::FocusLeft => {
+            model.scenes.focus = match model.scenes.focus {
+                SceneFocus::Detail => SceneFocus::Problems,
+                _ => SceneFocus::Domains,
+            }
+        }
+        Action::FocusRight => {
+            model.scenes.focus = match model.scenes.focus {
+                SceneFocus::Domains => SceneFocus::Problems,
+                _ => SceneFocus::Detail,
+            }
+        }
+        Action::Select => match model.screen {
+            Screen::Scenes => match model.scenes.focus {
+                SceneFocus::Domains => model.scenes.focus = SceneFocus::Problems,
+                _ => {
+                    if let Some(scene) = model.selected_scene() {
+                        model.log(Level::Info, format!("scene: {}", scene.label));
+                        model.goal = GoalState {
+                            confirmed: Some(GoalChoice::ProblemGoal),
+                            ..Default::default()
+                        };
+                        model.screen = Screen::Goal;
+                    }
+                }
+            },
+            Screen::Cache => {
+                model.cache.inspecting = !model.cache.inspecting;
+                model.cache.detail_scroll = 0;
+            }
+            _ => {}
+        },
+        Action::Run => start_run(model, cmds),
+        Action::Cancel => cancel(model, cmds),
+        Action::EditGoal => {
+            model.goal.editing = true;
+            model.goal.cursor = model.goal.text.chars().count();
+        }
+        Action::UseProblemGoal => {
+            model.goal.confirmed = Some(GoalChoice::ProblemGoal);
+            model.flash = Some("using the problem's own goal; r runs".into());
+        }
+        Action::ConfirmGoal => match model.goal.parsed.clone() {
+            Some(atoms) if !atoms.is_empty() => {
+                model.goal.confirmed =
+                    Some(GoalChoice::Atoms { text: model.goal.text.clone(), atoms });
+                model.flash = Some("goal confirmed; r runs".into());
+            }
+            _ if !model.goal.text.trim().is_empty() && !model.goal.parsing => {
+                submit_goal(model, cmds)
+            }
+            _ => model.flash = Some("e to type a goal, p for the problem's goal".into()),
+        },
+        Action::Accept | Action::Reject => {
+            if pending_on(model, model.screen) {
+                let d = if action == Action::Accept { Decision::Accept } else { Decision::Reject };
+                answer(model, d, cmds);
+            } else {
+                model.flash = Some("nothing to approve on this screen".into());
+            }
+        }
+        Action::Edit => {
+            if let Some(p) = model.pending.as_mut() {
+                if let ApprovalItem::Feedback { feedback, .. } = &p.item {
+                    p.edit = Some(TextBuffer::new(&feedback.literal));
+                }
+            }
+        }
+        Action::Delete => {
+            if model.screen == Screen::Cache && !model.cache.rows.is_empty() {
+                model.cache.confirm_delete = Some(model.cache.selected);
+            }
+        }
+        Action::ConfirmDelete => {
+            if let Some(i) = model.cache.confirm_delete.take() {
+                if let Some(row) = model.cache.rows.get(i) {
+                    cmds.push(Command::DeleteCacheEntry {
+                        table: row.table.clone(),
+                        signature: row.signature.clone(),
+                    });
+                }
+            }
+        }
+        Action::Reload => match model.screen {
+            Screen::Scenes => cmds.push(Command::LoadScenes),
+            Screen::Cache => cmds.push(Command::LoadCache),
+            _ => {}
+        },
+        Action::StartSim => {
+            let plan = model.run.summary.as_ref().map(|s| s.plan.clone()).unwrap_or_default();
+            if plan.is_empty() {
+                model.flash = Some("no plan to execute yet".into());
+            } else if model.sim.status == SimStatus::Running {
+                model.flash = Some("the simulation is already running".into());
+            } else {
+                model.sim = SimState { status: SimStatus::Running, ..Default::default() };
+                model.log(Level::Info, format!("simulating {} steps", plan.len()));
+                cmds.push(Command::StartSim { plan });
+            }
+        }
+        Action::TextSubmit | Action::TextCancel => {}
+    }
+}
+
+fn start_run(model: &mut Model, cmds: &mut Vec<Command>) {
+    if model.busy() {
+        model.flash = Some("a solve is already running (c cancels)".into());
+        return;
+    }
+    let Some(scene) = model.selected_scene() else {
+        model.flash = Some("pick a scene first".into());
+        return;
+    };
+    let goal = model.goal.confirmed.clone().unwrap_or(GoalChoice::ProblemGoal);
+    model.log(Level::Info, format!("run {}", scene.label));
+    model.run =
+        RunState { scene: Some(scene.clone()), status: RunStatus::Solving, ..Default::default() };
+    model.scroll = Scrolls::default();
+    model.screen = Screen::Solve;
+    cmds.push(Command::StartSolve { scene, goal });
+}
+
+fn on_event(model: &mut Model, event: Event, cmds: &mut Vec<Command>) {
+    let run = &mut model.run;
+    let line: Option<(Level, String)> = match event {
+        Event::Signature { signature, .. } => {
+            let l = format!("signature {}", short(&signature));
+            run.signature = Some(signature);
+            Some((Level::Info, l))
+        }
+        Event::CacheLookup { table, hit } => {
+            let l = format!("{table}: {}", if hit { "hit" } else { "miss" });
+            run.lookups.push((table, hit));
+            Some((Level::Info, l))
+        }
+        Event::StaleCacheEntry { table, reason } => {
+            Some((Level::Warn, format!("stale {table} entry skipped: {reason}")))
+        }
+        Event::Branch { branch } => {
+            run.branch = Some(branch);
+            Some((Level::Info, format!("branch: {branch}")))
+        }
+        Event::SolverStarted { purpose, search } => {
+            let l = format!("solver started ({purpose}, {search})");
+            run.solver = Some(SolverStats { purpose, search, ..Default::default() });
+            run.history.clear();
+            Some((Level::Info, l))
+        }
+        Event::SolverProgress { expanded, generated, evaluated, best_h, f_layer, elapsed_ms } => {
+            let s = run.solver.get_or_insert_with(Default::default);
+            s.expanded = expanded;
+            s.generated = generated;
+            s.evaluated = evaluated;
+            s.best_h = best_h.or(s.best_h);
+            s.f_layer = f_layer.or(s.f_layer);
+            s.elapsed_ms = elapsed_ms;
+            run.history.push(ProgressPoint { elapsed_ms, expanded, best_h });
+            if run.history.len() > HISTORY_CAPACITY {
+                // Keep the whole run's shape: drop every other sample.
+                let mut i = 0;
+                run.history.retain(|_| {
+                    i += 1;
+                    i % 2 == 0
+                });
+            }
+            None
+        }
+        Event::SolverFinished { status, cost, plan_len, expanded, ms } => {
+            let l = format!("solver {status}: {plan_len} steps, {expanded} expanded, {ms} ms");
+            if let Some(s) = run.solver.as_mut() {
+                s.expanded = expanded;
+                s.elapsed_ms = ms;
+            }
+            let purpose = run.solver.as_ref().map(|s| s.purpose.clone()).unwrap_or_default();
+            run.runs.push(SolverRun { purpose, status, cost, plan_len, expanded, ms });
+            Some((Level::Info, l))
+        }
+        Event::LlmRequest { mode, prompt_sha, .. } => {
+            let l = format!("LLM {mode} request (prompt {})", short(&prompt_sha));
+            run.llm.push(LlmCall { mode, prompt_sha, model: None, ms: None, rejected: None });
+            Some((Level::Info, l))
+        }
+        Event::LlmResponse { mode, model: m, ms, .. } => {
+            let l = format!("LLM {mode} reply from {m} in {ms} ms");
+            if let Some(c) = run.llm.iter_mut().rev().find(|c| c.mode == mode && c.model.is_none())
+            {
+                c.model = Some(m);
+                c.ms = Some(ms);
+            }
+            Some((Level::Info, l))
+        }
+        Event::LlmRejected { mode, reason } => {
+            if let Some(c) = run.llm.iter_mut().rev().find(|c| c.mode == mode) {
+                c.rejected = Some(reason.clone());
+            }
+            Some((Level::Warn, format!("LLM {mode} reply rejected: {reason}")))
+        }
+        Event::Validation { plan, valid, detail } => {
+            let l = format!(
+                "validation of {} steps: {}{}",
+                plan.len(),
+                if valid { "valid" } else { "INVALID" },
+                if detail.is_empty() { String::new() } else { format!(" ({detail})") }
+            );
+            run.validation = Some((valid, detail));
+            Some((if valid { Level::Info } else { Level::Warn }, l))
+        }
+        Event::FeedbackProposed { feedback, fixed_plan } => Some((
+            Level::Info,
+            format!("feedback {}: {} ({} step fix)", feedback.id, feedback.issue, fixed_plan.len()),
+        )),
+        Event::PatchProposed { patch } => Some((
+            Level::Info,
+            format!(
+                "patch {}: {} fixes, {}",
+                patch.id,
+                patch.fixes.fixes.len(),
+                if patch.resolves { "re-solves" } else { "does not re-solve" }
+            ),
+        )),
+        Event::Approval { item, decision, by } => {
+            Some((Level::Info, format!("{item} {} by {by}", decision_word(&decision))))
+        }
+        Event::CacheWrite { table, signature } => {
+            let l = format!("cached in {table}: {}", short(&signature));
+            run.cache_writes.push((table, signature));
+            model.cache.loaded = false;
+            cmds.push(Command::LoadCache);
+            Some((Level::Info, l))
+        }
+        Event::Log { message } => Some((Level::Info, message)),
+    };
+    if let Some((level, text)) = line {
+        model.log(level, text);
+    }
+}
+
+fn on_sim(model: &mut Model, u: SimUpdate) {
+    let sim = &mut model.sim;
+    match u {
+        SimUpdate::Started { mcap_path } => {
+            sim.status = SimStatus::Running;
+            if let Some(p) = &mcap_path {
+                sim.mcap_path = Some(p.clone());
+            }
+        }
+        SimUpdate::Sample(s) => {
+            let keep = |old: Option<&JointView>, j: &super::msg::JointSample| {
+                let mut hist = old.map(|o| o.velocity_history.clone()).unwrap_or_default();
+                hist.push(j.velocity.abs());
+                if hist.len() > VELOCITY_CAPACITY {
+                    hist.remove(0);
+                }
+                JointView {
+                    name: j.name.clone(),
+                    position: j.position,
+                    min: j.min,
+                    max: j.max,
+                    velocity: j.velocity,
+                    effort: j.effort,
+                    velocity_history: hist,
+                }
+            };
+            sim.joints =
+                s.joints.iter().enumerate().map(|(i, j)| keep(sim.joints.get(i), j)).collect();
+            sim.gripper = s.gripper.as_ref().map(|g| keep(sim.gripper.as_ref(), g));
+            sim.step = s.step;
+            sim.action = s.action;
+            sim.progress = s.progress.clamp(0.0, 1.0);
+            sim.sim_time = s.sim_time;
+            sim.real_time_factor = s.real_time_factor;
+        }
+        SimUpdate::Finished { summary } => {
+            sim.status = SimStatus::Finished;
+            model.log(Level::Info, format!("simulation finished: {summary}"));
+        }
+        SimUpdate::Failed { error } => {
+            sim.status = SimStatus::Failed(error.clone());
+            model.log(Level::Error, format!("simulation failed: {error}"));
+        }
+    }
+}

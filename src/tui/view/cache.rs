@@ -1,0 +1,108 @@
+//! The cache browser: known plans and known flaws with provenance; inspect and delete.
+
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Color, Modifier, Style, Stylize};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{List, ListItem, ListState, Paragraph, Wrap};
+use ratatui::Frame;
+
+use super::common::{attention_block, block, dim, field, scrolled};
+use crate::tui::model::Model;
+use crate::tui::update::short;
+
+pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
+    let c = &model.cache;
+    let title = match &c.path {
+        Some(p) => format!("Cache — {p}"),
+        None => "Cache (disabled)".to_string(),
+    };
+    if let Some(e) = &c.error {
+        frame.render_widget(
+            Paragraph::new(vec![
+                Line::from("The cache could not be read.".red().bold()),
+                Line::from(e.clone()),
+            ])
+            .wrap(Wrap { trim: false })
+            .block(block(title)),
+            area,
+        );
+        return;
+    }
+    if c.rows.is_empty() {
+        let msg = if c.loaded {
+            "The cache is empty. Approved plans and repairs appear here."
+        } else {
+            "Reading the cache…"
+        };
+        frame.render_widget(Paragraph::new(dim(msg)).block(block(title)), area);
+        return;
+    }
+    let (body, confirm) = if c.confirm_delete.is_some() {
+        let [a, b] = Layout::vertical([Constraint::Min(3), Constraint::Length(3)]).areas(area);
+        (a, Some(b))
+    } else {
+        (area, None)
+    };
+    let [left, right] =
+        Layout::horizontal([Constraint::Percentage(45), Constraint::Percentage(55)]).areas(body);
+    let items: Vec<ListItem> = c
+        .rows
+        .iter()
+        .map(|r| {
+            let kind = if r.table.contains("flaw") { "flaw" } else { "plan" };
+            let colour = if kind == "flaw" { Color::Magenta } else { Color::Green };
+            ListItem::new(Line::from(vec![
+                Span::raw(format!("{kind:<5}")).fg(colour),
+                Span::raw(format!("{} ", short(&r.signature))),
+                Span::raw(r.summary.clone()).fg(Color::Gray),
+            ]))
+        })
+        .collect();
+    let mut st = ListState::default().with_selected(Some(c.selected));
+    frame.render_stateful_widget(
+        List::new(items)
+            .block(block(format!("{} ({} entries)", title, c.rows.len())))
+            .highlight_style(
+                Style::default().bg(Color::Cyan).fg(Color::Black).add_modifier(Modifier::BOLD),
+            )
+            .highlight_symbol("▶ "),
+        left,
+        &mut st,
+    );
+    if let Some(r) = c.rows.get(c.selected) {
+        let mut lines = vec![
+            field("table", r.table.clone()),
+            field("signature", r.signature.clone()),
+            field("domain fp", r.domain_fp.clone()),
+            field("source", r.source.clone()),
+            field("model", r.model.clone()),
+            field("approved by", r.approved_by.clone()),
+            field("approved at", r.approved_at.clone()),
+            Line::from(""),
+        ];
+        lines.extend(r.detail.iter().map(|l| Line::from(l.clone())));
+        let b = if c.inspecting {
+            block("Entry (PgUp/PgDn scroll, Enter closes)")
+                .border_style(Style::default().fg(Color::Cyan))
+        } else {
+            block("Entry (Enter inspects, d deletes)")
+        };
+        scrolled(frame, right, b, lines, c.detail_scroll);
+    }
+    if let (Some(area), Some(i)) = (confirm, c.confirm_delete) {
+        let what = c
+            .rows
+            .get(i)
+            .map(|r| format!("{} {}", r.table, short(&r.signature)))
+            .unwrap_or_default();
+        frame.render_widget(
+            Paragraph::new(Line::from(vec![
+                Span::raw(format!("Delete {what}?  ")),
+                "y".red().bold(),
+                Span::raw(" yes, any other key keeps it"),
+            ]))
+            .block(attention_block("Delete")),
+            area,
+        );
+    }
+}

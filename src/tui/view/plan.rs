@@ -1,0 +1,118 @@
+//! The plan: numbered steps, validation status, the step the simulator is executing, and (when
+//! the task is unsolvable) the planner's explanation.
+
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Color, Stylize};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Paragraph, Wrap};
+use ratatui::Frame;
+
+use super::common::{attention_block, block, dim, opt, plan_lines, scrolled};
+use crate::hybrid::Branch;
+use crate::tui::model::{ApprovalItem, Model, RunStatus};
+
+pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
+    let run = &model.run;
+    if let Some(p) = &model.pending {
+        if let ApprovalItem::Plan { plan, branch } = &p.item {
+            let [banner, body] =
+                Layout::vertical([Constraint::Length(4), Constraint::Min(3)]).areas(area);
+            frame.render_widget(
+                Paragraph::new(vec![
+                    Line::from(format!("The review found nothing to fix ({branch}).")),
+                    Line::from(vec![
+                        Span::raw("Cache this plan?  "),
+                        "a".bold().green(),
+                        Span::raw(" approve   "),
+                        "x".bold().red(),
+                        Span::raw(" do not cache"),
+                    ]),
+                ])
+                .block(attention_block("Approve plan")),
+                banner,
+            );
+            scrolled(
+                frame,
+                body,
+                block(format!("Plan ({} steps)", plan.len())),
+                plan_lines(plan, None, &[]),
+                model.scroll.plan,
+            );
+            return;
+        }
+    }
+    let Some(s) = &run.summary else {
+        let msg = match &run.status {
+            RunStatus::Failed(e) => vec![
+                Line::from("The run failed.".red().bold()),
+                Line::from(""),
+                Line::from(e.clone()),
+            ],
+            RunStatus::Idle => vec![dim("No plan yet. Pick a scene (1), then press r.")],
+            _ => vec![Line::from("Solving… the plan appears here when the loop returns.".yellow())],
+        };
+        frame.render_widget(
+            Paragraph::new(msg).wrap(Wrap { trim: false }).block(block("Plan")),
+            area,
+        );
+        return;
+    };
+    let [head, body] = Layout::vertical([Constraint::Length(4), Constraint::Min(3)]).areas(area);
+    let branch = s.branch.map(|b| b.to_string()).unwrap_or_else(|| "–".into());
+    let valid = if s.plan.is_empty() {
+        Span::raw("no plan").fg(Color::Red).bold()
+    } else if s.validated {
+        Span::raw("✓ validated").fg(Color::Green).bold()
+    } else {
+        Span::raw("✗ NOT validated").fg(Color::Red).bold()
+    };
+    frame.render_widget(
+        Paragraph::new(vec![
+            Line::from(vec![
+                Span::raw("Branch ").fg(Color::Gray),
+                Span::raw(branch).cyan().bold(),
+                Span::raw("   "),
+                valid,
+                Span::raw(format!(
+                    "   {} steps, cost {}, {} LLM calls, cache {}",
+                    s.plan.len(),
+                    opt(s.cost),
+                    s.llm_calls,
+                    if s.cache_hit { "hit" } else { "miss" }
+                )),
+            ]),
+            match model.sim.step {
+                Some(i) => Line::from(format!("The simulator is executing step {}.", i + 1).blue()),
+                None => dim("s executes the plan in the simulator."),
+            },
+        ])
+        .wrap(Wrap { trim: false })
+        .block(block("Outcome")),
+        head,
+    );
+    if s.branch == Some(Branch::Unsolvable) || (s.plan.is_empty() && s.explanation.is_some()) {
+        let mut lines = vec![
+            Line::from(
+                "The task is unsolvable, and no approved repair made it solvable.".red().bold(),
+            ),
+            Line::from(""),
+        ];
+        match &s.explanation {
+            Some(e) => {
+                lines.push(Line::from("The planner's explanation:".cyan()));
+                let text = serde_json::to_string_pretty(e).unwrap_or_else(|_| e.to_string());
+                lines.extend(text.lines().map(|l| Line::from(l.to_string())));
+            }
+            None => lines.push(dim("The planner gave no explanation.")),
+        }
+        scrolled(frame, body, block("Unsolvable"), lines, model.scroll.plan);
+        return;
+    }
+    scrolled(
+        frame,
+        body,
+        block(format!("Plan ({} steps)", s.plan.len())),
+        plan_lines(&s.plan, model.sim.step, &[]),
+        model.scroll.plan,
+    );
+}
