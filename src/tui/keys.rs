@@ -110,7 +110,7 @@ use KeyContext::{Global as G, On, Text as T};
 
 /// The key map. Screen-specific rows win over global ones.
 pub const BINDINGS: &[Binding] = &[
-    b(G, &[k('q'), ctrl('c')], "q Ctrl-C", A::Quit, "quit (cancels a running solve)"),
+    b(G, &[k('q'), ctrl('c')], "q Ctrl-C", A::Quit, "quit (cancels a solve)"),
     b(G, &[k('?'), code(KeyCode::F(1))], "? F1", A::Help, "show or hide this help"),
     b(G, &[code(KeyCode::Tab)], "Tab", A::NextScreen, "next screen"),
     b(G, &[code(KeyCode::BackTab)], "S-Tab", A::PrevScreen, "previous screen"),
@@ -129,8 +129,8 @@ pub const BINDINGS: &[Binding] = &[
     b(G, &[code(KeyCode::PageDown)], "PgDn", A::PageDown, "page down"),
     b(G, &[code(KeyCode::Home)], "Home", A::Top, "to the top"),
     b(G, &[code(KeyCode::End)], "End", A::Bottom, "to the bottom"),
-    b(G, &[k('r')], "r", A::Run, "run the selected scene with the confirmed goal"),
-    b(G, &[k('c')], "c", A::Cancel, "cancel the running solve"),
+    b(G, &[k('r')], "r", A::Run, "run the chosen scene"),
+    b(G, &[k('c')], "c", A::Cancel, "cancel the solve"),
     b(On(Screen::Scenes), &[code(KeyCode::Left), k('h')], "← h", A::FocusLeft, "focus left"),
     b(On(Screen::Scenes), &[code(KeyCode::Right), k('l')], "→ l", A::FocusRight, "focus right"),
     b(On(Screen::Scenes), &[code(KeyCode::Enter)], "Enter", A::Select, "choose; then the goal"),

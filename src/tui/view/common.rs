@@ -33,19 +33,8 @@ pub fn scrolled(
 ) {
     let inner_h = area.height.saturating_sub(2);
     let inner_w = area.width.saturating_sub(2).max(1);
-    // Rows each line takes once wrapped (an estimate by char count; wrapping at word
-    // boundaries can only add rows, and the clamp only needs to keep the tail reachable).
-    let rows: Vec<u16> = lines
-        .iter()
-        .map(|l| {
-            let w = l.width() as u16;
-            if w == 0 {
-                1
-            } else {
-                w.div_ceil(inner_w)
-            }
-        })
-        .collect();
+    // Rows each line takes once wrapped, so the clamp keeps the tail reachable.
+    let rows: Vec<u16> = lines.iter().map(|l| line_rows(l, inner_w)).collect();
     let total: u32 = rows.iter().map(|r| *r as u32).sum();
     let max_scroll = total.saturating_sub(inner_h as u32).min(u16::MAX as u32) as u16;
     let scroll = scroll.min(max_scroll);
@@ -71,7 +60,7 @@ pub fn scrolled(
 
 /// A label/value line: `label` dim, `value` plain.
 pub fn field(label: &str, value: impl Into<String>) -> Line<'static> {
-    Line::from(vec![Span::raw(format!("{label:<11}")).fg(Color::Gray), Span::raw(value.into())])
+    Line::from(vec![Span::raw(format!("{label:<12}")).fg(Color::Gray), Span::raw(value.into())])
 }
 
 /// Numbered plan steps; `highlight` marks one step, `added` marks inserted steps.
@@ -119,6 +108,42 @@ pub fn ms(ms: u64) -> String {
 /// An optional number, or `–`.
 pub fn opt<T: std::fmt::Display>(v: Option<T>) -> String {
     v.map(|v| v.to_string()).unwrap_or_else(|| "–".to_string())
+}
+
+/// Rows `line` takes when word-wrapped into `width` columns (greedy, like `Wrap`).
+pub fn line_rows(line: &Line, width: u16) -> u16 {
+    let width = width.max(1) as usize;
+    let text: String = line.spans.iter().map(|s| s.content.as_ref()).collect();
+    let mut rows = 1usize;
+    let mut col = 0usize;
+    for word in text.split_inclusive(' ') {
+        let mut w = word.chars().count();
+        if col + w.saturating_sub(word.ends_with(' ') as usize) > width && col > 0 {
+            rows += 1;
+            col = 0;
+        }
+        while w > width {
+            rows += 1;
+            w -= width;
+        }
+        col += w;
+    }
+    rows.min(u16::MAX as usize) as u16
+}
+
+/// Rows `lines` take when word-wrapped into `width` columns.
+pub fn wrapped_height(lines: &[Line], width: u16) -> u16 {
+    lines.iter().map(|l| line_rows(l, width)).fold(0u16, |a, b| a.saturating_add(b))
+}
+
+/// A key hint for a block's bottom border: `[("a", "accept"), ("x", "reject")]`.
+pub fn key_hint(keys: &[(&str, &str)]) -> Line<'static> {
+    let mut spans = vec![Span::raw(" ")];
+    for (k, what) in keys {
+        spans.push(Span::raw(k.to_string()).fg(Color::Yellow).bold());
+        spans.push(Span::raw(format!(" {what}  ")));
+    }
+    Line::from(spans)
 }
 
 /// A line of dim text.

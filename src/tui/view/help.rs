@@ -19,15 +19,15 @@ fn rows(context: KeyContext) -> Vec<Line<'static>> {
             // The nine screen keys are one row.
             if !digits_done {
                 out.push(Line::from(vec![
-                    Span::raw(format!("  {:<10}", "1…9")).yellow(),
-                    Span::raw("jump to a screen (tab order)"),
+                    Span::raw(format!(" {:<9}", "1…9")).yellow(),
+                    Span::raw("jump to a screen"),
                 ]));
                 digits_done = true;
             }
             continue;
         }
         out.push(Line::from(vec![
-            Span::raw(format!("  {:<10}", b.label)).yellow(),
+            Span::raw(format!(" {:<9}", b.label)).yellow(),
             Span::raw(b.help.to_string()),
         ]));
     }
@@ -49,7 +49,7 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
     let inner = b.inner(r);
     frame.render_widget(b, r);
     let [left, right] =
-        Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)]).areas(inner);
+        Layout::horizontal([Constraint::Percentage(54), Constraint::Percentage(46)]).areas(inner);
     frame.render_widget(Paragraph::new(rows(KeyContext::Global)), left);
     let mut rest = rows(KeyContext::On(model.screen));
     rest.push(Line::from(""));

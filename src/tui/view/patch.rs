@@ -7,7 +7,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Paragraph, Wrap};
 use ratatui::Frame;
 
-use super::common::{attention_block, block, dim, scrolled};
+use super::common::{attention_block, block, dim, key_hint, scrolled, wrapped_height};
 use crate::hybrid::{Decision, PatchProposal};
 use crate::tui::model::{ApprovalItem, Model};
 use crate::tui::update::decision_word;
@@ -74,7 +74,6 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
 }
 
 fn draw_patch(model: &Model, p: &PatchProposal, pending: bool, area: Rect, frame: &mut Frame) {
-    let [head, diff] = Layout::vertical([Constraint::Length(7), Constraint::Min(4)]).areas(area);
     let resolves = if p.resolves {
         Span::raw(format!("✓ re-solved and validated: {} steps", p.plan.len()))
             .fg(Color::Green)
@@ -90,16 +89,15 @@ fn draw_patch(model: &Model, p: &PatchProposal, pending: bool, area: Rect, frame
         ]),
         Line::from(vec![Span::raw("Result ").fg(Color::Gray), resolves]),
     ];
-    if pending {
-        lines.push(Line::from(vec![
-            "a".green().bold(),
-            Span::raw(" accept   "),
-            "x".red().bold(),
-            Span::raw(" reject"),
-        ]));
-    }
+    let head_h = (wrapped_height(&lines, area.width.saturating_sub(2)) + 2).min(area.height / 2);
+    let [head, diff] =
+        Layout::vertical([Constraint::Length(head_h), Constraint::Min(4)]).areas(area);
     let title = format!("Patch {}: domain repair", p.id);
-    let b = if pending { attention_block(title) } else { block(title) };
+    let b = if pending {
+        attention_block(title).title_bottom(key_hint(&[("a", "accept"), ("x", "reject")]))
+    } else {
+        block(title)
+    };
     frame.render_widget(Paragraph::new(lines).wrap(Wrap { trim: false }).block(b), head);
     scrolled(frame, diff, block("Diff (canonical PDDL)"), diff_lines(&p.diff), model.scroll.patch);
 }

@@ -8,7 +8,7 @@ use ratatui::widgets::{Paragraph, Wrap};
 use ratatui::Frame;
 use similar::{capture_diff_slices, Algorithm, DiffTag};
 
-use super::common::{attention_block, block, dim, plan_lines, scrolled};
+use super::common::{attention_block, block, dim, key_hint, plan_lines, scrolled, wrapped_height};
 use crate::hybrid::Decision;
 use crate::tui::model::{ApprovalItem, Model};
 use crate::tui::update::decision_word;
@@ -40,9 +40,6 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         draw_history(model, area, frame);
         return;
     };
-    let head_h = if edit.is_some() { 9 } else { 7 };
-    let [head, plans] =
-        Layout::vertical([Constraint::Length(head_h), Constraint::Min(4)]).areas(area);
     let weight = match fb.weight {
         Some(w) => format!("soft goal, weight {w}"),
         None => "hard goal".to_string(),
@@ -66,25 +63,25 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         ]));
         lines.push(dim("Enter accepts the edited literal · Esc stops editing"));
     }
-    lines.push(Line::from(vec![
-        "a".green().bold(),
-        Span::raw(" accept   "),
-        "x".red().bold(),
-        Span::raw(" reject   "),
-        "e".yellow().bold(),
-        Span::raw(" edit the literal"),
+    let head_h = (wrapped_height(&lines, area.width.saturating_sub(2)) + 2).min(area.height / 2);
+    let [head, plans] =
+        Layout::vertical([Constraint::Length(head_h), Constraint::Min(4)]).areas(area);
+    let b = attention_block("Review: commonsense feedback").title_bottom(key_hint(&[
+        ("a", "accept"),
+        ("x", "reject"),
+        ("e", "edit the literal"),
     ]));
-    frame.render_widget(
-        Paragraph::new(lines)
-            .wrap(Wrap { trim: false })
-            .block(attention_block("Review: commonsense feedback")),
-        head,
-    );
+    frame.render_widget(Paragraph::new(lines).wrap(Wrap { trim: false }).block(b), head);
     if let Some(buf) = edit {
-        // The cursor sits in the edit line (row 4 of the block: after id, why, fix).
+        // The cursor sits in the edit line, after the id, why and fix lines.
+        let w = head.width.saturating_sub(2);
+        let above = wrapped_height(
+            &[Line::from(fb.issue.clone()), Line::from(format!("Why  {}", fb.reason))],
+            w,
+        ) + 1;
         let x = head.x + 1 + 5 + buf.cursor as u16;
-        let y = head.y + 1 + 3;
-        if x < head.right().saturating_sub(1) {
+        let y = head.y + 1 + above;
+        if x < head.right().saturating_sub(1) && y < head.bottom().saturating_sub(1) {
             frame.set_cursor_position(Position { x, y });
         }
     }

@@ -72,6 +72,8 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         frame.render_widget(Paragraph::new(dim("no joint states yet")), inner);
         return;
     }
+    // One velocity scale for all joints, so the sparklines compare.
+    let vmax = all.iter().flat_map(|j| j.velocity_history.iter()).fold(0.05_f64, |a, v| a.max(*v));
     let skip = (model.scroll.sim as usize).min(all.len().saturating_sub(1));
     let rows = Layout::vertical(vec![Constraint::Length(1); all.len() - skip]).split(inner);
     for (j, row) in all.iter().skip(skip).zip(rows.iter()) {
@@ -98,9 +100,14 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
             value,
         );
         let data: Vec<u64> =
-            j.velocity_history.iter().map(|v| (v * 1000.0).round() as u64).collect();
+            j.velocity_history.iter().map(|v| (v / vmax * 1000.0).round() as u64).collect();
+        // Newest samples on the right: show the tail that fits.
+        let tail = data.len().saturating_sub(spark.width as usize);
         frame.render_widget(
-            Sparkline::default().data(data).max(2000).style(Style::default().fg(Color::Yellow)),
+            Sparkline::default()
+                .data(data.get(tail..).unwrap_or(&[]).to_vec())
+                .max(1000)
+                .style(Style::default().fg(Color::Yellow)),
             spark,
         );
     }

@@ -1,0 +1,650 @@
+//! Snapshot tests of every TUI screen in its states, rendered into ratatui's `TestBackend`.
+//! States are reached by feeding messages through `update` (the same path the runtime takes),
+//! never by a fake planner. Snapshots live in the top-level `snapshots/` folder.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use cogent::hybrid::{Branch, Decision, Event, Feedback, PatchProposal};
+use cogent::pddl::patch::{Fix, FixSet, ParamSpec};
+use cogent::tui::model::*;
+use cogent::tui::msg::{JointSample, Msg, Reply, SimSample, SimUpdate};
+use cogent::tui::update::{update, Command};
+use cogent::tui::view::view;
+use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+use ratatui::backend::TestBackend;
+use ratatui::style::Color;
+use ratatui::Terminal;
+
+fn render(model: &Model, w: u16, h: u16) -> Terminal<TestBackend> {
+    let mut t = Terminal::new(TestBackend::new(w, h)).expect("test backend");
+    t.draw(|f| view(model, f)).expect("draw");
+    t
+}
+
+fn snap(name: &str, model: &Model, w: u16, h: u16) {
+    let t = render(model, w, h);
+    insta::with_settings!({
+        snapshot_path => concat!(env!("CARGO_MANIFEST_DIR"), "/snapshots"),
+        prepend_module_to_snapshot => false,
+        omit_expression => true,
+    }, {
+        insta::assert_snapshot!(name, t.backend().to_string());
+    });
+}
+
+fn key(c: char) -> Msg {
+    Msg::Key(KeyEvent::new(KeyCode::Char(c), KeyModifiers::NONE))
+}
+
+fn code(c: KeyCode) -> Msg {
+    Msg::Key(KeyEvent::new(c, KeyModifiers::NONE))
+}
+
+fn s(v: &[&str]) -> Vec<String> {
+    v.iter().map(|x| x.to_string()).collect()
+}
+
+fn beer_plan() -> Vec<String> {
+    s(&[
+        "(move robot counter fridge)",
+        "(open-fridge robot fridge)",
+        "(pick robot beer fridge)",
+        "(move robot fridge counter)",
+        "(pick robot opener counter)",
+        "(open-beer robot beer opener)",
+    ])
+}
+
+fn beer_fixed() -> Vec<String> {
+    s(&[
+        "(move robot counter fridge)",
+        "(open-fridge robot fridge)",
+        "(pick robot beer fridge)",
+        "(close-fridge robot fridge)",
+        "(move robot fridge counter)",
+        "(pick robot opener counter)",
+        "(open-beer robot beer opener)",
+    ])
+}
+
+fn catalogue() -> Vec<DomainEntry> {
+    let beer = SceneDetail {
+        domain_name: "kitchen".into(),
+        problem_name: "beer".into(),
+        objects: s(&[
+            "robot - robot",
+            "fridge - fridge",
+            "counter - location",
+            "beer - bottle",
+            "opener - tool",
+            "a-very-long-object-name-that-has-to-wrap-somewhere - item",
+        ]),
+        init: s(&[
+            "(at robot counter)",
+            "(in beer fridge)",
+            "(at opener counter)",
+            "(fridge-closed fridge)",
+            "(hand-empty robot)",
+        ]),
+        goal: "(and (holding robot beer) (beer-open beer))".into(),
+    };
+    vec![
+        DomainEntry {
+            name: "kitchen".into(),
+            domain_path: PathBuf::from("domains/kitchen/domain.pddl"),
+            problems: vec![
+                ProblemEntry {
+                    name: "beer".into(),
+                    path: PathBuf::from("domains/kitchen/beer.pddl"),
+                    detail: Ok(beer),
+                },
+                ProblemEntry {
+                    name: "broken".into(),
+                    path: PathBuf::from("domains/kitchen/broken.pddl"),
+                    detail: Err("line 3: expected `(:objects`, found `(:init`".into()),
+                },
+            ],
+        },
+        DomainEntry {
+            name: "microwave".into(),
+            domain_path: PathBuf::from("domains/microwave/domain.pddl"),
+            problems: vec![],
+        },
+    ]
+}
+
+fn fresh() -> Model {
+    let mut m = Model::new(PathBuf::from("domains"), "offline");
+    update(&mut m, Msg::Scenes(Ok(catalogue())));
+    m
+}
+
+fn beer_feedback() -> Feedback {
+    Feedback {
+        id: "f1".into(),
+        issue: "The fridge is left open".into(),
+        reason: "An open fridge wastes energy and spoils food; the plan opened it and never closed it, although a plan exists that closes it and still serves the beer.".into(),
+        literal: "(fridge-closed fridge)".into(),
+        weight: Some(10),
+    }
+}
+
+fn microwave_patch() -> PatchProposal {
+    PatchProposal {
+        id: "p1".into(),
+        fixes: FixSet::new(vec![Fix::AddAction {
+            name: "turn-on-microwave".into(),
+            parameters: vec![
+                ParamSpec { name: "?r".into(), ty: "robot".into() },
+                ParamSpec { name: "?m".into(), ty: "microwave".into() },
+            ],
+            precondition: "(and (door-closed ?m) (at ?r microwave-area))".into(),
+            effect: "(microwave-on ?m)".into(),
+        }]),
+        rationale: "Nothing achieves (microwave-on ?m), which heat-food requires: add an action that turns the microwave on.".into(),
+        diff: "--- domain.pddl\n+++ domain.pddl (patched)\n@@ -40,6 +40,11 @@\n   (:action close-door\n     :parameters (?r - robot ?m - microwave)\n     :effect (and (door-closed ?m) (not (door-open ?m))))\n+  (:action turn-on-microwave\n+    :parameters (?r - robot ?m - microwave)\n+    :precondition (and (door-closed ?m) (at ?r microwave-area))\n+    :effect (microwave-on ?m))\n-  ; no way to turn it on\n )\n".into(),
+        resolves: true,
+        plan: s(&["(open-door robot mw)", "(put robot bowl mw)", "(close-door robot mw)", "(turn-on-microwave robot mw)"]),
+    }
+}
+
+/// A model that chose kitchen/beer and started a run, fed the loop's first events.
+fn solving() -> Model {
+    let mut m = fresh();
+    update(&mut m, code(KeyCode::Right));
+    update(&mut m, code(KeyCode::Enter));
+    let cmds = update(&mut m, key('r'));
+    assert!(matches!(cmds.as_slice(), [Command::StartSolve { .. }]), "{cmds:?}");
+    for e in [
+        Event::Signature { signature: "9f2c4e1a77b0d3e5aa01".into(), domain_fp: "fp1".into() },
+        Event::CacheLookup { table: "known_plans".into(), hit: false },
+        Event::CacheLookup { table: "known_flaws".into(), hit: false },
+        Event::SolverStarted { purpose: "initial".into(), search: "astar(hmax)".into() },
+    ] {
+        update(&mut m, Msg::Hybrid(e));
+    }
+    for i in 0..40u64 {
+        update(
+            &mut m,
+            Msg::Hybrid(Event::SolverProgress {
+                expanded: i * 25,
+                generated: i * 90,
+                evaluated: i * 80,
+                best_h: Some(12u64.saturating_sub(i / 4)),
+                f_layer: Some(6 + i / 10),
+                elapsed_ms: i * 5,
+            }),
+        );
+    }
+    m
+}
+
+fn finish_initial(m: &mut Model) {
+    update(
+        m,
+        Msg::Hybrid(Event::SolverFinished {
+            status: "solved".into(),
+            cost: Some(6),
+            plan_len: 6,
+            expanded: 975,
+            ms: 200,
+        }),
+    );
+    update(m, Msg::Hybrid(Event::Branch { branch: Branch::ReviewedFixed }));
+    update(
+        m,
+        Msg::Hybrid(Event::LlmRequest {
+            mode: "REVIEW_COMMONSENSE".into(),
+            prompt_sha: "ab12cd34ef56ab12cd34".into(),
+            prompt: "review".into(),
+        }),
+    );
+    update(
+        m,
+        Msg::Hybrid(Event::LlmResponse {
+            mode: "REVIEW_COMMONSENSE".into(),
+            model: "offline".into(),
+            text: "{}".into(),
+            ms: 3,
+        }),
+    );
+}
+
+fn review_pending() -> (Model, std::sync::mpsc::Receiver<Decision>) {
+    let mut m = solving();
+    finish_initial(&mut m);
+    let (reply, rx) = Reply::channel();
+    update(
+        &mut m,
+        Msg::Approval {
+            item: ApprovalItem::Feedback {
+                feedback: beer_feedback(),
+                original: beer_plan(),
+                fixed: beer_fixed(),
+            },
+            reply,
+        },
+    );
+    (m, rx)
+}
+
+fn run_cmds(cmds: Vec<Command>) {
+    for c in cmds {
+        if let Command::Reply { reply, decision, .. } = c {
+            reply.send(decision);
+        }
+    }
+}
+
+fn approved() -> Model {
+    let (mut m, rx) = review_pending();
+    run_cmds(update(&mut m, key('a')));
+    assert_eq!(rx.recv().ok(), Some(Decision::Accept));
+    update(
+        &mut m,
+        Msg::Hybrid(Event::Validation { plan: beer_fixed(), valid: true, detail: String::new() }),
+    );
+    update(
+        &mut m,
+        Msg::Hybrid(Event::CacheWrite {
+            table: "known_plans".into(),
+            signature: "9f2c4e1a77b0d3e5aa01".into(),
+        }),
+    );
+    update(
+        &mut m,
+        Msg::SolveFinished(Ok(RunSummary {
+            branch: Some(Branch::ReviewedFixed),
+            plan: beer_fixed(),
+            cost: Some(7),
+            validated: true,
+            llm_calls: 2,
+            cache_hit: false,
+            explanation: None,
+        })),
+    );
+    m
+}
+
+fn patch_pending() -> Model {
+    let mut m = solving();
+    update(
+        &mut m,
+        Msg::Hybrid(Event::SolverFinished {
+            status: "unsolvable".into(),
+            cost: None,
+            plan_len: 0,
+            expanded: 31,
+            ms: 2,
+        }),
+    );
+    update(&mut m, Msg::Hybrid(Event::Branch { branch: Branch::Repaired }));
+    let (reply, _rx) = Reply::channel();
+    update(&mut m, Msg::Approval { item: ApprovalItem::Patch { patch: microwave_patch() }, reply });
+    m
+}
+
+fn cache_rows() -> Vec<CacheRow> {
+    vec![
+        CacheRow {
+            table: "known_plans".into(),
+            signature: "9f2c4e1a77b0d3e5aa01ffee".into(),
+            domain_fp: "3b9d0c".into(),
+            source: "llm-fixed".into(),
+            model: "offline".into(),
+            approved_by: "operator:tui".into(),
+            approved_at: "2026-12-13T06:40:00Z".into(),
+            summary: "7 steps".into(),
+            detail: beer_fixed(),
+        },
+        CacheRow {
+            table: "known_flaws".into(),
+            signature: "51aa0e9c3d2b7f10c0de".into(),
+            domain_fp: "77ac01".into(),
+            source: "gap-analysis".into(),
+            model: "offline".into(),
+            approved_by: "operator:tui".into(),
+            approved_at: "2026-12-13T06:45:00Z".into(),
+            summary: "1 fix: add turn-on-microwave".into(),
+            detail: s(&[
+                "rationale: nothing achieves (microwave-on ?m)",
+                "{\"kind\":\"add-action\",\"name\":\"turn-on-microwave\"}",
+            ]),
+        },
+    ]
+}
+
+#[test]
+fn scenes_empty() {
+    let m = Model::new(PathBuf::from("domains"), "offline");
+    snap("scenes_empty_80x24", &m, 80, 24);
+}
+
+#[test]
+fn scenes_picker() {
+    let mut m = fresh();
+    snap("scenes_domains_80x24", &m, 80, 24);
+    update(&mut m, code(KeyCode::Right));
+    snap("scenes_beer_120x40", &m, 120, 40);
+    update(&mut m, code(KeyCode::Down));
+    snap("scenes_unreadable_problem_80x24", &m, 80, 24);
+}
+
+#[test]
+fn goal_entry_and_parse() {
+    let mut m = fresh();
+    update(&mut m, code(KeyCode::Right));
+    update(&mut m, code(KeyCode::Enter));
+    assert_eq!(m.screen, Screen::Goal);
+    snap("goal_default_80x24", &m, 80, 24);
+    update(&mut m, key('e'));
+    for c in "bring me an open beer".chars() {
+        update(&mut m, key(c));
+    }
+    snap("goal_typing_80x24", &m, 80, 24);
+    let cmds = update(&mut m, code(KeyCode::Enter));
+    let Some(Command::ParseGoal { text, .. }) = cmds.first() else { panic!("{cmds:?}") };
+    assert_eq!(text, "bring me an open beer");
+    update(
+        &mut m,
+        Msg::GoalParsed {
+            text: text.clone(),
+            result: Ok(s(&["(holding robot beer)", "(beer-open beer)"])),
+        },
+    );
+    update(&mut m, code(KeyCode::Enter));
+    assert!(matches!(m.goal.confirmed, Some(GoalChoice::Atoms { .. })));
+    snap("goal_confirmed_80x24", &m, 80, 24);
+}
+
+#[test]
+fn solving_progress() {
+    let m = solving();
+    assert_eq!(m.run.status, RunStatus::Solving);
+    assert_eq!(m.run.history.len(), 40);
+    snap("solve_running_80x24", &m, 80, 24);
+    snap("solve_running_120x40", &m, 120, 40);
+}
+
+#[test]
+fn cancel_rejects_pending_and_asks_the_loop_to_stop() {
+    let (mut m, rx) = review_pending();
+    let cmds = update(&mut m, key('c'));
+    assert!(cmds.iter().any(|c| matches!(c, Command::CancelSolve)));
+    run_cmds(cmds);
+    assert_eq!(rx.recv().ok(), Some(Decision::Reject));
+    assert_eq!(m.run.status, RunStatus::Cancelling);
+}
+
+#[test]
+fn review_pane() {
+    let (mut m, _rx) = review_pending();
+    assert_eq!(m.screen, Screen::Review);
+    snap("review_pending_80x24", &m, 80, 24);
+    snap("review_pending_120x40", &m, 120, 40);
+    update(&mut m, key('e'));
+    for _ in 0.."fridge)".len() {
+        update(&mut m, code(KeyCode::Backspace));
+    }
+    for c in "fridge1)".chars() {
+        update(&mut m, key(c));
+    }
+    snap("review_editing_80x24", &m, 80, 24);
+    let cmds = update(&mut m, code(KeyCode::Enter));
+    let Some(Command::Reply { decision, .. }) = cmds.first() else { panic!("{cmds:?}") };
+    assert_eq!(
+        decision,
+        &Decision::Edit { literal: "(fridge-closed fridge1)".into(), weight: Some(10) }
+    );
+}
+
+#[test]
+fn approved_plan() {
+    let mut m = approved();
+    assert_eq!(m.screen, Screen::Plan);
+    snap("plan_approved_80x24", &m, 80, 24);
+    update(&mut m, key('5'));
+    snap("review_history_80x24", &m, 80, 24);
+}
+
+#[test]
+fn plan_pending_approval() {
+    let mut m = solving();
+    let (reply, _rx) = Reply::channel();
+    update(
+        &mut m,
+        Msg::Approval {
+            item: ApprovalItem::Plan { plan: beer_fixed(), branch: Branch::ReviewedOk },
+            reply,
+        },
+    );
+    assert_eq!(m.screen, Screen::Plan);
+    snap("plan_pending_80x24", &m, 80, 24);
+}
+
+#[test]
+fn patch_pane() {
+    let m = patch_pending();
+    assert_eq!(m.screen, Screen::Patch);
+    snap("patch_pending_80x24", &m, 80, 24);
+    snap("patch_pending_120x40", &m, 120, 40);
+}
+
+#[test]
+fn diff_is_coloured() {
+    let m = patch_pending();
+    let t = render(&m, 120, 40);
+    let buf = t.backend().buffer();
+    let find = |needle: &str| {
+        (0..buf.area.height).find_map(|y| {
+            let row: String =
+                (0..buf.area.width).map(|x| buf[(x, y)].symbol().to_string()).collect();
+            row.find(needle).map(|col| {
+                let x = row[..col].chars().count() as u16;
+                (x, y)
+            })
+        })
+    };
+    let (x, y) = find("+  (:action turn-on-microwave").expect("added line on screen");
+    assert_eq!(buf[(x, y)].fg, Color::Green, "added lines are green");
+    let (x, y) = find("-  ; no way").expect("removed line on screen");
+    assert_eq!(buf[(x, y)].fg, Color::Red, "removed lines are red");
+    let (x, y) = find("@@ -40,6").expect("hunk header on screen");
+    assert_eq!(buf[(x, y)].fg, Color::Cyan, "hunk headers are cyan");
+}
+
+#[test]
+fn error_state() {
+    let mut m = solving();
+    update(
+        &mut m,
+        Msg::SolveFinished(Err("problem.pddl:7:3: unknown object `fridge2` in (:init)".into())),
+    );
+    update(&mut m, key('4'));
+    snap("plan_error_80x24", &m, 80, 24);
+    update(&mut m, key('3'));
+    snap("solve_error_80x24", &m, 80, 24);
+}
+
+#[test]
+fn unsolvable_with_explanation() {
+    let mut m = solving();
+    update(
+        &mut m,
+        Msg::SolveFinished(Ok(RunSummary {
+            branch: Some(Branch::Unsolvable),
+            plan: vec![],
+            cost: None,
+            validated: false,
+            llm_calls: 1,
+            cache_hit: false,
+            explanation: Some(serde_json::json!({
+                "unreachable_goals": ["(food-hot bowl)"],
+                "never_achieved": ["(microwave-on mw)"],
+                "needed_by": ["heat-food"],
+                "reason": "no action adds (microwave-on ?m), and the initial state does not contain it"
+            })),
+        })),
+    );
+    snap("plan_unsolvable_80x24", &m, 80, 24);
+}
+
+#[test]
+fn cache_browser() {
+    let mut m = fresh();
+    m.cache.path = Some("/tmp/cogent/cache.sqlite".into());
+    let cmds = update(&mut m, key('7'));
+    assert!(matches!(cmds.as_slice(), [Command::LoadCache]));
+    snap("cache_loading_80x24", &m, 80, 24);
+    update(&mut m, Msg::Cache(Ok(vec![])));
+    snap("cache_empty_80x24", &m, 80, 24);
+    update(&mut m, Msg::Cache(Ok(cache_rows())));
+    snap("cache_browser_80x24", &m, 80, 24);
+    update(&mut m, code(KeyCode::Down));
+    update(&mut m, code(KeyCode::Enter));
+    snap("cache_inspect_flaw_120x40", &m, 120, 40);
+    assert!(update(&mut m, key('d')).is_empty());
+    snap("cache_confirm_delete_80x24", &m, 80, 24);
+    let cmds = update(&mut m, key('y'));
+    let Some(Command::DeleteCacheEntry { table, signature }) = cmds.first() else {
+        panic!("{cmds:?}")
+    };
+    assert_eq!((table.as_str(), signature.as_str()), ("known_flaws", "51aa0e9c3d2b7f10c0de"));
+    // Any other key keeps the entry.
+    update(&mut m, key('d'));
+    assert!(update(&mut m, key('n')).is_empty());
+    assert_eq!(m.cache.confirm_delete, None);
+}
+
+fn sim_sample(t: f64) -> SimSample {
+    let names = [
+        "panda_joint1",
+        "panda_joint2",
+        "panda_joint3",
+        "panda_joint4",
+        "panda_joint5",
+        "panda_joint6",
+        "panda_joint7",
+    ];
+    let limits = [
+        (-2.8973, 2.8973),
+        (-1.7628, 1.7628),
+        (-2.8973, 2.8973),
+        (-3.0718, -0.0698),
+        (-2.8973, 2.8973),
+        (-0.0175, 3.7525),
+        (-2.8973, 2.8973),
+    ];
+    let joints = names
+        .iter()
+        .zip(limits)
+        .enumerate()
+        .map(|(i, (n, (lo, hi)))| JointSample {
+            name: n.to_string(),
+            position: lo + (hi - lo) * (0.1 + 0.12 * i as f64 + 0.001 * t),
+            min: lo,
+            max: hi,
+            velocity: 0.2 * ((i as f64 + t) * 0.7).sin(),
+            effort: 1.0,
+        })
+        .collect();
+    SimSample {
+        joints,
+        gripper: Some(JointSample {
+            name: "gripper".into(),
+            position: 0.031,
+            min: 0.0,
+            max: 0.08,
+            velocity: 0.01,
+            effort: 0.0,
+        }),
+        step: Some(3),
+        action: Some("(close-fridge robot fridge)".into()),
+        progress: 0.42,
+        sim_time: 12.5 + t * 0.01,
+        real_time_factor: Some(0.98),
+    }
+}
+
+#[test]
+fn sim_running() {
+    let mut m = approved();
+    let cmds = update(&mut m, key('s'));
+    assert!(matches!(cmds.as_slice(), [Command::StartSim { plan }] if plan.len() == 7));
+    update(&mut m, Msg::Sim(SimUpdate::Started { mcap_path: Some("runs/beer-0001.mcap".into()) }));
+    for t in 0..30 {
+        update(&mut m, Msg::Sim(SimUpdate::Sample(sim_sample(t as f64))));
+    }
+    update(&mut m, key('8'));
+    snap("sim_running_80x24", &m, 80, 24);
+    snap("sim_running_120x40", &m, 120, 40);
+    update(&mut m, key('4'));
+    snap("plan_sim_step_80x24", &m, 80, 24);
+}
+
+#[test]
+fn log_and_help() {
+    let mut m = approved();
+    update(&mut m, key('9'));
+    snap("log_80x24", &m, 80, 24);
+    update(&mut m, key('?'));
+    assert!(m.help);
+    snap("help_overlay_log_80x24", &m, 80, 24);
+    update(&mut m, key('x'));
+    assert!(!m.help, "any key closes the help");
+}
+
+#[test]
+fn too_small_terminal() {
+    let m = approved();
+    snap("too_small_60x20", &m, 60, 20);
+    let t = render(&m, 79, 24);
+    assert!(t.backend().to_string().contains("Terminal too small"));
+    let t = render(&m, 80, 24);
+    assert!(!t.backend().to_string().contains("Terminal too small"));
+}
+
+#[test]
+fn long_content_scrolls() {
+    let mut m = approved();
+    let long: Vec<String> =
+        (0..200).map(|i| format!("(move robot place-{i} place-{})", i + 1)).collect();
+    if let Some(s) = m.run.summary.as_mut() {
+        s.plan = long;
+    }
+    let top = render(&m, 80, 24).backend().to_string();
+    assert!(top.contains("place-0 "));
+    for _ in 0..3 {
+        update(&mut m, code(KeyCode::PageDown));
+    }
+    let down = render(&m, 80, 24).backend().to_string();
+    assert!(!down.contains("place-0 ") && down.contains("place-30 "), "{down}");
+    update(&mut m, code(KeyCode::End));
+    let end = render(&m, 80, 24).backend().to_string();
+    assert!(end.contains("place-199 "), "the last step stays reachable: {end}");
+}
+
+/// Frame time at 120×40 and the cost of handling a key (targets: < 5 ms, < 50 ms).
+#[test]
+fn performance() {
+    let mut m = approved();
+    let mut t = Terminal::new(TestBackend::new(120, 40)).expect("backend");
+    let screens = ['1', '3', '4', '5', '6', '7', '8', '9'];
+    let n = 200;
+    let start = Instant::now();
+    for i in 0..n {
+        update(&mut m, key(screens[i % screens.len()]));
+        t.draw(|f| view(&m, f)).expect("draw");
+    }
+    let per_frame = start.elapsed().as_secs_f64() * 1000.0 / n as f64;
+    let start = Instant::now();
+    for i in 0..10_000 {
+        update(&mut m, key(screens[i % screens.len()]));
+    }
+    let per_key = start.elapsed().as_secs_f64() * 1000.0 / 10_000.0;
+    println!("frame at 120x40: {per_frame:.3} ms; key handling: {per_key:.4} ms");
+    // Debug builds are several times slower than release; the bounds are the targets × 10.
+    assert!(per_frame < 50.0, "frame took {per_frame} ms");
+    assert!(per_key < 5.0, "key took {per_key} ms");
+}
