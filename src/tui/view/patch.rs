@@ -81,7 +81,7 @@ fn draw_patch(model: &Model, p: &PatchProposal, pending: bool, area: Rect, frame
     } else {
         Span::raw("✗ re-solving failed: the patched task has no valid plan").fg(Color::Red).bold()
     };
-    let mut lines = vec![
+    let lines = vec![
         Line::from(vec![Span::raw("Why    ").fg(Color::Gray), Span::raw(p.rationale.clone())]),
         Line::from(vec![
             Span::raw("Fixes  ").fg(Color::Gray),
