@@ -648,3 +648,25 @@ fn performance() {
     assert!(per_frame < 50.0, "frame took {per_frame} ms");
     assert!(per_key < 5.0, "key took {per_key} ms");
 }
+
+#[test]
+fn bundled_domains_load_into_the_picker() {
+    // Tests run in the package root; a relative path keeps snapshots machine-independent.
+    let root = PathBuf::from("domains");
+    let domains = cogent::tui::scenes::load_catalogue(&root).expect("domains/ reads");
+    let names: Vec<&str> = domains.iter().map(|d| d.name.as_str()).collect();
+    assert!(names.contains(&"beer") && names.contains(&"microwave-flawed"), "{names:?}");
+    for d in &domains {
+        for p in &d.problems {
+            assert!(p.detail.is_ok(), "{}/{}: {:?}", d.name, p.name, p.detail);
+        }
+    }
+    let beer = domains.iter().find(|d| d.name == "beer").expect("beer");
+    assert_eq!(beer.problems.first().map(|p| p.name.as_str()), Some("problem"));
+    let mut m = Model::new(PathBuf::from("domains"), "offline");
+    update(&mut m, Msg::Scenes(Ok(domains)));
+    update(&mut m, key('R'));
+    snap("scenes_bundled_80x24", &m, 80, 24);
+    update(&mut m, code(KeyCode::Right));
+    snap("scenes_bundled_beer_120x40", &m, 120, 40);
+}

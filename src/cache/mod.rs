@@ -236,7 +236,8 @@ impl Cache {
 
     fn init(mut conn: Connection, path: Option<PathBuf>) -> Result<Cache, CacheError> {
         let p = path.clone().unwrap_or_else(|| PathBuf::from(":memory:"));
-        conn.busy_timeout(BUSY_TIMEOUT).map_err(|source| CacheError::Open { path: p.clone(), source })?;
+        conn.busy_timeout(BUSY_TIMEOUT)
+            .map_err(|source| CacheError::Open { path: p.clone(), source })?;
         check_ours(&conn, &p)?;
         if path.is_some() {
             let mode: String = conn
@@ -275,19 +276,29 @@ impl Cache {
 
     /// `PRAGMA journal_mode` (`wal` for a file).
     pub fn journal_mode(&self) -> Result<String, CacheError> {
-        self.conn.query_row("PRAGMA journal_mode", [], |r| r.get(0)).map_err(sql("reading journal_mode"))
+        self.conn
+            .query_row("PRAGMA journal_mode", [], |r| r.get(0))
+            .map_err(sql("reading journal_mode"))
     }
 
     /// `PRAGMA integrity_check`: `ok` when the file is sound.
     pub fn integrity_check(&self) -> Result<String, CacheError> {
-        self.conn.query_row("PRAGMA integrity_check", [], |r| r.get(0)).map_err(sql("checking integrity"))
+        self.conn
+            .query_row("PRAGMA integrity_check", [], |r| r.get(0))
+            .map_err(sql("checking integrity"))
     }
 
     /// The approved plan for a signature under this domain fingerprint.
-    pub fn get_plan(&self, signature: &str, domain_fp: &str) -> Result<Option<KnownPlan>, CacheError> {
+    pub fn get_plan(
+        &self,
+        signature: &str,
+        domain_fp: &str,
+    ) -> Result<Option<KnownPlan>, CacheError> {
         let row = self
             .conn
-            .prepare_cached(&format!("SELECT {PLAN_COLS} FROM known_plans WHERE signature = ?1 AND domain_fp = ?2"))
+            .prepare_cached(&format!(
+                "SELECT {PLAN_COLS} FROM known_plans WHERE signature = ?1 AND domain_fp = ?2"
+            ))
             .map_err(sql("reading a plan"))?
             .query_row(params![signature, domain_fp], plan_row)
             .optional()
@@ -335,10 +346,16 @@ impl Cache {
     }
 
     /// The approved fix set for a signature under this domain fingerprint.
-    pub fn get_flaw(&self, signature: &str, domain_fp: &str) -> Result<Option<KnownFlaw>, CacheError> {
+    pub fn get_flaw(
+        &self,
+        signature: &str,
+        domain_fp: &str,
+    ) -> Result<Option<KnownFlaw>, CacheError> {
         let row = self
             .conn
-            .prepare_cached(&format!("SELECT {FLAW_COLS} FROM known_flaws WHERE signature = ?1 AND domain_fp = ?2"))
+            .prepare_cached(&format!(
+                "SELECT {FLAW_COLS} FROM known_flaws WHERE signature = ?1 AND domain_fp = ?2"
+            ))
             .map_err(sql("reading a flaw"))?
             .query_row(params![signature, domain_fp], flaw_row)
             .optional()
@@ -466,7 +483,11 @@ impl Cache {
         })
     }
 
-    fn query_plans(&self, tail: &str, args: &[&dyn rusqlite::ToSql]) -> Result<Vec<KnownPlan>, CacheError> {
+    fn query_plans(
+        &self,
+        tail: &str,
+        args: &[&dyn rusqlite::ToSql],
+    ) -> Result<Vec<KnownPlan>, CacheError> {
         let mut stmt = self
             .conn
             .prepare_cached(&format!("SELECT {PLAN_COLS} FROM known_plans {tail}"))
@@ -479,7 +500,11 @@ impl Cache {
         rows.into_iter().map(decode_plan).collect()
     }
 
-    fn query_flaws(&self, tail: &str, args: &[&dyn rusqlite::ToSql]) -> Result<Vec<KnownFlaw>, CacheError> {
+    fn query_flaws(
+        &self,
+        tail: &str,
+        args: &[&dyn rusqlite::ToSql],
+    ) -> Result<Vec<KnownFlaw>, CacheError> {
         let mut stmt = self
             .conn
             .prepare_cached(&format!("SELECT {FLAW_COLS} FROM known_flaws {tail}"))
@@ -523,7 +548,11 @@ fn check_ours(conn: &Connection, path: &Path) -> Result<(), CacheError> {
         }
     }
     if version > SCHEMA_VERSION {
-        return Err(CacheError::TooNew { path: path.to_path_buf(), found: version, supported: SCHEMA_VERSION });
+        return Err(CacheError::TooNew {
+            path: path.to_path_buf(),
+            found: version,
+            supported: SCHEMA_VERSION,
+        });
     }
     Ok(())
 }
@@ -554,13 +583,26 @@ fn to_json<T: Serialize>(v: &T) -> Result<String, CacheError> {
 
 const PLAN_COLS: &str =
     "signature, domain_fp, plan, cost, source, review_feedback, model, prompt_sha, approved_by, approved_at";
-const FLAW_COLS: &str = "signature, domain_fp, fixes, rationale, model, prompt_sha, approved_by, approved_at";
+const FLAW_COLS: &str =
+    "signature, domain_fp, fixes, rationale, model, prompt_sha, approved_by, approved_at";
 
-type RawPlan = (String, String, String, i64, String, String, Option<String>, Option<String>, String, String);
+type RawPlan =
+    (String, String, String, i64, String, String, Option<String>, Option<String>, String, String);
 type RawFlaw = (String, String, String, String, Option<String>, Option<String>, String, String);
 
 fn plan_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<RawPlan> {
-    Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?, r.get(5)?, r.get(6)?, r.get(7)?, r.get(8)?, r.get(9)?))
+    Ok((
+        r.get(0)?,
+        r.get(1)?,
+        r.get(2)?,
+        r.get(3)?,
+        r.get(4)?,
+        r.get(5)?,
+        r.get(6)?,
+        r.get(7)?,
+        r.get(8)?,
+        r.get(9)?,
+    ))
 }
 
 fn flaw_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<RawFlaw> {
@@ -568,9 +610,25 @@ fn flaw_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<RawFlaw> {
 }
 
 fn decode_plan(raw: RawPlan) -> Result<KnownPlan, CacheError> {
-    let (signature, domain_fp, plan, cost, source, feedback, model, prompt_sha, approved_by, approved_at) = raw;
-    let corrupt = |field: &'static str, what: String| CacheError::Corrupt { signature: signature.clone(), field, what };
-    let plan: Vec<String> = serde_json::from_str(&plan).map_err(|e| corrupt("plan", e.to_string()))?;
+    let (
+        signature,
+        domain_fp,
+        plan,
+        cost,
+        source,
+        feedback,
+        model,
+        prompt_sha,
+        approved_by,
+        approved_at,
+    ) = raw;
+    let corrupt = |field: &'static str, what: String| CacheError::Corrupt {
+        signature: signature.clone(),
+        field,
+        what,
+    };
+    let plan: Vec<String> =
+        serde_json::from_str(&plan).map_err(|e| corrupt("plan", e.to_string()))?;
     let review_feedback: Vec<Feedback> =
         serde_json::from_str(&feedback).map_err(|e| corrupt("review_feedback", e.to_string()))?;
     let source = PlanSource::parse(&source).ok_or_else(|| corrupt("source", source.clone()))?;
@@ -595,7 +653,16 @@ fn decode_flaw(raw: RawFlaw) -> Result<KnownFlaw, CacheError> {
         field: "fixes",
         what: e.to_string(),
     })?;
-    Ok(KnownFlaw { signature, domain_fp, fixes, rationale, model, prompt_sha, approved_by, approved_at })
+    Ok(KnownFlaw {
+        signature,
+        domain_fp,
+        fixes,
+        rationale,
+        model,
+        prompt_sha,
+        approved_by,
+        approved_at,
+    })
 }
 
 #[cfg(test)]

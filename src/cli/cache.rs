@@ -55,7 +55,14 @@ fn short(s: &str) -> &str {
 fn print_entries(out: &mut impl Write, e: &Entries) -> anyhow::Result<()> {
     for p in &e.plans {
         writeln!(out, "plan {} (domain {})", p.signature, short(&p.domain_fp))?;
-        writeln!(out, "  source {}, cost {}, approved by {} at {}", p.source.as_str(), p.cost, p.approved_by, p.approved_at)?;
+        writeln!(
+            out,
+            "  source {}, cost {}, approved by {} at {}",
+            p.source.as_str(),
+            p.cost,
+            p.approved_by,
+            p.approved_at
+        )?;
         if let Some(m) = &p.model {
             writeln!(out, "  model {m}, prompt {}", p.prompt_sha.as_deref().map_or("-", short))?;
         }
@@ -105,14 +112,19 @@ pub fn run(args: CacheArgs) -> anyhow::Result<i32> {
             if args.json {
                 writeln!(out, "{}", serde_json::to_string_pretty(&entries)?)?;
             } else if entries.is_empty() {
-                writeln!(out, "(empty cache: {})", cache.path().map_or("in memory".into(), |p| p.display().to_string()))?;
+                writeln!(
+                    out,
+                    "(empty cache: {})",
+                    cache.path().map_or("in memory".into(), |p| p.display().to_string())
+                )?;
             } else {
                 for e in &entries {
                     let kind = match e.kind {
                         crate::cache::EntryKind::Plan => "plan",
                         crate::cache::EntryKind::Flaw => "flaw",
                     };
-                    let unit = if e.kind == crate::cache::EntryKind::Plan { "steps" } else { "fixes" };
+                    let unit =
+                        if e.kind == crate::cache::EntryKind::Plan { "steps" } else { "fixes" };
                     writeln!(
                         out,
                         "{kind}  {}  domain {}  {:<9} {:>3} {unit}  {} {}",
@@ -128,7 +140,9 @@ pub fn run(args: CacheArgs) -> anyhow::Result<i32> {
             Ok(exit::OK)
         }
         CacheAction::Show { signature } => {
-            let Some(entries) = resolved(cache.show(signature))? else { return Ok(exit::INPUT_ERROR) };
+            let Some(entries) = resolved(cache.show(signature))? else {
+                return Ok(exit::INPUT_ERROR);
+            };
             if entries.is_empty() {
                 eprintln!("no cache entry for {signature}");
                 return Ok(exit::INVALID);

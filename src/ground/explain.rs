@@ -78,7 +78,14 @@ impl fmt::Display for Explanation {
             .unachievable_predicates
             .iter()
             .filter(|p| !p.needed_by.is_empty())
-            .map(|p| format!("{} (init atoms: {}, needed by {})", p.predicate, p.init_atoms, p.needed_by.join(", ")))
+            .map(|p| {
+                format!(
+                    "{} (init atoms: {}, needed by {})",
+                    p.predicate,
+                    p.init_atoms,
+                    p.needed_by.join(", ")
+                )
+            })
             .collect();
         if !unach.is_empty() {
             writeln!(f, "no action adds: {}", unach.join("; "))?;
@@ -158,7 +165,8 @@ impl<'a> Explainer<'a> {
 
     fn run(mut self) -> Explanation {
         // Blocked schemas (and the internal goal action).
-        let mut schemas: Vec<String> = self.domain.actions.iter().map(|a| a.name.text.clone()).collect();
+        let mut schemas: Vec<String> =
+            self.domain.actions.iter().map(|a| a.name.text.clone()).collect();
         if self.by_schema.contains_key(GOAL_ACTION) {
             schemas.push(GOAL_ACTION.to_string());
         }
@@ -197,11 +205,16 @@ impl<'a> Explainer<'a> {
                     let holds_possible = if *positive {
                         self.r.store.contains(atom.pred, &args)
                     } else {
-                        !(self.r.is_static[atom.pred as usize] && self.r.store.contains(atom.pred, &args))
+                        !(self.r.is_static[atom.pred as usize]
+                            && self.r.store.contains(atom.pred, &args))
                     };
                     if !holds_possible {
                         let name = self.n.atom_name(atom.pred, &args);
-                        unreachable_goals.push(if *positive { name } else { format!("(not {name})") });
+                        unreachable_goals.push(if *positive {
+                            name
+                        } else {
+                            format!("(not {name})")
+                        });
                         goal_preds.push(atom.pred);
                     }
                 }
@@ -213,7 +226,8 @@ impl<'a> Explainer<'a> {
                             for l in &self.n.actions[i].pre.lits {
                                 if let Some(args) = ground_args(&l.atom, &[]) {
                                     if l.positive && !self.r.store.contains(l.atom.pred, &args) {
-                                        unreachable_goals.push(self.n.atom_name(l.atom.pred, &args));
+                                        unreachable_goals
+                                            .push(self.n.atom_name(l.atom.pred, &args));
                                         goal_preds.push(l.atom.pred);
                                     }
                                 }
@@ -222,7 +236,9 @@ impl<'a> Explainer<'a> {
                         if unreachable_goals.is_empty() {
                             unreachable_goals.push("(goal formula)".to_string());
                         }
-                        goal_preds.extend(self.blamed_preds.get(GOAL_ACTION).cloned().unwrap_or_default());
+                        goal_preds.extend(
+                            self.blamed_preds.get(GOAL_ACTION).cloned().unwrap_or_default(),
+                        );
                     }
                 }
             }
@@ -273,7 +289,10 @@ impl<'a> Explainer<'a> {
                     predicate: name.clone(),
                     // Never added, so every atom in the store came from the initial state.
                     init_atoms: init_count.get(&p).copied().unwrap_or(0),
-                    needed_by: needed_by.get(&p).map(|s| s.iter().cloned().collect()).unwrap_or_default(),
+                    needed_by: needed_by
+                        .get(&p)
+                        .map(|s| s.iter().cloned().collect())
+                        .unwrap_or_default(),
                 });
             }
             if !deleted.contains(&p) {
@@ -309,10 +328,7 @@ impl<'a> Explainer<'a> {
                     .take_while(|b| on_path.contains(&b.action))
                     .map(|b| format!("{} needs {}", b.action, b.blamed_preconditions.join(" ")))
                     .collect();
-                s.push_str(&format!(
-                    " Root cause: no action adds {}",
-                    root_causes.join(", ")
-                ));
+                s.push_str(&format!(" Root cause: no action adds {}", root_causes.join(", ")));
                 if !chain.is_empty() {
                     s.push_str(&format!(" ({})", chain.join("; ")));
                 }
@@ -360,7 +376,8 @@ impl<'a> Explainer<'a> {
                 if !texts.contains(&l.text) {
                     texts.push(l.text.clone());
                 }
-                if l.positive && !self.n.is_type_pred(l.atom.pred) && !preds.contains(&l.atom.pred) {
+                if l.positive && !self.n.is_type_pred(l.atom.pred) && !preds.contains(&l.atom.pred)
+                {
                     preds.push(l.atom.pred);
                 }
             }
@@ -408,9 +425,7 @@ impl<'a> Explainer<'a> {
     }
 
     fn blocked_schema(&self, s: &str) -> bool {
-        self.by_schema
-            .get(s)
-            .is_some_and(|idx| idx.iter().all(|&i| self.r.instances[i].is_empty()))
+        self.by_schema.get(s).is_some_and(|idx| idx.iter().all(|&i| self.r.instances[i].is_empty()))
     }
 
     /// Indices of a minimal set of precondition literals that is unsatisfiable in the relaxed
@@ -426,7 +441,16 @@ impl<'a> Explainer<'a> {
         let mut order: Vec<usize> = relevant.clone();
         order.sort_by_key(|&k| {
             let l = &a.pre.lits[k];
-            (if self.n.is_type_pred(l.atom.pred) { 0 } else if !l.positive { 1 } else { 2 }, k)
+            (
+                if self.n.is_type_pred(l.atom.pred) {
+                    0
+                } else if !l.positive {
+                    1
+                } else {
+                    2
+                },
+                k,
+            )
         });
         let mut keep: Vec<usize> = relevant;
         for k in order {
@@ -439,7 +463,8 @@ impl<'a> Explainer<'a> {
     }
 
     fn satisfiable(&self, a: &NormAction, lits: &[usize]) -> bool {
-        let q = Query::new(lits.iter().map(|&k| &a.pre.lits[k]), &a.pre.constraints, &self.r.is_static);
+        let q =
+            Query::new(lits.iter().map(|&k| &a.pre.lits[k]), &a.pre.constraints, &self.r.is_static);
         let mut binding = vec![UNBOUND; a.num_vars as usize];
         let mut found = false;
         q.run(&self.r.store, &mut binding, None, &mut |_| {

@@ -308,7 +308,8 @@ impl<'a> Instantiator<'a> {
         };
         let mut conds: BTreeMap<Vec<Lit>, ProtoCond> = BTreeMap::new();
         for e in &a.effects {
-            let simple = e.vars.is_empty() && e.cond.lits.is_empty() && e.cond.constraints.is_empty();
+            let simple =
+                e.vars.is_empty() && e.cond.lits.is_empty() && e.cond.constraints.is_empty();
             if simple {
                 if let Some(args) = ground_args(&e.atom, binding) {
                     if let Some(id) = self.atom_id(e.atom.pred, &args) {
@@ -368,10 +369,9 @@ impl<'a> Instantiator<'a> {
                         op.del.push(id);
                     }
                 } else {
-                    let pc = conds.entry(c.clone()).or_insert_with(|| ProtoCond {
-                        cond: c,
-                        ..Default::default()
-                    });
+                    let pc = conds
+                        .entry(c.clone())
+                        .or_insert_with(|| ProtoCond { cond: c, ..Default::default() });
                     if e.add {
                         pc.add.push(id);
                     } else {
@@ -395,7 +395,12 @@ impl<'a> Instantiator<'a> {
         Ok(Some(op))
     }
 
-    fn cost(&self, a: &normalize::NormAction, binding: &[u32], name: &str) -> Result<u64, GroundError> {
+    fn cost(
+        &self,
+        a: &normalize::NormAction,
+        binding: &[u32],
+        name: &str,
+    ) -> Result<u64, GroundError> {
         if a.schema_index.is_none() {
             return Ok(0);
         }
@@ -544,10 +549,9 @@ impl<'a> Instantiator<'a> {
             let mut conds: BTreeMap<Vec<FactId>, CondEffect> = BTreeMap::new();
             for c in &op.conds {
                 let key: Vec<FactId> = sorted(c.cond.iter().map(|&l| fact(l)).collect());
-                let ce = conds.entry(key.clone()).or_insert_with(|| CondEffect {
-                    condition: key,
-                    ..Default::default()
-                });
+                let ce = conds
+                    .entry(key.clone())
+                    .or_insert_with(|| CondEffect { condition: key, ..Default::default() });
                 ce.add.extend(c.add.iter().map(|&a| pos_fact[a as usize]));
                 ce.del.extend(c.del.iter().map(|&a| pos_fact[a as usize]));
             }
@@ -564,10 +568,9 @@ impl<'a> Instantiator<'a> {
                         }
                         continue;
                     }
-                    let ce = conds.entry(key.clone()).or_insert_with(|| CondEffect {
-                        condition: key,
-                        ..Default::default()
-                    });
+                    let ce = conds
+                        .entry(key.clone())
+                        .or_insert_with(|| CondEffect { condition: key, ..Default::default() });
                     if add {
                         ce.add.push(nf);
                     } else {
@@ -585,7 +588,9 @@ impl<'a> Instantiator<'a> {
                 ce.add = sorted(ce.add);
                 ce.del = sorted(ce.del);
                 ce.add.retain(|x| o.add.binary_search(x).is_err());
-                ce.del.retain(|x| o.add.binary_search(x).is_err() && ce.add.binary_search(x).is_err());
+                ce.del.retain(|x| {
+                    o.add.binary_search(x).is_err() && ce.add.binary_search(x).is_err()
+                });
                 if ce.add.is_empty() && ce.del.is_empty() {
                     continue;
                 }
@@ -625,7 +630,10 @@ fn touched(op: &ProtoOp) -> Vec<AtomId> {
 /// whenever `p` is deleted under `D_j` but no add fires: `D_j ∧ ¬A_1 ∧ … ∧ ¬A_k`, multiplied
 /// out by choosing one negated literal from each `A_i`. The second value lists atoms whose
 /// complement that needs (positive literals chosen for negation).
-fn complement_effects(op: &ProtoOp, p: AtomId) -> Result<(Vec<(Vec<Lit>, bool)>, Vec<AtomId>), GroundError> {
+fn complement_effects(
+    op: &ProtoOp,
+    p: AtomId,
+) -> Result<(Vec<(Vec<Lit>, bool)>, Vec<AtomId>), GroundError> {
     let empty: Vec<Lit> = Vec::new();
     let mut adds: Vec<&Vec<Lit>> = Vec::new();
     let mut dels: Vec<&Vec<Lit>> = Vec::new();

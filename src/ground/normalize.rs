@@ -22,8 +22,7 @@
 use std::collections::HashMap;
 
 use crate::pddl::ast::{
-    ActionSchema, Atom, Condition, Domain, Effect, NumericExpr, Problem, Term, TypeSpec,
-    TypedName,
+    ActionSchema, Atom, Condition, Domain, Effect, NumericExpr, Problem, Term, TypeSpec, TypedName,
 };
 
 use super::GroundError;
@@ -91,7 +90,10 @@ pub struct NormEffect {
 pub enum CostTerm {
     Const(i64),
     /// A static numeric function, looked up in `(:init (= (f a b) N))`.
-    Func { name: String, args: Vec<Arg> },
+    Func {
+        name: String,
+        args: Vec<Arg>,
+    },
 }
 
 /// A normalised action: one disjunct of one schema's precondition.
@@ -332,11 +334,8 @@ impl<'a> Builder<'a> {
     fn type_lit(&mut self, var: u32, name: &str, spec: &TypeSpec) -> Result<NLit, GroundError> {
         let p = self.type_pred(spec)?;
         let ty: Vec<&str> = spec.0.iter().map(|n| n.as_str()).collect();
-        let ty = if ty.len() == 1 {
-            ty[0].to_string()
-        } else {
-            format!("(either {})", ty.join(" "))
-        };
+        let ty =
+            if ty.len() == 1 { ty[0].to_string() } else { format!("(either {})", ty.join(" ")) };
         Ok(NLit {
             atom: NAtom { pred: p, args: vec![Arg::Var(var)] },
             positive: true,
@@ -379,8 +378,10 @@ impl<'a> Builder<'a> {
         Ok(match c {
             Condition::And(cs) | Condition::Or(cs) => {
                 let is_and = matches!(c, Condition::And(_)) == positive;
-                let parts =
-                    cs.iter().map(|x| self.nnf(x, positive, scope)).collect::<Result<Vec<_>, _>>()?;
+                let parts = cs
+                    .iter()
+                    .map(|x| self.nnf(x, positive, scope))
+                    .collect::<Result<Vec<_>, _>>()?;
                 if is_and {
                     F::And(parts)
                 } else {
@@ -424,7 +425,9 @@ impl<'a> Builder<'a> {
                             F::False
                         }
                     }
-                    _ => F::Cons(if positive { Constraint::Eq(l, r) } else { Constraint::Neq(l, r) }),
+                    _ => {
+                        F::Cons(if positive { Constraint::Eq(l, r) } else { Constraint::Neq(l, r) })
+                    }
                 }
             }
             Condition::Exists { params, body, .. } | Condition::Forall { params, body, .. } => {
@@ -633,7 +636,8 @@ impl<'a> Builder<'a> {
     fn goal(&mut self, goal: &Condition) -> Result<(), GroundError> {
         let mut var_names = Vec::new();
         let mut lifted = Vec::new();
-        let mut scope = Scope { vars: HashMap::new(), var_names: &mut var_names, lifted: &mut lifted };
+        let mut scope =
+            Scope { vars: HashMap::new(), var_names: &mut var_names, lifted: &mut lifted };
         let f = self.nnf(goal, true, &mut scope)?;
         let dnf = dnf(f).map_err(|n| GroundError::DnfTooLarge {
             action: "goal".into(),

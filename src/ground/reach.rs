@@ -317,7 +317,11 @@ struct Rule<'a> {
 }
 
 /// Runs relaxed reachability from the initial atoms.
-pub fn reach(n: &Normalized, init: &[(u32, Vec<u32>)], max_instances: usize) -> Result<Reach, usize> {
+pub fn reach(
+    n: &Normalized,
+    init: &[(u32, Vec<u32>)],
+    max_instances: usize,
+) -> Result<Reach, usize> {
     let (is_static, ever_added) = predicate_kinds(n);
     let mut store = Store::new(n.predicates.len());
     for (&p, objs) in &n.type_objects {
@@ -336,7 +340,8 @@ pub fn reach(n: &Normalized, init: &[(u32, Vec<u32>)], max_instances: usize) -> 
             query: Query::new(&a.pre.lits, &a.pre.constraints, &is_static),
         });
         for (ei, e) in a.effects.iter().enumerate() {
-            if e.add && !(e.vars.is_empty() && e.cond.lits.is_empty() && e.cond.constraints.is_empty())
+            if e.add
+                && !(e.vars.is_empty() && e.cond.lits.is_empty() && e.cond.constraints.is_empty())
             {
                 rules.push(Rule {
                     action: ai,

@@ -93,7 +93,8 @@ impl AnthropicProvider {
                 body["tool_choice"] = json!({"type": "tool", "name": TOOL_NAME});
             }
             Structured::JsonText => {
-                body["system"] = Value::String(super::prompt::with_schema_instruction(&req.system, &req.schema));
+                body["system"] =
+                    Value::String(super::prompt::with_schema_instruction(&req.system, &req.schema));
             }
         }
         body
@@ -122,13 +123,17 @@ impl Provider for AnthropicProvider {
         let reply = self.transport.post_json(&self.url, &headers, &self.request_body(req))?;
         let raw: Value = serde_json::from_slice(&reply.body)
             .map_err(|e| Self::protocol(format!("the body is not JSON: {e}")))?;
-        let model = raw.get("model").and_then(Value::as_str).unwrap_or(&self.config.model).to_string();
+        let model =
+            raw.get("model").and_then(Value::as_str).unwrap_or(&self.config.model).to_string();
         let usage = raw.get("usage").map(|u| Usage {
             input_tokens: u.get("input_tokens").and_then(Value::as_u64).unwrap_or(0),
             output_tokens: u.get("output_tokens").and_then(Value::as_u64).unwrap_or(0),
         });
         if raw.get("stop_reason").and_then(Value::as_str) == Some("max_tokens") {
-            return Err(LlmError::CutOff { provider: "anthropic".into(), max_tokens: self.config.max_tokens });
+            return Err(LlmError::CutOff {
+                provider: "anthropic".into(),
+                max_tokens: self.config.max_tokens,
+            });
         }
         let content = raw
             .get("content")
@@ -141,7 +146,9 @@ impl Provider for AnthropicProvider {
             .flatten()
         });
         let text = match tool_input {
-            Some(input) => serde_json::to_string(input).map_err(|e| Self::protocol(e.to_string()))?,
+            Some(input) => {
+                serde_json::to_string(input).map_err(|e| Self::protocol(e.to_string()))?
+            }
             None => {
                 let texts: Vec<&str> = content
                     .iter()
@@ -149,7 +156,9 @@ impl Provider for AnthropicProvider {
                     .filter_map(|b| b.get("text").and_then(Value::as_str))
                     .collect();
                 if texts.is_empty() {
-                    return Err(Self::protocol("the reply has neither a `reply` tool call nor text"));
+                    return Err(Self::protocol(
+                        "the reply has neither a `reply` tool call nor text",
+                    ));
                 }
                 texts.join("\n")
             }

@@ -211,7 +211,10 @@ impl LlmConfig {
     }
 
     /// Defaults, then `file` (which must exist if given), then `env` overrides.
-    pub fn resolve(file: Option<&Path>, env: impl Fn(&str) -> Option<String>) -> Result<Self, ConfigError> {
+    pub fn resolve(
+        file: Option<&Path>,
+        env: impl Fn(&str) -> Option<String>,
+    ) -> Result<Self, ConfigError> {
         let mut cfg = LlmConfig::default();
         let fc = match file {
             Some(path) => {
@@ -238,7 +241,8 @@ impl LlmConfig {
     }
 
     fn apply_file(&mut self, fc: FileConfig, origin: &str) -> Result<(), ConfigError> {
-        let invalid = |message: String| ConfigError::Invalid { origin: origin.to_string(), message };
+        let invalid =
+            |message: String| ConfigError::Invalid { origin: origin.to_string(), message };
         if let Some(p) = fc.provider {
             self.provider = p.parse().map_err(invalid)?;
         }
@@ -291,7 +295,11 @@ impl LlmConfig {
             self.anthropic.structured = match s.as_str() {
                 "tool" => anthropic::Structured::Tool,
                 "json-text" | "json" => anthropic::Structured::JsonText,
-                _ => return Err(invalid(format!("anthropic.structured = {s:?}: expected tool or json-text"))),
+                _ => {
+                    return Err(invalid(format!(
+                        "anthropic.structured = {s:?}: expected tool or json-text"
+                    )))
+                }
             };
         }
         let o = fc.openai;
@@ -364,7 +372,9 @@ impl LlmConfig {
             ProviderKind::Anthropic => {
                 Some(Box::new(AnthropicProvider::new(self.anthropic.clone(), cancel)?))
             }
-            ProviderKind::OpenAi => Some(Box::new(OpenAiProvider::new(self.openai.clone(), cancel)?)),
+            ProviderKind::OpenAi => {
+                Some(Box::new(OpenAiProvider::new(self.openai.clone(), cancel)?))
+            }
             ProviderKind::Offline | ProviderKind::Replay(_) => None,
         })
     }

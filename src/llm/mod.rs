@@ -16,6 +16,7 @@ pub mod anthropic;
 pub mod config;
 pub mod openai;
 pub mod prompt;
+pub mod replay;
 pub mod reply;
 pub mod transport;
 

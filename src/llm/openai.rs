@@ -178,7 +178,8 @@ impl Provider for OpenAiProvider {
         };
         let raw: Value = serde_json::from_slice(&reply.body)
             .map_err(|e| Self::protocol(format!("the body is not JSON: {e}")))?;
-        let model = raw.get("model").and_then(Value::as_str).unwrap_or(&self.config.model).to_string();
+        let model =
+            raw.get("model").and_then(Value::as_str).unwrap_or(&self.config.model).to_string();
         let usage = raw.get("usage").map(|u| Usage {
             input_tokens: u.get("prompt_tokens").and_then(Value::as_u64).unwrap_or(0),
             output_tokens: u.get("completion_tokens").and_then(Value::as_u64).unwrap_or(0),
@@ -194,7 +195,8 @@ impl Provider for OpenAiProvider {
                 max_tokens: self.config.max_tokens.unwrap_or(0),
             });
         }
-        let message = choice.get("message").ok_or_else(|| Self::protocol("no `message` in the choice"))?;
+        let message =
+            choice.get("message").ok_or_else(|| Self::protocol("no `message` in the choice"))?;
         if let Some(refusal) = message.get("refusal").and_then(Value::as_str) {
             return Err(Self::protocol(format!("the model refused: {refusal}")));
         }

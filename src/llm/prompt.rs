@@ -159,7 +159,10 @@ fn fill(t: &str, origin: &str, vars: &[(&str, &str)]) -> Result<String, PromptEr
         out.push_str(rest.get(..start).unwrap_or(""));
         let after = rest.get(start + 2..).unwrap_or("");
         let Some(end) = after.find("}}") else {
-            return Err(PromptError::Unterminated { origin: origin.to_string(), offset: consumed + start });
+            return Err(PromptError::Unterminated {
+                origin: origin.to_string(),
+                offset: consumed + start,
+            });
         };
         let raw = after.get(..end).unwrap_or("").trim();
         let (name, optional) = match raw.strip_suffix('?') {
@@ -170,7 +173,10 @@ fn fill(t: &str, origin: &str, vars: &[(&str, &str)]) -> Result<String, PromptEr
             Some((_, v)) => out.push_str(v),
             None if optional => {}
             None => {
-                return Err(PromptError::MissingVar { origin: origin.to_string(), name: name.to_string() })
+                return Err(PromptError::MissingVar {
+                    origin: origin.to_string(),
+                    name: name.to_string(),
+                })
             }
         }
         let step = start + 2 + end + 2;
@@ -193,7 +199,12 @@ mod tests {
     #[test]
     fn placeholders() {
         let t = "<!-- system -->\nYou are {{who}}.\n<!-- user -->\nPlan:\n{{plan}}\n{{extra?}}end";
-        let r = render_template(Mode::GenerateFixedPlan, t, "t", &[("who", "a planner"), ("plan", "(a)")]);
+        let r = render_template(
+            Mode::GenerateFixedPlan,
+            t,
+            "t",
+            &[("who", "a planner"), ("plan", "(a)")],
+        );
         let Ok(r) = r else { panic!("render failed: {r:?}") };
         assert_eq!(r.system, "You are a planner.");
         assert_eq!(r.prompt, "Plan:\n(a)\nend");

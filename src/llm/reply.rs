@@ -148,19 +148,19 @@ pub fn is_pddl_literal(s: &str) -> bool {
 /// the function-call form the seed prints, `name(arg, arg)`. `None` if it is neither.
 pub fn normalize_step(step: &str) -> Option<String> {
     let s = step.trim();
-    let words: Vec<String> = if let Some(inner) = s.strip_prefix('(').and_then(|r| r.strip_suffix(')')) {
-        inner.split_whitespace().map(str::to_lowercase).collect()
-    } else {
-        let open = s.find('(')?;
-        let name = s.get(..open)?.trim();
-        let args = s.get(open + 1..)?.strip_suffix(')')?;
-        std::iter::once(name.to_lowercase())
-            .chain(args.split(',').map(|a| a.trim().to_lowercase()).filter(|a| !a.is_empty()))
-            .collect()
-    };
+    let words: Vec<String> =
+        if let Some(inner) = s.strip_prefix('(').and_then(|r| r.strip_suffix(')')) {
+            inner.split_whitespace().map(str::to_lowercase).collect()
+        } else {
+            let open = s.find('(')?;
+            let name = s.get(..open)?.trim();
+            let args = s.get(open + 1..)?.strip_suffix(')')?;
+            std::iter::once(name.to_lowercase())
+                .chain(args.split(',').map(|a| a.trim().to_lowercase()).filter(|a| !a.is_empty()))
+                .collect()
+        };
     let ok = |w: &String| {
-        !w.is_empty()
-            && w.chars().all(|c| c.is_alphanumeric() || matches!(c, '-' | '_' | '?'))
+        !w.is_empty() && w.chars().all(|c| c.is_alphanumeric() || matches!(c, '-' | '_' | '?'))
     };
     if words.is_empty() || !words.iter().all(ok) {
         return None;
@@ -168,7 +168,10 @@ pub fn normalize_step(step: &str) -> Option<String> {
     Some(format!("({})", words.join(" ")))
 }
 
-fn check_literals<'a>(what: &str, items: impl IntoIterator<Item = &'a String>) -> Result<(), String> {
+fn check_literals<'a>(
+    what: &str,
+    items: impl IntoIterator<Item = &'a String>,
+) -> Result<(), String> {
     for (i, l) in items.into_iter().enumerate() {
         if !is_pddl_literal(l) {
             return Err(format!(
@@ -185,7 +188,9 @@ fn check_plan(what: &str, plan: &[String]) -> Result<(), String> {
     }
     for (i, s) in plan.iter().enumerate() {
         if normalize_step(s).is_none() {
-            return Err(format!("{what}[{i}] = {s:?} is not a plan step such as \"(move robot a b)\""));
+            return Err(format!(
+                "{what}[{i}] = {s:?} is not a plan step such as \"(move robot a b)\""
+            ));
         }
     }
     Ok(())
@@ -279,7 +284,9 @@ impl FixedPlanReply {
 impl Reply for FixedPlanReply {
     const MODE: Mode = Mode::GenerateFixedPlan;
     fn schema() -> Value {
-        strict_object(json!({"plan": string_array("plan steps in order, each \"(action arg1 arg2 ...)\"")}))
+        strict_object(
+            json!({"plan": string_array("plan steps in order, each \"(action arg1 arg2 ...)\"")}),
+        )
     }
     fn validate(&self) -> Result<(), String> {
         check_plan("plan", &self.plan)
@@ -345,12 +352,22 @@ fn fixset_schema() -> Value {
             "precondition": lit("PDDL condition over the parameters, e.g. (and (at ?r ?l) (door-closed ?m))"),
             "effect": lit("PDDL effect, e.g. (and (microwave-on ?m))")
         })),
-        strict_object(json!({"kind": kind("add-precondition"), "action": {"type": "string"}, "literal": lit("e.g. (door-closed ?m)")})),
-        strict_object(json!({"kind": kind("remove-precondition"), "action": {"type": "string"}, "literal": {"type": "string"}})),
-        strict_object(json!({"kind": kind("add-effect"), "action": {"type": "string"}, "literal": lit("e.g. (not (door-open ?m))")})),
-        strict_object(json!({"kind": kind("add-init-fact"), "atom": lit("ground atom, e.g. (plugged-in microwave1)")})),
+        strict_object(
+            json!({"kind": kind("add-precondition"), "action": {"type": "string"}, "literal": lit("e.g. (door-closed ?m)")}),
+        ),
+        strict_object(
+            json!({"kind": kind("remove-precondition"), "action": {"type": "string"}, "literal": {"type": "string"}}),
+        ),
+        strict_object(
+            json!({"kind": kind("add-effect"), "action": {"type": "string"}, "literal": lit("e.g. (not (door-open ?m))")}),
+        ),
+        strict_object(
+            json!({"kind": kind("add-init-fact"), "atom": lit("ground atom, e.g. (plugged-in microwave1)")}),
+        ),
         strict_object(json!({"kind": kind("add-goal"), "literal": {"type": "string"}})),
-        strict_object(json!({"kind": kind("add-soft-goal"), "name": {"type": "string"}, "literal": {"type": "string"}, "weight": {"type": "integer"}})),
+        strict_object(
+            json!({"kind": kind("add-soft-goal"), "name": {"type": "string"}, "literal": {"type": "string"}, "weight": {"type": "integer"}}),
+        ),
     ];
     strict_object(json!({
         "version": {"type": "integer", "enum": [FIX_SCHEMA_VERSION]},
@@ -419,7 +436,9 @@ pub struct ParseGoalReply {
 impl Reply for ParseGoalReply {
     const MODE: Mode = Mode::ParseGoal;
     fn schema() -> Value {
-        strict_object(json!({"atoms": string_array("ground goal literals, e.g. (on-table beer-bottle)")}))
+        strict_object(
+            json!({"atoms": string_array("ground goal literals, e.g. (on-table beer-bottle)")}),
+        )
     }
     fn validate(&self) -> Result<(), String> {
         if self.atoms.is_empty() {
@@ -490,7 +509,10 @@ mod tests {
 
     #[test]
     fn step_forms() {
-        assert_eq!(normalize_step("move(robot, table, fridge)").as_deref(), Some("(move robot table fridge)"));
+        assert_eq!(
+            normalize_step("move(robot, table, fridge)").as_deref(),
+            Some("(move robot table fridge)")
+        );
         assert_eq!(normalize_step("(Open-Fridge robot)").as_deref(), Some("(open-fridge robot)"));
         assert_eq!(normalize_step("take-out(robot1, soup-bowl, ...)"), None);
         assert_eq!(normalize_step("just words"), None);

@@ -220,7 +220,8 @@ impl Transport {
         headers: &[Header],
         body: &serde_json::Value,
     ) -> Result<HttpReply, TransportError> {
-        let body = serde_json::to_vec(body).map_err(|e| TransportError::Setup { what: e.to_string() })?;
+        let body =
+            serde_json::to_vec(body).map_err(|e| TransportError::Setup { what: e.to_string() })?;
         let mut map = HeaderMap::new();
         map.insert(CONTENT_TYPE, HeaderValue::from_static("application/json"));
         for h in headers {
@@ -275,28 +276,31 @@ impl Transport {
             return Err(TransportError::Cancelled);
         }
         let url_s = url.to_string();
-        result
-            .map(|(status, body)| HttpReply { status, body, attempts })
-            .map_err(|e| match e {
-                AttemptError::Cancelled => TransportError::Cancelled,
-                AttemptError::Setup(what) => TransportError::Setup { what },
-                AttemptError::Connect(what) => TransportError::Connect { url: url_s, attempts, what },
-                AttemptError::Timeout => TransportError::Timeout {
-                    url: url_s,
-                    attempts,
-                    timeout_secs: self.config.timeout.as_secs_f64(),
-                },
-                AttemptError::Status { status, body, .. } => {
-                    TransportError::Status { url: url_s, status, attempts, body }
-                }
-                AttemptError::TooLarge => {
-                    TransportError::TooLarge { url: url_s, limit: self.config.max_reply_bytes }
-                }
-                AttemptError::Body(what) => TransportError::Body { url: url_s, attempts, what },
-            })
+        result.map(|(status, body)| HttpReply { status, body, attempts }).map_err(|e| match e {
+            AttemptError::Cancelled => TransportError::Cancelled,
+            AttemptError::Setup(what) => TransportError::Setup { what },
+            AttemptError::Connect(what) => TransportError::Connect { url: url_s, attempts, what },
+            AttemptError::Timeout => TransportError::Timeout {
+                url: url_s,
+                attempts,
+                timeout_secs: self.config.timeout.as_secs_f64(),
+            },
+            AttemptError::Status { status, body, .. } => {
+                TransportError::Status { url: url_s, status, attempts, body }
+            }
+            AttemptError::TooLarge => {
+                TransportError::TooLarge { url: url_s, limit: self.config.max_reply_bytes }
+            }
+            AttemptError::Body(what) => TransportError::Body { url: url_s, attempts, what },
+        })
     }
 
-    fn attempt(&self, url: &str, headers: &HeaderMap, body: &[u8]) -> Result<(u16, Vec<u8>), AttemptError> {
+    fn attempt(
+        &self,
+        url: &str,
+        headers: &HeaderMap,
+        body: &[u8],
+    ) -> Result<(u16, Vec<u8>), AttemptError> {
         if self.cancel.is_cancelled() {
             return Err(AttemptError::Cancelled);
         }
@@ -434,7 +438,10 @@ mod tests {
             parse_retry_after_value("Sun, 13 Dec 2026 06:00:07 GMT", now),
             Some(Duration::from_secs(7))
         );
-        assert_eq!(parse_retry_after_value("Sun, 13 Dec 2026 05:00:00 GMT", now), Some(Duration::ZERO));
+        assert_eq!(
+            parse_retry_after_value("Sun, 13 Dec 2026 05:00:00 GMT", now),
+            Some(Duration::ZERO)
+        );
         assert_eq!(parse_retry_after_value("-3", now), None);
         assert_eq!(parse_retry_after_value("soon", now), None);
     }

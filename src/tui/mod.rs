@@ -7,5 +7,6 @@
 pub mod keys;
 pub mod model;
 pub mod msg;
+pub mod scenes;
 pub mod update;
 pub mod view;

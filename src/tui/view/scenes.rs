@@ -93,7 +93,7 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
             lines.push(dim("This domain has no problem files."));
         }
         Some(p) => {
-            title = p.path.display().to_string();
+            title = p.path.strip_prefix(&s.root).unwrap_or(&p.path).display().to_string();
             match &p.detail {
                 Err(e) => {
                     lines.push(Line::from("This problem could not be read:".red().bold()));
