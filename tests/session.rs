@@ -1,0 +1,229 @@
+//! Sessions: the writer, the reader (errors naming the line, truncated final line tolerated),
+//! secret scrubbing, and the extraction of recorded runs for replay.
+
+use std::io::Write;
+
+use cogent::hybrid::{Approver, Branch, Decision, Event, Feedback};
+use cogent::llm::Mode;
+use cogent::session::reader::parse_session;
+use cogent::session::replay::{
+    compare_outcomes, recorded_runs, RecordedApprover, RecordedDecision,
+};
+use cogent::session::{
+    read_session, redact, GoalRecord, Header, OutcomeRecord, Record, Recorder, SessionError,
+};
+
+fn header(label: &str) -> Header {
+    Header {
+        version: 0, // the recorder writes its own version
+        cogent: "test".into(),
+        started_at: "2026-12-13T06:00:00Z".into(),
+        provider: "offline".into(),
+        model: "offline".into(),
+        label: label.into(),
+    }
+}
+
+fn outcome() -> OutcomeRecord {
+    OutcomeRecord {
+        branch: Branch::ReviewedFixed,
+        plan: vec!["(a)".into(), "(b)".into()],
+        cost: Some(2),
+        validated: true,
+        llm_calls: 2,
+        cache_hit: false,
+        feedback: vec!["f1".into()],
+        fixes: vec![],
+    }
+}
+
+fn sample_records(run: u32) -> Vec<Record> {
+    vec![
+        Record::Input { what: "scene".into(), detail: "beer/problem".into() },
+        Record::RunStarted {
+            run,
+            label: "beer/problem".into(),
+            domain_path: "domains/beer/domain.pddl".into(),
+            problem_path: "domains/beer/problem.pddl".into(),
+            domain_pddl: "(define (domain beer))".into(),
+            problem_pddl: "(define (problem p))".into(),
+            goal: GoalRecord::Problem,
+        },
+        Record::Event {
+            run,
+            event: Event::LlmRequest {
+                mode: "review-commonsense".into(),
+                prompt_sha: "aa".into(),
+                prompt: "review this".into(),
+            },
+        },
+        Record::Event {
+            run,
+            event: Event::LlmResponse {
+                mode: "review-commonsense".into(),
+                model: "offline".into(),
+                text: "{\"ok\":false}".into(),
+                ms: 1,
+            },
+        },
+        Record::Event {
+            run,
+            event: Event::LlmRequest {
+                mode: "REVIEW_COMMONSENSE".into(),
+                prompt_sha: "bb".into(),
+                prompt: "again".into(),
+            },
+        },
+        Record::Decision { run, item: "feedback f1".into(), decision: Decision::Accept },
+        Record::Outcome { run, outcome: outcome() },
+    ]
+}
+
+#[test]
+fn write_then_read_round_trips() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut rec = Recorder::create(dir.path(), header("Beer review!")).expect("create");
+    let name = rec.path().file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+    assert!(name.ends_with("-beer-review.jsonl"), "{name}");
+    let run = rec.next_run();
+    for r in sample_records(run) {
+        rec.write(&r).expect("write");
+    }
+    let s = read_session(rec.path()).expect("read");
+    assert_eq!(s.header.version, cogent::session::SESSION_VERSION);
+    assert_eq!(s.header.label, "Beer review!");
+    assert_eq!(s.records, sample_records(1));
+    assert_eq!(s.truncated, None);
+    // A second recorder on the same directory never overwrites.
+    let other = Recorder::create(dir.path(), header("Beer review!")).expect("create");
+    assert_ne!(other.path(), rec.path());
+    // Appending continues the run numbering.
+    let mut again = Recorder::append_to(rec.path()).expect("append");
+    assert_eq!(again.next_run(), 2);
+}
+
+fn file_text(records: &[Record]) -> String {
+    let mut s =
+        serde_json::to_string(&Record::Header(Header { version: 1, ..header("x") })).expect("json");
+    s.push('\n');
+    for r in records {
+        s.push_str(&serde_json::to_string(r).expect("json"));
+        s.push('\n');
+    }
+    s
+}
+
+#[test]
+fn truncated_final_line_is_tolerated_and_reported() {
+    let full = file_text(&sample_records(1));
+    let cut = &full[..full.len() - 20];
+    let s = parse_session("t.jsonl".as_ref(), cut.as_bytes()).expect("tolerated");
+    let t = s.truncated.expect("reported");
+    assert_eq!(t.line, 8);
+    assert_eq!(s.records.len(), 6, "the complete lines are kept");
+}
+
+#[test]
+fn corrupt_line_is_an_error_naming_the_line() {
+    let full = file_text(&sample_records(1));
+    let mut lines: Vec<&str> = full.lines().collect();
+    lines[3] = "{\"kind\":\"event\",\"run\":1,\"event\":{\"event\":\"nonsense\"}}";
+    let text = lines.join("\n") + "\n";
+    let e = parse_session("s.jsonl".as_ref(), text.as_bytes()).expect_err("corrupt");
+    assert!(matches!(e, SessionError::Corrupt { line: 4, .. }), "{e}");
+    assert!(e.to_string().starts_with("s.jsonl:4:"), "{e}");
+    // A bad line that ends with its newline is not a truncation, even at the end.
+    let text = file_text(&[]) + "{\"kind\":\n";
+    let e = parse_session("s.jsonl".as_ref(), text.as_bytes()).expect_err("corrupt");
+    assert!(matches!(e, SessionError::Corrupt { line: 2, .. }), "{e}");
+}
+
+#[test]
+fn header_and_version_are_checked() {
+    let e = parse_session("a".as_ref(), b"").expect_err("empty");
+    assert!(matches!(e, SessionError::Empty { .. }));
+    let e = parse_session("a".as_ref(), b"{\"kind\":\"input\",\"what\":\"x\",\"detail\":\"\"}\n")
+        .expect_err("no header");
+    assert!(matches!(e, SessionError::NoHeader { .. }));
+    let v2 = file_text(&[]).replace("\"version\":1", "\"version\":2");
+    let e = parse_session("a".as_ref(), v2.as_bytes()).expect_err("version");
+    assert!(matches!(e, SessionError::Version { found: 2, supported: 1, .. }), "{e}");
+}
+
+#[test]
+fn secrets_never_reach_the_file() {
+    let key = "sk-ant-api03-THISISNOTAREALKEYbutlooksLikeOne0123456789";
+    // SAFETY-free in edition 2021; this test binary has no other reader of the variable.
+    std::env::set_var("ANTHROPIC_API_KEY", key);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut rec = Recorder::create(dir.path(), header("keys")).expect("create");
+    rec.write(&Record::Event {
+        run: 1,
+        event: Event::Log {
+            message: format!(
+                "key {key} Authorization: Bearer abc.def x-api-key: {key} other sk-proj-0123456789abcdefXYZ"
+            ),
+        },
+    })
+    .expect("write");
+    let mut f = std::fs::OpenOptions::new().append(true).open(rec.path()).expect("open");
+    f.flush().expect("flush");
+    let text = std::fs::read_to_string(rec.path()).expect("read");
+    assert!(!text.contains(key), "{text}");
+    assert!(!text.contains("Bearer abc"), "{text}");
+    assert!(!text.contains("sk-proj-0123456789abcdef"), "{text}");
+    assert!(text.contains("[redacted]"));
+    // Ordinary text with `sk-` inside words is kept.
+    assert_eq!(redact("desk-lamp task-planner"), "desk-lamp task-planner");
+}
+
+#[test]
+fn runs_pair_requests_with_replies() {
+    let s = parse_session("s".as_ref(), file_text(&sample_records(1)).as_bytes()).expect("read");
+    let runs = recorded_runs(&s).expect("runs");
+    assert_eq!(runs.len(), 1);
+    let r = &runs[0];
+    assert_eq!(r.exchanges.len(), 2);
+    assert_eq!(r.exchanges[0].mode, Mode::ReviewCommonsense);
+    assert_eq!(r.exchanges[0].response.as_deref(), Some("{\"ok\":false}"));
+    assert_eq!(r.exchanges[1].attempt, 2);
+    assert_eq!(r.exchanges[1].response, None, "a request without a reply is a recorded failure");
+    assert_eq!(r.decisions.len(), 1);
+    assert_eq!(r.result, Some(Ok(outcome())));
+}
+
+#[test]
+fn recorded_approver_answers_in_order_and_notes_divergences() {
+    let mut a = RecordedApprover::new(vec![
+        RecordedDecision { item: "feedback f1".into(), decision: Decision::Accept },
+        RecordedDecision { item: "patch p1".into(), decision: Decision::Reject },
+    ]);
+    let fb = Feedback {
+        id: "f1".into(),
+        issue: "i".into(),
+        reason: "r".into(),
+        literal: "(x)".into(),
+        weight: None,
+    };
+    assert_eq!(a.feedback(&fb, &[], &[]), Decision::Accept);
+    // Asked about a plan where the recording has a patch: divergence, rejected.
+    assert_eq!(a.plan(&["(a)".into()], Branch::ReviewedOk), Decision::Reject);
+    assert_eq!(a.divergences.len(), 1);
+    assert!(a.divergences[0].contains("patch p1"), "{:?}", a.divergences);
+    assert_eq!(a.unused(), 1);
+}
+
+#[test]
+fn outcome_differences_are_named() {
+    let a = outcome();
+    assert_eq!(compare_outcomes(&a, &a), None);
+    let mut b = outcome();
+    b.plan[1] = "(c)".into();
+    assert_eq!(
+        compare_outcomes(&a, &b).as_deref(),
+        Some("plan step 2: recorded (b), replayed (c)")
+    );
+    let mut b = outcome();
+    b.branch = Branch::ReviewedOk;
+    assert!(compare_outcomes(&a, &b).is_some_and(|d| d.starts_with("branch")));
+}
