@@ -262,6 +262,8 @@ fn approved() -> Model {
             llm_calls: 2,
             cache_hit: false,
             explanation: None,
+            feedback: vec!["f1".into()],
+            fixes: vec![],
         })),
     );
     m
@@ -485,6 +487,7 @@ fn unsolvable_with_explanation() {
                 "needed_by": ["heat-food"],
                 "reason": "no action adds (microwave-on ?m), and the initial state does not contain it"
             })),
+            ..Default::default()
         })),
     );
     snap("plan_unsolvable_80x24", &m, 80, 24);
@@ -669,4 +672,39 @@ fn bundled_domains_load_into_the_picker() {
     snap("scenes_bundled_80x24", &m, 80, 24);
     update(&mut m, code(KeyCode::Right));
     snap("scenes_bundled_beer_120x40", &m, 120, 40);
+}
+
+/// The real binary in a pseudo-terminal: it opens on the scene picker over the bundled domains,
+/// answers keys, and quits cleanly with the terminal restored.
+#[test]
+fn pty_opens_the_picker_and_quits() {
+    use expectrl::{Expect, Session};
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"));
+    cmd.args(["tui", "--domains", "domains", "--no-cache", "--sessions"])
+        .arg(dir.path())
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("TERM", "xterm-256color");
+    let mut p = Session::spawn(cmd).expect("spawn in a pty");
+    p.get_process_mut().set_window_size(120, 40).expect("window size");
+    p.set_expect_timeout(Some(std::time::Duration::from_secs(20)));
+    p.expect("Domains (7)").expect("the scene picker");
+    p.expect("beer").expect("the beer domain");
+    p.send("?").expect("send");
+    p.expect("Keys (any key closes)").expect("the help overlay");
+    p.send("x").expect("send");
+    p.send("q").expect("send");
+    let status = p.get_process_mut().wait().expect("wait");
+    assert!(
+        matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 0)),
+        "exit status {status:?}"
+    );
+    // The run was recorded: one session file with a header and the quit input.
+    let files: Vec<_> = std::fs::read_dir(dir.path()).expect("sessions").flatten().collect();
+    assert_eq!(files.len(), 1, "one session file");
+    let s = cogent::session::read_session(&files[0].path()).expect("readable session");
+    assert!(s
+        .records
+        .iter()
+        .any(|r| matches!(r, cogent::session::Record::Input { what, .. } if what == "quit")));
 }

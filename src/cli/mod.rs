@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 
 pub mod cache;
 pub mod check;
+pub mod tui;
 
 /// Exit codes (a contract: scripts call them exactly so).
 pub mod exit {
@@ -34,13 +35,16 @@ pub enum Command {
     Check(check::CheckArgs),
     /// Browse and prune the known-plans and known-flaws caches.
     Cache(cache::CacheArgs),
+    /// The operator TUI (also what `cogent` with no arguments opens).
+    Tui(tui::TuiArgs),
 }
 
 /// Runs the program; returns the process exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
     match cli.command {
-        None => 0,
+        None => report(tui::run(tui::TuiArgs::default())),
+        Some(Command::Tui(a)) => report(tui::run(a)),
         Some(Command::Check(args)) => report(check::run(args)),
         Some(Command::Cache(a)) => report(cache::run(a)),
     }

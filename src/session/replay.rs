@@ -288,3 +288,11 @@ pub fn compare_outcomes(recorded: &OutcomeRecord, replayed: &OutcomeRecord) -> O
     }
     None
 }
+
+/// The `replay` provider for a whole session: every run's exchanges, in order.
+pub fn replay_provider(
+    session: &Session,
+) -> Result<crate::llm::replay::ReplayProvider, ReplayError> {
+    let exchanges = recorded_runs(session)?.into_iter().flat_map(|r| r.exchanges).collect();
+    Ok(crate::llm::replay::ReplayProvider::new(exchanges))
+}

@@ -7,6 +7,7 @@
 pub mod keys;
 pub mod model;
 pub mod msg;
+pub mod runtime;
 pub mod scenes;
 pub mod update;
 pub mod view;

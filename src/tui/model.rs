@@ -236,6 +236,9 @@ pub struct RunSummary {
     pub cache_hit: bool,
     /// The planner's unsolvability explanation (branch 3B with no fix).
     pub explanation: Option<serde_json::Value>,
+    /// Ids of the feedback items and patches the run produced.
+    pub feedback: Vec<String>,
+    pub fixes: Vec<String>,
 }
 
 /// The solver/hybrid-loop state of the current run.

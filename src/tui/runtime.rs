@@ -1,0 +1,447 @@
+//! The runtime: a tokio loop merging the terminal's event stream, a tick and the background
+//! work's channel into [`Msg`]s, feeding them to `update`, carrying out the returned
+//! [`Command`]s off the UI thread, and drawing. A guard and a panic hook restore the terminal
+//! on every exit path. Sessions are recorded here, from the messages and commands that pass.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use crossterm::event::{Event as TermEvent, EventStream, KeyEventKind};
+use futures::StreamExt;
+use tokio::sync::mpsc::{unbounded_channel, UnboundedReceiver, UnboundedSender};
+
+use crate::cache::{Cache, CacheExport};
+use crate::hybrid::{Approver, Branch, Decision, Event, Feedback, PatchProposal};
+use crate::llm::Provider;
+use crate::search::CancelToken;
+use crate::session::record::Record;
+use crate::session::{GoalRecord, OutcomeRecord, Recorder};
+
+use super::model::{ApprovalItem, CacheRow, DomainEntry, GoalChoice, Model, RunSummary, SceneRef};
+use super::msg::{Msg, Reply, SimUpdate};
+use super::update::{update, Command};
+use super::view::view;
+
+/// Why the TUI stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum TuiError {
+    #[error("terminal: {0}")]
+    Terminal(#[from] std::io::Error),
+    #[error("session: {0}")]
+    Session(#[from] crate::session::SessionError),
+}
+
+/// What the TUI runs against.
+pub struct TuiConfig {
+    /// The domains folder shown in the picker.
+    pub domains: PathBuf,
+    /// Explicit scenes (from the command line) instead of scanning `domains`.
+    pub catalogue: Option<Vec<DomainEntry>>,
+    pub provider: Arc<dyn Provider>,
+    /// The cache file; `None` runs without a cache.
+    pub cache_path: Option<PathBuf>,
+    /// Where the session is recorded; `None` records nothing.
+    pub recorder: Option<Recorder>,
+    /// Ticks per second (the spinner; input is handled as it arrives).
+    pub tick: Duration,
+}
+
+/// The operator as the hybrid loop's [`Approver`]: each question becomes a [`Msg::Approval`]
+/// for the UI, and the loop's thread blocks until the operator answers (or the UI goes away,
+/// which counts as a rejection).
+pub struct TuiApprover {
+    tx: UnboundedSender<Msg>,
+    who: String,
+}
+
+impl TuiApprover {
+    /// An approver that asks through `tx`.
+    pub fn new(tx: UnboundedSender<Msg>) -> Self {
+        let user = std::env::var("USER").ok().filter(|u| !u.is_empty());
+        TuiApprover { tx, who: format!("operator:{}", user.as_deref().unwrap_or("tui")) }
+    }
+
+    fn ask(&self, item: ApprovalItem) -> Decision {
+        let (reply, rx) = Reply::channel();
+        if self.tx.send(Msg::Approval { item, reply }).is_err() {
+            return Decision::Reject;
+        }
+        rx.recv().unwrap_or(Decision::Reject)
+    }
+}
+
+impl Approver for TuiApprover {
+    fn feedback(&mut self, feedback: &Feedback, original: &[String], fixed: &[String]) -> Decision {
+        self.ask(ApprovalItem::Feedback {
+            feedback: feedback.clone(),
+            original: original.to_vec(),
+            fixed: fixed.to_vec(),
+        })
+    }
+
+    fn patch(&mut self, patch: &PatchProposal) -> Decision {
+        self.ask(ApprovalItem::Patch { patch: patch.clone() })
+    }
+
+    fn plan(&mut self, plan: &[String], branch: Branch) -> Decision {
+        self.ask(ApprovalItem::Plan { plan: plan.to_vec(), branch })
+    }
+
+    fn who(&self) -> String {
+        self.who.clone()
+    }
+}
+
+/// Cache rows for the browser, newest approval first.
+pub fn cache_rows(export: &CacheExport) -> Vec<CacheRow> {
+    let mut rows: Vec<CacheRow> = Vec::new();
+    for p in &export.plans {
+        let mut detail: Vec<String> = p.plan.iter().map(|s| s.to_string()).collect();
+        detail.insert(0, format!("plan ({} steps, cost {}):", p.plan.len(), p.cost));
+        if !p.review_feedback.is_empty() {
+            detail.push(String::new());
+            detail.push("review feedback:".into());
+            for f in &p.review_feedback {
+                detail.push(serde_json::to_string(f).unwrap_or_default());
+            }
+        }
+        if let Some(sha) = &p.prompt_sha {
+            detail.push(format!("prompt sha: {sha}"));
+        }
+        rows.push(CacheRow {
+            table: "known_plans".into(),
+            signature: p.signature.clone(),
+            domain_fp: p.domain_fp.clone(),
+            source: p.source.as_str().into(),
+            model: p.model.clone().unwrap_or_else(|| "–".into()),
+            approved_by: p.approved_by.clone(),
+            approved_at: p.approved_at.clone(),
+            summary: format!("{} steps, {}", p.plan.len(), p.source.as_str()),
+            detail,
+        });
+    }
+    for f in &export.flaws {
+        let mut detail =
+            vec![format!("rationale: {}", f.rationale), String::new(), "fixes:".into()];
+        let json = serde_json::to_string_pretty(&f.fixes).unwrap_or_default();
+        detail.extend(json.lines().map(str::to_string));
+        if let Some(sha) = &f.prompt_sha {
+            detail.push(format!("prompt sha: {sha}"));
+        }
+        rows.push(CacheRow {
+            table: "known_flaws".into(),
+            signature: f.signature.clone(),
+            domain_fp: f.domain_fp.clone(),
+            source: "gap-analysis".into(),
+            model: f.model.clone().unwrap_or_else(|| "–".into()),
+            approved_by: f.approved_by.clone(),
+            approved_at: f.approved_at.clone(),
+            summary: format!("{} fix(es)", f.fixes.fixes.len()),
+            detail,
+        });
+    }
+    rows.sort_by(|a, b| b.approved_at.cmp(&a.approved_at).then(a.signature.cmp(&b.signature)));
+    rows
+}
+
+/// The outcome as the session records it.
+pub fn outcome_record(s: &RunSummary) -> OutcomeRecord {
+    OutcomeRecord {
+        branch: s.branch.unwrap_or(Branch::Unsolvable),
+        plan: s.plan.clone(),
+        cost: s.cost,
+        validated: s.validated,
+        llm_calls: s.llm_calls,
+        cache_hit: s.cache_hit,
+        feedback: s.feedback.clone(),
+        fixes: s.fixes.clone(),
+    }
+}
+
+/// The goal choice as the session records it.
+pub fn goal_record(g: &GoalChoice) -> GoalRecord {
+    match g {
+        GoalChoice::ProblemGoal => GoalRecord::Problem,
+        GoalChoice::Atoms { text, atoms } => {
+            GoalRecord::Atoms { text: text.clone(), atoms: atoms.clone() }
+        }
+    }
+}
+
+/// Restores the terminal when dropped (normal exit, error, or unwinding panic).
+struct TerminalGuard;
+
+impl Drop for TerminalGuard {
+    fn drop(&mut self) {
+        ratatui::restore();
+    }
+}
+
+/// Carries out commands and records the session.
+struct Executor {
+    tx: UnboundedSender<Msg>,
+    provider: Arc<dyn Provider>,
+    cache_path: Option<PathBuf>,
+    domains: PathBuf,
+    catalogue: Option<Vec<DomainEntry>>,
+    recorder: Option<Recorder>,
+    run: Option<u32>,
+    cancel: Option<CancelToken>,
+}
+
+impl Executor {
+    fn record(&mut self, r: Record) {
+        if let Some(rec) = self.recorder.as_mut() {
+            if let Err(e) = rec.write(&r) {
+                let _ = self.tx.send(Msg::Error(format!("session recording stopped: {e}")));
+                self.recorder = None;
+            }
+        }
+    }
+
+    /// Records what a message says about the run.
+    fn observe(&mut self, msg: &Msg) {
+        let Some(run) = self.run else {
+            if let Msg::Sim(SimUpdate::Finished { summary }) = msg {
+                self.record(Record::Sim { summary: summary.clone(), mcap_path: None });
+            }
+            return;
+        };
+        match msg {
+            // Progress samples are many and replay does not need them.
+            Msg::Hybrid(Event::SolverProgress { .. }) => {}
+            Msg::Hybrid(e) => self.record(Record::Event { run, event: e.clone() }),
+            Msg::SolveFinished(Ok(s)) => {
+                self.record(Record::Outcome { run, outcome: outcome_record(s) });
+                self.run = None;
+                self.cancel = None;
+            }
+            Msg::SolveFinished(Err(e)) => {
+                self.record(Record::Failed { run, error: e.clone() });
+                self.run = None;
+                self.cancel = None;
+            }
+            Msg::Sim(SimUpdate::Finished { summary }) => {
+                self.record(Record::Sim { summary: summary.clone(), mcap_path: None })
+            }
+            Msg::Sim(SimUpdate::Failed { error }) => {
+                self.record(Record::Sim { summary: format!("failed: {error}"), mcap_path: None })
+            }
+            _ => {}
+        }
+    }
+
+    fn input(&mut self, what: &str, detail: String) {
+        self.record(Record::Input { what: what.into(), detail });
+    }
+
+    fn exec(&mut self, cmd: Command) {
+        match cmd {
+            Command::Quit => self.input("quit", String::new()),
+            Command::LoadScenes => {
+                let tx = self.tx.clone();
+                let root = self.domains.clone();
+                let fixed = self.catalogue.clone();
+                tokio::task::spawn_blocking(move || {
+                    let r = match fixed {
+                        Some(c) => Ok(c),
+                        None => super::scenes::load_catalogue(&root),
+                    };
+                    let _ = tx.send(Msg::Scenes(r));
+                });
+            }
+            Command::LoadCache => {
+                let tx = self.tx.clone();
+                let Some(path) = self.cache_path.clone() else {
+                    let _ = tx.send(Msg::Cache(Ok(vec![])));
+                    return;
+                };
+                tokio::task::spawn_blocking(move || {
+                    let r = Cache::open(&path)
+                        .and_then(|c| c.export())
+                        .map(|e| cache_rows(&e))
+                        .map_err(|e| e.to_string());
+                    let _ = tx.send(Msg::Cache(r));
+                });
+            }
+            Command::DeleteCacheEntry { table, signature } => {
+                self.input("cache-delete", format!("{table} {signature}"));
+                let tx = self.tx.clone();
+                let Some(path) = self.cache_path.clone() else { return };
+                tokio::task::spawn_blocking(move || {
+                    let r = Cache::open(&path)
+                        .and_then(|c| c.delete(&signature))
+                        .map(|_| (table, signature))
+                        .map_err(|e| e.to_string());
+                    let _ = tx.send(Msg::CacheDeleted(r));
+                });
+            }
+            Command::Reply { reply, item, decision } => {
+                if let Some(run) = self.run {
+                    self.record(Record::Decision {
+                        run,
+                        item: item.describe(),
+                        decision: decision.clone(),
+                    });
+                }
+                reply.send(decision);
+            }
+            Command::CancelSolve => {
+                self.input("cancel", String::new());
+                if let Some(c) = &self.cancel {
+                    c.cancel();
+                }
+            }
+            Command::ParseGoal { scene, text } => {
+                self.input("parse-goal", text.clone());
+                let tx = self.tx.clone();
+                let provider = self.provider.clone();
+                tokio::task::spawn_blocking(move || {
+                    let result = parse_goal(provider.as_ref(), &scene, &text);
+                    let _ = tx.send(Msg::GoalParsed { text, result });
+                });
+            }
+            Command::StartSolve { scene, goal } => self.start_solve(scene, goal),
+            Command::StartSim { plan } => {
+                self.input("sim", format!("{} steps", plan.len()));
+                let _ = self.tx.send(Msg::Sim(SimUpdate::Failed {
+                    error: "the simulator is not part of this build yet".into(),
+                }));
+            }
+        }
+    }
+
+    fn start_solve(&mut self, scene: SceneRef, goal: GoalChoice) {
+        let read = |p: &std::path::Path| std::fs::read_to_string(p).unwrap_or_default();
+        let run = self.recorder.as_mut().map(|r| r.next_run()).unwrap_or(1);
+        self.run = Some(run);
+        self.record(Record::RunStarted {
+            run,
+            label: scene.label.clone(),
+            domain_path: scene.domain_path.display().to_string(),
+            problem_path: scene.problem_path.display().to_string(),
+            domain_pddl: read(&scene.domain_path),
+            problem_pddl: read(&scene.problem_path),
+            goal: goal_record(&goal),
+        });
+        let cancel = CancelToken::new();
+        self.cancel = Some(cancel.clone());
+        let tx = self.tx.clone();
+        let provider = self.provider.clone();
+        let cache_path = self.cache_path.clone();
+        tokio::task::spawn_blocking(move || {
+            let result =
+                solve(provider.as_ref(), cache_path.as_deref(), &scene, &goal, &tx, cancel);
+            let _ = tx.send(Msg::SolveFinished(result));
+        });
+    }
+}
+
+/// PARSE_GOAL for the scene (runs on a blocking thread).
+fn parse_goal(
+    _provider: &dyn Provider,
+    _scene: &SceneRef,
+    _text: &str,
+) -> Result<Vec<String>, String> {
+    Err("goal parsing is not part of this build yet; press p to use the problem's goal".into())
+}
+
+/// Runs the hybrid loop (on a blocking thread), reporting through `tx`.
+fn solve(
+    _provider: &dyn Provider,
+    _cache_path: Option<&std::path::Path>,
+    _scene: &SceneRef,
+    _goal: &GoalChoice,
+    tx: &UnboundedSender<Msg>,
+    _cancel: CancelToken,
+) -> Result<RunSummary, String> {
+    let _approver = TuiApprover::new(tx.clone());
+    Err("the hybrid loop is not part of this build yet".into())
+}
+
+fn term_msg(ev: TermEvent) -> Option<Msg> {
+    match ev {
+        TermEvent::Key(k) if k.kind != KeyEventKind::Release => Some(Msg::Key(k)),
+        TermEvent::Resize(w, h) => Some(Msg::Resize(w, h)),
+        _ => None,
+    }
+}
+
+async fn event_loop(
+    model: &mut Model,
+    exec: &mut Executor,
+    rx: &mut UnboundedReceiver<Msg>,
+    tick: Duration,
+) -> Result<(), TuiError> {
+    let mut terminal = ratatui::try_init()?;
+    let _guard = TerminalGuard;
+    let mut events = EventStream::new();
+    let mut ticker = tokio::time::interval(tick);
+    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    for cmd in [Command::LoadScenes, Command::LoadCache] {
+        exec.exec(cmd);
+    }
+    loop {
+        terminal.draw(|f| view(model, f))?;
+        let first = tokio::select! {
+            ev = events.next() => match ev {
+                Some(Ok(e)) => match term_msg(e) { Some(m) => m, None => continue },
+                Some(Err(e)) => return Err(TuiError::Terminal(e)),
+                None => break,
+            },
+            _ = ticker.tick() => Msg::Tick,
+            Some(m) = rx.recv() => m,
+        };
+        // Drain what else is waiting (bursts of progress events) before the next frame.
+        let mut batch = vec![first];
+        while batch.len() < 512 {
+            match rx.try_recv() {
+                Ok(m) => batch.push(m),
+                Err(_) => break,
+            }
+        }
+        for msg in batch {
+            exec.observe(&msg);
+            for cmd in update(model, msg) {
+                exec.exec(cmd);
+            }
+        }
+        if model.quit {
+            break;
+        }
+    }
+    Ok(())
+}
+
+/// Runs the TUI until the operator quits.
+pub fn run(config: TuiConfig) -> Result<(), TuiError> {
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let (tx, mut rx) = unbounded_channel();
+    let mut model = Model::new(config.domains.clone(), config.provider.name());
+    model.cache.path = config.cache_path.as_ref().map(|p| p.display().to_string());
+    model.session_path = config.recorder.as_ref().map(|r| r.path().display().to_string());
+    let mut exec = Executor {
+        tx,
+        provider: config.provider,
+        cache_path: config.cache_path,
+        domains: config.domains,
+        catalogue: config.catalogue,
+        recorder: config.recorder,
+        run: None,
+        cancel: None,
+    };
+    let result = rt.block_on(event_loop(&mut model, &mut exec, &mut rx, config.tick));
+    // Unblock a loop still waiting for an answer, and stop its search.
+    if let Some(c) = &exec.cancel {
+        c.cancel();
+    }
+    if let Some(p) = model.pending.take() {
+        if let Some(r) = p.reply {
+            r.send(Decision::Reject);
+        }
+    }
+    drop(rx);
+    rt.shutdown_timeout(Duration::from_secs(2));
+    result
+}
