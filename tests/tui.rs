@@ -264,6 +264,7 @@ fn approved() -> Model {
             explanation: None,
             feedback: vec!["f1".into()],
             fixes: vec![],
+            exchanges: vec![],
         })),
     );
     m

@@ -8,9 +8,11 @@ use std::time::Duration;
 
 use anyhow::Context;
 
-use crate::llm::{LlmConfig, LlmError, LlmRequest, LlmResponse, Provider, ProviderKind};
+use crate::llm::offline::Offline;
+use crate::llm::{CancelFlag, LlmConfig, Provider, ProviderKind};
+use crate::search::CancelToken;
 use crate::session::{Header, Recorder};
-use crate::tui::runtime::{run as run_tui, TuiConfig};
+use crate::tui::runtime::{run as run_tui, ProviderFactory, TuiConfig};
 
 /// Arguments of `cogent tui`.
 #[derive(clap::Args, Debug, Clone)]
@@ -72,47 +74,36 @@ fn default_domains() -> PathBuf {
     }
 }
 
-/// A provider for a kind that this build cannot construct yet: every call fails with a reason.
-struct NotAvailable {
-    name: String,
-    why: String,
-}
-
-impl Provider for NotAvailable {
-    fn name(&self) -> &str {
-        &self.name
-    }
-    fn model(&self) -> &str {
-        "none"
-    }
-    fn complete(&self, _req: &LlmRequest) -> Result<LlmResponse, LlmError> {
-        Err(LlmError::Other { provider: self.name.clone(), what: self.why.clone() })
-    }
-}
-
-/// Builds the provider named by `--llm`.
-pub fn provider(llm: &str) -> anyhow::Result<Arc<dyn Provider>> {
+/// The provider factory named by `--llm`, and its name.
+pub fn provider(llm: &str) -> anyhow::Result<(ProviderFactory, String)> {
     let kind: ProviderKind = llm.parse().map_err(anyhow::Error::msg)?;
     let cfg = LlmConfig::load().context("reading the LLM configuration")?;
     Ok(match &kind {
+        ProviderKind::Offline => (
+            Arc::new(|cancel: &CancelToken| {
+                Arc::new(Offline::with_cancel(cancel.clone())) as Arc<dyn Provider>
+            }),
+            "offline".into(),
+        ),
         ProviderKind::Replay(file) => {
             let s = crate::session::read_session(file)?;
-            Arc::new(crate::session::replay::replay_provider(&s)?)
+            let p: Arc<dyn Provider> = Arc::new(crate::session::replay::replay_provider(&s)?);
+            (Arc::new(move |_: &CancelToken| p.clone()), "replay".into())
         }
-        ProviderKind::Offline => Arc::new(NotAvailable {
-            name: "offline".into(),
-            why: "the offline provider is not part of this build yet".into(),
-        }),
-        _ => match cfg.network_provider(&kind, crate::llm::CancelFlag::new())? {
-            Some(p) => Arc::from(p),
-            None => anyhow::bail!("cannot build the {kind} provider"),
-        },
+        _ => {
+            let p: Arc<dyn Provider> = match cfg.network_provider(&kind, CancelFlag::new())? {
+                Some(p) => Arc::from(p),
+                None => anyhow::bail!("cannot build the {kind} provider"),
+            };
+            let name = format!("{}:{}", p.name(), p.model());
+            (Arc::new(move |_: &CancelToken| p.clone()), name)
+        }
     })
 }
 
 /// Runs the TUI; exit code 0 when the operator quits.
 pub fn run(args: TuiArgs) -> anyhow::Result<i32> {
-    let provider = provider(&args.llm)?;
+    let (provider, provider_name) = provider(&args.llm)?;
     let domains = args.domains.clone().unwrap_or_else(default_domains);
     let catalogue = match (&args.domain, &args.problem) {
         (Some(d), Some(p)) => Some(vec![crate::tui::scenes::single_scene(d, p)]),
@@ -139,8 +130,8 @@ pub fn run(args: TuiArgs) -> anyhow::Result<i32> {
             version: crate::session::SESSION_VERSION,
             cogent: env!("CARGO_PKG_VERSION").into(),
             started_at: crate::cache::now_rfc3339(),
-            provider: provider.name().to_string(),
-            model: provider.model().to_string(),
+            provider: provider_name.clone(),
+            model: provider(&CancelToken::new()).model().to_string(),
             label: "tui".into(),
         };
         Some(
@@ -153,6 +144,7 @@ pub fn run(args: TuiArgs) -> anyhow::Result<i32> {
         domains,
         catalogue,
         provider,
+        provider_name,
         cache_path,
         recorder,
         tick: Duration::from_millis(100),

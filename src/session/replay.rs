@@ -100,6 +100,7 @@ pub fn exchanges_from_events<'a>(
 pub fn recorded_runs(session: &Session) -> Result<Vec<RecordedRun>, ReplayError> {
     let mut runs: Vec<RecordedRun> = Vec::new();
     let mut events: Vec<Vec<Event>> = Vec::new();
+    let mut recorded: Vec<Vec<Exchange>> = Vec::new();
     let find = |runs: &mut Vec<RecordedRun>, run: u32| runs.iter().position(|r| r.run == run);
     for r in &session.records {
         match r {
@@ -125,6 +126,13 @@ pub fn recorded_runs(session: &Session) -> Result<Vec<RecordedRun>, ReplayError>
                     result: None,
                 });
                 events.push(vec![]);
+                recorded.push(vec![]);
+            }
+            Record::Llm { run, exchange } => {
+                let i = find(&mut runs, *run).ok_or(ReplayError::Orphan { run: *run })?;
+                if let Some(ex) = recorded.get_mut(i) {
+                    ex.push(exchange.clone());
+                }
             }
             Record::Event { run, event } => {
                 let i = find(&mut runs, *run).ok_or(ReplayError::Orphan { run: *run })?;
@@ -154,8 +162,13 @@ pub fn recorded_runs(session: &Session) -> Result<Vec<RecordedRun>, ReplayError>
             Record::Header(_) | Record::Input { .. } | Record::Sim { .. } => {}
         }
     }
-    for (r, ev) in runs.iter_mut().zip(events.iter()) {
-        r.exchanges = exchanges_from_events(r.run, ev, &session.header.provider)?;
+    // The exchanges as recorded when there are any; else rebuilt from the events.
+    for ((r, ev), ex) in runs.iter_mut().zip(events.iter()).zip(recorded) {
+        r.exchanges = if ex.is_empty() {
+            exchanges_from_events(r.run, ev, &session.header.provider)?
+        } else {
+            ex
+        };
     }
     Ok(runs)
 }

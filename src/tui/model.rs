@@ -239,6 +239,8 @@ pub struct RunSummary {
     /// Ids of the feedback items and patches the run produced.
     pub feedback: Vec<String>,
     pub fixes: Vec<String>,
+    /// Every LLM exchange of the run (recorded in the session; never keys or headers).
+    pub exchanges: Vec<crate::llm::Exchange>,
 }
 
 /// The solver/hybrid-loop state of the current run.

@@ -12,8 +12,13 @@ use futures::StreamExt;
 use tokio::sync::mpsc::{unbounded_channel, UnboundedReceiver, UnboundedSender};
 
 use crate::cache::{Cache, CacheExport};
-use crate::hybrid::{Approver, Branch, Decision, Event, Feedback, PatchProposal};
+use crate::hybrid::approve::ApproveNone;
+use crate::hybrid::{
+    get_plan, Approver, Branch, Context, Decision, Event, Feedback, Input, Memory, Options,
+    Outcome, PatchProposal,
+};
 use crate::llm::Provider;
+use crate::pddl::{load_files, parse_condition, Condition};
 use crate::search::CancelToken;
 use crate::session::record::Record;
 use crate::session::{GoalRecord, OutcomeRecord, Recorder};
@@ -22,6 +27,9 @@ use super::model::{ApprovalItem, CacheRow, DomainEntry, GoalChoice, Model, RunSu
 use super::msg::{Msg, Reply, SimUpdate};
 use super::update::{update, Command};
 use super::view::view;
+
+/// Builds a provider whose long computations stop when the token fires.
+pub type ProviderFactory = Arc<dyn Fn(&CancelToken) -> Arc<dyn Provider> + Send + Sync>;
 
 /// Why the TUI stopped with an error.
 #[derive(Debug, thiserror::Error)]
@@ -38,7 +46,10 @@ pub struct TuiConfig {
     pub domains: PathBuf,
     /// Explicit scenes (from the command line) instead of scanning `domains`.
     pub catalogue: Option<Vec<DomainEntry>>,
-    pub provider: Arc<dyn Provider>,
+    /// Builds the provider for one request or run; the token cancels its long computations.
+    pub provider: ProviderFactory,
+    /// The provider's name for the status bar.
+    pub provider_name: String,
     /// The cache file; `None` runs without a cache.
     pub cache_path: Option<PathBuf>,
     /// Where the session is recorded; `None` records nothing.
@@ -181,7 +192,9 @@ impl Drop for TerminalGuard {
 /// Carries out commands and records the session.
 struct Executor {
     tx: UnboundedSender<Msg>,
-    provider: Arc<dyn Provider>,
+    provider: ProviderFactory,
+    /// What the operator rejected, remembered across runs of this session.
+    memory: Arc<std::sync::Mutex<Memory>>,
     cache_path: Option<PathBuf>,
     domains: PathBuf,
     catalogue: Option<Vec<DomainEntry>>,
@@ -213,6 +226,9 @@ impl Executor {
             Msg::Hybrid(Event::SolverProgress { .. }) => {}
             Msg::Hybrid(e) => self.record(Record::Event { run, event: e.clone() }),
             Msg::SolveFinished(Ok(s)) => {
+                for ex in &s.exchanges {
+                    self.record(Record::Llm { run, exchange: ex.clone() });
+                }
                 self.record(Record::Outcome { run, outcome: outcome_record(s) });
                 self.run = None;
                 self.cancel = None;
@@ -296,9 +312,9 @@ impl Executor {
             Command::ParseGoal { scene, text } => {
                 self.input("parse-goal", text.clone());
                 let tx = self.tx.clone();
-                let provider = self.provider.clone();
+                let provider = (self.provider)(&CancelToken::new());
                 tokio::task::spawn_blocking(move || {
-                    let result = parse_goal(provider.as_ref(), &scene, &text);
+                    let result = parse_goal(provider.as_ref(), &scene, &text, &tx);
                     let _ = tx.send(Msg::GoalParsed { text, result });
                 });
             }
@@ -328,11 +344,12 @@ impl Executor {
         let cancel = CancelToken::new();
         self.cancel = Some(cancel.clone());
         let tx = self.tx.clone();
-        let provider = self.provider.clone();
+        let provider = (self.provider)(&cancel);
         let cache_path = self.cache_path.clone();
+        let memory = self.memory.clone();
         tokio::task::spawn_blocking(move || {
-            let result =
-                solve(provider.as_ref(), cache_path.as_deref(), &scene, &goal, &tx, cancel);
+            let job = SolveJob { cache_path: cache_path.as_deref(), scene: &scene, goal: &goal };
+            let result = solve(provider.as_ref(), job, &tx, cancel, &memory);
             let _ = tx.send(Msg::SolveFinished(result));
         });
     }
@@ -340,24 +357,101 @@ impl Executor {
 
 /// PARSE_GOAL for the scene (runs on a blocking thread).
 fn parse_goal(
-    _provider: &dyn Provider,
-    _scene: &SceneRef,
-    _text: &str,
+    provider: &dyn Provider,
+    scene: &SceneRef,
+    text: &str,
+    tx: &UnboundedSender<Msg>,
 ) -> Result<Vec<String>, String> {
-    Err("goal parsing is not part of this build yet; press p to use the problem's goal".into())
+    let (domain, problem) =
+        load_files(&scene.domain_path, &scene.problem_path).map_err(|e| e.to_string())?;
+    let mut approver = ApproveNone;
+    let tx = tx.clone();
+    let mut events = move |e: &Event| {
+        let _ = tx.send(Msg::Hybrid(e.clone()));
+    };
+    let mut ctx = Context {
+        provider,
+        cache: None,
+        approver: &mut approver,
+        events: &mut events,
+        cancel: CancelToken::new(),
+        memory: Memory::default(),
+    };
+    let attempts = Options::default().max_llm_attempts;
+    crate::hybrid::goal::parse_goal(&domain, &problem, text, attempts, &mut ctx)
+        .map(|g| g.atoms)
+        .map_err(|e| e.to_string())
 }
 
-/// Runs the hybrid loop (on a blocking thread), reporting through `tx`.
+/// The goal condition of confirmed atoms.
+pub fn goal_condition(atoms: &[String]) -> Result<Condition, String> {
+    let items = atoms
+        .iter()
+        .map(|a| parse_condition(a).map_err(|e| format!("goal atom {a}: {}", e.message)))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Condition::And(items))
+}
+
+/// The result of GetPlan as the TUI shows it.
+pub fn summary(out: Outcome) -> RunSummary {
+    RunSummary {
+        branch: Some(out.branch),
+        plan: out.plan,
+        cost: out.cost,
+        validated: out.validated,
+        llm_calls: out.llm_calls,
+        cache_hit: out.cache_hit,
+        explanation: out.explanation,
+        feedback: out.feedback.iter().map(|f| f.id.clone()).collect(),
+        fixes: out.fixes.iter().map(|p| p.id.clone()).collect(),
+        exchanges: out.exchanges,
+    }
+}
+
+/// What one solve works on.
+struct SolveJob<'a> {
+    cache_path: Option<&'a std::path::Path>,
+    scene: &'a SceneRef,
+    goal: &'a GoalChoice,
+}
+
+/// Runs the hybrid loop (on a blocking thread), reporting events and approvals through `tx`.
 fn solve(
-    _provider: &dyn Provider,
-    _cache_path: Option<&std::path::Path>,
-    _scene: &SceneRef,
-    _goal: &GoalChoice,
+    provider: &dyn Provider,
+    job: SolveJob,
     tx: &UnboundedSender<Msg>,
-    _cancel: CancelToken,
+    cancel: CancelToken,
+    memory: &std::sync::Mutex<Memory>,
 ) -> Result<RunSummary, String> {
-    let _approver = TuiApprover::new(tx.clone());
-    Err("the hybrid loop is not part of this build yet".into())
+    let (domain, mut problem) =
+        load_files(&job.scene.domain_path, &job.scene.problem_path).map_err(|e| e.to_string())?;
+    if let GoalChoice::Atoms { atoms, .. } = job.goal {
+        problem.goal = goal_condition(atoms)?;
+    }
+    let cache = match job.cache_path {
+        Some(p) => Some(Cache::open(p).map_err(|e| format!("cache {}: {e}", p.display()))?),
+        None => None,
+    };
+    let mut approver = TuiApprover::new(tx.clone());
+    let events_tx = tx.clone();
+    let mut events = move |e: &Event| {
+        let _ = events_tx.send(Msg::Hybrid(e.clone()));
+    };
+    let remembered = memory.lock().map(|m| m.clone()).unwrap_or_default();
+    let mut ctx = Context {
+        provider,
+        cache: cache.as_ref(),
+        approver: &mut approver,
+        events: &mut events,
+        cancel,
+        memory: remembered,
+    };
+    let input = Input { domain, problem, label: job.scene.label.clone() };
+    let result = get_plan(&input, &Options::default(), &mut ctx);
+    if let Ok(mut m) = memory.lock() {
+        *m = ctx.memory.clone();
+    }
+    result.map(summary).map_err(|e| e.to_string())
 }
 
 fn term_msg(ev: TermEvent) -> Option<Msg> {
@@ -418,12 +512,13 @@ async fn event_loop(
 pub fn run(config: TuiConfig) -> Result<(), TuiError> {
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
     let (tx, mut rx) = unbounded_channel();
-    let mut model = Model::new(config.domains.clone(), config.provider.name());
+    let mut model = Model::new(config.domains.clone(), &config.provider_name);
     model.cache.path = config.cache_path.as_ref().map(|p| p.display().to_string());
     model.session_path = config.recorder.as_ref().map(|r| r.path().display().to_string());
     let mut exec = Executor {
         tx,
         provider: config.provider,
+        memory: Default::default(),
         cache_path: config.cache_path,
         domains: config.domains,
         catalogue: config.catalogue,
