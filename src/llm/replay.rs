@@ -1,134 +1,65 @@
-//! The `replay` provider: answers from a recorded session, deterministically and offline.
+//! The `replay` provider: answers from a recorded list of exchanges, in order. A request whose
+//! mode differs from the next recorded one is a divergence and fails with a message naming both;
+//! so does running out of recorded replies. Prompt hashes that differ from the recording (an
+//! edited template) do not fail the call, but are collected for the caller to report.
 //!
-//! A session file is JSON lines. Any line holding an [`Exchange`] object, at the top level or
-//! nested inside an event object (`{"kind": "llm", "exchange": {...}}`), is a recorded answer;
-//! other lines are ignored. A last line cut mid-way (a killed recorder) is skipped and reported
-//! by [`ReplayProvider::truncated_line`].
-//!
-//! A request is answered by the recorded exchange with the same mode and prompt SHA, in recorded
-//! order (the last one repeats once they run out). Because the retry prompt of an invalid reply
-//! has its own SHA, a session's retries replay faithfully. With [`ReplayProvider::lenient`], a
-//! request whose SHA was never recorded (an edited prompt template) gets the next unused
-//! exchange of its mode instead of an error. A recorded failure (no response) is replayed as an
-//! error.
+//! The recording itself is read elsewhere (the session module builds this provider from a file).
 
-use std::collections::{HashMap, VecDeque};
-use std::path::Path;
 use std::sync::Mutex;
-
-use serde_json::Value;
 
 use super::{Exchange, LlmError, LlmRequest, LlmResponse, Mode, Provider};
 
+/// A prompt that hashed differently from the recording.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PromptMismatch {
+    /// 1-based position of the exchange in the recording.
+    pub index: usize,
+    pub mode: Mode,
+    pub recorded: String,
+    pub actual: String,
+}
+
+#[derive(Default)]
+struct State {
+    next: usize,
+    mismatches: Vec<PromptMismatch>,
+}
+
 /// Answers from recorded exchanges.
-#[derive(Debug)]
 pub struct ReplayProvider {
-    origin: String,
-    model: String,
-    strict: bool,
-    state: Mutex<ReplayState>,
-    truncated_line: Option<usize>,
-}
-
-#[derive(Debug, Default)]
-struct ReplayState {
-    /// (mode, prompt sha) → exchange indices, and how many were served.
-    by_key: HashMap<(Mode, String), (Vec<usize>, usize)>,
-    /// Unserved exchange indices per mode, in recorded order (lenient matching).
-    by_mode: HashMap<Mode, VecDeque<usize>>,
     exchanges: Vec<Exchange>,
-}
-
-fn other(what: String) -> LlmError {
-    LlmError::Other { provider: "replay".into(), what }
-}
-
-/// Every `Exchange` object inside `v`, depth first.
-fn collect(v: &Value, out: &mut Vec<Exchange>) {
-    match v {
-        Value::Object(m) => {
-            if m.contains_key("mode") && m.contains_key("prompt_sha") && m.contains_key("attempt") {
-                if let Ok(ex) = serde_json::from_value::<Exchange>(v.clone()) {
-                    out.push(ex);
-                    return;
-                }
-            }
-            m.values().for_each(|c| collect(c, out));
-        }
-        Value::Array(a) => a.iter().for_each(|c| collect(c, out)),
-        _ => {}
-    }
+    model: String,
+    state: Mutex<State>,
 }
 
 impl ReplayProvider {
-    /// Reads a session file.
-    pub fn open(path: &Path) -> Result<Self, LlmError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| other(format!("{}: cannot read the session: {e}", path.display())))?;
-        let mut exchanges = Vec::new();
-        let mut truncated_line = None;
-        let lines: Vec<&str> = text.lines().collect();
-        for (i, line) in lines.iter().enumerate() {
-            if line.trim().is_empty() {
-                continue;
-            }
-            match serde_json::from_str::<Value>(line) {
-                Ok(v) => collect(&v, &mut exchanges),
-                // A cut last line is what a killed recorder leaves; anything else is damage.
-                Err(_) if i + 1 == lines.len() && !text.ends_with('\n') => {
-                    truncated_line = Some(i + 1)
-                }
-                Err(e) => {
-                    return Err(other(format!(
-                        "{}:{}: not a JSON line: {e}",
-                        path.display(),
-                        i + 1
-                    )))
-                }
-            }
-        }
-        let mut p = Self::from_exchanges(exchanges, path.display().to_string());
-        p.truncated_line = truncated_line;
-        Ok(p)
+    /// A provider that will answer with `exchanges`, in order.
+    pub fn new(exchanges: Vec<Exchange>) -> Self {
+        let model = exchanges.first().map(|e| e.model.clone()).unwrap_or_else(|| "replay".into());
+        ReplayProvider { exchanges, model, state: Mutex::new(State::default()) }
     }
 
-    /// A provider over exchanges already in memory (`origin` names them in errors).
-    pub fn from_exchanges(exchanges: Vec<Exchange>, origin: impl Into<String>) -> Self {
-        let model = exchanges.first().map_or_else(|| "replay".to_string(), |e| e.model.clone());
-        let mut st = ReplayState::default();
-        for (i, ex) in exchanges.iter().enumerate() {
-            st.by_key.entry((ex.mode, ex.prompt_sha.clone())).or_default().0.push(i);
-            st.by_mode.entry(ex.mode).or_default().push_back(i);
-        }
-        st.exchanges = exchanges;
-        ReplayProvider {
-            origin: origin.into(),
-            model,
-            strict: true,
-            state: Mutex::new(st),
-            truncated_line: None,
-        }
+    fn lock(&self) -> std::sync::MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// Falls back to the next unused exchange of the same mode when a prompt SHA is unknown.
-    pub fn lenient(mut self) -> Self {
-        self.strict = false;
-        self
+    /// How many recorded exchanges were used so far.
+    pub fn used(&self) -> usize {
+        self.lock().next
     }
 
-    /// How many exchanges were recorded.
-    pub fn len(&self) -> usize {
-        self.state.lock().map_or(0, |s| s.exchanges.len())
+    /// How many recorded exchanges are still unanswered.
+    pub fn remaining(&self) -> usize {
+        self.exchanges.len().saturating_sub(self.used())
     }
 
-    /// No exchange recorded at all?
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
+    /// Prompts that hashed differently from the recording.
+    pub fn prompt_mismatches(&self) -> Vec<PromptMismatch> {
+        self.lock().mismatches.clone()
     }
 
-    /// The 1-based line number of a cut last line that was skipped, if any.
-    pub fn truncated_line(&self) -> Option<usize> {
-        self.truncated_line
+    fn err(what: String) -> LlmError {
+        LlmError::Other { provider: "replay".into(), what }
     }
 }
 
@@ -142,34 +73,30 @@ impl Provider for ReplayProvider {
     }
 
     fn complete(&self, req: &LlmRequest) -> Result<LlmResponse, LlmError> {
-        let mut st = self.state.lock().map_err(|_| other("the replay state is poisoned".into()))?;
-        let key = (req.mode, req.prompt_sha.clone());
-        let picked = match st.by_key.get_mut(&key) {
-            Some((idx, served)) => {
-                let i = idx.get(*served).or(idx.last()).copied();
-                *served += 1;
-                i
-            }
-            None => None,
-        };
-        let picked = match picked {
-            Some(i) => {
-                if let Some(q) = st.by_mode.get_mut(&req.mode) {
-                    q.retain(|&j| j != i);
-                }
-                Some(i)
-            }
-            None if !self.strict => st.by_mode.get_mut(&req.mode).and_then(VecDeque::pop_front),
-            None => None,
-        };
-        let Some(ex) = picked.and_then(|i| st.exchanges.get(i)) else {
-            return Err(other(format!(
-                "{}: no recorded {} reply for prompt {}",
-                self.origin,
+        let mut st = self.lock();
+        let index = st.next + 1;
+        let Some(ex) = self.exchanges.get(st.next) else {
+            return Err(Self::err(format!(
+                "divergence: request {index} ({}) but the recording has only {} exchange(s)",
                 req.mode,
-                req.prompt_sha.get(..12).unwrap_or(&req.prompt_sha)
+                self.exchanges.len()
             )));
         };
+        if ex.mode != req.mode {
+            return Err(Self::err(format!(
+                "divergence at exchange {index}: the run asked {} but the recording has {}",
+                req.mode, ex.mode
+            )));
+        }
+        st.next += 1;
+        if ex.prompt_sha != req.prompt_sha {
+            st.mismatches.push(PromptMismatch {
+                index,
+                mode: ex.mode,
+                recorded: ex.prompt_sha.clone(),
+                actual: req.prompt_sha.clone(),
+            });
+        }
         match &ex.response {
             Some(text) => Ok(LlmResponse {
                 text: text.clone(),
@@ -177,10 +104,55 @@ impl Provider for ReplayProvider {
                 usage: ex.usage,
                 raw: None,
             }),
-            None => Err(other(format!(
-                "recorded failure: {}",
-                ex.error.as_deref().unwrap_or("no response was recorded")
+            None => Err(Self::err(format!(
+                "recorded failure at exchange {index} ({}): {}",
+                ex.mode,
+                ex.error.as_deref().unwrap_or("no reply")
             ))),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ex(mode: Mode, response: Option<&str>) -> Exchange {
+        Exchange {
+            mode,
+            provider: "offline".into(),
+            model: "offline-1".into(),
+            prompt_sha: "abc".into(),
+            attempt: 1,
+            system: String::new(),
+            request: String::new(),
+            response: response.map(str::to_string),
+            error: response.is_none().then(|| "timeout".to_string()),
+            usage: None,
+            millis: 1,
+        }
+    }
+
+    #[test]
+    fn answers_in_order_and_names_divergences() {
+        let p = ReplayProvider::new(vec![
+            ex(Mode::ReviewCommonsense, Some("{\"a\":1}")),
+            ex(Mode::GenerateFixedPlan, None),
+        ]);
+        let review = LlmRequest::new(Mode::ReviewCommonsense, "s", "p");
+        let r = p.complete(&review).map(|r| r.text);
+        assert_eq!(r.ok().as_deref(), Some("{\"a\":1}"));
+        assert_eq!(p.prompt_mismatches().len(), 1, "the recorded hash was a placeholder");
+        // Wrong mode: a divergence that names both modes, and nothing is consumed.
+        let e = p.complete(&review).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(e.contains("exchange 2") && e.contains("generate-fixed-plan"), "{e}");
+        assert_eq!(p.remaining(), 1);
+        // A recorded failure replays as a failure.
+        let fixed = LlmRequest::new(Mode::GenerateFixedPlan, "s", "p");
+        let e = p.complete(&fixed).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(e.contains("timeout"), "{e}");
+        // Exhausted.
+        let e = p.complete(&fixed).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(e.contains("only 2"), "{e}");
     }
 }
