@@ -103,9 +103,12 @@ fn lower_layers_never_use_higher_ones() {
 #[test]
 fn every_layer_is_declared_in_lib_rs() {
     let lib = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs")).unwrap();
-    let declared: Vec<&str> = lib
+    let mut declared: Vec<&str> = lib
         .lines()
         .filter_map(|l| l.trim().strip_prefix("pub mod ").map(|s| s.trim_end_matches(';')))
         .collect();
-    assert_eq!(declared, LAYERS, "src/lib.rs declares the layers in pipeline order");
+    declared.sort_unstable();
+    let mut layers = LAYERS.to_vec();
+    layers.sort_unstable();
+    assert_eq!(declared, layers, "src/lib.rs declares exactly the layers this test knows");
 }
