@@ -301,6 +301,89 @@ fn failing_step(r: &ValidationReport) -> Option<Option<usize>> {
     r.failure.as_ref().map(|f| f.step)
 }
 
+/// Corruptions that break any valid plan at a known step: two adjacent steps swapped where the
+/// second needs an atom the first adds, and an unknown or wrongly typed argument. Only the first
+/// `limit` steps are corrupted.
+fn check_swaps_and_bad_arguments(
+    d: &Domain,
+    p: &Problem,
+    plan: &[PlanStep],
+    name: &str,
+    limit: usize,
+    problems: &mut Vec<String>,
+    counts: &mut (usize, usize, usize, usize),
+) {
+    let plan = plan.to_vec();
+    // Two adjacent steps swapped, where the second needs an atom the first adds: the
+    //    swapped plan must fail exactly there, naming that atom.
+    let traces = trace_steps(d, p, &plan).expect("a valid plan traces");
+    let init = cogent::validate::initial_state(d, p).expect("initial state");
+    for i in 0..plan.len().saturating_sub(1).min(limit) {
+        let before = if i == 0 { &init } else { &traces[i - 1].state };
+        let (Some(first), Some(second)) = (plan.get(i), plan.get(i + 1)) else { continue };
+        let needed: Vec<String> = positive_preconditions(d, second)
+            .into_iter()
+            .filter(|a| traces[i].added.contains(a) && !before.contains(a))
+            .collect();
+        if needed.is_empty() {
+            continue;
+        }
+        let mut c = plan.clone();
+        c.swap(i, i + 1);
+        let r = validate(d, p, &c);
+        counts.1 += 1;
+        let f = r.failure.as_ref();
+        if f.and_then(|f| f.step) != Some(i + 1) {
+            problems.push(format!("{name}: swap {first} / {second}: {:?}", r.failure));
+        } else if !needed.iter().any(|a| f.is_some_and(|f| f.unsatisfied.contains(a))) {
+            problems.push(format!("{name}: swap {}: unsatisfied should name {needed:?}", i + 1));
+        }
+    }
+
+    // Wrong arguments.
+    let types = object_types(d, p);
+    for (i, step) in plan.iter().enumerate().take(limit) {
+        let Some(schema) = d.action(&step.action) else { continue };
+        for (j, param) in schema.params.iter().enumerate() {
+            // An unknown object.
+            let mut c = plan.clone();
+            c[i].args[j] = "no-such-object".to_string();
+            let r = validate(d, p, &c);
+            counts.2 += 1;
+            let ok = r.failure.as_ref().is_some_and(|f| {
+                f.step == Some(i + 1) && f.reason.contains("unknown object `no-such-object`")
+            });
+            if !ok {
+                problems.push(format!(
+                    "{name}: unknown object at {}.{}: {:?}",
+                    i + 1,
+                    j + 1,
+                    r.failure
+                ));
+            }
+            // A wrongly typed object (the first one that does not fit), if there is one.
+            if let Some(wrong) = types.keys().filter(|o| !fits(d, &types, o, param)).min() {
+                let mut c = plan.clone();
+                c[i].args[j] = wrong.clone();
+                let r = validate(d, p, &c);
+                counts.3 += 1;
+                let ok = r
+                    .failure
+                    .as_ref()
+                    .is_some_and(|f| f.step == Some(i + 1) && f.reason.contains("must be of type"));
+                if !ok {
+                    problems.push(format!(
+                        "{name}: wrong type {wrong} at {}.{}: {:?}",
+                        i + 1,
+                        j + 1,
+                        r.failure
+                    ));
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn corrupted_optimal_plans_are_rejected_at_the_right_step() {
     let mut problems = Vec::new();
@@ -332,74 +415,14 @@ fn corrupted_optimal_plans_are_rejected_at_the_right_step() {
             }
         }
 
-        // 2. Two adjacent steps swapped, where the second needs an atom the first adds: the
-        //    swapped plan must fail exactly there, naming that atom.
-        let traces = trace_steps(&d, &p, &plan).expect("optimal plan traces");
-        let init = cogent::validate::initial_state(&d, &p).expect("initial state");
-        for i in 0..plan.len().saturating_sub(1) {
-            let before = if i == 0 { &init } else { &traces[i - 1].state };
-            let (Some(first), Some(second)) = (plan.get(i), plan.get(i + 1)) else { continue };
-            let needed: Vec<String> = positive_preconditions(&d, second)
-                .into_iter()
-                .filter(|a| traces[i].added.contains(a) && !before.contains(a))
-                .collect();
-            if needed.is_empty() {
-                continue;
-            }
-            let mut c = plan.clone();
-            c.swap(i, i + 1);
-            let r = validate(&d, &p, &c);
-            counts.1 += 1;
-            let f = r.failure.as_ref();
-            if f.and_then(|f| f.step) != Some(i + 1) {
-                problems.push(format!("{name}: swap {first} / {second}: {:?}", r.failure));
-            } else if !needed.iter().any(|a| f.is_some_and(|f| f.unsatisfied.contains(a))) {
-                problems
-                    .push(format!("{name}: swap {}: unsatisfied should name {needed:?}", i + 1));
-            }
-        }
+        check_swaps_and_bad_arguments(&d, &p, &plan, &name, usize::MAX, &mut problems, &mut counts);
 
-        // 3. Wrong arguments.
+        // 3. Another object of the right type. No two objects of these tasks are
+        //    interchangeable, so the plan must still be rejected, never before the changed step.
         let types = object_types(&d, &p);
         for (i, step) in plan.iter().enumerate() {
             let Some(schema) = d.action(&step.action) else { continue };
             for (j, param) in schema.params.iter().enumerate() {
-                // An unknown object.
-                let mut c = plan.clone();
-                c[i].args[j] = "no-such-object".to_string();
-                let r = validate(&d, &p, &c);
-                counts.2 += 1;
-                let ok = r.failure.as_ref().is_some_and(|f| {
-                    f.step == Some(i + 1) && f.reason.contains("unknown object `no-such-object`")
-                });
-                if !ok {
-                    problems.push(format!(
-                        "{name}: unknown object at {}.{}: {:?}",
-                        i + 1,
-                        j + 1,
-                        r.failure
-                    ));
-                }
-                // A wrongly typed object (the first one that does not fit), if there is one.
-                if let Some(wrong) = types.keys().filter(|o| !fits(&d, &types, o, param)).min() {
-                    let mut c = plan.clone();
-                    c[i].args[j] = wrong.clone();
-                    let r = validate(&d, &p, &c);
-                    counts.3 += 1;
-                    let ok = r.failure.as_ref().is_some_and(|f| {
-                        f.step == Some(i + 1) && f.reason.contains("must be of type")
-                    });
-                    if !ok {
-                        problems.push(format!(
-                            "{name}: wrong type {wrong} at {}.{}: {:?}",
-                            i + 1,
-                            j + 1,
-                            r.failure
-                        ));
-                    }
-                }
-                // Another object of the right type: the plan must still be rejected, never
-                // earlier than the changed step.
                 let current = &step.args[j];
                 for other in types.keys().filter(|o| *o != current && fits(&d, &types, o, param)) {
                     let mut c = plan.clone();
@@ -618,7 +641,13 @@ fn long_plan_is_fast() {
 
 #[test]
 fn fast_downward_plans_on_ipc_problems_validate() {
-    let shared = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/benchmarks/ipc"));
+    // `../shared` from the repository root; COGENT_SHARED overrides it (for worktrees that do
+    // not sit beside it).
+    let shared = match std::env::var_os("COGENT_SHARED") {
+        Some(dir) => PathBuf::from(dir).join("benchmarks/ipc"),
+        None => PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/benchmarks/ipc")),
+    };
+    let shared = shared.as_path();
     if !shared.is_dir() {
         println!("SKIP: {} is absent", shared.display());
         return;
@@ -628,6 +657,8 @@ fn fast_downward_plans_on_ipc_problems_validate() {
         panic!("{} is missing", dir.display());
     };
     let mut checked = 0;
+    let mut problems = Vec::new();
+    let mut counts = (0, 0, 0, 0);
     for entry in entries {
         let file = entry.expect("entry").path();
         if file.extension().and_then(|e| e.to_str()) != Some("plan") {
@@ -651,6 +682,15 @@ fn fast_downward_plans_on_ipc_problems_validate() {
             .and_then(|n| n.parse().ok())
             .expect("cost line");
         assert_eq!(r.action_cost, declared, "{}", file.display());
+        check_swaps_and_bad_arguments(
+            &d,
+            &p,
+            &plan,
+            &file.display().to_string(),
+            10,
+            &mut problems,
+            &mut counts,
+        );
         // Dropping the last step breaks an FD plan (its last step is always needed).
         let mut short = plan.clone();
         short.pop();
@@ -662,6 +702,12 @@ fn fast_downward_plans_on_ipc_problems_validate() {
         checked += 1;
     }
     assert!(checked >= 20, "only {checked} IPC plans");
+    println!(
+        "IPC corruptions: {} swaps, {} unknown objects, {} wrong types",
+        counts.1, counts.2, counts.3
+    );
+    assert!(counts.1 > 100 && counts.2 > 500 && counts.3 > 100, "{counts:?}");
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
 
 // ---------------------------------------------------------------------------------------------
