@@ -877,6 +877,12 @@ fn bundled_domains_have_their_stated_properties() {
             );
         }
     }
+    // With the closed fridge as a soft goal (the seed's ablation) the optimal plan closes it.
+    let r = optimal("beer", "problem-soft-goal.pddl");
+    assert_eq!(r.status, Status::Solved);
+    assert_eq!(r.plan.len(), 8, "{:?}", r.plan_strings());
+    assert!(r.plan_strings().contains(&"(close-fridge robot)".to_string()));
+    assert_eq!(r.validation.as_ref().map(|v| v.violated_preferences.len()), Some(0));
     // The flawed microwave is unsolvable, and the explanation points at microwave-on.
     let r = optimal("microwave-flawed", "problem.pddl");
     assert_eq!(r.status, Status::Unsolvable);

@@ -11,7 +11,9 @@ use std::fmt;
 /// One step of a plan: an action name and its arguments, lower-cased.
 #[derive(Clone, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub struct PlanStep {
+    /// The action's name, lower-cased.
     pub action: String,
+    /// The arguments (object names), lower-cased.
     pub args: Vec<String>,
     /// The 1-based line the step was read from (0 for steps built by code).
     pub line: usize,
@@ -331,6 +333,26 @@ mod tests {
                 e.to_string().starts_with(&format!("line {line}, column {col}:")),
                 "{text:?}: {e}"
             );
+        }
+    }
+
+    #[test]
+    fn random_text_never_panics() {
+        let alphabet: Vec<char> = "(( )) ;,:[]ab-?0.9\n\té中\u{0}".chars().collect();
+        let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
+        for _ in 0..5000 {
+            let mut text = String::new();
+            for _ in 0..(seed % 40) {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                text.push(alphabet[(seed % alphabet.len() as u64) as usize]);
+            }
+            let lines = text.lines().count().max(1);
+            match parse_plan(&text) {
+                Ok(steps) => assert!(steps.iter().all(|s| s.line >= 1 && s.line <= lines)),
+                Err(e) => assert!(e.line() >= 1 && e.line() <= lines, "{text:?}: {e}"),
+            }
         }
     }
 
