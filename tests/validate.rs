@@ -899,3 +899,51 @@ fn bundled_domains_have_their_stated_properties() {
         assert!(r.expanded < 100, "{h:?}: {} expansions", r.expanded);
     }
 }
+
+/// Tasks the type checker would reject (parsed without it) still give clean failures.
+#[test]
+fn unchecked_inputs_fail_cleanly() {
+    use cogent::pddl::{parse_domain, parse_problem};
+    let d = parse_domain(
+        "(define (domain d) (:requirements :strips :typing) (:types box)
+           (:predicates (p ?x - box))
+           (:action good :parameters (?x - box) :precondition (p ?x) :effect (not (p ?x)))
+           (:action bad-arity :parameters (?x - box) :precondition (p ?x ?x) :effect (p ?x))
+           (:action unbound :parameters () :precondition (p ?y) :effect (and))
+           (:action undeclared :parameters (?x - box) :precondition (q ?x) :effect (and)))",
+    )
+    .expect("parses");
+    let p = parse_problem(
+        "(define (problem q) (:domain d) (:objects b1 - box) (:init (p b1)) (:goal (p b1)))",
+    )
+    .expect("parses");
+    let expect = |step: &str, reason: &str| {
+        let plan = parse_plan(step).expect("plan");
+        let r = validate(&d, &p, &plan);
+        let f = r.failure.unwrap_or_else(|| panic!("{step} should fail"));
+        assert_eq!(f.step, Some(1), "{step}");
+        assert!(f.reason.contains(reason), "{step}: {}", f.reason);
+    };
+    expect("(bad-arity b1)", "predicate `p` takes 1 argument(s), 2 given");
+    expect("(unbound)", "unbound variable ?y");
+    expect("(undeclared b1)", "unknown predicate `q`");
+    // A broken action does not spoil the others.
+    let r = validate(&d, &p, &parse_plan("(good b1)").expect("plan"));
+    assert_eq!(
+        (r.steps, r.failure.map(|f| f.step)),
+        (1, Some(None)),
+        "good applies, then the goal fails"
+    );
+    assert!(validate(&d, &p, &[]).valid);
+
+    // An initial state naming an undeclared object: no step can run.
+    let p2 = parse_problem(
+        "(define (problem q) (:domain d) (:objects b1 - box) (:init (p ghost)) (:goal (p b1)))",
+    )
+    .expect("parses");
+    let r = validate(&d, &p2, &[]);
+    let f = r.failure.expect("fails");
+    assert_eq!(f.step, None);
+    assert!(f.reason.contains("initial state: unknown object or constant `ghost`"), "{}", f.reason);
+    assert!(trace(&d, &p2, &[]).is_err());
+}
