@@ -12,6 +12,7 @@ pub mod plan;
 pub mod seeded;
 pub mod sim;
 pub mod solve;
+pub mod tui;
 pub mod validate;
 
 /// Exit codes (a contract: scripts call them exactly so).
@@ -58,13 +59,16 @@ pub enum Command {
     ExportRos2(export_ros2::ExportRos2Args),
     /// Benchmarks: planner vs Fast Downward, cache vs solver, seeded flaws.
     Bench(bench::BenchArgs),
+    /// The operator TUI (also what `cogent` with no arguments opens).
+    Tui(tui::TuiArgs),
 }
 
 /// Runs the program; returns the process exit code.
 pub fn main() -> i32 {
     let cli = Cli::parse();
     match cli.command {
-        None => 0,
+        None => report(tui::run(tui::TuiArgs::default())),
+        Some(Command::Tui(a)) => report(tui::run(a)),
         Some(Command::Plan(a)) => report(plan::run(a)),
         Some(Command::Validate(a)) => report(validate::run(a)),
         Some(Command::Check(a)) => report(check::run(a)),
