@@ -91,7 +91,8 @@ fn lower_layers_never_use_higher_ones() {
             }
         }
         for (krate, allowed) in EXCLUSIVE {
-            let uses = code.contains(&format!("{krate}::")) || code.contains(&format!("use {krate}"));
+            let uses =
+                code.contains(&format!("{krate}::")) || code.contains(&format!("use {krate}"));
             if uses && !allowed.contains(&layer) {
                 violations.push(format!("{}: only {allowed:?} may use `{krate}`", f.display()));
             }
@@ -102,7 +103,8 @@ fn lower_layers_never_use_higher_ones() {
 
 #[test]
 fn every_layer_is_declared_in_lib_rs() {
-    let lib = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs")).unwrap();
+    let lib =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs")).unwrap();
     let mut declared: Vec<&str> = lib
         .lines()
         .filter_map(|l| l.trim().strip_prefix("pub mod ").map(|s| s.trim_end_matches(';')))

@@ -236,3 +236,42 @@ fn rejected_feedback_is_not_proposed_again_in_the_session() {
     drop(ctx);
     assert_eq!(approver.0, 1, "asked once");
 }
+
+#[test]
+fn subgoals_rescue_a_search_that_hits_its_limit_and_the_plan_validates() {
+    let cube = input("cube-black-dot-large", "problem.pddl");
+    let mut options = Options::default();
+    // Breadth-first search with a budget too small for the whole task (not an optimal
+    // configuration, so the loop does not hand over to the satisficing default).
+    options.search = cogent::search::SearchConfig {
+        algorithm: cogent::search::Algorithm::Bfs,
+        heuristic: cogent::search::HeuristicKind::Blind,
+        ..Default::default()
+    };
+    options.limits = cogent::search::Limits { time: None, nodes: Some(3000) };
+    let provider = Offline::new();
+    let mut approver = ApproveAll;
+    let mut events = Vec::new();
+    let mut sink = |e: &Event| events.push(e.clone());
+    let mut ctx = Context {
+        provider: &provider,
+        cache: None,
+        approver: &mut approver,
+        events: &mut sink,
+        cancel: CancelToken::new(),
+        memory: hybrid::Memory::default(),
+    };
+    let out = hybrid::get_plan(&cube, &options, &mut ctx).unwrap();
+    let asked = events
+        .iter()
+        .any(|e| matches!(e, Event::LlmRequest { mode, .. } if mode == "suggest-subgoals"));
+    assert!(asked, "the limit led to a subgoal request");
+    println!("branch {:?}, {} steps", out.branch, out.plan.len());
+    assert!(
+        out.validated,
+        "the subgoal plan validates against the original task: {:?}",
+        out.branch
+    );
+    assert_eq!(out.plan.len(), 15, "the stages add up to the shortest plan here");
+    assert_valid(&cube, &out.plan);
+}

@@ -77,7 +77,7 @@ pub fn make_provider(
             anyhow::bail!("replay:{} needs the session reader", path.display())
         }
         other => config
-            .network_provider(other, crate::llm::transport::CancelFlag::default())?
+            .network_provider(other, crate::llm::transport::CancelFlag::linked(cancel.clone()))?
             .context("no network provider for this kind")?,
     };
     Ok((provider, config))
@@ -163,6 +163,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
             "llm_calls": out.llm_calls + goal_calls,
             "cache": if out.cache_hit { "hit" } else { "miss" },
             "cached": out.cached,
+            "warnings": out.warnings,
             "original_plan": out.original_plan,
             "explanation": out.explanation,
             "signature": out.signature,
@@ -215,6 +216,9 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
         for s in &out.plan {
             println!("{s}");
         }
+    }
+    for w in &out.warnings {
+        println!("warning: {w}");
     }
     if out.cached {
         println!("; approved result cached");

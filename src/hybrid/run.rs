@@ -107,6 +107,9 @@ pub struct Outcome {
     pub explanation: Option<serde_json::Value>,
     /// True when an approved result was written to a cache.
     pub cached: bool,
+    /// What went wrong on the way without stopping the loop (e.g. a review that failed: the
+    /// plan is valid but unreviewed, so it is shown and not cached).
+    pub warnings: Vec<String>,
     pub signature: String,
     pub domain_fp: String,
     /// Requests and replies of every LLM exchange (for sessions); never keys or headers.
@@ -304,6 +307,7 @@ fn outcome(run: &mut Run, branch: Branch) -> Outcome {
         original_plan: Vec::new(),
         explanation: None,
         cached: false,
+        warnings: Vec::new(),
         signature: run.sig.clone(),
         domain_fp: run.fp.clone(),
         exchanges: Vec::new(),
@@ -589,12 +593,33 @@ fn review(
     )?;
     let review_sha = req.prompt_sha.clone();
     let (d, p) = (domain.clone(), problem.clone());
-    let reply: ReviewReply = run.ask(&req, move |r: &ReviewReply| {
+    let reply: ReviewReply = match run.ask(&req, move |r: &ReviewReply| {
         for f in &r.feedback {
             feedback_literal_ok(&d, &p, &f.literal)?;
         }
         Ok(())
-    })?;
+    }) {
+        Ok(r) => r,
+        Err(HybridError::Llm(e)) => {
+            // The plan is valid but unreviewed: show it, cache nothing.
+            let reason = e.to_string();
+            run.emit(Event::LlmRejected {
+                mode: Mode::ReviewCommonsense.name().into(),
+                reason: reason.clone(),
+            });
+            run.emit(Event::Branch { branch: Branch::ReviewedOk });
+            let mut o = outcome(run, Branch::ReviewedOk);
+            o.original_plan = original.clone();
+            o.plan = original;
+            o.cost = Some(original_cost);
+            o.validated = true;
+            o.warnings.push(format!(
+                "the review failed, so the plan is unreviewed and not cached: {reason}"
+            ));
+            return Ok(o);
+        }
+        Err(e) => return Err(e),
+    };
     let mut items: Vec<Feedback> = Vec::new();
     for (i, f) in reply.feedback.iter().enumerate() {
         if run.ctx.memory.is_rejected(&run.sig, &f.literal) {

@@ -11,7 +11,7 @@
 //! - fixed plan: the feedback compiled into soft goals and solved optimally;
 //! - gap analysis: [`repair::repair`]: the smallest verified repair;
 //! - goal parsing: [`goal::parse_goal`]: lexical matching against reachable ground atoms;
-//! - subgoals: the goal's conjuncts ordered by their relaxed (h_add) cost from the start.
+//! - subgoals: the task's fact landmarks, in the order of their relaxed levels.
 
 pub mod goal;
 pub mod repair;
@@ -23,7 +23,7 @@ use serde_json::{json, Value};
 
 use super::{LlmError, LlmRequest, LlmResponse, Mode, Provider};
 use crate::pddl::patch::{self, Fix, FixSet};
-use crate::pddl::{parse_domain, parse_problem, Condition, Domain, Problem};
+use crate::pddl::{parse_domain, parse_problem, Domain, Problem};
 use crate::planner::{self, PlanOptions, Status};
 use crate::search::{CancelToken, Limits, SearchConfig};
 use crate::validate::{self, PlanStep};
@@ -182,46 +182,105 @@ impl Offline {
 
     fn subgoals(&self, ctx: &Value) -> Result<Value, LlmError> {
         let (domain, problem) = self.task(ctx)?;
-        let conjuncts: Vec<Condition> = match &problem.goal {
-            Condition::And(v) => v.clone(),
-            other => vec![other.clone()],
-        };
-        let mut scored: Vec<(u64, String)> = Vec::new();
-        for c in &conjuncts {
-            let Condition::Atom(_) = c else { continue };
-            let text = crate::pddl::printer::print_condition(c);
-            let mut single = problem.clone();
-            single.goal = c.clone();
-            let cost = relaxed_cost(&domain, &single).unwrap_or(u64::MAX);
-            scored.push((cost, text));
-        }
-        scored.sort();
-        // Cumulative subgoals: achieve the cheapest first, keep what was achieved.
-        let mut subgoals = Vec::new();
-        let mut acc: Vec<String> = Vec::new();
-        for (_, g) in scored.iter().take(scored.len().saturating_sub(1)) {
-            acc.push(g.clone());
-            subgoals.push(if acc.len() == 1 {
-                acc[0].clone()
-            } else {
-                format!("(and {})", acc.join(" "))
-            });
-        }
+        let g = crate::ground::ground(&domain, &problem).map_err(|e| bad(e.to_string()))?;
+        // One landmark per stage, in the order of their relaxed levels: small steps a weak
+        // search can take one at a time.
+        let mut levels = landmark_levels(&g.task);
+        levels.sort_by_key(|&(fact, level)| (level, fact));
+        let subgoals: Vec<String> = levels
+            .into_iter()
+            .filter(|&(fact, level)| level > 0 && !g.task.goal.contains(&fact))
+            .map(|(fact, _)| g.task.facts[fact as usize].clone())
+            .filter(|name| !name.starts_with("(not "))
+            .take(32)
+            .collect();
         Ok(json!({ "subgoals": subgoals, "preconditions": [] }))
     }
+}
+
+/// Relaxed reachability of the goal with the achievers of `without` removed.
+fn goal_reachable_without(task: &crate::task::Task, without: Option<u32>) -> bool {
+    let mut reached = vec![false; task.num_facts()];
+    for &f in &task.init {
+        reached[f as usize] = true;
+    }
+    loop {
+        let mut changed = false;
+        for op in &task.operators {
+            if !op.pre.iter().all(|&f| reached[f as usize]) {
+                continue;
+            }
+            let mut adds: Vec<u32> = op.add.clone();
+            for ce in &op.cond_effects {
+                if ce.condition.iter().all(|&f| reached[f as usize]) {
+                    adds.extend(ce.add.iter().copied());
+                }
+            }
+            if without.is_some_and(|w| adds.contains(&w)) {
+                continue;
+            }
+            for f in adds {
+                if !reached[f as usize] {
+                    reached[f as usize] = true;
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    task.goal.iter().all(|&f| reached[f as usize])
+}
+
+/// The fact landmarks of the task (facts every relaxed plan must achieve: removing their
+/// achievers makes the goal unreachable), each with its relaxed level (h_max with unit costs).
+fn landmark_levels(task: &crate::task::Task) -> Vec<(u32, u32)> {
+    let n = task.num_facts();
+    let mut level = vec![u32::MAX; n];
+    for &f in &task.init {
+        level[f as usize] = 0;
+    }
+    let mut l = 0;
+    loop {
+        let mut next = Vec::new();
+        for op in &task.operators {
+            if !op.pre.iter().all(|&f| level[f as usize] <= l) {
+                continue;
+            }
+            next.extend(op.add.iter().copied());
+            for ce in &op.cond_effects {
+                if ce.condition.iter().all(|&f| level[f as usize] <= l) {
+                    next.extend(ce.add.iter().copied());
+                }
+            }
+        }
+        let mut changed = false;
+        for f in next {
+            if level[f as usize] == u32::MAX {
+                level[f as usize] = l + 1;
+                changed = true;
+            }
+        }
+        if !changed || l > 10_000 {
+            break;
+        }
+        l += 1;
+    }
+    if !goal_reachable_without(task, None) || n > 20_000 {
+        return Vec::new();
+    }
+    (0..n as u32)
+        .filter(|&f| level[f as usize] != u32::MAX && level[f as usize] > 0)
+        .filter(|&f| !goal_reachable_without(task, Some(f)))
+        .map(|f| (f, level[f as usize]))
+        .collect()
 }
 
 /// The reachable ground atoms of a task (positive facts of the grounded task).
 fn reachable_atoms(domain: &Domain, problem: &Problem) -> Result<Vec<String>, LlmError> {
     let g = crate::ground::ground(domain, problem).map_err(|e| bad(e.to_string()))?;
     Ok(g.task.facts.iter().filter(|f| !f.starts_with("(not ")).cloned().collect())
-}
-
-/// h_add of the initial state of a (single-goal) problem.
-fn relaxed_cost(domain: &Domain, problem: &Problem) -> Option<u64> {
-    let g = crate::ground::ground(domain, problem).ok()?;
-    let mut h = crate::search::heuristic::make(crate::search::HeuristicKind::HAdd, &g.task);
-    h.evaluate(&g.task.initial_state())
 }
 
 impl Provider for Offline {
