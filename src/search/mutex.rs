@@ -123,8 +123,7 @@ impl H2 {
                     in_del[d as usize] = true;
                 }
                 for &p in add {
-                    for k in 0..reached_list.len() {
-                        let q = reached_list[k];
+                    for &q in &reached_list {
                         if in_del[q as usize] || h.pair(p, q) {
                             continue;
                         }
