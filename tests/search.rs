@@ -931,7 +931,8 @@ fn ipc_suite() {
                 continue;
             }
         };
-        let limits = Limits { time: Some(Duration::from_secs(limit)), nodes: None };
+        let nodes = std::env::var("COGENT_IPC_NODES").ok().and_then(|s| s.parse().ok());
+        let limits = Limits { time: Some(Duration::from_secs(limit)), nodes };
         let verbose = std::env::var("COGENT_IPC_VERBOSE").is_ok();
         if verbose {
             let h0 = heuristic::make(cfg.heuristic, &task).evaluate(&task.initial_state());

@@ -69,6 +69,7 @@ pub struct BestFirst<'a> {
     nodes: Vec<Node>,
     order: Ordering,
     reopen: bool,
+    pathmax: bool,
     use_pref: bool,
     open: BinaryHeap<Entry>,
     pref_open: BinaryHeap<Entry>,
@@ -87,6 +88,7 @@ impl<'a> BestFirst<'a> {
     /// `preferred` only matters for [`Ordering::Greedy`].
     pub fn new(task: &'a Task, h: Box<dyn Heuristic>, order: Ordering, preferred: bool) -> Self {
         let words = task.initial_state().words().len();
+        let admissible = h.is_admissible();
         BestFirst {
             task,
             h,
@@ -95,6 +97,7 @@ impl<'a> BestFirst<'a> {
             nodes: Vec::new(),
             order,
             reopen: order != Ordering::Greedy,
+            pathmax: order != Ordering::Greedy && admissible,
             use_pref: preferred && order == Ordering::Greedy,
             open: BinaryHeap::new(),
             pref_open: BinaryHeap::new(),
@@ -215,6 +218,10 @@ impl Engine for BestFirst<'_> {
                 match self.evaluate(&next) {
                     None => self.nodes[sid as usize].status = DEAD,
                     Some(h) => {
+                        // Pathmax: h(s) ≤ h*(s) ≤ c + h*(s'), so h(s) - c bounds h*(s') too;
+                        // it only lifts inconsistent admissible values (LM-cut's).
+                        let cost = self.task.operators[op as usize].cost;
+                        let h = if self.pathmax { h.max(node.h.saturating_sub(cost)) } else { h };
                         if self.counters.note_h(h) && self.use_pref {
                             self.boost = BOOST;
                         }

@@ -35,11 +35,9 @@ pub struct LandmarkCut {
     true_fact: u32,
     goal_fact: u32,
     num_ops: usize,
-    // relaxed operators (CSR)
-    op_of: Vec<u32>,
-    pre_start: Vec<u32>,
+    /// Relaxed operators, hot per-evaluation fields inline.
+    rel: Vec<RelOp>,
     pre: Vec<u32>,
-    eff_start: Vec<u32>,
     eff: Vec<u32>,
     pre_of_start: Vec<u32>,
     pre_of: Vec<u32>,
@@ -47,15 +45,11 @@ pub struct LandmarkCut {
     ach: Vec<u32>,
     rel_of_start: Vec<u32>,
     rel_of: Vec<u32>,
-    num_pre: Vec<u32>,
     /// Per task operator, plus a final 0 slot for the artificial goal operator.
     base_cost: Vec<u64>,
     // per evaluation
     cost: Vec<u64>,
     hmax: Vec<u64>,
-    unsat: Vec<u32>,
-    supporter: Vec<u32>,
-    supp_cost: Vec<u64>,
     zone: Vec<u32>,
     before: Vec<u32>,
     op_round: Vec<u32>,
@@ -66,6 +60,20 @@ pub struct LandmarkCut {
     cut_ops: Vec<u32>,
     init: Vec<u32>,
     first_hmax: u64,
+}
+
+/// A relaxed operator (array-of-structs for locality).
+#[derive(Clone, Copy, Debug)]
+struct RelOp {
+    supporter: u32,
+    unsat: u32,
+    supp_cost: u64,
+    /// Task operator (index into `cost`; `num_ops` for the goal operator).
+    op: u32,
+    num_pre: u32,
+    pre_start: u32,
+    eff_start: u32,
+    eff_end: u32,
 }
 
 /// Builds CSR `(start, items)` of `lists`.
@@ -137,6 +145,18 @@ impl LandmarkCut {
         let num_pre: Vec<u32> = rel_pre.iter().map(|p| p.len() as u32).collect();
         let (pre_start, pre) = csr(rel_pre);
         let (eff_start, eff) = csr(rel_eff);
+        let rel: Vec<RelOp> = (0..num_rel)
+            .map(|r| RelOp {
+                supporter: NONE,
+                unsat: num_pre[r],
+                supp_cost: 0,
+                op: op_of[r],
+                num_pre: num_pre[r],
+                pre_start: pre_start[r],
+                eff_start: eff_start[r],
+                eff_end: eff_start[r + 1],
+            })
+            .collect();
         let (pre_of_start, pre_of) = csr(pre_of);
         let (ach_start, ach) = csr(ach);
         let (rel_of_start, rel_of) = csr(rel_of);
@@ -147,10 +167,8 @@ impl LandmarkCut {
             true_fact,
             goal_fact,
             num_ops,
-            op_of,
-            pre_start,
+            rel,
             pre,
-            eff_start,
             eff,
             pre_of_start,
             pre_of,
@@ -158,13 +176,9 @@ impl LandmarkCut {
             ach,
             rel_of_start,
             rel_of,
-            unsat: num_pre.clone(),
-            num_pre,
             cost: base_cost.clone(),
             base_cost,
             hmax: vec![INF; num_facts],
-            supporter: vec![NONE; num_rel],
-            supp_cost: vec![0; num_rel],
             zone: vec![0; num_facts],
             before: vec![0; num_facts],
             op_round: vec![0; num_ops + 1],
@@ -188,8 +202,10 @@ impl LandmarkCut {
 
     fn first_exploration(&mut self) {
         self.hmax.fill(INF);
-        self.supporter.fill(NONE);
-        self.unsat.copy_from_slice(&self.num_pre);
+        for o in &mut self.rel {
+            o.supporter = NONE;
+            o.unsat = o.num_pre;
+        }
         self.queue.clear();
         for i in 0..self.init.len() {
             let f = self.init[i];
@@ -205,12 +221,13 @@ impl LandmarkCut {
             );
             for k in s..e {
                 let r = self.pre_of[k] as usize;
-                self.unsat[r] -= 1;
-                if self.unsat[r] == 0 {
-                    self.supporter[r] = f;
-                    self.supp_cost[r] = c;
-                    let v = c + self.cost[self.op_of[r] as usize];
-                    let (es, ee) = (self.eff_start[r] as usize, self.eff_start[r + 1] as usize);
+                let o = &mut self.rel[r];
+                o.unsat -= 1;
+                if o.unsat == 0 {
+                    o.supporter = f;
+                    o.supp_cost = c;
+                    let v = c + self.cost[o.op as usize];
+                    let (es, ee) = (o.eff_start as usize, o.eff_end as usize);
                     for j in es..ee {
                         let g = self.eff[j];
                         self.enqueue(g, v);
@@ -230,9 +247,9 @@ impl LandmarkCut {
             }
             self.zone[f as usize] = round;
             for &r in slice(&self.ach_start, &self.ach, f) {
-                let r = r as usize;
-                if self.cost[self.op_of[r] as usize] == 0 && self.supporter[r] != NONE {
-                    let s = self.supporter[r];
+                let o = &self.rel[r as usize];
+                if self.cost[o.op as usize] == 0 && o.supporter != NONE {
+                    let s = o.supporter;
                     if self.zone[s as usize] != round {
                         self.stack.push(s);
                     }
@@ -251,10 +268,11 @@ impl LandmarkCut {
         }
         while let Some(f) = self.stack.pop() {
             for &r in slice(&self.pre_of_start, &self.pre_of, f) {
-                if self.supporter[r as usize] != f {
+                let o = &self.rel[r as usize];
+                if o.supporter != f {
                     continue;
                 }
-                let effs = slice(&self.eff_start, &self.eff, r);
+                let effs = &self.eff[o.eff_start as usize..o.eff_end as usize];
                 if effs.iter().any(|&e| self.zone[e as usize] == round) {
                     self.cut.push(r);
                 } else {
@@ -279,12 +297,12 @@ impl LandmarkCut {
                 self.rel_of_start[o as usize + 1] as usize,
             );
             for k in s..e {
-                let r = self.rel_of[k] as usize;
-                if self.supporter[r] == NONE {
+                let o = self.rel[self.rel_of[k] as usize];
+                if o.supporter == NONE {
                     continue;
                 }
-                let v = self.supp_cost[r] + c;
-                let (es, ee) = (self.eff_start[r] as usize, self.eff_start[r + 1] as usize);
+                let v = o.supp_cost + c;
+                let (es, ee) = (o.eff_start as usize, o.eff_end as usize);
                 for j in es..ee {
                     let g = self.eff[j];
                     self.enqueue(g, v);
@@ -301,11 +319,14 @@ impl LandmarkCut {
             );
             for k in s..e {
                 let r = self.pre_of[k] as usize;
-                if self.supporter[r] != f || self.supp_cost[r] <= c {
+                let o = self.rel[r];
+                if o.supporter != f || o.supp_cost <= c {
                     continue;
                 }
-                let old = self.supp_cost[r];
-                let (ps, pe) = (self.pre_start[r] as usize, self.pre_start[r + 1] as usize);
+                let old = o.supp_cost;
+                let (ps, pe) = (o.pre_start as usize, (o.pre_start + o.num_pre) as usize);
+                // The first costliest precondition (keeping the old supporter on ties, as
+                // Fast Downward does, expanded 1.75x more states on depot p03).
                 let mut best = self.pre[ps];
                 let mut best_cost = self.hmax[best as usize];
                 for j in ps + 1..pe {
@@ -315,11 +336,11 @@ impl LandmarkCut {
                         best_cost = self.hmax[p as usize];
                     }
                 }
-                self.supporter[r] = best;
-                self.supp_cost[r] = best_cost;
+                self.rel[r].supporter = best;
+                self.rel[r].supp_cost = best_cost;
                 if best_cost != old {
-                    let v = best_cost + self.cost[self.op_of[r] as usize];
-                    let (es, ee) = (self.eff_start[r] as usize, self.eff_start[r + 1] as usize);
+                    let v = best_cost + self.cost[o.op as usize];
+                    let (es, ee) = (o.eff_start as usize, o.eff_end as usize);
                     for j in es..ee {
                         let g = self.eff[j];
                         self.enqueue(g, v);
@@ -387,7 +408,7 @@ impl LandmarkCut {
             self.cut_ops.clear();
             let mut min = INF;
             for i in 0..self.cut.len() {
-                let o = self.op_of[self.cut[i] as usize];
+                let o = self.rel[self.cut[i] as usize].op;
                 if self.op_round[o as usize] != round {
                     self.op_round[o as usize] = round;
                     self.cut_ops.push(o);
