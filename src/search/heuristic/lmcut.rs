@@ -60,6 +60,8 @@ pub struct LandmarkCut {
     cut_ops: Vec<u32>,
     init: Vec<u32>,
     first_hmax: u64,
+    /// h_max before any cut (tie-breaking of supporters).
+    hmax0: Vec<u64>,
 }
 
 /// A relaxed operator (array-of-structs for locality).
@@ -189,6 +191,7 @@ impl LandmarkCut {
             cut_ops: Vec::new(),
             init: Vec::new(),
             first_hmax: INF,
+            hmax0: vec![INF; num_facts],
         }
     }
 
@@ -327,13 +330,15 @@ impl LandmarkCut {
                 let (ps, pe) = (o.pre_start as usize, (o.pre_start + o.num_pre) as usize);
                 // The first costliest precondition (keeping the old supporter on ties, as
                 // Fast Downward does, expanded 1.75x more states on depot p03).
-                let mut best = self.pre[ps];
-                let mut best_cost = self.hmax[best as usize];
-                for j in ps + 1..pe {
+                let (mut best, mut best_cost) = (f, c);
+                for j in ps..pe {
                     let p = self.pre[j];
-                    if self.hmax[p as usize] > best_cost {
+                    let hp = self.hmax[p as usize];
+                    if hp > best_cost
+                        || (hp == best_cost && self.hmax0[p as usize] < self.hmax0[best as usize])
+                    {
                         best = p;
-                        best_cost = self.hmax[p as usize];
+                        best_cost = hp;
                     }
                 }
                 self.rel[r].supporter = best;
@@ -390,6 +395,7 @@ impl LandmarkCut {
         self.first_exploration();
         let goal = self.goal_fact as usize;
         self.first_hmax = self.hmax[goal];
+        self.hmax0.copy_from_slice(&self.hmax);
         if self.hmax[goal] == INF {
             return None;
         }
