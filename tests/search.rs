@@ -939,21 +939,6 @@ fn ipc_suite() {
             if let Some(p) = prune(&task, Duration::from_secs(5)) {
                 let hp = heuristic::make(cfg.heuristic, &p.task).evaluate(&task.initial_state());
                 println!("# h2-pruned: {} operators, h(init) = {hp:?}", p.task.operators.len());
-                println!("# pruned");
-            }
-            {
-                let n = task.facts.len() as FactId;
-                let flip = |v: &[FactId]| sorted(v.iter().map(|&f| n - 1 - f).collect());
-                let mut rev = task.clone();
-                for o in &mut rev.operators {
-                    o.pre = flip(&o.pre);
-                    o.add = flip(&o.add);
-                    o.del = flip(&o.del);
-                }
-                rev.init = flip(&rev.init);
-                rev.goal = flip(&rev.goal);
-                let hr = heuristic::make(cfg.heuristic, &rev).evaluate(&rev.initial_state());
-                println!("# reversed facts: h(init) = {hr:?}");
             }
             let ce = task.operators.iter().filter(|o| o.has_cond_effects()).count();
             println!(
