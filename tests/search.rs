@@ -931,10 +931,15 @@ fn ipc_suite() {
                 continue;
             }
         };
-        let limits = Limits { time: Some(Duration::from_secs(limit)), nodes: None };
+        let nodes = std::env::var("COGENT_IPC_NODES").ok().and_then(|s| s.parse().ok());
+        let limits = Limits { time: Some(Duration::from_secs(limit)), nodes };
         let verbose = std::env::var("COGENT_IPC_VERBOSE").is_ok();
         if verbose {
             let h0 = heuristic::make(cfg.heuristic, &task).evaluate(&task.initial_state());
+            if let Some(p) = prune(&task, Duration::from_secs(5)) {
+                let hp = heuristic::make(cfg.heuristic, &p.task).evaluate(&task.initial_state());
+                println!("# h2-pruned: {} operators, h(init) = {hp:?}", p.task.operators.len());
+            }
             let ce = task.operators.iter().filter(|o| o.has_cond_effects()).count();
             println!(
                 "# {} facts, {} operators ({ce} with conditional effects), h(init) = {h0:?}",
