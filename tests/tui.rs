@@ -679,33 +679,257 @@ fn bundled_domains_load_into_the_picker() {
 /// answers keys, and quits cleanly with the terminal restored.
 #[test]
 fn pty_opens_the_picker_and_quits() {
-    use expectrl::{Expect, Session};
     let dir = tempfile::tempdir().expect("tempdir");
-    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"));
-    cmd.args(["tui", "--domains", "domains", "--no-cache", "--sessions"])
-        .arg(dir.path())
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env("TERM", "xterm-256color");
-    let mut p = Session::spawn(cmd).expect("spawn in a pty");
-    p.get_process_mut().set_window_size(120, 40).expect("window size");
-    p.set_expect_timeout(Some(std::time::Duration::from_secs(20)));
-    p.expect("Domains (7)").expect("the scene picker");
-    p.expect("beer").expect("the beer domain");
-    p.send("?").expect("send");
-    p.expect("Keys (any key closes)").expect("the help overlay");
-    p.send("x").expect("send");
-    p.send("q").expect("send");
-    let status = p.get_process_mut().wait().expect("wait");
+    let mut p = spawn_tui(&dir.path().join("cache.sqlite"), dir.path());
+    p.wait_for("Domains (7)");
+    p.wait_for("beer-from-fridge");
+    p.send("?");
+    p.wait_for("Keys (any key closes)");
+    p.send("x");
+    p.send("q");
+    let status = p.wait_exit();
     assert!(
         matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 0)),
         "exit status {status:?}"
     );
     // The run was recorded: one session file with a header and the quit input.
-    let files: Vec<_> = std::fs::read_dir(dir.path()).expect("sessions").flatten().collect();
+    let files: Vec<_> = std::fs::read_dir(dir.path())
+        .expect("sessions")
+        .flatten()
+        .filter(|e| e.path().extension().is_some_and(|x| x == "jsonl"))
+        .collect();
     assert_eq!(files.len(), 1, "one session file");
     let s = cogent::session::read_session(&files[0].path()).expect("readable session");
     assert!(s
         .records
         .iter()
         .any(|r| matches!(r, cogent::session::Record::Input { what, .. } if what == "quit")));
+}
+
+/// A minimal terminal screen for the pseudo-terminal tests: cursor moves, clears and text (what
+/// ratatui's crossterm backend emits), so needles are matched against what is *shown*, not
+/// against the byte stream (which only carries the cells that changed).
+struct VtScreen {
+    grid: Vec<Vec<char>>,
+    row: usize,
+    col: usize,
+    pending: Vec<u8>,
+}
+
+impl VtScreen {
+    fn new(w: usize, h: usize) -> Self {
+        VtScreen { grid: vec![vec![' '; w]; h], row: 0, col: 0, pending: vec![] }
+    }
+
+    fn text(&self) -> String {
+        self.grid.iter().map(|r| r.iter().collect::<String>()).collect::<Vec<_>>().join("\n")
+    }
+
+    fn put(&mut self, c: char) {
+        if let Some(cell) = self.grid.get_mut(self.row).and_then(|r| r.get_mut(self.col)) {
+            *cell = c;
+        }
+        self.col += 1;
+    }
+
+    fn feed(&mut self, bytes: &[u8]) {
+        self.pending.extend_from_slice(bytes);
+        let valid = match std::str::from_utf8(&self.pending) {
+            Ok(s) => s.len(),
+            Err(e) => e.valid_up_to(),
+        };
+        let text: String = String::from_utf8_lossy(&self.pending[..valid]).into_owned();
+        let chars: Vec<char> = text.chars().collect();
+        let mut i = 0;
+        let mut consumed_chars = chars.len();
+        while i < chars.len() {
+            let c = chars[i];
+            if c == '\x1b' {
+                match chars.get(i + 1) {
+                    None => {
+                        consumed_chars = i;
+                        break;
+                    }
+                    Some('[') => {
+                        let mut j = i + 2;
+                        while j < chars.len() && !('\x40'..='\x7e').contains(&chars[j]) {
+                            j += 1;
+                        }
+                        if j >= chars.len() {
+                            consumed_chars = i;
+                            break;
+                        }
+                        let params: String = chars[i + 2..j].iter().collect();
+                        self.csi(&params, chars[j]);
+                        i = j + 1;
+                    }
+                    Some(_) => i += 2,
+                }
+                continue;
+            }
+            match c {
+                '\r' => self.col = 0,
+                '\n' => self.row += 1,
+                c if !c.is_control() => self.put(c),
+                _ => {}
+            }
+            i += 1;
+        }
+        let consumed_bytes: usize = chars[..consumed_chars].iter().map(|c| c.len_utf8()).sum();
+        self.pending.drain(..consumed_bytes);
+    }
+
+    fn csi(&mut self, params: &str, fin: char) {
+        let nums: Vec<usize> =
+            params.trim_start_matches('?').split(';').map(|p| p.parse().unwrap_or(0)).collect();
+        let n = |i: usize| nums.get(i).copied().filter(|v| *v > 0).unwrap_or(1);
+        match fin {
+            'H' | 'f' => {
+                self.row = n(0) - 1;
+                self.col = n(1) - 1;
+            }
+            'J' => {
+                for r in self.grid.iter_mut() {
+                    r.iter_mut().for_each(|c| *c = ' ');
+                }
+            }
+            'K' => {
+                let col = self.col;
+                if let Some(r) = self.grid.get_mut(self.row) {
+                    r.iter_mut().skip(col).for_each(|c| *c = ' ');
+                }
+            }
+            'A' => self.row = self.row.saturating_sub(n(0)),
+            'B' => self.row += n(0),
+            'C' => self.col += n(0),
+            'D' => self.col = self.col.saturating_sub(n(0)),
+            'G' => self.col = n(0) - 1,
+            _ => {}
+        }
+    }
+}
+
+/// The TUI in a pseudo-terminal with the screen it shows.
+struct Pty {
+    session: expectrl::session::OsSession,
+    screen: VtScreen,
+}
+
+impl Pty {
+    fn send(&mut self, s: &str) {
+        use expectrl::Expect;
+        self.session.send(s).expect("send to the pty");
+    }
+
+    /// Waits until `needle` is on screen (60 s), panicking with the screen otherwise.
+    fn wait_for(&mut self, needle: &str) {
+        let deadline = Instant::now() + std::time::Duration::from_secs(60);
+        let mut buf = [0u8; 65536];
+        loop {
+            if self.screen.text().contains(needle) {
+                return;
+            }
+            match self.session.try_read(&mut buf) {
+                Ok(0) => std::thread::sleep(std::time::Duration::from_millis(20)),
+                Ok(n) => self.screen.feed(&buf[..n]),
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                    std::thread::sleep(std::time::Duration::from_millis(20))
+                }
+                Err(e) => panic!("reading the pty: {e}\n{}", self.screen.text()),
+            }
+            assert!(
+                Instant::now() < deadline,
+                "`{needle}` never appeared; the screen:\n{}",
+                self.screen.text()
+            );
+        }
+    }
+
+    fn wait_exit(&mut self) -> expectrl::process::unix::WaitStatus {
+        self.session.get_process_mut().wait().expect("wait")
+    }
+}
+
+fn spawn_tui(cache: &std::path::Path, sessions: &std::path::Path) -> Pty {
+    use expectrl::Session;
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"));
+    cmd.args(["tui", "--domains", "domains", "--llm", "offline", "--cache"])
+        .arg(cache)
+        .arg("--sessions")
+        .arg(sessions)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("TERM", "xterm-256color");
+    let mut session = Session::spawn(cmd).expect("spawn in a pty");
+    session.get_process_mut().set_window_size(120, 40).expect("window size");
+    Pty { session, screen: VtScreen::new(120, 40) }
+}
+
+fn type_goal_and_run(p: &mut Pty) {
+    p.wait_for("Domains (7)");
+    // beer is the first domain: Enter focuses its problems, Enter chooses `problem`.
+    p.send("\r");
+    p.send("\r");
+    p.wait_for("Goal in plain words");
+    p.send("e");
+    p.send("open the beer bottle");
+    p.wait_for("open the beer bottle");
+    p.send("\r");
+    p.wait_for("Parsed into 1 goal atoms");
+    p.wait_for("  (bottle-open beer-bottle)  ");
+    p.send("\r");
+    p.wait_for("goal confirmed");
+    p.send("r");
+}
+
+/// The real binary in a pseudo-terminal, end to end: pick beer, type a goal, run the hybrid loop
+/// with the offline provider, accept the fridge feedback, see the validated plan and the cache
+/// entry; reopen and the same task hits the cache with no LLM call.
+#[test]
+fn pty_beer_review_accept_then_cache_hit() {
+    use cogent::session::replay::recorded_runs;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cache = dir.path().join("cache.sqlite");
+    let sessions = dir.path().join("sessions");
+
+    let mut p = spawn_tui(&cache, &sessions);
+    type_goal_and_run(&mut p);
+    p.wait_for("Review: commonsense feedback");
+    p.wait_for("(fridge-closed)");
+    p.send("a");
+    p.wait_for("reviewed-fixed");
+    p.wait_for("✓ validated");
+    p.send("7");
+    p.wait_for("llm-fixed");
+    p.send("q");
+    let status = p.wait_exit();
+    assert!(matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 0)), "{status:?}");
+
+    let c = cogent::cache::Cache::open(&cache).expect("cache");
+    let export = c.export().expect("export");
+    assert_eq!(export.plans.len(), 1, "one approved plan");
+    let plan = &export.plans[0];
+    assert!(plan.plan.iter().any(|s| s.contains("close-fridge")), "{:?}", plan.plan);
+    assert!(plan.approved_by.starts_with("operator:"), "{}", plan.approved_by);
+
+    // Reopen: the same task is answered from the cache.
+    let mut p = spawn_tui(&cache, &sessions);
+    type_goal_and_run(&mut p);
+    p.wait_for("cached-plan");
+    p.wait_for("0 LLM calls, cache hit");
+    p.send("q");
+    let status = p.wait_exit();
+    assert!(matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 0)), "{status:?}");
+
+    // Both runs were recorded.
+    let mut files: Vec<_> =
+        std::fs::read_dir(&sessions).expect("sessions").flatten().map(|e| e.path()).collect();
+    files.sort();
+    assert_eq!(files.len(), 2);
+    let first = cogent::session::read_session(&files[0]).expect("session");
+    let runs = recorded_runs(&first).expect("runs");
+    assert_eq!(runs.len(), 1);
+    assert_eq!(runs[0].decisions.len(), 1);
+    assert_eq!(runs[0].decisions[0].decision, Decision::Accept);
+    assert!(runs[0].exchanges.len() >= 2, "review and fixed-plan exchanges");
+    assert!(matches!(&runs[0].result, Some(Ok(o)) if o.branch == Branch::ReviewedFixed));
 }

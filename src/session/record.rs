@@ -78,7 +78,10 @@ pub enum Record {
         event: Event,
     },
     /// One LLM exchange of a run (mode, prompt hash, prompt and reply text; never headers).
-    Llm { run: u32, exchange: crate::llm::Exchange },
+    Llm {
+        run: u32,
+        exchange: crate::llm::Exchange,
+    },
     /// The operator's answer to an approval request, in the order asked.
     Decision {
         run: u32,

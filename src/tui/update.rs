@@ -467,9 +467,8 @@ fn on_action(model: &mut Model, action: Action, cmds: &mut Vec<Command>) {
                     Some(GoalChoice::Atoms { text: model.goal.text.clone(), atoms });
                 model.flash = Some("goal confirmed; r runs".into());
             }
-            _ if !model.goal.text.trim().is_empty() && !model.goal.parsing => {
-                submit_goal(model, cmds)
-            }
+            _ if model.goal.parsing => model.flash = Some("still parsing the goal…".into()),
+            _ if !model.goal.text.trim().is_empty() => submit_goal(model, cmds),
             _ => model.flash = Some("e to type a goal, p for the problem's goal".into()),
         },
         Action::Accept | Action::Reject => {

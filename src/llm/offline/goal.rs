@@ -61,10 +61,7 @@ fn words(s: &str) -> Vec<String> {
 }
 
 fn name_tokens(s: &str) -> Vec<String> {
-    s.split(['-', '_'])
-        .filter(|w| !w.is_empty())
-        .map(str::to_lowercase)
-        .collect()
+    s.split(['-', '_']).filter(|w| !w.is_empty()).map(str::to_lowercase).collect()
 }
 
 fn singular(w: &str) -> String {
