@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 pub mod cache;
 pub mod check;
 pub mod plan;
+pub mod replay;
 pub mod solve;
 pub mod tui;
 pub mod validate;
@@ -49,6 +50,8 @@ pub enum Command {
     Cache(cache::CacheArgs),
     /// The operator TUI (also what `cogent` with no arguments opens).
     Tui(tui::TuiArgs),
+    /// Replay a recorded session; exit 0 iff every outcome matches, 1 naming the first divergence.
+    Replay(replay::ReplayArgs),
 }
 
 /// Runs the program; returns the process exit code.
@@ -57,6 +60,7 @@ pub fn main() -> i32 {
     match cli.command {
         None => report(tui::run(tui::TuiArgs::default())),
         Some(Command::Tui(a)) => report(tui::run(a)),
+        Some(Command::Replay(a)) => report(replay::run(a)),
         Some(Command::Plan(a)) => report(plan::run(a)),
         Some(Command::Validate(a)) => report(validate::run(a)),
         Some(Command::Check(a)) => report(check::run(a)),

@@ -37,6 +37,9 @@ pub struct TuiArgs {
     /// Do not record this run in `sessions/`.
     #[arg(long)]
     pub no_record: bool,
+    /// A few words naming the session (its file name's slug).
+    #[arg(long, default_value = "tui")]
+    pub label: String,
     /// Where sessions are recorded.
     #[arg(long, env = "COGENT_SESSIONS", default_value = "sessions")]
     pub sessions: PathBuf,
@@ -52,6 +55,7 @@ impl Default for TuiArgs {
             cache: std::env::var_os("COGENT_CACHE").filter(|v| !v.is_empty()).map(PathBuf::from),
             no_cache: false,
             no_record: false,
+            label: "tui".into(),
             sessions: std::env::var_os("COGENT_SESSIONS")
                 .filter(|v| !v.is_empty())
                 .map(PathBuf::from)
@@ -132,7 +136,7 @@ pub fn run(args: TuiArgs) -> anyhow::Result<i32> {
             started_at: crate::cache::now_rfc3339(),
             provider: provider_name.clone(),
             model: provider(&CancelToken::new()).model().to_string(),
-            label: "tui".into(),
+            label: args.label.clone(),
         };
         Some(
             Recorder::create(&args.sessions, header)

@@ -109,3 +109,19 @@ pub enum Record {
 pub fn item_kind(item: &str) -> &str {
     item.split_whitespace().next().unwrap_or("")
 }
+
+impl OutcomeRecord {
+    /// The recorded form of a hybrid-loop outcome.
+    pub fn from_outcome(o: &crate::hybrid::Outcome) -> Self {
+        OutcomeRecord {
+            branch: o.branch,
+            plan: o.plan.clone(),
+            cost: o.cost,
+            validated: o.validated,
+            llm_calls: o.llm_calls,
+            cache_hit: o.cache_hit,
+            feedback: o.feedback.iter().map(|f| f.id.clone()).collect(),
+            fixes: o.fixes.iter().map(|p| p.id.clone()).collect(),
+        }
+    }
+}

@@ -309,3 +309,203 @@ pub fn replay_provider(
     let exchanges = recorded_runs(session)?.into_iter().flat_map(|r| r.exchanges).collect();
     Ok(crate::llm::replay::ReplayProvider::new(exchanges))
 }
+
+/// The goal condition of confirmed goal atoms.
+pub fn goal_condition(atoms: &[String]) -> Result<crate::pddl::Condition, String> {
+    let items = atoms
+        .iter()
+        .map(|a| {
+            crate::pddl::parse_condition(a).map_err(|e| format!("goal atom {a}: {}", e.message))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(crate::pddl::Condition::And(items))
+}
+
+/// The first difference between the recording and the replay.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("run {run} ({label}): {what}")]
+pub struct Divergence {
+    pub run: u32,
+    pub label: String,
+    pub what: String,
+}
+
+/// One replayed run that matched.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReplayedRun {
+    pub run: u32,
+    pub label: String,
+    /// The outcome (equal to the recorded one), or the recorded failure that recurred.
+    pub result: Result<OutcomeRecord, String>,
+    /// Prompts that hashed differently from the recording (edited templates): not a divergence,
+    /// since the replies are the recorded ones, but worth a warning.
+    pub prompt_mismatches: usize,
+    /// False when the recording ends before the run's outcome (nothing to compare).
+    pub complete: bool,
+}
+
+/// What a replay needs besides the session.
+pub struct ReplayContext<'a> {
+    /// The cache the runs share (a fresh one reproduces a recording made on a fresh cache).
+    pub cache: Option<&'a crate::cache::Cache>,
+    pub options: crate::hybrid::Options,
+    /// Sees every event of every run (the `--tui` view, progress printing).
+    pub events: &'a mut dyn FnMut(u32, &Event),
+    /// Sees every approval question and the recorded answer, before the loop gets it.
+    pub on_decision: Option<&'a mut (dyn FnMut(u32, Asked, &Decision) + Send)>,
+}
+
+/// An approval question, as the loop asked it.
+#[derive(Clone, Copy, Debug)]
+pub enum Asked<'x> {
+    Feedback { feedback: &'x Feedback, original: &'x [String], fixed: &'x [String] },
+    Patch { patch: &'x PatchProposal },
+    Plan { plan: &'x [String], branch: Branch },
+}
+
+/// The recorded approver with a hook that sees each question and answer.
+struct Observed<'x, 'h> {
+    inner: &'x mut RecordedApprover,
+    run: u32,
+    hook: &'x mut (dyn FnMut(u32, Asked, &Decision) + Send + 'h),
+}
+
+impl Approver for Observed<'_, '_> {
+    fn feedback(&mut self, feedback: &Feedback, original: &[String], fixed: &[String]) -> Decision {
+        let d = self.inner.feedback(feedback, original, fixed);
+        (self.hook)(self.run, Asked::Feedback { feedback, original, fixed }, &d);
+        d
+    }
+    fn patch(&mut self, patch: &PatchProposal) -> Decision {
+        let d = self.inner.patch(patch);
+        (self.hook)(self.run, Asked::Patch { patch }, &d);
+        d
+    }
+    fn plan(&mut self, plan: &[String], branch: Branch) -> Decision {
+        let d = self.inner.plan(plan, branch);
+        (self.hook)(self.run, Asked::Plan { plan, branch }, &d);
+        d
+    }
+    fn who(&self) -> String {
+        self.inner.who()
+    }
+}
+
+fn load_task(run: &RecordedRun) -> Result<(crate::pddl::Domain, crate::pddl::Problem), String> {
+    use crate::pddl::load::{load_sources, SourceFile};
+    let d = SourceFile::from_bytes(run.domain_path.as_ref(), run.domain_pddl.clone().into_bytes());
+    let p =
+        SourceFile::from_bytes(run.problem_path.as_ref(), run.problem_pddl.clone().into_bytes());
+    let (domain, mut problem) = load_sources(&d, &p).map_err(|e| e.to_string())?;
+    if let GoalRecord::Atoms { atoms, .. } = &run.goal {
+        problem.goal = goal_condition(atoms)?;
+    }
+    Ok((domain, problem))
+}
+
+/// Re-runs one recorded run with the replay provider and the recorded decisions, and compares.
+pub fn replay_run(
+    run: &RecordedRun,
+    memory: &mut crate::hybrid::Memory,
+    ctx: &mut ReplayContext,
+) -> Result<ReplayedRun, Divergence> {
+    use crate::hybrid::{get_plan, Context, Input};
+    let diverge = |what: String| Divergence { run: run.run, label: run.label.clone(), what };
+    let (domain, problem) =
+        load_task(run).map_err(|e| diverge(format!("the recorded task: {e}")))?;
+    let provider = crate::llm::replay::ReplayProvider::new(run.exchanges.clone());
+    let mut recorded = RecordedApprover::new(run.decisions.clone());
+    let run_no = run.run;
+    let events = &mut *ctx.events;
+    let mut sink = |e: &Event| events(run_no, e);
+    let result = {
+        let mut observed;
+        let approver: &mut dyn Approver = match ctx.on_decision.as_mut() {
+            Some(hook) => {
+                observed = Observed { inner: &mut recorded, run: run_no, hook: &mut **hook };
+                &mut observed
+            }
+            None => &mut recorded,
+        };
+        let mut hctx = Context {
+            provider: &provider,
+            cache: ctx.cache,
+            approver,
+            events: &mut sink,
+            cancel: crate::search::CancelToken::new(),
+            memory: std::mem::take(memory),
+        };
+        let input = Input { domain, problem, label: run.label.clone() };
+        let r = get_plan(&input, &ctx.options, &mut hctx);
+        *memory = std::mem::take(&mut hctx.memory);
+        r
+    };
+    if let Some(d) = recorded.divergences.first() {
+        return Err(diverge(d.clone()));
+    }
+    let replayed = result.map(|o| OutcomeRecord::from_outcome(&o)).map_err(|e| e.to_string());
+    let mismatches = provider.prompt_mismatches().len();
+    let Some(expected) = &run.result else {
+        return Ok(ReplayedRun {
+            run: run.run,
+            label: run.label.clone(),
+            result: replayed,
+            prompt_mismatches: mismatches,
+            complete: false,
+        });
+    };
+    match (expected, &replayed) {
+        (Ok(a), Ok(b)) => {
+            if let Some(d) = compare_outcomes(a, b) {
+                return Err(diverge(d));
+            }
+        }
+        (Ok(_), Err(e)) => {
+            return Err(diverge(format!("the recording succeeded, the replay failed: {e}")))
+        }
+        (Err(e), Ok(o)) => {
+            return Err(diverge(format!(
+                "the recording failed ({e}), the replay succeeded ({})",
+                o.branch
+            )))
+        }
+        (Err(_), Err(_)) => {}
+    }
+    if recorded.unused() > 0 {
+        return Err(diverge(format!(
+            "{} recorded decision(s) were never asked for",
+            recorded.unused()
+        )));
+    }
+    if provider.remaining() > 0 {
+        return Err(diverge(format!(
+            "{} recorded LLM exchange(s) were never requested",
+            provider.remaining()
+        )));
+    }
+    Ok(ReplayedRun {
+        run: run.run,
+        label: run.label.clone(),
+        result: replayed,
+        prompt_mismatches: mismatches,
+        complete: true,
+    })
+}
+
+/// Replays every run of `session` in order; stops at the first divergence.
+pub fn replay_session(
+    session: &Session,
+    ctx: &mut ReplayContext,
+) -> Result<Vec<ReplayedRun>, Divergence> {
+    let runs = recorded_runs(session).map_err(|e| Divergence {
+        run: 0,
+        label: session.path.display().to_string(),
+        what: e.to_string(),
+    })?;
+    let mut memory = crate::hybrid::Memory::default();
+    let mut out = Vec::new();
+    for run in &runs {
+        out.push(replay_run(run, &mut memory, ctx)?);
+    }
+    Ok(out)
+}

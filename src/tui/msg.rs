@@ -5,7 +5,7 @@ use crossterm::event::KeyEvent;
 
 use crate::hybrid::{Decision, Event};
 
-use super::model::{ApprovalItem, CacheRow, DomainEntry, RunSummary};
+use super::model::{ApprovalItem, CacheRow, DomainEntry, RunSummary, SceneRef};
 
 /// Where the operator's answer to an approval goes: the hybrid loop's thread blocks on the
 /// other end. Dropping it unanswered makes the approver see a rejection.
@@ -81,6 +81,10 @@ pub enum Msg {
     GoalParsed { text: String, result: Result<Vec<String>, String> },
     /// The hybrid loop asks the operator.
     Approval { item: ApprovalItem, reply: Reply },
+    /// A run started that the operator did not start here (a replay).
+    RunStarted { scene: SceneRef },
+    /// A replay answered the pending approval with the recorded decision.
+    ReplayDecision(Decision),
     /// The hybrid loop returned.
     SolveFinished(Result<RunSummary, String>),
     /// The cache was read.

@@ -18,7 +18,7 @@ use crate::hybrid::{
     Outcome, PatchProposal,
 };
 use crate::llm::Provider;
-use crate::pddl::{load_files, parse_condition, Condition};
+use crate::pddl::load_files;
 use crate::search::CancelToken;
 use crate::session::record::Record;
 use crate::session::{GoalRecord, OutcomeRecord, Recorder};
@@ -201,6 +201,8 @@ struct Executor {
     recorder: Option<Recorder>,
     run: Option<u32>,
     cancel: Option<CancelToken>,
+    /// Showing a replay: runs come from the recording, not from the operator.
+    replaying: bool,
 }
 
 impl Executor {
@@ -254,6 +256,11 @@ impl Executor {
 
     fn exec(&mut self, cmd: Command) {
         match cmd {
+            Command::StartSolve { .. } | Command::ParseGoal { .. } if self.replaying => {
+                let _ = self
+                    .tx
+                    .send(Msg::Error("this is a replay: runs come from the recording".into()));
+            }
             Command::Quit => self.input("quit", String::new()),
             Command::LoadScenes => {
                 let tx = self.tx.clone();
@@ -384,13 +391,7 @@ fn parse_goal(
 }
 
 /// The goal condition of confirmed atoms.
-pub fn goal_condition(atoms: &[String]) -> Result<Condition, String> {
-    let items = atoms
-        .iter()
-        .map(|a| parse_condition(a).map_err(|e| format!("goal atom {a}: {}", e.message)))
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok(Condition::And(items))
-}
+pub use crate::session::replay::goal_condition;
 
 /// The result of GetPlan as the TUI shows it.
 pub fn summary(out: Outcome) -> RunSummary {
@@ -525,6 +526,7 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
         recorder: config.recorder,
         run: None,
         cancel: None,
+        replaying: false,
     };
     let result = rt.block_on(event_loop(&mut model, &mut exec, &mut rx, config.tick));
     // Unblock a loop still waiting for an answer, and stop its search.
@@ -538,5 +540,130 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
     }
     drop(rx);
     rt.shutdown_timeout(Duration::from_secs(2));
+    result
+}
+
+/// The TUI's view of a recorded outcome.
+fn summary_of_record(o: &OutcomeRecord) -> RunSummary {
+    RunSummary {
+        branch: Some(o.branch),
+        plan: o.plan.clone(),
+        cost: o.cost,
+        validated: o.validated,
+        llm_calls: o.llm_calls,
+        cache_hit: o.cache_hit,
+        explanation: None,
+        feedback: o.feedback.clone(),
+        fixes: o.fixes.clone(),
+        exchanges: vec![],
+    }
+}
+
+/// Replays `session` on screen: each recorded run re-runs with the replay provider and the
+/// recorded decisions (on a fresh in-memory cache), paced by `speed`; divergences are shown as
+/// errors. The operator watches, scrolls, and quits with q.
+pub fn run_replay(session: crate::session::Session, speed: f64) -> Result<(), TuiError> {
+    use crate::session::replay::{recorded_runs, replay_run, Asked, ReplayContext};
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let (tx, mut rx) = unbounded_channel();
+    let mut model = Model::new(session.path.clone(), "replay");
+    model.screen = super::model::Screen::Solve;
+    model.log(super::model::Level::Info, format!("replaying {}", session.path.display()));
+    let mut exec = Executor {
+        tx: tx.clone(),
+        provider: Arc::new(|_: &CancelToken| {
+            Arc::new(crate::llm::replay::ReplayProvider::new(vec![])) as Arc<dyn Provider>
+        }),
+        memory: Default::default(),
+        cache_path: None,
+        domains: PathBuf::new(),
+        catalogue: Some(vec![]),
+        recorder: None,
+        run: None,
+        cancel: None,
+        replaying: true,
+    };
+    let pace = Duration::from_secs_f64(0.05 / speed.max(0.01));
+    let worker_tx = tx.clone();
+    std::thread::spawn(move || {
+        let tx = worker_tx;
+        let runs = match recorded_runs(&session) {
+            Ok(r) => r,
+            Err(e) => {
+                let _ = tx.send(Msg::Error(format!("replay: {e}")));
+                return;
+            }
+        };
+        let cache = match Cache::open_in_memory() {
+            Ok(c) => c,
+            Err(e) => {
+                let _ = tx.send(Msg::Error(format!("replay cache: {e}")));
+                return;
+            }
+        };
+        let mut memory = Memory::default();
+        let mut matched = 0;
+        for run in &runs {
+            let scene = SceneRef {
+                domain_path: PathBuf::from(&run.domain_path),
+                problem_path: PathBuf::from(&run.problem_path),
+                label: run.label.clone(),
+            };
+            let _ = tx.send(Msg::RunStarted { scene });
+            let ev_tx = tx.clone();
+            let mut events = move |_run: u32, e: &Event| {
+                let progress = matches!(e, Event::SolverProgress { .. });
+                let _ = ev_tx.send(Msg::Hybrid(e.clone()));
+                if !progress {
+                    std::thread::sleep(pace);
+                }
+            };
+            let d_tx = tx.clone();
+            let mut on_decision = move |_run: u32, asked: Asked, d: &Decision| {
+                let item = match asked {
+                    Asked::Feedback { feedback, original, fixed } => ApprovalItem::Feedback {
+                        feedback: feedback.clone(),
+                        original: original.to_vec(),
+                        fixed: fixed.to_vec(),
+                    },
+                    Asked::Patch { patch } => ApprovalItem::Patch { patch: patch.clone() },
+                    Asked::Plan { plan, branch } => {
+                        ApprovalItem::Plan { plan: plan.to_vec(), branch }
+                    }
+                };
+                let (reply, _ignored) = Reply::channel();
+                let _ = d_tx.send(Msg::Approval { item, reply });
+                std::thread::sleep(pace * 40);
+                let _ = d_tx.send(Msg::ReplayDecision(d.clone()));
+            };
+            let mut ctx = ReplayContext {
+                cache: Some(&cache),
+                options: Options::default(),
+                events: &mut events,
+                on_decision: Some(&mut on_decision),
+            };
+            match replay_run(run, &mut memory, &mut ctx) {
+                Ok(r) => {
+                    matched += 1;
+                    let _ = tx.send(Msg::SolveFinished(
+                        r.result.as_ref().map(summary_of_record).map_err(|e| e.clone()),
+                    ));
+                }
+                Err(d) => {
+                    let _ = tx.send(Msg::SolveFinished(Err(format!("divergence: {d}"))));
+                    return;
+                }
+            }
+            std::thread::sleep(pace * 40);
+        }
+        let _ = tx.send(Msg::Log(format!(
+            "replay finished: {matched} of {} run(s) match the recording",
+            runs.len()
+        )));
+    });
+    let result =
+        rt.block_on(event_loop(&mut model, &mut exec, &mut rx, Duration::from_millis(100)));
+    drop(rx);
+    rt.shutdown_timeout(Duration::from_secs(1));
     result
 }

@@ -93,6 +93,14 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
                 model.run.status = RunStatus::AwaitingApproval;
             }
         }
+        Msg::RunStarted { scene } => {
+            model.log(Level::Info, format!("run {}", scene.label));
+            model.run =
+                RunState { scene: Some(scene), status: RunStatus::Solving, ..Default::default() };
+            model.scroll = Scrolls::default();
+            model.screen = Screen::Solve;
+        }
+        Msg::ReplayDecision(decision) => answer(model, decision, &mut cmds),
         Msg::SolveFinished(result) => {
             model.pending = None;
             let cancelled = model.run.status == RunStatus::Cancelling;
