@@ -227,3 +227,130 @@ fn outcome_differences_are_named() {
     b.branch = Branch::ReviewedOk;
     assert!(compare_outcomes(&a, &b).is_some_and(|d| d.starts_with("branch")));
 }
+
+fn shipped_sessions() -> Vec<std::path::PathBuf> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .expect("sessions/")
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "jsonl"))
+        .collect();
+    files.sort();
+    files
+}
+
+fn replay(
+    s: &cogent::session::Session,
+) -> Result<Vec<cogent::session::replay::ReplayedRun>, cogent::session::replay::Divergence> {
+    use cogent::session::replay::{replay_session, ReplayContext};
+    let cache = cogent::cache::Cache::open_in_memory().expect("cache");
+    let mut events = |_: u32, _: &Event| {};
+    let mut ctx = ReplayContext {
+        cache: Some(&cache),
+        options: cogent::hybrid::Options::default(),
+        events: &mut events,
+        on_decision: None,
+    };
+    replay_session(s, &mut ctx)
+}
+
+#[test]
+fn shipped_sessions_replay_and_match() {
+    let files = shipped_sessions();
+    let names: Vec<String> = files.iter().map(|p| p.display().to_string()).collect();
+    assert!(names.iter().any(|n| n.contains("beer-review")), "{names:?}");
+    assert!(names.iter().any(|n| n.contains("microwave-repair")), "{names:?}");
+    for f in &files {
+        let s = read_session(f).expect("readable");
+        assert_eq!(s.truncated, None, "{}", f.display());
+        let runs = replay(&s).unwrap_or_else(|d| panic!("{}: {d}", f.display()));
+        assert!(runs.iter().all(|r| r.complete), "{}", f.display());
+        // The second run of each shipped session is answered from the cache, with no LLM call.
+        let second = runs.get(1).and_then(|r| r.result.as_ref().ok()).expect("two runs");
+        assert!(second.cache_hit && second.llm_calls == 0, "{}: {second:?}", f.display());
+        // No key-shaped text anywhere in a shipped file.
+        let text = std::fs::read_to_string(f).expect("text");
+        assert_eq!(redact(&text), text, "{} holds something key-shaped", f.display());
+    }
+}
+
+fn beer_session() -> cogent::session::Session {
+    let f =
+        shipped_sessions().into_iter().find(|p| p.display().to_string().contains("beer-review"));
+    read_session(&f.expect("the beer session")).expect("readable")
+}
+
+#[test]
+fn a_different_decision_is_a_divergence() {
+    let mut s = beer_session();
+    for r in s.records.iter_mut() {
+        if let Record::Decision { decision, .. } = r {
+            *decision = Decision::Reject;
+        }
+    }
+    let d = replay(&s).expect_err("rejecting the feedback changes the outcome");
+    assert_eq!(d.run, 1);
+    assert!(!d.what.is_empty(), "{d}");
+}
+
+#[test]
+fn a_different_reply_is_a_divergence() {
+    let mut s = beer_session();
+    // The recorded review now finds nothing: the run takes another branch and asks other things.
+    for r in s.records.iter_mut() {
+        if let Record::Llm { exchange, .. } = r {
+            if exchange.mode == Mode::ReviewCommonsense {
+                exchange.response = Some("{\"feedback\": []}".into());
+            }
+        }
+    }
+    let d = replay(&s).expect_err("diverges");
+    assert_eq!(d.run, 1, "{d}");
+}
+
+#[test]
+fn cogent_replay_exit_codes() {
+    let bin = env!("CARGO_BIN_EXE_cogent");
+    for f in shipped_sessions() {
+        let out = std::process::Command::new(bin).arg("replay").arg(&f).output().expect("run");
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}: {}",
+            f.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(String::from_utf8_lossy(&out.stdout).contains("every outcome matches"));
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    // A tampered decision: exit 1, naming the run.
+    let s = beer_session();
+    let mut text = std::fs::read_to_string(&s.path).expect("text");
+    text = text.replace(
+        "\"decision\":{\"decision\":\"accept\"}",
+        "\"decision\":{\"decision\":\"reject\"}",
+    );
+    let tampered = dir.path().join("tampered.jsonl");
+    std::fs::write(&tampered, &text).expect("write");
+    let out = std::process::Command::new(bin).arg("replay").arg(&tampered).output().expect("run");
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("divergence: run 1"), "{err}");
+    // A truncated tail still replays what precedes it (and warns).
+    let cut = dir.path().join("cut.jsonl");
+    let full = std::fs::read_to_string(&s.path).expect("text");
+    std::fs::write(&cut, &full[..full.len() - 10]).expect("write");
+    let out = std::process::Command::new(bin).arg("replay").arg(&cut).output().expect("run");
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("cut off"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Not a session: exit 2, naming the line.
+    let bad = dir.path().join("bad.jsonl");
+    std::fs::write(&bad, "not json\n").expect("write");
+    let out = std::process::Command::new(bin).arg("replay").arg(&bad).output().expect("run");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.jsonl:1"));
+}
