@@ -3,10 +3,15 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod bench;
+pub mod bench_cache;
 pub mod cache;
 pub mod check;
+pub mod export_ros2;
 pub mod plan;
 pub mod replay;
+pub mod seeded;
+pub mod sim;
 pub mod solve;
 pub mod tui;
 pub mod validate;
@@ -52,6 +57,13 @@ pub enum Command {
     Tui(tui::TuiArgs),
     /// Replay a recorded session; exit 0 iff every outcome matches, 1 naming the first divergence.
     Replay(replay::ReplayArgs),
+    /// Run a plan on the simulated Panda; exit 0 iff every step's expected facts and the goal hold.
+    Sim(sim::SimArgs),
+    /// Write a ROS 2 rclpy script replaying a simulated run (from its MCAP log or a plan).
+    #[command(name = "export-ros2")]
+    ExportRos2(export_ros2::ExportRos2Args),
+    /// Benchmarks: planner vs Fast Downward, cache vs solver, seeded flaws.
+    Bench(bench::BenchArgs),
 }
 
 /// Runs the program; returns the process exit code.
@@ -66,6 +78,9 @@ pub fn main() -> i32 {
         Some(Command::Check(a)) => report(check::run(a)),
         Some(Command::Solve(a)) => report(solve::run(a)),
         Some(Command::Cache(a)) => report(cache::run(a)),
+        Some(Command::Sim(a)) => report(sim::run(a)),
+        Some(Command::ExportRos2(a)) => report(export_ros2::run(a)),
+        Some(Command::Bench(a)) => report(bench::run(a)),
     }
 }
 

@@ -80,12 +80,6 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<i32> {
                 };
                 let status = if r.complete { "matches" } else { "incomplete recording" };
                 println!("run {} ({}): {what} — {status}", r.run, r.label);
-                if r.prompt_mismatches > 0 {
-                    eprintln!(
-                        "warning: run {}: {} prompt(s) differ from the recording (edited templates?)",
-                        r.run, r.prompt_mismatches
-                    );
-                }
             }
             println!("{} run(s) replayed; every outcome matches the recording", runs.len());
             Ok(exit::OK)

@@ -80,6 +80,9 @@ pub enum TransportError {
     Setup { what: String },
     #[error("cannot connect to {url} after {attempts} attempt(s): {what}")]
     Connect { url: String, attempts: u32, what: String },
+    /// Connected, but the exchange broke before a status line (reset, closed, bad headers).
+    #[error("the request to {url} failed after {attempts} attempt(s): {what}")]
+    Request { url: String, attempts: u32, what: String },
     #[error("{url} timed out after {attempts} attempt(s) (timeout {timeout_secs:.1} s)")]
     Timeout { url: String, attempts: u32, timeout_secs: f64 },
     #[error("{url} answered HTTP {status} after {attempts} attempt(s): {body}")]
@@ -130,6 +133,7 @@ enum AttemptError {
     Cancelled,
     Setup(String),
     Connect(String),
+    Request(String),
     Timeout,
     Status { status: u16, retry_after: Option<Duration>, body: String },
     TooLarge,
@@ -137,9 +141,26 @@ enum AttemptError {
 }
 
 impl AttemptError {
+    /// A short description for a retry notice (never contains header values).
+    fn describe(&self) -> String {
+        match self {
+            AttemptError::Cancelled => "cancelled".into(),
+            AttemptError::Setup(w) => format!("setup: {w}"),
+            AttemptError::Connect(w) => format!("cannot connect: {w}"),
+            AttemptError::Request(w) => format!("request failed: {w}"),
+            AttemptError::Timeout => "timed out".into(),
+            AttemptError::Status { status, .. } => format!("HTTP {status}"),
+            AttemptError::TooLarge => "reply too large".into(),
+            AttemptError::Body(w) => format!("body cut off: {w}"),
+        }
+    }
+
     fn retryable(&self) -> bool {
         match self {
-            AttemptError::Connect(_) | AttemptError::Timeout | AttemptError::Body(_) => true,
+            AttemptError::Connect(_)
+            | AttemptError::Request(_)
+            | AttemptError::Timeout
+            | AttemptError::Body(_) => true,
             AttemptError::Status { status, .. } => {
                 matches!(status, 408 | 409 | 429 | 500 | 502 | 503 | 504 | 529)
             }
@@ -162,11 +183,27 @@ pub fn install_crypto_provider() {
     });
 }
 
+/// What a retry observer is told before each backoff sleep.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RetryNotice {
+    pub url: String,
+    /// The attempt that failed (1-based).
+    pub attempt: u32,
+    /// Why (`HTTP 429`, `timed out`, ...).
+    pub reason: String,
+    /// How long the transport waits before the next attempt.
+    pub wait: Duration,
+}
+
+/// Called before each retry (for progress events in the TUI and session).
+pub type RetryObserver = Arc<dyn Fn(&RetryNotice) + Send + Sync>;
+
 /// A blocking HTTP client with the retry policy. Build one per provider and reuse it.
 pub struct Transport {
     client: reqwest::blocking::Client,
     config: TransportConfig,
     cancel: CancelFlag,
+    observer: Option<RetryObserver>,
 }
 
 impl std::fmt::Debug for Transport {
@@ -200,7 +237,12 @@ impl Transport {
             b = b.no_proxy();
         }
         let client = b.build().map_err(|e| TransportError::Setup { what: e.to_string() })?;
-        Ok(Transport { client, config, cancel })
+        Ok(Transport { client, config, cancel, observer: None })
+    }
+
+    /// Installs a function called before each retry.
+    pub fn set_retry_observer(&mut self, observer: RetryObserver) {
+        self.observer = Some(observer);
     }
 
     /// The configuration in use.
@@ -225,7 +267,9 @@ impl Transport {
         let mut map = HeaderMap::new();
         map.insert(CONTENT_TYPE, HeaderValue::from_static("application/json"));
         for h in headers {
-            let name = HeaderName::from_static(h.name);
+            let name = HeaderName::from_bytes(h.name.as_bytes()).map_err(|_| {
+                TransportError::Setup { what: format!("invalid header name {:?}", h.name) }
+            })?;
             let mut value = HeaderValue::from_str(&h.value).map_err(|_| TransportError::Setup {
                 // Never echo the value: it may be a key.
                 what: format!("header {} has a value that is not valid in HTTP", h.name),
@@ -269,6 +313,18 @@ impl Transport {
                 cancellable_sleep(wait, &sleeper_cancel);
             })
             .when(move |e: &AttemptError| e.retryable() && !cancel.is_cancelled())
+            .notify(|e: &AttemptError, d: Duration| {
+                if let Some(observer) = &self.observer {
+                    let wait = retry_after.lock().ok().and_then(|s| *s).unwrap_or(d);
+                    let attempt = attempts.lock().map(|n| *n).unwrap_or(0);
+                    observer(&RetryNotice {
+                        url: url.to_string(),
+                        attempt,
+                        reason: e.describe(),
+                        wait,
+                    });
+                }
+            })
             .call();
         let attempts = attempts.lock().map(|n| *n).unwrap_or(1);
         // A reply that arrived is still returned; a failure after cancellation is "cancelled".
@@ -280,6 +336,7 @@ impl Transport {
             AttemptError::Cancelled => TransportError::Cancelled,
             AttemptError::Setup(what) => TransportError::Setup { what },
             AttemptError::Connect(what) => TransportError::Connect { url: url_s, attempts, what },
+            AttemptError::Request(what) => TransportError::Request { url: url_s, attempts, what },
             AttemptError::Timeout => TransportError::Timeout {
                 url: url_s,
                 attempts,
@@ -361,7 +418,7 @@ fn classify_send(e: &reqwest::Error) -> AttemptError {
         AttemptError::Setup(error_chain(e))
     } else {
         // Connection reset, closed before the status line, broken headers: worth a retry.
-        AttemptError::Connect(error_chain(e))
+        AttemptError::Request(error_chain(e))
     }
 }
 

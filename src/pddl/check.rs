@@ -8,7 +8,8 @@
 
 use super::ast::*;
 use super::error::{ErrorKind, PddlError};
-use std::collections::{HashMap, HashSet};
+use super::types::TypeHierarchy;
+use std::collections::HashMap;
 
 /// The cost function of `:action-costs`.
 pub const TOTAL_COST: &str = "total-cost";
@@ -115,8 +116,7 @@ impl<'a> Scope<'a> {
 
 struct Checker<'a> {
     domain: &'a Domain,
-    /// Every declared type with all its strict ancestors (`object` implicit).
-    ancestors: HashMap<&'a str, HashSet<&'a str>>,
+    types: TypeHierarchy,
     predicates: HashMap<&'a str, &'a PredicateDecl>,
     functions: HashMap<&'a str, &'a FunctionDecl>,
     /// Domain constants, plus problem objects in problem context.
@@ -138,27 +138,9 @@ fn first_by_name<T>(items: &[T], key: impl Fn(&T) -> &str) -> HashMap<&str, &T> 
 
 impl<'a> Checker<'a> {
     fn new(domain: &'a Domain) -> Self {
-        let mut parents: HashMap<&'a str, Vec<&'a str>> = HashMap::new();
-        for t in &domain.types {
-            let e = parents.entry(t.name.as_str()).or_default();
-            e.extend(t.parent.0.iter().map(|p| p.as_str()));
-        }
-        let mut ancestors = HashMap::with_capacity(parents.len());
-        for &t in parents.keys() {
-            let mut seen: HashSet<&'a str> = HashSet::new();
-            let mut stack: Vec<&'a str> = parents.get(t).cloned().unwrap_or_default();
-            while let Some(p) = stack.pop() {
-                if seen.insert(p) {
-                    if let Some(pp) = parents.get(p) {
-                        stack.extend(pp.iter().copied());
-                    }
-                }
-            }
-            ancestors.insert(t, seen);
-        }
         Checker {
             domain,
-            ancestors,
+            types: TypeHierarchy::new(domain),
             predicates: first_by_name(&domain.predicates, |p| p.name.as_str()),
             functions: first_by_name(&domain.functions, |f| f.name.as_str()),
             constants: first_by_name(&domain.constants, |c| c.name.as_str()),
@@ -182,32 +164,11 @@ impl<'a> Checker<'a> {
         self.errors.push(PddlError::new(kind, message, span));
     }
 
-    fn type_defined(&self, t: &str) -> bool {
-        t == "object" || self.ancestors.contains_key(t)
-    }
-
-    fn is_subtype(&self, a: &str, b: &str) -> bool {
-        a == b || b == "object" || self.ancestors.get(a).is_some_and(|s| s.contains(b))
-    }
-
-    /// Every member of `arg` is a subtype of some member of `param`.
-    fn within(&self, arg: &TypeSpec, param: &TypeSpec) -> bool {
-        arg.0.iter().all(|a| param.0.iter().any(|p| self.is_subtype(a.as_str(), p.as_str())))
-    }
-
-    /// Some member of `arg` is a sub- or supertype of some member of `param`.
-    fn related(&self, arg: &TypeSpec, param: &TypeSpec) -> bool {
-        arg.0.iter().any(|a| {
-            param.0.iter().any(|p| {
-                self.is_subtype(a.as_str(), p.as_str()) || self.is_subtype(p.as_str(), a.as_str())
-            })
-        })
-    }
-
     fn type_spec(&mut self, spec: &TypeSpec) {
         for t in &spec.0 {
-            if !self.type_defined(t.as_str()) {
-                self.error(ErrorKind::UndefinedType, format!("undefined type `{t}`"), t.span);
+            if !self.types.is_defined(t.as_str()) {
+                let hint = suggest(t.as_str(), self.domain.types.iter().map(|d| d.name.as_str()));
+                self.error(ErrorKind::UndefinedType, format!("undefined type `{t}`{hint}"), t.span);
             }
         }
     }
@@ -254,9 +215,7 @@ impl<'a> Checker<'a> {
         // inheritance, as Fast Downward reads the IPC's storage domain).
         for t in &d.types {
             self.type_spec(&t.parent);
-            if t.name.as_str() != "object"
-                && self.ancestors.get(t.name.as_str()).is_some_and(|a| a.contains(t.name.as_str()))
-            {
+            if t.name.as_str() != "object" && self.types.is_cyclic(t.name.as_str()) {
                 self.error(
                     ErrorKind::TypeMismatch,
                     format!("type `{}` is its own ancestor (cyclic type hierarchy)", t.name),
@@ -299,9 +258,10 @@ impl<'a> Checker<'a> {
             Term::Var(v) => match scope.lookup(v.as_str()) {
                 Some(tn) => Some((&tn.ty, true)),
                 None => {
+                    let hint = suggest(v.as_str(), scope.vars.iter().map(|t| t.name.as_str()));
                     self.error(
                         ErrorKind::UndefinedVariable,
-                        format!("undefined variable `{v}`"),
+                        format!("undefined variable `{v}`{hint}"),
                         v.span,
                     );
                     None
@@ -315,7 +275,12 @@ impl<'a> Checker<'a> {
                     } else {
                         "constant"
                     };
-                    self.error(self.undefined_name, format!("undefined {what} `{c}`"), c.span);
+                    let hint = suggest(c.as_str(), self.constants.keys().copied());
+                    self.error(
+                        self.undefined_name,
+                        format!("undefined {what} `{c}`{hint}"),
+                        c.span,
+                    );
                     None
                 }
             },
@@ -346,7 +311,11 @@ impl<'a> Checker<'a> {
         }
         for (i, (arg, param)) in args.iter().zip(params).enumerate() {
             let Some((ty, is_var)) = self.term_type(arg, scope) else { continue };
-            let ok = if is_var { self.related(ty, &param.ty) } else { self.within(ty, &param.ty) };
+            let ok = if is_var {
+                self.types.may_fit(ty, &param.ty)
+            } else {
+                self.types.fits(ty, &param.ty)
+            };
             if !ok {
                 self.errors.push(
                     PddlError::new(
@@ -368,9 +337,13 @@ impl<'a> Checker<'a> {
 
     fn atom(&mut self, a: &Atom, scope: &mut Scope<'a>) {
         let Some(decl) = self.predicates.get(a.predicate.as_str()).copied() else {
+            let hint = suggest(
+                a.predicate.as_str(),
+                self.domain.predicates.iter().map(|p| p.name.as_str()),
+            );
             self.error(
                 ErrorKind::UndefinedPredicate,
-                format!("undefined predicate `{}`", a.predicate),
+                format!("undefined predicate `{}`{hint}", a.predicate),
                 a.predicate.span,
             );
             for t in &a.args {
@@ -534,7 +507,7 @@ impl<'a> Checker<'a> {
         }
         self.add_objects(p);
         let mut scope = Scope::default();
-        let mut assigned: HashMap<(String, Vec<String>), Span> = HashMap::new();
+        let mut assigned: HashMap<(String, Vec<String>), (Span, i64)> = HashMap::new();
         for item in &p.init {
             match item {
                 InitItem::Atom(a) => self.atom(a, &mut scope),
@@ -546,17 +519,24 @@ impl<'a> Checker<'a> {
                         function.name.text.clone(),
                         function.args.iter().map(|t| t.name().text.clone()).collect(),
                     );
-                    if let Some(&first) = assigned.get(&key) {
-                        self.errors.push(
+                    // Repeating the same value is harmless (Fast Downward warns); a different
+                    // value is a contradiction.
+                    match assigned.get(&key) {
+                        Some(&(first, v)) if v != *value => self.errors.push(
                             PddlError::new(
                                 ErrorKind::Duplicate,
-                                format!("function value assigned twice: `({})`", key.0),
+                                format!(
+                                    "conflicting initial values for `({})`: {v} and {value}",
+                                    key.0
+                                ),
                                 *span,
                             )
                             .with_note(first, "first assigned here"),
-                        );
-                    } else {
-                        assigned.insert(key, *span);
+                        ),
+                        Some(_) => {}
+                        None => {
+                            assigned.insert(key, (*span, *value));
+                        }
                     }
                     if *value < 0 {
                         self.error(
@@ -618,6 +598,48 @@ struct Signature<'s> {
     decl_span: Span,
 }
 
+/// ` (did you mean `x`?)` for the closest candidate within a small edit distance, else "".
+/// Ties go to the alphabetically first candidate, so messages are deterministic.
+fn suggest<'c>(name: &str, candidates: impl Iterator<Item = &'c str>) -> String {
+    let limit = (name.chars().count() / 3).clamp(1, 3);
+    let best = candidates
+        .filter(|c| *c != name)
+        .map(|c| (edit_distance(name, c), c))
+        .filter(|(d, _)| *d <= limit)
+        .min();
+    match best {
+        Some((_, c)) => format!(" (did you mean `{c}`?)"),
+        None => String::new(),
+    }
+}
+
+/// Edit distance over characters, a swap of neighbours counting as one edit (optimal string
+/// alignment), since transposed letters are the commonest typo.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.chars().collect();
+    let b: Vec<char> = b.chars().collect();
+    let w = b.len() + 1;
+    // d[i * w + j] = distance between a[..i] and b[..j].
+    let mut d = vec![0usize; (a.len() + 1) * w];
+    for i in 0..=a.len() {
+        for j in 0..=b.len() {
+            d[i * w + j] = if i == 0 || j == 0 {
+                i + j
+            } else {
+                let cost = usize::from(a[i - 1] != b[j - 1]);
+                let mut v = (d[(i - 1) * w + j] + 1)
+                    .min(d[i * w + j - 1] + 1)
+                    .min(d[(i - 1) * w + j - 1] + cost);
+                if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                    v = v.min(d[(i - 2) * w + j - 2] + 1);
+                }
+                v
+            };
+        }
+    }
+    d[a.len() * w + b.len()]
+}
+
 fn show_type(t: &TypeSpec) -> String {
     match t.0.as_slice() {
         [one] => one.to_string(),
@@ -625,5 +647,39 @@ fn show_type(t: &TypeSpec) -> String {
             let names: Vec<_> = many.iter().map(|n| n.as_str()).collect();
             format!("(either {})", names.join(" "))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pddl::{parse_condition, parse_domain};
+
+    #[test]
+    fn undefined_names_suggest_close_candidates() {
+        let d = parse_domain(
+            "(define (domain d) (:requirements :typing) (:types item place)
+               (:constants counter - place)
+               (:predicates (item-at ?i - item ?l - place) (holding ?i - item)))",
+        )
+        .unwrap();
+        let params = [TypedName {
+            name: Name::synthetic("?item"),
+            ty: TypeSpec::single(Name::synthetic("item")),
+        }];
+        let cases = [
+            ("(itme-at ?item counter)", "undefined predicate `itme-at` (did you mean `item-at`?)"),
+            ("(item-at ?itme counter)", "undefined variable `?itme` (did you mean `?item`?)"),
+            ("(item-at ?item countr)", "undefined constant `countr` (did you mean `counter`?)"),
+            ("(grasped ?item)", "undefined predicate `grasped`"),
+        ];
+        for (text, want) in cases {
+            let c = parse_condition(text).unwrap();
+            let errs = check_condition(&d, &params, &c).unwrap_err();
+            assert_eq!(errs[0].message, want);
+        }
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+        assert_eq!(edit_distance("?itme", "?item"), 1);
+        assert_eq!(edit_distance("", "abc"), 3);
     }
 }

@@ -307,7 +307,10 @@ pub fn replay_provider(
     session: &Session,
 ) -> Result<crate::llm::replay::ReplayProvider, ReplayError> {
     let exchanges = recorded_runs(session)?.into_iter().flat_map(|r| r.exchanges).collect();
-    Ok(crate::llm::replay::ReplayProvider::new(exchanges))
+    Ok(crate::llm::replay::ReplayProvider::from_exchanges(
+        exchanges,
+        session.path.display().to_string(),
+    ))
 }
 
 /// The goal condition of confirmed goal atoms.
@@ -337,9 +340,6 @@ pub struct ReplayedRun {
     pub label: String,
     /// The outcome (equal to the recorded one), or the recorded failure that recurred.
     pub result: Result<OutcomeRecord, String>,
-    /// Prompts that hashed differently from the recording (edited templates): not a divergence,
-    /// since the replies are the recorded ones, but worth a warning.
-    pub prompt_mismatches: usize,
     /// False when the recording ends before the run's outcome (nothing to compare).
     pub complete: bool,
 }
@@ -413,7 +413,11 @@ pub fn replay_run(
     let diverge = |what: String| Divergence { run: run.run, label: run.label.clone(), what };
     let (domain, problem) =
         load_task(run).map_err(|e| diverge(format!("the recorded task: {e}")))?;
-    let provider = crate::llm::replay::ReplayProvider::new(run.exchanges.clone());
+    // Strict: each request is answered by the recorded exchange with its mode and prompt hash.
+    let provider = crate::llm::replay::ReplayProvider::from_exchanges(
+        run.exchanges.clone(),
+        format!("run {}", run.run),
+    );
     let mut recorded = RecordedApprover::new(run.decisions.clone());
     let run_no = run.run;
     let events = &mut *ctx.events;
@@ -444,13 +448,11 @@ pub fn replay_run(
         return Err(diverge(d.clone()));
     }
     let replayed = result.map(|o| OutcomeRecord::from_outcome(&o)).map_err(|e| e.to_string());
-    let mismatches = provider.prompt_mismatches().len();
     let Some(expected) = &run.result else {
         return Ok(ReplayedRun {
             run: run.run,
             label: run.label.clone(),
             result: replayed,
-            prompt_mismatches: mismatches,
             complete: false,
         });
     };
@@ -477,19 +479,7 @@ pub fn replay_run(
             recorded.unused()
         )));
     }
-    if provider.remaining() > 0 {
-        return Err(diverge(format!(
-            "{} recorded LLM exchange(s) were never requested",
-            provider.remaining()
-        )));
-    }
-    Ok(ReplayedRun {
-        run: run.run,
-        label: run.label.clone(),
-        result: replayed,
-        prompt_mismatches: mismatches,
-        complete: true,
-    })
+    Ok(ReplayedRun { run: run.run, label: run.label.clone(), result: replayed, complete: true })
 }
 
 /// Replays every run of `session` in order; stops at the first divergence.

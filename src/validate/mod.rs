@@ -20,10 +20,10 @@ pub use plan::{format_plan, parse_plan, PlanParseError, PlanStep};
 
 use crate::pddl::{Domain, Problem};
 use compile::{CompiledTask, StepError};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The outcome of validating a plan.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ValidationReport {
     /// True iff every step applies and the hard goal holds at the end.
     pub valid: bool,
@@ -37,7 +37,8 @@ pub struct ValidationReport {
     pub metric: i64,
     /// True when the cost is 1 per step (the domain has no `increase (total-cost)` effect).
     pub unit_cost: bool,
-    /// Names of the preferences violated in the final state (one entry per violated instance).
+    /// Names of the preferences violated in the final state (one entry per violated instance;
+    /// empty when a step failed).
     pub violated_preferences: Vec<String>,
     /// Why the plan is invalid; `None` when valid.
     pub failure: Option<Failure>,
@@ -47,7 +48,7 @@ pub struct ValidationReport {
 }
 
 /// Why a plan is invalid.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Failure {
     /// The 1-based failing step; `None` when every step applied but the goal does not hold (or
     /// the initial state itself could not be built).
@@ -77,7 +78,7 @@ impl std::fmt::Display for Failure {
 }
 
 /// The trace of one applied step.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct StepTrace {
     /// 1-based.
     pub step: usize,
@@ -97,7 +98,7 @@ pub enum TraceError {
     /// A step does not apply (or the task itself is inconsistent, `failure.step == None`).
     #[error("{failure}")]
     StepFailed {
-        failure: Failure,
+        failure: Box<Failure>,
         /// The traces of the steps before the failing one.
         applied: Vec<StepTrace>,
     },
@@ -138,10 +139,11 @@ pub fn validate(domain: &Domain, problem: &Problem, plan: &[PlanStep]) -> Valida
             }
         }
     }
+    // Preferences are judged on the final state of a fully executed plan only.
+    let violated = if failure.is_none() { task.violated_preferences(&state) } else { Vec::new() };
     if failure.is_none() {
         failure = task.check_goal(&state);
     }
-    let violated = task.violated_preferences(&state);
     let metric = task.metric_value(cost, &violated);
     ValidationReport {
         valid: failure.is_none(),
@@ -181,8 +183,9 @@ pub fn trace_steps(
     problem: &Problem,
     plan: &[PlanStep],
 ) -> Result<Vec<StepTrace>, TraceError> {
-    let mut task = CompiledTask::new(domain, problem)
-        .map_err(|failure| TraceError::StepFailed { failure, applied: Vec::new() })?;
+    let mut task = CompiledTask::new(domain, problem).map_err(|failure| {
+        TraceError::StepFailed { failure: Box::new(failure), applied: Vec::new() }
+    })?;
     let mut state = task.initial_state();
     let mut out = Vec::with_capacity(plan.len());
     for (i, step) in plan.iter().enumerate() {
@@ -200,7 +203,7 @@ pub fn trace_steps(
             }
             Err(e) => {
                 return Err(TraceError::StepFailed {
-                    failure: step_failure(i + 1, step, e),
+                    failure: Box::new(step_failure(i + 1, step, e)),
                     applied: out,
                 })
             }
