@@ -203,6 +203,10 @@ struct Executor {
     cancel: Option<CancelToken>,
     /// Showing a replay: runs come from the recording, not from the operator.
     replaying: bool,
+    /// The scene of the last run (what the simulator executes).
+    last_scene: Option<SceneRef>,
+    /// Stops the running simulation.
+    sim_cancel: Option<crate::sim::CancelToken>,
 }
 
 impl Executor {
@@ -261,7 +265,12 @@ impl Executor {
                     .tx
                     .send(Msg::Error("this is a replay: runs come from the recording".into()));
             }
-            Command::Quit => self.input("quit", String::new()),
+            Command::Quit => {
+                if let Some(c) = &self.sim_cancel {
+                    c.cancel();
+                }
+                self.input("quit", String::new())
+            }
             Command::LoadScenes => {
                 let tx = self.tx.clone();
                 let root = self.domains.clone();
@@ -328,14 +337,29 @@ impl Executor {
             Command::StartSolve { scene, goal } => self.start_solve(scene, goal),
             Command::StartSim { plan } => {
                 self.input("sim", format!("{} steps", plan.len()));
-                let _ = self.tx.send(Msg::Sim(SimUpdate::Failed {
-                    error: "the simulator is not part of this build yet".into(),
-                }));
+                let Some(scene) = self.last_scene.clone() else {
+                    let _ = self
+                        .tx
+                        .send(Msg::Sim(SimUpdate::Failed { error: "run a scene first".into() }));
+                    return;
+                };
+                if let Some(c) = self.sim_cancel.take() {
+                    c.cancel();
+                }
+                let cancel = crate::sim::CancelToken::new();
+                self.sim_cancel = Some(cancel.clone());
+                let tx = self.tx.clone();
+                std::thread::spawn(move || {
+                    if let Err(error) = simulate(&scene, &plan, cancel, &tx) {
+                        let _ = tx.send(Msg::Sim(SimUpdate::Failed { error }));
+                    }
+                });
             }
         }
     }
 
     fn start_solve(&mut self, scene: SceneRef, goal: GoalChoice) {
+        self.last_scene = Some(scene.clone());
         let read = |p: &std::path::Path| std::fs::read_to_string(p).unwrap_or_default();
         let run = self.recorder.as_mut().map(|r| r.next_run()).unwrap_or(1);
         self.run = Some(run);
@@ -455,6 +479,116 @@ fn solve(
     result.map(summary).map_err(|e| e.to_string())
 }
 
+/// Executes `plan` on the simulated Panda (bundled tabletop scene and skill table), paced to
+/// wall-clock time, streaming joint states and progress to the UI; writes an MCAP log.
+fn simulate(
+    scene: &SceneRef,
+    plan: &[String],
+    cancel: crate::sim::CancelToken,
+    tx: &UnboundedSender<Msg>,
+) -> Result<(), String> {
+    use super::msg::{JointSample, SimSample};
+    use crate::sim::{
+        expectations, goal_atoms, parse_plan, spawn_execution, Outcome as SimOutcome, RunOptions,
+        Scene, SimEvent, SimWorld, SkillTable,
+    };
+    let steps = parse_plan(&plan.join("\n")).map_err(|e| e.to_string())?;
+    let (domain, problem) =
+        load_files(&scene.domain_path, &scene.problem_path).map_err(|e| e.to_string())?;
+    let expected = expectations(&domain, &problem, &steps).map_err(|e| e.to_string())?;
+    let world = SimWorld::new(Scene::cube_tabletop().map_err(|e| e.to_string())?)
+        .map_err(|e| e.to_string())?;
+    let skills = SkillTable::cube_black_dot().map_err(|e| e.to_string())?;
+    let limits: std::collections::HashMap<String, (f64, f64)> =
+        world.robot.joints.iter().map(|j| (j.name.clone(), (j.lower, j.upper))).collect();
+    let stamp = chrono::Utc::now().format("%Y%m%dT%H%M%SZ");
+    let mcap = std::env::temp_dir().join(format!("cogent-{stamp}.mcap"));
+    let opts = RunOptions {
+        expected,
+        goal: goal_atoms(&problem),
+        realtime: true,
+        mcap: Some(mcap.clone()),
+        perturbations: vec![],
+    };
+    let _ = tx.send(Msg::Sim(SimUpdate::Started { mcap_path: Some(mcap.display().to_string()) }));
+    let (handle, rx) = spawn_execution(world, steps, skills, opts, cancel);
+    let mut progress: (Option<usize>, Option<String>, f64, Option<f64>) = (None, None, 0.0, None);
+    for ev in rx {
+        match ev {
+            SimEvent::Started { .. } | SimEvent::StepDone(_) => {}
+            SimEvent::Progress { index, step, progress: p, real_time_factor, .. } => {
+                progress = (Some(index), Some(step), p, Some(real_time_factor));
+            }
+            SimEvent::Joints { sim_time, names, position, velocity, effort } => {
+                let mut joints = Vec::new();
+                let mut fingers: Vec<JointSample> = Vec::new();
+                for (i, name) in names.iter().enumerate() {
+                    let (min, max) = limits.get(name).copied().unwrap_or((0.0, 0.0));
+                    let j = JointSample {
+                        name: name.trim_start_matches("panda_").to_string(),
+                        position: position.get(i).copied().unwrap_or(0.0),
+                        min,
+                        max,
+                        velocity: velocity.get(i).copied().unwrap_or(0.0),
+                        effort: effort.get(i).copied().unwrap_or(0.0),
+                    };
+                    if name.contains("finger") {
+                        fingers.push(j);
+                    } else {
+                        joints.push(j);
+                    }
+                }
+                // The gripper opening is the sum of the two finger joints.
+                let gripper = (!fingers.is_empty()).then(|| JointSample {
+                    name: "gripper".into(),
+                    position: fingers.iter().map(|f| f.position).sum(),
+                    min: fingers.iter().map(|f| f.min).sum(),
+                    max: fingers.iter().map(|f| f.max).sum(),
+                    velocity: fingers.iter().map(|f| f.velocity).sum(),
+                    effort: fingers.iter().map(|f| f.effort).sum(),
+                });
+                let sample = SimSample {
+                    joints,
+                    gripper,
+                    step: progress.0,
+                    action: progress.1.clone(),
+                    progress: progress.2,
+                    sim_time,
+                    real_time_factor: progress.3,
+                };
+                let _ = tx.send(Msg::Sim(SimUpdate::Sample(sample)));
+            }
+            SimEvent::Finished(report) => {
+                let outcome = match &report.outcome {
+                    SimOutcome::Completed => "completed".to_string(),
+                    SimOutcome::Mismatch { step, missing, .. } => {
+                        format!("step {} did not hold: missing {}", step + 1, missing.join(" "))
+                    }
+                    SimOutcome::NoSkill { step, action } => {
+                        format!("step {}: no skill for `{action}` in the bundled table", step + 1)
+                    }
+                    SimOutcome::SkillFailed { step, action, message } => {
+                        format!("step {} ({action}) failed: {message}", step + 1)
+                    }
+                    SimOutcome::Cancelled { step } => format!("cancelled at step {}", step + 1),
+                };
+                let summary = format!(
+                    "{outcome}; goal {}; {:.2} s sim, real-time factor {:.2}",
+                    if report.goal_held { "held" } else { "not held" },
+                    report.sim_time,
+                    report.real_time_factor
+                );
+                let _ = tx.send(Msg::Sim(SimUpdate::Finished { summary }));
+            }
+        }
+    }
+    match handle.join() {
+        Ok((_, Ok(_))) => Ok(()),
+        Ok((_, Err(e))) => Err(e.to_string()),
+        Err(_) => Err("the simulation thread panicked".into()),
+    }
+}
+
 fn term_msg(ev: TermEvent) -> Option<Msg> {
     match ev {
         TermEvent::Key(k) if k.kind != KeyEventKind::Release => Some(Msg::Key(k)),
@@ -527,6 +661,8 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
         run: None,
         cancel: None,
         replaying: false,
+        last_scene: None,
+        sim_cancel: None,
     };
     let result = rt.block_on(event_loop(&mut model, &mut exec, &mut rx, config.tick));
     // Unblock a loop still waiting for an answer, and stop its search.
@@ -583,6 +719,8 @@ pub fn run_replay(session: crate::session::Session, speed: f64) -> Result<(), Tu
         run: None,
         cancel: None,
         replaying: true,
+        last_scene: None,
+        sim_cancel: None,
     };
     let pace = Duration::from_secs_f64(0.05 / speed.max(0.01));
     let worker_tx = tx.clone();
