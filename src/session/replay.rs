@@ -352,8 +352,11 @@ pub struct ReplayContext<'a> {
     /// Sees every event of every run (the `--tui` view, progress printing).
     pub events: &'a mut dyn FnMut(u32, &Event),
     /// Sees every approval question and the recorded answer, before the loop gets it.
-    pub on_decision: Option<&'a mut (dyn FnMut(u32, Asked, &Decision) + Send)>,
+    pub on_decision: Option<&'a mut DecisionHook>,
 }
+
+/// Sees each approval question of a run and the recorded answer.
+pub type DecisionHook = dyn FnMut(u32, Asked, &Decision) + Send;
 
 /// An approval question, as the loop asked it.
 #[derive(Clone, Copy, Debug)]
