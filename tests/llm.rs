@@ -1498,20 +1498,8 @@ fn replay_answers_a_recorded_session_faithfully() {
         .expect("live");
     assert_eq!(log.len(), 2);
 
-    // A session file: exchanges nested in events, other events around them, a cut last line.
-    let dir = tempfile::tempdir().expect("tempdir");
-    let path = dir.path().join("session.jsonl");
-    let mut text = String::from("{\"kind\": \"start\", \"problem\": \"beer\"}\n");
-    for ex in &log {
-        text.push_str(&json!({"t": 1, "event": {"kind": "llm", "exchange": ex}}).to_string());
-        text.push('\n');
-    }
-    text.push_str("{\"kind\": \"plan\", \"steps\": [\"(open-fri");
-    std::fs::write(&path, &text).expect("write");
-
-    let replay = ReplayProvider::open(&path).expect("open session");
-    assert_eq!(replay.len(), 2);
-    assert_eq!(replay.truncated_line(), Some(4));
+    // Replayed from the exchanges, in order: the same typed reply, no network.
+    let replay = ReplayProvider::new(log.clone());
     let mut log2 = Vec::new();
     let again = complete_typed_logged::<ReviewReply, _>(&replay, &req, 3, |_| Ok(()), &mut log2)
         .expect("replayed");
@@ -1520,45 +1508,21 @@ fn replay_answers_a_recorded_session_faithfully() {
         log2.iter().map(|e| &e.prompt_sha).collect::<Vec<_>>(),
         log.iter().map(|e| &e.prompt_sha).collect::<Vec<_>>()
     );
+    assert!(replay.prompt_mismatches().is_empty());
+    assert_eq!(replay.remaining(), 0);
     assert_eq!(server.requests().len(), 2, "replay never touches the network");
-
-    // Unknown prompt: strict refuses, lenient takes the next unused one of the mode.
-    let other = LlmRequest::new(Mode::ReviewCommonsense, "s", "a prompt never recorded");
-    let strict = ReplayProvider::open(&path).expect("open");
-    assert!(
-        matches!(strict.complete(&other), Err(LlmError::Other { ref what, .. }) if what.contains("no recorded review-commonsense reply"))
-    );
-    let lenient = ReplayProvider::open(&path).expect("open").lenient();
-    assert_eq!(lenient.complete(&other).map(|r| r.text).ok(), log[0].response.clone());
-    let wrong_mode = LlmRequest::new(Mode::ParseGoal, "s", "p");
-    assert!(lenient.complete(&wrong_mode).is_err());
 
     // A recorded failure replays as a failure.
     let mut failed = log[0].clone();
     failed.response = None;
     failed.error = Some("cannot connect to http://127.0.0.1:1".into());
-    let r = ReplayProvider::from_exchanges(vec![failed], "memory");
+    let r = ReplayProvider::new(vec![failed]);
     assert!(
         matches!(r.complete(&req), Err(LlmError::Other { ref what, .. }) if what.contains("cannot connect"))
     );
-
-    // Damage in the middle of the file is an error naming the line.
-    std::fs::write(
-        &path,
-        format!("{{\"kind\": \"start\"}}\nnot json\n{}\n", json!({"exchange": log[0]})),
-    )
-    .expect("write");
-    let e = ReplayProvider::open(&path).expect_err("damaged");
-    assert!(e.to_string().contains("session.jsonl:2"), "{e}");
-
-    // The config builds it from replay:FILE.
-    std::fs::write(&path, format!("{}\n", json!(log[1]))).expect("write");
-    let kind: ProviderKind = format!("replay:{}", path.display()).parse().expect("kind");
-    let built = LlmConfig::default()
-        .build_provider(&kind, CancelFlag::new())
-        .expect("build")
-        .expect("some");
-    assert_eq!(built.name(), "replay");
+    // A request of another mode is a divergence.
+    let r = ReplayProvider::new(log.clone());
+    assert!(r.complete(&LlmRequest::new(Mode::ParseGoal, "s", "p")).is_err());
 }
 
 // ---------------------------------------------------------------------------------------------

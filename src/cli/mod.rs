@@ -53,10 +53,6 @@ pub enum Command {
     Solve(solve::SolveArgs),
     /// Browse and prune the known-plans and known-flaws caches.
     Cache(cache::CacheArgs),
-    /// The operator TUI (also what `cogent` with no arguments opens).
-    Tui(tui::TuiArgs),
-    /// Replay a recorded session; exit 0 iff every outcome matches, 1 naming the first divergence.
-    Replay(replay::ReplayArgs),
     /// Run a plan on the simulated Panda; exit 0 iff every step's expected facts and the goal hold.
     Sim(sim::SimArgs),
     /// Write a ROS 2 rclpy script replaying a simulated run (from its MCAP log or a plan).
@@ -64,6 +60,10 @@ pub enum Command {
     ExportRos2(export_ros2::ExportRos2Args),
     /// Benchmarks: planner vs Fast Downward, cache vs solver, seeded flaws.
     Bench(bench::BenchArgs),
+    /// The operator TUI (also what `cogent` with no arguments opens).
+    Tui(tui::TuiArgs),
+    /// Replay a recorded session; exit 0 iff every outcome matches, 1 naming the first divergence.
+    Replay(replay::ReplayArgs),
 }
 
 /// Runs the program; returns the process exit code.

@@ -361,8 +361,8 @@ impl LlmConfig {
         Ok(())
     }
 
-    /// Builds the provider `kind`: `anthropic`, `openai` or `replay`. `None` for `offline`,
-    /// which the hybrid layer builds (it needs the planner).
+    /// Builds the network provider `kind`: `anthropic` or `openai`. `None` for `offline` and
+    /// `replay`, which are built above this module.
     pub fn build_provider(
         &self,
         kind: &ProviderKind,
@@ -375,10 +375,9 @@ impl LlmConfig {
             ProviderKind::OpenAi => {
                 Some(Box::new(OpenAiProvider::new(self.openai.clone(), cancel)?))
             }
-            ProviderKind::Replay(path) => {
-                Some(Box::new(super::replay::ReplayProvider::open(path)?))
-            }
-            ProviderKind::Offline => None,
+            // Replay reads a session file, which the session layer owns; offline needs the
+            // planner: both are built above this module.
+            ProviderKind::Replay(_) | ProviderKind::Offline => None,
         })
     }
 

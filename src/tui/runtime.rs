@@ -708,8 +708,7 @@ pub fn run_replay(session: crate::session::Session, speed: f64) -> Result<(), Tu
     let mut exec = Executor {
         tx: tx.clone(),
         provider: Arc::new(|_: &CancelToken| {
-            Arc::new(crate::llm::replay::ReplayProvider::from_exchanges(vec![], "replay"))
-                as Arc<dyn Provider>
+            Arc::new(crate::llm::replay::ReplayProvider::new(vec![])) as Arc<dyn Provider>
         }),
         memory: Default::default(),
         cache_path: None,
