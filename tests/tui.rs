@@ -925,6 +925,7 @@ fn pty_beer_review_accept_then_cache_hit() {
         std::fs::read_dir(&sessions).expect("sessions").flatten().map(|e| e.path()).collect();
     files.sort();
     assert_eq!(files.len(), 2);
+    // Names sort chronologically (millisecond timestamps).
     let first = cogent::session::read_session(&files[0]).expect("session");
     let runs = recorded_runs(&first).expect("runs");
     assert_eq!(runs.len(), 1);

@@ -91,7 +91,7 @@ impl Recorder {
     pub fn create(dir: &Path, header: Header) -> Result<Recorder, SessionError> {
         std::fs::create_dir_all(dir)
             .map_err(|source| SessionError::Io { path: dir.to_path_buf(), source })?;
-        let stamp = chrono::Utc::now().format("%Y%m%dT%H%M%SZ").to_string();
+        let stamp = chrono::Utc::now().format("%Y%m%dT%H%M%S%3fZ").to_string();
         let base = format!("{stamp}-{}", slug(&header.label));
         let mut n = 0;
         loop {
