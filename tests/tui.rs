@@ -934,3 +934,31 @@ fn pty_beer_review_accept_then_cache_hit() {
     assert!(runs[0].exchanges.len() >= 2, "review and fixed-plan exchanges");
     assert!(matches!(&runs[0].result, Some(Ok(o)) if o.branch == Branch::ReviewedFixed));
 }
+
+/// The flawed microwave in the pseudo-terminal: proved unsolvable, the repair's diff is shown,
+/// the operator accepts it, and the known flaw is in the cache.
+#[test]
+fn pty_microwave_patch_accept_caches_the_flaw() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cache = dir.path().join("cache.sqlite");
+    let mut p = spawn_tui(&cache, &dir.path().join("sessions"));
+    p.wait_for("Domains (7)");
+    p.wait_for("microwave-flawed");
+    // beer, cube-black-dot, cube-black-dot-large, glass-of-water, microwave, microwave-flawed.
+    for _ in 0..5 {
+        p.send("\x1b[B");
+    }
+    p.wait_for("▶ microwave-flawed");
+    p.send("r");
+    p.wait_for("domain repair");
+    p.wait_for("re-solved and validated");
+    p.send("a");
+    p.wait_for("Branch repaired");
+    p.wait_for("✓ validated");
+    p.send("q");
+    let status = p.wait_exit();
+    assert!(matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 0)), "{status:?}");
+    let export = cogent::cache::Cache::open(&cache).expect("cache").export().expect("export");
+    assert_eq!(export.flaws.len(), 1, "the approved repair is a known flaw");
+    assert!(!export.flaws[0].fixes.fixes.is_empty());
+}
