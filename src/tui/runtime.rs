@@ -18,7 +18,7 @@ use crate::hybrid::{
     Outcome, PatchProposal,
 };
 use crate::llm::Provider;
-use crate::pddl::{load_files, parse_condition, Condition};
+use crate::pddl::load_files;
 use crate::search::CancelToken;
 use crate::session::record::Record;
 use crate::session::{GoalRecord, OutcomeRecord, Recorder};
@@ -201,6 +201,12 @@ struct Executor {
     recorder: Option<Recorder>,
     run: Option<u32>,
     cancel: Option<CancelToken>,
+    /// Showing a replay: runs come from the recording, not from the operator.
+    replaying: bool,
+    /// The scene of the last run (what the simulator executes).
+    last_scene: Option<SceneRef>,
+    /// Stops the running simulation.
+    sim_cancel: Option<crate::sim::CancelToken>,
 }
 
 impl Executor {
@@ -254,7 +260,17 @@ impl Executor {
 
     fn exec(&mut self, cmd: Command) {
         match cmd {
-            Command::Quit => self.input("quit", String::new()),
+            Command::StartSolve { .. } | Command::ParseGoal { .. } if self.replaying => {
+                let _ = self
+                    .tx
+                    .send(Msg::Error("this is a replay: runs come from the recording".into()));
+            }
+            Command::Quit => {
+                if let Some(c) = &self.sim_cancel {
+                    c.cancel();
+                }
+                self.input("quit", String::new())
+            }
             Command::LoadScenes => {
                 let tx = self.tx.clone();
                 let root = self.domains.clone();
@@ -321,14 +337,29 @@ impl Executor {
             Command::StartSolve { scene, goal } => self.start_solve(scene, goal),
             Command::StartSim { plan } => {
                 self.input("sim", format!("{} steps", plan.len()));
-                let _ = self.tx.send(Msg::Sim(SimUpdate::Failed {
-                    error: "the simulator is not part of this build yet".into(),
-                }));
+                let Some(scene) = self.last_scene.clone() else {
+                    let _ = self
+                        .tx
+                        .send(Msg::Sim(SimUpdate::Failed { error: "run a scene first".into() }));
+                    return;
+                };
+                if let Some(c) = self.sim_cancel.take() {
+                    c.cancel();
+                }
+                let cancel = crate::sim::CancelToken::new();
+                self.sim_cancel = Some(cancel.clone());
+                let tx = self.tx.clone();
+                std::thread::spawn(move || {
+                    if let Err(error) = simulate(&scene, &plan, cancel, &tx) {
+                        let _ = tx.send(Msg::Sim(SimUpdate::Failed { error }));
+                    }
+                });
             }
         }
     }
 
     fn start_solve(&mut self, scene: SceneRef, goal: GoalChoice) {
+        self.last_scene = Some(scene.clone());
         let read = |p: &std::path::Path| std::fs::read_to_string(p).unwrap_or_default();
         let run = self.recorder.as_mut().map(|r| r.next_run()).unwrap_or(1);
         self.run = Some(run);
@@ -384,13 +415,7 @@ fn parse_goal(
 }
 
 /// The goal condition of confirmed atoms.
-pub fn goal_condition(atoms: &[String]) -> Result<Condition, String> {
-    let items = atoms
-        .iter()
-        .map(|a| parse_condition(a).map_err(|e| format!("goal atom {a}: {}", e.message)))
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok(Condition::And(items))
-}
+pub use crate::session::replay::goal_condition;
 
 /// The result of GetPlan as the TUI shows it.
 pub fn summary(out: Outcome) -> RunSummary {
@@ -452,6 +477,116 @@ fn solve(
         *m = ctx.memory.clone();
     }
     result.map(summary).map_err(|e| e.to_string())
+}
+
+/// Executes `plan` on the simulated Panda (bundled tabletop scene and skill table), paced to
+/// wall-clock time, streaming joint states and progress to the UI; writes an MCAP log.
+fn simulate(
+    scene: &SceneRef,
+    plan: &[String],
+    cancel: crate::sim::CancelToken,
+    tx: &UnboundedSender<Msg>,
+) -> Result<(), String> {
+    use super::msg::{JointSample, SimSample};
+    use crate::sim::{
+        expectations, goal_atoms, parse_plan, spawn_execution, Outcome as SimOutcome, RunOptions,
+        Scene, SimEvent, SimWorld, SkillTable,
+    };
+    let steps = parse_plan(&plan.join("\n")).map_err(|e| e.to_string())?;
+    let (domain, problem) =
+        load_files(&scene.domain_path, &scene.problem_path).map_err(|e| e.to_string())?;
+    let expected = expectations(&domain, &problem, &steps).map_err(|e| e.to_string())?;
+    let world = SimWorld::new(Scene::cube_tabletop().map_err(|e| e.to_string())?)
+        .map_err(|e| e.to_string())?;
+    let skills = SkillTable::cube_black_dot().map_err(|e| e.to_string())?;
+    let limits: std::collections::HashMap<String, (f64, f64)> =
+        world.robot.joints.iter().map(|j| (j.name.clone(), (j.lower, j.upper))).collect();
+    let stamp = chrono::Utc::now().format("%Y%m%dT%H%M%SZ");
+    let mcap = std::env::temp_dir().join(format!("cogent-{stamp}.mcap"));
+    let opts = RunOptions {
+        expected,
+        goal: goal_atoms(&problem),
+        realtime: true,
+        mcap: Some(mcap.clone()),
+        perturbations: vec![],
+    };
+    let _ = tx.send(Msg::Sim(SimUpdate::Started { mcap_path: Some(mcap.display().to_string()) }));
+    let (handle, rx) = spawn_execution(world, steps, skills, opts, cancel);
+    let mut progress: (Option<usize>, Option<String>, f64, Option<f64>) = (None, None, 0.0, None);
+    for ev in rx {
+        match ev {
+            SimEvent::Started { .. } | SimEvent::StepDone(_) => {}
+            SimEvent::Progress { index, step, progress: p, real_time_factor, .. } => {
+                progress = (Some(index), Some(step), p, Some(real_time_factor));
+            }
+            SimEvent::Joints { sim_time, names, position, velocity, effort } => {
+                let mut joints = Vec::new();
+                let mut fingers: Vec<JointSample> = Vec::new();
+                for (i, name) in names.iter().enumerate() {
+                    let (min, max) = limits.get(name).copied().unwrap_or((0.0, 0.0));
+                    let j = JointSample {
+                        name: name.trim_start_matches("panda_").to_string(),
+                        position: position.get(i).copied().unwrap_or(0.0),
+                        min,
+                        max,
+                        velocity: velocity.get(i).copied().unwrap_or(0.0),
+                        effort: effort.get(i).copied().unwrap_or(0.0),
+                    };
+                    if name.contains("finger") {
+                        fingers.push(j);
+                    } else {
+                        joints.push(j);
+                    }
+                }
+                // The gripper opening is the sum of the two finger joints.
+                let gripper = (!fingers.is_empty()).then(|| JointSample {
+                    name: "gripper".into(),
+                    position: fingers.iter().map(|f| f.position).sum(),
+                    min: fingers.iter().map(|f| f.min).sum(),
+                    max: fingers.iter().map(|f| f.max).sum(),
+                    velocity: fingers.iter().map(|f| f.velocity).sum(),
+                    effort: fingers.iter().map(|f| f.effort).sum(),
+                });
+                let sample = SimSample {
+                    joints,
+                    gripper,
+                    step: progress.0,
+                    action: progress.1.clone(),
+                    progress: progress.2,
+                    sim_time,
+                    real_time_factor: progress.3,
+                };
+                let _ = tx.send(Msg::Sim(SimUpdate::Sample(sample)));
+            }
+            SimEvent::Finished(report) => {
+                let outcome = match &report.outcome {
+                    SimOutcome::Completed => "completed".to_string(),
+                    SimOutcome::Mismatch { step, missing, .. } => {
+                        format!("step {} did not hold: missing {}", step + 1, missing.join(" "))
+                    }
+                    SimOutcome::NoSkill { step, action } => {
+                        format!("step {}: no skill for `{action}` in the bundled table", step + 1)
+                    }
+                    SimOutcome::SkillFailed { step, action, message } => {
+                        format!("step {} ({action}) failed: {message}", step + 1)
+                    }
+                    SimOutcome::Cancelled { step } => format!("cancelled at step {}", step + 1),
+                };
+                let summary = format!(
+                    "{outcome}; goal {}; {:.2} s sim, real-time factor {:.2}",
+                    if report.goal_held { "held" } else { "not held" },
+                    report.sim_time,
+                    report.real_time_factor
+                );
+                let _ = tx.send(Msg::Sim(SimUpdate::Finished { summary }));
+            }
+        }
+    }
+    match handle.join() {
+        Ok((_, Ok(_))) => Ok(()),
+        Ok((_, Err(e))) => Err(e.to_string()),
+        Err(_) => Err("the simulation thread panicked".into()),
+    }
 }
 
 fn term_msg(ev: TermEvent) -> Option<Msg> {
@@ -525,6 +660,9 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
         recorder: config.recorder,
         run: None,
         cancel: None,
+        replaying: false,
+        last_scene: None,
+        sim_cancel: None,
     };
     let result = rt.block_on(event_loop(&mut model, &mut exec, &mut rx, config.tick));
     // Unblock a loop still waiting for an answer, and stop its search.
@@ -538,5 +676,132 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
     }
     drop(rx);
     rt.shutdown_timeout(Duration::from_secs(2));
+    result
+}
+
+/// The TUI's view of a recorded outcome.
+fn summary_of_record(o: &OutcomeRecord) -> RunSummary {
+    RunSummary {
+        branch: Some(o.branch),
+        plan: o.plan.clone(),
+        cost: o.cost,
+        validated: o.validated,
+        llm_calls: o.llm_calls,
+        cache_hit: o.cache_hit,
+        explanation: None,
+        feedback: o.feedback.clone(),
+        fixes: o.fixes.clone(),
+        exchanges: vec![],
+    }
+}
+
+/// Replays `session` on screen: each recorded run re-runs with the replay provider and the
+/// recorded decisions (on a fresh in-memory cache), paced by `speed`; divergences are shown as
+/// errors. The operator watches, scrolls, and quits with q.
+pub fn run_replay(session: crate::session::Session, speed: f64) -> Result<(), TuiError> {
+    use crate::session::replay::{recorded_runs, replay_run, Asked, ReplayContext};
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    let (tx, mut rx) = unbounded_channel();
+    let mut model = Model::new(session.path.clone(), "replay");
+    model.screen = super::model::Screen::Solve;
+    model.log(super::model::Level::Info, format!("replaying {}", session.path.display()));
+    let mut exec = Executor {
+        tx: tx.clone(),
+        provider: Arc::new(|_: &CancelToken| {
+            Arc::new(crate::llm::replay::ReplayProvider::new(vec![])) as Arc<dyn Provider>
+        }),
+        memory: Default::default(),
+        cache_path: None,
+        domains: PathBuf::new(),
+        catalogue: Some(vec![]),
+        recorder: None,
+        run: None,
+        cancel: None,
+        replaying: true,
+        last_scene: None,
+        sim_cancel: None,
+    };
+    let pace = Duration::from_secs_f64(0.05 / speed.max(0.01));
+    let worker_tx = tx.clone();
+    std::thread::spawn(move || {
+        let tx = worker_tx;
+        let runs = match recorded_runs(&session) {
+            Ok(r) => r,
+            Err(e) => {
+                let _ = tx.send(Msg::Error(format!("replay: {e}")));
+                return;
+            }
+        };
+        let cache = match Cache::open_in_memory() {
+            Ok(c) => c,
+            Err(e) => {
+                let _ = tx.send(Msg::Error(format!("replay cache: {e}")));
+                return;
+            }
+        };
+        let mut memory = Memory::default();
+        let mut matched = 0;
+        for run in &runs {
+            let scene = SceneRef {
+                domain_path: PathBuf::from(&run.domain_path),
+                problem_path: PathBuf::from(&run.problem_path),
+                label: run.label.clone(),
+            };
+            let _ = tx.send(Msg::RunStarted { scene });
+            let ev_tx = tx.clone();
+            let mut events = move |_run: u32, e: &Event| {
+                let progress = matches!(e, Event::SolverProgress { .. });
+                let _ = ev_tx.send(Msg::Hybrid(e.clone()));
+                if !progress {
+                    std::thread::sleep(pace);
+                }
+            };
+            let d_tx = tx.clone();
+            let mut on_decision = move |_run: u32, asked: Asked, d: &Decision| {
+                let item = match asked {
+                    Asked::Feedback { feedback, original, fixed } => ApprovalItem::Feedback {
+                        feedback: feedback.clone(),
+                        original: original.to_vec(),
+                        fixed: fixed.to_vec(),
+                    },
+                    Asked::Patch { patch } => ApprovalItem::Patch { patch: patch.clone() },
+                    Asked::Plan { plan, branch } => {
+                        ApprovalItem::Plan { plan: plan.to_vec(), branch }
+                    }
+                };
+                let (reply, _ignored) = Reply::channel();
+                let _ = d_tx.send(Msg::Approval { item, reply });
+                std::thread::sleep(pace * 40);
+                let _ = d_tx.send(Msg::ReplayDecision(d.clone()));
+            };
+            let mut ctx = ReplayContext {
+                cache: Some(&cache),
+                options: Options::default(),
+                events: &mut events,
+                on_decision: Some(&mut on_decision),
+            };
+            match replay_run(run, &mut memory, &mut ctx) {
+                Ok(r) => {
+                    matched += 1;
+                    let _ = tx.send(Msg::SolveFinished(
+                        r.result.as_ref().map(summary_of_record).map_err(|e| e.clone()),
+                    ));
+                }
+                Err(d) => {
+                    let _ = tx.send(Msg::SolveFinished(Err(format!("divergence: {d}"))));
+                    return;
+                }
+            }
+            std::thread::sleep(pace * 40);
+        }
+        let _ = tx.send(Msg::Log(format!(
+            "replay finished: {matched} of {} run(s) match the recording",
+            runs.len()
+        )));
+    });
+    let result =
+        rt.block_on(event_loop(&mut model, &mut exec, &mut rx, Duration::from_millis(100)));
+    drop(rx);
+    rt.shutdown_timeout(Duration::from_secs(1));
     result
 }

@@ -93,6 +93,14 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
                 model.run.status = RunStatus::AwaitingApproval;
             }
         }
+        Msg::RunStarted { scene } => {
+            model.log(Level::Info, format!("run {}", scene.label));
+            model.run =
+                RunState { scene: Some(scene), status: RunStatus::Solving, ..Default::default() };
+            model.scroll = Scrolls::default();
+            model.screen = Screen::Solve;
+        }
+        Msg::ReplayDecision(decision) => answer(model, decision, &mut cmds),
         Msg::SolveFinished(result) => {
             model.pending = None;
             let cancelled = model.run.status == RunStatus::Cancelling;
@@ -467,9 +475,8 @@ fn on_action(model: &mut Model, action: Action, cmds: &mut Vec<Command>) {
                     Some(GoalChoice::Atoms { text: model.goal.text.clone(), atoms });
                 model.flash = Some("goal confirmed; r runs".into());
             }
-            _ if !model.goal.text.trim().is_empty() && !model.goal.parsing => {
-                submit_goal(model, cmds)
-            }
+            _ if model.goal.parsing => model.flash = Some("still parsing the goal…".into()),
+            _ if !model.goal.text.trim().is_empty() => submit_goal(model, cmds),
             _ => model.flash = Some("e to type a goal, p for the problem's goal".into()),
         },
         Action::Accept | Action::Reject => {
