@@ -50,24 +50,24 @@ pub struct SeededArgs {
 /// A seeded flaw.
 #[derive(Clone, Debug)]
 enum Flaw {
-    DeleteAction { action: String },
-    DeleteEffect { action: String, literal: String },
-    DeleteInit { atom: String },
+    LostAction { action: String },
+    LostEffect { action: String, literal: String },
+    LostInit { atom: String },
 }
 
 impl Flaw {
     fn kind(&self) -> &'static str {
         match self {
-            Flaw::DeleteAction { .. } => "delete-action",
-            Flaw::DeleteEffect { .. } => "delete-effect",
-            Flaw::DeleteInit { .. } => "delete-init",
+            Flaw::LostAction { .. } => "delete-action",
+            Flaw::LostEffect { .. } => "delete-effect",
+            Flaw::LostInit { .. } => "delete-init",
         }
     }
     fn describe(&self) -> String {
         match self {
-            Flaw::DeleteAction { action } => format!("-action {action}"),
-            Flaw::DeleteEffect { action, literal } => format!("-effect {literal} of {action}"),
-            Flaw::DeleteInit { atom } => format!("-init {atom}"),
+            Flaw::LostAction { action } => format!("-action {action}"),
+            Flaw::LostEffect { action, literal } => format!("-effect {literal} of {action}"),
+            Flaw::LostInit { atom } => format!("-init {atom}"),
         }
     }
 }
@@ -108,7 +108,7 @@ fn flaws_of(domain: &Domain, problem: &Problem, per_kind: usize) -> Vec<(Flaw, D
     for a in spread(&actions, per_kind) {
         let mut d = domain.clone();
         d.actions.retain(|x| x.name != a.name);
-        out.push((Flaw::DeleteAction { action: a.name.text.clone() }, d, problem.clone()));
+        out.push((Flaw::LostAction { action: a.name.text.clone() }, d, problem.clone()));
     }
     let mut effects = Vec::new();
     for a in &actions {
@@ -122,7 +122,7 @@ fn flaws_of(domain: &Domain, problem: &Problem, per_kind: usize) -> Vec<(Flaw, D
             x.effect = remove_add(&x.effect, &atom);
         }
         out.push((
-            Flaw::DeleteEffect { action: name, literal: print_atom(&atom) },
+            Flaw::LostEffect { action: name, literal: print_atom(&atom) },
             d,
             problem.clone(),
         ));
@@ -131,7 +131,7 @@ fn flaws_of(domain: &Domain, problem: &Problem, per_kind: usize) -> Vec<(Flaw, D
     for atom in spread(&init, per_kind) {
         let mut p = problem.clone();
         p.init.retain(|i| !matches!(i, InitItem::Atom(a) if *a == atom));
-        out.push((Flaw::DeleteInit { atom: print_atom(&atom) }, domain.clone(), p));
+        out.push((Flaw::LostInit { atom: print_atom(&atom) }, domain.clone(), p));
     }
     out
 }
@@ -145,9 +145,9 @@ fn solve_status(d: &Domain, p: &Problem, limit: f64) -> Option<Status> {
 /// Does the repair put back exactly what was deleted?
 fn restores(flaw: &Flaw, original: &Domain, fixes: &[Fix]) -> bool {
     match flaw {
-        Flaw::DeleteEffect { action, literal } => fixes.iter().any(|f| matches!(f, Fix::AddEffect { action: a, literal: l } if a == action && l.split_whitespace().collect::<Vec<_>>() == literal.split_whitespace().collect::<Vec<_>>())),
-        Flaw::DeleteInit { atom } => fixes.iter().any(|f| matches!(f, Fix::AddInitFact { atom: a } if a == atom)),
-        Flaw::DeleteAction { action } => {
+        Flaw::LostEffect { action, literal } => fixes.iter().any(|f| matches!(f, Fix::AddEffect { action: a, literal: l } if a == action && l.split_whitespace().collect::<Vec<_>>() == literal.split_whitespace().collect::<Vec<_>>())),
+        Flaw::LostInit { atom } => fixes.iter().any(|f| matches!(f, Fix::AddInitFact { atom: a } if a == atom)),
+        Flaw::LostAction { action } => {
             let Some(orig) = original.action(action) else { return false };
             let want: BTreeSet<String> = top_adds(&orig.effect).iter().map(|a| a.predicate.text.clone()).collect();
             fixes.iter().any(|f| match f {
@@ -239,9 +239,11 @@ pub fn run(args: SeededArgs) -> anyhow::Result<i32> {
     let (mut repaired, mut exact, mut invalid_offered) = (0usize, 0usize, 0usize);
     let mut times = Vec::new();
     let mut per_kind: std::collections::BTreeMap<&str, (usize, usize, usize)> = Default::default();
-    let mut options = Options::default();
-    options.limits = Limits { time: Some(Duration::from_secs_f64(args.solve_limit)), nodes: None };
-    options.search = SearchConfig::default();
+    let options = Options {
+        limits: Limits { time: Some(Duration::from_secs_f64(args.solve_limit)), nodes: None },
+        search: SearchConfig::default(),
+        ..Options::default()
+    };
     let mut provider = Offline::new();
     provider.repair.budget = Duration::from_secs_f64(args.repair_budget);
     for s in &srcs {
