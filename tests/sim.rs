@@ -400,3 +400,57 @@ fn background_execution_streams_joint_states_and_can_be_cancelled() {
     // Cancelled after about 50 × 20 ms of sim time.
     assert!(report.sim_time < 1.5, "ran {} s after cancel", report.sim_time);
 }
+
+fn cogent(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"))
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("{e}"));
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn cli_sim_exit_codes_follow_the_perceived_outcome() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let domain = format!("{CUBE_DIR}/domain.pddl");
+    let problem = format!("{CUBE_DIR}/problem.pddl");
+    let plan = format!("{CUBE_DIR}/canonical.plan");
+    let (code, out, err) = cogent(&["sim", &domain, &problem, &plan, "--json"]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!(v["ok"], serde_json::json!(true));
+    assert_eq!(v["steps"].as_array().map(|a| a.len()), Some(7));
+    assert_eq!(v["outcome"]["kind"], serde_json::json!("completed"));
+
+    // Without the pick-up the rotation has nothing to turn: exit 1, the step is named.
+    let broken = dir.path().join("broken.plan");
+    let text = std::fs::read_to_string(&plan)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .replace("(pick-up cube-a platform-a)", "");
+    std::fs::write(&broken, text).unwrap_or_else(|e| panic!("{e}"));
+    let (code, out, _) = cogent(&["sim", &domain, &problem, broken.to_str().unwrap_or_default()]);
+    assert_eq!(code, 1, "{out}");
+    assert!(
+        out.contains("(rotate-cube cube-a x side-red side-green)") && out.contains("failed"),
+        "{out}"
+    );
+
+    // A missing plan file is an input error.
+    let (code, _, err) = cogent(&["sim", &domain, &problem, "/nonexistent.plan"]);
+    assert_eq!(code, 2, "{err}");
+
+    // export-ros2 from a plan simulates it and writes a script that compiles.
+    let py = dir.path().join("replay.py");
+    let (code, out, err) =
+        cogent(&["export-ros2", &plan, "--out", py.to_str().unwrap_or_default()]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(dir.path().join("replay.mcap").exists());
+    match std::process::Command::new("python3").arg("-m").arg("py_compile").arg(&py).output() {
+        Ok(o) => assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr)),
+        Err(e) => eprintln!("SKIP py_compile: python3 not available ({e})"),
+    }
+}

@@ -63,17 +63,43 @@ pub fn load_scene_and_skills(
     Ok((scene, skills))
 }
 
-/// Headless stepping benchmark: `seconds` of sim time holding the start pose.
-pub fn bench_stepping(scene: &Scene, seconds: f64) -> anyhow::Result<(f64, f64)> {
+/// This thread's CPU time (s) from `/proc/thread-self/schedstat` (Linux), if available.
+fn thread_cpu_seconds() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
+/// Result of [`bench_stepping`].
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct StepBench {
+    /// Wall-clock microseconds per physics step.
+    pub micros_per_step: f64,
+    /// Sim seconds per wall second.
+    pub real_time_factor: f64,
+    /// Sim seconds per second of this thread's CPU time (what one free core would give).
+    pub cpu_real_time_factor: Option<f64>,
+}
+
+/// Headless stepping benchmark on this thread: `seconds` of sim time holding the start pose.
+pub fn bench_stepping(scene: &Scene, seconds: f64) -> anyhow::Result<StepBench> {
     let mut world = SimWorld::new(scene.clone())?;
     let n = (seconds / DT).round() as u64;
+    let cpu0 = thread_cpu_seconds();
     let t0 = Instant::now();
     for _ in 0..n {
         world.step();
     }
     let wall = t0.elapsed().as_secs_f64();
-    let micros_per_step = wall * 1e6 / n.max(1) as f64;
-    Ok((micros_per_step, seconds / wall.max(1e-9)))
+    let cpu = match (cpu0, thread_cpu_seconds()) {
+        (Some(a), Some(b)) if b > a => Some(seconds / (b - a)),
+        _ => None,
+    };
+    Ok(StepBench {
+        micros_per_step: wall * 1e6 / n.max(1) as f64,
+        real_time_factor: seconds / wall.max(1e-9),
+        cpu_real_time_factor: cpu,
+    })
 }
 
 /// Runs `cogent sim`; returns the exit code.
@@ -113,8 +139,11 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         if let serde_json::Value::Object(m) = &mut v {
             m.insert("goal".into(), serde_json::json!(goal));
             m.insert("perceivable_predicates".into(), serde_json::json!(perceivable));
-            if let Some((us, rtf)) = bench {
-                m.insert("bench".into(), serde_json::json!({"micros_per_step": us, "headless_real_time_factor": rtf, "task_wall_seconds": report.wall_time}));
+            if let Some(b) = bench {
+                m.insert(
+                    "bench".into(),
+                    serde_json::json!({"stepping": b, "task_wall_seconds": report.wall_time}),
+                );
             }
             m.insert("ok".into(), serde_json::json!(ok));
         }
@@ -124,10 +153,14 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         if let Some(p) = &args.mcap {
             println!("log: {}", p.display());
         }
-        if let Some((us, rtf)) = bench {
+        if let Some(b) = bench {
+            let cpu = b
+                .cpu_real_time_factor
+                .map(|c| format!(", {c:.1}x per CPU second"))
+                .unwrap_or_default();
             println!(
-                "bench: {us:.1} µs per physics step at 1 kHz = {rtf:.1}x real time (headless, one thread); cube task {:.2} s sim in {:.3} s wall ({:.1}x)",
-                report.sim_time, report.wall_time, report.real_time_factor
+                "bench: {:.1} µs per physics step at 1 kHz = {:.1}x real time{cpu} (headless, one thread, 10 s hold); plan {:.2} s sim in {:.3} s wall ({:.1}x)",
+                b.micros_per_step, b.real_time_factor, report.sim_time, report.wall_time, report.real_time_factor
             );
         }
     }

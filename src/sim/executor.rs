@@ -301,10 +301,20 @@ fn run_segment(
             if let Some(last) = samples.last() {
                 set_arm(world, last, &[0.0; 7]);
                 let mut waited = 0.0;
-                while waited < SETTLE_MAX {
+                loop {
                     let q = world.arm_q();
                     let err = q.iter().zip(last).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
                     if err < SETTLE_TOL {
+                        break;
+                    }
+                    if waited >= SETTLE_MAX {
+                        let label = match seg {
+                            Segment::Arm { label, .. } => *label,
+                            _ => "",
+                        };
+                        notes.push(format!(
+                            "{label}: tracking error {err:.3} rad after settling {SETTLE_MAX} s"
+                        ));
                         break;
                     }
                     ctx.tick(world, total)?;
