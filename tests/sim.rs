@@ -426,7 +426,8 @@ fn cli_sim_exit_codes_follow_the_perceived_outcome() {
     assert_eq!(v["steps"].as_array().map(|a| a.len()), Some(7));
     assert_eq!(v["outcome"]["kind"], serde_json::json!("completed"));
 
-    // Without the pick-up the rotation has nothing to turn: exit 1, the step is named.
+    // Without the pick-up, nothing adds (holding cube-a), which rotate-cube needs: the monitor
+    // stops after the first step (exit 1) and names the missing fact.
     let broken = dir.path().join("broken.plan");
     let text = std::fs::read_to_string(&plan)
         .unwrap_or_else(|e| panic!("{e}"))
@@ -434,10 +435,7 @@ fn cli_sim_exit_codes_follow_the_perceived_outcome() {
     std::fs::write(&broken, text).unwrap_or_else(|e| panic!("{e}"));
     let (code, out, _) = cogent(&["sim", &domain, &problem, broken.to_str().unwrap_or_default()]);
     assert_eq!(code, 1, "{out}");
-    assert!(
-        out.contains("(rotate-cube cube-a x side-red side-green)") && out.contains("failed"),
-        "{out}"
-    );
+    assert!(out.contains("MISMATCH after step 1: missing (holding cube-a)"), "{out}");
 
     // A missing plan file is an input error.
     let (code, _, err) = cogent(&["sim", &domain, &problem, "/nonexistent.plan"]);

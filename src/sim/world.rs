@@ -16,6 +16,8 @@ use std::path::Path;
 
 /// Physics time step (s): 1 kHz.
 pub const DT: f64 = 0.001;
+/// Velocity solver iterations per step.
+pub const SOLVER_ITERATIONS: usize = 2;
 
 /// A cube in the world.
 #[derive(Clone, Debug)]
@@ -83,6 +85,9 @@ impl SimWorld {
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
         physics.integration_parameters.dt = DT as f32;
+        // At 1 kHz two solver iterations hold the contacts and the motors (default 4); this
+        // is the main lever on the real-time factor.
+        physics.integration_parameters.num_solver_iterations = SOLVER_ITERATIONS;
 
         let mut robot = Robot::load(&mut physics, urdf, mesh_dir, Pose::IDENTITY)?;
         let mut start: Vec<f64> = scene.start.to_vec();
@@ -109,7 +114,7 @@ impl SimWorld {
             let half = c.size / 2.0;
             let body = RigidBodyBuilder::dynamic()
                 .translation(v3([slot[0], slot[1], p.top() + half]))
-                .can_sleep(false)
+                .can_sleep(true)
                 .build();
             let handle = physics.insert_body(body);
             let collider = ColliderBuilder::cuboid(half as f32, half as f32, half as f32)
