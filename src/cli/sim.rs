@@ -1,4 +1,4 @@
-//! `cogent sim DOMAIN PROBLEM PLANFILE [--mcap FILE] [--realtime] [--json] [--bench]`: run a
+//! `cogent sim DOMAIN PROBLEM [PLANFILE] [--mcap FILE] [--realtime] [--json] [--bench]`: run a
 //! plan on the simulated Panda, monitoring each step against what the plan expects.
 //!
 //! Exit codes: 0 every step's expected facts held and the perceivable goal atoms hold in the
@@ -12,7 +12,7 @@ use crate::sim::{
     expectations, goal_atoms, parse_plan, run_plan, Outcome, RunOptions, Scene, SimReport,
     SimWorld, SkillTable,
 };
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -111,25 +111,118 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
             return Ok(exit::INPUT_ERROR);
         }
     };
-    let Some(plan_path) = &args.plan else {
-        bail!("no PLANFILE given: `cogent sim` needs a plan file (planning first is not wired in yet)");
+    // Only a validated plan is executed: a given plan file goes through the validator, and
+    // without one the planner (which validates what it finds) plans first.
+    let text = match &args.plan {
+        Some(plan_path) => {
+            let text = std::fs::read_to_string(plan_path)
+                .with_context(|| format!("cannot read {}", plan_path.display()))?;
+            let steps = match crate::validate::parse_plan(&text) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: {}: {e}", plan_path.display());
+                    return Ok(exit::INPUT_ERROR);
+                }
+            };
+            let v = crate::validate::validate(&domain, &problem, &steps);
+            if let Some(f) = v.failure {
+                eprintln!(
+                    "the plan is not valid, so it is not executed: {}{}",
+                    f.step.map(|s| format!("step {s}: ")).unwrap_or_default(),
+                    f.reason
+                );
+                return Ok(exit::INVALID);
+            }
+            text
+        }
+        None => {
+            let report = crate::planner::plan(
+                &domain,
+                &problem,
+                &crate::planner::PlanOptions::default().with_time_limit(30.0),
+                &crate::search::CancelToken::new(),
+                &mut |_| {},
+            )?;
+            if report.status != crate::planner::Status::Solved {
+                eprintln!("no plan to execute: the planner says {}", report.status.as_str());
+                return Ok(exit::INVALID);
+            }
+            eprintln!("planned {} steps (validated)", report.plan.len());
+            report.plan_strings().join("\n")
+        }
     };
-    let text = std::fs::read_to_string(plan_path)
-        .with_context(|| format!("cannot read {}", plan_path.display()))?;
-    let plan = parse_plan(&text).with_context(|| plan_path.display().to_string())?;
-    let expected = expectations(&domain, &problem, &plan)?;
     let goal = goal_atoms(&problem);
     let (scene, skills) = load_scene_and_skills(args.scene.as_deref(), args.skills.as_deref())?;
     let bench = if args.bench { Some(bench_stepping(&scene, 10.0)?) } else { None };
     let mut world = SimWorld::new(scene)?;
-    let opts = RunOptions {
-        expected,
-        goal: goal.clone(),
-        realtime: args.realtime,
-        mcap: args.mcap.clone(),
-        perturbations: Vec::new(),
+    let perceivable_preds: Vec<String> =
+        world.scene.perception.predicates().iter().map(|s| s.to_string()).collect();
+    // Execute; on a mismatch, re-plan from the perceived state (the seed's "adapts when the
+    // environment changes") and go on in the same world, a bounded number of times.
+    let mut current = problem.clone();
+    let mut text = text;
+    let mut attempt = 0;
+    let report = loop {
+        let plan = parse_plan(&text).context("the plan")?;
+        let expected = expectations(&domain, &current, &plan)?;
+        let mcap = args.mcap.as_ref().map(|p| {
+            if attempt == 0 {
+                p.clone()
+            } else {
+                p.with_extension(format!("replan-{attempt}.mcap"))
+            }
+        });
+        let opts = RunOptions {
+            expected,
+            goal: goal.clone(),
+            realtime: args.realtime,
+            mcap,
+            perturbations: Vec::new(),
+        };
+        let report = run_plan(&mut world, &plan, &skills, &opts)?;
+        let Outcome::Mismatch { step, .. } = &report.outcome else { break report };
+        if attempt >= 2 {
+            break report;
+        }
+        // The model's state after the executed steps, with what can be perceived replaced by
+        // what was perceived.
+        let done: Vec<String> = text.lines().filter(|l| l.trim_start().starts_with('(')).take(step + 1).map(str::to_string).collect();
+        let steps = crate::validate::parse_plan(&done.join("\n")).context("the executed steps")?;
+        let model = match crate::validate::trace(&domain, &current, &steps) {
+            Ok(states) => states.last().cloned().unwrap_or_default(),
+            Err(_) => break report,
+        };
+        let mut init: Vec<String> = model
+            .into_iter()
+            .filter(|a| !perceivable_preds.iter().any(|p| crate::sim::perception::predicate_of(a) == p))
+            .collect();
+        init.extend(report.final_facts.iter().cloned());
+        let mut next = current.clone();
+        next.init = init
+            .iter()
+            .filter_map(|a| crate::pddl::parse_literal(a).ok())
+            .map(|l| crate::pddl::InitItem::Atom(l.atom))
+            .chain(current.init.iter().filter(|i| matches!(i, crate::pddl::InitItem::Assign { .. })).cloned())
+            .collect();
+        let replan = crate::planner::plan(
+            &domain,
+            &next,
+            &crate::planner::PlanOptions::default().with_time_limit(30.0),
+            &crate::search::CancelToken::new(),
+            &mut |_| {},
+        )?;
+        if replan.status != crate::planner::Status::Solved {
+            eprintln!("re-planning from the perceived state failed: {}", replan.status.as_str());
+            break report;
+        }
+        if !args.json {
+            print_human(&report, &goal, &perceivable_preds);
+            println!("re-planning from the perceived state: {} steps (validated)\n", replan.plan.len());
+        }
+        text = replan.plan_strings().join("\n");
+        current = next;
+        attempt += 1;
     };
-    let report = run_plan(&mut world, &plan, &skills, &opts)?;
     let perceivable =
         world.scene.perception.predicates().iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let ok = report.outcome == Outcome::Completed && report.goal_held;
