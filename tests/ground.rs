@@ -160,6 +160,11 @@ fn ipc_suite_grounds() {
         if g.stats.ms > 300.0 {
             println!("slow: {key} {:.0} ms {} ops", g.stats.ms, g.stats.operators);
         }
+        if std::env::var("COGENT_GROUND_DUMP").is_ok() {
+            for o in &g.task.operators {
+                println!("op {}", o.name);
+            }
+        }
         check_task(&key, &g.task);
         assert!(
             !g.task.goal.is_empty()

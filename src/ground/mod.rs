@@ -91,6 +91,7 @@ pub fn ground(domain: &Domain, problem: &Problem) -> Result<Grounded, GroundErro
         || problem.metric.is_some();
     let mut task = Instantiator::new(&n, &r, problem, &init, general_cost).run()?;
     prune::prune(&mut task);
+    prune::prune_irrelevant(&mut task);
     let stats = GroundStats {
         schemas: domain.actions.len(),
         normalized_actions: n.actions.len(),
@@ -648,6 +649,12 @@ impl<'a> Instantiator<'a> {
             neg_fact.insert(a, facts.len() as FactId);
             facts.push(format!("(not {})", names[a as usize]));
         }
+        // complement[f] = the fact that is true exactly when f is false, where one exists.
+        let mut complement: Vec<Option<FactId>> = vec![None; facts.len()];
+        for (&a, &nf) in &neg_fact {
+            complement[pos_fact[a as usize] as usize] = Some(nf);
+            complement[nf as usize] = Some(pos_fact[a as usize]);
+        }
         let fact = |(a, pos): Lit| -> FactId {
             if pos {
                 pos_fact[a as usize]
@@ -750,17 +757,93 @@ impl<'a> Instantiator<'a> {
                 }
                 o.cond_effects.push(ce);
             }
+            simplify_redundant(&mut o, &complement);
             // An operator that cannot change any state is useless to search.
-            let no_op = o.del.is_empty()
-                && o.cond_effects.is_empty()
-                && o.add.iter().all(|f| o.pre.binary_search(f).is_ok());
-            if no_op {
+            if o.add.is_empty() && o.del.is_empty() && o.cond_effects.is_empty() {
                 continue;
             }
             operators.push(o);
         }
+        remove_dominated(&mut operators);
         Ok(Task { facts, operators, init, goal, general_cost: self.general_cost })
     }
+}
+
+/// Drops effects that cannot change a state in which the operator is applicable: adds of
+/// facts already required (when no effect of the operator deletes them; add-wins has already
+/// been applied), deletes of facts whose complement is required, and conditional effects left
+/// empty.
+fn simplify_redundant(o: &mut Operator, complement: &[Option<FactId>]) {
+    let deleted_somewhere = |o: &Operator, f: FactId| {
+        o.del.binary_search(&f).is_ok()
+            || o.cond_effects.iter().any(|c| c.del.binary_search(&f).is_ok())
+    };
+    let is_false = |pre: &[FactId], extra: &[FactId], f: FactId| {
+        complement
+            .get(f as usize)
+            .copied()
+            .flatten()
+            .is_some_and(|c| pre.binary_search(&c).is_ok() || extra.binary_search(&c).is_ok())
+    };
+    let redundant_add: Vec<FactId> = o
+        .add
+        .iter()
+        .copied()
+        .filter(|&f| o.pre.binary_search(&f).is_ok() && !deleted_somewhere(o, f))
+        .collect();
+    o.add.retain(|f| redundant_add.binary_search(f).is_err());
+    let pre = o.pre.clone();
+    o.del.retain(|&f| !is_false(&pre, &[], f));
+    let snapshot = o.clone();
+    for ce in &mut o.cond_effects {
+        let cond = ce.condition.clone();
+        ce.add.retain(|&f| {
+            !((pre.binary_search(&f).is_ok() || cond.binary_search(&f).is_ok())
+                && !deleted_somewhere(&snapshot, f))
+        });
+        ce.del.retain(|&f| !is_false(&pre, &cond, f));
+    }
+    o.cond_effects.retain(|c| !c.add.is_empty() || !c.del.is_empty());
+}
+
+/// Among operators with the same name, effects and cost, keeps only those whose precondition
+/// is not a strict superset of another's (DNF splitting produces such copies); exact
+/// duplicates are kept once.
+fn remove_dominated(ops: &mut Vec<Operator>) {
+    let mut by_name: HashMap<&str, Vec<usize>> = HashMap::new();
+    for (i, o) in ops.iter().enumerate() {
+        by_name.entry(o.name.as_str()).or_default().push(i);
+    }
+    let mut drop = vec![false; ops.len()];
+    for idx in by_name.values().filter(|v| v.len() > 1) {
+        for (x, &i) in idx.iter().enumerate() {
+            for &j in &idx[x + 1..] {
+                if drop[i] || drop[j] {
+                    continue;
+                }
+                let (a, b) = (&ops[i], &ops[j]);
+                if a.add != b.add
+                    || a.del != b.del
+                    || a.cond_effects != b.cond_effects
+                    || a.cost != b.cost
+                {
+                    continue;
+                }
+                let subset =
+                    |p: &[FactId], q: &[FactId]| p.iter().all(|f| q.binary_search(f).is_ok());
+                if subset(&a.pre, &b.pre) {
+                    drop[j] = true;
+                } else if subset(&b.pre, &a.pre) {
+                    drop[i] = true;
+                }
+            }
+        }
+    }
+    let mut i = 0;
+    ops.retain(|_| {
+        i += 1;
+        !drop[i - 1]
+    });
 }
 
 /// Atoms an operator adds or deletes (under any condition).

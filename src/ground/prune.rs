@@ -124,3 +124,63 @@ pub fn prune(task: &mut Task) {
     m(&mut task.init);
     m(&mut task.goal);
 }
+
+/// Backward relevance (as Fast Downward's translator does): a fact is relevant when it is a
+/// goal or a (condition of an effect adding a relevant fact or) precondition of an operator
+/// that adds a relevant fact. Operators that add no relevant fact are removed: deleting facts
+/// never helps (all conditions are positive), so every plan of the pruned task is a plan of
+/// the original, and some optimal plan survives. Kept operators are left unchanged.
+pub fn prune_irrelevant(task: &mut Task) {
+    let nf = task.facts.len();
+    let mut relevant = vec![false; nf];
+    let mut stack: Vec<FactId> = Vec::new();
+    for &g in &task.goal {
+        if !relevant[g as usize] {
+            relevant[g as usize] = true;
+            stack.push(g);
+        }
+    }
+    // adders[f] = (op, Some(ce) | None) adding f.
+    let mut adders: Vec<Vec<(u32, u32)>> = vec![Vec::new(); nf];
+    for (oi, o) in task.operators.iter().enumerate() {
+        for &f in &o.add {
+            adders[f as usize].push((oi as u32, u32::MAX));
+        }
+        for (ci, ce) in o.cond_effects.iter().enumerate() {
+            for &f in &ce.add {
+                adders[f as usize].push((oi as u32, ci as u32));
+            }
+        }
+    }
+    let mut op_done = vec![false; task.operators.len()];
+    let mut ce_done: Vec<Vec<bool>> =
+        task.operators.iter().map(|o| vec![false; o.cond_effects.len()]).collect();
+    let mark = |f: FactId, relevant: &mut Vec<bool>, stack: &mut Vec<FactId>| {
+        if !relevant[f as usize] {
+            relevant[f as usize] = true;
+            stack.push(f);
+        }
+    };
+    while let Some(f) = stack.pop() {
+        for &(oi, ci) in &adders[f as usize] {
+            let o = &task.operators[oi as usize];
+            if !op_done[oi as usize] {
+                op_done[oi as usize] = true;
+                for &p in &o.pre {
+                    mark(p, &mut relevant, &mut stack);
+                }
+            }
+            if ci != u32::MAX && !ce_done[oi as usize][ci as usize] {
+                ce_done[oi as usize][ci as usize] = true;
+                for &p in &o.cond_effects[ci as usize].condition {
+                    mark(p, &mut relevant, &mut stack);
+                }
+            }
+        }
+    }
+    let mut i = 0;
+    task.operators.retain(|_| {
+        i += 1;
+        op_done[i - 1]
+    });
+}
