@@ -4,11 +4,14 @@
 pub mod ast;
 pub mod check;
 pub mod error;
+pub mod load;
 pub mod parser;
 pub mod patch;
 pub mod printer;
 pub mod sexpr;
+pub mod soft_goals;
 mod spans;
+pub mod types;
 
 pub use ast::*;
 pub use check::{
@@ -16,8 +19,11 @@ pub use check::{
     check_problem,
 };
 pub use error::{line_col, render_all, ErrorKind, PddlError};
+pub use load::{load_domain, load_files, LoadError};
 pub use parser::{
     parse_condition, parse_domain, parse_effect, parse_literal, parse_preference_snippet,
     parse_problem, Literal,
 };
 pub use printer::{print_domain, print_problem};
+pub use soft_goals::compile_soft_goals;
+pub use types::TypeHierarchy;

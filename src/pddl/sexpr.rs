@@ -7,9 +7,10 @@
 use super::ast::Span;
 use super::error::{ErrorKind, PddlError};
 
-/// The deepest parenthesis nesting accepted. Real PDDL stays far below (the IPC's ADL domains
-/// nest about 15 deep).
-pub const MAX_DEPTH: usize = 200;
+/// The deepest parenthesis nesting accepted. The IPC's files nest at most 10 deep; the limit keeps
+/// every recursive pass over the AST (here and downstream) far from stack overflow, even in debug
+/// builds on small thread stacks.
+pub const MAX_DEPTH: usize = 64;
 
 /// One s-expression. Atoms borrow their text from the source (not lower-cased).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -55,33 +56,46 @@ impl<'a> SExpr<'a> {
     }
 }
 
-/// Whether `b` may appear in an atom (name, variable, keyword or number).
+/// Which bytes may appear in an atom (name, variable, keyword or number).
+const ATOM_BYTES: [bool; 256] = {
+    let mut t = [false; 256];
+    let mut b = 0;
+    while b < 256 {
+        let c = b as u8;
+        t[b] = c.is_ascii_alphanumeric()
+            || matches!(
+                c,
+                b'-' | b'_'
+                    | b'?'
+                    | b':'
+                    | b'='
+                    | b'<'
+                    | b'>'
+                    | b'+'
+                    | b'*'
+                    | b'/'
+                    | b'.'
+                    | b'!'
+                    | b'@'
+                    | b'['
+                    | b']'
+                    | b'#'
+                    | b'$'
+                    | b'%'
+                    | b'&'
+                    | b'^'
+                    | b'~'
+                    | b'\''
+            );
+        b += 1;
+    }
+    t
+};
+
+/// Whether `b` may appear in an atom.
+#[inline]
 fn is_atom_byte(b: u8) -> bool {
-    b.is_ascii_alphanumeric()
-        || matches!(
-            b,
-            b'-' | b'_'
-                | b'?'
-                | b':'
-                | b'='
-                | b'<'
-                | b'>'
-                | b'+'
-                | b'*'
-                | b'/'
-                | b'.'
-                | b'!'
-                | b'@'
-                | b'['
-                | b']'
-                | b'#'
-                | b'$'
-                | b'%'
-                | b'&'
-                | b'^'
-                | b'~'
-                | b'\''
-        )
+    ATOM_BYTES[b as usize]
 }
 
 /// Reads all top-level s-expressions of `text`.
@@ -90,7 +104,8 @@ pub fn read_all(text: &str) -> Result<Vec<SExpr<'_>>, PddlError> {
     let mut top: Vec<SExpr<'_>> = Vec::new();
     // Open lists: their start offset and items so far.
     let mut stack: Vec<(usize, Vec<SExpr<'_>>)> = Vec::new();
-    let mut i = 0;
+    // A UTF-8 byte-order mark (editors on Windows write one) is not part of the text.
+    let mut i = if text.starts_with('\u{feff}') { 3 } else { 0 };
     while i < bytes.len() {
         let b = bytes[i];
         match b {
@@ -203,6 +218,8 @@ mod tests {
         assert_eq!(items.len(), 3);
         assert_eq!(items[1].span(), Span::new(3, 8));
         assert_eq!(items[2].as_atom(), Some("d"));
+        let bom = read_one("\u{feff}(a)").unwrap();
+        assert_eq!(bom.span(), Span::new(3, 6));
     }
 
     #[test]
@@ -214,6 +231,7 @@ mod tests {
             ("(a) (b)", ErrorKind::Unbalanced),
             ("(a \u{1} b)", ErrorKind::Lexical),
             ("(a \"s\")", ErrorKind::Lexical),
+            ("(a \u{feff})", ErrorKind::Lexical),
         ];
         for (text, kind) in cases {
             assert_eq!(read_one(text).unwrap_err().kind, kind, "{text:?}");

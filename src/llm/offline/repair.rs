@@ -1,0 +1,653 @@
+//! The offline gap analysis: the smallest domain or problem repair that makes an unsolvable task
+//! solvable, verified by re-solving.
+//!
+//! It starts from the unsolvability explanation (which predicates nothing can make true, which
+//! preconditions block which actions, which goals are unreachable) and proposes, for each
+//! predicate on the blocked chain, candidate repairs of three kinds:
+//! - a new action that achieves the predicate, with preconditions drawn from the actions that
+//!   need it (the microwave's missing `start-microwave`);
+//! - an added effect on an existing action whose name or parameters fit (a deleted effect);
+//! - added initial facts, minimised against the plan they enable (a deleted initial fact).
+//!
+//! Every candidate is applied, type-checked and re-solved; only candidates whose patched task has
+//! a validated plan are returned, best first.
+
+use std::collections::BTreeSet;
+use std::time::{Duration, Instant};
+
+use crate::ground::explain::Explanation;
+use crate::pddl::patch::{self, Fix, FixSet, ParamSpec};
+use crate::pddl::{Condition, Domain, Effect, PredicateDecl, Problem, Term, TypedName};
+use crate::planner::{self, PlanOptions, PlanReport, Status};
+use crate::search::{CancelToken, SearchConfig};
+use crate::validate;
+
+/// A verified repair.
+#[derive(Clone, Debug)]
+pub struct Repair {
+    pub fixes: FixSet,
+    pub rationale: String,
+    /// Names of actions the repair adds.
+    pub missing_actions: Vec<String>,
+    /// The validated plan on the patched task.
+    pub plan: Vec<String>,
+    pub cost: Option<i64>,
+}
+
+/// Options of the repairer.
+#[derive(Clone, Debug)]
+pub struct RepairOptions {
+    /// Time for each re-solve of a candidate.
+    pub check_time: Duration,
+    /// Overall budget.
+    pub budget: Duration,
+    /// Return at most this many verified repairs.
+    pub max_repairs: usize,
+    /// At most this many ground atoms are tried as initial facts per predicate.
+    pub max_init_atoms: usize,
+}
+
+impl Default for RepairOptions {
+    fn default() -> Self {
+        RepairOptions {
+            check_time: Duration::from_secs(2),
+            budget: Duration::from_secs(20),
+            max_repairs: 3,
+            max_init_atoms: 400,
+        }
+    }
+}
+
+/// A candidate before verification, with its rank (lower is better).
+struct Candidate {
+    rank: u32,
+    fixes: Vec<Fix>,
+    rationale: String,
+    missing_actions: Vec<String>,
+}
+
+fn tokens(s: &str) -> BTreeSet<String> {
+    s.split(|c: char| !c.is_alphanumeric()).filter(|t| t.len() > 1).map(str::to_lowercase).collect()
+}
+
+/// Does any action add `pred` (anywhere in its effect)?
+fn adders<'a>(domain: &'a Domain, pred: &str) -> Vec<&'a str> {
+    fn adds(e: &Effect, pred: &str) -> bool {
+        match e {
+            Effect::And(v) => v.iter().any(|x| adds(x, pred)),
+            Effect::Add(a) => a.predicate.as_str() == pred,
+            Effect::Forall { body, .. } | Effect::When { body, .. } => adds(body, pred),
+            Effect::Delete(_) | Effect::IncreaseCost { .. } => false,
+        }
+    }
+    domain.actions.iter().filter(|a| adds(&a.effect, pred)).map(|a| a.name.as_str()).collect()
+}
+
+/// Top-level precondition literals: (positive, atom) pairs; other conditions are skipped.
+fn pre_literals(c: &Condition) -> Vec<(bool, crate::pddl::Atom)> {
+    let mut out = Vec::new();
+    let items = match c {
+        Condition::And(v) => v.clone(),
+        other => vec![other.clone()],
+    };
+    for it in items {
+        match it {
+            Condition::Atom(a) => out.push((true, a)),
+            Condition::Not(b) => {
+                if let Condition::Atom(a) = *b {
+                    out.push((false, a));
+                }
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+fn literal_text(positive: bool, a: &crate::pddl::Atom) -> String {
+    let mut s = format!("({}", a.predicate);
+    for t in &a.args {
+        s.push(' ');
+        s.push_str(t.name().as_str());
+    }
+    s.push(')');
+    if positive {
+        s
+    } else {
+        format!("(not {s})")
+    }
+}
+
+/// A readable name for an action that makes `pred` true.
+pub fn action_name_for(pred: &str, domain: &Domain) -> String {
+    let base = if let Some(x) = pred.strip_suffix("-on") {
+        format!("turn-on-{x}")
+    } else if let Some(x) = pred.strip_suffix("-off") {
+        format!("turn-off-{x}")
+    } else if let Some(x) = pred.strip_suffix("-open") {
+        format!("open-{x}")
+    } else if let Some(x) = pred.strip_suffix("-closed") {
+        format!("close-{x}")
+    } else {
+        format!("achieve-{pred}")
+    };
+    let mut name = base.clone();
+    let mut n = 2;
+    while domain.action(&name).is_some() {
+        name = format!("{base}-{n}");
+        n += 1;
+    }
+    name
+}
+
+fn type_of(params: &[TypedName], var: &str) -> String {
+    params
+        .iter()
+        .find(|p| p.name.as_str() == var)
+        .and_then(|p| p.ty.0.first())
+        .map(|t| t.text.clone())
+        .unwrap_or_else(|| "object".to_string())
+}
+
+/// Candidate new actions achieving `pred`, built from each action that needs it.
+fn new_action_candidates(domain: &Domain, decl: &PredicateDecl, rank: u32) -> Vec<Candidate> {
+    let pred = decl.name.as_str();
+    let name = action_name_for(pred, domain);
+    let mut out = Vec::new();
+    let mut seen = BTreeSet::new();
+    for consumer in &domain.actions {
+        let lits = pre_literals(&consumer.precondition);
+        let Some((_, target)) = lits.iter().find(|(pos, a)| *pos && a.predicate.as_str() == pred)
+        else {
+            continue;
+        };
+        let target_vars: BTreeSet<String> = target
+            .args
+            .iter()
+            .filter_map(|t| match t {
+                Term::Var(v) => Some(v.text.clone()),
+                Term::Const(_) => None,
+            })
+            .collect();
+        // Literals of the consumer other than the target that do not talk about what the
+        // consumer itself produces (those would be circular).
+        let produced: BTreeSet<String> = effect_predicates(&consumer.effect);
+        let others: Vec<&(bool, crate::pddl::Atom)> = lits
+            .iter()
+            .filter(|(_, a)| a.predicate.as_str() != pred)
+            .filter(|(pos, a)| !(*pos && produced.contains(a.predicate.as_str())))
+            .collect();
+        let vars_of = |a: &crate::pddl::Atom| -> BTreeSet<String> {
+            a.args
+                .iter()
+                .filter_map(|t| match t {
+                    Term::Var(v) => Some(v.text.clone()),
+                    Term::Const(_) => None,
+                })
+                .collect()
+        };
+        // Variants from richest to barest: all, those touching the target's variables, none.
+        let touching: Vec<&(bool, crate::pddl::Atom)> =
+            others.iter().copied().filter(|(_, a)| !vars_of(a).is_disjoint(&target_vars)).collect();
+        let within: Vec<&(bool, crate::pddl::Atom)> =
+            others.iter().copied().filter(|(_, a)| vars_of(a).is_subset(&target_vars)).collect();
+        for (variant, chosen) in
+            [("all", others.clone()), ("touching", touching), ("own", within), ("none", vec![])]
+        {
+            let mut vars: BTreeSet<String> = target_vars.clone();
+            for (_, a) in &chosen {
+                vars.extend(vars_of(a));
+            }
+            let params: Vec<ParamSpec> = consumer
+                .params
+                .iter()
+                .filter(|p| vars.contains(p.name.as_str()))
+                .map(|p| ParamSpec {
+                    name: p.name.text.clone(),
+                    ty: type_of(&consumer.params, p.name.as_str()),
+                })
+                .collect();
+            let pre: Vec<String> = chosen.iter().map(|(pos, a)| literal_text(*pos, a)).collect();
+            let precondition = format!("(and {})", pre.join(" "));
+            let effect = format!("(and {})", literal_text(true, target));
+            let key = (params.clone(), precondition.clone());
+            if !seen.insert(format!("{key:?}")) {
+                continue;
+            }
+            let rationale = format!(
+                "No action makes `{pred}` true, but `{}` needs {}. Added `{name}`, which makes it true, with the preconditions of `{}` that fit ({variant}).",
+                consumer.name,
+                literal_text(true, target),
+                consumer.name
+            );
+            out.push(Candidate {
+                rank: rank + out.len() as u32,
+                fixes: vec![Fix::AddAction {
+                    name: name.clone(),
+                    parameters: params,
+                    precondition,
+                    effect,
+                }],
+                rationale,
+                missing_actions: vec![name.clone()],
+            });
+        }
+    }
+    out
+}
+
+fn effect_predicates(e: &Effect) -> BTreeSet<String> {
+    let mut out = BTreeSet::new();
+    fn walk(e: &Effect, out: &mut BTreeSet<String>) {
+        match e {
+            Effect::And(v) => v.iter().for_each(|x| walk(x, out)),
+            Effect::Add(a) | Effect::Delete(a) => {
+                out.insert(a.predicate.text.clone());
+            }
+            Effect::Forall { body, .. } | Effect::When { body, .. } => walk(body, out),
+            Effect::IncreaseCost { .. } => {}
+        }
+    }
+    walk(e, &mut out);
+    out
+}
+
+/// Is type `sub` equal to or below `sup`?
+fn is_subtype(domain: &Domain, sub: &str, sup: &str) -> bool {
+    let mut cur = sub.to_string();
+    for _ in 0..64 {
+        if cur == sup || sup == "object" {
+            return true;
+        }
+        match domain.types.iter().find(|t| t.name.as_str() == cur) {
+            Some(t) => match t.parent.0.first() {
+                Some(p) => cur = p.text.clone(),
+                None => return false,
+            },
+            None => return false,
+        }
+    }
+    false
+}
+
+fn effect_literals(e: &Effect, positive: bool) -> Vec<crate::pddl::Atom> {
+    let mut out = Vec::new();
+    fn walk(e: &Effect, positive: bool, out: &mut Vec<crate::pddl::Atom>) {
+        match e {
+            Effect::And(v) => v.iter().for_each(|x| walk(x, positive, out)),
+            Effect::Add(a) if positive => out.push(a.clone()),
+            Effect::Delete(a) if !positive => out.push(a.clone()),
+            Effect::Forall { body, .. } | Effect::When { body, .. } => walk(body, positive, out),
+            _ => {}
+        }
+    }
+    walk(e, positive, &mut out);
+    out
+}
+
+/// All injective assignments of the predicate's arguments to fitting parameters (bounded).
+fn mappings(
+    domain: &Domain,
+    decl: &PredicateDecl,
+    params: &[TypedName],
+    max: usize,
+) -> Vec<Vec<String>> {
+    let mut out: Vec<Vec<String>> = vec![Vec::new()];
+    for p in &decl.params {
+        let want = p.ty.0.first().map(|t| t.text.clone()).unwrap_or_else(|| "object".into());
+        let mut next = Vec::new();
+        for prefix in &out {
+            for q in params {
+                if prefix.contains(&q.name.text)
+                    || !q.ty.0.iter().any(|t| is_subtype(domain, t.as_str(), &want))
+                {
+                    continue;
+                }
+                let mut v = prefix.clone();
+                v.push(q.name.text.clone());
+                next.push(v);
+                if next.len() >= max {
+                    break;
+                }
+            }
+        }
+        out = next;
+    }
+    out
+}
+
+/// Candidate added effects: an existing action whose parameters can carry the predicate's
+/// arguments gets `(pred ...)` as an effect. What makes an action the likely owner of a lost
+/// effect: it adds nothing at all (an action that only deletes), its name shares a word with the
+/// predicate, or it undoes an action that deletes the predicate (the inverse of pick is drop).
+fn add_effect_candidates(domain: &Domain, decl: &PredicateDecl, base: u32) -> Vec<Candidate> {
+    let pred = decl.name.as_str();
+    let ptoks = tokens(pred);
+    // Predicates added by actions that delete `pred` (their inverse deletes those).
+    let mut inverse_marks: BTreeSet<String> = BTreeSet::new();
+    for b in &domain.actions {
+        if effect_literals(&b.effect, false).iter().any(|a| a.predicate.as_str() == pred) {
+            inverse_marks
+                .extend(effect_literals(&b.effect, true).iter().map(|a| a.predicate.text.clone()));
+        }
+    }
+    let mut out = Vec::new();
+    for a in domain.actions.iter().filter(|a| !a.internal) {
+        let adds = effect_literals(&a.effect, true);
+        let dels = effect_literals(&a.effect, false);
+        let no_adds = adds.is_empty();
+        let overlap = !tokens(a.name.as_str()).is_disjoint(&ptoks);
+        let inverse = dels.iter().any(|d| inverse_marks.contains(d.predicate.as_str()));
+        let positive_pre: Vec<String> = pre_literals(&a.precondition)
+            .iter()
+            .filter(|(pos, _)| *pos)
+            .map(|(_, x)| literal_text(true, x))
+            .collect();
+        // An action that adds nothing, or whose name fits, beats a new action; one that merely
+        // undoes a deleter is a weaker hint (close-door undoes open-door, which stops the
+        // microwave) and comes after it.
+        let bonus = if no_adds {
+            10
+        } else if overlap {
+            30
+        } else if inverse {
+            150
+        } else {
+            200
+        };
+        for args in mappings(domain, decl, &a.params, 12) {
+            let literal = if args.is_empty() {
+                format!("({pred})")
+            } else {
+                format!("({pred} {})", args.join(" "))
+            };
+            if positive_pre.contains(&literal) {
+                continue; // adding what the action requires changes nothing
+            }
+            let why = if no_adds {
+                "it adds nothing at all"
+            } else if overlap {
+                "its name fits"
+            } else if inverse {
+                "it undoes an action that deletes it"
+            } else {
+                "its parameters fit"
+            };
+            out.push(Candidate {
+                rank: base + bonus + out.len() as u32 % 10,
+                fixes: vec![Fix::AddEffect { action: a.name.text.clone(), literal: literal.clone() }],
+                rationale: format!("No action makes `{pred}` true. `{}` is the likely owner of the lost effect ({why}); added the effect {literal}.", a.name),
+                missing_actions: vec![],
+            });
+        }
+    }
+    out
+}
+
+/// All type-correct ground atoms of a predicate (bounded).
+fn ground_atoms(
+    domain: &Domain,
+    problem: &Problem,
+    decl: &PredicateDecl,
+    max: usize,
+) -> Vec<String> {
+    let objects: Vec<&TypedName> = problem.objects.iter().chain(domain.constants.iter()).collect();
+    let mut per_arg: Vec<Vec<String>> = Vec::new();
+    for p in &decl.params {
+        let want = p.ty.0.iter().map(|t| t.text.clone()).collect::<Vec<_>>();
+        let objs: Vec<String> = objects
+            .iter()
+            .filter(|o| {
+                o.ty.0.iter().any(|t| want.iter().any(|w| is_subtype(domain, t.as_str(), w)))
+            })
+            .map(|o| o.name.text.clone())
+            .collect();
+        per_arg.push(objs);
+    }
+    let mut out = vec![Vec::<String>::new()];
+    for choices in &per_arg {
+        let mut next = Vec::new();
+        for prefix in &out {
+            for c in choices {
+                let mut v = prefix.clone();
+                v.push(c.clone());
+                next.push(v);
+                if next.len() > max {
+                    return Vec::new();
+                }
+            }
+        }
+        out = next;
+    }
+    out.into_iter()
+        .map(|args| {
+            if args.is_empty() {
+                format!("({})", decl.name)
+            } else {
+                format!("({} {})", decl.name, args.join(" "))
+            }
+        })
+        .collect()
+}
+
+fn collect_atoms(c: &Condition, out: &mut BTreeSet<String>) {
+    match c {
+        Condition::And(v) | Condition::Or(v) => v.iter().for_each(|x| collect_atoms(x, out)),
+        Condition::Not(b) => collect_atoms(b, out),
+        Condition::Imply(a, b) => {
+            collect_atoms(a, out);
+            collect_atoms(b, out);
+        }
+        Condition::Atom(a) => {
+            out.insert(literal_text(true, a));
+        }
+        Condition::Exists { body, .. } | Condition::Forall { body, .. } => collect_atoms(body, out),
+        Condition::Equal { .. } => {}
+    }
+}
+
+/// Proposes verified repairs for an unsolvable task, best first.
+pub fn repair(
+    domain: &Domain,
+    problem: &Problem,
+    explanation: &Explanation,
+    options: &RepairOptions,
+    cancel: &CancelToken,
+) -> Vec<Repair> {
+    let start = Instant::now();
+    let targets = target_predicates(domain, problem, explanation);
+    let init_preds: BTreeSet<String> =
+        problem.init_atoms().map(|a| a.predicate.text.clone()).collect();
+    let reachable: BTreeSet<String> = crate::ground::ground(domain, problem)
+        .map(|g| g.task.facts.into_iter().collect())
+        .unwrap_or_default();
+    let goal_atoms: BTreeSet<String> = {
+        let mut g = BTreeSet::new();
+        collect_atoms(&problem.goal, &mut g);
+        g
+    };
+    let mut candidates: Vec<Candidate> = Vec::new();
+    let goal_preds: BTreeSet<String> = goal_atoms.iter().filter_map(|a| predicate_of(a)).collect();
+    for (i, decl) in targets.iter().enumerate() {
+        let pred = decl.name.as_str();
+        // Repairs that make a goal predicate true directly come after those that mend the
+        // chain leading to it (an action that conjures the goal explains nothing).
+        let penalty = if goal_preds.contains(pred) && targets.len() > 1 { 5000 } else { 0 };
+        let base = (i as u32) * 1000 + penalty;
+        let no_adder = adders(domain, pred).is_empty();
+        let no_deleter = !domain.actions.iter().any(|a| {
+            effect_literals(&a.effect, false).iter().any(|x| x.predicate.as_str() == pred)
+        });
+        let is_static = no_adder && no_deleter && init_preds.contains(pred);
+        let atoms = ground_atoms(domain, problem, decl, options.max_init_atoms);
+        // Initial facts: never a goal atom (that would assume the goal), only atoms that are
+        // unreachable now.
+        let missing: Vec<String> = atoms
+            .into_iter()
+            .filter(|a| !reachable.contains(a) && !goal_atoms.contains(a))
+            .collect();
+        // The kind of repair that fits the diagnosis comes first: a static fact missing from
+        // the initial state; some atoms of a fluent reachable but not these (a lost initial
+        // fact); or nothing adds the fluent at all (a lost effect or a lost action).
+        let (action_rank, effect_base, init_rank) = if is_static {
+            (base + 500, base + 300, base)
+        } else if !no_adder {
+            // The domain can make it true but the start state lacks what it takes.
+            (base + 500, base + 300, base + 5)
+        } else {
+            (base + 100, base, base + 600)
+        };
+        candidates.extend(new_action_candidates(domain, decl, action_rank));
+        candidates.extend(add_effect_candidates(domain, decl, effect_base));
+        if !missing.is_empty() {
+            candidates.push(Candidate {
+                rank: init_rank,
+                fixes: missing.into_iter().map(|atom| Fix::AddInitFact { atom }).collect(),
+                rationale: format!(
+                    "`{pred}` facts the task needs are missing from the initial state."
+                ),
+                missing_actions: vec![],
+            });
+        }
+    }
+    candidates.sort_by_key(|c| c.rank);
+    let mut out: Vec<Repair> = Vec::new();
+    let mut seen: BTreeSet<String> = BTreeSet::new();
+    for c in candidates {
+        if out.len() >= options.max_repairs
+            || start.elapsed() > options.budget
+            || cancel.is_cancelled()
+        {
+            break;
+        }
+        let is_init = c.fixes.iter().all(|f| matches!(f, Fix::AddInitFact { .. }));
+        let Some((fixes, report)) = verify(domain, problem, FixSet::new(c.fixes), options, cancel)
+        else {
+            continue;
+        };
+        let fixes = if is_init { minimise_init(domain, problem, fixes, &report) } else { fixes };
+        let key = serde_json::to_string(&fixes).unwrap_or_default();
+        if !seen.insert(key) {
+            continue;
+        }
+        // Re-verify a minimised set (it must still solve).
+        let Some((fixes, report)) = verify(domain, problem, fixes, options, cancel) else {
+            continue;
+        };
+        let rationale = if is_init {
+            format!(
+                "{} Added {} initial fact(s): {}.",
+                c.rationale,
+                fixes.fixes.len(),
+                fixes.fixes.iter().map(Fix::summary).collect::<Vec<_>>().join(", ")
+            )
+        } else {
+            c.rationale
+        };
+        out.push(Repair {
+            fixes,
+            rationale,
+            missing_actions: c.missing_actions,
+            plan: report.plan_strings(),
+            cost: report.cost,
+        });
+    }
+    out
+}
+
+fn verify(
+    domain: &Domain,
+    problem: &Problem,
+    fixes: FixSet,
+    options: &RepairOptions,
+    cancel: &CancelToken,
+) -> Option<(FixSet, PlanReport)> {
+    let (d, p) = patch::apply(domain, problem, &fixes).ok()?;
+    let opts = PlanOptions { search: SearchConfig::default(), ..Default::default() }
+        .with_time_limit(options.check_time.as_secs_f64());
+    let r = planner::plan(&d, &p, &opts, cancel, &mut |_| {}).ok()?;
+    (r.status == Status::Solved).then_some((fixes, r))
+}
+
+/// Drops added initial facts that the found plan does not need (checked by the validator).
+fn minimise_init(domain: &Domain, problem: &Problem, fixes: FixSet, report: &PlanReport) -> FixSet {
+    let mut kept = fixes.fixes.clone();
+    let mut i = 0;
+    while i < kept.len() {
+        let mut trial = kept.clone();
+        trial.remove(i);
+        let ok = patch::apply(domain, problem, &FixSet::new(trial.clone()))
+            .map(|(d, p)| validate::validate(&d, &p, &report.plan).valid)
+            .unwrap_or(false);
+        if ok {
+            kept = trial;
+        } else {
+            i += 1;
+        }
+    }
+    FixSet::new(kept)
+}
+
+fn predicate_of(literal: &str) -> Option<String> {
+    let t = literal.trim().strip_prefix("(not ").unwrap_or(literal.trim());
+    let t = t.trim_start_matches('(');
+    t.split(|c: char| c.is_whitespace() || c == ')')
+        .next()
+        .filter(|s| !s.is_empty())
+        .map(str::to_lowercase)
+}
+
+/// (action, blamed literals, why) for every blocked action of the explanation.
+pub fn blamed(explanation: &Explanation) -> Vec<(String, String, String)> {
+    explanation
+        .blocked_actions
+        .iter()
+        .map(|b| (b.action.clone(), b.blamed_preconditions.join(" "), b.reason.clone()))
+        .collect()
+}
+
+/// The predicates on the blocked chain, most relevant first: the root causes (nothing adds
+/// them), then the blamed preconditions of blocked actions, then the unreachable goals'.
+fn target_predicates<'a>(
+    domain: &'a Domain,
+    _problem: &Problem,
+    explanation: &Explanation,
+) -> Vec<&'a PredicateDecl> {
+    let mut ordered: Vec<String> = Vec::new();
+    let mut push = |p: String| {
+        if !ordered.contains(&p) {
+            ordered.push(p);
+        }
+    };
+    for r in &explanation.root_causes {
+        push(r.to_lowercase());
+    }
+    for b in &explanation.blocked_actions {
+        for r in &b.root_causes {
+            push(r.to_lowercase());
+        }
+    }
+    for b in &explanation.blocked_actions {
+        for l in &b.blamed_preconditions {
+            if let Some(p) = predicate_of(l) {
+                push(p);
+            }
+        }
+    }
+    for g in &explanation.unreachable_goals {
+        if let Some(p) = predicate_of(g) {
+            push(p);
+        }
+    }
+    // Relaxed-reachable but unsolvable: predicates that nothing makes true again.
+    for p in &explanation.unachievable_predicates {
+        if !p.needed_by.is_empty() {
+            push(p.predicate.to_lowercase());
+        }
+    }
+    ordered
+        .iter()
+        .filter_map(|name| domain.predicates.iter().find(|d| d.name.as_str() == name))
+        .take(6)
+        .collect()
+}
