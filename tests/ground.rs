@@ -19,10 +19,6 @@ fn shared_dir(sub: &str) -> Option<PathBuf> {
     found
 }
 
-fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ground").join(name)
-}
-
 /// (domain folder, domain file, problem file) for every IPC problem, sorted.
 fn ipc_problems(dir: &Path) -> Vec<(String, PathBuf, PathBuf)> {
     let mut out = Vec::new();
@@ -200,4 +196,111 @@ fn ipc_suite_grounds() {
         "count changes (re-bless with COGENT_BLESS=1 if intended):\n{}",
         mismatches.join("\n")
     );
+}
+
+fn bundled(name: &str) -> (cogent::pddl::Domain, cogent::pddl::Problem) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains").join(name);
+    load(&root.join("domain.pddl"), &root.join("problem.pddl"))
+}
+
+#[test]
+fn flawed_microwave_explanation_points_at_microwave_on_and_wait_finish() {
+    let (d, p) = bundled("microwave-flawed");
+    let e = explain(&d, &p);
+    println!("{e}\n{}", serde_json::to_string_pretty(&e).unwrap());
+    assert!(!e.relaxed_reachable);
+    assert_eq!(e.unreachable_goals, vec!["(food-hot soup-bowl)"]);
+    assert_eq!(e.root_causes, vec!["microwave-on"]);
+    let first = e.blocked_actions.first().expect("a blocked action");
+    assert_eq!(first.action, "wait-finish");
+    assert_eq!(first.blamed_preconditions, vec!["(microwave-on ?m)"]);
+    assert!(first.reason.contains("no action adds microwave-on"), "{}", first.reason);
+    assert_eq!(first.root_causes, vec!["microwave-on"]);
+    let mo =
+        e.unachievable_predicates.iter().find(|p| p.predicate == "microwave-on").expect("listed");
+    assert_eq!(mo.init_atoms, 0);
+    assert_eq!(mo.needed_by, vec!["wait-finish"]);
+    assert!(
+        e.unachievable_predicates.iter().all(|p| p.predicate != "food-hot"),
+        "wait-finish adds it"
+    );
+    assert!(e.undeletable_predicates.contains(&"food-hot".to_string()));
+    let shown = e.to_string();
+    assert!(shown.contains("microwave-on") && shown.contains("wait-finish"), "{shown}");
+    assert!(shown.lines().count() <= 6, "a few short lines: {shown}");
+    // JSON with stable field names, and it round-trips.
+    let json = serde_json::to_value(&e).unwrap();
+    for k in [
+        "unreachable_goals",
+        "unachievable_predicates",
+        "blocked_actions",
+        "relaxed_reachable",
+        "summary",
+    ] {
+        assert!(json.get(k).is_some(), "field {k}");
+    }
+    let b = &json["blocked_actions"][0];
+    for k in ["action", "blamed_preconditions", "reason"] {
+        assert!(b.get(k).is_some(), "blocked action field {k}");
+    }
+    let back: cogent::ground::Explanation = serde_json::from_value(json).unwrap();
+    assert_eq!(back, e);
+    // The grounded task keeps the unreachable goal atom, with nothing adding it.
+    let t = ground(&d, &p).unwrap().task;
+    let hot = t.facts.iter().position(|f| f == "(food-hot soup-bowl)").expect("goal fact") as u32;
+    assert!(t.goal.contains(&hot));
+    assert!(t
+        .operators
+        .iter()
+        .all(|o| !o.add.contains(&hot) && o.cond_effects.iter().all(|c| !c.add.contains(&hot))));
+}
+
+#[test]
+fn full_microwave_is_relaxed_reachable() {
+    let (d, p) = bundled("microwave");
+    let e = explain(&d, &p);
+    assert!(e.relaxed_reachable, "{e}");
+    assert!(e.unreachable_goals.is_empty() && e.root_causes.is_empty());
+    assert!(e.blocked_actions.is_empty(), "{:?}", e.blocked_actions);
+    assert!(e.summary.contains("relaxed-reachable"));
+}
+
+#[test]
+fn blame_chains_through_blocked_adders() {
+    // c needs (b), only added by mk-b, which needs (a), which nothing adds.
+    let d = "(define (domain chain) (:requirements :strips)
+      (:predicates (a) (b) (c) (s))
+      (:action mk-b :parameters () :precondition (and (s) (a)) :effect (b))
+      (:action mk-c :parameters () :precondition (b) :effect (c)))";
+    let p = "(define (problem chain) (:domain chain) (:init (s)) (:goal (c)))";
+    let e = explain(&parse_domain(d).unwrap(), &parse_problem(p).unwrap());
+    assert_eq!(e.unreachable_goals, vec!["(c)"]);
+    assert_eq!(e.root_causes, vec!["a"]);
+    let acts: Vec<&str> = e.blocked_actions.iter().map(|b| b.action.as_str()).collect();
+    assert_eq!(acts, vec!["mk-c", "mk-b"]);
+    assert_eq!(e.blocked_actions[0].blamed_preconditions, vec!["(b)"]);
+    assert!(
+        e.blocked_actions[0].reason.contains("only added by mk-b"),
+        "{}",
+        e.blocked_actions[0].reason
+    );
+    assert_eq!(
+        e.blocked_actions[1].blamed_preconditions,
+        vec!["(a)"],
+        "(s) holds, so only (a) is blamed"
+    );
+    assert_eq!(e.blocked_actions[0].root_causes, vec!["a"]);
+}
+
+#[test]
+fn gripper_prob01_matches_fast_downward_operator_count() {
+    let Some(dir) = shared_dir("benchmarks/ipc") else { return };
+    let (d, p) = load(&dir.join("gripper/domain.pddl"), &dir.join("gripper/prob01.pddl"));
+    let g = ground(&d, &p).unwrap();
+    // FD's translator: "Translator operators: 34" (2 rooms, 4 balls, 2 grippers:
+    // 2 moves + 16 picks + 16 drops).
+    assert_eq!(g.task.operators.len(), 34);
+    assert!(g.task.operators.iter().any(|o| o.name == "(pick ball1 rooma left)"));
+    assert!(!g.task.general_cost);
+    assert_eq!(g.task.goal.len(), 4);
 }

@@ -77,7 +77,10 @@ impl fmt::Display for Explanation {
         let unach: Vec<String> = self
             .unachievable_predicates
             .iter()
-            .filter(|p| !p.needed_by.is_empty())
+            .filter(|p| {
+                !p.needed_by.is_empty()
+                    && (p.init_atoms == 0 || self.root_causes.contains(&p.predicate))
+            })
             .map(|p| {
                 format!(
                     "{} (init atoms: {}, needed by {})",
