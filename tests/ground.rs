@@ -122,6 +122,8 @@ fn check_task(label: &str, task: &Task) {
 
 /// Expected (operators, facts) per IPC problem, regenerated with `COGENT_BLESS=1`.
 const COUNTS: &str = "tests/ground/ipc_counts.tsv";
+/// Tasks with more recorded operators than this are skipped by unoptimised test builds.
+const HEAVY_OPS: usize = 20_000;
 
 #[test]
 fn ipc_suite_grounds() {
@@ -140,9 +142,16 @@ fn ipc_suite_grounds() {
     let mut slowest: Vec<(f64, String, usize)> = Vec::new();
     let only = std::env::var("COGENT_GROUND_ONLY").ok();
     let mut failures: Vec<String> = Vec::new();
+    let mut skipped: Vec<String> = Vec::new();
     for (dom, dfile, pfile) in ipc_problems(&dir) {
         let key = format!("{dom}/{}", pfile.file_name().unwrap().to_string_lossy());
         if only.as_ref().is_some_and(|o| !key.contains(o.as_str())) {
+            continue;
+        }
+        // Unoptimised builds skip the heaviest tasks (set COGENT_GROUND_ALL=1 to include them).
+        let heavy = expected.get(&key).is_some_and(|&(ops, _)| ops > HEAVY_OPS);
+        if heavy && cfg!(debug_assertions) && std::env::var("COGENT_GROUND_ALL").is_err() {
+            skipped.push(key);
             continue;
         }
         let (d, p) = load(&dfile, &pfile);
@@ -169,6 +178,12 @@ fn ipc_suite_grounds() {
         );
         slowest.push((g.stats.ms, key.clone(), g.stats.operators));
         got.insert(key, (g.stats.operators, g.stats.facts));
+    }
+    if !skipped.is_empty() {
+        println!(
+            "skipped {} tasks with more than {HEAVY_OPS} operators in this unoptimised build (COGENT_GROUND_ALL=1 includes them)",
+            skipped.len()
+        );
     }
     assert!(failures.is_empty(), "grounding failed:\n{}", failures.join("\n"));
     slowest.sort_by(|a, b| b.0.total_cmp(&a.0));

@@ -8,7 +8,7 @@
 //! added them down to root causes (predicates nothing adds). When everything is
 //! relaxed-reachable it says so: any unsolvability then comes from delete effects.
 
-use std::collections::{BTreeSet, HashMap, HashSet};
+use std::collections::BTreeSet;
 use std::fmt;
 
 use serde::{Deserialize, Serialize};
@@ -17,6 +17,7 @@ use crate::pddl::ast::{Domain, Problem};
 
 use super::normalize::{self, NLit, NormAction, NormGoal, Normalized, GOAL_ACTION};
 use super::reach::{self, ground_args, Query, Reach, UNBOUND};
+use super::{Map, Set};
 
 /// A predicate no action can make true (or false).
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -131,18 +132,18 @@ struct Explainer<'a> {
     n: &'a Normalized,
     r: &'a Reach,
     /// Schema name → normalised action indices (the goal action under GOAL_ACTION).
-    by_schema: HashMap<String, Vec<usize>>,
+    by_schema: Map<String, Vec<usize>>,
     /// Predicate → schemas with an add effect on it.
-    adders: HashMap<u32, BTreeSet<String>>,
-    blocked: HashMap<String, BlockedAction>,
+    adders: Map<u32, BTreeSet<String>>,
+    blocked: Map<String, BlockedAction>,
     /// Blamed literals per blocked schema, as (predicate, literal) for chaining.
-    blamed_preds: HashMap<String, Vec<u32>>,
+    blamed_preds: Map<String, Vec<u32>>,
 }
 
 impl<'a> Explainer<'a> {
     fn new(domain: &'a Domain, n: &'a Normalized, r: &'a Reach) -> Self {
-        let mut by_schema: HashMap<String, Vec<usize>> = HashMap::new();
-        let mut adders: HashMap<u32, BTreeSet<String>> = HashMap::new();
+        let mut by_schema: Map<String, Vec<usize>> = Map::default();
+        let mut adders: Map<u32, BTreeSet<String>> = Map::default();
         for (i, a) in n.actions.iter().enumerate() {
             by_schema.entry(a.schema.clone()).or_default().push(i);
             for e in &a.effects {
@@ -157,8 +158,8 @@ impl<'a> Explainer<'a> {
             r,
             by_schema,
             adders,
-            blocked: HashMap::new(),
-            blamed_preds: HashMap::new(),
+            blocked: Map::default(),
+            blamed_preds: Map::default(),
         }
     }
 
@@ -191,7 +192,7 @@ impl<'a> Explainer<'a> {
         }
         let names: Vec<String> = self.blocked.keys().cloned().collect();
         for s in names {
-            let roots = self.roots_of_schema(&s, &mut HashSet::new());
+            let roots = self.roots_of_schema(&s, &mut Set::default());
             if let Some(b) = self.blocked.get_mut(&s) {
                 b.root_causes = roots.into_iter().collect();
             }
@@ -253,18 +254,18 @@ impl<'a> Explainer<'a> {
         // Root causes behind the goals, and the schemas on those chains.
         let mut root_causes = BTreeSet::new();
         let mut on_path: Vec<String> = Vec::new();
-        let mut visited = HashSet::new();
+        let mut visited = Set::default();
         for &p in &goal_preds {
             self.roots_of_pred(p, &mut visited, &mut root_causes, &mut on_path);
         }
 
         // Predicates.
-        let mut init_count: HashMap<u32, usize> = HashMap::new();
+        let mut init_count: Map<u32, usize> = Map::default();
         for (p, rel) in self.r.store.rels.iter().enumerate() {
             init_count.insert(p as u32, rel.len());
         }
-        let mut needed_by: HashMap<u32, BTreeSet<String>> = HashMap::new();
-        let mut deleted: HashSet<u32> = HashSet::new();
+        let mut needed_by: Map<u32, BTreeSet<String>> = Map::default();
+        let mut deleted: Set<u32> = Set::default();
         for a in &self.n.actions {
             if a.schema_index.is_none() {
                 continue;
@@ -477,10 +478,10 @@ impl<'a> Explainer<'a> {
         found
     }
 
-    fn roots_of_schema(&self, s: &str, visited: &mut HashSet<String>) -> BTreeSet<String> {
+    fn roots_of_schema(&self, s: &str, visited: &mut Set<String>) -> BTreeSet<String> {
         let mut out = BTreeSet::new();
         let mut path = Vec::new();
-        let mut vp = HashSet::new();
+        let mut vp = Set::default();
         if !visited.insert(s.to_string()) {
             return out;
         }
@@ -494,7 +495,7 @@ impl<'a> Explainer<'a> {
     fn roots_of_pred(
         &self,
         p: u32,
-        visited: &mut HashSet<u32>,
+        visited: &mut Set<u32>,
         roots: &mut BTreeSet<String>,
         path: &mut Vec<String>,
     ) {

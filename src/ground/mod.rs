@@ -6,7 +6,7 @@
 //! complementary facts `(not (p a))`, add-wins normalisation). [`explain`] reuses the fixpoint to
 //! say why a task is unsolvable in the relaxed sense.
 
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -14,6 +14,11 @@ use thiserror::Error;
 
 use crate::pddl::ast::{Domain, InitItem, Problem, Requirement, Term};
 use crate::task::{CondEffect, FactId, Operator, Task};
+
+/// Hash map with a fixed fast hasher (deterministic iteration, so grounding is reproducible).
+pub(crate) type Map<K, V> = std::collections::HashMap<K, V, foldhash::fast::FixedState>;
+/// Hash set with a fixed fast hasher.
+pub(crate) type Set<T> = std::collections::HashSet<T, foldhash::fast::FixedState>;
 
 pub mod explain;
 pub mod normalize;
@@ -156,12 +161,13 @@ struct Instantiator<'a> {
     init: &'a [(u32, Vec<u32>)],
     general_cost: bool,
     atoms: Vec<(u32, Box<[u32]>)>,
-    atom_index: HashMap<(u32, Box<[u32]>), AtomId>,
+    /// Per predicate: arguments → atom id.
+    atom_index: Vec<Map<Box<[u32]>, AtomId>>,
     /// Atoms whose complement is needed.
-    negated: HashSet<AtomId>,
+    negated: Set<AtomId>,
     /// Facts nothing can achieve (unreachable goal atoms).
     extra_goal_facts: Vec<String>,
-    functions: HashMap<(String, Vec<u32>), i64>,
+    functions: Map<(String, Vec<u32>), i64>,
 }
 
 impl<'a> Instantiator<'a> {
@@ -172,7 +178,7 @@ impl<'a> Instantiator<'a> {
         init: &'a [(u32, Vec<u32>)],
         general_cost: bool,
     ) -> Self {
-        let mut functions = HashMap::new();
+        let mut functions = Map::default();
         for i in &problem.init {
             if let InitItem::Assign { function, value, .. } = i {
                 let args: Option<Vec<u32>> = function
@@ -186,7 +192,7 @@ impl<'a> Instantiator<'a> {
             }
         }
         let mut atoms = Vec::new();
-        let mut atom_index = HashMap::new();
+        let mut atom_index: Vec<Map<Box<[u32]>, AtomId>> = vec![Map::default(); r.store.rels.len()];
         for (p, rel) in r.store.rels.iter().enumerate() {
             if r.is_static[p] {
                 continue;
@@ -194,7 +200,7 @@ impl<'a> Instantiator<'a> {
             for t in &rel.tuples {
                 let id = atoms.len() as AtomId;
                 atoms.push((p as u32, t.clone()));
-                atom_index.insert((p as u32, t.clone()), id);
+                atom_index[p].insert(t.clone(), id);
             }
         }
         Instantiator {
@@ -204,15 +210,14 @@ impl<'a> Instantiator<'a> {
             general_cost,
             atoms,
             atom_index,
-            negated: HashSet::new(),
+            negated: Set::default(),
             extra_goal_facts: Vec::new(),
             functions,
         }
     }
 
     fn atom_id(&self, pred: u32, args: &[u32]) -> Option<AtomId> {
-        // Boxed-slice keys: build the key once per lookup.
-        self.atom_index.get(&(pred, args.into())).copied()
+        self.atom_index.get(pred as usize).and_then(|m| m.get(args)).copied()
     }
 
     /// A condition literal under a binding: `Ok(None)` when it is always true (static, or a
@@ -642,7 +647,7 @@ impl<'a> Instantiator<'a> {
             pos_fact[a as usize] = facts.len() as FactId;
             facts.push(names[a as usize].clone());
         }
-        let mut neg_fact: HashMap<AtomId, FactId> = HashMap::new();
+        let mut neg_fact: Map<AtomId, FactId> = Map::default();
         let mut negs: Vec<AtomId> = self.negated.iter().copied().collect();
         negs.sort_by(|&a, &b| names[a as usize].cmp(&names[b as usize]));
         for a in negs {
@@ -673,7 +678,7 @@ impl<'a> Instantiator<'a> {
         goal.sort_unstable();
         goal.dedup();
 
-        let mut init_atoms: HashSet<AtomId> = HashSet::new();
+        let mut init_atoms: Set<AtomId> = Set::default();
         for (p, args) in self.init {
             if let Some(id) = self.atom_id(*p, args) {
                 init_atoms.insert(id);
@@ -810,7 +815,7 @@ fn simplify_redundant(o: &mut Operator, complement: &[Option<FactId>]) {
 /// is not a strict superset of another's (DNF splitting produces such copies); exact
 /// duplicates are kept once.
 fn remove_dominated(ops: &mut Vec<Operator>) {
-    let mut by_name: HashMap<&str, Vec<usize>> = HashMap::new();
+    let mut by_name: Map<&str, Vec<usize>> = Map::default();
     for (i, o) in ops.iter().enumerate() {
         by_name.entry(o.name.as_str()).or_default().push(i);
     }

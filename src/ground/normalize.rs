@@ -19,13 +19,12 @@
 //! * A goal that is not a conjunction of literals becomes an internal goal action with a fresh
 //!   goal predicate (what Fast Downward's translator does).
 
-use std::collections::HashMap;
-
 use crate::pddl::ast::{
     ActionSchema, Atom, Condition, Domain, Effect, NumericExpr, Problem, Term, TypeSpec, TypedName,
 };
 
 use super::GroundError;
+use super::Map;
 
 /// The most disjuncts one formula may expand to before normalisation gives up.
 pub const MAX_DISJUNCTS: usize = 4096;
@@ -144,12 +143,12 @@ pub enum NormGoal {
 #[derive(Clone, Debug)]
 pub struct Normalized {
     pub objects: Vec<String>,
-    pub object_index: HashMap<String, u32>,
+    pub object_index: Map<String, u32>,
     /// Predicate names (domain predicates, then type predicates, then the goal predicate).
     pub predicates: Vec<String>,
-    pub predicate_index: HashMap<String, u32>,
+    pub predicate_index: Map<String, u32>,
     /// Objects of each type predicate (indexed by predicate), for quantifier expansion.
-    pub type_objects: HashMap<u32, Vec<u32>>,
+    pub type_objects: Map<u32, Vec<u32>>,
     pub actions: Vec<NormAction>,
     pub goal: NormGoal,
     /// Predicate index of the goal predicate, when the goal was compiled.
@@ -250,7 +249,7 @@ fn normal_form(f: F, what: &str) -> Result<Vec<(Conj, Option<F>)>, GroundError> 
 
 /// Where new variables for lifted existentials go.
 struct Scope<'a> {
-    vars: HashMap<String, Arg>,
+    vars: Map<String, Arg>,
     var_names: &'a mut Vec<String>,
     /// Lifted variables are appended here.
     lifted: &'a mut Vec<u32>,
@@ -260,12 +259,12 @@ struct Builder<'a> {
     domain: &'a Domain,
     n: Normalized,
     /// Declared type → parent types.
-    parents: HashMap<String, Vec<String>>,
+    parents: Map<String, Vec<String>>,
 }
 
 /// Normalises a domain against a problem's objects.
 pub fn normalize(domain: &Domain, problem: &Problem) -> Result<Normalized, GroundError> {
-    let mut parents: HashMap<String, Vec<String>> = HashMap::new();
+    let mut parents: Map<String, Vec<String>> = Map::default();
     for t in &domain.types {
         parents
             .entry(t.name.text.clone())
@@ -276,10 +275,10 @@ pub fn normalize(domain: &Domain, problem: &Problem) -> Result<Normalized, Groun
         domain,
         n: Normalized {
             objects: Vec::new(),
-            object_index: HashMap::new(),
+            object_index: Map::default(),
             predicates: Vec::new(),
-            predicate_index: HashMap::new(),
-            type_objects: HashMap::new(),
+            predicate_index: Map::default(),
+            type_objects: Map::default(),
             actions: Vec::new(),
             goal: NormGoal::Literals(Vec::new()),
             goal_predicate: None,
@@ -590,7 +589,7 @@ impl<'a> Builder<'a> {
         let mut lifted = Vec::new();
         let mut params = Vec::new();
         let mut type_lits = Vec::new();
-        let mut vars = HashMap::new();
+        let mut vars = Map::default();
         for p in &a.params {
             let v = var_names.len() as u32;
             var_names.push(p.name.text.clone());
@@ -710,7 +709,7 @@ impl<'a> Builder<'a> {
         let mut var_names = Vec::new();
         let mut lifted = Vec::new();
         let mut scope =
-            Scope { vars: HashMap::new(), var_names: &mut var_names, lifted: &mut lifted };
+            Scope { vars: Map::default(), var_names: &mut var_names, lifted: &mut lifted };
         let f = self.nnf(goal, true, &mut scope)?;
         let dnf = normal_form(f, "goal")?;
         if dnf.is_empty() {

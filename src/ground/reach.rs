@@ -10,9 +10,8 @@
 //! last fact arrives. The join orders literals greedily (fully bound first, then the smallest
 //! candidate list from a per-position index).
 
-use std::collections::{HashMap, HashSet};
-
 use super::normalize::{Arg, Constraint, NAtom, NLit, NormAction, Normalized};
+use super::{Map, Set};
 
 /// Value of an unbound variable in a binding.
 pub const UNBOUND: u32 = u32::MAX;
@@ -21,9 +20,9 @@ pub const UNBOUND: u32 = u32::MAX;
 #[derive(Clone, Debug, Default)]
 pub struct Relation {
     pub tuples: Vec<Box<[u32]>>,
-    set: HashSet<Box<[u32]>>,
+    set: Set<Box<[u32]>>,
     /// `index[pos][obj]` = tuple indices with `obj` at `pos`.
-    index: Vec<HashMap<u32, Vec<u32>>>,
+    index: Vec<Map<u32, Vec<u32>>>,
 }
 
 impl Relation {
@@ -34,7 +33,7 @@ impl Relation {
         let t: Box<[u32]> = args.into();
         let i = self.tuples.len() as u32;
         if self.index.len() < args.len() {
-            self.index.resize_with(args.len(), HashMap::new);
+            self.index.resize_with(args.len(), Map::default);
         }
         for (pos, &o) in args.iter().enumerate() {
             self.index[pos].entry(o).or_default().push(i);
@@ -359,7 +358,7 @@ pub fn reach(
             triggers[atom.pred as usize].push((ri, li));
         }
     }
-    let mut seen: Vec<HashSet<Box<[u32]>>> = vec![HashSet::new(); n.actions.len()];
+    let mut seen: Vec<Set<Box<[u32]>>> = vec![Set::default(); n.actions.len()];
     let mut instances: Vec<Vec<Box<[u32]>>> = vec![Vec::new(); n.actions.len()];
     let mut queue: Vec<(u32, Box<[u32]>)> = Vec::new();
     let mut total = 0usize;
@@ -369,7 +368,7 @@ pub fn reach(
                 binding: &[u32],
                 store: &mut Store,
                 queue: &mut Vec<(u32, Box<[u32]>)>,
-                seen: &mut Vec<HashSet<Box<[u32]>>>,
+                seen: &mut Vec<Set<Box<[u32]>>>,
                 instances: &mut Vec<Vec<Box<[u32]>>>,
                 total: &mut usize| {
         let a: &NormAction = &n.actions[rule.action];
