@@ -864,6 +864,9 @@ fn touched(op: &ProtoOp) -> Vec<AtomId> {
     v
 }
 
+/// One effect on a complementary fact: (condition, true for add / false for delete).
+type ComplementEffect = (Vec<Lit>, bool);
+
 /// The effects on the complement `(not p)` of atom `p` for one operator, as (condition, add?).
 ///
 /// `(not p)` must become false whenever `p` is added (condition `A_i` of each add), and true
@@ -873,7 +876,7 @@ fn touched(op: &ProtoOp) -> Vec<AtomId> {
 fn complement_effects(
     op: &ProtoOp,
     p: AtomId,
-) -> Result<(Vec<(Vec<Lit>, bool)>, Vec<AtomId>), GroundError> {
+) -> Result<(Vec<ComplementEffect>, Vec<AtomId>), GroundError> {
     let empty: Vec<Lit> = Vec::new();
     let mut adds: Vec<&Vec<Lit>> = Vec::new();
     let mut dels: Vec<&Vec<Lit>> = Vec::new();

@@ -13,6 +13,9 @@
 use super::normalize::{Arg, Constraint, NAtom, NLit, NormAction, Normalized};
 use super::{Map, Set};
 
+/// A per-position index lookup: `(argument position, object)`, or a full scan.
+type IndexKey = Option<(usize, u32)>;
+
 /// Value of an unbound variable in a binding.
 pub const UNBOUND: u32 = u32::MAX;
 
@@ -176,7 +179,8 @@ impl<'a> Query<'a> {
             return out(binding);
         }
         // Choose the literal with the fewest candidates.
-        let mut best: Option<(usize, usize, Option<(usize, u32)>)> = None; // (slot, count, key)
+        // (slot in `remaining`, candidate count, index key (position, object))
+        let mut best: Option<(usize, usize, IndexKey)> = None;
         for (slot, &li) in remaining.iter().enumerate() {
             let atom = self.pos[li];
             let Some(rel) = store.rels.get(atom.pred as usize) else {
