@@ -191,8 +191,11 @@ fn ipc_suite_grounds() {
         println!("ground {k}: {ms:.1} ms, {ops} operators");
     }
     if bless {
+        // Skipped (heavy) tasks keep their recorded counts.
+        let mut all = expected.clone();
+        all.extend(got.iter().map(|(k, v)| (k.clone(), *v)));
         let mut s = String::new();
-        for (k, (o, f)) in &got {
+        for (k, (o, f)) in &all {
             s.push_str(&format!("{k}\t{o}\t{f}\n"));
         }
         std::fs::write(&counts_path, s).unwrap();
@@ -318,4 +321,39 @@ fn gripper_prob01_matches_fast_downward_operator_count() {
     assert!(g.task.operators.iter().any(|o| o.name == "(pick ball1 rooma left)"));
     assert!(!g.task.general_cost);
     assert_eq!(g.task.goal.len(), 4);
+}
+
+/// End to end: the first two problems of every IPC domain are planned with the default
+/// satisficing configuration and every plan found passes the independent validator (the
+/// planner refuses to return a plan that does not), so a grounding bug shows up here.
+#[test]
+fn ipc_plans_from_the_grounded_task_validate() {
+    use cogent::planner::{plan, PlanOptions, PlannerError, Status};
+    use cogent::search::CancelToken;
+    let Some(dir) = shared_dir("benchmarks/ipc") else { return };
+    let mut per_domain: BTreeMap<String, usize> = BTreeMap::new();
+    let mut solved = 0;
+    let mut tried = 0;
+    let mut bad = Vec::new();
+    for (dom, dfile, pfile) in ipc_problems(&dir) {
+        let n = per_domain.entry(dom.clone()).or_default();
+        if *n >= 2 {
+            continue;
+        }
+        *n += 1;
+        let (d, p) = load(&dfile, &pfile);
+        tried += 1;
+        let options = PlanOptions::default().with_time_limit(5.0);
+        match plan(&d, &p, &options, &CancelToken::new(), &mut |_| {}) {
+            Ok(r) if r.status == Status::Solved => solved += 1,
+            Ok(r) => println!("{dom}/{}: {}", pfile.display(), r.status.as_str()),
+            Err(e @ PlannerError::InvalidPlan(_)) | Err(e @ PlannerError::BadOperatorName(_)) => {
+                bad.push(format!("{dom}/{}: {e}", pfile.display()))
+            }
+            Err(e) => bad.push(format!("{dom}/{}: {e}", pfile.display())),
+        }
+    }
+    println!("solved {solved} of {tried}");
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+    assert!(solved * 10 >= tried * 8, "solved only {solved} of {tried}");
 }

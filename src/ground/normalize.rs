@@ -581,7 +581,9 @@ impl<'a> Builder<'a> {
             }
         }
         restore(scope, saved);
-        Ok(if positive { F::And(parts) } else { F::Or(parts) })
+        // A universally acting quantifier is a conjunction over its instances, whatever the
+        // polarity: ¬∃x B = ∀x ¬B.
+        Ok(F::And(parts))
     }
 
     fn action(&mut self, index: usize, a: &ActionSchema) -> Result<(), GroundError> {

@@ -175,3 +175,18 @@ fn equality_and_existential_parameters() {
     n.dedup();
     assert_eq!(n, vec!["(a o1 o2)", "(a o2 o1)"]);
 }
+
+#[test]
+fn negated_existential_is_a_conjunction_of_negations() {
+    let d = "(define (domain ne) (:requirements :adl)
+      (:types box)
+      (:predicates (full ?b - box) (done))
+      (:action fill :parameters (?b - box) :precondition (and) :effect (full ?b))
+      (:action finish :parameters ()
+        :precondition (not (exists (?b - box) (full ?b))) :effect (done)))";
+    let p = "(define (problem ne) (:domain ne) (:objects b1 b2 - box) (:init) (:goal (done)))";
+    let t = g(d, p);
+    let fin: Vec<&Operator> = t.operators.iter().filter(|o| o.name == "(finish)").collect();
+    assert_eq!(fin.len(), 1);
+    assert_eq!(names(&t, &fin[0].pre), vec!["(not (full b1))", "(not (full b2))"]);
+}
