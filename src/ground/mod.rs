@@ -6,7 +6,7 @@
 //! complementary facts `(not (p a))`, add-wins normalisation). [`explain`] reuses the fixpoint to
 //! say why a task is unsolvable in the relaxed sense.
 
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -14,6 +14,11 @@ use thiserror::Error;
 
 use crate::pddl::ast::{Domain, InitItem, Problem, Requirement, Term};
 use crate::task::{CondEffect, FactId, Operator, Task};
+
+/// Hash map with a fixed fast hasher (deterministic iteration, so grounding is reproducible).
+pub(crate) type Map<K, V> = std::collections::HashMap<K, V, foldhash::fast::FixedState>;
+/// Hash set with a fixed fast hasher.
+pub(crate) type Set<T> = std::collections::HashSet<T, foldhash::fast::FixedState>;
 
 pub mod explain;
 pub mod normalize;
@@ -91,6 +96,7 @@ pub fn ground(domain: &Domain, problem: &Problem) -> Result<Grounded, GroundErro
         || problem.metric.is_some();
     let mut task = Instantiator::new(&n, &r, problem, &init, general_cost).run()?;
     prune::prune(&mut task);
+    prune::prune_irrelevant(&mut task);
     let stats = GroundStats {
         schemas: domain.actions.len(),
         normalized_actions: n.actions.len(),
@@ -155,12 +161,13 @@ struct Instantiator<'a> {
     init: &'a [(u32, Vec<u32>)],
     general_cost: bool,
     atoms: Vec<(u32, Box<[u32]>)>,
-    atom_index: HashMap<(u32, Box<[u32]>), AtomId>,
+    /// Per predicate: arguments → atom id.
+    atom_index: Vec<Map<Box<[u32]>, AtomId>>,
     /// Atoms whose complement is needed.
-    negated: HashSet<AtomId>,
+    negated: Set<AtomId>,
     /// Facts nothing can achieve (unreachable goal atoms).
     extra_goal_facts: Vec<String>,
-    functions: HashMap<(String, Vec<u32>), i64>,
+    functions: Map<(String, Vec<u32>), i64>,
 }
 
 impl<'a> Instantiator<'a> {
@@ -171,7 +178,7 @@ impl<'a> Instantiator<'a> {
         init: &'a [(u32, Vec<u32>)],
         general_cost: bool,
     ) -> Self {
-        let mut functions = HashMap::new();
+        let mut functions = Map::default();
         for i in &problem.init {
             if let InitItem::Assign { function, value, .. } = i {
                 let args: Option<Vec<u32>> = function
@@ -185,7 +192,7 @@ impl<'a> Instantiator<'a> {
             }
         }
         let mut atoms = Vec::new();
-        let mut atom_index = HashMap::new();
+        let mut atom_index: Vec<Map<Box<[u32]>, AtomId>> = vec![Map::default(); r.store.rels.len()];
         for (p, rel) in r.store.rels.iter().enumerate() {
             if r.is_static[p] {
                 continue;
@@ -193,7 +200,7 @@ impl<'a> Instantiator<'a> {
             for t in &rel.tuples {
                 let id = atoms.len() as AtomId;
                 atoms.push((p as u32, t.clone()));
-                atom_index.insert((p as u32, t.clone()), id);
+                atom_index[p].insert(t.clone(), id);
             }
         }
         Instantiator {
@@ -203,15 +210,14 @@ impl<'a> Instantiator<'a> {
             general_cost,
             atoms,
             atom_index,
-            negated: HashSet::new(),
+            negated: Set::default(),
             extra_goal_facts: Vec::new(),
             functions,
         }
     }
 
     fn atom_id(&self, pred: u32, args: &[u32]) -> Option<AtomId> {
-        // Boxed-slice keys: build the key once per lookup.
-        self.atom_index.get(&(pred, args.into())).copied()
+        self.atom_index.get(pred as usize).and_then(|m| m.get(args)).copied()
     }
 
     /// A condition literal under a binding: `Ok(None)` when it is always true (static, or a
@@ -641,12 +647,18 @@ impl<'a> Instantiator<'a> {
             pos_fact[a as usize] = facts.len() as FactId;
             facts.push(names[a as usize].clone());
         }
-        let mut neg_fact: HashMap<AtomId, FactId> = HashMap::new();
+        let mut neg_fact: Map<AtomId, FactId> = Map::default();
         let mut negs: Vec<AtomId> = self.negated.iter().copied().collect();
         negs.sort_by(|&a, &b| names[a as usize].cmp(&names[b as usize]));
         for a in negs {
             neg_fact.insert(a, facts.len() as FactId);
             facts.push(format!("(not {})", names[a as usize]));
+        }
+        // complement[f] = the fact that is true exactly when f is false, where one exists.
+        let mut complement: Vec<Option<FactId>> = vec![None; facts.len()];
+        for (&a, &nf) in &neg_fact {
+            complement[pos_fact[a as usize] as usize] = Some(nf);
+            complement[nf as usize] = Some(pos_fact[a as usize]);
         }
         let fact = |(a, pos): Lit| -> FactId {
             if pos {
@@ -666,7 +678,7 @@ impl<'a> Instantiator<'a> {
         goal.sort_unstable();
         goal.dedup();
 
-        let mut init_atoms: HashSet<AtomId> = HashSet::new();
+        let mut init_atoms: Set<AtomId> = Set::default();
         for (p, args) in self.init {
             if let Some(id) = self.atom_id(*p, args) {
                 init_atoms.insert(id);
@@ -750,17 +762,93 @@ impl<'a> Instantiator<'a> {
                 }
                 o.cond_effects.push(ce);
             }
+            simplify_redundant(&mut o, &complement);
             // An operator that cannot change any state is useless to search.
-            let no_op = o.del.is_empty()
-                && o.cond_effects.is_empty()
-                && o.add.iter().all(|f| o.pre.binary_search(f).is_ok());
-            if no_op {
+            if o.add.is_empty() && o.del.is_empty() && o.cond_effects.is_empty() {
                 continue;
             }
             operators.push(o);
         }
+        remove_dominated(&mut operators);
         Ok(Task { facts, operators, init, goal, general_cost: self.general_cost })
     }
+}
+
+/// Drops effects that cannot change a state in which the operator is applicable: adds of
+/// facts already required (when no effect of the operator deletes them; add-wins has already
+/// been applied), deletes of facts whose complement is required, and conditional effects left
+/// empty.
+fn simplify_redundant(o: &mut Operator, complement: &[Option<FactId>]) {
+    let deleted_somewhere = |o: &Operator, f: FactId| {
+        o.del.binary_search(&f).is_ok()
+            || o.cond_effects.iter().any(|c| c.del.binary_search(&f).is_ok())
+    };
+    let is_false = |pre: &[FactId], extra: &[FactId], f: FactId| {
+        complement
+            .get(f as usize)
+            .copied()
+            .flatten()
+            .is_some_and(|c| pre.binary_search(&c).is_ok() || extra.binary_search(&c).is_ok())
+    };
+    let redundant_add: Vec<FactId> = o
+        .add
+        .iter()
+        .copied()
+        .filter(|&f| o.pre.binary_search(&f).is_ok() && !deleted_somewhere(o, f))
+        .collect();
+    o.add.retain(|f| redundant_add.binary_search(f).is_err());
+    let pre = o.pre.clone();
+    o.del.retain(|&f| !is_false(&pre, &[], f));
+    let snapshot = o.clone();
+    for ce in &mut o.cond_effects {
+        let cond = ce.condition.clone();
+        ce.add.retain(|&f| {
+            !((pre.binary_search(&f).is_ok() || cond.binary_search(&f).is_ok())
+                && !deleted_somewhere(&snapshot, f))
+        });
+        ce.del.retain(|&f| !is_false(&pre, &cond, f));
+    }
+    o.cond_effects.retain(|c| !c.add.is_empty() || !c.del.is_empty());
+}
+
+/// Among operators with the same name, effects and cost, keeps only those whose precondition
+/// is not a strict superset of another's (DNF splitting produces such copies); exact
+/// duplicates are kept once.
+fn remove_dominated(ops: &mut Vec<Operator>) {
+    let mut by_name: Map<&str, Vec<usize>> = Map::default();
+    for (i, o) in ops.iter().enumerate() {
+        by_name.entry(o.name.as_str()).or_default().push(i);
+    }
+    let mut drop = vec![false; ops.len()];
+    for idx in by_name.values().filter(|v| v.len() > 1) {
+        for (x, &i) in idx.iter().enumerate() {
+            for &j in &idx[x + 1..] {
+                if drop[i] || drop[j] {
+                    continue;
+                }
+                let (a, b) = (&ops[i], &ops[j]);
+                if a.add != b.add
+                    || a.del != b.del
+                    || a.cond_effects != b.cond_effects
+                    || a.cost != b.cost
+                {
+                    continue;
+                }
+                let subset =
+                    |p: &[FactId], q: &[FactId]| p.iter().all(|f| q.binary_search(f).is_ok());
+                if subset(&a.pre, &b.pre) {
+                    drop[j] = true;
+                } else if subset(&b.pre, &a.pre) {
+                    drop[i] = true;
+                }
+            }
+        }
+    }
+    let mut i = 0;
+    ops.retain(|_| {
+        i += 1;
+        !drop[i - 1]
+    });
 }
 
 /// Atoms an operator adds or deletes (under any condition).
@@ -776,6 +864,9 @@ fn touched(op: &ProtoOp) -> Vec<AtomId> {
     v
 }
 
+/// One effect on a complementary fact: (condition, true for add / false for delete).
+type ComplementEffect = (Vec<Lit>, bool);
+
 /// The effects on the complement `(not p)` of atom `p` for one operator, as (condition, add?).
 ///
 /// `(not p)` must become false whenever `p` is added (condition `A_i` of each add), and true
@@ -785,7 +876,7 @@ fn touched(op: &ProtoOp) -> Vec<AtomId> {
 fn complement_effects(
     op: &ProtoOp,
     p: AtomId,
-) -> Result<(Vec<(Vec<Lit>, bool)>, Vec<AtomId>), GroundError> {
+) -> Result<(Vec<ComplementEffect>, Vec<AtomId>), GroundError> {
     let empty: Vec<Lit> = Vec::new();
     let mut adds: Vec<&Vec<Lit>> = Vec::new();
     let mut dels: Vec<&Vec<Lit>> = Vec::new();
