@@ -240,15 +240,17 @@ fn rejected_feedback_is_not_proposed_again_in_the_session() {
 #[test]
 fn subgoals_rescue_a_search_that_hits_its_limit_and_the_plan_validates() {
     let cube = input("cube-black-dot-large", "problem.pddl");
-    let mut options = Options::default();
     // Breadth-first search with a budget too small for the whole task (not an optimal
     // configuration, so the loop does not hand over to the satisficing default).
-    options.search = cogent::search::SearchConfig {
-        algorithm: cogent::search::Algorithm::Bfs,
-        heuristic: cogent::search::HeuristicKind::Blind,
-        ..Default::default()
+    let options = Options {
+        search: cogent::search::SearchConfig {
+            algorithm: cogent::search::Algorithm::Bfs,
+            heuristic: cogent::search::HeuristicKind::Blind,
+            ..Default::default()
+        },
+        limits: cogent::search::Limits { time: None, nodes: Some(3000) },
+        ..Options::default()
     };
-    options.limits = cogent::search::Limits { time: None, nodes: Some(3000) };
     let provider = Offline::new();
     let mut approver = ApproveAll;
     let mut events = Vec::new();

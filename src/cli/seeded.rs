@@ -50,24 +50,24 @@ pub struct SeededArgs {
 /// A seeded flaw.
 #[derive(Clone, Debug)]
 enum Flaw {
-    LostAction { action: String },
-    LostEffect { action: String, literal: String },
-    LostInit { atom: String },
+    RemovedAction { action: String },
+    DroppedEffect { action: String, literal: String },
+    MissingInitFact { atom: String },
 }
 
 impl Flaw {
     fn kind(&self) -> &'static str {
         match self {
-            Flaw::LostAction { .. } => "delete-action",
-            Flaw::LostEffect { .. } => "delete-effect",
-            Flaw::LostInit { .. } => "delete-init",
+            Flaw::RemovedAction { .. } => "delete-action",
+            Flaw::DroppedEffect { .. } => "delete-effect",
+            Flaw::MissingInitFact { .. } => "delete-init",
         }
     }
     fn describe(&self) -> String {
         match self {
-            Flaw::LostAction { action } => format!("-action {action}"),
-            Flaw::LostEffect { action, literal } => format!("-effect {literal} of {action}"),
-            Flaw::LostInit { atom } => format!("-init {atom}"),
+            Flaw::RemovedAction { action } => format!("-action {action}"),
+            Flaw::DroppedEffect { action, literal } => format!("-effect {literal} of {action}"),
+            Flaw::MissingInitFact { atom } => format!("-init {atom}"),
         }
     }
 }
@@ -108,7 +108,7 @@ fn flaws_of(domain: &Domain, problem: &Problem, per_kind: usize) -> Vec<(Flaw, D
     for a in spread(&actions, per_kind) {
         let mut d = domain.clone();
         d.actions.retain(|x| x.name != a.name);
-        out.push((Flaw::LostAction { action: a.name.text.clone() }, d, problem.clone()));
+        out.push((Flaw::RemovedAction { action: a.name.text.clone() }, d, problem.clone()));
     }
     let mut effects = Vec::new();
     for a in &actions {
@@ -122,7 +122,7 @@ fn flaws_of(domain: &Domain, problem: &Problem, per_kind: usize) -> Vec<(Flaw, D
             x.effect = remove_add(&x.effect, &atom);
         }
         out.push((
-            Flaw::LostEffect { action: name, literal: print_atom(&atom) },
+            Flaw::DroppedEffect { action: name, literal: print_atom(&atom) },
             d,
             problem.clone(),
         ));
@@ -131,7 +131,7 @@ fn flaws_of(domain: &Domain, problem: &Problem, per_kind: usize) -> Vec<(Flaw, D
     for atom in spread(&init, per_kind) {
         let mut p = problem.clone();
         p.init.retain(|i| !matches!(i, InitItem::Atom(a) if *a == atom));
-        out.push((Flaw::LostInit { atom: print_atom(&atom) }, domain.clone(), p));
+        out.push((Flaw::MissingInitFact { atom: print_atom(&atom) }, domain.clone(), p));
     }
     out
 }
@@ -145,9 +145,9 @@ fn solve_status(d: &Domain, p: &Problem, limit: f64) -> Option<Status> {
 /// Does the repair put back exactly what was deleted?
 fn restores(flaw: &Flaw, original: &Domain, fixes: &[Fix]) -> bool {
     match flaw {
-        Flaw::LostEffect { action, literal } => fixes.iter().any(|f| matches!(f, Fix::AddEffect { action: a, literal: l } if a == action && l.split_whitespace().collect::<Vec<_>>() == literal.split_whitespace().collect::<Vec<_>>())),
-        Flaw::LostInit { atom } => fixes.iter().any(|f| matches!(f, Fix::AddInitFact { atom: a } if a == atom)),
-        Flaw::LostAction { action } => {
+        Flaw::DroppedEffect { action, literal } => fixes.iter().any(|f| matches!(f, Fix::AddEffect { action: a, literal: l } if a == action && l.split_whitespace().collect::<Vec<_>>() == literal.split_whitespace().collect::<Vec<_>>())),
+        Flaw::MissingInitFact { atom } => fixes.iter().any(|f| matches!(f, Fix::AddInitFact { atom: a } if a == atom)),
+        Flaw::RemovedAction { action } => {
             let Some(orig) = original.action(action) else { return false };
             let want: BTreeSet<String> = top_adds(&orig.effect).iter().map(|a| a.predicate.text.clone()).collect();
             fixes.iter().any(|f| match f {

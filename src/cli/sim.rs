@@ -186,7 +186,12 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         }
         // The model's state after the executed steps, with what can be perceived replaced by
         // what was perceived.
-        let done: Vec<String> = text.lines().filter(|l| l.trim_start().starts_with('(')).take(step + 1).map(str::to_string).collect();
+        let done: Vec<String> = text
+            .lines()
+            .filter(|l| l.trim_start().starts_with('('))
+            .take(step + 1)
+            .map(str::to_string)
+            .collect();
         let steps = crate::validate::parse_plan(&done.join("\n")).context("the executed steps")?;
         let model = match crate::validate::trace(&domain, &current, &steps) {
             Ok(states) => states.last().cloned().unwrap_or_default(),
@@ -194,7 +199,9 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         };
         let mut init: Vec<String> = model
             .into_iter()
-            .filter(|a| !perceivable_preds.iter().any(|p| crate::sim::perception::predicate_of(a) == p))
+            .filter(|a| {
+                !perceivable_preds.iter().any(|p| crate::sim::perception::predicate_of(a) == p)
+            })
             .collect();
         init.extend(report.final_facts.iter().cloned());
         let mut next = current.clone();
@@ -202,7 +209,13 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
             .iter()
             .filter_map(|a| crate::pddl::parse_literal(a).ok())
             .map(|l| crate::pddl::InitItem::Atom(l.atom))
-            .chain(current.init.iter().filter(|i| matches!(i, crate::pddl::InitItem::Assign { .. })).cloned())
+            .chain(
+                current
+                    .init
+                    .iter()
+                    .filter(|i| matches!(i, crate::pddl::InitItem::Assign { .. }))
+                    .cloned(),
+            )
             .collect();
         let replan = crate::planner::plan(
             &domain,
@@ -217,7 +230,10 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         }
         if !args.json {
             print_human(&report, &goal, &perceivable_preds);
-            println!("re-planning from the perceived state: {} steps (validated)\n", replan.plan.len());
+            println!(
+                "re-planning from the perceived state: {} steps (validated)\n",
+                replan.plan.len()
+            );
         }
         text = replan.plan_strings().join("\n");
         current = next;
