@@ -433,9 +433,13 @@ fn cli_sim_exit_codes_follow_the_perceived_outcome() {
         .unwrap_or_else(|e| panic!("{e}"))
         .replace("(pick-up cube-a platform-a)", "");
     std::fs::write(&broken, text).unwrap_or_else(|e| panic!("{e}"));
-    let (code, out, _) = cogent(&["sim", &domain, &problem, broken.to_str().unwrap_or_default()]);
+    // The validator refuses it first: only validated plans are executed.
+    let (code, out, err) = cogent(&["sim", &domain, &problem, broken.to_str().unwrap_or_default()]);
     assert_eq!(code, 1, "{out}");
-    assert!(out.contains("MISMATCH after step 1: missing (holding cube-a)"), "{out}");
+    assert!(
+        err.contains("not valid, so it is not executed") && err.contains("holding cube-a"),
+        "{err}"
+    );
 
     // A missing plan file is an input error.
     let (code, _, err) = cogent(&["sim", &domain, &problem, "/nonexistent.plan"]);

@@ -944,8 +944,9 @@ fn pty_microwave_patch_accept_caches_the_flaw() {
     let mut p = spawn_tui(&cache, &dir.path().join("sessions"));
     p.wait_for("Domains (8)");
     p.wait_for("microwave-flawed");
-    // beer, cube-black-dot, cube-black-dot-large, glass-of-water, microwave, microwave-flawed.
-    for _ in 0..5 {
+    // beer, cube-black-dot, cube-black-dot-large, cube-tabletop, glass-of-water, microwave,
+    // microwave-flawed.
+    for _ in 0..6 {
         p.send("\x1b[B");
     }
     p.wait_for("▶ microwave-flawed");
