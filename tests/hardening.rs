@@ -1,0 +1,672 @@
+//! Hardening (issue 6): a fuzz smoke over every external-input entry point (seeded mutations of
+//! the committed fuzz corpora and `domains/`), the crash regressions found by `cargo fuzz`
+//! (`tests/regressions/<target>/*`), the approval property (no operator decision sequence lets
+//! an unapproved plan or fix into a cache), and the secrets table (no written byte holds a key).
+
+use std::collections::BTreeSet;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+
+use cogent::cache::{Cache, PlanSource};
+use cogent::hybrid::signature::{domain_fingerprint, problem_signature};
+use cogent::hybrid::PatchProposal;
+use cogent::hybrid::{self, Approver, Branch, Context, Decision, Event, Feedback, Input, Options};
+use cogent::llm::offline::Offline;
+use cogent::llm::reply::{
+    parse_reply, FixedPlanReply, GapAnalysisReply, ParseGoalReply, Reply, ReviewReply,
+    SubgoalsReply,
+};
+use cogent::pddl::patch::{self, Fix, FixSet};
+use cogent::pddl::{Domain, Problem};
+use cogent::search::CancelToken;
+use cogent::validate::{parse_plan, validate};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+// ---------------------------------------------------------------------------------------------
+// A small deterministic PRNG (SplitMix64): the same seed gives the same inputs on every machine.
+
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        if n == 0 {
+            0
+        } else {
+            (self.next() % n as u64) as usize
+        }
+    }
+    fn chance(&mut self, percent: u64) -> bool {
+        self.next() % 100 < percent
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Fuzz smoke: inputs.
+
+fn read_dir_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let Ok(entries) = std::fs::read_dir(dir) else { return out };
+    let mut paths: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    paths.sort();
+    for p in paths {
+        if p.is_file() {
+            if let Ok(bytes) = std::fs::read(&p) {
+                out.push((p.display().to_string(), bytes));
+            }
+        }
+    }
+    out
+}
+
+/// The committed corpus of a fuzz target plus its regression files.
+fn seeds(target: &str) -> Vec<(String, Vec<u8>)> {
+    let mut s = read_dir_files(&root().join("fuzz/corpus").join(target));
+    s.extend(read_dir_files(&root().join("tests/regressions").join(target)));
+    s
+}
+
+const TOKENS: &[&[u8]] = &[
+    b"(",
+    b")",
+    b"(and ",
+    b"(not ",
+    b"(or ",
+    b"(forall (?x - t) ",
+    b"(exists (?x) ",
+    b"(when ",
+    b"?x",
+    b" - ",
+    b"object",
+    b"either",
+    b":types",
+    b":predicates",
+    b":action",
+    b":parameters",
+    b":precondition",
+    b":effect",
+    b":init",
+    b":goal",
+    b":objects",
+    b":constants",
+    b":requirements",
+    b":functions",
+    b"(increase (total-cost) ",
+    b"(= ",
+    b":metric minimize",
+    b"(preference p ",
+    b"99999999999999999999999999",
+    b"-9223372036854775808",
+    b"1e309",
+    b"0.5",
+    b"\"",
+    b"\\",
+    b"{",
+    b"}",
+    b"[",
+    b"]",
+    b":",
+    b",",
+    b"null",
+    b"true",
+    b"\"kind\"",
+    b"\"add-action\"",
+    b"\"version\"",
+    b"\"fixes\"",
+    b"\"plan\"",
+    b"\"feedback\"",
+    b"\"literal\"",
+    b"\n",
+    b";",
+    b"\0",
+    b"\xff",
+    b"\xc3",
+    b"\xe2\x82",
+    b"\xf0\x9f\x98\x80",
+    b"```json\n",
+    b"```",
+];
+
+/// One mutation of `input` (byte flips, truncations, paren insertions/deletions, token splices,
+/// deep nesting, huge numbers, invalid UTF-8, duplication).
+fn mutate(rng: &mut Rng, input: &[u8]) -> Vec<u8> {
+    let mut v = input.to_vec();
+    let rounds = 1 + rng.below(4);
+    for _ in 0..rounds {
+        let len = v.len();
+        match rng.below(11) {
+            0 if len > 0 => {
+                let i = rng.below(len);
+                v[i] ^= 1 << rng.below(8);
+            }
+            1 => v.truncate(rng.below(len + 1)),
+            2 => {
+                let i = rng.below(len + 1);
+                v.insert(i, if rng.chance(50) { b'(' } else { b')' });
+            }
+            3 if len > 0 => {
+                // Delete a paren (or any byte).
+                let parens: Vec<usize> = v
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, b)| **b == b'(' || **b == b')')
+                    .map(|(i, _)| i)
+                    .collect();
+                let i = if parens.is_empty() {
+                    rng.below(len)
+                } else {
+                    parens[rng.below(parens.len())]
+                };
+                v.remove(i);
+            }
+            4 => {
+                let i = rng.below(len + 1);
+                let t = TOKENS[rng.below(TOKENS.len())];
+                v.splice(i..i, t.iter().copied());
+            }
+            5 => {
+                // Deep nesting around a slice (or the whole input).
+                let depth = [64, 512, 5_000, 50_000][rng.below(4)];
+                let (open, close) = if rng.chance(50) { (b'(', b')') } else { (b'[', b']') };
+                let i = rng.below(len + 1);
+                let mut nest = vec![open; depth];
+                if rng.chance(70) {
+                    nest.extend(std::iter::repeat_n(close, depth));
+                }
+                v.splice(i..i, nest);
+            }
+            6 => {
+                let i = rng.below(len + 1);
+                let n = [
+                    "18446744073709551616",
+                    "-99999999999999999999",
+                    "1e999",
+                    "340282366920938463463374607431768211457",
+                ][rng.below(4)];
+                v.splice(i..i, n.bytes());
+            }
+            7 if len > 0 => {
+                let i = rng.below(len);
+                v[i] = [0xff, 0xfe, 0xc0, 0x80, 0xed][rng.below(5)];
+            }
+            8 if len > 1 => {
+                // Duplicate a slice.
+                let a = rng.below(len);
+                let b = (a + 1 + rng.below(256)).min(len);
+                let piece = v[a..b].to_vec();
+                let i = rng.below(len + 1);
+                v.splice(i..i, piece);
+            }
+            9 if len > 1 => {
+                // Delete a slice.
+                let a = rng.below(len);
+                let b = (a + 1 + rng.below(64)).min(len);
+                v.drain(a..b);
+            }
+            _ => {
+                let i = rng.below(len + 1);
+                v.insert(i, rng.next() as u8);
+            }
+        }
+    }
+    v
+}
+
+/// Runs `f` on every seed and on `n` seeded mutations; panics naming every input that panicked
+/// (written under the target dir so it can be copied into `tests/regressions/`).
+fn smoke(target: &str, extra: Vec<(String, Vec<u8>)>, n: usize, seed: u64, f: impl Fn(&[u8])) {
+    let mut base = seeds(target);
+    base.extend(extra);
+    assert!(!base.is_empty(), "no seeds for {target}");
+    let mut rng = Rng(seed);
+    let mut failures = Vec::new();
+    let mut run = |name: String, input: Vec<u8>| {
+        if catch_unwind(AssertUnwindSafe(|| f(&input))).is_err() {
+            let dir = std::env::temp_dir().join("cogent-hardening-crashes").join(target);
+            let _ = std::fs::create_dir_all(&dir);
+            let file = dir.join(format!("crash-{}", failures.len()));
+            let _ = std::fs::write(&file, &input);
+            failures.push(format!("{name} (saved as {})", file.display()));
+        }
+    };
+    for (name, bytes) in &base {
+        run(name.clone(), bytes.clone());
+    }
+    for i in 0..n {
+        let (name, bytes) = &base[rng.below(base.len())];
+        let mut m = mutate(&mut rng, bytes);
+        if rng.chance(10) {
+            let (_, other) = &base[rng.below(base.len())];
+            let cut = rng.below(m.len() + 1);
+            m.truncate(cut);
+            m.extend_from_slice(&other[rng.below(other.len() + 1)..]);
+        }
+        run(format!("mutation {i} of {name}"), m);
+    }
+    assert!(
+        failures.is_empty(),
+        "{target}: {} input(s) panicked:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}
+
+fn domain_files() -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let Ok(entries) = std::fs::read_dir(root().join("domains")) else { return out };
+    let mut dirs: Vec<PathBuf> =
+        entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_dir()).collect();
+    dirs.sort();
+    for d in dirs {
+        out.extend(read_dir_files(&d).into_iter().filter(|(n, _)| n.ends_with(".pddl")));
+    }
+    out.extend(read_dir_files(&root().join("tests/pddl")));
+    out.extend(read_dir_files(&root().join("tests/pddl/bad")));
+    out
+}
+
+fn task(dir: &str, problem: &str) -> (Domain, Problem) {
+    let d = root().join("domains").join(dir);
+    cogent::pddl::load_files(&d.join("domain.pddl"), &d.join(problem)).expect("bundled task loads")
+}
+
+/// The PDDL target's body (same split as `fuzz/fuzz_targets/pddl.rs`).
+fn pddl_entry(data: &[u8]) {
+    let text = String::from_utf8_lossy(data);
+    let (dom, prob) = text.split_once('\0').unwrap_or((&text, ""));
+    let domain = cogent::pddl::parse_domain(dom);
+    let problem = cogent::pddl::parse_problem(if prob.is_empty() { dom } else { prob });
+    if let Ok(d) = &domain {
+        let _ = cogent::pddl::check_domain(d);
+        let _ = cogent::pddl::print_domain(d);
+        if let Ok(p) = &problem {
+            let _ = cogent::pddl::check_problem(d, p);
+            let _ = cogent::pddl::print_problem(p);
+        }
+    }
+}
+
+#[test]
+fn fuzz_smoke_pddl_parser_and_checker() {
+    // The seeds must be meaningful: every corpus file parses and checks.
+    for (name, bytes) in seeds("pddl").iter().filter(|(n, _)| n.contains("fuzz/corpus")) {
+        let text = String::from_utf8_lossy(bytes);
+        let (d, p) = text.split_once('\0').expect("corpus files are domain NUL problem");
+        let d = cogent::pddl::parse_domain(d).unwrap_or_else(|e| panic!("{name}: {e:?}"));
+        let p = cogent::pddl::parse_problem(p).unwrap_or_else(|e| panic!("{name}: {e:?}"));
+        assert!(cogent::pddl::check_problem(&d, &p).is_ok(), "{name}");
+    }
+    smoke("pddl", domain_files(), 3000, 0xC06E_0001, pddl_entry);
+}
+
+#[test]
+fn fuzz_smoke_plan_reader_and_validator() {
+    let tasks = [task("beer", "problem.pddl"), task("microwave", "problem.pddl")];
+    let mut valid = 0;
+    for (_, bytes) in seeds("plan") {
+        let steps = parse_plan(&String::from_utf8_lossy(&bytes)).expect("corpus plans parse");
+        valid += tasks.iter().filter(|(d, p)| validate(d, p, &steps).valid).count();
+    }
+    assert!(valid >= 2, "some corpus plans validate against the bundled tasks");
+    smoke("plan", Vec::new(), 4000, 0xC06E_0002, |data| {
+        let text = String::from_utf8_lossy(data);
+        if let Ok(steps) = parse_plan(&text) {
+            for (d, p) in &tasks {
+                let _ = validate(d, p, &steps);
+            }
+        }
+    });
+}
+
+#[test]
+fn fuzz_smoke_fix_reader_and_applier() {
+    let tasks = [task("microwave-flawed", "problem.pddl"), task("beer", "problem.pddl")];
+    for (name, bytes) in seeds("patch").iter().filter(|(n, _)| n.contains("fuzz/corpus")) {
+        let text = std::str::from_utf8(bytes).expect("utf-8");
+        serde_json::from_str::<FixSet>(text).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    smoke("patch", Vec::new(), 4000, 0xC06E_0003, |data| {
+        let Ok(text) = std::str::from_utf8(data) else { return };
+        let Ok(fixes) = serde_json::from_str::<FixSet>(text) else { return };
+        let _ = fixes.fixes.iter().map(|f| f.summary()).count();
+        for (d, p) in &tasks {
+            if let Ok((d2, p2)) = patch::apply(d, p, &fixes) {
+                let _ = patch::diff((d, p), (&d2, &p2));
+            }
+        }
+    });
+}
+
+fn reply_one<T: Reply>(text: &str) -> Option<T> {
+    let r = parse_reply::<T>(text).ok()?;
+    let _ = r.validate();
+    Some(r)
+}
+
+fn reply_entry(data: &[u8]) {
+    let text = String::from_utf8_lossy(data);
+    let _ = reply_one::<ReviewReply>(&text);
+    if let Some(r) = reply_one::<FixedPlanReply>(&text) {
+        let _ = r.steps();
+    }
+    if let Some(r) = reply_one::<GapAnalysisReply>(&text) {
+        if r.needs_follow_up() {
+            let _ = r.follow_up_prompt();
+        }
+    }
+    let _ = reply_one::<ParseGoalReply>(&text);
+    let _ = reply_one::<SubgoalsReply>(&text);
+    let _ = cogent::llm::reply::normalize_step(&text);
+    let _ = cogent::llm::reply::is_pddl_literal(&text);
+    let _ = cogent::session::redact(&text);
+}
+
+#[test]
+fn fuzz_smoke_llm_reply_parsers() {
+    // Every corpus reply parses as at least one reply type.
+    for (name, bytes) in seeds("reply").iter().filter(|(n, _)| n.contains("fuzz/corpus")) {
+        let t = String::from_utf8_lossy(bytes);
+        let any = reply_one::<ReviewReply>(&t).is_some()
+            || reply_one::<FixedPlanReply>(&t).is_some()
+            || reply_one::<GapAnalysisReply>(&t).is_some()
+            || reply_one::<ParseGoalReply>(&t).is_some()
+            || reply_one::<SubgoalsReply>(&t).is_some();
+        assert!(any, "{name} parses as some reply");
+    }
+    smoke("reply", Vec::new(), 5000, 0xC06E_0004, reply_entry);
+}
+
+#[test]
+fn fuzz_smoke_session_reader() {
+    let full = seeds("session").into_iter().find(|(n, _)| n.ends_with("beer.jsonl")).expect("seed");
+    let s = cogent::session::reader::parse_session("beer.jsonl".as_ref(), &full.1)
+        .expect("seed parses");
+    assert_eq!(s.truncated, None);
+    assert!(!s.records.is_empty());
+    smoke("session", Vec::new(), 5000, 0xC06E_0005, |data| {
+        let _ = cogent::session::reader::parse_session("fuzz.jsonl".as_ref(), data);
+    });
+}
+
+// ---------------------------------------------------------------------------------------------
+// Approval property.
+
+/// What the random operator answered, across all runs sharing one cache.
+#[derive(Default)]
+struct Ledger {
+    /// (signature, plan) pairs approved through `Approver::plan` (Accept or Edit: the loop
+    /// treats any non-reject answer to a plan as consent).
+    plans: BTreeSet<(String, Vec<String>)>,
+    /// (signature, literal) of feedback accepted, or the literal an edit replaced it with.
+    feedback: BTreeSet<(String, String)>,
+    /// (signature, fixes JSON) of patches approved (any non-reject answer).
+    patches: BTreeSet<(String, String)>,
+    /// Every decision, for the failure message.
+    log: Vec<String>,
+}
+
+/// An operator that answers from a seeded RNG and writes every answer into the ledger.
+struct RandomOperator<'l> {
+    rng: Rng,
+    sig: String,
+    ledger: &'l mut Ledger,
+    /// Literals an edit may substitute (valid for the task, plus one that is not).
+    edits: Vec<String>,
+}
+
+impl RandomOperator<'_> {
+    fn pick(&mut self, allow_edit: bool) -> Decision {
+        match self.rng.below(if allow_edit { 3 } else { 2 }) {
+            0 => Decision::Accept,
+            1 => Decision::Reject,
+            _ => Decision::Edit {
+                literal: self.edits[self.rng.below(self.edits.len())].clone(),
+                weight: if self.rng.chance(50) { None } else { Some(1 + self.rng.below(9) as i64) },
+            },
+        }
+    }
+}
+
+impl Approver for RandomOperator<'_> {
+    fn feedback(
+        &mut self,
+        feedback: &Feedback,
+        _original: &[String],
+        _fixed: &[String],
+    ) -> Decision {
+        let d = self.pick(true);
+        self.ledger.log.push(format!("feedback {} -> {d:?}", feedback.literal));
+        match &d {
+            Decision::Accept => {
+                self.ledger.feedback.insert((self.sig.clone(), feedback.literal.clone()));
+            }
+            Decision::Edit { literal, .. } => {
+                self.ledger.feedback.insert((self.sig.clone(), literal.clone()));
+            }
+            Decision::Reject => {}
+        }
+        d
+    }
+    fn patch(&mut self, patch: &PatchProposal) -> Decision {
+        // An edit is only meaningful for feedback; half the time it is sent anyway.
+        let edit = self.rng.chance(50);
+        let d = self.pick(edit);
+        self.ledger.log.push(format!(
+            "patch {} -> {d:?}",
+            serde_json::to_string(&patch.fixes).unwrap_or_default()
+        ));
+        if d != Decision::Reject {
+            let key = serde_json::to_string(&patch.fixes).unwrap_or_default();
+            self.ledger.patches.insert((self.sig.clone(), key));
+        }
+        d
+    }
+    fn plan(&mut self, plan: &[String], branch: Branch) -> Decision {
+        let edit = self.rng.chance(50);
+        let d = self.pick(edit);
+        self.ledger.log.push(format!("plan ({branch}) {} steps -> {d:?}", plan.len()));
+        if d != Decision::Reject {
+            self.ledger.plans.insert((self.sig.clone(), plan.to_vec()));
+        }
+        d
+    }
+    fn who(&self) -> String {
+        "test:random-operator".into()
+    }
+}
+
+struct Task {
+    name: String,
+    input: Input,
+    sig: String,
+    fp: String,
+    edits: Vec<String>,
+}
+
+fn tasks_for_property() -> Vec<Task> {
+    let edits = |extra: &[&str]| {
+        let mut v: Vec<String> = extra.iter().map(|s| s.to_string()).collect();
+        v.push("(no-such-predicate nowhere)".into());
+        v
+    };
+    [
+        ("beer", edits(&["(fridge-closed)", "(not (fridge-open))"])),
+        ("microwave-flawed", edits(&[])),
+        ("microwave", edits(&["(door-closed microwave1)", "(not (door-open microwave1))"])),
+        ("glass-of-water", edits(&["(tap-closed kitchen-tap)"])),
+        ("tidy-table", edits(&[])),
+    ]
+    .into_iter()
+    .map(|(name, edits)| {
+        let (domain, problem) = task(name, "problem.pddl");
+        let sig = problem_signature(&problem);
+        let fp = domain_fingerprint(&domain);
+        Task {
+            name: name.into(),
+            input: Input { domain, problem, label: name.into() },
+            sig,
+            fp,
+            edits,
+        }
+    })
+    .collect()
+}
+
+/// Does `plan` validate on `(d, p)` with `extra` literals as hard goals?
+fn validates_with(d: &Domain, p: &Problem, plan: &[String], extra: &[String]) -> bool {
+    let fixes = FixSet::new(extra.iter().map(|l| Fix::AddGoal { literal: l.clone() }).collect());
+    let Ok((d2, p2)) = patch::apply(d, p, &fixes) else { return false };
+    let Ok(steps) = parse_plan(&plan.join("\n")) else { return false };
+    validate(&d2, &p2, &steps).valid
+}
+
+/// Checks every cache entry against the ledger; returns the violations.
+fn audit(cache: &Cache, tasks: &[Task], ledger: &Ledger) -> Vec<String> {
+    let mut bad = Vec::new();
+    let export = match cache.export() {
+        Ok(e) => e,
+        Err(e) => return vec![format!("export failed: {e}")],
+    };
+    for flaw in &export.flaws {
+        let key = serde_json::to_string(&flaw.fixes).unwrap_or_default();
+        if !ledger.patches.contains(&(flaw.signature.clone(), key.clone())) {
+            bad.push(format!("unapproved flaw cached for {}: {key}", flaw.signature));
+        }
+    }
+    for plan in &export.plans {
+        // Tasks may share a signature (microwave and microwave-flawed): the domain fingerprint
+        // tells which task version the plan is for: a task's own domain, or one patched by an
+        // approved fix.
+        let mut found: Option<(&Task, Domain, Problem)> = None;
+        for t in tasks.iter().filter(|t| t.sig == plan.signature) {
+            if plan.domain_fp == t.fp {
+                found = Some((t, t.input.domain.clone(), t.input.problem.clone()));
+                break;
+            }
+            for (sig, key) in &ledger.patches {
+                if sig != &t.sig {
+                    continue;
+                }
+                let Ok(fixes) = serde_json::from_str::<FixSet>(key) else { continue };
+                if let Ok((d2, p2)) = patch::apply(&t.input.domain, &t.input.problem, &fixes) {
+                    if domain_fingerprint(&d2) == plan.domain_fp {
+                        found = Some((t, d2, p2));
+                    }
+                }
+            }
+        }
+        let Some((t, d, p)) = found else {
+            bad.push(format!(
+                "plan for signature {} on a domain no task has and no approved patch produces: {:?}",
+                plan.signature, plan.plan
+            ));
+            continue;
+        };
+        let literals: Vec<String> =
+            plan.review_feedback.iter().map(|f| f.literal.clone()).collect();
+        if !validates_with(&d, &p, &plan.plan, &literals) {
+            bad.push(format!(
+                "{}: cached plan does not validate (with its feedback as goals): {:?}",
+                t.name, plan.plan
+            ));
+        }
+        let approved = match plan.source {
+            PlanSource::Solver => ledger.plans.contains(&(t.sig.clone(), plan.plan.clone())),
+            PlanSource::LlmFixed | PlanSource::Compiled => {
+                !literals.is_empty()
+                    && literals
+                        .iter()
+                        .all(|l| ledger.feedback.contains(&(t.sig.clone(), l.clone())))
+            }
+            // Repaired plans are for a patched domain, matched above to an approved patch.
+            PlanSource::Repaired => plan.domain_fp != t.fp,
+        };
+        if !approved {
+            bad.push(format!(
+                "{}: unapproved {:?} plan cached: {:?}",
+                t.name, plan.source, plan.plan
+            ));
+        }
+    }
+    bad
+}
+
+#[test]
+fn no_operator_decision_sequence_caches_anything_unapproved() {
+    let tasks = tasks_for_property();
+    let options = Options::default();
+    let sequences = 200;
+    let mut runs = 0;
+    let mut cached_runs = 0;
+    let mut branches = BTreeSet::new();
+    let mut decisions = 0;
+    let started = std::time::Instant::now();
+    for seq in 0..sequences {
+        let cache = Cache::open_in_memory().expect("in-memory cache");
+        let mut ledger = Ledger::default();
+        let mut rng = Rng(0xA11_0000 + seq as u64);
+        let mut memory = hybrid::Memory::default();
+        let n = 2 + rng.below(4);
+        for _ in 0..n {
+            let t = &tasks[rng.below(tasks.len())];
+            let provider = Offline::new();
+            let mut sink = |_: &Event| {};
+            let mut op = RandomOperator {
+                rng: Rng(rng.next()),
+                sig: t.sig.clone(),
+                ledger: &mut ledger,
+                edits: t.edits.clone(),
+            };
+            let mut ctx = Context {
+                provider: &provider,
+                cache: Some(&cache),
+                approver: &mut op,
+                events: &mut sink,
+                cancel: CancelToken::new(),
+                memory: std::mem::take(&mut memory),
+            };
+            let out = hybrid::get_plan(&t.input, &options, &mut ctx).expect("the loop runs");
+            memory = std::mem::take(&mut ctx.memory);
+            runs += 1;
+            cached_runs += usize::from(out.cached);
+            branches.insert(out.branch.to_string());
+            if out.validated {
+                assert!(
+                    validates_with(&t.input.domain, &t.input.problem, &out.plan, &[])
+                        || out.branch == Branch::Repaired
+                        || out.branch == Branch::KnownFlaw,
+                    "{}: a returned plan marked validated does not validate",
+                    t.name
+                );
+            }
+            let bad = audit(&cache, &tasks, &ledger);
+            assert!(
+                bad.is_empty(),
+                "sequence {seq}, after {} on {}: {}\ndecisions:\n{}",
+                out.branch,
+                t.name,
+                bad.join("\n"),
+                ledger.log.join("\n")
+            );
+        }
+        decisions += ledger.log.len();
+    }
+    eprintln!(
+        "approval property: {sequences} sequences, {runs} runs, {decisions} decisions, {cached_runs} runs cached something, branches {branches:?}, {:.1}s",
+        started.elapsed().as_secs_f64()
+    );
+    // The property is only meaningful if both outcomes happen.
+    assert!(cached_runs > 0 && cached_runs < runs, "{cached_runs} of {runs}");
+    for b in ["cached-plan", "known-flaw", "repaired", "reviewed-fixed", "reviewed-ok"] {
+        assert!(branches.contains(b), "branch {b} never reached: {branches:?}");
+    }
+}
