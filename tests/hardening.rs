@@ -670,3 +670,367 @@ fn no_operator_decision_sequence_caches_anything_unapproved() {
         assert!(branches.contains(b), "branch {b} never reached: {branches:?}");
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Secrets: a key in the environment and in the config file never reaches a written byte.
+
+const ENV_KEY: &str = "sk-test-SECRET-123456";
+/// Only in the config file, and not shaped like a key, so the session writer's `sk-` pattern
+/// cannot be what keeps it out.
+const FILE_KEY: &str = "cfgkey-SECRET-987654";
+
+/// A loopback server speaking just enough HTTP/1.1: records every request head and body and
+/// answers the n-th request with `reply(n)`.
+struct Loopback {
+    base: String,
+    seen: std::sync::Arc<std::sync::Mutex<Vec<String>>>,
+}
+
+fn loopback(reply: fn(usize) -> String) -> Loopback {
+    use std::io::{BufRead, BufReader, Read, Write};
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
+    let base = format!("http://{}", listener.local_addr().expect("addr"));
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let log = std::sync::Arc::clone(&seen);
+    std::thread::spawn(move || {
+        for stream in listener.incoming() {
+            let Ok(stream) = stream else { continue };
+            let Ok(clone) = stream.try_clone() else { continue };
+            let mut r = BufReader::new(clone);
+            let mut head = String::new();
+            let mut len = 0usize;
+            loop {
+                let mut line = String::new();
+                if r.read_line(&mut line).unwrap_or(0) == 0 {
+                    break;
+                }
+                if let Some(v) = line.to_ascii_lowercase().strip_prefix("content-length:") {
+                    len = v.trim().parse().unwrap_or(0);
+                }
+                head.push_str(&line);
+                if line.trim_end().is_empty() {
+                    break;
+                }
+            }
+            let mut body = vec![0u8; len];
+            let _ = r.read_exact(&mut body);
+            let n = {
+                let mut l = log.lock().expect("lock");
+                l.push(format!("{head}{}", String::from_utf8_lossy(&body)));
+                l.len() - 1
+            };
+            let b = reply(n);
+            let mut out = stream;
+            let _ = write!(
+                out,
+                "HTTP/1.1 200 OK\r\ncontent-type: application/json\r\nconnection: close\r\ncontent-length: {}\r\n\r\n{b}",
+                b.len()
+            );
+            let _ = out.flush();
+        }
+    });
+    Loopback { base, seen }
+}
+
+fn beer_review_json() -> serde_json::Value {
+    serde_json::json!({"is_good": false, "feedback": [{
+        "issue": "the fridge is left open", "literal": "(fridge-closed)",
+        "reason": "food spoils", "weight": null}]})
+}
+
+fn beer_fixed_json() -> serde_json::Value {
+    serde_json::json!({"plan": [
+        "(move robot table fridge)", "(open-fridge robot)", "(pick-up-beer robot beer-bottle)",
+        "(close-fridge robot)", "(move robot fridge table)", "(pick-up-tool robot bottle-opener table)",
+        "(open-bottle robot beer-bottle bottle-opener)", "(put-down robot beer-bottle table)"]})
+}
+
+/// Anthropic Messages replies: the review first, then the fixed plan (as a `reply` tool call).
+fn anthropic_reply(n: usize) -> String {
+    let input = if n == 0 { beer_review_json() } else { beer_fixed_json() };
+    serde_json::json!({
+        "id": "msg_01", "type": "message", "role": "assistant", "model": "claude-test",
+        "content": [{"type": "tool_use", "id": "toolu_01", "name": "reply", "input": input}],
+        "stop_reason": "tool_use", "usage": {"input_tokens": 10, "output_tokens": 10}
+    })
+    .to_string()
+}
+
+/// OpenAI chat-completions replies, same order.
+fn openai_reply(n: usize) -> String {
+    let content = if n == 0 { beer_review_json() } else { beer_fixed_json() }.to_string();
+    serde_json::json!({
+        "id": "c1", "object": "chat.completion", "model": "gpt-test",
+        "choices": [{"index": 0, "message": {"role": "assistant", "content": content}, "finish_reason": "stop"}],
+        "usage": {"prompt_tokens": 10, "completion_tokens": 10, "total_tokens": 20}
+    })
+    .to_string()
+}
+
+/// Every file under `dir` except `skip`, with its bytes.
+fn files_under(dir: &Path, skip: &Path, out: &mut Vec<(PathBuf, Vec<u8>)>) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            files_under(&p, skip, out);
+        } else if p != skip {
+            if let Ok(b) = std::fs::read(&p) {
+                out.push((p, b));
+            }
+        }
+    }
+}
+
+/// The needles no written byte may hold (case-insensitive for the header names).
+fn leaks(what: &str, bytes: &[u8]) -> Vec<String> {
+    let text = String::from_utf8_lossy(bytes).to_ascii_lowercase();
+    let mut found = Vec::new();
+    for needle in [ENV_KEY, FILE_KEY, "SECRET-", "x-api-key", "authorization", "bearer "] {
+        if text.contains(&needle.to_ascii_lowercase()) {
+            found.push(format!("{what} contains {needle:?}"));
+        }
+    }
+    found
+}
+
+struct Wire {
+    name: &'static str,
+    reply: fn(usize) -> String,
+    /// The header (lower case) the key must travel in, and its expected value.
+    header: &'static str,
+    value: fn(&str) -> String,
+}
+
+#[test]
+fn no_written_byte_holds_an_api_key_or_auth_header() {
+    let wires = [
+        Wire {
+            name: "anthropic",
+            reply: anthropic_reply,
+            header: "x-api-key",
+            value: |k| k.to_string(),
+        },
+        Wire {
+            name: "openai",
+            reply: openai_reply,
+            header: "authorization",
+            value: |k| format!("Bearer {k}"),
+        },
+    ];
+    // The scanner itself finds what it looks for.
+    assert_eq!(
+        leaks("probe", format!("x {ENV_KEY} Authorization: Bearer {FILE_KEY}").as_bytes()).len(),
+        5
+    );
+    let exe = env!("CARGO_BIN_EXE_cogent");
+    let beer = root().join("domains/beer");
+    let cube = root().join("domains/cube-black-dot");
+    let mut scanned = 0;
+    // Key sources: both (the environment wins), and the config file alone.
+    for (source, env_key) in [("env+config", Some(ENV_KEY)), ("config only", None)] {
+        for wire in &wires {
+            let tmp = tempfile::tempdir().expect("tempdir");
+            let t = tmp.path();
+            let server = loopback(wire.reply);
+            let config = t.join("config.toml");
+            std::fs::write(
+                &config,
+                format!(
+                    "provider = \"{w}\"\nmax_attempts = 1\n[{w}]\napi_key = \"{FILE_KEY}\"\nbase_url = \"{b}\"\nmodel = \"test-model\"\n[transport]\nmax_retries = 0\ntimeout_secs = 20\n",
+                    w = wire.name,
+                    b = if wire.name == "openai" { format!("{}/v1", server.base) } else { server.base.clone() },
+                ),
+            )
+            .expect("write config");
+            let mut envs: Vec<(String, String)> = vec![
+                ("COGENT_CONFIG".into(), config.display().to_string()),
+                ("COGENT_CACHE".into(), t.join("cache.db").display().to_string()),
+                ("HOME".into(), t.join("home").display().to_string()),
+                ("XDG_DATA_HOME".into(), t.join("xdg-data").display().to_string()),
+                ("XDG_CONFIG_HOME".into(), t.join("xdg-config").display().to_string()),
+                ("XDG_CACHE_HOME".into(), t.join("xdg-cache").display().to_string()),
+                ("XDG_STATE_HOME".into(), t.join("xdg-state").display().to_string()),
+            ];
+            let key = env_key.unwrap_or(FILE_KEY);
+            let mut unset = vec!["ANTHROPIC_BASE_URL", "OPENAI_BASE_URL", "COGENT_LLM"];
+            if let Some(k) = env_key {
+                envs.push(("ANTHROPIC_API_KEY".into(), k.into()));
+                envs.push(("OPENAI_API_KEY".into(), k.into()));
+            } else {
+                unset.extend(["ANTHROPIC_API_KEY", "OPENAI_API_KEY"]);
+            }
+            let cmd = |args: &[&str]| {
+                let mut c = std::process::Command::new(exe);
+                c.args(args).current_dir(t);
+                for v in &unset {
+                    c.env_remove(v);
+                }
+                for (k, v) in &envs {
+                    c.env(k, v);
+                }
+                let out = c.output().expect("run cogent");
+                (out.status.code(), out.stdout, out.stderr)
+            };
+            let mut outputs: Vec<(String, Vec<u8>)> = Vec::new();
+            // 1. `cogent solve --json` through the network provider, approving into the cache.
+            let (code, stdout, stderr) = cmd(&[
+                "solve",
+                &beer.join("domain.pddl").display().to_string(),
+                &beer.join("problem.pddl").display().to_string(),
+                "--llm",
+                wire.name,
+                "--approve",
+                "all",
+                "--json",
+                "--verbose",
+            ]);
+            let json: serde_json::Value = serde_json::from_slice(&stdout).unwrap_or_else(|e| {
+                panic!(
+                    "{source}/{}: solve --json: {e}: {}",
+                    wire.name,
+                    String::from_utf8_lossy(&stderr)
+                )
+            });
+            assert_eq!(
+                code,
+                Some(0),
+                "{source}/{}: {}",
+                wire.name,
+                String::from_utf8_lossy(&stderr)
+            );
+            assert_eq!(json["branch"], "reviewed-fixed", "{json}");
+            outputs.push(("solve stdout".into(), stdout));
+            outputs.push(("solve stderr".into(), stderr));
+            // The real call happened, with the key in its header (so the scan below is not
+            // vacuous).
+            let seen = server.seen.lock().expect("lock").clone();
+            assert!(seen.len() >= 2, "{source}/{}: {} requests", wire.name, seen.len());
+            let expected = format!("{}: {}", wire.header, (wire.value)(key)).to_ascii_lowercase();
+            assert!(
+                seen.iter().all(|r| r.to_ascii_lowercase().contains(&expected)),
+                "{source}/{}: the key did not travel in {}",
+                wire.name,
+                wire.header
+            );
+            // 2. `cogent cache list/export` read and print the cache.
+            for args in [&["cache", "list"][..], &["cache", "export"][..]] {
+                let (_, so, se) = cmd(args);
+                outputs.push((format!("{args:?} stdout"), so));
+                outputs.push((format!("{args:?} stderr"), se));
+            }
+            // 3. A session recorded the way the TUI records one, from a library run through the
+            //    same network provider and configuration.
+            {
+                let env = |k: &str| {
+                    if unset.contains(&k) {
+                        return None;
+                    }
+                    envs.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone())
+                };
+                // A fresh server: its replies restart at the review.
+                let server2 = loopback(wire.reply);
+                let cfg =
+                    cogent::llm::config::LlmConfig::resolve(Some(&config), |k: &str| match k {
+                        "ANTHROPIC_BASE_URL" if wire.name == "anthropic" => {
+                            Some(server2.base.clone())
+                        }
+                        "OPENAI_BASE_URL" if wire.name == "openai" => {
+                            Some(format!("{}/v1", server2.base))
+                        }
+                        _ => env(k),
+                    })
+                    .expect("config");
+                let provider = cfg
+                    .build_provider(&cfg.provider, cogent::llm::transport::CancelFlag::new())
+                    .expect("provider")
+                    .expect("a network provider");
+                let (domain, problem) = task("beer", "problem.pddl");
+                let input = Input { domain, problem, label: "beer".into() };
+                let header = cogent::session::Header {
+                    version: cogent::session::SESSION_VERSION,
+                    cogent: env!("CARGO_PKG_VERSION").into(),
+                    started_at: cogent::cache::now_rfc3339(),
+                    provider: wire.name.into(),
+                    model: provider.model().into(),
+                    label: format!("secrets {}", wire.name),
+                };
+                let mut rec = cogent::session::Recorder::create(&t.join("sessions"), header)
+                    .expect("recorder");
+                let run = rec.next_run();
+                let mut events = Vec::new();
+                let mut sink = |e: &Event| events.push(e.clone());
+                let cache = Cache::open(t.join("session-cache.db")).expect("cache");
+                let mut approver = cogent::hybrid::approve::ApproveAll;
+                let mut ctx = Context {
+                    provider: provider.as_ref(),
+                    cache: Some(&cache),
+                    approver: &mut approver,
+                    events: &mut sink,
+                    cancel: CancelToken::new(),
+                    memory: hybrid::Memory::default(),
+                };
+                let out = hybrid::get_plan(&input, &Options::default(), &mut ctx).expect("loop");
+                assert_eq!(out.branch, Branch::ReviewedFixed, "{source}/{}", wire.name);
+                assert!(!out.exchanges.is_empty());
+                for e in events {
+                    rec.write(&cogent::session::Record::Event { run, event: e }).expect("write");
+                }
+                for ex in &out.exchanges {
+                    rec.write(&cogent::session::Record::Llm { run, exchange: ex.clone() })
+                        .expect("write");
+                }
+                // The exchanges themselves (what a session stores) hold no key, before any scrub.
+                let raw = serde_json::to_string(&out.exchanges).expect("json");
+                outputs.push(("exchanges (unscrubbed)".into(), raw.into_bytes()));
+                let seen2 = server2.seen.lock().expect("lock").clone();
+                assert!(seen2.iter().all(|r| r.to_ascii_lowercase().contains(&expected)));
+            }
+            // 4. The simulator's MCAP log and the ROS 2 export of it (no LLM involved: once per
+            //    key source).
+            let mcap = t.join("run.mcap");
+            let sim = wire.name == "anthropic";
+            if sim {
+                let (code, so, se) = cmd(&[
+                    "sim",
+                    &cube.join("domain.pddl").display().to_string(),
+                    &cube.join("problem.pddl").display().to_string(),
+                    &cube.join("canonical.plan").display().to_string(),
+                    "--mcap",
+                    &mcap.display().to_string(),
+                    "--json",
+                ]);
+                assert_eq!(code, Some(0), "sim: {}", String::from_utf8_lossy(&se));
+                outputs.push(("sim stdout".into(), so));
+                let py = t.join("replay.py");
+                let (code, _, se) = cmd(&[
+                    "export-ros2",
+                    &mcap.display().to_string(),
+                    "--out",
+                    &py.display().to_string(),
+                ]);
+                assert_eq!(code, Some(0), "export-ros2: {}", String::from_utf8_lossy(&se));
+            }
+            // Every file written anywhere under the temp dir, but the config we wrote ourselves.
+            let mut files = Vec::new();
+            files_under(t, &config, &mut files);
+            let names: Vec<String> = files.iter().map(|(p, _)| p.display().to_string()).collect();
+            for must in ["cache.db", "run.mcap", "replay.py", ".jsonl"] {
+                if !sim && must.contains('.') && (must == "run.mcap" || must == "replay.py") {
+                    continue;
+                }
+                assert!(names.iter().any(|n| n.contains(must)), "{must} was written: {names:?}");
+            }
+            let mut bad = Vec::new();
+            for (p, b) in &files {
+                bad.extend(leaks(&p.display().to_string(), b));
+                scanned += 1;
+            }
+            for (what, b) in &outputs {
+                bad.extend(leaks(what, b));
+            }
+            assert!(bad.is_empty(), "{source}/{}: {}", wire.name, bad.join("\n"));
+        }
+    }
+    eprintln!("secrets: scanned {scanned} written files");
+}
