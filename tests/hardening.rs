@@ -227,6 +227,10 @@ fn smoke(target: &str, extra: Vec<(String, Vec<u8>)>, n: usize, seed: u64, f: im
     let mut base = seeds(target);
     base.extend(extra);
     assert!(!base.is_empty(), "no seeds for {target}");
+    // `COGENT_FUZZ_SMOKE_SCALE=K` runs K times as many mutations (a longer local hunt).
+    let scale: usize =
+        std::env::var("COGENT_FUZZ_SMOKE_SCALE").ok().and_then(|v| v.parse().ok()).unwrap_or(1);
+    let n = n * scale.max(1);
     let mut rng = Rng(seed);
     let mut failures = Vec::new();
     let mut run = |name: String, input: Vec<u8>| {
