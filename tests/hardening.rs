@@ -1038,3 +1038,111 @@ fn no_written_byte_holds_an_api_key_or_auth_header() {
     }
     eprintln!("secrets: scanned {scanned} written files");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Session truncation at every line of a real recording.
+
+#[test]
+fn a_session_cut_anywhere_reads_and_replays_up_to_the_cut_and_says_so() {
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let (domain, problem) = task("beer", "problem.pddl");
+    let input = Input { domain, problem, label: "beer".into() };
+    let header = cogent::session::Header {
+        version: cogent::session::SESSION_VERSION,
+        cogent: env!("CARGO_PKG_VERSION").into(),
+        started_at: cogent::cache::now_rfc3339(),
+        provider: "offline".into(),
+        model: "offline".into(),
+        label: "cut".into(),
+    };
+    let mut rec = cogent::session::Recorder::create(tmp.path(), header).expect("recorder");
+    let run = rec.next_run();
+    use cogent::session::Record;
+    rec.write(&Record::RunStarted {
+        run,
+        label: "beer".into(),
+        domain_path: "domains/beer/domain.pddl".into(),
+        problem_path: "domains/beer/problem.pddl".into(),
+        domain_pddl: cogent::pddl::print_domain(&input.domain),
+        problem_pddl: cogent::pddl::print_problem(&input.problem),
+        goal: cogent::session::GoalRecord::Problem,
+    })
+    .expect("write");
+    let mut events = Vec::new();
+    let mut sink = |e: &Event| events.push(e.clone());
+    let provider = Offline::new();
+    let mut approver = cogent::hybrid::approve::ApproveAll;
+    let mut ctx = Context {
+        provider: &provider,
+        cache: None,
+        approver: &mut approver,
+        events: &mut sink,
+        cancel: CancelToken::new(),
+        memory: hybrid::Memory::default(),
+    };
+    let out = hybrid::get_plan(&input, &Options::default(), &mut ctx).expect("loop");
+    for e in events.iter().filter(|e| !matches!(e, Event::SolverProgress { .. })) {
+        rec.write(&Record::Event { run, event: e.clone() }).expect("write");
+    }
+    for ex in &out.exchanges {
+        rec.write(&Record::Llm { run, exchange: ex.clone() }).expect("write");
+    }
+    rec.write(&Record::Outcome {
+        run,
+        outcome: cogent::session::OutcomeRecord {
+            branch: out.branch,
+            plan: out.plan.clone(),
+            cost: out.cost,
+            validated: out.validated,
+            llm_calls: out.llm_calls,
+            cache_hit: out.cache_hit,
+            feedback: out.feedback.iter().map(|f| f.id.clone()).collect(),
+            fixes: out.fixes.iter().map(|f| f.id.clone()).collect(),
+        },
+    })
+    .expect("write");
+    let bytes = std::fs::read(rec.path()).expect("read");
+    let full = cogent::session::reader::parse_session("s.jsonl".as_ref(), &bytes).expect("full");
+    assert_eq!(full.truncated, None);
+    let runs = cogent::session::replay::recorded_runs(&full).expect("runs");
+    assert!(matches!(runs.first().and_then(|r| r.result.as_ref()), Some(Ok(_))));
+    // Line ends: cutting right after one is a clean, shorter session.
+    let ends: Vec<usize> =
+        bytes.iter().enumerate().filter(|(_, b)| **b == b'\n').map(|(i, _)| i + 1).collect();
+    assert!(ends.len() >= 6, "{} lines", ends.len());
+    let mut cuts = 0;
+    for (li, w) in ends.windows(2).enumerate() {
+        let (start, end) = (w[0], w[1]);
+        // The line after the header is line li + 2; cut at its start, middle, one byte short.
+        for cut in [start, start + 1, (start + end) / 2, end - 1] {
+            cuts += 1;
+            let s = cogent::session::reader::parse_session("s.jsonl".as_ref(), &bytes[..cut])
+                .unwrap_or_else(|e| panic!("cut at byte {cut}: {e}"));
+            let mut complete = li; // records wholly before the cut line
+            if cut == end - 1 {
+                // Only the newline is missing: the line is whole and is read as such.
+                complete += 1;
+                assert_eq!(s.truncated, None, "cut at byte {cut}");
+            } else if cut == start {
+                assert_eq!(s.truncated, None, "cut at a line end is not a truncation");
+            } else {
+                let t = s
+                    .truncated
+                    .as_ref()
+                    .unwrap_or_else(|| panic!("cut at byte {cut} not reported"));
+                assert_eq!(t.line, li + 2, "cut at byte {cut}");
+                assert_eq!(t.bytes, cut - start, "cut at byte {cut}");
+            }
+            assert_eq!(s.records[..], full.records[..complete], "cut at byte {cut}");
+            // Replay takes what is there: the run is incomplete (no outcome) until the last line.
+            let runs = cogent::session::replay::recorded_runs(&s).expect("replayable");
+            if complete < full.records.len() {
+                assert!(
+                    runs.iter().all(|r| r.result.is_none()),
+                    "cut at byte {cut}: no outcome yet"
+                );
+            }
+        }
+    }
+    assert!(cuts > 20);
+}
