@@ -341,7 +341,9 @@ fn fuzz_smoke_fix_reader_and_applier() {
     smoke("patch", Vec::new(), 4000, 0xC06E_0003, |data| {
         let Ok(text) = std::str::from_utf8(data) else { return };
         let Ok(fixes) = serde_json::from_str::<FixSet>(text) else { return };
-        let _ = fixes.fixes.iter().map(|f| f.summary()).count();
+        for f in &fixes.fixes {
+            let _ = f.summary();
+        }
         for (d, p) in &tasks {
             if let Ok((d2, p2)) = patch::apply(d, p, &fixes) {
                 let _ = patch::diff((d, p), (&d2, &p2));

@@ -12,7 +12,8 @@ fn tasks() -> &'static Vec<(Domain, Problem)> {
         ["microwave-flawed", "beer"]
             .iter()
             .filter_map(|d| {
-                let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../domains").join(d);
+                let root =
+                    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../domains").join(d);
                 cogent::pddl::load_files(&root.join("domain.pddl"), &root.join("problem.pddl")).ok()
             })
             .collect()
@@ -22,7 +23,9 @@ fn tasks() -> &'static Vec<(Domain, Problem)> {
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else { return };
     let Ok(fixes) = serde_json::from_str::<FixSet>(text) else { return };
-    let _ = fixes.fixes.iter().map(|f| f.summary()).count();
+    for f in &fixes.fixes {
+        let _ = f.summary();
+    }
     for (d, p) in tasks() {
         if let Ok((d2, p2)) = cogent::pddl::patch::apply(d, p, &fixes) {
             let _ = cogent::pddl::patch::diff((d, p), (&d2, &p2));

@@ -11,7 +11,8 @@ fn tasks() -> &'static Vec<(Domain, Problem)> {
         ["beer", "microwave"]
             .iter()
             .filter_map(|d| {
-                let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../domains").join(d);
+                let root =
+                    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../domains").join(d);
                 cogent::pddl::load_files(&root.join("domain.pddl"), &root.join("problem.pddl")).ok()
             })
             .collect()
