@@ -158,6 +158,9 @@ fn grab<T: std::str::FromStr>(text: &str, prefix: &str, suffix_cut: &[char]) -> 
 }
 
 fn fast_downward(fd: &Path, domain: &Path, problem: &Path, optimal: bool, limit: f64) -> Run {
+    // It runs in a temporary folder (for its sas_plan), so relative paths must be resolved here.
+    let (domain, problem) = (absolute(domain), absolute(problem));
+    let (domain, problem) = (domain.as_path(), problem.as_path());
     let dir = tempfile::tempdir().ok();
     let cwd = dir.as_ref().map(|d| d.path().to_path_buf()).unwrap_or_else(std::env::temp_dir);
     let mut cmd = Command::new(fd);
@@ -184,6 +187,10 @@ fn fast_downward(fd: &Path, domain: &Path, problem: &Path, optimal: bool, limit:
         search_s: grab(&text, "Search time: ", &['s', ' ']),
         wall_s,
     }
+}
+
+fn absolute(p: &Path) -> PathBuf {
+    std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
 }
 
 fn ferroplan(domain: &Path, problem: &Path, limit: f64) -> Run {
@@ -289,11 +296,11 @@ fn planner_bench(b: PlannerBench) -> anyhow::Result<i32> {
             Run::default()
         };
         let fo = match (&b.fd, want_opt) {
-            (Some(fd), true) => fast_downward(fd, dfile, pfile, true, b.limit),
+            (Some(fd), true) => fast_downward(&absolute(fd), dfile, pfile, true, b.limit),
             _ => Run::default(),
         };
         let fl = match (&b.fd, want_sat) {
-            (Some(fd), true) => fast_downward(fd, dfile, pfile, false, b.limit),
+            (Some(fd), true) => fast_downward(&absolute(fd), dfile, pfile, false, b.limit),
             _ => Run::default(),
         };
         let ff = if b.ferroplan { ferroplan(dfile, pfile, b.limit) } else { Run::default() };
