@@ -408,10 +408,19 @@ fn review_benchmark(domains: &Path) -> anyhow::Result<(usize, usize, usize, usiz
             .as_ref()
             .map(|v| v.final_state.iter().cloned().collect())
             .unwrap_or_default();
-        let changed_toggles: Vec<String> =
-            init.difference(&fin).filter(|a| is_toggle(&atom_pred(a))).cloned().collect();
-        let added_toggles: Vec<String> =
-            fin.difference(&init).filter(|a| is_toggle(&atom_pred(a))).cloned().collect();
+        // What the goal asks for is never an omission (the beer must end open).
+        let goal_text = crate::pddl::printer::print_condition(&problem.goal);
+        let in_goal = |a: &String| goal_text.contains(a.as_str());
+        let changed_toggles: Vec<String> = init
+            .difference(&fin)
+            .filter(|a| is_toggle(&atom_pred(a)) && !in_goal(a))
+            .cloned()
+            .collect();
+        let added_toggles: Vec<String> = fin
+            .difference(&init)
+            .filter(|a| is_toggle(&atom_pred(a)) && !in_goal(a))
+            .cloned()
+            .collect();
         // Variant A: as written. Variant B: toggles restored by the goal. Variant C: toggles
         // start as the plan leaves them.
         let truth: BTreeSet<String> = changed_toggles
@@ -463,6 +472,12 @@ fn review_benchmark(domains: &Path) -> anyhow::Result<(usize, usize, usize, usiz
                     std::iter::once(e.literal.clone()).chain(e.also_restores.iter().cloned())
                 })
                 .collect();
+            for missed in truth.difference(&flagged) {
+                eprintln!("review: {name}: missed {missed}");
+            }
+            for extra in flagged.difference(&truth) {
+                eprintln!("review: {name}: flagged {extra}, not a seeded omission");
+            }
             tp += flagged.intersection(&truth).count();
             fp += flagged.difference(&truth).count();
             fneg += truth.difference(&flagged).count();
