@@ -195,12 +195,21 @@ fn absolute(p: &Path) -> PathBuf {
 
 fn ferroplan(domain: &Path, problem: &Path, limit: f64) -> Run {
     let start = Instant::now();
-    let child = Command::new("ff").arg(domain).arg(problem).output();
+    let child = Command::new("ff").arg("-o").arg(domain).arg("-f").arg(problem).output();
     let wall_s = start.elapsed().as_secs_f64();
     match child {
         Ok(o) => {
             let text = String::from_utf8_lossy(&o.stdout);
-            let steps = text.lines().filter(|l| l.trim_start().starts_with('(')).count();
+            // Classic FF output: `step    0: ACTION ARGS`, then `        1: ...`.
+            let steps = text
+                .lines()
+                .filter(|l| {
+                    let t = l.trim_start().trim_start_matches("step").trim_start();
+                    t.split_once(':').is_some_and(|(n, _)| {
+                        !n.is_empty() && n.chars().all(|c| c.is_ascii_digit())
+                    })
+                })
+                .count();
             Run {
                 solved: o.status.success() && steps > 0 && wall_s <= limit,
                 cost: Some(steps as i64),
