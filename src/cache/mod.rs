@@ -241,7 +241,22 @@ impl Cache {
         let p = path.clone().unwrap_or_else(|| PathBuf::from(":memory:"));
         conn.busy_timeout(BUSY_TIMEOUT)
             .map_err(|source| CacheError::Open { path: p.clone(), source })?;
-        check_ours(&conn, &p)?;
+        // A file another process is creating right now can look half-made (its tables exist,
+        // its marks are not visible yet); look again for a moment before calling it foreign.
+        let mut waited = Duration::ZERO;
+        loop {
+            match check_ours(&conn, &p) {
+                Err(CacheError::Foreign { .. })
+                    if path.is_some()
+                        && waited < FRESH_FILE_GRACE
+                        && user_version(&conn).unwrap_or(1) == 0 =>
+                {
+                    std::thread::sleep(Duration::from_millis(50));
+                    waited += Duration::from_millis(50);
+                }
+                other => break other?,
+            }
+        }
         if path.is_some() {
             let mode: String = conn
                 .query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))
@@ -527,6 +542,9 @@ fn user_version(conn: &Connection) -> Result<u32, rusqlite::Error> {
 }
 
 /// Refuses a file that is not a Cogent cache or is newer than this build, before any write.
+/// How long a half-made file may take to become a Cogent cache (another process migrating it).
+const FRESH_FILE_GRACE: Duration = Duration::from_secs(3);
+
 fn check_ours(conn: &Connection, path: &Path) -> Result<(), CacheError> {
     let foreign = |what: String| CacheError::Foreign { path: path.to_path_buf(), what };
     let header = |e: rusqlite::Error| match e {
