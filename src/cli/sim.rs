@@ -204,19 +204,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
             })
             .collect();
         init.extend(report.final_facts.iter().cloned());
-        let mut next = current.clone();
-        next.init = init
-            .iter()
-            .filter_map(|a| crate::pddl::parse_literal(a).ok())
-            .map(|l| crate::pddl::InitItem::Atom(l.atom))
-            .chain(
-                current
-                    .init
-                    .iter()
-                    .filter(|i| matches!(i, crate::pddl::InitItem::Assign { .. }))
-                    .cloned(),
-            )
-            .collect();
+        let next = crate::pddl::with_initial_state(&current, &init);
         let replan = crate::planner::plan(
             &domain,
             &next,

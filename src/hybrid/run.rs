@@ -644,24 +644,7 @@ fn review(
         o.plan = original.clone();
         o.cost = Some(original_cost);
         o.validated = true;
-        let decision = run.ctx.approver.plan(&original, Branch::ReviewedOk);
-        let who = run.ctx.approver.who();
-        run.emit(Event::Approval {
-            item: "plan".into(),
-            decision: decision.clone(),
-            by: who.clone(),
-        });
-        if decision != Decision::Reject {
-            o.cached = cache_plan(
-                run,
-                &original,
-                original_cost,
-                PlanSource::Solver,
-                &[],
-                Some(review_sha),
-                &who,
-            )?;
-        }
+        o.cached = approve_and_cache_plan(run, &original, original_cost, review_sha)?;
         return Ok(o);
     }
     // Branch 3A with feedback: a fixed plan for all of it, then the operator decides per item.
@@ -704,24 +687,7 @@ fn review(
         o.plan = original.clone();
         o.cost = Some(original_cost);
         o.validated = true;
-        let decision = run.ctx.approver.plan(&original, Branch::ReviewedOk);
-        let who = run.ctx.approver.who();
-        run.emit(Event::Approval {
-            item: "plan".into(),
-            decision: decision.clone(),
-            by: who.clone(),
-        });
-        if decision != Decision::Reject {
-            o.cached = cache_plan(
-                run,
-                &original,
-                original_cost,
-                PlanSource::Solver,
-                &[],
-                Some(review_sha),
-                &who,
-            )?;
-        }
+        o.cached = approve_and_cache_plan(run, &original, original_cost, review_sha)?;
         o.branch = Branch::ReviewedOk;
         return Ok(o);
     }
@@ -755,6 +721,22 @@ fn review(
     o.cost = Some(cost);
     o.validated = true;
     Ok(o)
+}
+
+/// Asks the approver whether the (reviewed, unchanged) plan may be cached, and caches it if so.
+fn approve_and_cache_plan(
+    run: &mut Run,
+    plan: &[String],
+    cost: i64,
+    review_sha: String,
+) -> Result<bool, HybridError> {
+    let decision = run.ctx.approver.plan(plan, Branch::ReviewedOk);
+    let who = run.ctx.approver.who();
+    run.emit(Event::Approval { item: "plan".into(), decision: decision.clone(), by: who.clone() });
+    if decision == Decision::Reject {
+        return Ok(false);
+    }
+    cache_plan(run, plan, cost, PlanSource::Solver, &[], Some(review_sha), &who)
 }
 
 fn cache_plan(
@@ -979,20 +961,7 @@ fn subgoals(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outcome,
         }
         let steps = r.plan.clone();
         let Some(v) = r.validation.as_ref() else { break };
-        let mut next = current.clone();
-        next.init = v
-            .final_state
-            .iter()
-            .filter_map(|a| crate::pddl::parse_literal(a).ok())
-            .map(|l| crate::pddl::InitItem::Atom(l.atom))
-            .chain(
-                current
-                    .init
-                    .iter()
-                    .filter(|i| matches!(i, crate::pddl::InitItem::Assign { .. }))
-                    .cloned(),
-            )
-            .collect();
+        let next = crate::pddl::with_initial_state(&current, &v.final_state);
         plan.extend(steps.iter().map(|s| s.to_string()));
         current = next;
     }

@@ -27,3 +27,18 @@ pub use parser::{
 pub use printer::{print_domain, print_problem};
 pub use soft_goals::compile_soft_goals;
 pub use types::TypeHierarchy;
+
+/// The problem with its initial atoms replaced by `atoms` (ground atoms in PDDL text, e.g. a
+/// validator's or a perceiver's state); numeric values are kept. Text that is not a ground atom
+/// is skipped.
+pub fn with_initial_state(problem: &Problem, atoms: &[String]) -> Problem {
+    let mut next = problem.clone();
+    next.init = atoms
+        .iter()
+        .filter_map(|a| parse_literal(a).ok())
+        .filter(|l| l.positive)
+        .map(|l| InitItem::Atom(l.atom))
+        .chain(problem.init.iter().filter(|i| matches!(i, InitItem::Assign { .. })).cloned())
+        .collect();
+    next
+}
