@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::{Args, Subcommand};
@@ -414,18 +414,4 @@ fn planner_bench(b: PlannerBench) -> anyhow::Result<i32> {
     }
     print!("{summary}");
     Ok(if mismatch.is_empty() { 0 } else { 1 })
-}
-
-/// Wall time of a whole command, best of `n` runs.
-pub fn wall_best_of(n: usize, mut make: impl FnMut() -> Command) -> Option<Duration> {
-    let mut best: Option<Duration> = None;
-    for _ in 0..n {
-        let start = Instant::now();
-        let ok = make().output().map(|o| o.status.code().is_some()).unwrap_or(false);
-        let d = start.elapsed();
-        if ok {
-            best = Some(best.map_or(d, |b| b.min(d)));
-        }
-    }
-    best
 }

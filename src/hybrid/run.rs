@@ -459,18 +459,9 @@ fn feedback_literal_ok(domain: &Domain, problem: &Problem, literal: &str) -> Res
 
 /// The fixes that compile accepted feedback into goals.
 fn feedback_fixes(items: &[Feedback]) -> FixSet {
-    let mut fixes = Vec::new();
-    for f in items {
-        match f.weight {
-            Some(w) => fixes.push(Fix::AddSoftGoal {
-                name: format!("commonsense-{}", f.id),
-                literal: f.literal.clone(),
-                weight: w.max(1),
-            }),
-            None => fixes.push(Fix::AddGoal { literal: f.literal.clone() }),
-        }
-    }
-    FixSet::new(fixes)
+    FixSet::goals(
+        items.iter().map(|f| (format!("commonsense-{}", f.id), f.literal.as_str(), f.weight)),
+    )
 }
 
 /// Does the plan leave every feedback literal satisfied at the end?

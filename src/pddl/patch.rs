@@ -61,6 +61,21 @@ impl FixSet {
     pub fn new(fixes: Vec<Fix>) -> Self {
         FixSet { version: FIX_SCHEMA_VERSION, fixes }
     }
+
+    /// Goals that compile feedback into the problem: each `(name, literal, weight)` becomes a
+    /// soft goal of that weight (at least 1), or a hard goal when the weight is `None`.
+    pub fn goals<'a>(items: impl IntoIterator<Item = (String, &'a str, Option<i64>)>) -> Self {
+        let fixes = items
+            .into_iter()
+            .map(|(name, literal, weight)| match weight {
+                Some(w) => {
+                    Fix::AddSoftGoal { name, literal: literal.to_string(), weight: w.max(1) }
+                }
+                None => Fix::AddGoal { literal: literal.to_string() },
+            })
+            .collect();
+        FixSet::new(fixes)
+    }
 }
 
 use super::ast::{ActionSchema, InitItem, TypeSpec, TypedName};

@@ -22,7 +22,7 @@ use std::time::Duration;
 use serde_json::{json, Value};
 
 use super::{LlmError, LlmRequest, LlmResponse, Mode, Provider};
-use crate::pddl::patch::{self, Fix, FixSet};
+use crate::pddl::patch::{self, FixSet};
 use crate::pddl::{parse_domain, parse_problem, Domain, Problem};
 use crate::planner::{self, PlanOptions, Status};
 use crate::search::{CancelToken, Limits, SearchConfig};
@@ -109,21 +109,13 @@ impl Offline {
     fn fixed_plan(&self, ctx: &Value) -> Result<Value, LlmError> {
         let (domain, problem) = self.task(ctx)?;
         let items = ctx["feedback"].as_array().cloned().unwrap_or_default();
-        let mut fixes = Vec::new();
+        let mut goals = Vec::new();
         for (i, f) in items.iter().enumerate() {
-            let literal =
-                f["literal"].as_str().ok_or_else(|| bad("feedback without a literal"))?.to_string();
-            match f["weight"].as_i64() {
-                Some(w) => fixes.push(Fix::AddSoftGoal {
-                    name: format!("feedback-{}", i + 1),
-                    literal,
-                    weight: w.max(1),
-                }),
-                None => fixes.push(Fix::AddGoal { literal }),
-            }
+            let literal = f["literal"].as_str().ok_or_else(|| bad("feedback without a literal"))?;
+            goals.push((format!("feedback-{}", i + 1), literal, f["weight"].as_i64()));
         }
-        let (d2, p2) =
-            patch::apply(&domain, &problem, &FixSet::new(fixes)).map_err(|e| bad(e.to_string()))?;
+        let fixes = FixSet::goals(goals);
+        let (d2, p2) = patch::apply(&domain, &problem, &fixes).map_err(|e| bad(e.to_string()))?;
         let mut plan = Vec::new();
         for search in [SearchConfig::optimal(), SearchConfig::default()] {
             let options = PlanOptions {

@@ -272,20 +272,3 @@ fn last_change(
     }
     last
 }
-
-/// Solves the problem with every side effect compiled into a soft goal (or a hard goal where
-/// `hard` is set): the fixed plan, optimal for the extended metric and valid by construction.
-pub fn soft_goal_fixes(effects: &[(String, Option<i64>)]) -> FixSet {
-    let mut fixes = Vec::new();
-    for (i, (lit, weight)) in effects.iter().enumerate() {
-        match weight {
-            Some(w) => fixes.push(Fix::AddSoftGoal {
-                name: format!("restore-{}", i + 1),
-                literal: lit.clone(),
-                weight: *w,
-            }),
-            None => fixes.push(Fix::AddGoal { literal: lit.clone() }),
-        }
-    }
-    FixSet::new(fixes)
-}
