@@ -258,9 +258,24 @@ impl Cache {
             }
         }
         if path.is_some() {
-            let mode: String = conn
-                .query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))
-                .map_err(|source| CacheError::Open { path: p.clone(), source })?;
+            // Switching to WAL takes a lock the busy timeout does not wait for: another
+            // process opening the same new file at the same moment makes it fail with
+            // SQLITE_BUSY, so it is retried for as long as the busy timeout.
+            let mut waited = Duration::ZERO;
+            let mode: String = loop {
+                match conn.query_row("PRAGMA journal_mode = WAL", [], |r| r.get::<_, String>(0)) {
+                    Err(rusqlite::Error::SqliteFailure(f, _))
+                        if f.code == rusqlite::ErrorCode::DatabaseBusy && waited < BUSY_TIMEOUT =>
+                    {
+                        std::thread::sleep(Duration::from_millis(20));
+                        waited += Duration::from_millis(20);
+                    }
+                    other => {
+                        break other
+                            .map_err(|source| CacheError::Open { path: p.clone(), source })?
+                    }
+                }
+            };
             if !mode.eq_ignore_ascii_case("wal") {
                 return Err(CacheError::Migrate {
                     path: p,
