@@ -1148,3 +1148,21 @@ fn a_session_cut_anywhere_reads_and_replays_up_to_the_cut_and_says_so() {
     }
     assert!(cuts > 20);
 }
+
+/// The seeded-omission benchmark at a size `cargo test` affords (bundled household tasks and 8
+/// generated kitchen tasks, three variants each): the targets, recall and precision at
+/// least 90%, and every generated task that solves contributes a case without omissions.
+#[test]
+fn offline_reviewer_meets_its_targets_on_seeded_omissions() {
+    let r = cogent::cli::seeded_review::review_benchmark(&root().join("domains"), 8, 1)
+        .expect("benchmark runs");
+    let (tp, fp, fneg) = r.totals();
+    assert!(tp >= 20, "too few seeded omissions to mean anything: {tp}");
+    let precision = tp as f64 / (tp + fp) as f64;
+    let recall = tp as f64 / (tp + fneg) as f64;
+    let table = r.table();
+    assert!(precision >= 0.9 && recall >= 0.9, "precision {precision}, recall {recall}\n{table}");
+    let clean = r.cases.iter().filter(|c| c.truth.is_empty()).count();
+    assert!(clean >= 10, "too few cases with nothing to flag: {clean}\n{table}");
+    assert!(r.cases.iter().any(|c| c.source.starts_with("kitchen-gen-")), "{table}");
+}

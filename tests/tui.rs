@@ -681,7 +681,7 @@ fn bundled_domains_load_into_the_picker() {
 fn pty_opens_the_picker_and_quits() {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut p = spawn_tui(&dir.path().join("cache.sqlite"), dir.path());
-    p.wait_for("Domains (8)");
+    p.wait_for("Domains (9)");
     p.wait_for("beer-from-fridge");
     p.send("?");
     p.wait_for("Keys (any key closes)");
@@ -865,7 +865,7 @@ fn spawn_tui(cache: &std::path::Path, sessions: &std::path::Path) -> Pty {
 }
 
 fn type_goal_and_run(p: &mut Pty) {
-    p.wait_for("Domains (8)");
+    p.wait_for("Domains (9)");
     // beer is the first domain: Enter focuses its problems, Enter chooses `problem`.
     p.send("\r");
     p.send("\r");
@@ -942,11 +942,11 @@ fn pty_microwave_patch_accept_caches_the_flaw() {
     let dir = tempfile::tempdir().expect("tempdir");
     let cache = dir.path().join("cache.sqlite");
     let mut p = spawn_tui(&cache, &dir.path().join("sessions"));
-    p.wait_for("Domains (8)");
+    p.wait_for("Domains (9)");
     p.wait_for("microwave-flawed");
-    // beer, cube-black-dot, cube-black-dot-large, cube-tabletop, glass-of-water, microwave,
-    // microwave-flawed.
-    for _ in 0..6 {
+    // beer, cube-black-dot, cube-black-dot-large, cube-tabletop, glass-of-water, kitchen,
+    // microwave, microwave-flawed.
+    for _ in 0..7 {
         p.send("\x1b[B");
     }
     p.wait_for("▶ microwave-flawed");

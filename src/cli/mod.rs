@@ -11,6 +11,7 @@ pub mod export_ros2;
 pub mod plan;
 pub mod replay;
 pub mod seeded;
+pub mod seeded_review;
 pub mod sim;
 pub mod solve;
 pub mod tui;

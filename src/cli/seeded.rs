@@ -6,7 +6,7 @@
 
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
@@ -45,6 +45,18 @@ pub struct SeededArgs {
     /// Write the per-flaw table (tab-separated) here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Generated kitchen tasks for the review measurement (besides the bundled ones).
+    #[arg(long, default_value_t = 40)]
+    pub review_tasks: usize,
+    /// Seed of the task generator.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Write the per-case review table (tab-separated) here.
+    #[arg(long)]
+    pub review_out: Option<PathBuf>,
+    /// Only the review measurement (skip the seeded flaws).
+    #[arg(long)]
+    pub review_only: bool,
 }
 
 /// A seeded flaw.
@@ -246,7 +258,7 @@ pub fn run(args: SeededArgs) -> anyhow::Result<i32> {
     };
     let mut provider = Offline::new();
     provider.repair.budget = Duration::from_secs_f64(args.repair_budget);
-    for s in &srcs {
+    for s in srcs.iter().filter(|_| !args.review_only) {
         if solve_status(&s.domain, &s.problem, args.solve_limit) != Some(Status::Solved) {
             eprintln!("{}: not solved within the limit; skipped", s.name);
             continue;
@@ -319,169 +331,68 @@ pub fn run(args: SeededArgs) -> anyhow::Result<i32> {
     }
     let pct = |a: usize, b: usize| if b == 0 { f64::NAN } else { 100.0 * a as f64 / b as f64 };
     let mut summary = String::new();
-    let _ = writeln!(
-        summary,
-        "\nseeded flaws that made a solvable task unsolvable: {n} (from {} tasks)",
-        srcs.len()
-    );
-    let _ = writeln!(
-        summary,
-        "repaired (patched task solvable, plan validates): {repaired}/{n} = {:.1}%",
-        pct(repaired, n)
-    );
-    let _ = writeln!(
-        summary,
-        "repair restores the deleted element: {exact}/{n} = {:.1}%",
-        pct(exact, n)
-    );
-    let _ = writeln!(summary, "invalid fixes offered: {invalid_offered}");
-    let _ = writeln!(summary, "median repair time: {:.3} s", median(times));
-    for (k, (t, r, e)) in &per_kind {
-        let _ = writeln!(summary, "  {k}: {r}/{t} repaired ({:.0}%), {e} exact", pct(*r, *t));
+    if !args.review_only {
+        let _ = writeln!(
+            summary,
+            "\nseeded flaws that made a solvable task unsolvable: {n} (from {} tasks)",
+            srcs.len()
+        );
+        let _ = writeln!(
+            summary,
+            "repaired (patched task solvable, plan validates): {repaired}/{n} = {:.1}%",
+            pct(repaired, n)
+        );
+        let _ = writeln!(
+            summary,
+            "repair restores the deleted element: {exact}/{n} = {:.1}%",
+            pct(exact, n)
+        );
+        let _ = writeln!(summary, "invalid fixes offered: {invalid_offered}");
+        let _ = writeln!(summary, "median repair time: {:.3} s", median(times));
+        for (k, (t, r, e)) in &per_kind {
+            let _ = writeln!(summary, "  {k}: {r}/{t} repaired ({:.0}%), {e} exact", pct(*r, *t));
+        }
+        if let Some(out) = &args.out {
+            std::fs::write(out, &table)?;
+            let _ = writeln!(summary, "table written to {}", out.display());
+        } else {
+            print!("{table}");
+        }
     }
-    let (tp, fp, fneg, cases) = review_benchmark(&args.domains)?;
-    let precision = if tp + fp == 0 { f64::NAN } else { tp as f64 / (tp + fp) as f64 };
-    let recall = if tp + fneg == 0 { f64::NAN } else { tp as f64 / (tp + fneg) as f64 };
-    let _ = writeln!(summary, "\nreviewer on {cases} seeded-omission tasks: TP {tp}, FP {fp}, FN {fneg}; precision {:.1}%, recall {:.1}%", precision * 100.0, recall * 100.0);
-    if let Some(out) = &args.out {
-        std::fs::write(out, &table)?;
-        let _ = writeln!(summary, "table written to {}", out.display());
-    } else {
-        print!("{table}");
+    let review =
+        super::seeded_review::review_benchmark(&args.domains, args.review_tasks, args.seed)?;
+    let _ = writeln!(summary);
+    let generated = |c: &super::seeded_review::ReviewCase| c.source.starts_with("kitchen-gen-");
+    for (label, keep) in [
+        ("all", &(|_: &super::seeded_review::ReviewCase| true) as &dyn Fn(&_) -> bool),
+        ("bundled", &|c: &super::seeded_review::ReviewCase| !generated(c)),
+        ("generated kitchen", &|c: &super::seeded_review::ReviewCase| generated(c)),
+    ] {
+        let cases: Vec<_> = review.cases.iter().filter(|c| keep(c)).collect();
+        let (tp, fp, fneg) =
+            cases.iter().fold((0, 0, 0), |(a, b, c), x| (a + x.tp(), b + x.fp(), c + x.fneg()));
+        let with_truth = cases.iter().filter(|c| !c.truth.is_empty()).count();
+        let _ = writeln!(
+            summary,
+            "reviewer, {label}: {} cases ({with_truth} with seeded omissions, {} without): TP {tp}, FP {fp}, FN {fneg}; precision {:.1}%, recall {:.1}%; median review {:.3} s",
+            cases.len(),
+            cases.len() - with_truth,
+            pct(tp, tp + fp),
+            pct(tp, tp + fneg),
+            median(cases.iter().map(|c| c.secs).collect())
+        );
+    }
+    if !review.skipped.is_empty() {
+        let _ = writeln!(
+            summary,
+            "review tasks skipped (no optimal plan within the limit): {}",
+            review.skipped.join(", ")
+        );
+    }
+    if let Some(out) = &args.review_out {
+        std::fs::write(out, review.table())?;
+        let _ = writeln!(summary, "review table written to {}", out.display());
     }
     print!("{summary}");
     Ok(0)
-}
-
-/// Predicate names that describe a household toggle (the ground truth of an omission).
-fn is_toggle(pred: &str) -> bool {
-    ["open", "closed", "-on", "-off", "lid", "tap", "door", "running"]
-        .iter()
-        .any(|w| pred.contains(w))
-}
-
-fn atom_pred(atom: &str) -> String {
-    atom.trim_start_matches("(not ")
-        .trim_start_matches('(')
-        .split_whitespace()
-        .next()
-        .unwrap_or("")
-        .trim_end_matches(')')
-        .to_string()
-}
-
-/// Seeds omissions into the bundled household tasks: each task as written (its plan leaves
-/// toggles changed), the same task with the toggles already required by the goal (nothing to
-/// flag), and with the toggles starting as the plan leaves them (nothing to flag). Labels come
-/// from the toggle vocabulary, not from the reviewer.
-fn review_benchmark(domains: &Path) -> anyhow::Result<(usize, usize, usize, usize)> {
-    let (mut tp, mut fp, mut fneg, mut cases) = (0, 0, 0, 0);
-    let provider_opts = crate::llm::offline::review::ReviewOptions::default();
-    let mut dirs: Vec<PathBuf> = std::fs::read_dir(domains)?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join("domain.pddl").exists() && p.join("problem.pddl").exists())
-        .collect();
-    dirs.sort();
-    for dir in dirs {
-        let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-        if name.ends_with("-flawed") || name.starts_with("cube") {
-            continue;
-        }
-        let Ok((domain, problem)) =
-            crate::pddl::load_files(&dir.join("domain.pddl"), &dir.join("problem.pddl"))
-        else {
-            continue;
-        };
-        let opts = PlanOptions { search: SearchConfig::optimal(), ..Default::default() }
-            .with_time_limit(5.0);
-        let Ok(r) = planner::plan(&domain, &problem, &opts, &CancelToken::new(), &mut |_| {})
-        else {
-            continue;
-        };
-        if r.status != Status::Solved {
-            continue;
-        }
-        let init: BTreeSet<String> =
-            validate::initial_state(&domain, &problem).unwrap_or_default().into_iter().collect();
-        let fin: BTreeSet<String> = r
-            .validation
-            .as_ref()
-            .map(|v| v.final_state.iter().cloned().collect())
-            .unwrap_or_default();
-        // What the goal asks for is never an omission (the beer must end open).
-        let goal_text = crate::pddl::printer::print_condition(&problem.goal);
-        let in_goal = |a: &String| goal_text.contains(a.as_str());
-        let changed_toggles: Vec<String> = init
-            .difference(&fin)
-            .filter(|a| is_toggle(&atom_pred(a)) && !in_goal(a))
-            .cloned()
-            .collect();
-        let added_toggles: Vec<String> = fin
-            .difference(&init)
-            .filter(|a| is_toggle(&atom_pred(a)) && !in_goal(a))
-            .cloned()
-            .collect();
-        // Variant A: as written. Variant B: toggles restored by the goal. Variant C: toggles
-        // start as the plan leaves them.
-        let truth: BTreeSet<String> = changed_toggles
-            .iter()
-            .cloned()
-            .chain(added_toggles.iter().map(|a| format!("(not {a})")))
-            .collect();
-        let mut variants: Vec<(Problem, BTreeSet<String>)> = vec![(problem.clone(), truth)];
-        if !changed_toggles.is_empty() {
-            let fixes = patch::FixSet::new(
-                changed_toggles.iter().map(|t| Fix::AddGoal { literal: t.clone() }).collect(),
-            );
-            if let Ok((_, pb)) = patch::apply(&domain, &problem, &fixes) {
-                variants.push((pb, BTreeSet::new()));
-            }
-            let mut pc = problem.clone();
-            let flipped: BTreeSet<String> = added_toggles.iter().cloned().collect();
-            pc.init.retain(
-                |i| !matches!(i, InitItem::Atom(a) if changed_toggles.contains(&print_atom(a))),
-            );
-            for f in &flipped {
-                if let Ok(l) = crate::pddl::parse_literal(f) {
-                    pc.init.push(InitItem::Atom(l.atom));
-                }
-            }
-            variants.push((pc, BTreeSet::new()));
-        }
-        for (p, truth) in variants {
-            let opts = PlanOptions { search: SearchConfig::optimal(), ..Default::default() }
-                .with_time_limit(5.0);
-            let Ok(r) = planner::plan(&domain, &p, &opts, &CancelToken::new(), &mut |_| {}) else {
-                continue;
-            };
-            if r.status != Status::Solved {
-                continue;
-            }
-            cases += 1;
-            let effects = crate::llm::offline::review::side_effects(
-                &domain,
-                &p,
-                &r.plan,
-                &provider_opts,
-                &CancelToken::new(),
-            )
-            .unwrap_or_default();
-            let flagged: BTreeSet<String> = effects
-                .iter()
-                .flat_map(|e| {
-                    std::iter::once(e.literal.clone()).chain(e.also_restores.iter().cloned())
-                })
-                .collect();
-            for missed in truth.difference(&flagged) {
-                eprintln!("review: {name}: missed {missed}");
-            }
-            for extra in flagged.difference(&truth) {
-                eprintln!("review: {name}: flagged {extra}, not a seeded omission");
-            }
-            tp += flagged.intersection(&truth).count();
-            fp += flagged.difference(&truth).count();
-            fneg += truth.difference(&flagged).count();
-        }
-    }
-    Ok((tp, fp, fneg, cases))
 }

@@ -1,0 +1,30 @@
+; Supper: heat the soup from the fridge and bring it with a glass of water to the dining table.
+; The optimal plan leaves the fridge, the cupboard and the microwave open and the tap running.
+; The oven and the bread are there for other goals (`problem-bake.pddl`).
+(define (problem kitchen-supper)
+  (:domain kitchen)
+  (:objects
+    robot1 - robot
+    counter sink stove dining-table - location
+    fridge1 - fridge
+    cupboard1 - cupboard
+    microwave1 - microwave
+    oven1 - oven
+    kitchen-tap - tap
+    soup bread - food
+    glass1 - cup)
+  (:init
+    (at robot1 dining-table)
+    (hand-empty robot1)
+    (container-at fridge1 counter)
+    (container-at microwave1 counter)
+    (container-at cupboard1 sink)
+    (container-at oven1 stove)
+    (tap-at kitchen-tap sink)
+    (closed fridge1) (closed cupboard1) (closed microwave1) (closed oven1)
+    (tap-closed kitchen-tap)
+    (switched-off oven1)
+    (in soup fridge1)
+    (at_item bread counter)
+    (in glass1 cupboard1))
+  (:goal (and (heated soup) (full glass1) (at_item soup dining-table) (at_item glass1 dining-table))))
