@@ -103,6 +103,29 @@ fn flawed_microwave_is_repaired_with_an_action_that_turns_it_on() {
     assert_eq!(again.plan, out.plan);
 }
 
+/// A lost add effect whose predicate other actions still add: the task stays relaxed-reachable
+/// (no predicate is unreachable), so the explanation blames nothing; the repairer finds the
+/// predicate that more actions use up than give back and restores the exact effect.
+#[test]
+fn a_lost_effect_that_leaves_the_task_relaxed_reachable_is_restored() {
+    let mut kitchen = input("kitchen", "problem.pddl");
+    let put_in = kitchen.domain.actions.iter_mut().find(|a| a.name.as_str() == "put-in").unwrap();
+    let cogent::pddl::Effect::And(parts) = &mut put_in.effect else { panic!("an and-effect") };
+    let before = parts.len();
+    parts.retain(
+        |e| !matches!(e, cogent::pddl::Effect::Add(a) if a.predicate.as_str() == "hand-empty"),
+    );
+    assert_eq!(parts.len() + 1, before, "the effect was there to remove");
+    let (out, _) = run(&kitchen, &Offline::new(), None, &mut ApproveAll);
+    assert_eq!(out.branch, Branch::Repaired, "{:?}", out.warnings);
+    let json = serde_json::to_string(&out.fixes[0].fixes).unwrap();
+    assert!(
+        json.contains("add-effect") && json.contains("put-in") && json.contains("(hand-empty ?r)"),
+        "{json}"
+    );
+    assert!(out.validated);
+}
+
 #[test]
 fn a_task_with_nothing_to_fix_is_reviewed_ok() {
     let tidy = input("tidy-table", "problem.pddl");

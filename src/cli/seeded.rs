@@ -369,6 +369,9 @@ pub fn run(args: SeededArgs) -> anyhow::Result<i32> {
         ("generated kitchen", &|c: &super::seeded_review::ReviewCase| generated(c)),
     ] {
         let cases: Vec<_> = review.cases.iter().filter(|c| keep(c)).collect();
+        if cases.is_empty() {
+            continue;
+        }
         let (tp, fp, fneg) =
             cases.iter().fold((0, 0, 0), |(a, b, c), x| (a + x.tp(), b + x.fp(), c + x.fneg()));
         let with_truth = cases.iter().filter(|c| !c.truth.is_empty()).count();

@@ -17,7 +17,9 @@ use std::time::{Duration, Instant};
 
 use crate::ground::explain::Explanation;
 use crate::pddl::patch::{self, Fix, FixSet, ParamSpec};
-use crate::pddl::{Condition, Domain, Effect, PredicateDecl, Problem, Term, TypedName};
+use crate::pddl::{
+    Condition, Domain, Effect, PredicateDecl, Problem, Term, TypeHierarchy, TypedName,
+};
 use crate::planner::{self, PlanOptions, PlanReport, Status};
 use crate::search::{CancelToken, SearchConfig};
 use crate::validate;
@@ -252,24 +254,6 @@ fn effect_predicates(e: &Effect) -> BTreeSet<String> {
     out
 }
 
-/// Is type `sub` equal to or below `sup`?
-fn is_subtype(domain: &Domain, sub: &str, sup: &str) -> bool {
-    let mut cur = sub.to_string();
-    for _ in 0..64 {
-        if cur == sup || sup == "object" {
-            return true;
-        }
-        match domain.types.iter().find(|t| t.name.as_str() == cur) {
-            Some(t) => match t.parent.0.first() {
-                Some(p) => cur = p.text.clone(),
-                None => return false,
-            },
-            None => return false,
-        }
-    }
-    false
-}
-
 fn effect_literals(e: &Effect, positive: bool) -> Vec<crate::pddl::Atom> {
     let mut out = Vec::new();
     fn walk(e: &Effect, positive: bool, out: &mut Vec<crate::pddl::Atom>) {
@@ -292,15 +276,13 @@ fn mappings(
     params: &[TypedName],
     max: usize,
 ) -> Vec<Vec<String>> {
+    let types = TypeHierarchy::new(domain);
     let mut out: Vec<Vec<String>> = vec![Vec::new()];
     for p in &decl.params {
-        let want = p.ty.0.first().map(|t| t.text.clone()).unwrap_or_else(|| "object".into());
         let mut next = Vec::new();
         for prefix in &out {
             for q in params {
-                if prefix.contains(&q.name.text)
-                    || !q.ty.0.iter().any(|t| is_subtype(domain, t.as_str(), &want))
-                {
+                if prefix.contains(&q.name.text) || !types.fits(&q.ty, &p.ty) {
                     continue;
                 }
                 let mut v = prefix.clone();
@@ -331,6 +313,19 @@ fn add_effect_candidates(domain: &Domain, decl: &PredicateDecl, base: u32) -> Ve
                 .extend(effect_literals(&b.effect, true).iter().map(|a| a.predicate.text.clone()));
         }
     }
+    let lack = if adders(domain, pred).is_empty() {
+        format!("No action makes `{pred}` true.")
+    } else {
+        let users = domain
+            .actions
+            .iter()
+            .filter(|b| {
+                effect_literals(&b.effect, false).iter().any(|x| x.predicate.as_str() == pred)
+            })
+            .count();
+        let givers = adders(domain, pred).len();
+        format!("`{pred}` is used up by {users} action(s) and given back by only {givers}.")
+    };
     let mut out = Vec::new();
     for a in domain.actions.iter().filter(|a| !a.internal) {
         let adds = effect_literals(&a.effect, true);
@@ -376,7 +371,7 @@ fn add_effect_candidates(domain: &Domain, decl: &PredicateDecl, base: u32) -> Ve
             out.push(Candidate {
                 rank: base + bonus + out.len() as u32 % 10,
                 fixes: vec![Fix::AddEffect { action: a.name.text.clone(), literal: literal.clone() }],
-                rationale: format!("No action makes `{pred}` true. `{}` is the likely owner of the lost effect ({why}); added the effect {literal}.", a.name),
+                rationale: format!("{lack} `{}` is the likely owner of the lost effect ({why}); added the effect {literal}.", a.name),
                 missing_actions: vec![],
             });
         }
@@ -391,19 +386,19 @@ fn ground_atoms(
     decl: &PredicateDecl,
     max: usize,
 ) -> Vec<String> {
+    let types = TypeHierarchy::new(domain);
     let objects: Vec<&TypedName> = problem.objects.iter().chain(domain.constants.iter()).collect();
-    let mut per_arg: Vec<Vec<String>> = Vec::new();
-    for p in &decl.params {
-        let want = p.ty.0.iter().map(|t| t.text.clone()).collect::<Vec<_>>();
-        let objs: Vec<String> = objects
-            .iter()
-            .filter(|o| {
-                o.ty.0.iter().any(|t| want.iter().any(|w| is_subtype(domain, t.as_str(), w)))
-            })
-            .map(|o| o.name.text.clone())
-            .collect();
-        per_arg.push(objs);
-    }
+    let per_arg: Vec<Vec<String>> = decl
+        .params
+        .iter()
+        .map(|p| {
+            objects
+                .iter()
+                .filter(|o| types.fits(&o.ty, &p.ty))
+                .map(|o| o.name.text.clone())
+                .collect()
+        })
+        .collect();
     let mut out = vec![Vec::<String>::new()];
     for choices in &per_arg {
         let mut next = Vec::new();
@@ -645,9 +640,46 @@ fn target_predicates<'a>(
             push(p.predicate.to_lowercase());
         }
     }
+    // Relaxed-reachable but unsolvable, and every predicate has an adder: a lost add effect
+    // leaves its predicate with more actions that use it up than give it back (the robot's
+    // hand is emptied by one action fewer than fill it). Most lopsided first.
+    for p in lopsided_predicates(domain) {
+        push(p);
+    }
     ordered
         .iter()
         .filter_map(|name| domain.predicates.iter().find(|d| d.name.as_str() == name))
         .take(6)
         .collect()
+}
+
+/// Predicates that some action needs, some action adds, and more actions delete than add,
+/// ordered by the surplus of deleters (then by name).
+fn lopsided_predicates(domain: &Domain) -> Vec<String> {
+    let actions: Vec<_> = domain.actions.iter().filter(|a| !a.internal).collect();
+    let needed: BTreeSet<String> = actions
+        .iter()
+        .flat_map(|a| pre_literals(&a.precondition))
+        .filter(|(pos, _)| *pos)
+        .map(|(_, a)| a.predicate.text.to_lowercase())
+        .collect();
+    let count = |positive: bool, pred: &str| {
+        actions
+            .iter()
+            .filter(|a| {
+                effect_literals(&a.effect, positive)
+                    .iter()
+                    .any(|x| x.predicate.as_str().eq_ignore_ascii_case(pred))
+            })
+            .count()
+    };
+    let mut out: Vec<(usize, String)> = needed
+        .into_iter()
+        .filter_map(|p| {
+            let (adds, dels) = (count(true, &p), count(false, &p));
+            (adds > 0 && dels > adds).then(|| (dels - adds, p))
+        })
+        .collect();
+    out.sort_by(|a, b| b.0.cmp(&a.0).then_with(|| a.1.cmp(&b.1)));
+    out.into_iter().map(|(_, p)| p).collect()
 }
