@@ -1068,6 +1068,7 @@ fn a_session_cut_anywhere_reads_and_replays_up_to_the_cut_and_says_so() {
         domain_pddl: cogent::pddl::print_domain(&input.domain),
         problem_pddl: cogent::pddl::print_problem(&input.problem),
         goal: cogent::session::GoalRecord::Problem,
+        review_repaired: true,
     })
     .expect("write");
     let mut events = Vec::new();

@@ -126,6 +126,78 @@ fn a_lost_effect_that_leaves_the_task_relaxed_reachable_is_restored() {
     assert!(out.validated);
 }
 
+/// The repaired plan is reviewed like any other: the offline repair's microwave plan leaves the
+/// door open, the review of the patched task flags it, and the plan the operator gets (and the
+/// cache keeps for the patched domain) closes it. A second run reuses both with no LLM call.
+#[test]
+fn a_repaired_plan_is_reviewed_and_the_door_is_closed() {
+    let mw = input("microwave-flawed", "problem.pddl");
+    let cache = Cache::open_in_memory().unwrap();
+    let (out, events) = run(&mw, &Offline::new(), Some(&cache), &mut ApproveAll);
+    assert_eq!(out.branch, Branch::Repaired);
+    let closes = |plan: &[String]| {
+        let last_open = plan.iter().rposition(|s| s.starts_with("(open-door"));
+        let last_close = plan.iter().rposition(|s| s.starts_with("(close-door"));
+        matches!((last_open, last_close), (Some(o), Some(c)) if c > o)
+    };
+    assert!(
+        !closes(&out.original_plan),
+        "the repaired plan leaves the door open: {:?}",
+        out.original_plan
+    );
+    assert!(closes(&out.plan), "the reviewed plan closes it: {:?}", out.plan);
+    assert!(out.feedback.iter().any(|f| f.literal.contains("door-closed")), "{:?}", out.feedback);
+    assert_eq!(out.llm_calls, 3, "gap analysis, review, fixed plan");
+    // One branch event: the run's branch, not the nested review's.
+    let branches: Vec<_> = events
+        .iter()
+        .filter_map(|e| if let Event::Branch { branch } = e { Some(*branch) } else { None })
+        .collect();
+    assert_eq!(branches, vec![Branch::Repaired]);
+    // Valid on the patched task.
+    let (d2, p2) =
+        cogent::pddl::patch::apply(&mw.domain, &mw.problem, &out.fixes[0].fixes).unwrap();
+    assert!(validate(&d2, &p2, &parse_plan(&out.plan.join("\n")).unwrap()).valid);
+    let again = run(&mw, &Offline::new(), Some(&cache), &mut ApproveAll).0;
+    assert_eq!(again.branch, Branch::KnownFlaw);
+    assert_eq!(again.llm_calls, 0);
+    assert_eq!(again.plan, out.plan, "the reviewed plan comes back from the cache");
+}
+
+/// A review that fails after a good repair: the repaired plan is shown, validated but unreviewed,
+/// with a warning; the approved fix is a known flaw, and no plan is cached.
+#[test]
+fn a_failed_review_of_a_repaired_plan_caches_the_fix_but_no_plan() {
+    let mw = input("microwave-flawed", "problem.pddl");
+    let offline_fix = {
+        let cache = Cache::open_in_memory().unwrap();
+        let (out, _) = run(&mw, &Offline::new(), Some(&cache), &mut ApproveAll);
+        out.fixes[0].fixes.clone()
+    };
+    let gap = serde_json::json!({
+        "missing_actions": ["turn-on-microwave"],
+        "missing_preconditions": [],
+        "suggested_plan": [],
+        "rationale": "nothing turns the microwave on",
+        "fixes": offline_fix,
+    });
+    let p = Scripted {
+        replies: Mutex::new(vec![gap.to_string(), "I think the plan looks fine!".to_string()]),
+        seen: Mutex::new(Vec::new()),
+    };
+    let cache = Cache::open_in_memory().unwrap();
+    let (out, _) = run(&mw, &p, Some(&cache), &mut ApproveAll);
+    assert_eq!(out.branch, Branch::Repaired);
+    assert!(out.validated && !out.plan.is_empty());
+    assert!(out.warnings.iter().any(|w| w.contains("unreviewed")), "{:?}", out.warnings);
+    let export = cache.export().unwrap();
+    assert_eq!(export.flaws.len(), 1, "the approved fix is known");
+    assert!(export.plans.is_empty(), "an unreviewed plan is not cached: {:?}", export.plans);
+    let seen = p.seen.lock().unwrap();
+    assert_eq!(seen[0].mode, Mode::GapAnalysisForDomain);
+    assert!(seen[1..].iter().all(|r| r.mode == Mode::ReviewCommonsense), "then only the review");
+}
+
 #[test]
 fn a_task_with_nothing_to_fix_is_reviewed_ok() {
     let tidy = input("tidy-table", "problem.pddl");

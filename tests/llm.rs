@@ -1784,6 +1784,15 @@ mod through_the_loop {
     }
 
     fn run(input: &Input, p: &dyn Provider, cache: &Cache) -> (Outcome, Vec<Event>) {
+        run_with(input, p, cache, &Options::default())
+    }
+
+    fn run_with(
+        input: &Input,
+        p: &dyn Provider,
+        cache: &Cache,
+        options: &Options,
+    ) -> (Outcome, Vec<Event>) {
         let mut events = Vec::new();
         let mut sink = |e: &Event| events.push(e.clone());
         let mut approver = ApproveAll;
@@ -1795,7 +1804,7 @@ mod through_the_loop {
             cancel: CancelToken::new(),
             memory: hybrid::Memory::default(),
         };
-        let out = hybrid::get_plan(input, &Options::default(), &mut ctx).expect("the loop runs");
+        let out = hybrid::get_plan(input, options, &mut ctx).expect("the loop runs");
         (out, events)
     }
 
@@ -1911,7 +1920,10 @@ mod through_the_loop {
                 let server = Server::route(move |_| reply(wire));
                 let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
                 let cache = Cache::open_in_memory().expect("cache");
-                let (out, events) = run(&mw, p.as_ref(), &cache);
+                // The gap analysis alone: the review of the repaired plan (another mode, which
+                // this server does not answer) has its own test in tests/hybrid.rs.
+                let options = Options { review_repaired: false, ..Options::default() };
+                let (out, events) = run_with(&mw, p.as_ref(), &cache, &options);
                 let mut problems = Vec::new();
                 let entries = cache.list().expect("list").len();
                 if case.repaired {

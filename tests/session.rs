@@ -48,6 +48,7 @@ fn sample_records(run: u32) -> Vec<Record> {
             domain_pddl: "(define (domain beer))".into(),
             problem_pddl: "(define (problem p))".into(),
             goal: GoalRecord::Problem,
+            review_repaired: true,
         },
         Record::Event {
             run,

@@ -936,7 +936,8 @@ fn pty_beer_review_accept_then_cache_hit() {
 }
 
 /// The flawed microwave in the pseudo-terminal: proved unsolvable, the repair's diff is shown,
-/// the operator accepts it, and the known flaw is in the cache.
+/// the operator accepts it, accepts the review's feedback on the repaired plan (the door), and
+/// the known flaw and the reviewed plan are in the cache.
 #[test]
 fn pty_microwave_patch_accept_caches_the_flaw() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -954,6 +955,10 @@ fn pty_microwave_patch_accept_caches_the_flaw() {
     p.wait_for("domain repair");
     p.wait_for("re-solved and validated");
     p.send("a");
+    // The repaired plan is reviewed in turn: it leaves the microwave door open.
+    p.wait_for("Review: commonsense feedback");
+    p.wait_for("(door-closed microwave1)");
+    p.send("a");
     p.wait_for("Branch repaired");
     p.wait_for("✓ validated");
     p.send("q");
@@ -962,4 +967,10 @@ fn pty_microwave_patch_accept_caches_the_flaw() {
     let export = cogent::cache::Cache::open(&cache).expect("cache").export().expect("export");
     assert_eq!(export.flaws.len(), 1, "the approved repair is a known flaw");
     assert!(!export.flaws[0].fixes.fixes.is_empty());
+    assert_eq!(export.plans.len(), 1, "the reviewed plan of the patched domain");
+    assert!(
+        export.plans[0].plan.iter().any(|s| s.starts_with("(close-door")),
+        "{:?}",
+        export.plans
+    );
 }

@@ -54,6 +54,9 @@ pub struct SolveArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Show a repaired plan as the repair found it, without a commonsense review of it
+    #[arg(long)]
+    pub no_review_repaired: bool,
     /// Print every event of the loop on stderr.
     #[arg(long, short)]
     pub verbose: bool,
@@ -134,7 +137,11 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
         cancel,
         memory: hybrid::Memory::default(),
     };
-    let mut options = Options { max_llm_attempts: config.max_attempts, ..Options::default() };
+    let mut options = Options {
+        max_llm_attempts: config.max_attempts,
+        review_repaired: !args.no_review_repaired,
+        ..Options::default()
+    };
     options.limits.time = Some(std::time::Duration::from_secs_f64(args.time_limit.max(0.001)));
     let mut goal_calls = 0;
     if let Some(text) = &args.goal {

@@ -39,6 +39,9 @@ pub struct Options {
     pub max_llm_attempts: u32,
     /// Ask for subgoals when the first search hits its limits.
     pub subgoals: bool,
+    /// Review a repaired plan for commonsense omissions too (the seed's SolveAndCache does
+    /// not: its repaired microwave plan leaves the door open).
+    pub review_repaired: bool,
 }
 
 impl Default for Options {
@@ -51,6 +54,7 @@ impl Default for Options {
             fixed_plan_limits: Limits { time: Some(Duration::from_secs(10)), nodes: None },
             max_llm_attempts: 3,
             subgoals: true,
+            review_repaired: true,
         }
     }
 }
@@ -137,6 +141,8 @@ struct Run<'a, 'b> {
     fp: String,
     llm_calls: u32,
     exchanges: Vec<Exchange>,
+    /// While a repaired plan is reviewed, the review's branch events are not the run's branch.
+    nested_review: bool,
 }
 
 fn steps_of(plan: &[String]) -> Option<Vec<PlanStep>> {
@@ -146,6 +152,9 @@ fn steps_of(plan: &[String]) -> Option<Vec<PlanStep>> {
 
 impl<'a, 'b> Run<'a, 'b> {
     fn emit(&mut self, e: Event) {
+        if self.nested_review && matches!(e, Event::Branch { .. }) {
+            return;
+        }
         (self.ctx.events)(&e);
     }
 
@@ -322,8 +331,15 @@ pub fn get_plan(
 ) -> Result<Outcome, HybridError> {
     let sig = problem_signature(&input.problem);
     let fp = domain_fingerprint(&input.domain);
-    let mut run =
-        Run { ctx, options, sig: sig.clone(), fp: fp.clone(), llm_calls: 0, exchanges: Vec::new() };
+    let mut run = Run {
+        ctx,
+        options,
+        sig: sig.clone(),
+        fp: fp.clone(),
+        llm_calls: 0,
+        exchanges: Vec::new(),
+        nested_review: false,
+    };
     run.emit(Event::Signature { signature: sig.clone(), domain_fp: fp.clone() });
     let mut out = get_plan_inner(&mut run, input)?;
     out.llm_calls = run.llm_calls;
@@ -402,13 +418,17 @@ fn known_flaw(
         }
     }
     let mut cached = false;
+    // A re-solved plan of the patched task is reviewed before anything caches it.
+    let mut to_review: Option<(Vec<String>, i64)> = None;
     if plan.is_none() {
         let options = run.options;
         let r = run.solve(d2, p2, &options.search, &options.limits, "known-flaw")?;
         if r.status == Status::Solved {
             let p = r.plan_strings();
             let cost = r.cost.unwrap_or(0);
-            if let Some(cache) = run.ctx.cache {
+            if options.review_repaired {
+                to_review = Some((p.clone(), cost));
+            } else if let Some(cache) = run.ctx.cache {
                 cache.put_plan(&KnownPlan {
                     signature: run.sig.clone(),
                     domain_fp: fp2.clone(),
@@ -445,6 +465,11 @@ fn known_flaw(
         o.plan = p;
         o.cost = Some(cost);
         o.validated = true;
+    }
+    if let Some((p, cost)) = to_review {
+        let patched =
+            Input { domain: d2.clone(), problem: p2.clone(), label: _input.label.clone() };
+        review_repaired(run, &patched, &mut o, p, cost)?;
     }
     Ok(o)
 }
@@ -855,7 +880,6 @@ fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outc
         run.emit(Event::Branch { branch: Branch::Unsolvable });
         return Ok(o);
     }
-    run.emit(Event::Branch { branch: Branch::Repaired });
     o.branch = Branch::Repaired;
     o.plan = plan.clone();
     o.cost = r.cost;
@@ -872,6 +896,14 @@ fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outc
             approved_at: now_rfc3339(),
         })?;
         run.emit(Event::CacheWrite { table: "known_flaws".into(), signature: run.sig.clone() });
+        o.cached = true;
+    }
+    if run.options.review_repaired {
+        // The repaired plan is a plan like any other: reviewed on the patched task, and cached
+        // for the patched domain only as the operator approves it.
+        let patched = Input { domain: d2, problem: p2, label: input.label.clone() };
+        review_repaired(run, &patched, &mut o, plan, r.cost.unwrap_or(0))?;
+    } else if let Some(cache) = run.ctx.cache {
         cache.put_plan(&KnownPlan {
             signature: run.sig.clone(),
             domain_fp: domain_fingerprint(&d2),
@@ -885,9 +917,34 @@ fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outc
             approved_at: now_rfc3339(),
         })?;
         run.emit(Event::CacheWrite { table: "known_plans".into(), signature: run.sig.clone() });
-        o.cached = true;
     }
+    run.emit(Event::Branch { branch: Branch::Repaired });
     Ok(o)
+}
+
+/// Reviews the plan of a repaired (or known-flaw) task on the patched domain and folds the
+/// result into `o`: the reviewed plan replaces the repaired one, which becomes the original.
+fn review_repaired(
+    run: &mut Run,
+    patched: &Input,
+    o: &mut Outcome,
+    plan: Vec<String>,
+    cost: i64,
+) -> Result<(), HybridError> {
+    let saved_fp = std::mem::replace(&mut run.fp, domain_fingerprint(&patched.domain));
+    run.nested_review = true;
+    let reviewed = review(run, patched, plan.clone(), cost);
+    run.nested_review = false;
+    run.fp = saved_fp;
+    let reviewed = reviewed?;
+    o.original_plan = plan;
+    o.plan = reviewed.plan;
+    o.cost = reviewed.cost;
+    o.validated = reviewed.validated;
+    o.feedback = reviewed.feedback;
+    o.cached |= reviewed.cached;
+    o.warnings.extend(reviewed.warnings);
+    Ok(())
 }
 
 /// The search hit its limits: ask for ordered subgoals, solve them one after the other from the

@@ -70,6 +70,9 @@ pub enum Record {
         domain_pddl: String,
         problem_pddl: String,
         goal: GoalRecord,
+        /// Whether the loop reviewed repaired plans (recordings made before it did lack it).
+        #[serde(default)]
+        review_repaired: bool,
     },
     /// A hybrid-loop event of a run (LLM requests and replies with mode and prompt hash, solver
     /// progress summaries, validations, cache writes).

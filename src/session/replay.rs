@@ -28,6 +28,8 @@ pub struct RecordedRun {
     pub domain_pddl: String,
     pub problem_pddl: String,
     pub goal: GoalRecord,
+    /// The loop option the run was recorded with (replayed the same way).
+    pub review_repaired: bool,
     pub exchanges: Vec<Exchange>,
     pub decisions: Vec<RecordedDecision>,
     /// The recorded outcome, or the recorded failure; `None` when the file ends mid-run.
@@ -112,6 +114,7 @@ pub fn recorded_runs(session: &Session) -> Result<Vec<RecordedRun>, ReplayError>
                 domain_pddl,
                 problem_pddl,
                 goal,
+                review_repaired,
             } => {
                 runs.push(RecordedRun {
                     run: *run,
@@ -121,6 +124,7 @@ pub fn recorded_runs(session: &Session) -> Result<Vec<RecordedRun>, ReplayError>
                     domain_pddl: domain_pddl.clone(),
                     problem_pddl: problem_pddl.clone(),
                     goal: goal.clone(),
+                    review_repaired: *review_repaired,
                     exchanges: vec![],
                     decisions: vec![],
                     result: None,
@@ -440,7 +444,9 @@ pub fn replay_run(
             memory: std::mem::take(memory),
         };
         let input = Input { domain, problem, label: run.label.clone() };
-        let r = get_plan(&input, &ctx.options, &mut hctx);
+        let options =
+            crate::hybrid::Options { review_repaired: run.review_repaired, ..ctx.options.clone() };
+        let r = get_plan(&input, &options, &mut hctx);
         *memory = std::mem::take(&mut hctx.memory);
         r
     };

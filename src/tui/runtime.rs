@@ -371,6 +371,7 @@ impl Executor {
             domain_pddl: read(&scene.domain_path),
             problem_pddl: read(&scene.problem_path),
             goal: goal_record(&goal),
+            review_repaired: Options::default().review_repaired,
         });
         let cancel = CancelToken::new();
         self.cancel = Some(cancel.clone());
