@@ -88,6 +88,9 @@ fn flawed_microwave_is_repaired_with_an_action_that_turns_it_on() {
     assert!(fix.resolves);
     let json = serde_json::to_string(&fix.fixes).unwrap();
     assert!(json.contains("add-action") && json.contains("(microwave-on ?m)"), "{json}");
+    // Opening the door stops the microwave, so the new action starts it only with the door
+    // closed (what the seed's removed start-microwave required).
+    assert!(json.contains("(door-closed ?m)"), "{json}");
     assert!(fix.diff.contains("+  (:action"), "{}", fix.diff);
     assert!(out.validated);
     // The plan is valid on the patched domain, and uses the new action.

@@ -172,6 +172,35 @@ fn restores(flaw: &Flaw, original: &Domain, fixes: &[Fix]) -> bool {
     }
 }
 
+/// For a deleted action that the repair replaced with a new one: the share of the deleted
+/// action's precondition literals (by predicate and sign) that the new action requires, and
+/// the share of the new action's that the deleted one required (recall, precision).
+fn precondition_overlap(flaw: &Flaw, original: &Domain, fixes: &[Fix]) -> Option<(f64, f64)> {
+    let Flaw::RemovedAction { action } = flaw else { return None };
+    let orig = original.action(action)?;
+    let added = fixes.iter().find_map(|f| match f {
+        Fix::AddAction { precondition, .. } => crate::pddl::parse_condition(precondition).ok(),
+        _ => None,
+    })?;
+    fn lits(c: &crate::pddl::Condition, pos: bool, out: &mut BTreeSet<(bool, String)>) {
+        use crate::pddl::Condition as C;
+        match c {
+            C::And(v) => v.iter().for_each(|x| lits(x, pos, out)),
+            C::Not(b) => lits(b, !pos, out),
+            C::Atom(a) => {
+                out.insert((pos, a.predicate.text.clone()));
+            }
+            _ => {}
+        }
+    }
+    let (mut want, mut got) = (BTreeSet::new(), BTreeSet::new());
+    lits(&orig.precondition, true, &mut want);
+    lits(&added, true, &mut got);
+    let common = want.intersection(&got).count() as f64;
+    let share = |n: usize| if n == 0 { 1.0 } else { common / n as f64 };
+    Some((share(want.len()), share(got.len())))
+}
+
 struct Source {
     name: String,
     domain: Domain,
@@ -250,6 +279,7 @@ pub fn run(args: SeededArgs) -> anyhow::Result<i32> {
     let mut n = 0usize;
     let (mut repaired, mut exact, mut invalid_offered) = (0usize, 0usize, 0usize);
     let mut times = Vec::new();
+    let mut overlaps: Vec<(f64, f64)> = Vec::new();
     let mut per_kind: std::collections::BTreeMap<&str, (usize, usize, usize)> = Default::default();
     let options = Options {
         limits: Limits { time: Some(Duration::from_secs_f64(args.solve_limit)), nodes: None },
@@ -306,6 +336,11 @@ pub fn run(args: SeededArgs) -> anyhow::Result<i32> {
                 }
             }
             let is_exact = ok && restores(&flaw, &s.domain, &fixes);
+            if ok {
+                if let Some(o) = precondition_overlap(&flaw, &s.domain, &fixes) {
+                    overlaps.push(o);
+                }
+            }
             repaired += usize::from(ok);
             exact += usize::from(is_exact);
             let e = per_kind.entry(flaw.kind()).or_default();
@@ -351,6 +386,15 @@ pub fn run(args: SeededArgs) -> anyhow::Result<i32> {
         let _ = writeln!(summary, "median repair time: {:.3} s", median(times));
         for (k, (t, r, e)) in &per_kind {
             let _ = writeln!(summary, "  {k}: {r}/{t} repaired ({:.0}%), {e} exact", pct(*r, *t));
+        }
+        if !overlaps.is_empty() {
+            let _ = writeln!(
+                summary,
+                "  delete-action repaired with a new action ({}): median {:.0}% of the deleted action's preconditions required again, median {:.0}% of the new action's were the deleted one's",
+                overlaps.len(),
+                100.0 * median(overlaps.iter().map(|o| o.0).collect()),
+                100.0 * median(overlaps.iter().map(|o| o.1).collect())
+            );
         }
         if let Some(out) = &args.out {
             std::fs::write(out, &table)?;

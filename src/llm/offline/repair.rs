@@ -193,9 +193,26 @@ fn new_action_candidates(domain: &Domain, decl: &PredicateDecl, rank: u32) -> Ve
             others.iter().copied().filter(|(_, a)| !vars_of(a).is_disjoint(&target_vars)).collect();
         let within: Vec<&(bool, crate::pddl::Atom)> =
             others.iter().copied().filter(|(_, a)| vars_of(a).is_subset(&target_vars)).collect();
+        // What the domain says `pred` lasts for: an action that ends it by ending a condition of
+        // its own (opening the door stops the microwave) means it should only start while that
+        // condition holds. Each variant is tried with those guards first, then without.
+        let guards = guards_for(domain, target);
+        let mut variants: Vec<(String, Vec<(bool, crate::pddl::Atom)>)> = Vec::new();
         for (variant, chosen) in
             [("all", others.clone()), ("touching", touching), ("own", within), ("none", vec![])]
         {
+            let chosen: Vec<(bool, crate::pddl::Atom)> = chosen.into_iter().cloned().collect();
+            let missing: Vec<(bool, crate::pddl::Atom)> =
+                guards.iter().filter(|g| !chosen.contains(g)).cloned().collect();
+            if !missing.is_empty() {
+                let mut with = chosen.clone();
+                with.extend(missing.iter().cloned());
+                let names: Vec<String> = missing.iter().map(|(p, a)| literal_text(*p, a)).collect();
+                variants.push((format!("{variant}, and {}", names.join(" ")), with));
+            }
+            variants.push((variant.to_string(), chosen));
+        }
+        for (variant, chosen) in variants {
             let mut vars: BTreeSet<String> = target_vars.clone();
             for (_, a) in &chosen {
                 vars.extend(vars_of(a));
@@ -211,6 +228,7 @@ fn new_action_candidates(domain: &Domain, decl: &PredicateDecl, rank: u32) -> Ve
                 .collect();
             let pre: Vec<String> = chosen.iter().map(|(pos, a)| literal_text(*pos, a)).collect();
             let precondition = format!("(and {})", pre.join(" "));
+            let variant = variant.as_str();
             let effect = format!("(and {})", literal_text(true, target));
             let key = (params.clone(), precondition.clone());
             if !seen.insert(format!("{key:?}")) {
@@ -233,6 +251,52 @@ fn new_action_candidates(domain: &Domain, decl: &PredicateDecl, rank: u32) -> Ve
                 rationale,
                 missing_actions: vec![name.clone()],
             });
+        }
+    }
+    out
+}
+
+/// Preconditions a new action achieving `target` should carry, in the target's variables: for
+/// every action that deletes the target's predicate, its positive preconditions that it also
+/// deletes (a condition whose end ends the target) and whose variables all map onto the target's.
+fn guards_for(domain: &Domain, target: &crate::pddl::Atom) -> Vec<(bool, crate::pddl::Atom)> {
+    let mut out: Vec<(bool, crate::pddl::Atom)> = Vec::new();
+    for x in domain.actions.iter().filter(|a| !a.internal) {
+        let deletes = effect_literals(&x.effect, false);
+        let Some(ended) = deletes.iter().find(|d| d.predicate == target.predicate) else {
+            continue;
+        };
+        // The deleter's variables, as the target names them.
+        let mut map: std::collections::BTreeMap<String, Term> = Default::default();
+        for (from, to) in ended.args.iter().zip(target.args.iter()) {
+            if let Term::Var(v) = from {
+                map.insert(v.text.clone(), to.clone());
+            }
+        }
+        for (pos, q) in pre_literals(&x.precondition) {
+            if !pos || q.predicate == target.predicate {
+                continue;
+            }
+            if !deletes.iter().any(|d| d.predicate == q.predicate && d.args == q.args) {
+                continue;
+            }
+            let mut args = Vec::new();
+            for t in &q.args {
+                match t {
+                    Term::Var(v) => match map.get(&v.text) {
+                        Some(m) => args.push(m.clone()),
+                        None => break,
+                    },
+                    c => args.push(c.clone()),
+                }
+            }
+            if args.len() != q.args.len() {
+                continue;
+            }
+            let guard = crate::pddl::Atom { args, ..q.clone() };
+            if !out.iter().any(|(_, g)| *g == guard) {
+                out.push((true, guard));
+            }
         }
     }
     out
