@@ -201,6 +201,30 @@ fn a_failed_review_of_a_repaired_plan_caches_the_fix_but_no_plan() {
     assert!(seen[1..].iter().all(|r| r.mode == Mode::ReviewCommonsense), "then only the review");
 }
 
+/// A lost initial fact the explanation does not blame: with cube-a on no platform the dot is
+/// undiscoverable, so the explanation blames `dot-on`; the repairer's last resort adds one
+/// placement of cube-a and nothing else.
+#[test]
+fn a_lost_initial_fact_off_the_blamed_chain_is_found() {
+    let mut cube = input("cube-black-dot", "problem.pddl");
+    let before = cube.problem.init.len();
+    cube.problem.init.retain(|i| {
+        !matches!(i, cogent::pddl::InitItem::Atom(a)
+            if a.predicate.as_str() == "on-platform" && a.args[0].name().text == "cube-a")
+    });
+    assert_eq!(cube.problem.init.len() + 1, before, "the placement was there to remove");
+    let (out, _) = run(&cube, &Offline::new(), None, &mut ApproveAll);
+    assert_eq!(out.branch, Branch::Repaired, "{:?}", out.warnings);
+    let fixes = &out.fixes[0].fixes.fixes;
+    assert_eq!(fixes.len(), 1, "{fixes:?}");
+    let json = serde_json::to_string(fixes).unwrap();
+    assert!(
+        json.contains("add-init-fact") && json.contains("(on-platform cube-a platform-"),
+        "{json}"
+    );
+    assert!(out.validated);
+}
+
 #[test]
 fn a_task_with_nothing_to_fix_is_reviewed_ok() {
     let tidy = input("tidy-table", "problem.pddl");

@@ -611,7 +611,80 @@ pub fn repair(
             cost: report.cost,
         });
     }
+    if out.is_empty() && start.elapsed() < options.budget && !cancel.is_cancelled() {
+        out.extend(missing_facts_fallback(
+            domain,
+            problem,
+            &init_preds,
+            &reachable,
+            &goal_atoms,
+            options,
+            start,
+            cancel,
+        ));
+    }
     out
+}
+
+/// The last resort when the blamed chain gave nothing (the explanation can blame what the lost
+/// fact made unreachable rather than the fact: a cube that is on no platform makes the dot
+/// undiscoverable): every unreachable, non-goal atom of a predicate the initial state uses,
+/// added at once; if that solves, the facts the plan does not need are dropped, then each
+/// remaining one whose removal still solves.
+#[allow(clippy::too_many_arguments)]
+fn missing_facts_fallback(
+    domain: &Domain,
+    problem: &Problem,
+    init_preds: &BTreeSet<String>,
+    reachable: &BTreeSet<String>,
+    goal_atoms: &BTreeSet<String>,
+    options: &RepairOptions,
+    start: Instant,
+    cancel: &CancelToken,
+) -> Option<Repair> {
+    let mut atoms: Vec<String> = Vec::new();
+    for decl in domain.predicates.iter().filter(|d| init_preds.contains(d.name.as_str())) {
+        for a in ground_atoms(domain, problem, decl, options.max_init_atoms) {
+            if !reachable.contains(&a) && !goal_atoms.contains(&a) {
+                atoms.push(a);
+            }
+        }
+        if atoms.len() > options.max_init_atoms {
+            return None;
+        }
+    }
+    if atoms.is_empty() {
+        return None;
+    }
+    let all = FixSet::new(atoms.into_iter().map(|atom| Fix::AddInitFact { atom }).collect());
+    let (fixes, report) = verify(domain, problem, all, options, cancel)?;
+    let mut kept = minimise_init(domain, problem, fixes, &report).fixes;
+    let mut i = 0;
+    while i < kept.len() && kept.len() > 1 {
+        if start.elapsed() > options.budget || cancel.is_cancelled() {
+            break;
+        }
+        let mut trial = kept.clone();
+        trial.remove(i);
+        if verify(domain, problem, FixSet::new(trial.clone()), options, cancel).is_some() {
+            kept = trial;
+        } else {
+            i += 1;
+        }
+    }
+    let (fixes, report) = verify(domain, problem, FixSet::new(kept), options, cancel)?;
+    let rationale = format!(
+        "The blamed chain gave no repair; the task needs {} initial fact(s) nothing can make true: {}.",
+        fixes.fixes.len(),
+        fixes.fixes.iter().map(Fix::summary).collect::<Vec<_>>().join(", ")
+    );
+    Some(Repair {
+        fixes,
+        rationale,
+        missing_actions: vec![],
+        plan: report.plan_strings(),
+        cost: report.cost,
+    })
 }
 
 fn verify(
