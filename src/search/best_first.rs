@@ -7,18 +7,13 @@
 //! second open list; the two lists alternate, the preferred one boosted by 1000 expansions
 //! whenever the best h improves (as in LAMA).
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-
 use crate::task::{OpId, State, Task};
 
 use super::heuristic::Heuristic;
+use super::preferred::{DualQueue, PreferredMarks};
 use super::registry::{StateId, StateRegistry};
 use super::successor::{apply_into, SuccessorGenerator};
 use super::{holds, solved, trace_plan, Counters, Engine, Outcome};
-
-/// Expansions the preferred open list gets after each heuristic improvement.
-pub const BOOST: u32 = 1000;
 
 /// The expansion order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,7 +53,7 @@ struct Node {
 }
 
 /// (key, tie, insertion order, g at insertion, state)
-type Entry = Reverse<(u64, u64, u64, u64, StateId)>;
+type Entry = (u64, u64, u64, u64, StateId);
 
 /// Eager best-first search.
 pub struct BestFirst<'a> {
@@ -71,17 +66,14 @@ pub struct BestFirst<'a> {
     reopen: bool,
     pathmax: bool,
     use_pref: bool,
-    open: BinaryHeap<Entry>,
-    pref_open: BinaryHeap<Entry>,
-    boost: u32,
-    pref_turn: bool,
+    open: DualQueue<Entry>,
     seq: u64,
     started: bool,
     counters: Counters,
     cur: Vec<u64>,
     next: Vec<u64>,
     ops: Vec<OpId>,
-    pref_mark: Vec<u64>,
+    marks: PreferredMarks,
 }
 
 impl<'a> BestFirst<'a> {
@@ -89,6 +81,7 @@ impl<'a> BestFirst<'a> {
     pub fn new(task: &'a Task, h: Box<dyn Heuristic>, order: Ordering, preferred: bool) -> Self {
         let words = task.initial_state().words().len();
         let admissible = h.is_admissible();
+        let use_pref = preferred && order == Ordering::Greedy;
         BestFirst {
             task,
             h,
@@ -98,18 +91,15 @@ impl<'a> BestFirst<'a> {
             order,
             reopen: order != Ordering::Greedy,
             pathmax: order != Ordering::Greedy && admissible,
-            use_pref: preferred && order == Ordering::Greedy,
-            open: BinaryHeap::new(),
-            pref_open: BinaryHeap::new(),
-            boost: 0,
-            pref_turn: false,
+            use_pref,
+            open: DualQueue::new(use_pref),
             seq: 0,
             started: false,
             counters: Counters::default(),
             cur: Vec::new(),
             next: Vec::new(),
             ops: Vec::new(),
-            pref_mark: vec![0; task.operators.len()],
+            marks: PreferredMarks::new(task.operators.len()),
         }
     }
 
@@ -117,25 +107,12 @@ impl<'a> BestFirst<'a> {
         let n = self.nodes[id as usize];
         let (k, tie) = self.order.key(n.g, n.h);
         self.seq += 1;
-        self.open.push(Reverse((k, tie, self.seq, n.g, id)));
-        if preferred {
-            self.pref_open.push(Reverse((k, tie, self.seq, n.g, id)));
-        }
+        self.open.push((k, tie, self.seq, n.g, id), preferred);
     }
 
     fn pop(&mut self) -> Option<StateId> {
         loop {
-            let from_pref = self.use_pref
-                && !self.pref_open.is_empty()
-                && (self.boost > 0 || self.pref_turn || self.open.is_empty());
-            self.pref_turn = !self.pref_turn;
-            let entry = if from_pref {
-                self.boost = self.boost.saturating_sub(1);
-                self.pref_open.pop()
-            } else {
-                self.open.pop()
-            };
-            let Reverse((_, _, _, g, id)) = entry?;
+            let (_, _, _, g, id) = self.open.pop()?;
             let n = &self.nodes[id as usize];
             if n.status == OPEN && n.g == g {
                 return Some(id);
@@ -198,13 +175,10 @@ impl Engine for BestFirst<'_> {
         }
         let mut ops = std::mem::take(&mut self.ops);
         self.succ.applicable(&cur, &mut ops);
-        let stamp = self.counters.expanded;
         if self.use_pref {
             // Preferred operators are not stored per node: re-evaluate at expansion.
             self.h.evaluate(&State::from_words(cur.clone()));
-            for &op in self.h.preferred_operators() {
-                self.pref_mark[op as usize] = stamp;
-            }
+            self.marks.mark(self.h.preferred_operators());
         }
         let mut next = std::mem::take(&mut self.next);
         for &op in &ops {
@@ -212,7 +186,7 @@ impl Engine for BestFirst<'_> {
             self.counters.generated += 1;
             let (sid, is_new) = self.reg.insert(&next);
             let g = node.g.saturating_add(self.task.operators[op as usize].cost);
-            let preferred = self.use_pref && self.pref_mark[op as usize] == stamp;
+            let preferred = self.use_pref && self.marks.is_preferred(op);
             if is_new {
                 self.nodes.push(Node { g, h: 0, parent: id, op, status: NEW });
                 match self.evaluate(&next) {
@@ -222,8 +196,8 @@ impl Engine for BestFirst<'_> {
                         // it only lifts inconsistent admissible values (LM-cut's).
                         let cost = self.task.operators[op as usize].cost;
                         let h = if self.pathmax { h.max(node.h.saturating_sub(cost)) } else { h };
-                        if self.counters.note_h(h) && self.use_pref {
-                            self.boost = BOOST;
+                        if self.counters.note_h(h) {
+                            self.open.on_progress();
                         }
                         let n = &mut self.nodes[sid as usize];
                         n.h = h;

@@ -4,13 +4,10 @@
 //! open list, alternated with the first and boosted by 1000 pops on each improvement of the
 //! best h (LAMA-first style). States are never reopened.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-
 use crate::task::{OpId, State, Task};
 
-use super::best_first::BOOST;
 use super::heuristic::Heuristic;
+use super::preferred::{DualQueue, PreferredMarks};
 use super::registry::{StateId, StateRegistry};
 use super::successor::{apply_into, SuccessorGenerator};
 use super::{holds, solved, trace_plan, Counters, Engine, Outcome};
@@ -18,7 +15,7 @@ use super::{holds, solved, trace_plan, Counters, Engine, Outcome};
 const ROOT: u32 = u32::MAX;
 
 /// (parent h, insertion order, parent, operator)
-type Entry = Reverse<(u64, u64, StateId, OpId)>;
+type Entry = (u64, u64, StateId, OpId);
 
 enum Visit {
     DeadEnd,
@@ -35,18 +32,14 @@ pub struct LazyGbfs<'a> {
     /// (g, parent, operator) per registered state.
     nodes: Vec<(u64, StateId, OpId)>,
     use_pref: bool,
-    open: BinaryHeap<Entry>,
-    pref_open: BinaryHeap<Entry>,
-    boost: u32,
-    pref_turn: bool,
+    open: DualQueue<Entry>,
     seq: u64,
     started: bool,
     counters: Counters,
     cur: Vec<u64>,
     next: Vec<u64>,
     ops: Vec<OpId>,
-    pref_mark: Vec<u64>,
-    stamp: u64,
+    marks: PreferredMarks,
 }
 
 impl<'a> LazyGbfs<'a> {
@@ -59,18 +52,14 @@ impl<'a> LazyGbfs<'a> {
             reg: StateRegistry::new(words),
             nodes: Vec::new(),
             use_pref: preferred,
-            open: BinaryHeap::new(),
-            pref_open: BinaryHeap::new(),
-            boost: 0,
-            pref_turn: false,
+            open: DualQueue::new(preferred),
             seq: 0,
             started: false,
             counters: Counters::default(),
             cur: Vec::new(),
             next: Vec::new(),
             ops: Vec::new(),
-            pref_mark: vec![0; task.operators.len()],
-            stamp: 0,
+            marks: PreferredMarks::new(task.operators.len()),
         }
     }
 
@@ -90,43 +79,27 @@ impl<'a> LazyGbfs<'a> {
         if holds(words, &self.task.goal) {
             return Visit::Solved(solved(self.task, self.plan_to(id)));
         }
-        if self.counters.note_h(h) && self.use_pref {
-            self.boost = BOOST;
+        if self.counters.note_h(h) {
+            self.open.on_progress();
         }
         self.counters.expanded += 1;
-        self.stamp += 1;
-        let stamp = self.stamp;
         if self.use_pref {
-            for &op in self.h.preferred_operators() {
-                self.pref_mark[op as usize] = stamp;
-            }
+            self.marks.mark(self.h.preferred_operators());
         }
         let mut ops = std::mem::take(&mut self.ops);
         self.succ.applicable(words, &mut ops);
         for &op in &ops {
             self.seq += 1;
             self.counters.generated += 1;
-            self.open.push(Reverse((h, self.seq, id, op)));
-            if self.use_pref && self.pref_mark[op as usize] == stamp {
-                self.pref_open.push(Reverse((h, self.seq, id, op)));
-            }
+            let preferred = self.use_pref && self.marks.is_preferred(op);
+            self.open.push((h, self.seq, id, op), preferred);
         }
         self.ops = ops;
         Visit::Expanded
     }
 
     fn pop(&mut self) -> Option<(StateId, OpId)> {
-        let from_pref = self.use_pref
-            && !self.pref_open.is_empty()
-            && (self.boost > 0 || self.pref_turn || self.open.is_empty());
-        self.pref_turn = !self.pref_turn;
-        let entry = if from_pref {
-            self.boost = self.boost.saturating_sub(1);
-            self.pref_open.pop()
-        } else {
-            self.open.pop()
-        };
-        entry.map(|Reverse((_, _, p, op))| (p, op))
+        self.open.pop().map(|(_, _, p, op)| (p, op))
     }
 }
 

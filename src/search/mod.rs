@@ -13,6 +13,7 @@ pub mod heuristic;
 pub mod idastar;
 pub mod lazy;
 pub mod mutex;
+pub mod preferred;
 pub mod registry;
 pub mod successor;
 
