@@ -203,6 +203,15 @@ impl LandmarkCut {
         }
     }
 
+    /// Offers cost `v` to every effect of relaxed operator `o`.
+    #[inline]
+    fn enqueue_effects(&mut self, o: RelOp, v: u64) {
+        for j in o.eff_start as usize..o.eff_end as usize {
+            let g = self.eff[j];
+            self.enqueue(g, v);
+        }
+    }
+
     fn first_exploration(&mut self) {
         self.hmax.fill(INF);
         for o in &mut self.rel {
@@ -229,12 +238,8 @@ impl LandmarkCut {
                 if o.unsat == 0 {
                     o.supporter = f;
                     o.supp_cost = c;
-                    let v = c + self.cost[o.op as usize];
-                    let (es, ee) = (o.eff_start as usize, o.eff_end as usize);
-                    for j in es..ee {
-                        let g = self.eff[j];
-                        self.enqueue(g, v);
-                    }
+                    let (o, v) = (*o, c + self.cost[o.op as usize]);
+                    self.enqueue_effects(o, v);
                 }
             }
         }
@@ -304,12 +309,7 @@ impl LandmarkCut {
                 if o.supporter == NONE {
                     continue;
                 }
-                let v = o.supp_cost + c;
-                let (es, ee) = (o.eff_start as usize, o.eff_end as usize);
-                for j in es..ee {
-                    let g = self.eff[j];
-                    self.enqueue(g, v);
-                }
+                self.enqueue_effects(o, o.supp_cost + c);
             }
         }
         while let Some((c, f)) = self.queue.pop() {
@@ -344,12 +344,7 @@ impl LandmarkCut {
                 self.rel[r].supporter = best;
                 self.rel[r].supp_cost = best_cost;
                 if best_cost != old {
-                    let v = best_cost + self.cost[o.op as usize];
-                    let (es, ee) = (o.eff_start as usize, o.eff_end as usize);
-                    for j in es..ee {
-                        let g = self.eff[j];
-                        self.enqueue(g, v);
-                    }
+                    self.enqueue_effects(o, best_cost + self.cost[o.op as usize]);
                 }
             }
         }
