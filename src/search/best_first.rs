@@ -65,7 +65,6 @@ pub struct BestFirst<'a> {
     order: Ordering,
     reopen: bool,
     pathmax: bool,
-    use_pref: bool,
     open: DualQueue<Entry>,
     seq: u64,
     started: bool,
@@ -81,7 +80,6 @@ impl<'a> BestFirst<'a> {
     pub fn new(task: &'a Task, h: Box<dyn Heuristic>, order: Ordering, preferred: bool) -> Self {
         let words = task.initial_state().words().len();
         let admissible = h.is_admissible();
-        let use_pref = preferred && order == Ordering::Greedy;
         BestFirst {
             task,
             h,
@@ -91,8 +89,7 @@ impl<'a> BestFirst<'a> {
             order,
             reopen: order != Ordering::Greedy,
             pathmax: order != Ordering::Greedy && admissible,
-            use_pref,
-            open: DualQueue::new(use_pref),
+            open: DualQueue::new(preferred && order == Ordering::Greedy),
             seq: 0,
             started: false,
             counters: Counters::default(),
@@ -175,7 +172,7 @@ impl Engine for BestFirst<'_> {
         }
         let mut ops = std::mem::take(&mut self.ops);
         self.succ.applicable(&cur, &mut ops);
-        if self.use_pref {
+        if self.open.enabled() {
             // Preferred operators are not stored per node: re-evaluate at expansion.
             self.h.evaluate(&State::from_words(cur.clone()));
             self.marks.mark(self.h.preferred_operators());
@@ -186,7 +183,7 @@ impl Engine for BestFirst<'_> {
             self.counters.generated += 1;
             let (sid, is_new) = self.reg.insert(&next);
             let g = node.g.saturating_add(self.task.operators[op as usize].cost);
-            let preferred = self.use_pref && self.marks.is_preferred(op);
+            let preferred = self.marks.is_preferred(op);
             if is_new {
                 self.nodes.push(Node { g, h: 0, parent: id, op, status: NEW });
                 match self.evaluate(&next) {

@@ -31,7 +31,6 @@ pub struct LazyGbfs<'a> {
     reg: StateRegistry,
     /// (g, parent, operator) per registered state.
     nodes: Vec<(u64, StateId, OpId)>,
-    use_pref: bool,
     open: DualQueue<Entry>,
     seq: u64,
     started: bool,
@@ -51,7 +50,6 @@ impl<'a> LazyGbfs<'a> {
             succ: SuccessorGenerator::new(task),
             reg: StateRegistry::new(words),
             nodes: Vec::new(),
-            use_pref: preferred,
             open: DualQueue::new(preferred),
             seq: 0,
             started: false,
@@ -83,7 +81,7 @@ impl<'a> LazyGbfs<'a> {
             self.open.on_progress();
         }
         self.counters.expanded += 1;
-        if self.use_pref {
+        if self.open.enabled() {
             self.marks.mark(self.h.preferred_operators());
         }
         let mut ops = std::mem::take(&mut self.ops);
@@ -91,7 +89,7 @@ impl<'a> LazyGbfs<'a> {
         for &op in &ops {
             self.seq += 1;
             self.counters.generated += 1;
-            let preferred = self.use_pref && self.marks.is_preferred(op);
+            let preferred = self.marks.is_preferred(op);
             self.open.push((h, self.seq, id, op), preferred);
         }
         self.ops = ops;

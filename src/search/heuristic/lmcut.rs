@@ -238,8 +238,8 @@ impl LandmarkCut {
                 if o.unsat == 0 {
                     o.supporter = f;
                     o.supp_cost = c;
-                    let (o, v) = (*o, c + self.cost[o.op as usize]);
-                    self.enqueue_effects(o, v);
+                    let o = *o;
+                    self.enqueue_effects(o, c + self.cost[o.op as usize]);
                 }
             }
         }
