@@ -241,22 +241,7 @@ impl Cache {
         let p = path.clone().unwrap_or_else(|| PathBuf::from(":memory:"));
         conn.busy_timeout(BUSY_TIMEOUT)
             .map_err(|source| CacheError::Open { path: p.clone(), source })?;
-        // A file another process is creating right now can look half-made (its tables exist,
-        // its marks are not visible yet); look again for a moment before calling it foreign.
-        let mut waited = Duration::ZERO;
-        loop {
-            match check_ours(&conn, &p) {
-                Err(CacheError::Foreign { .. })
-                    if path.is_some()
-                        && waited < FRESH_FILE_GRACE
-                        && user_version(&conn).unwrap_or(1) == 0 =>
-                {
-                    std::thread::sleep(Duration::from_millis(50));
-                    waited += Duration::from_millis(50);
-                }
-                other => break other?,
-            }
-        }
+        check_ours(&conn, &p)?;
         if path.is_some() {
             // Switching to WAL takes a lock the busy timeout does not wait for: another
             // process opening the same new file at the same moment makes it fail with
@@ -557,10 +542,19 @@ fn user_version(conn: &Connection) -> Result<u32, rusqlite::Error> {
 }
 
 /// Refuses a file that is not a Cogent cache or is newer than this build, before any write.
-/// How long a half-made file may take to become a Cogent cache (another process migrating it).
-const FRESH_FILE_GRACE: Duration = Duration::from_secs(3);
-
+/// Its reads share one read transaction: another process may be migrating the file right now,
+/// and separate reads could see the header from before its commit and the tables from after.
 fn check_ours(conn: &Connection, path: &Path) -> Result<(), CacheError> {
+    let snapshot = conn
+        .unchecked_transaction()
+        .map_err(|source| CacheError::Open { path: path.to_path_buf(), source })?;
+    let checked = check_header(&snapshot, path);
+    let ended = snapshot.finish();
+    checked?;
+    ended.map_err(|source| CacheError::Open { path: path.to_path_buf(), source })
+}
+
+fn check_header(conn: &Connection, path: &Path) -> Result<(), CacheError> {
     let foreign = |what: String| CacheError::Foreign { path: path.to_path_buf(), what };
     let header = |e: rusqlite::Error| match e {
         rusqlite::Error::SqliteFailure(f, _) if f.code == rusqlite::ErrorCode::NotADatabase => {
