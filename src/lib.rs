@@ -2,11 +2,13 @@
 //!
 //! The modules follow the pipeline, lowest layer first; a module only imports modules above
 //! it in this list (`tests/architecture.rs` keeps it so):
-//! `pddl` → `ground`/`task` → `search` → `validate` → `planner` → `llm` → `cache` → `hybrid`
-//! → `sim` → `session` → `tui` → `cli`.
+//! `cancel` → `pddl` → `task` → `ground` → `search` → `validate` → `planner` → `llm`
+//! → `commonsense` → `cache` → `hybrid` → `sim` → `session` → `tui` → `cli`.
 
 pub mod cache;
+pub mod cancel;
 pub mod cli;
+pub mod commonsense;
 pub mod ground;
 pub mod hybrid;
 pub mod llm;

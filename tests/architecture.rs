@@ -6,8 +6,21 @@ use std::path::{Path, PathBuf};
 
 /// The layers, lowest first (the order of `src/lib.rs`).
 const LAYERS: &[&str] = &[
-    "pddl", "task", "ground", "search", "validate", "planner", "llm", "cache", "hybrid", "sim",
-    "session", "tui", "cli",
+    "cancel",
+    "pddl",
+    "task",
+    "ground",
+    "search",
+    "validate",
+    "planner",
+    "llm",
+    "commonsense",
+    "cache",
+    "hybrid",
+    "sim",
+    "session",
+    "tui",
+    "cli",
 ];
 
 /// Extra prohibitions beyond the order: (module, crate module it must not use, why).

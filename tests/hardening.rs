@@ -8,10 +8,10 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 
 use cogent::cache::{Cache, PlanSource};
+use cogent::commonsense::Offline;
 use cogent::hybrid::signature::{domain_fingerprint, problem_signature};
 use cogent::hybrid::PatchProposal;
 use cogent::hybrid::{self, Approver, Branch, Context, Decision, Event, Feedback, Input, Options};
-use cogent::llm::offline::Offline;
 use cogent::llm::reply::{
     parse_reply, FixedPlanReply, GapAnalysisReply, ParseGoalReply, Reply, ReviewReply,
     SubgoalsReply,

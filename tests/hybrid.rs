@@ -5,9 +5,9 @@ use std::path::Path;
 use std::sync::Mutex;
 
 use cogent::cache::Cache;
+use cogent::commonsense::Offline;
 use cogent::hybrid::approve::{ApproveAll, ApproveNone};
 use cogent::hybrid::{self, Approver, Branch, Context, Decision, Event, Input, Options, Outcome};
-use cogent::llm::offline::Offline;
 use cogent::llm::{LlmError, LlmRequest, LlmResponse, Mode, Provider};
 use cogent::search::CancelToken;
 use cogent::validate::{parse_plan, validate};

@@ -4,9 +4,9 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use crate::cache::Cache;
+use crate::commonsense::Offline;
 use crate::hybrid::approve::ApproveAll;
 use crate::hybrid::{self, Context, Event, Input, Options};
-use crate::llm::offline::Offline;
 use crate::llm::{LlmError, LlmRequest, LlmResponse, Provider};
 use crate::planner::{self, PlanOptions};
 use crate::search::CancelToken;

@@ -12,9 +12,9 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use clap::Args;
 
+use crate::commonsense::Offline;
 use crate::hybrid::approve::ApproveAll;
 use crate::hybrid::{self, Branch, Context, Event, Input, Options};
-use crate::llm::offline::Offline;
 use crate::pddl::patch::{self, Fix};
 use crate::pddl::printer::print_atom;
 use crate::pddl::{Domain, Effect, InitItem, Problem};

@@ -14,7 +14,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::llm::offline::review::{side_effects, ReviewOptions};
+use crate::commonsense::review::{side_effects, ReviewOptions};
 use crate::pddl::patch::{self, Fix};
 use crate::pddl::printer::print_atom;
 use crate::pddl::{Domain, InitItem, Problem};

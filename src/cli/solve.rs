@@ -73,9 +73,7 @@ pub fn make_provider(
         None => config.provider.clone(),
     };
     let provider: Box<dyn Provider> = match &kind {
-        ProviderKind::Offline => {
-            Box::new(crate::llm::offline::Offline::with_cancel(cancel.clone()))
-        }
+        ProviderKind::Offline => Box::new(crate::commonsense::Offline::with_cancel(cancel.clone())),
         ProviderKind::Replay(path) => {
             anyhow::bail!("replay:{} needs the session reader", path.display())
         }

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 
-use crate::llm::offline::Offline;
+use crate::commonsense::Offline;
 use crate::llm::{CancelFlag, LlmConfig, Provider, ProviderKind};
 use crate::search::CancelToken;
 use crate::session::{Header, Recorder};

@@ -14,7 +14,6 @@ use serde::{Deserialize, Serialize};
 
 pub mod anthropic;
 pub mod config;
-pub mod offline;
 pub mod openai;
 pub mod prompt;
 pub mod replay;

@@ -23,7 +23,7 @@ use reqwest::header::{HeaderMap, HeaderName, HeaderValue, CONTENT_TYPE};
 pub struct CancelFlag {
     own: Arc<AtomicBool>,
     /// The search's token, when linked: cancelling either stops the request.
-    linked: Option<crate::search::CancelToken>,
+    linked: Option<crate::cancel::CancelToken>,
 }
 
 impl CancelFlag {
@@ -33,7 +33,7 @@ impl CancelFlag {
     }
     /// A flag that is also set whenever `token` (the search's cancel token, which the TUI and
     /// Ctrl-C already drive) is cancelled, so one key stops both planning and LLM requests.
-    pub fn linked(token: crate::search::CancelToken) -> Self {
+    pub fn linked(token: crate::cancel::CancelToken) -> Self {
         CancelFlag { own: Arc::default(), linked: Some(token) }
     }
     /// Requests cancellation (of the linked token too).

@@ -19,12 +19,11 @@ pub mod successor;
 
 use std::fmt;
 use std::str::FromStr;
-use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
+pub use crate::cancel::CancelToken;
 use crate::task::{FactId, OpId, Task};
 
 /// Most wall time spent on h² operator pruning before a search.
@@ -242,23 +241,6 @@ pub struct Limits {
     pub time: Option<Duration>,
     /// Limit on expanded nodes.
     pub nodes: Option<u64>,
-}
-
-/// A cancellation flag shared between the search and another thread.
-#[derive(Clone, Debug, Default)]
-pub struct CancelToken(Arc<AtomicBool>);
-
-impl CancelToken {
-    pub fn new() -> Self {
-        CancelToken::default()
-    }
-    /// Asks the search to stop at its next step.
-    pub fn cancel(&self) {
-        self.0.store(true, AtomicOrdering::Relaxed);
-    }
-    pub fn is_cancelled(&self) -> bool {
-        self.0.load(AtomicOrdering::Relaxed)
-    }
 }
 
 /// Search statistics, reported live and at the end.
