@@ -21,7 +21,7 @@ use rusqlite::{params, Connection, OpenFlags, OptionalExtension};
 use rusqlite_migration::{Migrations, M};
 use serde::{Deserialize, Serialize};
 
-use crate::llm::Feedback;
+use crate::pddl::patch::Feedback;
 use crate::pddl::patch::FixSet;
 
 /// The migrations, in order; the schema version is their count.

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use super::Mode;
+pub use crate::pddl::patch::Feedback;
 use crate::pddl::patch::{FixSet, FIX_SCHEMA_VERSION};
 
 /// Why a reply text was not accepted.
@@ -210,20 +211,6 @@ fn string_array(description: &str) -> Value {
 
 // ---------------------------------------------------------------------------------------------
 // REVIEW_COMMONSENSE
-
-/// One commonsense issue with a plan.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Feedback {
-    /// What is wrong, in a few words ("the fridge is left open").
-    pub issue: String,
-    /// The PDDL literal that should hold at the end, e.g. `(fridge-closed)`.
-    pub literal: String,
-    /// Why an operator would care.
-    pub reason: String,
-    /// Suggested soft-goal weight (positive), if the model has an opinion.
-    pub weight: Option<i64>,
-}
 
 /// Reply of REVIEW_COMMONSENSE.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]

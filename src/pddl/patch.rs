@@ -49,6 +49,21 @@ pub enum Fix {
     AddSoftGoal { name: String, literal: String, weight: i64 },
 }
 
+/// One commonsense issue with a plan, as a review reports it and the known-flaws cache keeps
+/// it: a literal that should hold at the end, compiled into a goal by [`FixSet::goals`].
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Feedback {
+    /// What is wrong, in a few words ("the fridge is left open").
+    pub issue: String,
+    /// The PDDL literal that should hold at the end, e.g. `(fridge-closed)`.
+    pub literal: String,
+    /// Why an operator would care.
+    pub reason: String,
+    /// Suggested soft-goal weight (positive), if the model has an opinion.
+    pub weight: Option<i64>,
+}
+
 /// A set of fixes, applied in order. Applying a set is deterministic and idempotent.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
