@@ -19,6 +19,7 @@ const LAYERS: &[&str] = &[
     "hybrid",
     "sim",
     "session",
+    "bench",
     "tui",
     "cli",
 ];

@@ -1155,7 +1155,7 @@ fn a_session_cut_anywhere_reads_and_replays_up_to_the_cut_and_says_so() {
 /// least 90%, and every generated task that solves contributes a case without omissions.
 #[test]
 fn offline_reviewer_meets_its_targets_on_seeded_omissions() {
-    let r = cogent::cli::seeded_review::review_benchmark(&root().join("domains"), 8, 1)
+    let r = cogent::bench::seeded_review::review_benchmark(&root().join("domains"), 8, 1)
         .expect("benchmark runs");
     let (tp, fp, fneg) = r.totals();
     assert!(tp >= 20, "too few seeded omissions to mean anything: {tp}");

@@ -4,14 +4,11 @@
 use clap::{Parser, Subcommand};
 
 pub mod bench;
-pub mod bench_cache;
 pub mod cache;
 pub mod check;
 pub mod export_ros2;
 pub mod plan;
 pub mod replay;
-pub mod seeded;
-pub mod seeded_review;
 pub mod sim;
 pub mod solve;
 pub mod tui;

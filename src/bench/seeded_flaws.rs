@@ -25,10 +25,10 @@ use crate::validate;
 #[derive(Args, Debug, Clone)]
 pub struct SeededArgs {
     /// The bundled domains folder.
-    #[arg(long, default_value = "domains")]
+    #[arg(long, default_value = super::BUNDLED_DOMAINS)]
     pub domains: PathBuf,
     /// The IPC suite (skipped when absent).
-    #[arg(long, default_value = "../shared/benchmarks/ipc")]
+    #[arg(long, default_value = super::IPC_SUITE)]
     pub suite: PathBuf,
     /// IPC domains to use (comma-separated); default: all STRIPS-like ones of the suite.
     #[arg(long)]
@@ -248,7 +248,7 @@ fn sources(args: &SeededArgs) -> anyhow::Result<Vec<Source>> {
             .collect(),
         };
         let refs =
-            super::bench::read_reference(&args.suite.join("reference.tsv")).unwrap_or_default();
+            super::planner::read_reference(&args.suite.join("reference.tsv")).unwrap_or_default();
         for w in wanted {
             let Some(r) = refs.iter().find(|r| r.domain == w) else { continue };
             let dir = args.suite.join(&r.domain);

@@ -3,6 +3,8 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use clap::Args;
+
 use crate::cache::Cache;
 use crate::commonsense::Offline;
 use crate::hybrid::approve::ApproveAll;
@@ -11,7 +13,19 @@ use crate::llm::{LlmError, LlmRequest, LlmResponse, Provider};
 use crate::planner::{self, PlanOptions};
 use crate::search::CancelToken;
 
-use super::bench::CacheBench;
+/// `cogent bench cache` flags.
+#[derive(Args, Debug, Clone)]
+pub struct CacheBench {
+    /// Simulated LLM latency per call, in milliseconds (the seed's T(LLM)).
+    #[arg(long, default_value_t = 1000)]
+    pub llm_ms: u64,
+    /// Passes over the workload.
+    #[arg(long, default_value_t = 3)]
+    pub passes: usize,
+    /// Cache hits to time for the latency figure.
+    #[arg(long, default_value_t = 2000)]
+    pub hits: usize,
+}
 
 /// A provider that answers like another one, after a fixed delay per call: the seed's T(LLM).
 pub struct Delayed<P: Provider> {
@@ -42,7 +56,7 @@ const WORKLOAD: &[(&str, &str)] = &[
 ];
 
 fn load(dir: &str, problem: &str) -> anyhow::Result<Input> {
-    let root = Path::new("domains").join(dir);
+    let root = Path::new(super::BUNDLED_DOMAINS).join(dir);
     let (domain, problem) =
         crate::pddl::load_files(&root.join("domain.pddl"), &root.join(problem))?;
     Ok(Input { domain, problem, label: dir.to_string() })

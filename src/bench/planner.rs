@@ -1,0 +1,377 @@
+//! `cogent bench planner`: the IPC suite (or any folder of the same layout) with a per-problem
+//! limit, our A*+LM-cut and GBFS+FF beside Fast Downward's `astar(lmcut())` and `lama-first`
+//! (and ferroplan's `ff` when it is on the PATH), in the same run; compared with
+//! `reference.tsv`.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use clap::Args;
+
+use crate::planner::{self, PlanOptions, Status};
+use crate::search::{CancelToken, SearchConfig};
+
+#[derive(Args, Debug, Clone)]
+pub struct PlannerBench {
+    /// The suite: one folder per domain with `domain.pddl` (or per-problem domain files).
+    #[arg(long, default_value = super::IPC_SUITE)]
+    pub suite: PathBuf,
+    /// Time limit per problem and planner, in seconds.
+    #[arg(long, default_value_t = 20.0)]
+    pub limit: f64,
+    /// Problems per domain (in the order of `reference.tsv`, else natural order).
+    #[arg(long, default_value_t = 10)]
+    pub first: usize,
+    /// Only these domains (comma-separated folder names).
+    #[arg(long)]
+    pub domains: Option<String>,
+    /// Run Fast Downward beside ours (path of the runner script).
+    #[arg(long)]
+    pub fd: Option<PathBuf>,
+    /// Also run ferroplan's `ff` if it is on the PATH.
+    #[arg(long)]
+    pub ferroplan: bool,
+    /// Which of our configurations: opt, sat or both.
+    #[arg(long, default_value = "both")]
+    pub configs: String,
+    /// Write the table (tab-separated) to this file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// One row of `reference.tsv`.
+#[derive(Clone, Debug)]
+pub struct Reference {
+    pub domain: String,
+    pub problem: String,
+    pub domain_file: String,
+    pub opt_cost: Option<i64>,
+    pub opt_expanded: Option<u64>,
+    pub lama_cost: Option<i64>,
+}
+
+/// Reads `reference.tsv` (header line, tab-separated, `-` for none).
+pub fn read_reference(path: &Path) -> anyhow::Result<Vec<Reference>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split('\t').collect();
+        anyhow::ensure!(
+            f.len() >= 6,
+            "{}:{}: expected 7 tab-separated fields",
+            path.display(),
+            i + 1
+        );
+        out.push(Reference {
+            domain: f[0].to_string(),
+            problem: f[1].to_string(),
+            domain_file: f[2].to_string(),
+            opt_cost: f[3].parse().ok(),
+            opt_expanded: f[4].parse().ok(),
+            lama_cost: f[5].parse().ok(),
+        });
+    }
+    Ok(out)
+}
+
+/// A planner run measured from outside.
+#[derive(Clone, Debug, Default)]
+struct Run {
+    solved: bool,
+    cost: Option<i64>,
+    expanded: Option<u64>,
+    /// Search time as the planner reports it.
+    search_s: Option<f64>,
+    /// Wall time of the whole run (process for external planners).
+    wall_s: f64,
+}
+
+fn ours(domain: &Path, problem: &Path, search: SearchConfig, limit: f64) -> Run {
+    let start = Instant::now();
+    let Ok((d, p)) = crate::pddl::load_files(domain, problem) else { return Run::default() };
+    let opts = PlanOptions { search, ..Default::default() }.with_time_limit(limit);
+    match planner::plan(&d, &p, &opts, &CancelToken::new(), &mut |_| {}) {
+        Ok(r) => Run {
+            solved: r.status == Status::Solved,
+            cost: r.cost,
+            expanded: Some(r.expanded),
+            search_s: Some(r.search_ms / 1000.0),
+            wall_s: start.elapsed().as_secs_f64(),
+        },
+        Err(_) => Run { wall_s: start.elapsed().as_secs_f64(), ..Run::default() },
+    }
+}
+
+fn grab<T: std::str::FromStr>(text: &str, prefix: &str, suffix_cut: &[char]) -> Option<T> {
+    text.lines().rev().find_map(|l| {
+        let i = l.find(prefix)?;
+        let rest = &l[i + prefix.len()..];
+        let v: String = rest.trim().chars().take_while(|c| !suffix_cut.contains(c)).collect();
+        v.trim().parse().ok()
+    })
+}
+
+fn fast_downward(fd: &Path, domain: &Path, problem: &Path, optimal: bool, limit: f64) -> Run {
+    // It runs in a temporary folder (for its sas_plan), so relative paths must be resolved here.
+    let (domain, problem) = (absolute(domain), absolute(problem));
+    let (domain, problem) = (domain.as_path(), problem.as_path());
+    let dir = tempfile::tempdir().ok();
+    let cwd = dir.as_ref().map(|d| d.path().to_path_buf()).unwrap_or_else(std::env::temp_dir);
+    let mut cmd = Command::new(fd);
+    cmd.current_dir(&cwd);
+    let secs = format!("{}s", limit.ceil() as u64);
+    if optimal {
+        cmd.args(["--search-time-limit", &secs])
+            .arg(domain)
+            .arg(problem)
+            .args(["--search", "astar(lmcut())"]);
+    } else {
+        cmd.args(["--alias", "lama-first", "--search-time-limit", &secs]).arg(domain).arg(problem);
+    }
+    let start = Instant::now();
+    let out = cmd.output();
+    let wall_s = start.elapsed().as_secs_f64();
+    let Ok(out) = out else { return Run { wall_s, ..Run::default() } };
+    let text = String::from_utf8_lossy(&out.stdout);
+    let solved = text.contains("Solution found");
+    Run {
+        solved,
+        cost: if solved { grab(&text, "Plan cost: ", &[' ']) } else { None },
+        expanded: grab(&text, "Expanded ", &[' ']),
+        search_s: grab(&text, "Search time: ", &['s', ' ']),
+        wall_s,
+    }
+}
+
+fn absolute(p: &Path) -> PathBuf {
+    std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
+}
+
+fn ferroplan(domain: &Path, problem: &Path, limit: f64) -> Run {
+    let start = Instant::now();
+    let child = Command::new("ff").arg("-o").arg(domain).arg("-f").arg(problem).output();
+    let wall_s = start.elapsed().as_secs_f64();
+    match child {
+        Ok(o) => {
+            let text = String::from_utf8_lossy(&o.stdout);
+            // Classic FF output: `step    0: ACTION ARGS`, then `        1: ...`.
+            let steps = text
+                .lines()
+                .filter(|l| {
+                    let t = l.trim_start().trim_start_matches("step").trim_start();
+                    t.split_once(':').is_some_and(|(n, _)| {
+                        !n.is_empty() && n.chars().all(|c| c.is_ascii_digit())
+                    })
+                })
+                .count();
+            Run {
+                solved: o.status.success() && steps > 0 && wall_s <= limit,
+                cost: Some(steps as i64),
+                wall_s,
+                ..Run::default()
+            }
+        }
+        Err(_) => Run { wall_s, ..Run::default() },
+    }
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    Some(v[v.len() / 2])
+}
+
+fn cell<T: std::fmt::Display>(v: Option<T>) -> String {
+    v.map(|x| x.to_string()).unwrap_or_else(|| "-".into())
+}
+
+/// Runs the planner benchmark; exit code 1 when an optimal cost differs from the reference.
+pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
+    let reference_path = b.suite.join("reference.tsv");
+    let mut tasks: Vec<(String, String, PathBuf, PathBuf, Option<Reference>)> = Vec::new();
+    let filter: Option<Vec<String>> =
+        b.domains.as_ref().map(|s| s.split(',').map(|x| x.trim().to_string()).collect());
+    if reference_path.exists() {
+        let mut per_domain: BTreeMap<String, usize> = BTreeMap::new();
+        for r in read_reference(&reference_path)? {
+            if filter.as_ref().is_some_and(|f| !f.contains(&r.domain)) {
+                continue;
+            }
+            let n = per_domain.entry(r.domain.clone()).or_default();
+            if *n >= b.first {
+                continue;
+            }
+            *n += 1;
+            let dir = b.suite.join(&r.domain);
+            tasks.push((
+                r.domain.clone(),
+                r.problem.clone(),
+                dir.join(&r.domain_file),
+                dir.join(&r.problem),
+                Some(r),
+            ));
+        }
+    } else {
+        let mut dirs: Vec<PathBuf> = std::fs::read_dir(&b.suite)
+            .with_context(|| format!("reading {}", b.suite.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.join("domain.pddl").exists())
+            .collect();
+        dirs.sort();
+        for dir in dirs {
+            let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+            if filter.as_ref().is_some_and(|f| !f.contains(&name)) {
+                continue;
+            }
+            let mut probs: Vec<PathBuf> = std::fs::read_dir(&dir)?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| {
+                    p.extension().is_some_and(|x| x == "pddl") && !p.ends_with("domain.pddl")
+                })
+                .collect();
+            probs.sort();
+            for p in probs.into_iter().take(b.first) {
+                let pn = p.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+                tasks.push((name.clone(), pn, dir.join("domain.pddl"), p, None));
+            }
+        }
+    }
+    let want_opt = b.configs == "both" || b.configs == "opt";
+    let want_sat = b.configs == "both" || b.configs == "sat";
+    let mut table = String::from(
+        "domain\tproblem\tref_opt\tour_opt\tour_opt_exp\tour_opt_s\tfd_opt\tfd_opt_exp\tfd_opt_s\tref_lama\tour_sat\tour_sat_s\tfd_lama\tfd_lama_s\tff\tff_wall_s\n",
+    );
+    let (mut cov_opt, mut cov_fd_opt, mut cov_sat, mut cov_lama, mut cov_ff) = (0, 0, 0, 0, 0);
+    let (mut equal, mut mismatch) = (0, Vec::new());
+    let mut ratios_opt = Vec::new();
+    let mut ratios_sat = Vec::new();
+    for (dom, prob, dfile, pfile, reference) in &tasks {
+        eprint!("{dom}/{prob} ...");
+        let o = if want_opt {
+            ours(dfile, pfile, SearchConfig::optimal(), b.limit)
+        } else {
+            Run::default()
+        };
+        let s = if want_sat {
+            ours(dfile, pfile, SearchConfig::default(), b.limit)
+        } else {
+            Run::default()
+        };
+        let fo = match (&b.fd, want_opt) {
+            (Some(fd), true) => fast_downward(&absolute(fd), dfile, pfile, true, b.limit),
+            _ => Run::default(),
+        };
+        let fl = match (&b.fd, want_sat) {
+            (Some(fd), true) => fast_downward(&absolute(fd), dfile, pfile, false, b.limit),
+            _ => Run::default(),
+        };
+        let ff = if b.ferroplan { ferroplan(dfile, pfile, b.limit) } else { Run::default() };
+        cov_opt += usize::from(o.solved);
+        cov_fd_opt += usize::from(fo.solved);
+        cov_sat += usize::from(s.solved);
+        cov_lama += usize::from(fl.solved);
+        cov_ff += usize::from(ff.solved);
+        let ref_opt = reference.as_ref().and_then(|r| r.opt_cost);
+        if o.solved {
+            match ref_opt.or(if fo.solved { fo.cost } else { None }) {
+                Some(c) if Some(c) == o.cost => equal += 1,
+                Some(c) => mismatch.push(format!("{dom}/{prob}: ours {} vs {c}", cell(o.cost))),
+                None => {}
+            }
+        }
+        if o.solved && fo.solved {
+            if let (Some(a), Some(f)) = (o.search_s, fo.search_s) {
+                ratios_opt.push(a.max(1e-4) / f.max(1e-4));
+            }
+        }
+        if s.solved && fl.solved {
+            if let (Some(a), Some(f)) = (s.search_s, fl.search_s) {
+                ratios_sat.push(a.max(1e-4) / f.max(1e-4));
+            }
+        }
+        let _ = writeln!(
+            table,
+            "{dom}\t{prob}\t{}\t{}\t{}\t{:.3}\t{}\t{}\t{}\t{}\t{}\t{:.3}\t{}\t{}\t{}\t{:.3}",
+            cell(ref_opt),
+            if o.solved { cell(o.cost) } else { "-".into() },
+            cell(o.expanded),
+            o.search_s.unwrap_or(f64::NAN),
+            if fo.solved { cell(fo.cost) } else { "-".into() },
+            cell(fo.expanded),
+            fo.search_s.map(|x| format!("{x:.3}")).unwrap_or_else(|| "-".into()),
+            cell(reference.as_ref().and_then(|r| r.lama_cost)),
+            if s.solved { cell(s.cost) } else { "-".into() },
+            s.search_s.unwrap_or(f64::NAN),
+            if fl.solved { cell(fl.cost) } else { "-".into() },
+            fl.search_s.map(|x| format!("{x:.3}")).unwrap_or_else(|| "-".into()),
+            if ff.solved { cell(ff.cost) } else { "-".into() },
+            ff.wall_s,
+        );
+        eprintln!(
+            " opt {} sat {}{}",
+            if o.solved { cell(o.cost) } else { "-".into() },
+            if s.solved { cell(s.cost) } else { "-".into() },
+            if b.fd.is_some() {
+                format!(
+                    " | fd {} lama {}",
+                    if fo.solved { cell(fo.cost) } else { "-".into() },
+                    if fl.solved { cell(fl.cost) } else { "-".into() }
+                )
+            } else {
+                String::new()
+            }
+        );
+    }
+    let ref_cov =
+        tasks.iter().filter(|t| t.4.as_ref().is_some_and(|r| r.opt_cost.is_some())).count();
+    let ref_lama =
+        tasks.iter().filter(|t| t.4.as_ref().is_some_and(|r| r.lama_cost.is_some())).count();
+    let mut summary = String::new();
+    let _ = writeln!(summary, "problems: {} (limit {} s each)", tasks.len(), b.limit);
+    if want_opt {
+        let _ = writeln!(summary, "A*+LM-cut coverage: ours {cov_opt}, Fast Downward {cov_fd_opt} (this run), reference {ref_cov}");
+        let _ = writeln!(
+            summary,
+            "optimal costs equal to the reference/FD: {equal}; mismatches: {}",
+            mismatch.len()
+        );
+        for m in &mismatch {
+            let _ = writeln!(summary, "  MISMATCH {m}");
+        }
+        if let Some(m) = median(ratios_opt.clone()) {
+            let _ = writeln!(
+                summary,
+                "median search-time ratio ours/FD (A*+LM-cut, both solved, n={}): {m:.3}",
+                ratios_opt.len()
+            );
+        }
+    }
+    if want_sat {
+        let _ = writeln!(summary, "satisficing coverage: ours GBFS+FF {cov_sat}, lama-first {cov_lama} (this run), reference {ref_lama}");
+        if let Some(m) = median(ratios_sat.clone()) {
+            let _ = writeln!(
+                summary,
+                "median search-time ratio ours/lama-first (both solved, n={}): {m:.3}",
+                ratios_sat.len()
+            );
+        }
+    }
+    if b.ferroplan {
+        let _ = writeln!(summary, "ferroplan ff coverage: {cov_ff}");
+    }
+    if let Some(out) = &b.out {
+        std::fs::write(out, &table).with_context(|| format!("writing {}", out.display()))?;
+        let _ = writeln!(summary, "table written to {}", out.display());
+    } else {
+        print!("{table}");
+    }
+    print!("{summary}");
+    Ok(if mismatch.is_empty() { 0 } else { 1 })
+}
