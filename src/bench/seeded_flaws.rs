@@ -84,21 +84,19 @@ impl Flaw {
     }
 }
 
+/// The add effects not under `forall` or `when`: the ones a flaw may drop.
 fn top_adds(e: &Effect) -> Vec<crate::pddl::Atom> {
-    match e {
-        Effect::And(v) => v
-            .iter()
-            .filter_map(|x| if let Effect::Add(a) = x { Some(a.clone()) } else { None })
-            .collect(),
-        Effect::Add(a) => vec![a.clone()],
-        _ => Vec::new(),
-    }
+    e.literals().into_iter().filter(|l| l.positive && l.top_level).map(|l| l.atom.clone()).collect()
 }
 
+/// `e` without the add effect `atom` wherever [`top_adds`] finds it.
 fn remove_add(e: &Effect, atom: &crate::pddl::Atom) -> Effect {
     match e {
         Effect::And(v) => Effect::And(
-            v.iter().filter(|x| !matches!(x, Effect::Add(a) if a == atom)).cloned().collect(),
+            v.iter()
+                .filter(|x| !matches!(x, Effect::Add(a) if a == atom))
+                .map(|x| remove_add(x, atom))
+                .collect(),
         ),
         Effect::Add(a) if a == atom => Effect::And(Vec::new()),
         other => other.clone(),

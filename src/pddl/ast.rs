@@ -252,6 +252,48 @@ impl Condition {
     pub fn truth() -> Condition {
         Condition::And(Vec::new())
     }
+
+    /// Every literal the condition mentions, in written order, with its polarity: `not` flips
+    /// it, and so does the antecedent of `imply` (`a → b` is `¬a ∨ b`). A literal is
+    /// `top_level` when the condition cannot hold without it: it sits in the top-level
+    /// conjunction (through nested `and`s), itself or under one `not`, and not under `or`,
+    /// `imply`, a quantifier or the negation of a compound. Equalities are not literals here.
+    pub fn literals(&self) -> Vec<Literal<'_>> {
+        fn walk<'a>(c: &'a Condition, positive: bool, top: bool, out: &mut Vec<Literal<'a>>) {
+            match c {
+                Condition::And(cs) => cs.iter().for_each(|x| walk(x, positive, top, out)),
+                Condition::Or(cs) => cs.iter().for_each(|x| walk(x, positive, false, out)),
+                Condition::Not(x) => {
+                    let top = top && matches!(**x, Condition::Atom(_));
+                    walk(x, !positive, top, out)
+                }
+                Condition::Imply(a, b) => {
+                    walk(a, !positive, false, out);
+                    walk(b, positive, false, out);
+                }
+                Condition::Atom(atom) => out.push(Literal { positive, atom, top_level: top }),
+                Condition::Exists { body, .. } | Condition::Forall { body, .. } => {
+                    walk(body, positive, false, out)
+                }
+                Condition::Equal { .. } => {}
+            }
+        }
+        let mut out = Vec::new();
+        walk(self, true, true, &mut out);
+        out
+    }
+}
+
+/// One literal of an effect or a condition, as [`Effect::literals`] and [`Condition::literals`]
+/// list them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Literal<'a> {
+    /// An add effect or a positive occurrence (`false`: a delete, or a negated occurrence).
+    pub positive: bool,
+    pub atom: &'a Atom,
+    /// Not under a `when` or `forall` (effects), or required by the whole condition
+    /// (conditions): see the two `literals` methods.
+    pub top_level: bool,
 }
 
 /// `(total-cost)` or `(road-length ?a ?b)`.
@@ -292,6 +334,26 @@ pub enum Effect {
         amount: NumericExpr,
         span: Span,
     },
+}
+
+impl Effect {
+    /// Every literal the effect adds (`positive`) or deletes, in written order, including those
+    /// under `forall` and `when`; a literal is `top_level` when it is under neither (only
+    /// `and`s above it). Cost increases are not literals.
+    pub fn literals(&self) -> Vec<Literal<'_>> {
+        fn walk<'a>(e: &'a Effect, top: bool, out: &mut Vec<Literal<'a>>) {
+            match e {
+                Effect::And(es) => es.iter().for_each(|x| walk(x, top, out)),
+                Effect::Add(atom) => out.push(Literal { positive: true, atom, top_level: top }),
+                Effect::Delete(atom) => out.push(Literal { positive: false, atom, top_level: top }),
+                Effect::Forall { body, .. } | Effect::When { body, .. } => walk(body, false, out),
+                Effect::IncreaseCost { .. } => {}
+            }
+        }
+        let mut out = Vec::new();
+        walk(self, true, &mut out);
+        out
+    }
 }
 
 /// `(:action name :parameters (...) :precondition φ :effect ψ)`.
@@ -383,5 +445,70 @@ impl Problem {
             InitItem::Atom(a) => Some(a),
             InitItem::Assign { .. } => None,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pddl::parse_domain;
+
+    const DOMAIN: &str = "(define (domain d) (:requirements :adl)
+      (:predicates (p ?x) (q ?x) (r ?x) (s) (t) (u) (v) (w))
+      (:action a :parameters (?x)
+        :precondition (and (p ?x) (not (q ?x)) (and (s))
+                           (or (t) (u)) (imply (v) (w)) (not (and (r ?x)))
+                           (forall (?y) (q ?y)) (exists (?y) (not (r ?y))) (= ?x ?x))
+        :effect (and (q ?x) (not (p ?x)) (and (s))
+                     (forall (?y) (not (r ?y)))
+                     (when (t) (and (u) (not (v)))))))";
+
+    /// (positive, predicate, top_level) of each literal.
+    fn shape(lits: &[Literal<'_>]) -> Vec<(bool, String, bool)> {
+        lits.iter().map(|l| (l.positive, l.atom.predicate.to_string(), l.top_level)).collect()
+    }
+
+    fn owned(v: &[(bool, &str, bool)]) -> Vec<(bool, String, bool)> {
+        v.iter().map(|&(p, n, t)| (p, n.to_string(), t)).collect()
+    }
+
+    #[test]
+    fn effect_literals_cover_forall_and_when() {
+        let d = parse_domain(DOMAIN).expect("parses");
+        let got = shape(&d.actions[0].effect.literals());
+        let want = owned(&[
+            (true, "q", true),
+            (false, "p", true),
+            (true, "s", true),
+            (false, "r", false),
+            (true, "u", false),
+            (false, "v", false),
+        ]);
+        assert_eq!(got, want);
+    }
+
+    #[test]
+    fn condition_literals_carry_polarity() {
+        let d = parse_domain(DOMAIN).expect("parses");
+        let got = shape(&d.actions[0].precondition.literals());
+        let want = owned(&[
+            (true, "p", true),
+            (false, "q", true),
+            (true, "s", true),
+            (true, "t", false),
+            (true, "u", false),
+            (false, "v", false),
+            (true, "w", false),
+            (false, "r", false),
+            (true, "q", false),
+            (false, "r", false),
+        ]);
+        assert_eq!(got, want);
+    }
+
+    #[test]
+    fn empty_formulas_have_no_literals() {
+        assert!(Condition::truth().literals().is_empty());
+        assert!(Effect::And(Vec::new()).literals().is_empty());
     }
 }

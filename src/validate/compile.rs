@@ -283,14 +283,9 @@ fn collect_achievers(world: &World, name: &str, e: &Effect, out: &mut Achievers)
             }
         }
     };
-    match e {
-        Effect::And(es) => es.iter().for_each(|x| collect_achievers(world, name, x, out)),
-        Effect::Forall { body, .. } | Effect::When { body, .. } => {
-            collect_achievers(world, name, body, out)
-        }
-        Effect::Add(a) => note(&mut out.adders, a.predicate.as_str()),
-        Effect::Delete(a) => note(&mut out.deleters, a.predicate.as_str()),
-        Effect::IncreaseCost { .. } => {}
+    for l in e.literals() {
+        let map = if l.positive { &mut out.adders } else { &mut out.deleters };
+        note(map, l.atom.predicate.as_str());
     }
 }
 
