@@ -1,6 +1,7 @@
 //! The layering, kept by a test: a module only uses modules below it in the pipeline; search
-//! never sees PDDL; the validator never uses the grounder; only `llm` talks to the network;
-//! only `tui` draws on the terminal.
+//! never sees PDDL; the validator never uses the grounder; `llm` never plans, grounds, searches
+//! or validates; `cache` never uses `llm`; `cli` holds no benchmark logic; only `llm` talks to
+//! the network; only `tui` draws on the terminal.
 
 use std::path::{Path, PathBuf};
 
@@ -31,6 +32,11 @@ const FORBIDDEN: &[(&str, &str, &str)] = &[
     ("validate", "ground", "the validator never uses the grounder"),
     ("validate", "task", "the validator never uses the grounded task"),
     ("validate", "search", "the validator never uses search"),
+    ("llm", "planner", "`llm` is LLM plumbing and never plans: the reasoner that uses the planner is `commonsense`"),
+    ("llm", "ground", "`llm` is LLM plumbing and never grounds: the reasoner that grounds is `commonsense`"),
+    ("llm", "search", "`llm` is LLM plumbing and never searches: the reasoner that searches is `commonsense`"),
+    ("llm", "validate", "`llm` is LLM plumbing and never validates plans: the hybrid loop and `commonsense` do"),
+    ("cache", "llm", "`cache` stores its own rows (`pddl::patch::{Feedback, FixSet}`), never decoded through the LLM reply schema"),
 ];
 
 /// External crates only one module may use: (crate path prefix, allowed modules).
@@ -63,6 +69,39 @@ fn layer_of(src: &Path, file: &Path) -> Option<&'static str> {
     LAYERS.iter().copied().find(|l| *l == name)
 }
 
+/// Does `code` use the crate module `module`, as `crate::module` or inside `crate::{...}`?
+fn uses_module(code: &str, module: &str) -> bool {
+    let is_word = |c: char| c.is_alphanumeric() || c == '_';
+    let pattern = format!("crate::{module}");
+    let direct = code.match_indices(&pattern).any(|(at, _)| {
+        let next = code[at + pattern.len()..].chars().next();
+        !next.is_some_and(is_word)
+    });
+    let grouped = code.match_indices("crate::{").any(|(at, open)| {
+        // The names at the group's first level: `crate::{llm::Feedback, pddl::{Atom}}` names
+        // `llm`, `Feedback` and `pddl`.
+        let (mut depth, mut word, mut names) = (1, String::new(), Vec::new());
+        for c in code[at + open.len()..].chars() {
+            if is_word(c) {
+                word.push(c);
+                continue;
+            }
+            if depth == 1 && !word.is_empty() {
+                names.push(std::mem::take(&mut word));
+            }
+            word.clear();
+            match c {
+                '{' => depth += 1,
+                '}' if depth == 1 => break,
+                '}' => depth -= 1,
+                _ => {}
+            }
+        }
+        names.iter().any(|n| n == module)
+    });
+    direct || grouped
+}
+
 /// Code without comments (line comments and doc comments), so prose may name any module.
 fn code_of(text: &str) -> String {
     text.lines()
@@ -87,12 +126,7 @@ fn lower_layers_never_use_higher_ones() {
         let text = std::fs::read_to_string(f).unwrap_or_default();
         let code = code_of(&text);
         for (i, other) in LAYERS.iter().enumerate() {
-            let pattern = format!("crate::{other}");
-            let used = code.match_indices(&pattern).any(|(at, _)| {
-                let next = code[at + pattern.len()..].chars().next();
-                !next.is_some_and(|c| c.is_alphanumeric() || c == '_')
-            });
-            if !used {
+            if !uses_module(&code, other) {
                 continue;
             }
             if i > rank {
@@ -112,7 +146,82 @@ fn lower_layers_never_use_higher_ones() {
             }
         }
     }
+    for (m, _, _) in FORBIDDEN {
+        assert!(
+            files.iter().any(|f| layer_of(&src, f) == Some(*m)),
+            "no source file of `{m}` found: its prohibitions would check nothing"
+        );
+    }
     assert!(violations.is_empty(), "layering violations:\n{}", violations.join("\n"));
+}
+
+#[test]
+fn the_use_detector_sees_paths_and_groups() {
+    assert!(uses_module("use crate::llm::Feedback;", "llm"));
+    assert!(uses_module("use crate::{pddl::{Atom, Domain}, llm::Feedback};", "llm"));
+    assert!(uses_module("let x = crate::search::CancelToken::new();", "search"));
+    assert!(!uses_module("use crate::llmx::Feedback;", "llm"));
+    assert!(!uses_module("use crate::{pddl::{llm}};", "llm"));
+    assert!(!uses_module("use crate::pddl::patch::Feedback;", "llm"));
+}
+
+/// The most lines of code (comments and blank lines aside) `src/cli/bench.rs` may have: a clap
+/// subcommand enum and one call per benchmark.
+const BENCH_FRONT_LINES: usize = 40;
+
+#[test]
+fn cli_holds_no_benchmark_logic() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let front = root.join("src/cli/bench.rs");
+    let text = std::fs::read_to_string(&front).expect("src/cli/bench.rs, the bench front");
+    let code = code_of(&text);
+    let lines = code.lines().filter(|l| !l.trim().is_empty()).count();
+    assert!(
+        lines <= BENCH_FRONT_LINES,
+        "src/cli/bench.rs has {lines} lines of code (at most {BENCH_FRONT_LINES}): benchmark logic belongs in src/bench/"
+    );
+    // It calls one `run` per benchmark, and each is a file of the bench layer.
+    let runs: Vec<&str> = code
+        .match_indices("bench::")
+        .filter_map(|(at, _)| code[at + "bench::".len()..].split_once("::run("))
+        .map(|(name, _)| name)
+        .filter(|name| name.chars().all(|c| c.is_alphanumeric() || c == '_'))
+        .collect();
+    assert!(
+        runs.len() >= 3,
+        "src/cli/bench.rs calls bench::<benchmark>::run for each benchmark, found {runs:?}"
+    );
+    for name in &runs {
+        assert!(
+            root.join("src/bench").join(format!("{name}.rs")).is_file(),
+            "src/cli/bench.rs calls bench::{name}::run, but src/bench/{name}.rs does not exist"
+        );
+    }
+    // It uses no layer but `bench`, runs no process, times nothing, reads no file.
+    for layer in LAYERS.iter().filter(|l| **l != "bench") {
+        assert!(
+            !uses_module(&code, layer),
+            "src/cli/bench.rs uses `{layer}` itself: it only parses arguments and calls `bench`"
+        );
+    }
+    for tool in ["std::process", "Instant", "std::fs", "Command::new"] {
+        assert!(
+            !code.contains(tool),
+            "src/cli/bench.rs uses `{tool}`: measuring belongs in src/bench/"
+        );
+    }
+    // No command front carries a benchmark's default path outside the repository.
+    let mut files = Vec::new();
+    rust_files(&root.join("src/cli"), &mut files);
+    assert!(files.len() > 5, "found the cli sources");
+    for f in &files {
+        let code = code_of(&std::fs::read_to_string(f).unwrap_or_default());
+        assert!(
+            !code.contains("../shared"),
+            "{}: a path outside the repository; name it as a constant in src/bench/",
+            f.display()
+        );
+    }
 }
 
 #[test]
