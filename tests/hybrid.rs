@@ -399,3 +399,41 @@ fn subgoals_rescue_a_search_that_hits_its_limit_and_the_plan_validates() {
     assert_eq!(out.plan.len(), 15, "the stages add up to the shortest plan here");
     assert_valid(&cube, &out.plan);
 }
+
+/// The branch events of a run (there is exactly one per run: the outcome's).
+fn branches(events: &[Event]) -> Vec<Branch> {
+    events
+        .iter()
+        .filter_map(|e| if let Event::Branch { branch } = e { Some(*branch) } else { None })
+        .collect()
+}
+
+#[test]
+fn the_branch_event_is_the_outcomes_branch_when_all_feedback_is_rejected() {
+    // Rejecting every piece of feedback falls back to the original plan: the outcome is
+    // reviewed-ok, and the one branch event must say so (it once said reviewed-fixed).
+    let beer = input("beer", "problem.pddl");
+    let mut approver = RejectFeedback(0);
+    let (out, events) = run(&beer, &Offline::new(), None, &mut approver);
+    assert_eq!(out.branch, Branch::ReviewedOk);
+    assert!(!out.feedback.is_empty(), "the review flagged something to reject");
+    assert_eq!(approver.0 as usize, out.feedback.len(), "every item was put to the approver");
+    assert_eq!(branches(&events), vec![Branch::ReviewedOk]);
+}
+
+#[test]
+fn every_branch_reports_one_event_equal_to_its_outcome() {
+    let cache = Cache::open_in_memory().unwrap();
+    let provider = Offline::new();
+    for (domain, problem, expected) in [
+        ("beer", "problem.pddl", Branch::ReviewedFixed),
+        ("beer", "problem.pddl", Branch::CachedPlan),
+        ("microwave-flawed", "problem.pddl", Branch::Repaired),
+        ("microwave-flawed", "problem.pddl", Branch::KnownFlaw),
+    ] {
+        let task = input(domain, problem);
+        let (out, events) = run(&task, &provider, Some(&cache), &mut ApproveAll);
+        assert_eq!(out.branch, expected, "{domain}/{problem}");
+        assert_eq!(branches(&events), vec![expected], "{domain}/{problem}");
+    }
+}

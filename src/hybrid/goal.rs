@@ -35,12 +35,7 @@ pub fn parse_goal(
             ("goal_text", text),
         ],
     )
-    .map_err(|e| {
-        HybridError::Llm(crate::llm::LlmError::Other {
-            provider: "prompts".into(),
-            what: e.to_string(),
-        })
-    })?;
+    .map_err(crate::llm::LlmError::from)?;
     let mut req = rendered.request();
     req.context = serde_json::json!({
         "domain": print_domain(domain),

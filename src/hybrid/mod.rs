@@ -6,10 +6,14 @@
 //! caches or hands on has passed the validator.
 
 pub mod approve;
+mod cached;
 pub mod events;
 pub mod goal;
+mod repair;
+mod review;
 pub mod run;
 pub mod signature;
+mod subgoals;
 
 pub use events::*;
 pub use run::{get_plan, Context, HybridError, Input, Memory, Options, Outcome};

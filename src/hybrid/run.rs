@@ -1,16 +1,24 @@
 //! GetPlan: the seed's Algorithm 1, with every answer validated and every cache write approved.
+//!
+//! This file holds the loop's state ([`Run`]), the helpers every branch is built on and the
+//! dispatch; the branches live beside it: [`cached`](super::cached) (known plans and known
+//! flaws), [`review`](super::review) (commonsense review and fixed plans),
+//! [`repair`](super::repair) (gap analysis of an unsolvable task) and
+//! [`subgoals`](super::subgoals) (a search that hit its limits). A branch returns a
+//! [`Verdict`]; [`Run::finish`] turns it into the [`Outcome`] and emits the one
+//! [`Event::Branch`] the run reports, so the event and the outcome cannot disagree.
 
 use std::collections::BTreeSet;
 use std::time::Duration;
 
 use serde::Serialize;
 
-use super::events::{Approver, Branch, Decision, Event, Feedback, PatchProposal};
+use super::events::{Approver, Branch, Event, Feedback, PatchProposal};
 use super::signature::{domain_fingerprint, problem_signature};
+use super::{cached, repair, review, subgoals};
 use crate::cache::{now_rfc3339, Cache, CacheError, KnownFlaw, KnownPlan, PlanSource};
-use crate::llm::reply::{self, FixedPlanReply, GapAnalysisReply, ReviewReply, SubgoalsReply};
+use crate::llm::reply;
 use crate::llm::{complete_typed_logged, Exchange, LlmError, LlmRequest, Mode, Provider};
-use crate::pddl::patch::{self, Fix, FixSet};
 use crate::pddl::printer::{print_domain, print_problem};
 use crate::pddl::{Domain, Problem};
 use crate::planner::{self, PlanOptions, PlanReport, Status};
@@ -132,37 +140,138 @@ pub enum HybridError {
     Llm(#[from] LlmError),
     #[error("the request was cancelled")]
     Cancelled,
+    /// A value the loop sends to the model (or uses as a key) could not be encoded as JSON.
+    #[error("cannot encode {what} as JSON: {source}")]
+    Encode {
+        what: &'static str,
+        #[source]
+        source: serde_json::Error,
+    },
 }
 
-struct Run<'a, 'b> {
-    ctx: &'b mut Context<'a>,
-    options: &'b Options,
-    sig: String,
-    fp: String,
+/// Encodes `value` as JSON, naming `what` on failure (nothing is silently sent as `""`).
+pub(super) fn to_json<T: Serialize + ?Sized>(
+    what: &'static str,
+    value: &T,
+) -> Result<serde_json::Value, HybridError> {
+    serde_json::to_value(value).map_err(|source| HybridError::Encode { what, source })
+}
+
+/// Like [`to_json`], as text (`pretty` for prompts).
+pub(super) fn to_json_text<T: Serialize + ?Sized>(
+    what: &'static str,
+    value: &T,
+    pretty: bool,
+) -> Result<String, HybridError> {
+    let r = if pretty { serde_json::to_string_pretty(value) } else { serde_json::to_string(value) };
+    r.map_err(|source| HybridError::Encode { what, source })
+}
+
+/// What a branch decided; [`Run::finish`] turns it into the [`Outcome`].
+#[derive(Debug)]
+pub(super) struct Verdict {
+    pub branch: Branch,
+    /// The final validated plan and its cost.
+    pub plan: Option<(Vec<String>, i64)>,
+    pub original_plan: Vec<String>,
+    pub feedback: Vec<Feedback>,
+    pub fixes: Vec<PatchProposal>,
+    pub explanation: Option<serde_json::Value>,
+    pub cache_hit: bool,
+    pub cached: bool,
+    pub warnings: Vec<String>,
+}
+
+impl Verdict {
+    pub fn new(branch: Branch) -> Verdict {
+        Verdict {
+            branch,
+            plan: None,
+            original_plan: Vec::new(),
+            feedback: Vec::new(),
+            fixes: Vec::new(),
+            explanation: None,
+            cache_hit: false,
+            cached: false,
+            warnings: Vec::new(),
+        }
+    }
+
+    /// The verdict with a validated plan.
+    pub fn with_plan(mut self, plan: Vec<String>, cost: i64) -> Verdict {
+        self.plan = Some((plan, cost));
+        self
+    }
+}
+
+/// The model gave no usable reply (already reported as [`Event::LlmRejected`]).
+#[derive(Debug)]
+pub(super) struct Unanswered {
+    pub reason: String,
+}
+
+/// The state of one GetPlan run, shared by the branches.
+pub(super) struct Run<'a, 'b> {
+    pub ctx: &'b mut Context<'a>,
+    pub options: &'b Options,
+    pub sig: String,
+    pub fp: String,
     llm_calls: u32,
     exchanges: Vec<Exchange>,
-    /// While a repaired plan is reviewed, the review's branch events are not the run's branch.
-    nested_review: bool,
 }
 
-fn steps_of(plan: &[String]) -> Option<Vec<PlanStep>> {
+/// Parses a plan given as IPC lines.
+pub(super) fn steps_of(plan: &[String]) -> Option<Vec<PlanStep>> {
     let text = plan.join("\n");
     validate::parse_plan(&text).ok()
 }
 
+/// The model's view of a task: both files in canonical PDDL.
+pub(super) fn context(domain: &Domain, problem: &Problem) -> serde_json::Value {
+    serde_json::json!({
+        "domain": print_domain(domain),
+        "problem": print_problem(problem),
+    })
+}
+
 impl<'a, 'b> Run<'a, 'b> {
-    fn emit(&mut self, e: Event) {
-        if self.nested_review && matches!(e, Event::Branch { .. }) {
-            return;
-        }
+    pub fn emit(&mut self, e: Event) {
         (self.ctx.events)(&e);
     }
 
-    fn log(&mut self, message: impl Into<String>) {
+    pub fn log(&mut self, message: impl Into<String>) {
         self.emit(Event::Log { message: message.into() });
     }
 
-    fn solve(
+    /// Turns a branch's verdict into the run's outcome and reports the branch (the only place
+    /// either is done).
+    fn finish(&mut self, v: Verdict) -> Outcome {
+        self.emit(Event::Branch { branch: v.branch });
+        let (plan, cost) = match v.plan {
+            Some((plan, cost)) => (plan, Some(cost)),
+            None => (Vec::new(), None),
+        };
+        Outcome {
+            branch: v.branch,
+            feedback: v.feedback,
+            fixes: v.fixes,
+            validated: cost.is_some(),
+            plan,
+            cost,
+            llm_calls: self.llm_calls,
+            cache_hit: v.cache_hit,
+            original_plan: v.original_plan,
+            explanation: v.explanation,
+            cached: v.cached,
+            warnings: v.warnings,
+            signature: self.sig.clone(),
+            domain_fp: self.fp.clone(),
+            exchanges: std::mem::take(&mut self.exchanges),
+        }
+    }
+
+    /// One solver run, reported as events.
+    pub fn solve(
         &mut self,
         domain: &Domain,
         problem: &Problem,
@@ -188,9 +297,8 @@ impl<'a, 'b> Run<'a, 'b> {
         };
         let options = PlanOptions { search: search.clone(), limits: limits.clone() };
         let mut report = planner::plan(domain, problem, &options, &cancel, &mut progress)?;
-        // An optimal search that runs out of time hands over to the satisficing default.
-        if search.is_optimal() && report.status == Status::Limit && !cancel.is_cancelled() {
-            let fallback = PlanOptions { search: SearchConfig::default(), limits: limits.clone() };
+        if let Some(fallback) = fallback_search(search, &report, &cancel) {
+            let fallback = PlanOptions { search: fallback, limits: limits.clone() };
             report = planner::plan(domain, problem, &fallback, &cancel, &mut progress)?;
         }
         self.emit(Event::SolverFinished {
@@ -211,7 +319,12 @@ impl<'a, 'b> Run<'a, 'b> {
     }
 
     /// Validates a plan given as strings; emits the result.
-    fn check_plan(&mut self, domain: &Domain, problem: &Problem, plan: &[String]) -> Option<i64> {
+    pub fn check_plan(
+        &mut self,
+        domain: &Domain,
+        problem: &Problem,
+        plan: &[String],
+    ) -> Option<i64> {
         let Some(steps) = steps_of(plan) else {
             self.emit(Event::Validation {
                 plan: plan.to_vec(),
@@ -232,15 +345,14 @@ impl<'a, 'b> Run<'a, 'b> {
         v.valid.then_some(v.metric)
     }
 
-    fn request(
+    /// Renders the prompt of `mode` and reports the request.
+    pub fn request(
         &mut self,
         mode: Mode,
         vars: &[(&str, &str)],
         context: serde_json::Value,
     ) -> Result<LlmRequest, HybridError> {
-        let rendered = crate::llm::prompt::render(mode, vars).map_err(|e| {
-            HybridError::Llm(LlmError::Other { provider: "prompts".into(), what: e.to_string() })
-        })?;
+        let rendered = crate::llm::prompt::render(mode, vars).map_err(LlmError::from)?;
         let mut req = rendered.request();
         req.context = context;
         self.emit(Event::LlmRequest {
@@ -252,7 +364,10 @@ impl<'a, 'b> Run<'a, 'b> {
     }
 
     /// One typed LLM call with a semantic check; records exchanges and events.
-    fn ask<T, C>(&mut self, req: &LlmRequest, check: C) -> Result<T, HybridError>
+    ///
+    /// An error means the model gave no usable reply: the failure was already reported (see
+    /// [`Run::llm_failed`]) and the branch goes on without it.
+    pub fn ask<T, C>(&mut self, req: &LlmRequest, check: C) -> Result<T, Unanswered>
     where
         T: reply::Reply,
         C: Fn(&T) -> Result<(), String>,
@@ -288,39 +403,67 @@ impl<'a, 'b> Run<'a, 'b> {
             }
         }
         self.exchanges.extend(log);
-        Ok(r?)
+        match r {
+            Ok(reply) => Ok(reply),
+            Err(e) => {
+                let reason = e.to_string();
+                self.llm_failed(req.mode, &reason);
+                Err(Unanswered { reason })
+            }
+        }
     }
 
-    fn model(&self) -> Option<String> {
+    /// Reports a model answer the loop could not use (every LLM failure passes here).
+    pub fn llm_failed(&mut self, mode: Mode, reason: &str) {
+        self.emit(Event::LlmRejected { mode: mode.name().into(), reason: reason.to_string() });
+    }
+
+    pub fn model(&self) -> Option<String> {
         Some(format!("{}:{}", self.ctx.provider.name(), self.ctx.provider.model()))
     }
-}
 
-fn context(domain: &Domain, problem: &Problem) -> serde_json::Value {
-    serde_json::json!({
-        "domain": print_domain(domain),
-        "problem": print_problem(problem),
-    })
-}
-
-fn outcome(run: &mut Run, branch: Branch) -> Outcome {
-    Outcome {
-        branch,
-        feedback: Vec::new(),
-        fixes: Vec::new(),
-        plan: Vec::new(),
-        cost: None,
-        validated: false,
-        llm_calls: run.llm_calls,
-        cache_hit: false,
-        original_plan: Vec::new(),
-        explanation: None,
-        cached: false,
-        warnings: Vec::new(),
-        signature: run.sig.clone(),
-        domain_fp: run.fp.clone(),
-        exchanges: Vec::new(),
+    /// A known-plans row for this run's signature and domain, approved by nobody yet; callers
+    /// override what differs with struct-update syntax.
+    pub fn known_plan(&self, plan: &[String], cost: i64, source: PlanSource) -> KnownPlan {
+        KnownPlan {
+            signature: self.sig.clone(),
+            domain_fp: self.fp.clone(),
+            plan: plan.to_vec(),
+            cost,
+            source,
+            review_feedback: Vec::new(),
+            model: self.model(),
+            prompt_sha: None,
+            approved_by: String::new(),
+            approved_at: now_rfc3339(),
+        }
     }
+
+    /// Writes an approved plan to the cache, if there is one; `Ok(true)` when written.
+    pub fn cache_plan(&mut self, row: KnownPlan) -> Result<bool, HybridError> {
+        let Some(cache) = self.ctx.cache else { return Ok(false) };
+        cache.put_plan(&row)?;
+        self.emit(Event::CacheWrite { table: "known_plans".into(), signature: self.sig.clone() });
+        Ok(true)
+    }
+
+    /// Writes an approved domain fix to the cache, if there is one; `Ok(true)` when written.
+    pub fn cache_flaw(&mut self, row: KnownFlaw) -> Result<bool, HybridError> {
+        let Some(cache) = self.ctx.cache else { return Ok(false) };
+        cache.put_flaw(&row)?;
+        self.emit(Event::CacheWrite { table: "known_flaws".into(), signature: self.sig.clone() });
+        Ok(true)
+    }
+}
+
+/// An optimal search that runs out of time hands over to the satisficing default.
+fn fallback_search(
+    search: &SearchConfig,
+    report: &PlanReport,
+    cancel: &CancelToken,
+) -> Option<SearchConfig> {
+    (search.is_optimal() && report.status == Status::Limit && !cancel.is_cancelled())
+        .then(SearchConfig::default)
 }
 
 /// Runs GetPlan on `input`.
@@ -331,700 +474,27 @@ pub fn get_plan(
 ) -> Result<Outcome, HybridError> {
     let sig = problem_signature(&input.problem);
     let fp = domain_fingerprint(&input.domain);
-    let mut run = Run {
-        ctx,
-        options,
-        sig: sig.clone(),
-        fp: fp.clone(),
-        llm_calls: 0,
-        exchanges: Vec::new(),
-        nested_review: false,
-    };
-    run.emit(Event::Signature { signature: sig.clone(), domain_fp: fp.clone() });
-    let mut out = get_plan_inner(&mut run, input)?;
-    out.llm_calls = run.llm_calls;
-    out.exchanges = std::mem::take(&mut run.exchanges);
-    Ok(out)
+    let mut run =
+        Run { ctx, options, sig: sig.clone(), fp: fp.clone(), llm_calls: 0, exchanges: Vec::new() };
+    run.emit(Event::Signature { signature: sig, domain_fp: fp });
+    let verdict = dispatch(&mut run, input)?;
+    Ok(run.finish(verdict))
 }
 
-fn get_plan_inner(run: &mut Run, input: &Input) -> Result<Outcome, HybridError> {
-    let (domain, problem) = (&input.domain, &input.problem);
-    // Branch 1: a known plan for this signature and this very domain.
-    if let Some(cache) = run.ctx.cache {
-        let plans = cache.plans_for(&run.sig)?;
-        let hit = plans.iter().find(|p| p.domain_fp == run.fp).cloned();
-        run.emit(Event::CacheLookup { table: "known_plans".into(), hit: hit.is_some() });
-        if let Some(entry) = hit {
-            if let Some(cost) = run.check_plan(domain, problem, &entry.plan) {
-                run.emit(Event::Branch { branch: Branch::CachedPlan });
-                let mut o = outcome(run, Branch::CachedPlan);
-                o.plan = entry.plan.clone();
-                o.cost = Some(cost);
-                o.validated = true;
-                o.cache_hit = true;
-                return Ok(o);
-            }
-            run.emit(Event::StaleCacheEntry {
-                table: "known_plans".into(),
-                reason: "the cached plan no longer validates against this domain and problem"
-                    .into(),
-            });
-        }
-        // Branch 2: a known flaw of this domain for this signature.
-        let flaw = cache.get_flaw(&run.sig, &run.fp)?;
-        run.emit(Event::CacheLookup { table: "known_flaws".into(), hit: flaw.is_some() });
-        if let Some(flaw) = flaw {
-            match patch::apply(domain, problem, &flaw.fixes) {
-                Ok((d2, p2)) => {
-                    run.emit(Event::Branch { branch: Branch::KnownFlaw });
-                    return known_flaw(run, input, &flaw, &d2, &p2, &plans);
-                }
-                Err(e) => run.emit(Event::StaleCacheEntry {
-                    table: "known_flaws".into(),
-                    reason: format!("the cached fixes no longer apply: {e}"),
-                }),
-            }
-        }
+/// Picks the branch: the caches first, then the classical solver, then by its status.
+fn dispatch(run: &mut Run, input: &Input) -> Result<Verdict, HybridError> {
+    if let Some(v) = cached::lookup(run, input)? {
+        return Ok(v);
     }
-    // Branch 3: the classical solver first.
+    let (domain, problem) = (&input.domain, &input.problem);
     let options = run.options;
     let report = run.solve(domain, problem, &options.search, &options.limits, "initial")?;
     match report.status {
         Status::Solved => {
             let cost = report.cost.unwrap_or(0);
-            review(run, input, report.plan_strings(), cost)
+            review::review(run, input, report.plan_strings(), cost)
         }
-        Status::Unsolvable => gap_analysis(run, input, report),
-        Status::Exhausted | Status::Limit => subgoals(run, input, report),
-    }
-}
-
-fn known_flaw(
-    run: &mut Run,
-    _input: &Input,
-    flaw: &KnownFlaw,
-    d2: &Domain,
-    p2: &Problem,
-    plans: &[KnownPlan],
-) -> Result<Outcome, HybridError> {
-    let fp2 = domain_fingerprint(d2);
-    let before = (&_input.domain, &_input.problem);
-    let proposal_diff = patch::diff(before, (d2, p2));
-    // A plan cached for the patched domain is reused once it re-validates; else re-solve.
-    let mut plan: Option<(Vec<String>, i64)> = None;
-    if let Some(entry) = plans.iter().find(|p| p.domain_fp == fp2) {
-        if let Some(cost) = run.check_plan(d2, p2, &entry.plan) {
-            plan = Some((entry.plan.clone(), cost));
-        }
-    }
-    let mut cached = false;
-    // A re-solved plan of the patched task is reviewed before anything caches it.
-    let mut to_review: Option<(Vec<String>, i64)> = None;
-    if plan.is_none() {
-        let options = run.options;
-        let r = run.solve(d2, p2, &options.search, &options.limits, "known-flaw")?;
-        if r.status == Status::Solved {
-            let p = r.plan_strings();
-            let cost = r.cost.unwrap_or(0);
-            if options.review_repaired {
-                to_review = Some((p.clone(), cost));
-            } else if let Some(cache) = run.ctx.cache {
-                cache.put_plan(&KnownPlan {
-                    signature: run.sig.clone(),
-                    domain_fp: fp2.clone(),
-                    plan: p.clone(),
-                    cost,
-                    source: PlanSource::Repaired,
-                    review_feedback: Vec::new(),
-                    model: flaw.model.clone(),
-                    prompt_sha: flaw.prompt_sha.clone(),
-                    approved_by: flaw.approved_by.clone(),
-                    approved_at: now_rfc3339(),
-                })?;
-                run.emit(Event::CacheWrite {
-                    table: "known_plans".into(),
-                    signature: run.sig.clone(),
-                });
-                cached = true;
-            }
-            plan = Some((p, cost));
-        }
-    }
-    let mut o = outcome(run, Branch::KnownFlaw);
-    o.cache_hit = true;
-    o.cached = cached;
-    o.fixes = vec![PatchProposal {
-        id: "cached".into(),
-        fixes: flaw.fixes.clone(),
-        rationale: flaw.rationale.clone(),
-        diff: proposal_diff,
-        resolves: plan.is_some(),
-        plan: plan.as_ref().map(|p| p.0.clone()).unwrap_or_default(),
-    }];
-    if let Some((p, cost)) = plan {
-        o.plan = p;
-        o.cost = Some(cost);
-        o.validated = true;
-    }
-    if let Some((p, cost)) = to_review {
-        let patched =
-            Input { domain: d2.clone(), problem: p2.clone(), label: _input.label.clone() };
-        review_repaired(run, &patched, &mut o, p, cost)?;
-    }
-    Ok(o)
-}
-
-/// Checks that a feedback literal is a ground literal over the task's names.
-fn feedback_literal_ok(domain: &Domain, problem: &Problem, literal: &str) -> Result<(), String> {
-    let fixes = FixSet::new(vec![Fix::AddGoal { literal: literal.to_string() }]);
-    patch::apply(domain, problem, &fixes)
-        .map(|_| ())
-        .map_err(|e| format!("feedback literal {literal}: {e}"))
-}
-
-/// The fixes that compile accepted feedback into goals.
-fn feedback_fixes(items: &[Feedback]) -> FixSet {
-    FixSet::goals(
-        items.iter().map(|f| (format!("commonsense-{}", f.id), f.literal.as_str(), f.weight)),
-    )
-}
-
-/// Does the plan leave every feedback literal satisfied at the end?
-fn satisfies(domain: &Domain, problem: &Problem, plan: &[String], items: &[Feedback]) -> bool {
-    let hard: Vec<Feedback> =
-        items.iter().map(|f| Feedback { weight: None, ..f.clone() }).collect();
-    match patch::apply(domain, problem, &feedback_fixes(&hard)) {
-        Ok((d, p)) => steps_of(plan).is_some_and(|s| validate::validate(&d, &p, &s).valid),
-        Err(_) => false,
-    }
-}
-
-/// A validated fixed plan: steps, cost, where it came from, the prompt that produced it.
-type FixedPlan = (Vec<String>, i64, PlanSource, Option<String>);
-
-/// Produces a validated plan that satisfies the feedback: first the provider's fixed plan;
-/// when it does not validate, the feedback compiled into (soft) goals and solved.
-fn fixed_plan(
-    run: &mut Run,
-    input: &Input,
-    original: &[String],
-    items: &[Feedback],
-    ask_llm: bool,
-) -> Result<Option<FixedPlan>, HybridError> {
-    let (domain, problem) = (&input.domain, &input.problem);
-    if ask_llm {
-        let fb_json = serde_json::to_string_pretty(items).unwrap_or_default();
-        let plan_text = original.join("\n");
-        let mut ctx = context(domain, problem);
-        ctx["plan"] = serde_json::json!(original);
-        ctx["feedback"] = serde_json::to_value(items).unwrap_or_default();
-        let req = run.request(
-            Mode::GenerateFixedPlan,
-            &[
-                ("domain", &print_domain(domain)),
-                ("problem", &print_problem(problem)),
-                ("plan", &plan_text),
-                ("feedback", &fb_json),
-            ],
-            ctx,
-        )?;
-        let sha = req.prompt_sha.clone();
-        let (d, p) = (domain.clone(), problem.clone());
-        let its = items.to_vec();
-        let checked: Result<FixedPlanReply, HybridError> =
-            run.ask(&req, move |r: &FixedPlanReply| {
-                let steps = steps_of(&r.plan)
-                    .ok_or("the plan does not parse as `(action arg ...)` steps")?;
-                let v = validate::validate(&d, &p, &steps);
-                if let Some(f) = v.failure {
-                    return Err(format!("the fixed plan is invalid: {}", f.reason));
-                }
-                if !satisfies(&d, &p, &r.plan, &its) {
-                    return Err("the fixed plan does not address the feedback".into());
-                }
-                Ok(())
-            });
-        match checked {
-            Ok(r) => {
-                if let Some(cost) = run.check_plan(domain, problem, &r.plan) {
-                    return Ok(Some((r.plan, cost, PlanSource::LlmFixed, Some(sha))));
-                }
-            }
-            Err(HybridError::Llm(e)) => {
-                let e = Event::LlmRejected {
-                    mode: Mode::GenerateFixedPlan.name().into(),
-                    reason: e.to_string(),
-                };
-                run.emit(e);
-            }
-            Err(e) => return Err(e),
-        }
-        run.log("compiling the feedback into goals for the classical planner");
-    }
-    let fixes = feedback_fixes(items);
-    let (d2, p2) = match patch::apply(domain, problem, &fixes) {
-        Ok(x) => x,
-        Err(e) => {
-            run.log(format!("cannot compile the feedback: {e}"));
-            return Ok(None);
-        }
-    };
-    let options = run.options;
-    let mut r =
-        run.solve(&d2, &p2, &options.fixed_plan_search, &options.fixed_plan_limits, "fixed-plan")?;
-    if r.status == Status::Limit || r.status == Status::Exhausted {
-        r = run.solve(&d2, &p2, &options.search, &options.limits, "fixed-plan")?;
-    }
-    if r.status != Status::Solved {
-        return Ok(None);
-    }
-    let plan = r.plan_strings();
-    // Valid for the original task too (goals were only added).
-    match run.check_plan(domain, problem, &plan) {
-        Some(cost) if satisfies(domain, problem, &plan, items) => {
-            Ok(Some((plan, cost, PlanSource::Compiled, None)))
-        }
-        _ => Ok(None),
-    }
-}
-
-fn review(
-    run: &mut Run,
-    input: &Input,
-    original: Vec<String>,
-    original_cost: i64,
-) -> Result<Outcome, HybridError> {
-    let (domain, problem) = (&input.domain, &input.problem);
-    let mut ctx = context(domain, problem);
-    ctx["plan"] = serde_json::json!(original);
-    let plan_text = original.join("\n");
-    let req = run.request(
-        Mode::ReviewCommonsense,
-        &[
-            ("domain", &print_domain(domain)),
-            ("problem", &print_problem(problem)),
-            ("plan", &plan_text),
-        ],
-        ctx,
-    )?;
-    let review_sha = req.prompt_sha.clone();
-    let (d, p) = (domain.clone(), problem.clone());
-    let reply: ReviewReply = match run.ask(&req, move |r: &ReviewReply| {
-        for f in &r.feedback {
-            feedback_literal_ok(&d, &p, &f.literal)?;
-        }
-        Ok(())
-    }) {
-        Ok(r) => r,
-        Err(HybridError::Llm(e)) => {
-            // The plan is valid but unreviewed: show it, cache nothing.
-            let reason = e.to_string();
-            run.emit(Event::LlmRejected {
-                mode: Mode::ReviewCommonsense.name().into(),
-                reason: reason.clone(),
-            });
-            run.emit(Event::Branch { branch: Branch::ReviewedOk });
-            let mut o = outcome(run, Branch::ReviewedOk);
-            o.original_plan = original.clone();
-            o.plan = original;
-            o.cost = Some(original_cost);
-            o.validated = true;
-            o.warnings.push(format!(
-                "the review failed, so the plan is unreviewed and not cached: {reason}"
-            ));
-            return Ok(o);
-        }
-        Err(e) => return Err(e),
-    };
-    let mut items: Vec<Feedback> = Vec::new();
-    for (i, f) in reply.feedback.iter().enumerate() {
-        if run.ctx.memory.is_rejected(&run.sig, &f.literal) {
-            run.log(format!(
-                "feedback {} was rejected earlier in this session; not proposed again",
-                f.literal
-            ));
-            continue;
-        }
-        items.push(Feedback {
-            id: format!("f{}", i + 1),
-            issue: f.issue.clone(),
-            reason: f.reason.clone(),
-            literal: f.literal.clone(),
-            weight: f.weight,
-        });
-    }
-    let mut o = outcome(run, Branch::ReviewedOk);
-    o.original_plan = original.clone();
-    if reply.is_good || items.is_empty() {
-        run.emit(Event::Branch { branch: Branch::ReviewedOk });
-        o.plan = original.clone();
-        o.cost = Some(original_cost);
-        o.validated = true;
-        o.cached = approve_and_cache_plan(run, &original, original_cost, review_sha)?;
-        return Ok(o);
-    }
-    // Branch 3A with feedback: a fixed plan for all of it, then the operator decides per item.
-    run.emit(Event::Branch { branch: Branch::ReviewedFixed });
-    let Some((fixed, _, fixed_source, _)) = fixed_plan(run, input, &original, &items, true)? else {
-        run.log("no valid plan satisfies the feedback; keeping the original plan");
-        o.feedback = items;
-        o.plan = original.clone();
-        o.cost = Some(original_cost);
-        o.validated = true;
-        return Ok(o);
-    };
-    let mut accepted: Vec<Feedback> = Vec::new();
-    let mut edited = false;
-    for f in &items {
-        run.emit(Event::FeedbackProposed { feedback: f.clone(), fixed_plan: fixed.clone() });
-        let decision = run.ctx.approver.feedback(f, &original, &fixed);
-        let who = run.ctx.approver.who();
-        run.emit(Event::Approval {
-            item: format!("feedback {}", f.id),
-            decision: decision.clone(),
-            by: who,
-        });
-        match decision {
-            Decision::Accept => accepted.push(f.clone()),
-            Decision::Reject => run.ctx.memory.reject(&run.sig, &f.literal),
-            Decision::Edit { literal, weight } => {
-                if let Err(e) = feedback_literal_ok(domain, problem, &literal) {
-                    run.log(format!("edited feedback rejected: {e}"));
-                    continue;
-                }
-                edited = true;
-                accepted.push(Feedback { literal, weight, ..f.clone() });
-            }
-        }
-    }
-    o.feedback = items.clone();
-    if accepted.is_empty() {
-        run.log("all feedback rejected; the original plan stands");
-        o.plan = original.clone();
-        o.cost = Some(original_cost);
-        o.validated = true;
-        o.cached = approve_and_cache_plan(run, &original, original_cost, review_sha)?;
-        o.branch = Branch::ReviewedOk;
-        return Ok(o);
-    }
-    // A subset or an edit needs a plan of its own (from the planner: no second LLM call).
-    let final_plan = if accepted.len() == items.len() && !edited {
-        run.check_plan(domain, problem, &fixed).map(|c| (fixed.clone(), c, fixed_source))
-    } else {
-        fixed_plan(run, input, &original, &accepted, false)?.map(|(p, c, s, _)| (p, c, s))
-    };
-    let Some((plan, cost, source)) = final_plan else {
-        run.log("no valid plan satisfies the accepted feedback; keeping the original plan");
-        o.plan = original;
-        o.cost = Some(original_cost);
-        o.validated = true;
-        o.branch = Branch::ReviewedOk;
-        return Ok(o);
-    };
-    let who = run.ctx.approver.who();
-    let fb: Vec<reply::Feedback> = accepted
-        .iter()
-        .map(|f| reply::Feedback {
-            issue: f.issue.clone(),
-            literal: f.literal.clone(),
-            reason: f.reason.clone(),
-            weight: f.weight,
-        })
-        .collect();
-    o.cached = cache_plan(run, &plan, cost, source, &fb, Some(review_sha), &who)?;
-    o.branch = Branch::ReviewedFixed;
-    o.plan = plan;
-    o.cost = Some(cost);
-    o.validated = true;
-    Ok(o)
-}
-
-/// Asks the approver whether the (reviewed, unchanged) plan may be cached, and caches it if so.
-fn approve_and_cache_plan(
-    run: &mut Run,
-    plan: &[String],
-    cost: i64,
-    review_sha: String,
-) -> Result<bool, HybridError> {
-    let decision = run.ctx.approver.plan(plan, Branch::ReviewedOk);
-    let who = run.ctx.approver.who();
-    run.emit(Event::Approval { item: "plan".into(), decision: decision.clone(), by: who.clone() });
-    if decision == Decision::Reject {
-        return Ok(false);
-    }
-    cache_plan(run, plan, cost, PlanSource::Solver, &[], Some(review_sha), &who)
-}
-
-fn cache_plan(
-    run: &mut Run,
-    plan: &[String],
-    cost: i64,
-    source: PlanSource,
-    feedback: &[reply::Feedback],
-    prompt_sha: Option<String>,
-    who: &str,
-) -> Result<bool, HybridError> {
-    let Some(cache) = run.ctx.cache else { return Ok(false) };
-    cache.put_plan(&KnownPlan {
-        signature: run.sig.clone(),
-        domain_fp: run.fp.clone(),
-        plan: plan.to_vec(),
-        cost,
-        source,
-        review_feedback: feedback.to_vec(),
-        model: run.model(),
-        prompt_sha,
-        approved_by: who.to_string(),
-        approved_at: now_rfc3339(),
-    })?;
-    run.emit(Event::CacheWrite { table: "known_plans".into(), signature: run.sig.clone() });
-    Ok(true)
-}
-
-fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outcome, HybridError> {
-    let (domain, problem) = (&input.domain, &input.problem);
-    let explanation = serde_json::to_value(&report.explanation).unwrap_or_default();
-    let expl_text = report.explanation.as_ref().map(|e| e.to_string()).unwrap_or_default();
-    let mut ctx = context(domain, problem);
-    ctx["explanation"] = explanation.clone();
-    let req = run.request(
-        Mode::GapAnalysisForDomain,
-        &[
-            ("domain", &print_domain(domain)),
-            ("problem", &print_problem(problem)),
-            ("error", "the planner proved the task unsolvable"),
-            ("explanation", &expl_text),
-        ],
-        ctx,
-    )?;
-    let sha = req.prompt_sha.clone();
-    let (d, p) = (domain.clone(), problem.clone());
-    // The semantic check: fixes present, applicable, type-correct. (Solvability is checked
-    // below, so that a fix that does not help is reported rather than silently retried.)
-    let check = move |r: &GapAnalysisReply| -> Result<(), String> {
-        match &r.fixes {
-            None if !r.missing_actions.is_empty() => Err(format!(
-                "the reply names missing action(s) {} but gives no schema: give each as an add-action fix with parameters, precondition and effect",
-                r.missing_actions.join(", ")
-            )),
-            None => Ok(()),
-            Some(f) => patch::apply(&d, &p, f).map(|_| ()).map_err(|e| e.to_string()),
-        }
-    };
-    let mut o = outcome(run, Branch::Unsolvable);
-    o.explanation = Some(explanation);
-    let reply: GapAnalysisReply = match run.ask(&req, check) {
-        Ok(r) => r,
-        Err(HybridError::Llm(e)) => {
-            run.emit(Event::LlmRejected {
-                mode: Mode::GapAnalysisForDomain.name().into(),
-                reason: e.to_string(),
-            });
-            run.emit(Event::Branch { branch: Branch::Unsolvable });
-            return Ok(o);
-        }
-        Err(e) => return Err(e),
-    };
-    let Some(fixes) = reply.fixes.clone().filter(|f| !f.fixes.is_empty()) else {
-        run.log("the gap analysis found no fix: truly unsolvable");
-        run.emit(Event::Branch { branch: Branch::Unsolvable });
-        return Ok(o);
-    };
-    let key = serde_json::to_string(&fixes).unwrap_or_default();
-    if run.ctx.memory.is_rejected(&run.sig, &key) {
-        run.log("this fix was rejected earlier in this session; not proposed again");
-        run.emit(Event::Branch { branch: Branch::Unsolvable });
-        return Ok(o);
-    }
-    let (d2, p2) = match patch::apply(domain, problem, &fixes) {
-        Ok(x) => x,
-        Err(e) => {
-            run.emit(Event::LlmRejected {
-                mode: Mode::GapAnalysisForDomain.name().into(),
-                reason: e.to_string(),
-            });
-            run.emit(Event::Branch { branch: Branch::Unsolvable });
-            return Ok(o);
-        }
-    };
-    let options = run.options;
-    let r = run.solve(&d2, &p2, &options.search, &options.limits, "repair")?;
-    let resolves = r.status == Status::Solved;
-    let plan = r.plan_strings();
-    let proposal = PatchProposal {
-        id: "p1".into(),
-        fixes: fixes.clone(),
-        rationale: reply.rationale.clone(),
-        diff: patch::diff((domain, problem), (&d2, &p2)),
-        resolves,
-        plan: plan.clone(),
-    };
-    run.emit(Event::PatchProposed { patch: proposal.clone() });
-    o.fixes = vec![proposal.clone()];
-    if !resolves {
-        run.log(
-            "the proposed fix does not make the task solvable; it is not offered as applicable",
-        );
-        run.emit(Event::Branch { branch: Branch::Unsolvable });
-        return Ok(o);
-    }
-    let decision = run.ctx.approver.patch(&proposal);
-    let who = run.ctx.approver.who();
-    run.emit(Event::Approval {
-        item: "patch p1".into(),
-        decision: decision.clone(),
-        by: who.clone(),
-    });
-    if decision == Decision::Reject {
-        run.ctx.memory.reject(&run.sig, &key);
-        run.emit(Event::Branch { branch: Branch::Unsolvable });
-        return Ok(o);
-    }
-    o.branch = Branch::Repaired;
-    o.plan = plan.clone();
-    o.cost = r.cost;
-    o.validated = true;
-    if let Some(cache) = run.ctx.cache {
-        cache.put_flaw(&KnownFlaw {
-            signature: run.sig.clone(),
-            domain_fp: run.fp.clone(),
-            fixes: fixes.clone(),
-            rationale: reply.rationale.clone(),
-            model: run.model(),
-            prompt_sha: Some(sha.clone()),
-            approved_by: who.clone(),
-            approved_at: now_rfc3339(),
-        })?;
-        run.emit(Event::CacheWrite { table: "known_flaws".into(), signature: run.sig.clone() });
-        o.cached = true;
-    }
-    if run.options.review_repaired {
-        // The repaired plan is a plan like any other: reviewed on the patched task, and cached
-        // for the patched domain only as the operator approves it.
-        let patched = Input { domain: d2, problem: p2, label: input.label.clone() };
-        review_repaired(run, &patched, &mut o, plan, r.cost.unwrap_or(0))?;
-    } else if let Some(cache) = run.ctx.cache {
-        cache.put_plan(&KnownPlan {
-            signature: run.sig.clone(),
-            domain_fp: domain_fingerprint(&d2),
-            plan,
-            cost: r.cost.unwrap_or(0),
-            source: PlanSource::Repaired,
-            review_feedback: Vec::new(),
-            model: run.model(),
-            prompt_sha: Some(sha),
-            approved_by: who,
-            approved_at: now_rfc3339(),
-        })?;
-        run.emit(Event::CacheWrite { table: "known_plans".into(), signature: run.sig.clone() });
-    }
-    run.emit(Event::Branch { branch: Branch::Repaired });
-    Ok(o)
-}
-
-/// Reviews the plan of a repaired (or known-flaw) task on the patched domain and folds the
-/// result into `o`: the reviewed plan replaces the repaired one, which becomes the original.
-fn review_repaired(
-    run: &mut Run,
-    patched: &Input,
-    o: &mut Outcome,
-    plan: Vec<String>,
-    cost: i64,
-) -> Result<(), HybridError> {
-    let saved_fp = std::mem::replace(&mut run.fp, domain_fingerprint(&patched.domain));
-    run.nested_review = true;
-    let reviewed = review(run, patched, plan.clone(), cost);
-    run.nested_review = false;
-    run.fp = saved_fp;
-    let reviewed = reviewed?;
-    o.original_plan = plan;
-    o.plan = reviewed.plan;
-    o.cost = reviewed.cost;
-    o.validated = reviewed.validated;
-    o.feedback = reviewed.feedback;
-    o.cached |= reviewed.cached;
-    o.warnings.extend(reviewed.warnings);
-    Ok(())
-}
-
-/// The search hit its limits: ask for ordered subgoals, solve them one after the other from the
-/// state each reaches, and accept the concatenation only if it validates against the original
-/// domain and goal.
-fn subgoals(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outcome, HybridError> {
-    let (domain, problem) = (&input.domain, &input.problem);
-    let o = outcome(run, Branch::LimitReached);
-    if !run.options.subgoals {
-        run.emit(Event::Branch { branch: Branch::LimitReached });
-        return Ok(o);
-    }
-    let mut ctx = context(domain, problem);
-    ctx["status"] = serde_json::json!(report.status.as_str());
-    let req = run.request(
-        Mode::SuggestSubgoals,
-        &[
-            ("domain", &print_domain(domain)),
-            ("problem", &print_problem(problem)),
-            ("status", report.status.as_str()),
-        ],
-        ctx,
-    )?;
-    let (d, p) = (domain.clone(), problem.clone());
-    let reply: SubgoalsReply = match run.ask(&req, move |r: &SubgoalsReply| {
-        for s in &r.subgoals {
-            feedback_literal_ok(&d, &p, s)?;
-        }
-        Ok(())
-    }) {
-        Ok(r) => r,
-        Err(HybridError::Llm(e)) => {
-            run.emit(Event::LlmRejected {
-                mode: Mode::SuggestSubgoals.name().into(),
-                reason: e.to_string(),
-            });
-            run.emit(Event::Branch { branch: Branch::LimitReached });
-            return Ok(o);
-        }
-        Err(e) => return Err(e),
-    };
-    let mut plan: Vec<String> = Vec::new();
-    let mut current = problem.clone();
-    let mut stages: Vec<String> = reply.subgoals.clone();
-    stages.push(String::new()); // the original goal last
-    let options = run.options;
-    for goal in stages {
-        let mut stage = current.clone();
-        if !goal.is_empty() {
-            match crate::pddl::parse_condition(&goal) {
-                Ok(c) => stage.goal = c,
-                Err(_) => continue,
-            }
-        } else {
-            stage.goal = problem.goal.clone();
-        }
-        let r = run.solve(domain, &stage, &options.search, &options.limits, "subgoal")?;
-        if r.status != Status::Solved {
-            run.log(format!("subgoal {goal} could not be reached; giving up on subgoals"));
-            run.emit(Event::Branch { branch: Branch::LimitReached });
-            return Ok(o);
-        }
-        let steps = r.plan.clone();
-        let Some(v) = r.validation.as_ref() else { break };
-        let next = crate::pddl::with_initial_state(&current, &v.final_state);
-        plan.extend(steps.iter().map(|s| s.to_string()));
-        current = next;
-    }
-    match run.check_plan(domain, problem, &plan) {
-        Some(cost) => {
-            run.log(format!(
-                "the subgoals led to a valid plan of {} steps; reviewing it",
-                plan.len()
-            ));
-            review(run, input, plan, cost)
-        }
-        None => {
-            run.log("the subgoal plan does not validate against the original task");
-            run.emit(Event::Branch { branch: Branch::LimitReached });
-            Ok(o)
-        }
+        Status::Unsolvable => repair::gap_analysis(run, input, report),
+        Status::Exhausted | Status::Limit => subgoals::subgoals(run, input, report),
     }
 }

@@ -178,6 +178,9 @@ pub enum LlmError {
     /// Every attempt produced a reply that failed parsing or checking.
     #[error("{mode}: no valid reply after {attempts} attempt(s); last error: {last}")]
     InvalidReply { mode: Mode, attempts: u32, last: ReplyError },
+    /// A prompt template could not be read or rendered.
+    #[error("prompt template: {0}")]
+    Prompt(#[from] PromptError),
     /// Anything else a provider reports (used by offline and replay providers).
     #[error("{provider}: {what}")]
     Other { provider: String, what: String },

@@ -1,0 +1,108 @@
+//! The search hit its limits: ask for ordered subgoals, solve them one after the other from the
+//! state each reaches, and accept the concatenation only if it validates against the original
+//! domain and goal (then it is reviewed like any solved plan).
+
+use super::events::Branch;
+use super::review::{feedback_literal_ok, review};
+use super::run::{context, HybridError, Input, Run, Verdict};
+use crate::llm::reply::SubgoalsReply;
+use crate::llm::Mode;
+use crate::pddl::printer::{print_domain, print_problem};
+use crate::pddl::{Domain, Problem};
+use crate::planner::{PlanReport, Status};
+
+pub(super) fn subgoals(
+    run: &mut Run,
+    input: &Input,
+    report: PlanReport,
+) -> Result<Verdict, HybridError> {
+    let (domain, problem) = (&input.domain, &input.problem);
+    let limit = || Verdict::new(Branch::LimitReached);
+    if !run.options.subgoals {
+        return Ok(limit());
+    }
+    let Some(reply) = ask_subgoals(run, domain, problem, &report)? else {
+        return Ok(limit());
+    };
+    let Some(plan) = solve_in_stages(run, domain, problem, &reply.subgoals)? else {
+        return Ok(limit());
+    };
+    match run.check_plan(domain, problem, &plan) {
+        Some(cost) => {
+            run.log(format!(
+                "the subgoals led to a valid plan of {} steps; reviewing it",
+                plan.len()
+            ));
+            review(run, input, plan, cost)
+        }
+        None => {
+            run.log("the subgoal plan does not validate against the original task");
+            Ok(limit())
+        }
+    }
+}
+
+/// Asks for ordered subgoals, each a ground literal over the task's names.
+fn ask_subgoals(
+    run: &mut Run,
+    domain: &Domain,
+    problem: &Problem,
+    report: &PlanReport,
+) -> Result<Option<SubgoalsReply>, HybridError> {
+    let mut ctx = context(domain, problem);
+    ctx["status"] = serde_json::json!(report.status.as_str());
+    let req = run.request(
+        Mode::SuggestSubgoals,
+        &[
+            ("domain", &print_domain(domain)),
+            ("problem", &print_problem(problem)),
+            ("status", report.status.as_str()),
+        ],
+        ctx,
+    )?;
+    let (d, p) = (domain.clone(), problem.clone());
+    Ok(run
+        .ask(&req, move |r: &SubgoalsReply| {
+            for s in &r.subgoals {
+                feedback_literal_ok(&d, &p, s)?;
+            }
+            Ok(())
+        })
+        .ok())
+}
+
+/// Solves each subgoal from the state the previous one reached, the original goal last; the
+/// concatenated plan, or `None` when a stage cannot be reached.
+fn solve_in_stages(
+    run: &mut Run,
+    domain: &Domain,
+    problem: &Problem,
+    subgoals: &[String],
+) -> Result<Option<Vec<String>>, HybridError> {
+    let mut plan: Vec<String> = Vec::new();
+    let mut current = problem.clone();
+    let mut stages: Vec<String> = subgoals.to_vec();
+    stages.push(String::new()); // the original goal last
+    let options = run.options;
+    for goal in stages {
+        let mut stage = current.clone();
+        if !goal.is_empty() {
+            match crate::pddl::parse_condition(&goal) {
+                Ok(c) => stage.goal = c,
+                Err(_) => continue,
+            }
+        } else {
+            stage.goal = problem.goal.clone();
+        }
+        let r = run.solve(domain, &stage, &options.search, &options.limits, "subgoal")?;
+        if r.status != Status::Solved {
+            run.log(format!("subgoal {goal} could not be reached; giving up on subgoals"));
+            return Ok(None);
+        }
+        let Some(v) = r.validation.as_ref() else { break };
+        let next = crate::pddl::with_initial_state(&current, &v.final_state);
+        plan.extend(r.plan.iter().map(|s| s.to_string()));
+        current = next;
+    }
+    Ok(Some(plan))
+}
