@@ -33,6 +33,37 @@ impl Status {
     }
 }
 
+/// The phases of a planner run, in order (named when a whole-run limit runs out).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Phase {
+    Parse = 0,
+    Ground = 1,
+    Search = 2,
+    Validate = 3,
+}
+
+impl Phase {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Phase::Parse => "parse",
+            Phase::Ground => "ground",
+            Phase::Search => "search",
+            Phase::Validate => "validate",
+        }
+    }
+
+    /// The phase as a gerund, for messages ("ran out while grounding").
+    pub fn doing(&self) -> &'static str {
+        match self {
+            Phase::Parse => "parsing",
+            Phase::Ground => "grounding",
+            Phase::Search => "searching",
+            Phase::Validate => "validating",
+        }
+    }
+}
+
 /// The result of one planner run.
 #[derive(Clone, Debug, Serialize)]
 pub struct PlanReport {
@@ -116,13 +147,36 @@ pub fn plan(
     cancel: &CancelToken,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<PlanReport, PlannerError> {
+    plan_phased(domain, problem, options, None, cancel, progress, &mut |_| {})
+}
+
+/// [`plan`] within a whole-run `deadline` (grounding stops with
+/// [`ground::GroundError::TimeLimit`] and the search gets only the time that is left), calling
+/// `on_phase` as each phase starts.
+pub fn plan_phased(
+    domain: &Domain,
+    problem: &Problem,
+    options: &PlanOptions,
+    deadline: Option<Instant>,
+    cancel: &CancelToken,
+    progress: &mut dyn FnMut(&Progress),
+    on_phase: &mut dyn FnMut(Phase),
+) -> Result<PlanReport, PlannerError> {
     let start = Instant::now();
+    on_phase(Phase::Ground);
     let (cd, cp) = crate::pddl::compile_soft_goals(domain, problem);
-    let grounded = ground::ground(&cd, &cp)?;
+    let ground_limits = ground::GroundLimits { deadline, ..Default::default() };
+    let grounded = ground::ground_with(&cd, &cp, &ground_limits)?;
     let ground_ms = ms(start.elapsed());
     let task = &grounded.task;
+    on_phase(Phase::Search);
     let search_start = Instant::now();
-    let result = search::search(task, &options.search, &options.limits, cancel, progress);
+    let mut limits = options.limits.clone();
+    if let Some(d) = deadline {
+        let left = d.saturating_duration_since(search_start);
+        limits.time = Some(limits.time.map_or(left, |t| t.min(left)));
+    }
+    let result = search::search(task, &options.search, &limits, cancel, progress);
     let search_ms = ms(search_start.elapsed());
     let stats = &result.stats;
     let mut report = PlanReport {
@@ -146,6 +200,7 @@ pub fn plan(
         Outcome::Solved { plan, .. } => {
             let steps =
                 task.plan_names(&plan).iter().map(|n| step_of(n)).collect::<Result<Vec<_>, _>>()?;
+            on_phase(Phase::Validate);
             let v = validate::validate(domain, problem, &steps);
             if !v.valid {
                 let why = v.failure.as_ref().map(|f| f.reason.clone()).unwrap_or_default();

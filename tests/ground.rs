@@ -14,6 +14,12 @@ fn shared_dir(sub: &str) -> Option<PathBuf> {
     let candidates = [root.join("../shared").join(sub), root.join("../../shared").join(sub)];
     let found = candidates.iter().find(|d| d.is_dir()).cloned();
     if found.is_none() {
+        // CI has `../shared`: a missing one there is a broken set-up, not a reason to pass.
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "{} is absent under CI=true",
+            candidates[0].display()
+        );
         println!("skipping: {} is absent", candidates[0].display());
     }
     found
@@ -356,4 +362,187 @@ fn ipc_plans_from_the_grounded_task_validate() {
     println!("solved {solved} of {tried}");
     assert!(bad.is_empty(), "{}", bad.join("\n"));
     assert!(solved * 10 >= tried * 8, "solved only {solved} of {tried}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Pathological inputs (`tests/regressions/ground/`, or generated here): the grounder stops with
+// "too large" while enumerating, the quadratic paths are gone, and `--time-limit` /
+// `--memory-limit` bound the whole run. The bounds are loose (an unoptimised build on two
+// loaded cores); the failures they guard against took minutes or gigabytes.
+
+/// One run of the `cogent` binary: exit code, stdout, stderr, wall time, peak RSS in MB.
+struct Measured {
+    code: i32,
+    stdout: String,
+    stderr: String,
+    secs: f64,
+    peak_mb: f64,
+}
+
+/// Runs `cogent ARGS` under an address-space limit of `max_mb` (`RLIMIT_AS`, enforced by the
+/// kernel: past it allocation fails and the run aborts), measuring wall time and peak resident
+/// memory (`wait4`; it includes what the child inherited before `exec`, so it is printed, not
+/// asserted); killed after `timeout` seconds.
+fn cogent_measured(args: &[&str], timeout: f64, max_mb: u64) -> Measured {
+    use std::io::Read;
+    use std::os::unix::process::CommandExt;
+    use std::process::{Command, Stdio};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let start = std::time::Instant::now();
+    let mut command = Command::new(env!("CARGO_BIN_EXE_cogent"));
+    command.args(args).stdout(Stdio::piped()).stderr(Stdio::piped());
+    let limit = libc::rlimit { rlim_cur: max_mb << 20, rlim_max: max_mb << 20 };
+    // SAFETY: `setrlimit` is async-signal-safe and touches only the child.
+    unsafe {
+        command.pre_exec(move || {
+            if libc::setrlimit(libc::RLIMIT_AS, &limit) == 0 {
+                Ok(())
+            } else {
+                Err(std::io::Error::last_os_error())
+            }
+        });
+    }
+    // Reaped by `wait4` below (which also gives its resource usage), not by `Child::wait`.
+    #[allow(clippy::zombie_processes)]
+    let mut child = command.spawn().expect("cogent runs");
+    let pid = child.id() as libc::pid_t;
+    let mut out = child.stdout.take().unwrap();
+    let mut err = child.stderr.take().unwrap();
+    let out_t = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = out.read_to_string(&mut s);
+        s
+    });
+    let err_t = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = err.read_to_string(&mut s);
+        s
+    });
+    let done = Arc::new(AtomicBool::new(false));
+    let done2 = done.clone();
+    std::thread::spawn(move || {
+        let end = std::time::Instant::now() + std::time::Duration::from_secs_f64(timeout);
+        while std::time::Instant::now() < end {
+            if done2.load(Ordering::SeqCst) {
+                return;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        if !done2.load(Ordering::SeqCst) {
+            // SAFETY: signalling our own child, which has not been reaped yet.
+            unsafe { libc::kill(pid, libc::SIGKILL) };
+        }
+    });
+    let mut status = 0;
+    // SAFETY: a zeroed rusage is a valid value for wait4 to fill in.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: waiting for our own child with valid out-pointers.
+    let r = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+    done.store(true, Ordering::SeqCst);
+    assert_eq!(r, pid, "wait4");
+    let secs = start.elapsed().as_secs_f64();
+    let code = if libc::WIFEXITED(status) { libc::WEXITSTATUS(status) } else { -1 };
+    Measured {
+        code,
+        stdout: out_t.join().unwrap(),
+        stderr: err_t.join().unwrap(),
+        secs,
+        peak_mb: usage.ru_maxrss as f64 / 1024.0,
+    }
+}
+
+fn regression(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/regressions/ground")
+        .join(name)
+        .to_string_lossy()
+        .into_owned()
+}
+
+#[test]
+fn twelve_parameter_action_over_30_objects_stops_while_enumerating() {
+    let d = regression("twelve-params-domain.pddl");
+    let p = regression("twelve-params-problem.pddl");
+    let m = cogent_measured(&["plan", &d, &p], 120.0, 1024);
+    println!("{:.1} s, {:.0} MB peak: {}", m.secs, m.peak_mb, m.stderr);
+    assert_eq!(m.code, 2, "an input error within 1 GB, not an abort: {}", m.stderr);
+    assert!(m.stderr.contains("too large") && m.stderr.contains("`wide`"), "{}", m.stderr);
+    assert!(m.stderr.contains("?v0 - obj: 30 objects"), "names the domains: {}", m.stderr);
+    assert!(m.secs < 30.0, "{:.1} s", m.secs);
+}
+
+#[test]
+fn four_parameters_over_60_objects_say_too_large_fast() {
+    let d = regression("four-params-domain.pddl");
+    let p = regression("four-params-problem.pddl");
+    let m = cogent_measured(&["plan", &d, &p], 120.0, 1024);
+    println!("{:.1} s, {:.0} MB peak: {}", m.secs, m.peak_mb, m.stderr);
+    assert_eq!(m.code, 2, "an input error within 1 GB (it took 1.7 GB): {}", m.stderr);
+    assert!(m.stderr.contains("too large") && m.stderr.contains("`quad`"), "{}", m.stderr);
+    assert!(m.stderr.contains("?a - obj: 60 objects"), "{}", m.stderr);
+    assert!(m.secs < 30.0, "{:.1} s (it was 31 s optimised)", m.secs);
+}
+
+#[test]
+fn memory_limit_ends_grounding_with_exit_12_naming_the_phase() {
+    let dir = tempfile::tempdir().unwrap();
+    let (d, p) = slow_grounding_task(dir.path());
+    // The heap limit is 20 MB; the address space 1 GB (code, stacks and allocator arenas).
+    let m = cogent_measured(&["plan", &d, &p, "--memory-limit", "20", "--json"], 120.0, 1024);
+    println!("{:.1} s, {:.0} MB peak: {}", m.secs, m.peak_mb, m.stderr);
+    assert_eq!(m.code, 12, "{}", m.stderr);
+    assert!(m.stderr.contains("memory limit of 20 MB ran out while grounding"), "{}", m.stderr);
+    let v: serde_json::Value = serde_json::from_str(m.stdout.trim()).expect("one JSON object");
+    assert_eq!((v["status"].as_str(), v["phase"].as_str()), (Some("limit"), Some("ground")));
+}
+
+/// A task whose grounding takes seconds: `link` has 1,000 × 1,000 instances.
+fn slow_grounding_task(dir: &Path) -> (String, String) {
+    let d = "(define (domain slow) (:requirements :strips :typing) (:types obj)
+      (:predicates (p ?x - obj) (q ?x ?y - obj) (done))
+      (:action link :parameters (?a ?b - obj) :precondition (p ?a) :effect (q ?a ?b))
+      (:action finish :parameters (?a - obj) :precondition (q ?a ?a) :effect (done)))";
+    let objs: Vec<String> = (0..1000).map(|i| format!("o{i}")).collect();
+    let p = format!(
+        "(define (problem slow-1000) (:domain slow) (:objects {} - obj) (:init {}) (:goal (done)))",
+        objs.join(" "),
+        objs.iter().map(|o| format!("(p {o})")).collect::<Vec<_>>().join(" ")
+    );
+    let (df, pf) = (dir.join("domain.pddl"), dir.join("problem.pddl"));
+    std::fs::write(&df, d).unwrap();
+    std::fs::write(&pf, p).unwrap();
+    (df.to_string_lossy().into_owned(), pf.to_string_lossy().into_owned())
+}
+
+#[test]
+fn time_limit_bounds_grounding_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let (d, p) = slow_grounding_task(dir.path());
+    let m = cogent_measured(&["plan", &d, &p, "--time-limit", "0.5"], 120.0, 2048);
+    println!("{:.1} s, {:.0} MB peak: {}", m.secs, m.peak_mb, m.stderr);
+    assert_eq!(m.code, 12, "{}", m.stderr);
+    assert!(m.stderr.contains("time limit of 0.5 s ran out while grounding"), "{}", m.stderr);
+    assert!(m.secs < 10.0, "{:.1} s for a 0.5 s limit", m.secs);
+}
+
+#[test]
+fn hundred_thousand_objects_normalise_in_linear_time() {
+    // Each object has two types sharing an ancestor, the case that scanned the type's whole
+    // object list per object.
+    let d = "(define (domain many) (:requirements :strips :typing) (:types a b - t t)
+      (:predicates (p ?x - t) (done))
+      (:action go :parameters (?x - a) :precondition (p ?x) :effect (done)))";
+    let n = 100_000;
+    let objs: String = (0..n).map(|i| format!("o{i} ")).collect();
+    let p = format!(
+        "(define (problem many) (:domain many) (:objects {objs}- (either a b)) (:init (p o0)) (:goal (done)))"
+    );
+    let (d, p) = (parse_domain(d).unwrap(), parse_problem(&p).unwrap());
+    let start = std::time::Instant::now();
+    let g = ground(&d, &p).unwrap();
+    let secs = start.elapsed().as_secs_f64();
+    println!("grounded {n} objects in {secs:.2} s");
+    assert_eq!(g.task.operators.len(), 1);
+    assert!(secs < 30.0, "{secs:.1} s for {n} objects");
 }

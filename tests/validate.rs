@@ -634,6 +634,32 @@ fn long_plan_is_fast() {
     println!("validated {} steps in {elapsed:?}", plan.len());
     assert!(r.valid, "{:?}", r.failure);
     assert_eq!(r.action_cost, 20_007);
+    // About 0.1 s unoptimised; a per-step recompilation or state copy of the whole task would
+    // take minutes. The bound is loose for two loaded cores.
+    assert!(elapsed.as_secs_f64() < 20.0, "{} steps took {elapsed:?}", plan.len());
+}
+
+/// 50,000 actions compile in linear time (collecting each predicate's adders scanned the list
+/// of adders so far per action: 18.6 s optimised).
+#[test]
+fn fifty_thousand_actions_compile_in_linear_time() {
+    let n = 50_000;
+    let mut d = String::from("(define (domain wide) (:requirements :strips) (:predicates (p) (q))");
+    for i in 0..n {
+        d.push_str(&format!(
+            "(:action a{i} :parameters () :precondition (q) :effect (and (p) (not (q))))"
+        ));
+    }
+    d.push(')');
+    let p = "(define (problem wide) (:domain wide) (:init (q)) (:goal (p)))";
+    let d = cogent::pddl::parse_domain(&d).expect("parses");
+    let p = cogent::pddl::parse_problem(p).expect("parses");
+    let start = std::time::Instant::now();
+    let r = validate(&d, &p, &[PlanStep::new("a49999", [] as [&str; 0])]);
+    let elapsed = start.elapsed();
+    println!("validated against {n} actions in {elapsed:?}");
+    assert!(r.valid, "{:?}", r.failure);
+    assert!(elapsed.as_secs_f64() < 30.0, "{elapsed:?} for {n} actions");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -649,6 +675,11 @@ fn fast_downward_plans_on_ipc_problems_validate() {
     };
     let shared = shared.as_path();
     if !shared.is_dir() {
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "{} is absent under CI=true",
+            shared.display()
+        );
         println!("SKIP: {} is absent", shared.display());
         return;
     }

@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 
 pub mod bench;
 pub mod bench_cache;
+pub mod budget;
 pub mod cache;
 pub mod check;
 pub mod export_ros2;

@@ -1,19 +1,22 @@
 //! `cogent plan DOMAIN PROBLEM [--search S] [--heuristic H] [--weight W] [--time-limit SEC]
-//! [--plan-file FILE] [--json]`.
+//! [--memory-limit MB] [--plan-file FILE] [--json]`.
 
 use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use clap::Args;
 use serde_json::json;
 
-use super::exit;
-use crate::planner::{self, PlanOptions, Status};
+use super::{budget, exit};
+use crate::ground::GroundError;
+use crate::planner::{self, Phase, PlanOptions, PlannerError, Status};
 use crate::search::{Algorithm, CancelToken, HeuristicKind, SearchConfig};
 
 #[derive(Args, Debug, Clone)]
 #[command(after_help = "Exit codes: 0 solved; 10 proved unsolvable; 11 exhausted (an incomplete \
-method gave up); 12 limit reached (time, nodes); 2 input error.")]
+method gave up); 12 limit reached (time, memory, nodes; the message names the phase); 2 input \
+error.")]
 pub struct PlanArgs {
     /// The domain file.
     pub domain: PathBuf,
@@ -28,9 +31,12 @@ pub struct PlanArgs {
     /// Weight for weighted A*.
     #[arg(long)]
     pub weight: Option<u32>,
-    /// Time limit for the search, in seconds.
+    /// Time limit for the whole run (parsing, grounding, search, validation), in seconds.
     #[arg(long, value_name = "SECONDS")]
     pub time_limit: Option<f64>,
+    /// Heap limit for the whole run, in MB.
+    #[arg(long, value_name = "MB")]
+    pub memory_limit: Option<u64>,
     /// Node (expansion) limit.
     #[arg(long)]
     pub node_limit: Option<u64>,
@@ -73,13 +79,47 @@ impl PlanArgs {
             options = options.with_time_limit(t);
         }
         options.limits.nodes = self.node_limit;
+        if let Some(mb) = self.memory_limit {
+            anyhow::ensure!(mb > 0, "--memory-limit must be a positive number of MB");
+        }
         Ok(options)
     }
 }
 
+/// How long after the deadline the watchdog ends a run that has not stopped by itself.
+fn grace(seconds: f64) -> Duration {
+    Duration::from_secs_f64((seconds * 0.05).clamp(0.1, 1.0))
+}
+
+/// Installs the whole-run limits; the deadline, when there is one.
+fn start_budget(args: &PlanArgs, start: Instant) -> anyhow::Result<Option<Instant>> {
+    budget::set_json(args.json);
+    budget::enter(Phase::Parse);
+    if let Some(mb) = args.memory_limit {
+        anyhow::ensure!(mb > 0, "--memory-limit must be a positive number of MB");
+        anyhow::ensure!(
+            budget::counting(),
+            "--memory-limit needs the cogent binary's counting allocator"
+        );
+        budget::limit_memory(mb);
+    }
+    let Some(seconds) = args.time_limit else { return Ok(None) };
+    let deadline = start + Duration::from_secs_f64(seconds);
+    budget::watch_deadline(deadline, seconds, grace(seconds));
+    Ok(Some(deadline))
+}
+
 pub fn run(args: PlanArgs) -> anyhow::Result<i32> {
+    let start = Instant::now();
     let options = match args.options() {
         Ok(o) => o,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(exit::INPUT_ERROR);
+        }
+    };
+    let deadline = match start_budget(&args, start) {
+        Ok(d) => d,
         Err(e) => {
             eprintln!("error: {e}");
             return Ok(exit::INPUT_ERROR);
@@ -92,9 +132,25 @@ pub fn run(args: PlanArgs) -> anyhow::Result<i32> {
             return Ok(exit::INPUT_ERROR);
         }
     };
-    let report = match planner::plan(&domain, &problem, &options, &CancelToken::new(), &mut |_| {})
-    {
+    let report = match planner::plan_phased(
+        &domain,
+        &problem,
+        &options,
+        deadline,
+        &CancelToken::new(),
+        &mut |_| {},
+        &mut budget::enter,
+    ) {
         Ok(r) => r,
+        Err(PlannerError::Ground(GroundError::TimeLimit)) => {
+            if args.json {
+                let v = json!({ "status": "limit", "limit": "time", "phase": "ground" });
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            }
+            let seconds = args.time_limit.unwrap_or(0.0);
+            eprintln!("error: the time limit of {seconds} s ran out while grounding");
+            return Ok(exit::LIMIT);
+        }
         Err(e) => {
             eprintln!("error: {e}");
             return Ok(exit::INPUT_ERROR);
@@ -128,6 +184,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<i32> {
             "facts": report.facts,
             "operators": report.operators,
             "limit": report.limit,
+            "phase": (report.status == Status::Limit).then_some("search"),
             "explanation": report.explanation,
             "search": crate::planner::describe(&options.search),
         });
@@ -147,11 +204,17 @@ pub fn run(args: PlanArgs) -> anyhow::Result<i32> {
         Status::Exhausted => {
             println!("; search exhausted: {} gave up", crate::planner::describe(&options.search))
         }
-        Status::Limit => println!(
-            "; limit reached ({}) after {} expansions",
-            report.limit.as_deref().unwrap_or("?"),
-            report.expanded
-        ),
+        Status::Limit => {
+            println!(
+                "; limit reached ({}) after {} expansions",
+                report.limit.as_deref().unwrap_or("?"),
+                report.expanded
+            );
+            if report.limit.as_deref() == Some("time") {
+                let seconds = args.time_limit.unwrap_or(0.0);
+                eprintln!("error: the time limit of {seconds} s ran out while searching");
+            }
+        }
     }
     eprintln!(
         "; {} facts, {} operators; ground {:.1} ms, search {:.1} ms, total {:.1} ms; expanded {}, generated {}",

@@ -120,9 +120,10 @@ pub fn explain(domain: &Domain, problem: &Problem) -> Explanation {
         Err(e) => return Explanation::failed(e.to_string()),
     };
     let init = super::init_atoms(&n, problem);
-    let r = match reach::reach(&n, &init, super::MAX_GROUND_ACTIONS) {
+    let limits = super::GroundLimits::default();
+    let r = match reach::reach(&n, &init, limits.reach()) {
         Ok(r) => r,
-        Err(_) => return Explanation::failed("too many reachable action instances".into()),
+        Err(e) => return Explanation::failed(super::reach_error(&n, e, &limits).to_string()),
     };
     Explainer::new(domain, &n, &r).run()
 }

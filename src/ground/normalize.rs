@@ -25,6 +25,7 @@ use crate::pddl::ast::{
 
 use super::GroundError;
 use super::Map;
+use crate::pddl::TypeHierarchy;
 
 /// The most disjuncts one formula may expand to before normalisation gives up.
 pub const MAX_DISJUNCTS: usize = 4096;
@@ -172,6 +173,34 @@ impl Normalized {
     pub fn is_type_pred(&self, pred: u32) -> bool {
         self.predicates[pred as usize].starts_with(TYPE_PREFIX)
     }
+
+    /// The parameters of normalised action `action` with the size of each one's domain, e.g.
+    /// `?a - block: 60 objects, ?b - block: 60 objects`, for messages about grounding size.
+    pub fn parameter_domains(&self, action: usize) -> String {
+        let Some(a) = self.actions.get(action) else { return String::new() };
+        let parts: Vec<String> = a
+            .params
+            .iter()
+            .map(|&v| {
+                let type_lit = a.pre.lits.iter().find(|l| {
+                    l.positive && self.is_type_pred(l.atom.pred) && l.atom.args == [Arg::Var(v)]
+                });
+                let name = a.var_names.get(v as usize).map_or("?", |s| s.as_str());
+                match type_lit {
+                    Some(l) => {
+                        let count = self.type_objects.get(&l.atom.pred).map_or(0, |o| o.len());
+                        format!("{}: {count} objects", l.text)
+                    }
+                    None => format!("{name}: {} objects", self.objects.len()),
+                }
+            })
+            .collect();
+        if parts.is_empty() {
+            "none".to_string()
+        } else {
+            parts.join(", ")
+        }
+    }
 }
 
 /// A formula in negation normal form over normalised literals. `Exists` binds variables
@@ -258,19 +287,12 @@ struct Scope<'a> {
 struct Builder<'a> {
     domain: &'a Domain,
     n: Normalized,
-    /// Declared type → parent types.
-    parents: Map<String, Vec<String>>,
+    types: TypeHierarchy,
 }
 
 /// Normalises a domain against a problem's objects.
 pub fn normalize(domain: &Domain, problem: &Problem) -> Result<Normalized, GroundError> {
-    let mut parents: Map<String, Vec<String>> = Map::default();
-    for t in &domain.types {
-        parents
-            .entry(t.name.text.clone())
-            .or_default()
-            .extend(t.parent.0.iter().map(|p| p.text.clone()));
-    }
+    let hierarchy = TypeHierarchy::new(domain);
     let mut b = Builder {
         domain,
         n: Normalized {
@@ -283,7 +305,7 @@ pub fn normalize(domain: &Domain, problem: &Problem) -> Result<Normalized, Groun
             goal: NormGoal::Literals(Vec::new()),
             goal_predicate: None,
         },
-        parents,
+        types: hierarchy.clone(),
     };
     for p in &domain.predicates {
         b.pred(&p.name.text);
@@ -308,12 +330,9 @@ pub fn normalize(domain: &Domain, problem: &Problem) -> Result<Normalized, Groun
     b.n.type_objects.insert(object_type, all);
     for (id, spec) in typed {
         for t in &spec.0 {
-            for anc in b.ancestors(&t.text) {
+            for anc in hierarchy.self_and_ancestors(t.as_str()) {
                 let p = b.pred(&format!("{TYPE_PREFIX}{anc}"));
-                let objs = b.n.type_objects.entry(p).or_default();
-                if !objs.contains(&id) {
-                    objs.push(id);
-                }
+                b.n.type_objects.entry(p).or_default().push(id);
             }
         }
     }
@@ -322,8 +341,10 @@ pub fn normalize(domain: &Domain, problem: &Problem) -> Result<Normalized, Groun
         let p = b.pred(&format!("{TYPE_PREFIX}{}", t.name.text));
         b.n.type_objects.entry(p).or_default();
     }
+    // An object declared twice, or with two types sharing an ancestor, was pushed twice.
     for objs in b.n.type_objects.values_mut() {
         objs.sort_unstable();
+        objs.dedup();
     }
 
     for (i, a) in domain.actions.iter().enumerate() {
@@ -354,23 +375,6 @@ impl<'a> Builder<'a> {
         i
     }
 
-    /// The type and all its ancestors (cycle-safe).
-    fn ancestors(&self, ty: &str) -> Vec<String> {
-        let mut out = vec![ty.to_string()];
-        let mut i = 0;
-        while i < out.len() {
-            if let Some(ps) = self.parents.get(&out[i]) {
-                for p in ps {
-                    if !out.contains(p) {
-                        out.push(p.clone());
-                    }
-                }
-            }
-            i += 1;
-        }
-        out
-    }
-
     /// The type predicate of a type spec (`either` gets a union predicate).
     fn type_pred(&mut self, spec: &TypeSpec) -> Result<u32, GroundError> {
         let names: Vec<&str> = spec.0.iter().map(|n| n.as_str()).collect();
@@ -378,8 +382,7 @@ impl<'a> Builder<'a> {
             return Ok(self.pred(&format!("{TYPE_PREFIX}object")));
         }
         for n in &names {
-            let known = *n == "object"
-                || self.parents.contains_key(*n)
+            let known = self.types.is_defined(n)
                 || self.domain.types.iter().any(|t| t.parent.0.iter().any(|p| p.as_str() == *n));
             if !known {
                 return Err(GroundError::UnknownType { name: n.to_string() });

@@ -10,6 +10,9 @@
 //! last fact arrives. The join orders literals greedily (fully bound first, then the smallest
 //! candidate list from a per-position index).
 
+use std::hash::BuildHasher;
+use std::time::Instant;
+
 use super::normalize::{Arg, Constraint, NAtom, NLit, NormAction, Normalized};
 use super::{Map, Set};
 
@@ -302,14 +305,199 @@ pub fn predicate_kinds(n: &Normalized) -> (Vec<bool>, Vec<bool>) {
     (is_static, added)
 }
 
+/// The reachable bindings of one normalised action, in discovery order: a flat array of
+/// `stride` variables per instance, deduplicated through a table of instance indices (about
+/// 4 × `stride` + 6 bytes per instance, so the instance limit is reached cheaply).
+#[derive(Clone, Debug, Default)]
+pub struct Instances {
+    stride: usize,
+    data: Vec<u32>,
+    count: usize,
+    table: hashbrown::HashTable<u32>,
+}
+
+impl Instances {
+    fn new(stride: usize) -> Self {
+        Instances { stride, ..Instances::default() }
+    }
+
+    fn get(&self, i: usize) -> &[u32] {
+        &self.data[i * self.stride..(i + 1) * self.stride]
+    }
+
+    /// Adds a binding; false when it was already there.
+    fn insert(&mut self, binding: &[u32]) -> bool {
+        let hasher = foldhash::fast::FixedState::default();
+        let hash = hasher.hash_one(binding);
+        let (data, stride) = (&self.data, self.stride);
+        let slice = |i: u32| &data[i as usize * stride..(i as usize + 1) * stride];
+        if self.table.find(hash, |&i| slice(i) == binding).is_some() {
+            return false;
+        }
+        let index = self.count as u32;
+        let rehash = |&i: &u32| hasher.hash_one(slice(i));
+        self.table.insert_unique(hash, index, rehash);
+        self.data.extend_from_slice(binding);
+        self.count += 1;
+        true
+    }
+
+    pub fn len(&self) -> usize {
+        self.count
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+
+    /// The bindings in discovery order (full length, `UNBOUND` where unused).
+    pub fn iter(&self) -> impl Iterator<Item = &[u32]> + '_ {
+        (0..self.count).map(|i| self.get(i))
+    }
+}
+
+/// A lower bound on the number of bindings of `q` over `store` (exact unless `≠` constraints
+/// link groups of variables), found without enumerating the join: the variables split into
+/// groups that share no literal or `=` constraint, each group is counted on its own (up to
+/// `cap + 1`), and the counts multiply. A `≠` between two single-variable groups removes at
+/// most one value of one of them; one touching a larger group makes the bound 0.
+fn bindings_lower_bound(q: &Query, nv: usize, store: &Store, cap: u64) -> u64 {
+    let mut parent: Vec<usize> = (0..nv).collect();
+    fn find(parent: &mut [usize], mut x: usize) -> usize {
+        while parent[x] != x {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        x
+    }
+    let vars = |atom: &NAtom| -> Vec<usize> {
+        atom.args
+            .iter()
+            .filter_map(|a| match *a {
+                Arg::Var(v) if (v as usize) < nv => Some(v as usize),
+                _ => None,
+            })
+            .collect()
+    };
+    let union = |parent: &mut Vec<usize>, vs: &[usize]| {
+        for w in vs.windows(2) {
+            let (a, b) = (find(parent, w[0]), find(parent, w[1]));
+            parent[a] = b;
+        }
+    };
+    for atom in q.pos.iter().chain(q.neg_static.iter()) {
+        union(&mut parent, &vars(atom));
+    }
+    let constraint_vars = |c: &Constraint| -> (Vec<usize>, bool) {
+        let (a, b, eq) = match *c {
+            Constraint::Eq(a, b) => (a, b, true),
+            Constraint::Neq(a, b) => (a, b, false),
+        };
+        let vs = [a, b]
+            .iter()
+            .filter_map(|x| match *x {
+                Arg::Var(v) if (v as usize) < nv => Some(v as usize),
+                _ => None,
+            })
+            .collect();
+        (vs, eq)
+    };
+    for c in &q.constraints {
+        if let (vs, true) = constraint_vars(c) {
+            union(&mut parent, &vs);
+        }
+    }
+    // Group of each literal and constraint: `usize::MAX` for variable-free ones.
+    let group_of = |parent: &mut Vec<usize>, vs: &[usize]| match vs.first() {
+        Some(&v) => find(parent, v),
+        None => usize::MAX,
+    };
+    let mut groups: Map<usize, (Query, usize)> = Map::default();
+    let mut cross_neq: Vec<(usize, usize)> = Vec::new();
+    let new_query = || Query { pos: Vec::new(), constraints: Vec::new(), neg_static: Vec::new() };
+    for &atom in &q.pos {
+        let g = group_of(&mut parent, &vars(atom));
+        groups.entry(g).or_insert_with(|| (new_query(), 0)).0.pos.push(atom);
+    }
+    for &atom in &q.neg_static {
+        let g = group_of(&mut parent, &vars(atom));
+        groups.entry(g).or_insert_with(|| (new_query(), 0)).0.neg_static.push(atom);
+    }
+    for c in &q.constraints {
+        let (vs, _) = constraint_vars(c);
+        let gs: Vec<usize> = vs.iter().map(|&v| find(&mut parent, v)).collect();
+        match gs[..] {
+            [a, b] if a != b => cross_neq.push((a, b)),
+            _ => {
+                let g = gs.first().copied().unwrap_or(usize::MAX);
+                groups.entry(g).or_insert_with(|| (new_query(), 0)).0.constraints.push(*c);
+            }
+        }
+    }
+    for v in 0..nv {
+        let g = find(&mut parent, v);
+        if let Some(e) = groups.get_mut(&g) {
+            e.1 += 1;
+        }
+    }
+    let mut counts: Map<usize, u64> = Map::default();
+    for (&g, (sub, _)) in &groups {
+        let mut count = 0u64;
+        let mut binding = vec![UNBOUND; nv];
+        sub.run(store, &mut binding, None, &mut |_| {
+            count += 1;
+            count <= cap
+        });
+        counts.insert(g, count);
+    }
+    let mut cut: Map<usize, u64> = Map::default();
+    for (a, b) in cross_neq {
+        for g in [a, b] {
+            *cut.entry(g).or_default() += 1;
+        }
+    }
+    let mut bound = 1u64;
+    for (g, &count) in &counts {
+        let c = match cut.get(g) {
+            None => count,
+            Some(_) if groups.get(g).is_some_and(|e| e.1 > 1) => 0,
+            Some(&k) => count.saturating_sub(k),
+        };
+        bound = bound.saturating_mul(c);
+    }
+    bound
+}
+
 /// The result of the fixpoint.
 pub struct Reach {
     /// Reachable atoms (initial, static and derived).
     pub store: Store,
-    /// Per normalised action: the reachable bindings (full length, `UNBOUND` where unused).
-    pub instances: Vec<Vec<Box<[u32]>>>,
+    /// Per normalised action: the reachable bindings.
+    pub instances: Vec<Instances>,
     pub is_static: Vec<bool>,
     pub ever_added: Vec<bool>,
+}
+
+/// Bounds on the fixpoint, checked while joins enumerate (never after materialising).
+#[derive(Clone, Copy, Debug)]
+pub struct ReachLimits {
+    /// The most action instances in total.
+    pub max_instances: usize,
+    /// The most join bindings enumerated in total (rule heads, duplicates included).
+    pub max_bindings: u64,
+    /// When to give up.
+    pub deadline: Option<Instant>,
+}
+
+/// Why the fixpoint stopped early.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReachError {
+    /// Normalised action `action` took the instance count past the limit.
+    TooManyInstances { action: usize },
+    /// A rule of normalised action `action` took the enumerated bindings past the limit.
+    TooManyBindings { action: usize },
+    /// The deadline passed.
+    Deadline,
 }
 
 struct Rule<'a> {
@@ -319,12 +507,85 @@ struct Rule<'a> {
     query: Query<'a>,
 }
 
+/// Receives rule heads during a join: records action instances at once (checking the limits
+/// per binding) and collects derived atoms not yet in the store, which are inserted after the
+/// join (the join only reads the store).
+struct Sink<'a> {
+    n: &'a Normalized,
+    limits: ReachLimits,
+    instances: Vec<Instances>,
+    total: usize,
+    bindings: u64,
+    pending: Vec<(u32, Box<[u32]>)>,
+    pending_set: Set<(u32, Box<[u32]>)>,
+    error: Option<ReachError>,
+}
+
+impl Sink<'_> {
+    /// Handles one head; false stops the join (an error is recorded).
+    fn accept(&mut self, rule: &Rule, binding: &[u32], store: &Store) -> bool {
+        self.bindings += 1;
+        if self.bindings > self.limits.max_bindings {
+            self.error = Some(ReachError::TooManyBindings { action: rule.action });
+            return false;
+        }
+        if self.bindings % 4096 == 0 && self.limits.deadline.is_some_and(|d| Instant::now() >= d) {
+            self.error = Some(ReachError::Deadline);
+            return false;
+        }
+        let a: &NormAction = &self.n.actions[rule.action];
+        match rule.effect {
+            None => {
+                if !self.instances[rule.action].insert(binding) {
+                    return true;
+                }
+                self.total += 1;
+                if self.total > self.limits.max_instances {
+                    self.error = Some(ReachError::TooManyInstances { action: rule.action });
+                    return false;
+                }
+                for e in &a.effects {
+                    if e.add && e.is_simple() {
+                        self.derive(e.atom.pred, &e.atom, binding, store);
+                    }
+                }
+            }
+            Some(ei) => {
+                let e = &a.effects[ei];
+                self.derive(e.atom.pred, &e.atom, binding, store);
+            }
+        }
+        true
+    }
+
+    fn derive(&mut self, pred: u32, atom: &NAtom, binding: &[u32], store: &Store) {
+        let Some(args) = ground_args(atom, binding) else { return };
+        if store.contains(pred, &args) {
+            return;
+        }
+        let key = (pred, args.into_boxed_slice());
+        if self.pending_set.insert(key.clone()) {
+            self.pending.push(key);
+        }
+    }
+
+    /// Moves the derived atoms into the store and the queue.
+    fn flush(&mut self, store: &mut Store, queue: &mut Vec<(u32, Box<[u32]>)>) {
+        for (pred, args) in self.pending.drain(..) {
+            if store.insert(pred, &args) {
+                queue.push((pred, args));
+            }
+        }
+        self.pending_set.clear();
+    }
+}
+
 /// Runs relaxed reachability from the initial atoms.
 pub fn reach(
     n: &Normalized,
     init: &[(u32, Vec<u32>)],
-    max_instances: usize,
-) -> Result<Reach, usize> {
+    limits: ReachLimits,
+) -> Result<Reach, ReachError> {
     let (is_static, ever_added) = predicate_kinds(n);
     let mut store = Store::new(n.predicates.len());
     for (&p, objs) in &n.type_objects {
@@ -362,63 +623,37 @@ pub fn reach(
             triggers[atom.pred as usize].push((ri, li));
         }
     }
-    let mut seen: Vec<Set<Box<[u32]>>> = vec![Set::default(); n.actions.len()];
-    let mut instances: Vec<Vec<Box<[u32]>>> = vec![Vec::new(); n.actions.len()];
-    let mut queue: Vec<(u32, Box<[u32]>)> = Vec::new();
-    let mut total = 0usize;
-
-    // Handles one rule head; new atoms go into the store and the queue.
-    let fire = |rule: &Rule,
-                binding: &[u32],
-                store: &mut Store,
-                queue: &mut Vec<(u32, Box<[u32]>)>,
-                seen: &mut Vec<Set<Box<[u32]>>>,
-                instances: &mut Vec<Vec<Box<[u32]>>>,
-                total: &mut usize| {
-        let a: &NormAction = &n.actions[rule.action];
-        match rule.effect {
-            None => {
-                let key: Box<[u32]> = binding.into();
-                if seen[rule.action].insert(key.clone()) {
-                    instances[rule.action].push(key);
-                    *total += 1;
-                    for e in &a.effects {
-                        if e.add && e.is_simple() {
-                            if let Some(args) = ground_args(&e.atom, binding) {
-                                if store.insert(e.atom.pred, &args) {
-                                    queue.push((e.atom.pred, args.into()));
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-            Some(ei) => {
-                let e = &a.effects[ei];
-                if let Some(args) = ground_args(&e.atom, binding) {
-                    if store.insert(e.atom.pred, &args) {
-                        queue.push((e.atom.pred, args.into()));
-                    }
-                }
-            }
-        }
+    let mut sink = Sink {
+        n,
+        limits,
+        instances: n.actions.iter().map(|a| Instances::new(a.num_vars as usize)).collect(),
+        total: 0,
+        bindings: 0,
+        pending: Vec::new(),
+        pending_set: Set::default(),
+        error: None,
     };
+    let mut queue: Vec<(u32, Box<[u32]>)> = Vec::new();
 
-    // Round 0: full joins against the initial atoms.
-    let mut heads: Vec<(usize, Vec<u32>)> = Vec::new();
-    for (ri, r) in rules.iter().enumerate() {
+    // Round 0: full joins against the initial atoms, each first sized cheaply so that a join
+    // past the limits is refused before it is enumerated.
+    for r in &rules {
         let nv = n.actions[r.action].num_vars as usize;
+        let (cap, error) = match r.effect {
+            None => {
+                (limits.max_instances as u64, ReachError::TooManyInstances { action: r.action })
+            }
+            Some(_) => (limits.max_bindings, ReachError::TooManyBindings { action: r.action }),
+        };
+        if bindings_lower_bound(&r.query, nv, &store, cap) > cap {
+            return Err(error);
+        }
         let mut binding = vec![UNBOUND; nv];
-        r.query.run(&store, &mut binding, None, &mut |b| {
-            heads.push((ri, b.to_vec()));
-            true
-        });
-        for (ri, b) in heads.drain(..) {
-            fire(&rules[ri], &b, &mut store, &mut queue, &mut seen, &mut instances, &mut total);
+        r.query.run(&store, &mut binding, None, &mut |b| sink.accept(r, b, &store));
+        if let Some(e) = sink.error {
+            return Err(e);
         }
-        if total > max_instances {
-            return Err(total);
-        }
+        sink.flush(&mut store, &mut queue);
     }
     // Semi-naive rounds.
     let mut newly = Vec::new();
@@ -431,17 +666,12 @@ pub fn reach(
             if !unify(r.query.pos[li], &args, &mut binding, &mut newly) {
                 continue;
             }
-            r.query.run(&store, &mut binding, Some(li), &mut |b| {
-                heads.push((ri, b.to_vec()));
-                true
-            });
-            for (ri, b) in heads.drain(..) {
-                fire(&rules[ri], &b, &mut store, &mut queue, &mut seen, &mut instances, &mut total);
+            r.query.run(&store, &mut binding, Some(li), &mut |b| sink.accept(r, b, &store));
+            if let Some(e) = sink.error {
+                return Err(e);
             }
-        }
-        if total > max_instances {
-            return Err(total);
+            sink.flush(&mut store, &mut queue);
         }
     }
-    Ok(Reach { store, instances, is_static, ever_added })
+    Ok(Reach { store, instances: sink.instances, is_static, ever_added })
 }

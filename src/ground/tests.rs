@@ -2,7 +2,7 @@
 
 use super::*;
 use crate::pddl::{parse_domain, parse_problem};
-use crate::task::State;
+use crate::task::{FactId, Operator, State};
 
 fn g(domain: &str, problem: &str) -> Task {
     let d = parse_domain(domain).expect("domain parses");

@@ -38,6 +38,18 @@ impl TypeHierarchy {
         TypeHierarchy { ancestors }
     }
 
+    /// `t` followed by its strict ancestors in name order (`object` is implicit and not listed;
+    /// a type on a cycle is listed once).
+    pub fn self_and_ancestors<'a>(&'a self, t: &'a str) -> Vec<&'a str> {
+        let mut out = vec![t];
+        if let Some(a) = self.ancestors.get(t) {
+            let mut rest: Vec<&str> = a.iter().map(|s| s.as_str()).filter(|&s| s != t).collect();
+            rest.sort_unstable();
+            out.extend(rest);
+        }
+        out
+    }
+
     /// Whether `t` is `object` or a declared type.
     pub fn is_defined(&self, t: &str) -> bool {
         t == "object" || self.ancestors.contains_key(t)
@@ -106,6 +118,8 @@ mod tests {
         let h = TypeHierarchy::new(&d);
         assert!(h.is_subtype("storearea", "surface"), "via area's second parent");
         assert!(!h.is_subtype("crate", "area"));
+        assert_eq!(h.self_and_ancestors("storearea"), ["storearea", "area", "object", "surface"]);
+        assert_eq!(h.self_and_ancestors("surface"), ["surface"], "declared only as a parent");
         let surface = TypeSpec::single(Name::synthetic("surface"));
         let names: Vec<_> = h.objects_of(&surface, &d, &p).iter().map(|n| n.as_str()).collect();
         assert_eq!(names, ["s1", "c1"]);

@@ -275,10 +275,12 @@ fn has_cost_effect(e: &Effect) -> bool {
 }
 
 fn collect_achievers(world: &World, name: &str, e: &Effect, out: &mut Achievers) {
+    // Actions are collected one after another, so a repeat of `name` is the list's last entry
+    // (a scan of the whole list made compiling quadratic in the number of actions).
     let note = |map: &mut HashMap<u32, Vec<String>>, pred: &str| {
         if let Some(info) = world.predicate(pred) {
             let v = map.entry(info.id).or_default();
-            if !v.iter().any(|n| n == name) {
+            if v.last().is_none_or(|n| n != name) {
                 v.push(name.to_string());
             }
         }
