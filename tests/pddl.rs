@@ -13,6 +13,12 @@ fn shared_dir(sub: &str) -> Option<PathBuf> {
     let candidates = [root.join("../shared").join(sub), root.join("../../shared").join(sub)];
     let found = candidates.iter().find(|d| d.is_dir()).cloned();
     if found.is_none() {
+        // CI has `../shared`: a missing one there is a broken set-up, not a reason to pass.
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "{} is absent under CI=true",
+            candidates[0].display()
+        );
         println!("skipping: {} is absent", candidates[0].display());
     }
     found

@@ -9,8 +9,8 @@ use cogent::search::heuristic;
 use cogent::search::heuristic::lmcut::LandmarkCut;
 use cogent::search::mutex::{prune, H2};
 use cogent::search::{
-    search, search_task, Algorithm, CancelToken, HeuristicKind, LimitKind, Limits, Outcome,
-    Progress, SearchConfig, SearchResult,
+    search, Algorithm, CancelToken, HeuristicKind, LimitKind, Limits, Outcome, Progress,
+    SearchConfig, SearchResult,
 };
 use cogent::task::{CondEffect, FactId, OpId, Operator, Task};
 
@@ -419,17 +419,36 @@ fn check_plan(task: &Task, plan: &[OpId], cost: u64, what: &str) -> u64 {
     cost
 }
 
-/// The optimal cost (uniform-cost search on the unpruned task, so that it also checks the
-/// h² pruning `search` does), `None` if unsolvable.
+/// The optimal cost by brute force, independent of the search engines: Dijkstra over the
+/// explicit state space (breadth-first for unit costs), states expanded with `Task::apply`,
+/// on the unpruned task (so it also checks the h² pruning `search` does); `None` if unsolvable.
 fn optimal_cost(task: &Task) -> Option<u64> {
-    let cfg = config(Algorithm::Astar, HeuristicKind::Blind);
-    let limits = Limits { time: Some(Duration::from_secs(60)), nodes: Some(2_000_000) };
-    let r = search_task(task, &cfg, &limits, &CancelToken::new(), &mut |_| {}, Instant::now());
-    match r.outcome {
-        Outcome::Solved { plan, cost } => Some(check_plan(task, &plan, cost, "blind A*")),
-        Outcome::ProvedUnsolvable => None,
-        other => panic!("blind A* did not finish: {other:?}"),
+    use std::cmp::Reverse;
+    use std::collections::{BinaryHeap, HashMap};
+    let init = task.initial_state();
+    let mut best: HashMap<cogent::task::State, u64> = HashMap::from([(init.clone(), 0)]);
+    let mut open = BinaryHeap::from([Reverse((0u64, init))]);
+    while let Some(Reverse((g, s))) = open.pop() {
+        if best.get(&s).is_some_and(|&b| b < g) {
+            continue;
+        }
+        if task.is_goal(&s) {
+            return Some(g);
+        }
+        assert!(best.len() < 2_000_000, "brute force: state space too large for the oracle");
+        for op in 0..task.operators.len() as OpId {
+            if !task.is_applicable(op, &s) {
+                continue;
+            }
+            let t = task.apply(op, &s);
+            let c = g + task.operators[op as usize].cost;
+            if best.get(&t).is_none_or(|&b| c < b) {
+                best.insert(t.clone(), c);
+                open.push(Reverse((c, t)));
+            }
+        }
     }
+    None
 }
 
 fn solved_cost(task: &Task, cfg: &SearchConfig, what: &str) -> Option<u64> {
@@ -466,7 +485,7 @@ fn gripper_optimal_cost_is_known() {
 }
 
 #[test]
-fn admissible_astar_and_idastar_agree_with_uniform_cost_search() {
+fn admissible_astar_and_idastar_agree_with_brute_force_search() {
     for (name, task, unit) in named_tasks() {
         let opt = optimal_cost(&task);
         assert!(opt.is_some(), "{name} should be solvable");
@@ -631,19 +650,28 @@ fn lmcut_is_admissible_with_conditional_effects_on_briefcase() {
 
 #[test]
 fn ff_prefers_applicable_relaxed_plan_operators() {
+    // gripper-4 from its initial state: the relaxed plan picks each ball once (with one
+    // gripper), moves to b once and drops each ball once, so h_FF = 9, and its operators
+    // applicable now are the 4 picks and the move. Applicable operators outside it (the second
+    // gripper's picks) must not be preferred.
     let task = gripper(4);
     let mut ff = heuristic::make(HeuristicKind::Ff, &task);
     let init = task.initial_state();
     let h = ff.evaluate(&init).expect("solvable");
-    assert!(h >= 4, "h_FF of gripper-4 is at least 4 picks ({h})");
-    let pref = ff.preferred_operators();
-    assert!(!pref.is_empty());
-    for &op in pref {
-        assert!(
-            task.is_applicable(op, &init),
-            "{} preferred but not applicable",
-            task.operators[op as usize].name
-        );
+    assert_eq!(h, 9, "4 picks + 1 move + 4 drops");
+    let mut pref: Vec<&str> = ff
+        .preferred_operators()
+        .iter()
+        .map(|&o| task.operators[o as usize].name.as_str())
+        .collect();
+    pref.sort_unstable();
+    let applicable = (0..task.operators.len() as OpId).filter(|&o| task.is_applicable(o, &init));
+    assert_eq!(applicable.count(), 9, "8 picks and 1 move are applicable");
+    assert_eq!(pref.len(), 5, "{pref:?}");
+    assert!(pref.contains(&"(move a b)"), "{pref:?}");
+    for i in 0..4 {
+        let picks = pref.iter().filter(|n| n.starts_with(&format!("(pick ball{i} a "))).count();
+        assert_eq!(picks, 1, "ball{i} is picked once in the relaxed plan: {pref:?}");
     }
 }
 
@@ -737,7 +765,9 @@ fn node_and_time_limits_stop_the_search() {
     let t = Instant::now();
     let r = search(&task, &cfg, &limits, &CancelToken::new(), &mut |_| {});
     assert_eq!(r.outcome, Outcome::LimitReached(LimitKind::Time));
-    assert!(t.elapsed() < Duration::from_secs(2), "time limit overrun: {:?}", t.elapsed());
+    // Generous for two loaded cores: the engine checks the clock before every expansion, so
+    // a broken check runs for the whole (exponential) search instead.
+    assert!(t.elapsed() < Duration::from_secs(10), "time limit overrun: {:?}", t.elapsed());
 }
 
 #[test]
@@ -757,7 +787,9 @@ fn cancel_from_another_thread_stops_quickly_and_progress_is_reported() {
     let stopped = Instant::now();
     let cancelled_at = canceller.join().expect("canceller thread");
     assert_eq!(r.outcome, Outcome::LimitReached(LimitKind::Cancelled));
-    assert!(stopped.duration_since(cancelled_at) < Duration::from_millis(500), "slow to stop");
+    // Generous for two loaded cores (it stops within one expansion; blind A* on gripper-14
+    // would otherwise run for minutes).
+    assert!(stopped.duration_since(cancelled_at) < Duration::from_secs(5), "slow to stop");
     assert!(reports.len() >= 2, "progress reported during the search, got {}", reports.len());
     assert_eq!(reports.last(), Some(&r.stats), "final report is the final statistics");
     for w in reports.windows(2) {
@@ -769,7 +801,7 @@ fn cancel_from_another_thread_stops_quickly_and_progress_is_reported() {
         gaps[..gaps.len() - 1].iter().all(|&g| g >= Duration::from_millis(45)),
         "reports too frequent: {gaps:?}"
     );
-    assert!(started.elapsed() < Duration::from_secs(5));
+    assert!(started.elapsed() < Duration::from_secs(30));
 }
 
 #[test]
@@ -811,6 +843,11 @@ mod ipc {
         let wt = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/benchmarks/ipc"));
         let found = [main, wt].into_iter().find(|d| d.join("reference.tsv").is_file());
         if found.is_none() {
+            assert!(
+                std::env::var("CI").as_deref() != Ok("true"),
+                "{} is absent under CI=true",
+                main.display()
+            );
             println!("skipping: {} not found", main.display());
         }
         found.map(Path::to_path_buf)
@@ -862,32 +899,24 @@ fn ipc_fast_subset_matches_fd_optimal_costs() {
     let rows = ipc::rows(&dir);
     let mut checked = 0;
     for (dom, prob) in picks {
-        let Some(row) = rows.iter().find(|r| r.domain == dom && r.problem == prob) else {
-            println!("skipping {dom}/{prob}: not in reference.tsv");
-            continue;
-        };
-        let (task, _) = match ipc::load(&dir, row) {
-            Ok(t) => t,
-            Err(e) => {
-                println!("skipping {dom}/{prob}: {e}");
-                continue;
-            }
-        };
-        let limits = Limits { time: Some(Duration::from_secs(20)), nodes: None };
+        let row = rows
+            .iter()
+            .find(|r| r.domain == dom && r.problem == prob)
+            .unwrap_or_else(|| panic!("{dom}/{prob} is not in reference.tsv"));
+        let fd_cost = row.fd_opt_cost.unwrap_or_else(|| panic!("{dom}/{prob}: no FD cost"));
+        let (task, _) = ipc::load(&dir, row).unwrap_or_else(|e| panic!("{dom}/{prob}: {e}"));
+        let limits = Limits { time: Some(Duration::from_secs(120)), nodes: None };
         let r = search(&task, &SearchConfig::optimal(), &limits, &CancelToken::new(), &mut |_| {});
         match r.outcome {
             Outcome::Solved { plan, cost } => {
                 check_plan(&task, &plan, cost, dom);
-                assert_eq!(
-                    Some(cost),
-                    row.fd_opt_cost,
-                    "{dom}/{prob}: cost differs from FD's optimum"
-                );
+                assert_eq!(cost, fd_cost, "{dom}/{prob}: cost differs from FD's optimum");
                 checked += 1;
             }
-            other => println!("{dom}/{prob}: not solved within the test limit ({other:?})"),
+            other => panic!("{dom}/{prob}: not solved within 120 s ({other:?})"),
         }
     }
+    assert_eq!(checked, picks.len(), "every picked problem is checked");
     println!("checked {checked} IPC problems against FD optimal costs");
 }
 

@@ -169,7 +169,47 @@ impl<'a> Explainer<'a> {
     }
 
     fn run(mut self) -> Explanation {
-        // Blocked schemas (and the internal goal action).
+        self.find_blocked_schemas();
+        let (unreachable_goals, goal_preds) = self.unreachable_goals();
+        let relaxed_reachable = unreachable_goals.is_empty();
+
+        // Root causes behind the goals, and the schemas on those chains.
+        let mut root_causes = BTreeSet::new();
+        let mut on_path: Vec<String> = Vec::new();
+        let mut visited = Set::default();
+        for &p in &goal_preds {
+            self.roots_of_pred(p, &mut visited, &mut root_causes, &mut on_path);
+        }
+        let (unachievable_predicates, undeletable_predicates) = self.predicate_infos();
+
+        // Blocked actions: those on the goal's blame chains first, then the rest by name.
+        let mut blocked_actions = Vec::new();
+        for s in &on_path {
+            if let Some(b) = self.blocked.remove(s) {
+                blocked_actions.push(b);
+            }
+        }
+        let mut rest: Vec<BlockedAction> = self.blocked.into_values().collect();
+        rest.sort_by(|a, b| a.action.cmp(&b.action));
+        blocked_actions.extend(rest);
+
+        let root_causes: Vec<String> = root_causes.into_iter().collect();
+        let summary = summary(&unreachable_goals, &root_causes, &blocked_actions, &on_path);
+        Explanation {
+            relaxed_reachable,
+            unreachable_goals,
+            unachievable_predicates,
+            undeletable_predicates,
+            blocked_actions,
+            root_causes,
+            summary,
+            error: None,
+        }
+    }
+
+    /// Records every schema (and the internal goal action) with no reachable instance, with
+    /// its blamed preconditions and root causes.
+    fn find_blocked_schemas(&mut self) {
         let mut schemas: Vec<String> =
             self.domain.actions.iter().map(|a| a.name.text.clone()).collect();
         if self.by_schema.contains_key(GOAL_ACTION) {
@@ -198,8 +238,10 @@ impl<'a> Explainer<'a> {
                 b.root_causes = roots.into_iter().collect();
             }
         }
+    }
 
-        // Goals.
+    /// The goal atoms that are not relaxed-reachable (sorted), and their predicates.
+    fn unreachable_goals(&self) -> (Vec<String>, Vec<u32>) {
         let mut unreachable_goals = Vec::new();
         let mut goal_preds: Vec<u32> = Vec::new();
         match &self.n.goal {
@@ -250,17 +292,12 @@ impl<'a> Explainer<'a> {
         }
         unreachable_goals.sort();
         unreachable_goals.dedup();
-        let relaxed_reachable = unreachable_goals.is_empty();
+        (unreachable_goals, goal_preds)
+    }
 
-        // Root causes behind the goals, and the schemas on those chains.
-        let mut root_causes = BTreeSet::new();
-        let mut on_path: Vec<String> = Vec::new();
-        let mut visited = Set::default();
-        for &p in &goal_preds {
-            self.roots_of_pred(p, &mut visited, &mut root_causes, &mut on_path);
-        }
-
-        // Predicates.
+    /// Predicates never added (with their initial atoms and the schemas needing them) and
+    /// predicates never deleted, each sorted by name.
+    fn predicate_infos(&self) -> (Vec<PredicateInfo>, Vec<String>) {
         let mut init_count: Map<u32, usize> = Map::default();
         for (p, rel) in self.r.store.rels.iter().enumerate() {
             init_count.insert(p as u32, rel.len());
@@ -306,51 +343,7 @@ impl<'a> Explainer<'a> {
         }
         unachievable_predicates.sort_by(|a, b| a.predicate.cmp(&b.predicate));
         undeletable_predicates.sort();
-
-        // Blocked actions: those on the goal's blame chains first, then the rest by name.
-        let mut blocked_actions = Vec::new();
-        for s in &on_path {
-            if let Some(b) = self.blocked.remove(s) {
-                blocked_actions.push(b);
-            }
-        }
-        let mut rest: Vec<BlockedAction> = self.blocked.into_values().collect();
-        rest.sort_by(|a, b| a.action.cmp(&b.action));
-        blocked_actions.extend(rest);
-
-        let root_causes: Vec<String> = root_causes.into_iter().collect();
-        let summary = if relaxed_reachable {
-            "All goal atoms are relaxed-reachable: if the task is unsolvable, it is because of delete effects (mutual exclusions), and only exhaustive search can prove it.".to_string()
-        } else {
-            let mut s = format!(
-                "Unsolvable: {} goal atom(s) cannot be reached even ignoring delete effects: {}.",
-                unreachable_goals.len(),
-                unreachable_goals.join(" ")
-            );
-            if !root_causes.is_empty() {
-                let chain: Vec<String> = blocked_actions
-                    .iter()
-                    .take_while(|b| on_path.contains(&b.action))
-                    .map(|b| format!("{} needs {}", b.action, b.blamed_preconditions.join(" ")))
-                    .collect();
-                s.push_str(&format!(" Root cause: no action adds {}", root_causes.join(", ")));
-                if !chain.is_empty() {
-                    s.push_str(&format!(" ({})", chain.join("; ")));
-                }
-                s.push('.');
-            }
-            s
-        };
-        Explanation {
-            relaxed_reachable,
-            unreachable_goals,
-            unachievable_predicates,
-            undeletable_predicates,
-            blocked_actions,
-            root_causes,
-            summary,
-            error: None,
-        }
+        (unachievable_predicates, undeletable_predicates)
     }
 
     /// Blamed literals (texts), their predicates, and the reason, over all disjuncts.
@@ -521,4 +514,34 @@ impl<'a> Explainer<'a> {
             }
         }
     }
+}
+
+/// The one-paragraph summary: the unreachable goals and the blame chain to the root causes.
+fn summary(
+    unreachable_goals: &[String],
+    root_causes: &[String],
+    blocked_actions: &[BlockedAction],
+    on_path: &[String],
+) -> String {
+    if unreachable_goals.is_empty() {
+        return "All goal atoms are relaxed-reachable: if the task is unsolvable, it is because of delete effects (mutual exclusions), and only exhaustive search can prove it.".to_string();
+    }
+    let mut s = format!(
+        "Unsolvable: {} goal atom(s) cannot be reached even ignoring delete effects: {}.",
+        unreachable_goals.len(),
+        unreachable_goals.join(" ")
+    );
+    if !root_causes.is_empty() {
+        let chain: Vec<String> = blocked_actions
+            .iter()
+            .take_while(|b| on_path.contains(&b.action))
+            .map(|b| format!("{} needs {}", b.action, b.blamed_preconditions.join(" ")))
+            .collect();
+        s.push_str(&format!(" Root cause: no action adds {}", root_causes.join(", ")));
+        if !chain.is_empty() {
+            s.push_str(&format!(" ({})", chain.join("; ")));
+        }
+        s.push('.');
+    }
+    s
 }

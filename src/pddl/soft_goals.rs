@@ -51,132 +51,28 @@ pub fn compile_soft_goals_with_names(
         Some(m) => (m.cost_weight, m.constant),
         None => (1, 0),
     };
-    let weight_of = |name: &str| {
-        problem.metric.as_ref().and_then(|m| m.preference_weights.get(name).copied()).unwrap_or(0)
-    };
-
     let mut predicates: HashSet<String> =
         d.predicates.iter().map(|x| x.name.text.clone()).collect();
     let mut actions: HashSet<String> = d.actions.iter().map(|x| x.name.text.clone()).collect();
-    let normal_mode = fresh("normal-mode", &mut predicates);
-    let end_mode = fresh("end-mode", &mut predicates);
-    let end_action = fresh("end", &mut actions);
-    let atom = |name: &str| Atom {
-        predicate: Name::synthetic(name),
-        args: Vec::new(),
-        span: Span::SYNTHETIC,
+    let mut names = SoftGoalNames {
+        normal_mode: fresh("normal-mode", &mut predicates),
+        end_mode: fresh("end-mode", &mut predicates),
+        end_action: fresh("end", &mut actions),
+        preferences: Vec::new(),
     };
-    let cost = |n: i64| Effect::IncreaseCost {
-        function: FunctionTerm {
-            name: Name::synthetic(TOTAL_COST),
-            args: Vec::new(),
-            span: Span::SYNTHETIC,
-        },
-        amount: NumericExpr::Number(n),
-        span: Span::SYNTHETIC,
-    };
-
-    // Original actions: scaled costs (or unit costs), and only in normal mode.
-    let had_costs = d.functions.iter().any(|f| f.name.as_str() == TOTAL_COST);
-    for a in &mut d.actions {
-        if had_costs {
-            scale_costs(&mut a.effect, cost_weight);
-        } else {
-            // A unit-cost domain's metric cannot name `(total-cost)`, so its weight is 0; the
-            // search still trades plan length against the soft goals' weights, one per step.
-            add_to_effect(&mut a.effect, cost(cost_weight.max(1)));
-        }
-        let pre = std::mem::replace(&mut a.precondition, Condition::truth());
-        a.precondition = match pre {
-            Condition::And(mut cs) => {
-                cs.insert(0, Condition::Atom(atom(&normal_mode)));
-                Condition::And(cs)
-            }
-            other => Condition::And(vec![Condition::Atom(atom(&normal_mode)), other]),
-        };
-    }
-    if had_costs {
-        for item in &mut p.init {
-            if let InitItem::Assign { value, .. } = item {
-                *value = value.saturating_mul(cost_weight);
-            }
-        }
-    } else {
-        d.functions.push(FunctionDecl {
-            name: Name::synthetic(TOTAL_COST),
-            params: Vec::new(),
-            span: Span::SYNTHETIC,
-        });
-        p.init.push(InitItem::Assign {
-            function: FunctionTerm {
-                name: Name::synthetic(TOTAL_COST),
-                args: Vec::new(),
-                span: Span::SYNTHETIC,
-            },
-            value: 0,
-            span: Span::SYNTHETIC,
-        });
-    }
-
-    let decl = |name: &str| PredicateDecl {
-        name: Name::synthetic(name),
-        params: Vec::new(),
-        span: Span::SYNTHETIC,
-    };
-    d.predicates.push(decl(&normal_mode));
-    d.predicates.push(decl(&end_mode));
-    let internal = |name: String, precondition: Condition, effect: Effect| ActionSchema {
-        name: Name::synthetic(name),
-        params: Vec::new(),
-        precondition,
-        effect,
-        internal: true,
-        span: Span::SYNTHETIC,
-    };
+    gate_original_actions(&mut d, &mut p, &names.normal_mode, cost_weight);
+    d.predicates.push(decl(&names.normal_mode));
+    d.predicates.push(decl(&names.end_mode));
     d.actions.push(internal(
-        end_action.clone(),
-        Condition::And(vec![Condition::Atom(atom(&normal_mode))]),
+        names.end_action.clone(),
+        Condition::And(vec![Condition::Atom(atom(&names.normal_mode))]),
         Effect::And(vec![
-            Effect::Delete(atom(&normal_mode)),
-            Effect::Add(atom(&end_mode)),
+            Effect::Delete(atom(&names.normal_mode)),
+            Effect::Add(atom(&names.end_mode)),
             cost(0),
         ]),
     ));
-
-    let mut names = SoftGoalNames {
-        normal_mode: normal_mode.clone(),
-        end_mode: end_mode.clone(),
-        end_action,
-        preferences: Vec::new(),
-    };
-    let mut new_goals = Vec::new();
-    for pref in &problem.preferences {
-        let base = sanitize(pref.name.as_str());
-        let done = fresh(&format!("soft-done-{base}"), &mut predicates);
-        let collect = fresh(&format!("collect-{base}"), &mut actions);
-        let forgo = fresh(&format!("forgo-{base}"), &mut actions);
-        d.predicates.push(decl(&done));
-        let gate = || {
-            vec![
-                Condition::Atom(atom(&end_mode)),
-                Condition::Not(Box::new(Condition::Atom(atom(&done)))),
-            ]
-        };
-        let mut collect_pre = gate();
-        collect_pre.push(pref.condition.clone());
-        d.actions.push(internal(
-            collect.clone(),
-            Condition::And(collect_pre),
-            Effect::And(vec![Effect::Add(atom(&done)), cost(0)]),
-        ));
-        d.actions.push(internal(
-            forgo.clone(),
-            Condition::And(gate()),
-            Effect::And(vec![Effect::Add(atom(&done)), cost(weight_of(pref.name.as_str()))]),
-        ));
-        new_goals.push(Condition::Atom(atom(&done)));
-        names.preferences.push((pref.name.text.clone(), done, collect, forgo));
-    }
+    let new_goals = add_preference_actions(&mut d, problem, &mut names, predicates, actions);
 
     let mut reqs = d.requirements.clone();
     reqs.extend([Requirement::ActionCosts, Requirement::NegativePreconditions]);
@@ -184,7 +80,7 @@ pub fn compile_soft_goals_with_names(
     d.requirements = expand_requirements(reqs);
     p.requirements.retain(|r| *r != Requirement::Preferences);
 
-    p.init.push(InitItem::Atom(atom(&normal_mode)));
+    p.init.push(InitItem::Atom(atom(&names.normal_mode)));
     p.goal = match std::mem::replace(&mut p.goal, Condition::truth()) {
         Condition::And(mut cs) => {
             cs.extend(new_goals);
@@ -205,6 +101,120 @@ pub fn compile_soft_goals_with_names(
         span: Span::SYNTHETIC,
     });
     (d, p, names)
+}
+
+/// A nullary atom.
+fn atom(name: &str) -> Atom {
+    Atom { predicate: Name::synthetic(name), args: Vec::new(), span: Span::SYNTHETIC }
+}
+
+/// `(increase (total-cost) n)`.
+fn cost(n: i64) -> Effect {
+    Effect::IncreaseCost {
+        function: total_cost(),
+        amount: NumericExpr::Number(n),
+        span: Span::SYNTHETIC,
+    }
+}
+
+fn total_cost() -> FunctionTerm {
+    FunctionTerm { name: Name::synthetic(TOTAL_COST), args: Vec::new(), span: Span::SYNTHETIC }
+}
+
+/// A nullary predicate declaration.
+fn decl(name: &str) -> PredicateDecl {
+    PredicateDecl { name: Name::synthetic(name), params: Vec::new(), span: Span::SYNTHETIC }
+}
+
+/// A parameterless internal action.
+fn internal(name: String, precondition: Condition, effect: Effect) -> ActionSchema {
+    ActionSchema {
+        name: Name::synthetic(name),
+        params: Vec::new(),
+        precondition,
+        effect,
+        internal: true,
+        span: Span::SYNTHETIC,
+    }
+}
+
+/// The original actions get costs scaled by the metric's `total-cost` weight (unit costs
+/// when the domain has none, declaring `total-cost`) and run only in normal mode.
+fn gate_original_actions(d: &mut Domain, p: &mut Problem, normal_mode: &str, cost_weight: i64) {
+    let had_costs = d.functions.iter().any(|f| f.name.as_str() == TOTAL_COST);
+    for a in &mut d.actions {
+        if had_costs {
+            scale_costs(&mut a.effect, cost_weight);
+        } else {
+            // A unit-cost domain's metric cannot name `(total-cost)`, so its weight is 0; the
+            // search still trades plan length against the soft goals' weights, one per step.
+            add_to_effect(&mut a.effect, cost(cost_weight.max(1)));
+        }
+        let pre = std::mem::replace(&mut a.precondition, Condition::truth());
+        a.precondition = match pre {
+            Condition::And(mut cs) => {
+                cs.insert(0, Condition::Atom(atom(normal_mode)));
+                Condition::And(cs)
+            }
+            other => Condition::And(vec![Condition::Atom(atom(normal_mode)), other]),
+        };
+    }
+    if had_costs {
+        for item in &mut p.init {
+            if let InitItem::Assign { value, .. } = item {
+                *value = value.saturating_mul(cost_weight);
+            }
+        }
+    } else {
+        d.functions.push(FunctionDecl {
+            name: Name::synthetic(TOTAL_COST),
+            params: Vec::new(),
+            span: Span::SYNTHETIC,
+        });
+        p.init.push(InitItem::Assign { function: total_cost(), value: 0, span: Span::SYNTHETIC });
+    }
+}
+
+/// Per preference: its goal fact and its `collect` and `forgo` actions. Returns the new goals.
+fn add_preference_actions(
+    d: &mut Domain,
+    problem: &Problem,
+    names: &mut SoftGoalNames,
+    mut predicates: HashSet<String>,
+    mut actions: HashSet<String>,
+) -> Vec<Condition> {
+    let weight_of = |name: &str| {
+        problem.metric.as_ref().and_then(|m| m.preference_weights.get(name).copied()).unwrap_or(0)
+    };
+    let mut new_goals = Vec::new();
+    for pref in &problem.preferences {
+        let base = sanitize(pref.name.as_str());
+        let done = fresh(&format!("soft-done-{base}"), &mut predicates);
+        let collect = fresh(&format!("collect-{base}"), &mut actions);
+        let forgo = fresh(&format!("forgo-{base}"), &mut actions);
+        d.predicates.push(decl(&done));
+        let gate = || {
+            vec![
+                Condition::Atom(atom(&names.end_mode)),
+                Condition::Not(Box::new(Condition::Atom(atom(&done)))),
+            ]
+        };
+        let mut collect_pre = gate();
+        collect_pre.push(pref.condition.clone());
+        d.actions.push(internal(
+            collect.clone(),
+            Condition::And(collect_pre),
+            Effect::And(vec![Effect::Add(atom(&done)), cost(0)]),
+        ));
+        d.actions.push(internal(
+            forgo.clone(),
+            Condition::And(gate()),
+            Effect::And(vec![Effect::Add(atom(&done)), cost(weight_of(pref.name.as_str()))]),
+        ));
+        new_goals.push(Condition::Atom(atom(&done)));
+        names.preferences.push((pref.name.text.clone(), done, collect, forgo));
+    }
+    new_goals
 }
 
 /// `base`, or `base-2`, `base-3`, ... : the first not in `taken` (which it is then added to).

@@ -37,10 +37,19 @@ impl Ordering {
     }
 }
 
-const NEW: u8 = 0;
-const OPEN: u8 = 1;
-const CLOSED: u8 = 2;
-const DEAD: u8 = 3;
+/// Where a search node is (Fast Downward's `SearchNode` statuses).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Status {
+    /// Registered, not yet evaluated.
+    New,
+    /// In the open list.
+    Open,
+    /// Expanded.
+    Closed,
+    /// The heuristic proved that no plan goes through it.
+    DeadEnd,
+}
+
 const ROOT: u32 = u32::MAX;
 
 #[derive(Clone, Copy, Debug)]
@@ -49,11 +58,21 @@ struct Node {
     h: u64,
     parent: StateId,
     op: OpId,
-    status: u8,
+    status: Status,
 }
 
-/// (key, tie, insertion order, g at insertion, state)
-type Entry = (u64, u64, u64, u64, StateId);
+/// An open-list entry, ordered field by field: the ordering's key, its tie-breaker, then
+/// insertion order (FIFO among equals).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+struct Entry {
+    key: u64,
+    tie: u64,
+    seq: u64,
+    /// The node's g when it was pushed: an entry whose node has since been reached more
+    /// cheaply is stale.
+    g: u64,
+    state: StateId,
+}
 
 /// Eager best-first search.
 pub struct BestFirst<'a> {
@@ -104,15 +123,15 @@ impl<'a> BestFirst<'a> {
         let n = self.nodes[id as usize];
         let (k, tie) = self.order.key(n.g, n.h);
         self.seq += 1;
-        self.open.push((k, tie, self.seq, n.g, id), preferred);
+        self.open.push(Entry { key: k, tie, seq: self.seq, g: n.g, state: id }, preferred);
     }
 
     fn pop(&mut self) -> Option<StateId> {
         loop {
-            let (_, _, _, g, id) = self.open.pop()?;
-            let n = &self.nodes[id as usize];
-            if n.status == OPEN && n.g == g {
-                return Some(id);
+            let e = self.open.pop()?;
+            let n = &self.nodes[e.state as usize];
+            if n.status == Status::Open && n.g == e.g {
+                return Some(e.state);
             }
         }
     }
@@ -127,7 +146,13 @@ impl<'a> BestFirst<'a> {
         let init = self.task.initial_state();
         let (id, _) = self.reg.insert(init.words());
         let h = self.evaluate(init.words());
-        self.nodes.push(Node { g: 0, h: h.unwrap_or(0), parent: ROOT, op: 0, status: OPEN });
+        self.nodes.push(Node {
+            g: 0,
+            h: h.unwrap_or(0),
+            parent: ROOT,
+            op: 0,
+            status: Status::Open,
+        });
         match h {
             None => Some(Outcome::ProvedUnsolvable),
             Some(h) => {
@@ -155,7 +180,7 @@ impl Engine for BestFirst<'_> {
             return Some(Outcome::ProvedUnsolvable);
         };
         let node = self.nodes[id as usize];
-        self.nodes[id as usize].status = CLOSED;
+        self.nodes[id as usize].status = Status::Closed;
         self.counters.expanded += 1;
         if self.order != Ordering::Greedy {
             let (f, _) = self.order.key(node.g, node.h);
@@ -185,9 +210,9 @@ impl Engine for BestFirst<'_> {
             let g = node.g.saturating_add(self.task.operators[op as usize].cost);
             let preferred = self.marks.is_preferred(op);
             if is_new {
-                self.nodes.push(Node { g, h: 0, parent: id, op, status: NEW });
+                self.nodes.push(Node { g, h: 0, parent: id, op, status: Status::New });
                 match self.evaluate(&next) {
-                    None => self.nodes[sid as usize].status = DEAD,
+                    None => self.nodes[sid as usize].status = Status::DeadEnd,
                     Some(h) => {
                         // Pathmax: h(s) ≤ h*(s) ≤ c + h*(s'), so h(s) - c bounds h*(s') too;
                         // it only lifts inconsistent admissible values (LM-cut's).
@@ -198,19 +223,22 @@ impl Engine for BestFirst<'_> {
                         }
                         let n = &mut self.nodes[sid as usize];
                         n.h = h;
-                        n.status = OPEN;
+                        n.status = Status::Open;
                         self.push(sid, preferred);
                     }
                 }
             } else {
                 let n = &mut self.nodes[sid as usize];
-                if n.status == DEAD || g >= n.g || (n.status == CLOSED && !self.reopen) {
+                if n.status == Status::DeadEnd
+                    || g >= n.g
+                    || (n.status == Status::Closed && !self.reopen)
+                {
                     continue;
                 }
                 n.g = g;
                 n.parent = id;
                 n.op = op;
-                n.status = OPEN;
+                n.status = Status::Open;
                 self.push(sid, preferred);
             }
         }

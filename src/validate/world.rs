@@ -1,8 +1,8 @@
 //! The validator's view of a task's universe: objects with their types, predicates, interned
 //! ground atoms and states as bitsets over atom ids.
 
-use crate::pddl::{Domain, Problem, TypeSpec, TypedName};
-use std::collections::{HashMap, HashSet};
+use crate::pddl::{Domain, Problem, TypeHierarchy, TypeSpec, TypedName};
+use std::collections::HashMap;
 
 /// An object (problem object or domain constant) by index.
 pub(super) type ObjId = u32;
@@ -57,14 +57,13 @@ impl World {
             id
         };
         let object_type = intern_type("object", &mut type_ids);
-        let mut parents: HashMap<u32, Vec<u32>> = HashMap::new();
         for decl in &domain.types {
-            let child = intern_type(decl.name.as_str(), &mut type_ids);
+            intern_type(decl.name.as_str(), &mut type_ids);
             for p in &decl.parent.0 {
-                let pid = intern_type(p.as_str(), &mut type_ids);
-                parents.entry(child).or_default().push(pid);
+                intern_type(p.as_str(), &mut type_ids);
             }
         }
+        let hierarchy = TypeHierarchy::new(domain);
 
         let mut objects = Vec::new();
         let mut object_ids: HashMap<String, ObjId> = HashMap::new();
@@ -100,19 +99,16 @@ impl World {
         let mut object_types = Vec::with_capacity(objects.len());
         let mut members: Vec<Vec<ObjId>> = vec![Vec::new(); ntypes];
         for (o, tys) in declared.iter().enumerate() {
-            // Every ancestor of every declared type (cycles are cut by the visited set).
-            let mut seen: HashSet<u32> = HashSet::new();
-            let mut stack: Vec<u32> = tys.clone();
-            stack.push(object_type);
-            while let Some(t) = stack.pop() {
-                if seen.insert(t) {
-                    if let Some(ps) = parents.get(&t) {
-                        stack.extend(ps.iter().copied());
-                    }
-                }
+            // Every declared type with its ancestors, and `object`.
+            let mut v: Vec<u32> = vec![object_type];
+            for &t in tys {
+                let name = type_names.get(t as usize).map_or("object", |s| s.as_str());
+                v.extend(
+                    hierarchy.self_and_ancestors(name).iter().filter_map(|a| type_ids.get(*a)),
+                );
             }
-            let mut v: Vec<u32> = seen.into_iter().collect();
             v.sort_unstable();
+            v.dedup();
             for &t in &v {
                 if let Some(m) = members.get_mut(t as usize) {
                     m.push(o as ObjId);
