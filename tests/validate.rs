@@ -857,7 +857,12 @@ fn bundled_domains_have_their_stated_properties() {
     let final_state = |r: &cogent::planner::PlanReport| {
         r.validation.as_ref().map(|v| v.final_state.clone()).unwrap_or_default()
     };
-    // (domain, problem, optimal cost, facts true at the end, facts false at the end)
+    // (domain, problem, optimal cost, facts true at the end, facts false at the end).
+    // Every optimal cost here was checked once with Fast Downward's A* + LM-cut
+    // (`../shared/tools/fast-downward DOMAIN PROBLEM --search "astar(lmcut())"`, 2026-12-16):
+    // beer 7 and fridge-closed 8, microwave 11 and door-closed 12, cube-black-dot 7,
+    // cube-black-dot-large 15 and three-dots 23, tidy-table 7, glass-of-water 5 (and kitchen
+    // 19, bake 12, stated in domains/README.md).
     type Expectation =
         (&'static str, &'static str, i64, &'static [&'static str], &'static [&'static str]);
     let expectations: &[Expectation] = &[
