@@ -4,6 +4,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod bench;
+pub mod budget;
 pub mod cache;
 pub mod check;
 pub mod export_ros2;
