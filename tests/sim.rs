@@ -186,30 +186,31 @@ fn cube_task_runs_with_every_expectation_met_and_logs_mcap() {
         })
         .collect();
     topics.sort();
-    assert_eq!(
-        topics,
-        vec![
-            ("/cogent/plan".to_string(), "cogent/PlanEvent".to_string(), "json".to_string()),
-            (
-                "/joint_states".to_string(),
-                "sensor_msgs/msg/JointState".to_string(),
-                "cdr".to_string()
-            ),
-            ("/tf".to_string(), "tf2_msgs/msg/TFMessage".to_string(), "cdr".to_string()),
-        ]
-    );
+    let mut want: Vec<(String, String, String)> = cogent::sim::mcap_log::TOPICS
+        .iter()
+        .map(|t| (t.name.to_string(), t.ros_type.to_string(), "cdr".to_string()))
+        .collect();
+    want.sort();
+    assert_eq!(topics, want);
+    assert!(summary.schemas.values().all(|s| s.encoding == "ros2msg"));
     for s in summary.schemas.values().filter(|s| s.encoding == "ros2msg") {
         let text = String::from_utf8_lossy(&s.data);
-        assert!(text.contains("MSG: std_msgs/Header"), "{} schema lacks its dependencies", s.name);
+        assert!(
+            text.contains("MSG: std_msgs/Header") || !text.contains("std_msgs/Header "),
+            "{} schema lacks its dependencies",
+            s.name
+        );
     }
     let stats = summary.stats.unwrap_or_else(|| panic!("no statistics"));
-    assert_eq!(stats.channel_count, 3);
+    assert_eq!(stats.channel_count as usize, cogent::sim::mcap_log::TOPICS.len());
     let mut last = 0u64;
+    let mut first = None;
     let mut count = 0;
     for m in mcap::MessageStream::new(&bytes).unwrap_or_else(|e| panic!("{e}")) {
         let m = m.unwrap_or_else(|e| panic!("{e}"));
         assert!(m.log_time >= last, "timestamps go back: {} after {last}", m.log_time);
         last = m.log_time;
+        first.get_or_insert(m.log_time);
         count += 1;
     }
     assert_eq!(count as u64, stats.message_count);
@@ -223,9 +224,9 @@ fn cube_task_runs_with_every_expectation_met_and_logs_mcap() {
         report.sim_time
     );
     assert!(
-        (last as f64 * 1e-9 - report.sim_time).abs() < 0.2,
-        "last stamp {} vs sim time {}",
-        last as f64 * 1e-9,
+        ((last - first.unwrap_or(0)) as f64 * 1e-9 - report.sim_time).abs() < 0.2,
+        "stamps span {} s vs sim time {}",
+        (last - first.unwrap_or(0)) as f64 * 1e-9,
         report.sim_time
     );
     assert_eq!(log.plan_events.iter().filter(|e| e.event == "start").count(), 7);

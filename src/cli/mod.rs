@@ -13,6 +13,7 @@ pub mod replay;
 pub mod seeded;
 pub mod seeded_review;
 pub mod sim;
+pub mod sim_log;
 pub mod solve;
 pub mod tui;
 pub mod validate;

@@ -1,4 +1,4 @@
-//! `cogent sim DOMAIN PROBLEM [PLANFILE] [--mcap FILE] [--realtime] [--json] [--bench]`: run a
+//! `cogent sim DOMAIN PROBLEM [PLANFILE] [--mcap FILE|DIR] [--bag DIR] [--realtime] [--json] [--bench]`: run a
 //! plan on the simulated Panda, monitoring each step against what the plan expects.
 //!
 //! Exit codes: 0 every step's expected facts held and the perceivable goal atoms hold in the
@@ -27,9 +27,15 @@ pub struct SimArgs {
     pub problem: PathBuf,
     /// The plan, IPC form: one `(action args...)` per line, `;` comments.
     pub plan: Option<PathBuf>,
-    /// Write the run's MCAP log (/joint_states, /tf, /cogent/plan) here.
-    #[arg(long)]
+    /// Write the run's MCAP log (ROS 2: /robot_description, /tf, /joint_states, /clock,
+    /// /cogent/plan, /cogent/scene, ...): FILE.mcap, or a directory for
+    /// `DIR/<timestamp>-<slug>.mcap`. Re-plans go into the same file.
+    #[arg(long, conflicts_with = "bag")]
     pub mcap: Option<PathBuf>,
+    /// Write the run as a rosbag2 directory (metadata.yaml and one .mcap), as `ros2 bag
+    /// record -s mcap -o DIR` does; DIR must not exist.
+    #[arg(long)]
+    pub bag: Option<PathBuf>,
     /// Pace the simulation to wall-clock time.
     #[arg(long)]
     pub realtime: bool,
@@ -114,27 +120,10 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
     // Only a validated plan is executed: a given plan file goes through the validator, and
     // without one the planner (which validates what it finds) plans first.
     let text = match &args.plan {
-        Some(plan_path) => {
-            let text = std::fs::read_to_string(plan_path)
-                .with_context(|| format!("cannot read {}", plan_path.display()))?;
-            let steps = match crate::validate::parse_plan(&text) {
-                Ok(s) => s,
-                Err(e) => {
-                    eprintln!("error: {}: {e}", plan_path.display());
-                    return Ok(exit::INPUT_ERROR);
-                }
-            };
-            let v = crate::validate::validate(&domain, &problem, &steps);
-            if let Some(f) = v.failure {
-                eprintln!(
-                    "the plan is not valid, so it is not executed: {}{}",
-                    f.step.map(|s| format!("step {s}: ")).unwrap_or_default(),
-                    f.reason
-                );
-                return Ok(exit::INVALID);
-            }
-            text
-        }
+        Some(plan_path) => match validated_plan(&domain, &problem, plan_path)? {
+            Ok(text) => text,
+            Err(code) => return Ok(code),
+        },
         None => {
             let report = crate::planner::plan(
                 &domain,
@@ -155,6 +144,22 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
     let (scene, skills) = load_scene_and_skills(args.scene.as_deref(), args.skills.as_deref())?;
     let bench = if args.bench { Some(bench_stepping(&scene, 10.0)?) } else { None };
     let mut world = SimWorld::new(scene)?;
+    let mut inputs: Vec<&Path> = vec![&args.domain, &args.problem];
+    inputs
+        .extend([&args.plan, &args.scene, &args.skills].into_iter().flatten().map(|p| p.as_path()));
+    let recorder = match crate::cli::sim_log::open_recorder(
+        args.mcap.as_deref(),
+        args.bag.as_deref(),
+        &problem.name.to_string(),
+        &inputs,
+        &world,
+    ) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(exit::INPUT_ERROR);
+        }
+    };
     let perceivable_preds: Vec<String> =
         world.scene.perception.predicates().iter().map(|s| s.to_string()).collect();
     // Execute; on a mismatch, re-plan from the perceived state (the seed's "adapts when the
@@ -165,18 +170,12 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
     let report = loop {
         let plan = parse_plan(&text).context("the plan")?;
         let expected = expectations(&domain, &current, &plan)?;
-        let mcap = args.mcap.as_ref().map(|p| {
-            if attempt == 0 {
-                p.clone()
-            } else {
-                p.with_extension(format!("replan-{attempt}.mcap"))
-            }
-        });
         let opts = RunOptions {
             expected,
             goal: goal.clone(),
             realtime: args.realtime,
-            mcap,
+            mcap: None,
+            recorder: recorder.clone(),
             perturbations: Vec::new(),
         };
         let report = run_plan(&mut world, &plan, &skills, &opts)?;
@@ -230,6 +229,11 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
     let perceivable =
         world.scene.perception.predicates().iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let ok = report.outcome == Outcome::Completed && report.goal_held;
+    let recording = match &recorder {
+        Some(r) => Some(r.finish(&world, &report)?),
+        None => None,
+    };
+    let log_path = recording.as_ref().and_then(|r| r.bag.clone().or_else(|| r.path.clone()));
 
     if args.json {
         let mut v = serde_json::to_value(&report)?;
@@ -243,11 +247,14 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
                 );
             }
             m.insert("ok".into(), serde_json::json!(ok));
+            if let Some(p) = &log_path {
+                m.insert("log".into(), serde_json::json!(p.display().to_string()));
+            }
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print_human(&report, &goal, &perceivable);
-        if let Some(p) = &args.mcap {
+        if let Some(p) = &log_path {
             println!("log: {}", p.display());
         }
         if let Some(b) = bench {
@@ -262,6 +269,35 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         }
     }
     Ok(if ok { exit::OK } else { exit::INVALID })
+}
+
+/// Reads and validates a plan file against the domain and problem. `Ok(Err(code))` is a
+/// refusal already reported on stderr: 2 for a plan that does not parse, 1 for an invalid
+/// plan (which is never executed).
+pub fn validated_plan(
+    domain: &crate::pddl::Domain,
+    problem: &crate::pddl::Problem,
+    plan_path: &Path,
+) -> anyhow::Result<Result<String, i32>> {
+    let text = std::fs::read_to_string(plan_path)
+        .with_context(|| format!("cannot read {}", plan_path.display()))?;
+    let steps = match crate::validate::parse_plan(&text) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {}: {e}", plan_path.display());
+            return Ok(Err(exit::INPUT_ERROR));
+        }
+    };
+    let v = crate::validate::validate(domain, problem, &steps);
+    if let Some(f) = v.failure {
+        eprintln!(
+            "the plan is not valid, so it is not executed: {}{}",
+            f.step.map(|s| format!("step {s}: ")).unwrap_or_default(),
+            f.reason
+        );
+        return Ok(Err(exit::INVALID));
+    }
+    Ok(Ok(text))
 }
 
 fn print_human(report: &SimReport, goal: &[String], perceivable: &[String]) {

@@ -9,7 +9,7 @@
 //! [`run_plan`] runs on the caller's thread; [`spawn_execution`] on a background thread that
 //! streams [`SimEvent`]s (joint states, action progress, sim time, real-time factor).
 
-use super::mcap_log::{McapLog, PlanEvent};
+use super::mcap_log::{PlanEvent, RunRecorder};
 use super::perception::{compare_facts, perceive};
 use super::plan_file::Step;
 use super::skills::{compile, Segment, SkillKind, SkillTable};
@@ -63,8 +63,10 @@ pub struct RunOptions {
     pub goal: Vec<String>,
     /// Pace the simulation to wall-clock time.
     pub realtime: bool,
-    /// Write an MCAP log here.
+    /// Write an MCAP log of this execution alone here (ignored when `recorder` is set).
     pub mcap: Option<PathBuf>,
+    /// The run's log, shared by every attempt; whoever opened it finishes it.
+    pub recorder: Option<RunRecorder>,
     pub perturbations: Vec<Perturbation>,
 }
 
@@ -156,7 +158,7 @@ const REST_TIME: f64 = 0.2;
 
 struct Ctx<'a> {
     sink: &'a mut dyn FnMut(SimEvent),
-    log: Option<McapLog>,
+    log: Option<RunRecorder>,
     cancel: &'a CancelToken,
     realtime: bool,
     wall_start: Instant,
@@ -198,14 +200,8 @@ impl Ctx<'_> {
         if n % JOINTS_LOG_EVERY == 0 || n % EVENT_EVERY == 0 {
             let st = world.robot.joint_state(&mut world.physics, true);
             if n % JOINTS_LOG_EVERY == 0 {
-                if let Some(log) = &mut self.log {
-                    log.joint_state(
-                        world.time,
-                        &self.names,
-                        &st.position,
-                        &st.velocity,
-                        &st.effort,
-                    )?;
+                if let Some(log) = &self.log {
+                    log.joint_state(world, &st)?;
                 }
             }
             if n % EVENT_EVERY == 0 {
@@ -232,8 +228,8 @@ impl Ctx<'_> {
             }
         }
         if n % TF_LOG_EVERY == 0 {
-            if let Some(log) = &mut self.log {
-                log.tf(world.time, &world.frames())?;
+            if let Some(log) = &self.log {
+                log.tf(world)?;
             }
         }
         if self.realtime {
@@ -326,6 +322,9 @@ fn run_segment(
             let start = world.robot.target_q.get(7).copied().unwrap_or(*position);
             let n = ((duration / DT).round() as usize).max(1);
             let vel = (position - start) / duration.max(DT);
+            if let Some(log) = &ctx.log {
+                log.gripper_command(world, 2.0 * position, *duration)?;
+            }
             for k in 0..n {
                 let s = (k + 1) as f64 / n as f64;
                 set_fingers(world, start + (position - start) * s, vel);
@@ -371,10 +370,14 @@ pub fn execute(
     cancel: &CancelToken,
     sink: &mut dyn FnMut(SimEvent),
 ) -> Result<SimReport, SimError> {
-    let log = match &opts.mcap {
-        Some(p) => Some(McapLog::create(p)?),
-        None => None,
+    let (log, owned_log) = match (&opts.recorder, &opts.mcap) {
+        (Some(r), _) => (Some(r.clone()), false),
+        (None, Some(p)) => (Some(RunRecorder::create(p, world)?), true),
+        (None, None) => (None, false),
     };
+    if let Some(log) = &log {
+        log.begin_attempt(world, &plan.iter().map(|s| s.to_string()).collect::<Vec<_>>())?;
+    }
     sink(SimEvent::Started { steps: plan.iter().map(|s| s.to_string()).collect() });
     let names = world.joint_names();
     let mut ctx = Ctx {
@@ -410,7 +413,7 @@ pub fn execute(
             sim_time: world.time,
             ..PlanEvent::default()
         };
-        if let Some(log) = &mut ctx.log {
+        if let Some(log) = &ctx.log {
             log.plan_event(&plan_ev)?;
         }
         let Some(kind) = skills.skill(&step.action) else {
@@ -488,8 +491,9 @@ pub fn execute(
         plan_ev.sim_time = world.time;
         plan_ev.facts = perceived;
         plan_ev.missing = diff.missing.clone();
+        plan_ev.unexpected = diff.unexpected.clone();
         plan_ev.notes = report.notes.clone();
-        if let Some(log) = &mut ctx.log {
+        if let Some(log) = &ctx.log {
             log.plan_event(&plan_ev)?;
         }
         (ctx.sink)(SimEvent::StepDone(report.clone()));
@@ -519,15 +523,11 @@ pub fn execute(
         real_time_factor: if wall_time > 0.0 { sim_time / wall_time } else { 0.0 },
         physics_steps: world.steps - start_steps,
     };
-    if let Some(mut log) = ctx.log.take() {
-        log.plan_event(&PlanEvent {
-            event: "finished".into(),
-            step: report.steps.len(),
-            sim_time: world.time,
-            facts: final_facts,
-            ..PlanEvent::default()
-        })?;
-        log.finish()?;
+    if let Some(log) = ctx.log.take() {
+        log.end_attempt(world, &report)?;
+        if owned_log {
+            log.finish(world, &report)?;
+        }
     }
     (ctx.sink)(SimEvent::Finished(report.clone()));
     Ok(report)

@@ -1,263 +1,649 @@
-//! The run log: an MCAP file that Foxglove and rosbag2 (MCAP storage) can open.
+//! The run log: one MCAP file per run (every attempt, re-plans included) laid out as a
+//! rosbag2 recording, so `ros2 bag`, rosbags and Foxglove read it whole. Every channel is
+//! `cdr` with a `ros2msg` schema (the MCAP ros2 profile) and carries the
+//! `offered_qos_profiles` metadata rosbag2 writes.
 //!
-//! - `/joint_states`: `sensor_msgs/msg/JointState`, `ros2msg` schema, CDR (little endian,
-//!   with the 4-byte encapsulation header) through `cdr-encoding`;
-//! - `/tf`: `tf2_msgs/msg/TFMessage`, every link and cube as a child of `world`;
-//! - `/cogent/plan`: JSON events (action start and end, perceived facts).
+//! | topic | type | QoS |
+//! | --- | --- | --- |
+//! | `/robot_description` | `std_msgs/msg/String` (the URDF) | reliable, transient local |
+//! | `/tf_static` | `tf2_msgs/msg/TFMessage` (`world` → root, fixed joints) | reliable, transient local |
+//! | `/tf` | `tf2_msgs/msg/TFMessage` (moving joints, cubes under `world`), 20 Hz | reliable, volatile |
+//! | `/joint_states` | `sensor_msgs/msg/JointState`, 100 Hz | reliable, volatile |
+//! | `/clock` | `rosgraph_msgs/msg/Clock`, 100 Hz | reliable, volatile |
+//! | `/cogent/gripper` | `cogent_msgs/msg/GripperState`, 100 Hz | reliable, volatile |
+//! | `/cogent/gripper_command` | `cogent_msgs/msg/GripperCommand` | reliable, volatile |
+//! | `/cogent/plan` | `cogent_msgs/msg/PlanEvent` | reliable, volatile |
+//! | `/cogent/scene` | `visualization_msgs/msg/MarkerArray`, 1 Hz | reliable, volatile |
 //!
-//! Log and publish times are sim time in nanoseconds.
+//! Time: the epoch is the wall clock when the recording starts; every stamp, log time and
+//! publish time is that epoch plus the sim time elapsed since then (what a `use_sim_time`
+//! node sees on `/clock`). The epoch is also kept in the file's `cogent` metadata record.
+//!
+//! A [`RunRecorder`] is opened once per run and handed to each execution through
+//! `RunOptions::recorder`; the caller that opened it closes it with [`RunRecorder::finish`],
+//! which writes the run's outcome as the last plan event.
 
-use super::SimError;
-use byteorder::LittleEndian;
-use nalgebra::Isometry3;
+use super::robot::JointState;
+use super::ros2::markers::{marker_array, world_shapes};
+use super::ros2::msgs::{
+    decode_cdr, encode_cdr, schema, ClockMsg, GripperCommandMsg, GripperStateMsg, HeaderMsg,
+    JointStateMsg, PlanEventMsg, StringMsg, TfMessageMsg, TimeMsg, TransformMsg,
+    TransformStampedMsg,
+};
+use super::ros2::robot_model::{FrameTransform, RobotModel};
+use super::scene::PANDA_URDF;
+use super::world::SimWorld;
+use super::{Outcome, SimError, SimReport};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::BufWriter;
-use std::path::Path;
+use std::io::{BufWriter, Cursor, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
-const SEP: &str =
-    "================================================================================";
-
-/// ros2msg schema text of `sensor_msgs/msg/JointState` with its dependencies.
-pub fn joint_state_schema() -> String {
+/// rosbag2's `offered_qos_profiles` for a reliable publisher, volatile or transient local
+/// (the Humble form: integer policies, "infinite" durations).
+pub fn offered_qos_profiles(transient_local: bool) -> String {
+    const INF: &str = "    sec: 9223372036\n    nsec: 854775807";
     format!(
-        "std_msgs/Header header\n\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n\n{SEP}\nMSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n\n{SEP}\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n"
+        "- history: 3\n  depth: 0\n  reliability: 1\n  durability: {}\n  deadline:\n{INF}\n  lifespan:\n{INF}\n  liveliness: 1\n  liveliness_lease_duration:\n{INF}\n  avoid_ros_namespace_conventions: false",
+        if transient_local { 1 } else { 2 }
     )
 }
 
-/// ros2msg schema text of `tf2_msgs/msg/TFMessage` with its dependencies.
-pub fn tf_message_schema() -> String {
-    format!(
-        "geometry_msgs/TransformStamped[] transforms\n\n{SEP}\nMSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n\n{SEP}\nMSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n\n{SEP}\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n\n{SEP}\nMSG: geometry_msgs/Transform\ngeometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n\n{SEP}\nMSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n\n{SEP}\nMSG: geometry_msgs/Quaternion\nfloat64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n"
-    )
+/// A channel of the log: topic, ROS type, and whether it is latched (transient local).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Topic {
+    pub name: &'static str,
+    pub ros_type: &'static str,
+    pub transient_local: bool,
 }
 
-const PLAN_EVENT_SCHEMA: &str = r#"{"type":"object","properties":{"event":{"type":"string"},"step":{"type":"integer"},"action":{"type":"string"},"args":{"type":"array","items":{"type":"string"}},"sim_time":{"type":"number"},"facts":{"type":"array","items":{"type":"string"}},"missing":{"type":"array","items":{"type":"string"}},"notes":{"type":"array","items":{"type":"string"}}}}"#;
+/// Every channel the log writes, in registration order.
+pub const TOPICS: &[Topic] = &[
+    Topic { name: "/robot_description", ros_type: "std_msgs/msg/String", transient_local: true },
+    Topic { name: "/tf_static", ros_type: "tf2_msgs/msg/TFMessage", transient_local: true },
+    Topic { name: "/tf", ros_type: "tf2_msgs/msg/TFMessage", transient_local: false },
+    Topic { name: "/joint_states", ros_type: "sensor_msgs/msg/JointState", transient_local: false },
+    Topic { name: "/clock", ros_type: "rosgraph_msgs/msg/Clock", transient_local: false },
+    Topic {
+        name: "/cogent/gripper",
+        ros_type: "cogent_msgs/msg/GripperState",
+        transient_local: false,
+    },
+    Topic {
+        name: "/cogent/gripper_command",
+        ros_type: "cogent_msgs/msg/GripperCommand",
+        transient_local: false,
+    },
+    Topic { name: "/cogent/plan", ros_type: "cogent_msgs/msg/PlanEvent", transient_local: false },
+    Topic {
+        name: "/cogent/scene",
+        ros_type: "visualization_msgs/msg/MarkerArray",
+        transient_local: false,
+    },
+];
 
-/// `builtin_interfaces/Time`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct TimeMsg {
-    pub sec: i32,
-    pub nanosec: u32,
-}
-
-impl TimeMsg {
-    /// From nanoseconds.
-    pub fn from_nanos(ns: u64) -> Self {
-        TimeMsg { sec: (ns / 1_000_000_000) as i32, nanosec: (ns % 1_000_000_000) as u32 }
-    }
-    /// To seconds.
-    pub fn seconds(&self) -> f64 {
-        self.sec as f64 + self.nanosec as f64 * 1e-9
-    }
-}
-
-/// `std_msgs/Header`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct HeaderMsg {
-    pub stamp: TimeMsg,
-    pub frame_id: String,
-}
-
-/// `sensor_msgs/msg/JointState`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct JointStateMsg {
-    pub header: HeaderMsg,
-    pub name: Vec<String>,
-    pub position: Vec<f64>,
-    pub velocity: Vec<f64>,
-    pub effort: Vec<f64>,
-}
-
-/// `geometry_msgs/Vector3`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Vector3Msg {
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-}
-
-/// `geometry_msgs/Quaternion`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct QuaternionMsg {
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-    pub w: f64,
-}
-
-/// `geometry_msgs/Transform`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct TransformMsg {
-    pub translation: Vector3Msg,
-    pub rotation: QuaternionMsg,
-}
-
-/// `geometry_msgs/TransformStamped`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct TransformStampedMsg {
-    pub header: HeaderMsg,
-    pub child_frame_id: String,
-    pub transform: TransformMsg,
-}
-
-/// `tf2_msgs/msg/TFMessage`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct TfMessageMsg {
-    pub transforms: Vec<TransformStampedMsg>,
-}
-
-/// CDR little-endian encapsulation header.
-const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
-
-/// Serialises a message as ROS 2 CDR (encapsulation header + little-endian payload).
-pub fn encode_cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, SimError> {
-    let mut out = CDR_LE_HEADER.to_vec();
-    out.extend(cdr_encoding::to_vec::<T, LittleEndian>(msg)?);
-    Ok(out)
-}
-
-/// Decodes a ROS 2 CDR message written by [`encode_cdr`] (little endian only).
-pub fn decode_cdr<T: for<'de> Deserialize<'de>>(data: &[u8]) -> Result<T, SimError> {
-    match data {
-        [0x00, 0x01, _, _, rest @ ..] => Ok(cdr_encoding::from_bytes::<T, LittleEndian>(rest)?.0),
-        _ => Err(SimError::Cdr("not a little-endian CDR message".into())),
-    }
-}
-
-/// A JSON event on `/cogent/plan`.
+/// A plan event, as the executor reports it and the reader hands it back.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlanEvent {
-    /// `start`, `end`, `perceived`, `mismatch` or `finished`.
+    /// `attempt`, `start`, `end`, `mismatch`, `attempt-end` or `outcome`.
     pub event: String,
     pub step: usize,
     pub action: String,
     pub args: Vec<String>,
+    /// Sim time (s) since the recording started.
     pub sim_time: f64,
     #[serde(default)]
     pub facts: Vec<String>,
     #[serde(default)]
     pub missing: Vec<String>,
     #[serde(default)]
+    pub unexpected: Vec<String>,
+    #[serde(default)]
     pub notes: Vec<String>,
+    /// Which attempt of the run (0 = the first plan, then one per re-plan).
+    #[serde(default)]
+    pub attempt: u32,
+    /// On `attempt-end`: the attempt's outcome kind; on `outcome`: `completed` or `failed`.
+    #[serde(default)]
+    pub outcome: String,
 }
 
-/// Writes a run's MCAP file.
-pub struct McapLog {
-    writer: mcap::Writer<BufWriter<File>>,
-    joint_states: u16,
-    tf: u16,
-    plan: u16,
+/// Where the log goes.
+enum Target {
+    /// A file, written under a temporary name beside it and renamed when finished.
+    File { path: PathBuf },
+    /// A rosbag2 directory: `metadata.yaml` and `<dir name>_0.mcap`.
+    Bag { dir: PathBuf, file: PathBuf },
+    /// Kept in memory (handed back by `finish`).
+    Memory,
+}
+
+enum Sink {
+    File(BufWriter<tempfile::NamedTempFile>),
+    Memory(Cursor<Vec<u8>>),
+}
+
+impl Write for Sink {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self {
+            Sink::File(f) => f.write(buf),
+            Sink::Memory(m) => m.write(buf),
+        }
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self {
+            Sink::File(f) => f.flush(),
+            Sink::Memory(m) => m.flush(),
+        }
+    }
+}
+
+impl Seek for Sink {
+    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
+        match self {
+            Sink::File(f) => f.seek(pos),
+            Sink::Memory(m) => m.seek(pos),
+        }
+    }
+}
+
+/// Per-channel message counts and the time span, for `metadata.yaml` and reports.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RecordingStats {
+    /// Topic → message count.
+    pub counts: BTreeMap<String, u64>,
+    /// First and last log time (ns since the Unix epoch).
+    pub start_ns: u64,
+    pub end_ns: u64,
+}
+
+/// A finished recording.
+#[derive(Debug)]
+pub struct Recording {
+    /// The `.mcap` file (inside the bag directory for a bag), or `None` in memory.
+    pub path: Option<PathBuf>,
+    /// The bag directory, for a bag.
+    pub bag: Option<PathBuf>,
+    /// The file's bytes, for an in-memory recording.
+    pub bytes: Option<Vec<u8>>,
+    pub stats: RecordingStats,
+    /// The run's outcome as written: `completed` or `failed`.
+    pub outcome: String,
+}
+
+struct Inner {
+    writer: Option<mcap::Writer<Sink>>,
+    target: Target,
+    channels: BTreeMap<&'static str, u16>,
+    model: RobotModel,
     seq: u32,
+    /// Wall clock at the start (ns since the Unix epoch).
+    epoch_ns: u64,
+    /// Sim time at the start (s).
+    sim_origin: f64,
+    attempt: u32,
+    attempts_begun: u32,
+    /// Last commanded finger opening (m).
+    command_width: f64,
+    next_scene: f64,
+    last_ns: u64,
+    stats: RecordingStats,
+    finished: Option<String>,
 }
 
-fn nanos(t: f64) -> u64 {
-    (t.max(0.0) * 1e9).round() as u64
+/// The run log writer: opened once per run, shared by every attempt (a cheap clone of one
+/// handle), closed once by [`RunRecorder::finish`].
+#[derive(Clone)]
+pub struct RunRecorder {
+    inner: Arc<Mutex<Inner>>,
 }
 
-impl McapLog {
-    /// Creates the file and registers the three channels.
-    pub fn create(path: &Path) -> Result<McapLog, SimError> {
-        let file = File::create(path)
-            .map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
-        let mut writer = mcap::WriteOptions::new()
-            .profile("ros2")
-            .library("cogent")
-            .create(BufWriter::new(file))?;
-        let js = writer.add_schema(
-            "sensor_msgs/msg/JointState",
-            "ros2msg",
-            joint_state_schema().as_bytes(),
-        )?;
-        let tfs = writer.add_schema(
-            "tf2_msgs/msg/TFMessage",
-            "ros2msg",
-            tf_message_schema().as_bytes(),
-        )?;
-        let ps =
-            writer.add_schema("cogent/PlanEvent", "jsonschema", PLAN_EVENT_SCHEMA.as_bytes())?;
-        let meta = BTreeMap::new();
-        let joint_states = writer.add_channel(js, "/joint_states", "cdr", &meta)?;
-        let tf = writer.add_channel(tfs, "/tf", "cdr", &meta)?;
-        let plan = writer.add_channel(ps, "/cogent/plan", "json", &meta)?;
-        Ok(McapLog { writer, joint_states, tf, plan, seq: 0 })
+impl std::fmt::Debug for RunRecorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("RunRecorder")
+    }
+}
+
+/// Period of `/cogent/scene` (s of sim time).
+const SCENE_PERIOD: f64 = 1.0;
+
+fn io_err(path: &Path, source: std::io::Error) -> SimError {
+    SimError::Io { path: path.to_path_buf(), source }
+}
+
+/// A temporary file beside the target, readable like any file the user writes.
+fn partial_file() -> tempfile::Builder<'static, 'static> {
+    let mut b = tempfile::Builder::new();
+    b.prefix(".cogent-").suffix(".mcap.partial");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    b
+}
+
+fn poisoned() -> SimError {
+    SimError::Mcap("the run log was poisoned by a panic in another thread".into())
+}
+
+impl RunRecorder {
+    /// Opens `path` (written as a temporary file beside it, renamed by `finish`).
+    pub fn create(path: &Path, world: &SimWorld) -> Result<RunRecorder, SimError> {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let tmp = partial_file().tempfile_in(&dir).map_err(|e| io_err(&dir, e))?;
+        Self::open(
+            Sink::File(BufWriter::new(tmp)),
+            Target::File { path: path.to_path_buf() },
+            world,
+        )
     }
 
-    fn write(&mut self, channel: u16, t: f64, data: &[u8]) -> Result<(), SimError> {
+    /// Creates the rosbag2 directory `dir` (which must not exist, as with `ros2 bag record
+    /// -o`) holding `<name>_0.mcap`; `finish` adds `metadata.yaml`.
+    pub fn create_bag(dir: &Path, world: &SimWorld) -> Result<RunRecorder, SimError> {
+        if dir.exists() {
+            return Err(SimError::Data {
+                what: format!("bag directory {}", dir.display()),
+                message: "already exists (a bag is written into a new directory)".into(),
+            });
+        }
+        std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+        let name = dir.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+        let file = dir.join(format!("{}_0.mcap", if name.is_empty() { "cogent" } else { &name }));
+        let tmp = partial_file().tempfile_in(dir).map_err(|e| io_err(dir, e))?;
+        Self::open(
+            Sink::File(BufWriter::new(tmp)),
+            Target::Bag { dir: dir.to_path_buf(), file },
+            world,
+        )
+    }
+
+    /// A recording kept in memory.
+    pub fn in_memory(world: &SimWorld) -> Result<RunRecorder, SimError> {
+        Self::open(Sink::Memory(Cursor::new(Vec::new())), Target::Memory, world)
+    }
+
+    fn open(sink: Sink, target: Target, world: &SimWorld) -> Result<RunRecorder, SimError> {
+        let model = RobotModel::from_urdf(PANDA_URDF)?;
+        let mut writer =
+            mcap::WriteOptions::new().profile("ros2").library("cogent").create(sink)?;
+        let mut schemas: BTreeMap<&str, u16> = BTreeMap::new();
+        let mut channels = BTreeMap::new();
+        for t in TOPICS {
+            let sid = match schemas.get(t.ros_type) {
+                Some(id) => *id,
+                None => {
+                    let text = schema(t.ros_type).ok_or_else(|| {
+                        SimError::Mcap(format!("no ros2msg definition of {}", t.ros_type))
+                    })?;
+                    let id = writer.add_schema(t.ros_type, "ros2msg", text.as_bytes())?;
+                    schemas.insert(t.ros_type, id);
+                    id
+                }
+            };
+            let meta = BTreeMap::from([(
+                "offered_qos_profiles".to_string(),
+                offered_qos_profiles(t.transient_local),
+            )]);
+            channels.insert(t.name, writer.add_channel(sid, t.name, "cdr", &meta)?);
+        }
+        let epoch_ns = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos() as u64)
+            .unwrap_or(0);
+        writer.write_metadata(&mcap::records::Metadata {
+            name: "cogent".into(),
+            metadata: BTreeMap::from([
+                ("epoch_ns".to_string(), epoch_ns.to_string()),
+                ("time".to_string(), "stamps are epoch_ns plus sim time".to_string()),
+                ("scene".to_string(), world.scene.name.clone()),
+            ]),
+        })?;
+        let rec = RunRecorder {
+            inner: Arc::new(Mutex::new(Inner {
+                writer: Some(writer),
+                target,
+                channels,
+                model,
+                seq: 0,
+                epoch_ns,
+                sim_origin: world.time,
+                attempt: 0,
+                attempts_begun: 0,
+                command_width: world.robot.target_q.iter().skip(7).sum(),
+                next_scene: f64::NEG_INFINITY,
+                last_ns: 0,
+                stats: RecordingStats::default(),
+                finished: None,
+            })),
+        };
+        {
+            let mut g = rec.lock()?;
+            let stamp = g.stamp(world.time);
+            let urdf = StringMsg { data: g.model.urdf.clone() };
+            g.put("/robot_description", stamp, &urdf)?;
+            let root_pose = world
+                .frames()
+                .into_iter()
+                .find(|(n, _)| *n == g.model.root)
+                .map(|(_, p)| p)
+                .unwrap_or_else(nalgebra::Isometry3::identity);
+            let st = tf_message(&g.model.static_transforms(&root_pose), stamp);
+            g.put("/tf_static", stamp, &st)?;
+        }
+        Ok(rec)
+    }
+
+    fn lock(&self) -> Result<std::sync::MutexGuard<'_, Inner>, SimError> {
+        self.inner.lock().map_err(|_| poisoned())
+    }
+
+    /// Starts an attempt (a plan about to run): a plan event `attempt` listing the steps.
+    /// Returns the attempt's number (0 for the first).
+    pub fn begin_attempt(&self, world: &SimWorld, steps: &[String]) -> Result<u32, SimError> {
+        let mut g = self.lock()?;
+        g.attempt = g.attempts_begun;
+        g.attempts_begun += 1;
+        let ev = PlanEvent {
+            event: "attempt".into(),
+            sim_time: world.time,
+            facts: steps.to_vec(),
+            ..PlanEvent::default()
+        };
+        g.plan(&ev, -1)?;
+        g.next_scene = f64::NEG_INFINITY;
+        g.scene(world)?;
+        Ok(g.attempt)
+    }
+
+    /// Logs a plan event of the current attempt (`ev.sim_time` is the world's sim time).
+    pub fn plan_event(&self, ev: &PlanEvent) -> Result<(), SimError> {
+        self.lock()?.plan(ev, ev.step as i32)
+    }
+
+    /// Logs a joint state sample: `/joint_states`, `/clock` and `/cogent/gripper`.
+    pub fn joint_state(&self, world: &SimWorld, st: &JointState) -> Result<(), SimError> {
+        let mut g = self.lock()?;
+        let stamp = g.stamp(world.time);
+        let js = JointStateMsg {
+            header: HeaderMsg { stamp, frame_id: String::new() },
+            name: world.joint_names(),
+            position: st.position.clone(),
+            velocity: st.velocity.clone(),
+            effort: st.effort.clone(),
+        };
+        g.put("/joint_states", stamp, &js)?;
+        g.put("/clock", stamp, &ClockMsg { clock: stamp })?;
+        let gripper = GripperStateMsg {
+            header: HeaderMsg { stamp, frame_id: "panda_hand".into() },
+            width: st.position.iter().skip(7).sum(),
+            effort: st.effort.iter().skip(7).map(|e| e.abs()).sum(),
+            command_width: g.command_width,
+            held: world.attached.as_ref().map(|a| a.cube.clone()).unwrap_or_default(),
+        };
+        g.put("/cogent/gripper", stamp, &gripper)
+    }
+
+    /// Logs the frames: `/tf`, and `/cogent/scene` once per second of sim time.
+    pub fn tf(&self, world: &SimWorld) -> Result<(), SimError> {
+        let mut g = self.lock()?;
+        let stamp = g.stamp(world.time);
+        let msg = tf_message(&g.model.dynamic_transforms(&world.frames()), stamp);
+        g.put("/tf", stamp, &msg)?;
+        g.scene(world)
+    }
+
+    /// Logs a gripper command: to `width` (m, between the pads) in `duration` (s).
+    pub fn gripper_command(
+        &self,
+        world: &SimWorld,
+        width: f64,
+        duration: f64,
+    ) -> Result<(), SimError> {
+        let mut g = self.lock()?;
+        g.command_width = width;
+        let stamp = g.stamp(world.time);
+        let msg = GripperCommandMsg {
+            header: HeaderMsg { stamp, frame_id: "panda_hand".into() },
+            width,
+            duration,
+            max_effort: super::robot::FINGER_EFFORT * 2.0,
+        };
+        g.put("/cogent/gripper_command", stamp, &msg)
+    }
+
+    /// Ends an attempt with its report: a plan event `attempt-end` with the outcome kind.
+    pub fn end_attempt(&self, world: &SimWorld, report: &SimReport) -> Result<(), SimError> {
+        let mut g = self.lock()?;
+        let ev = PlanEvent {
+            event: "attempt-end".into(),
+            sim_time: world.time,
+            facts: report.final_facts.clone(),
+            missing: report.goal_missing.clone(),
+            outcome: outcome_kind(&report.outcome).into(),
+            notes: outcome_notes(report),
+            ..PlanEvent::default()
+        };
+        g.plan(&ev, -1)
+    }
+
+    /// Writes the run's outcome (`completed` when `report` completed with its goal held,
+    /// else `failed`) as the last plan event, the summary, and moves the file into place
+    /// (for a bag, also `metadata.yaml`). Only the first call writes; later ones fail.
+    pub fn finish(&self, world: &SimWorld, report: &SimReport) -> Result<Recording, SimError> {
+        let mut g = self.lock()?;
+        let ok = report.outcome == Outcome::Completed && report.goal_held;
+        let outcome = if ok { "completed" } else { "failed" };
+        let ev = PlanEvent {
+            event: "outcome".into(),
+            sim_time: world.time,
+            facts: report.final_facts.clone(),
+            missing: report.goal_missing.clone(),
+            outcome: outcome.into(),
+            notes: outcome_notes(report),
+            ..PlanEvent::default()
+        };
+        g.plan(&ev, -1)?;
+        g.scene(world)?;
+        g.finished = Some(outcome.into());
+        let mut writer = g.writer.take().ok_or_else(|| SimError::Mcap("finished twice".into()))?;
+        writer.finish()?;
+        let sink = writer.into_inner();
+        let stats = g.stats.clone();
+        let (path, bag, bytes) = match (sink, &g.target) {
+            (Sink::Memory(c), _) => (None, None, Some(c.into_inner())),
+            (Sink::File(f), Target::File { path }) => {
+                persist(f, path)?;
+                (Some(path.clone()), None, None)
+            }
+            (Sink::File(f), Target::Bag { dir, file }) => {
+                persist(f, file)?;
+                let yaml = bag_metadata(file, &stats);
+                let meta = dir.join("metadata.yaml");
+                std::fs::write(&meta, yaml).map_err(|e| io_err(&meta, e))?;
+                (Some(file.clone()), Some(dir.clone()), None)
+            }
+            (Sink::File(_), Target::Memory) => {
+                return Err(SimError::Mcap("a file recording without a path".into()))
+            }
+        };
+        Ok(Recording { path, bag, bytes, stats, outcome: outcome.into() })
+    }
+}
+
+fn persist(f: BufWriter<tempfile::NamedTempFile>, path: &Path) -> Result<(), SimError> {
+    let tmp = f.into_inner().map_err(|e| io_err(path, e.into_error()))?;
+    tmp.as_file().sync_all().map_err(|e| io_err(path, e))?;
+    tmp.persist(path).map_err(|e| io_err(path, e.error))?;
+    Ok(())
+}
+
+/// The kebab-case kind of an outcome (`completed`, `mismatch`, `no-skill`, ...).
+pub fn outcome_kind(o: &Outcome) -> &'static str {
+    match o {
+        Outcome::Completed => "completed",
+        Outcome::Mismatch { .. } => "mismatch",
+        Outcome::NoSkill { .. } => "no-skill",
+        Outcome::SkillFailed { .. } => "skill-failed",
+        Outcome::Cancelled { .. } => "cancelled",
+    }
+}
+
+fn outcome_notes(report: &SimReport) -> Vec<String> {
+    let mut notes = vec![match &report.outcome {
+        Outcome::Completed => "every step's expected facts held".to_string(),
+        Outcome::Mismatch { step, missing, unexpected } => format!(
+            "mismatch after step {}: missing {}; perceived instead {}",
+            step + 1,
+            missing.join(" "),
+            unexpected.join(" ")
+        ),
+        Outcome::NoSkill { step, action } => format!("step {}: no skill for {action}", step + 1),
+        Outcome::SkillFailed { step, action, message } => {
+            format!("step {} ({action}) failed: {message}", step + 1)
+        }
+        Outcome::Cancelled { step } => format!("cancelled during step {}", step + 1),
+    }];
+    if !report.goal_held {
+        notes.push(format!("goal not held: missing {}", report.goal_missing.join(" ")));
+    }
+    notes
+}
+
+fn tf_message(transforms: &[FrameTransform], stamp: TimeMsg) -> TfMessageMsg {
+    TfMessageMsg {
+        transforms: transforms
+            .iter()
+            .map(|t| TransformStampedMsg {
+                header: HeaderMsg { stamp, frame_id: t.parent.clone() },
+                child_frame_id: t.child.clone(),
+                transform: TransformMsg::from_iso(&t.transform),
+            })
+            .collect(),
+    }
+}
+
+impl Inner {
+    fn stamp(&self, sim_time: f64) -> TimeMsg {
+        let dt = ((sim_time - self.sim_origin).max(0.0) * 1e9).round() as u64;
+        TimeMsg::from_nanos(self.epoch_ns + dt)
+    }
+
+    fn put<T: Serialize>(
+        &mut self,
+        topic: &'static str,
+        stamp: TimeMsg,
+        msg: &T,
+    ) -> Result<(), SimError> {
+        let data = encode_cdr(msg)?;
+        let channel = *self
+            .channels
+            .get(topic)
+            .ok_or_else(|| SimError::Mcap(format!("no channel {topic}")))?;
+        let writer =
+            self.writer.as_mut().ok_or_else(|| SimError::Mcap("the log is finished".into()))?;
         self.seq = self.seq.wrapping_add(1);
-        let ns = nanos(t);
+        // Log times never go back, even if a caller hands in an older sim time.
+        let ns = stamp.nanos().max(self.last_ns);
+        self.last_ns = ns;
         let header = mcap::records::MessageHeader {
             channel_id: channel,
             sequence: self.seq,
             log_time: ns,
             publish_time: ns,
         };
-        self.writer.write_to_known_channel(&header, data)?;
+        writer.write_to_known_channel(&header, &data)?;
+        *self.stats.counts.entry(topic.to_string()).or_insert(0) += 1;
+        if self.stats.start_ns == 0 {
+            self.stats.start_ns = ns;
+        }
+        self.stats.end_ns = ns;
         Ok(())
     }
 
-    /// Logs a joint state at sim time `t`.
-    pub fn joint_state(
-        &mut self,
-        t: f64,
-        names: &[String],
-        position: &[f64],
-        velocity: &[f64],
-        effort: &[f64],
-    ) -> Result<(), SimError> {
-        let msg = JointStateMsg {
-            header: HeaderMsg { stamp: TimeMsg::from_nanos(nanos(t)), frame_id: String::new() },
-            name: names.to_vec(),
-            position: position.to_vec(),
-            velocity: velocity.to_vec(),
-            effort: effort.to_vec(),
+    fn plan(&mut self, ev: &PlanEvent, step: i32) -> Result<(), SimError> {
+        let stamp = self.stamp(ev.sim_time);
+        let msg = PlanEventMsg {
+            header: HeaderMsg { stamp, frame_id: String::new() },
+            attempt: self.attempt,
+            phase: ev.event.clone(),
+            step,
+            action: ev.action.clone(),
+            args: ev.args.clone(),
+            facts: ev.facts.clone(),
+            missing: ev.missing.clone(),
+            unexpected: ev.unexpected.clone(),
+            notes: ev.notes.clone(),
+            outcome: ev.outcome.clone(),
         };
-        let data = encode_cdr(&msg)?;
-        self.write(self.joint_states, t, &data)
+        self.put("/cogent/plan", stamp, &msg)
     }
 
-    /// Logs world poses of named frames at sim time `t`.
-    pub fn tf(&mut self, t: f64, frames: &[(String, Isometry3<f64>)]) -> Result<(), SimError> {
-        let stamp = TimeMsg::from_nanos(nanos(t));
-        let transforms = frames
-            .iter()
-            .map(|(name, pose)| {
-                let p = pose.translation.vector;
-                let q = pose.rotation.quaternion();
-                TransformStampedMsg {
-                    header: HeaderMsg { stamp, frame_id: "world".into() },
-                    child_frame_id: name.clone(),
-                    transform: TransformMsg {
-                        translation: Vector3Msg { x: p.x, y: p.y, z: p.z },
-                        rotation: QuaternionMsg { x: q.i, y: q.j, z: q.k, w: q.w },
-                    },
-                }
-            })
-            .collect();
-        let data = encode_cdr(&TfMessageMsg { transforms })?;
-        self.write(self.tf, t, &data)
+    fn scene(&mut self, world: &SimWorld) -> Result<(), SimError> {
+        if world.time < self.next_scene {
+            return Ok(());
+        }
+        self.next_scene = world.time + SCENE_PERIOD;
+        let stamp = self.stamp(world.time);
+        let msg = marker_array(&world_shapes(world), stamp);
+        self.put("/cogent/scene", stamp, &msg)
     }
+}
 
-    /// Logs a plan event.
-    pub fn plan_event(&mut self, ev: &PlanEvent) -> Result<(), SimError> {
-        let data = serde_json::to_vec(ev).map_err(|e| SimError::Mcap(e.to_string()))?;
-        self.write(self.plan, ev.sim_time, &data)
+/// `metadata.yaml` of a one-file rosbag2 (version 5, MCAP storage), as `ros2 bag record -s
+/// mcap` writes it.
+fn bag_metadata(file: &Path, stats: &RecordingStats) -> String {
+    let name = file.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    let duration = stats.end_ns.saturating_sub(stats.start_ns);
+    let total: u64 = stats.counts.values().sum();
+    let q = |s: &str| serde_json::to_string(s).unwrap_or_else(|_| "\"\"".into());
+    let mut y = String::new();
+    y.push_str("rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: mcap\n");
+    y.push_str(&format!("  duration:\n    nanoseconds: {duration}\n"));
+    y.push_str(&format!("  starting_time:\n    nanoseconds_since_epoch: {}\n", stats.start_ns));
+    y.push_str(&format!("  message_count: {total}\n  topics_with_message_count:\n"));
+    for t in TOPICS {
+        let n = stats.counts.get(t.name).copied().unwrap_or(0);
+        y.push_str(&format!(
+            "    - topic_metadata:\n        name: {}\n        type: {}\n        serialization_format: cdr\n        offered_qos_profiles: {}\n      message_count: {n}\n",
+            q(t.name),
+            q(t.ros_type),
+            q(&offered_qos_profiles(t.transient_local))
+        ));
     }
-
-    /// Writes the summary and closes the file.
-    pub fn finish(mut self) -> Result<(), SimError> {
-        self.writer.finish()?;
-        Ok(())
-    }
+    y.push_str("  compression_format: \"\"\n  compression_mode: \"\"\n");
+    y.push_str(&format!("  relative_file_paths:\n    - {}\n", q(&name)));
+    y.push_str(&format!(
+        "  files:\n    - path: {}\n      starting_time:\n        nanoseconds_since_epoch: {}\n      duration:\n        nanoseconds: {duration}\n      message_count: {total}\n",
+        q(&name),
+        stats.start_ns
+    ));
+    y
 }
 
 /// One decoded `/joint_states` sample.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrajectorySample {
+    /// Sim time (s) since the recording started.
     pub time: f64,
     pub names: Vec<String>,
     pub position: Vec<f64>,
+}
+
+/// One recorded gripper command.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GripperCommand {
+    /// Sim time (s) since the recording started.
+    pub time: f64,
+    /// Opening between the pads (m).
+    pub width: f64,
+    pub duration: f64,
+    pub max_effort: f64,
 }
 
 /// What a run log holds, read back.
@@ -265,28 +651,70 @@ pub struct TrajectorySample {
 pub struct RunLog {
     pub joint_states: Vec<TrajectorySample>,
     pub plan_events: Vec<PlanEvent>,
+    pub gripper_commands: Vec<GripperCommand>,
     /// Number of `/tf` messages.
     pub tf_messages: usize,
+    /// The recording's epoch (ns since the Unix epoch), from its `cogent` metadata.
+    pub epoch_ns: u64,
 }
 
-/// Reads the joint trajectory and plan events of a run's MCAP file.
+impl RunLog {
+    /// The run's outcome (`completed` or `failed`) from its last plan event, if recorded.
+    pub fn outcome(&self) -> Option<&str> {
+        self.plan_events.iter().rev().find(|e| e.event == "outcome").map(|e| e.outcome.as_str())
+    }
+}
+
+/// Reads the joint trajectory, gripper commands and plan events of a run's MCAP file.
 pub fn read_run_log(bytes: &[u8]) -> Result<RunLog, SimError> {
     let mut log = RunLog::default();
+    if let Ok(Some(summary)) = mcap::Summary::read(bytes) {
+        for idx in &summary.metadata_indexes {
+            if idx.name == "cogent" {
+                if let Ok(m) = mcap::read::metadata(bytes, idx) {
+                    log.epoch_ns =
+                        m.metadata.get("epoch_ns").and_then(|v| v.parse().ok()).unwrap_or(0);
+                }
+            }
+        }
+    }
+    let epoch = log.epoch_ns;
+    let secs = |t: &TimeMsg| t.nanos().saturating_sub(epoch) as f64 * 1e-9;
     for msg in mcap::MessageStream::new(bytes)? {
         let msg = msg?;
         match msg.channel.topic.as_str() {
             "/joint_states" => {
                 let js: JointStateMsg = decode_cdr(&msg.data)?;
                 log.joint_states.push(TrajectorySample {
-                    time: js.header.stamp.seconds(),
+                    time: secs(&js.header.stamp),
                     names: js.name,
                     position: js.position,
                 });
             }
             "/cogent/plan" => {
-                let ev: PlanEvent =
-                    serde_json::from_slice(&msg.data).map_err(|e| SimError::Mcap(e.to_string()))?;
-                log.plan_events.push(ev);
+                let ev: PlanEventMsg = decode_cdr(&msg.data)?;
+                log.plan_events.push(PlanEvent {
+                    event: ev.phase,
+                    step: ev.step.max(0) as usize,
+                    action: ev.action,
+                    args: ev.args,
+                    sim_time: secs(&ev.header.stamp),
+                    facts: ev.facts,
+                    missing: ev.missing,
+                    unexpected: ev.unexpected,
+                    notes: ev.notes,
+                    attempt: ev.attempt,
+                    outcome: ev.outcome,
+                });
+            }
+            "/cogent/gripper_command" => {
+                let c: GripperCommandMsg = decode_cdr(&msg.data)?;
+                log.gripper_commands.push(GripperCommand {
+                    time: secs(&c.header.stamp),
+                    width: c.width,
+                    duration: c.duration,
+                    max_effort: c.max_effort,
+                });
             }
             "/tf" => log.tf_messages += 1,
             _ => {}
@@ -300,25 +728,9 @@ mod tests {
     use super::*;
 
     #[test]
-    fn joint_state_round_trips_through_cdr() {
-        let msg = JointStateMsg {
-            header: HeaderMsg { stamp: TimeMsg { sec: 3, nanosec: 5 }, frame_id: "".into() },
-            name: vec!["a".into(), "bc".into()],
-            position: vec![0.5, -1.0],
-            velocity: vec![0.0, 0.1],
-            effort: vec![],
-        };
-        let bytes = match encode_cdr(&msg) {
-            Ok(b) => b,
-            Err(e) => panic!("{e}"),
-        };
-        assert_eq!(&bytes[..4], &CDR_LE_HEADER);
-        // sec (4) + nanosec (4) + frame_id length (4) + "\0" (1) ...
-        assert_eq!(&bytes[4..8], &3i32.to_le_bytes());
-        let back: JointStateMsg = match decode_cdr(&bytes) {
-            Ok(m) => m,
-            Err(e) => panic!("{e}"),
-        };
-        assert_eq!(back, msg);
+    fn qos_profiles_mark_latched_topics_transient_local() {
+        assert!(offered_qos_profiles(true).contains("durability: 1\n"));
+        assert!(offered_qos_profiles(false).contains("durability: 2\n"));
+        assert!(TOPICS.iter().all(|t| schema(t.ros_type).is_some()), "a topic lacks a schema");
     }
 }

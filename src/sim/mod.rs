@@ -15,6 +15,7 @@ pub mod monitor;
 pub mod perception;
 pub mod plan_file;
 pub mod robot;
+pub mod ros2;
 pub mod ros2_export;
 pub mod scene;
 pub mod skills;

@@ -509,6 +509,7 @@ fn simulate(
         goal: goal_atoms(&problem),
         realtime: true,
         mcap: Some(mcap.clone()),
+        recorder: None,
         perturbations: vec![],
     };
     let _ = tx.send(Msg::Sim(SimUpdate::Started { mcap_path: Some(mcap.display().to_string()) }));
