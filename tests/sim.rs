@@ -446,12 +446,21 @@ fn cli_sim_exit_codes_follow_the_perceived_outcome() {
     let (code, _, err) = cogent(&["sim", &domain, &problem, "/nonexistent.plan"]);
     assert_eq!(code, 2, "{err}");
 
-    // export-ros2 from a plan simulates it and writes a script that compiles.
+    // export-ros2 from a plan validates and simulates it and writes a script that compiles,
+    // and nothing beside it.
     let py = dir.path().join("replay.py");
-    let (code, out, err) =
-        cogent(&["export-ros2", &plan, "--out", py.to_str().unwrap_or_default()]);
+    let (code, out, err) = cogent(&[
+        "export-ros2",
+        &plan,
+        "--out",
+        py.to_str().unwrap_or_default(),
+        "--domain",
+        &domain,
+        "--problem",
+        &problem,
+    ]);
     assert_eq!(code, 0, "{out}\n{err}");
-    assert!(dir.path().join("replay.mcap").exists());
+    assert!(!dir.path().join("replay.mcap").exists());
     match std::process::Command::new("python3").arg("-m").arg("py_compile").arg(&py).output() {
         Ok(o) => assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr)),
         Err(e) => eprintln!("SKIP py_compile: python3 not available ({e})"),

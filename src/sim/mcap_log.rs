@@ -644,6 +644,9 @@ pub struct GripperCommand {
     pub width: f64,
     pub duration: f64,
     pub max_effort: f64,
+    /// The opening measured once the motion's time was up (m): the object's width when
+    /// the fingers closed on one.
+    pub reached_width: f64,
 }
 
 /// What a run log holds, read back.
@@ -680,6 +683,7 @@ pub fn read_run_log(bytes: &[u8]) -> Result<RunLog, SimError> {
     }
     let epoch = log.epoch_ns;
     let secs = |t: &TimeMsg| t.nanos().saturating_sub(epoch) as f64 * 1e-9;
+    let mut widths: Vec<(f64, f64)> = Vec::new();
     for msg in mcap::MessageStream::new(bytes)? {
         let msg = msg?;
         match msg.channel.topic.as_str() {
@@ -714,10 +718,21 @@ pub fn read_run_log(bytes: &[u8]) -> Result<RunLog, SimError> {
                     width: c.width,
                     duration: c.duration,
                     max_effort: c.max_effort,
+                    reached_width: c.width,
                 });
+            }
+            "/cogent/gripper" => {
+                let g: GripperStateMsg = decode_cdr(&msg.data)?;
+                widths.push((secs(&g.header.stamp), g.width));
             }
             "/tf" => log.tf_messages += 1,
             _ => {}
+        }
+    }
+    for c in &mut log.gripper_commands {
+        let done = c.time + c.duration;
+        if let Some((_, w)) = widths.iter().find(|(t, _)| *t >= done - 1e-9) {
+            c.reached_width = *w;
         }
     }
     Ok(log)

@@ -130,17 +130,18 @@ from trajectory_msgs.msg import JointTrajectoryPoint
     let _ = writeln!(py, "]");
     let _ = writeln!(
         py,
-        "\n# Gripper commands: (time from start in s, width in m, duration in s, max effort in N)."
+        "\n# Gripper commands: (time from start in s, commanded width in m, duration in s,\n# max effort in N, width reached in m)."
     );
     let _ = writeln!(py, "GRIPPER = [");
     for c in &log.gripper_commands {
         let _ = writeln!(
             py,
-            "    ({}, {}, {}, {}),",
+            "    ({}, {}, {}, {}, {}),",
             py_float((c.time - t0).max(0.0)),
             py_float(c.width),
             py_float(c.duration),
-            py_float(c.max_effort)
+            py_float(c.max_effort),
+            py_float(c.reached_width)
         );
     }
     let _ = writeln!(py, "]");
@@ -336,7 +337,7 @@ class Replay(Node):
                 f'progress {min(elapsed / total, 1.0):4.0%} ({elapsed:.1f} of {total:.1f} s)')
             self.next_progress += 1.0
 
-    def send_gripper(self, t, width, dur, effort):
+    def send_gripper(self, t, width, dur, effort, reached):
         if not self.grippers:
             return
         closing = self.width is not None and width < self.width
@@ -351,17 +352,19 @@ class Replay(Node):
         elif closing:
             kind, (action, client) = 'grasp', self.grippers['grasp']
             goal = action.Goal()
-            goal.width = width
+            # Grasp what the fingers closed on in the recording: its width, within 5 mm.
+            goal.width = reached
             goal.speed = speed
             goal.force = self.grasp_force
-            goal.epsilon.inner = 0.08
-            goal.epsilon.outer = 0.08
+            goal.epsilon.inner = 0.005
+            goal.epsilon.outer = 0.005
         else:
             kind, (action, client) = 'move', self.grippers['move']
             goal = action.Goal()
             goal.width = width
             goal.speed = speed
-        self.get_logger().info(f'{t:7.2f} s  gripper {kind} to {width * 1000:.1f} mm')
+        target = reached if kind == 'grasp' else width
+        self.get_logger().info(f'{t:7.2f} s  gripper {kind} to {target * 1000:.1f} mm')
         future = client.send_goal_async(goal)
         future.add_done_callback(lambda f: self.on_gripper_accepted(f, kind))
 
