@@ -33,7 +33,7 @@ def stamp_ns(msg):
 
 def read_with_mcap(path, file):
     """Profile, encodings, QoS, stamps; every message decoded by mcap-ros2-support."""
-    counts, frames, urdf, plan = {}, [], None, []
+    counts, frames, urdf, plan, marker_frames = {}, [], None, [], set()
     with open(file, 'rb') as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         if reader.get_header().profile != 'ros2':
@@ -66,6 +66,8 @@ def read_with_mcap(path, file):
                 if len(set(sts)) > 1:
                     fail(path, f'{topic}: one message with several stamps')
                 frames += [(topic, t.header.frame_id, t.child_frame_id) for t in decoded.transforms]
+            if topic == '/cogent/scene':
+                marker_frames |= {m.header.frame_id for m in decoded.markers}
             if topic == '/cogent/scene' and decoded.markers:
                 st = decoded.markers[0].header.stamp.sec * 10**9 + decoded.markers[0].header.stamp.nanosec
             if st is not None:
@@ -80,7 +82,7 @@ def read_with_mcap(path, file):
                 urdf = decoded.data
             if topic == '/cogent/plan':
                 plan.append((decoded.attempt, decoded.phase, decoded.outcome))
-    return counts, frames, urdf, plan
+    return counts, frames, urdf, plan, marker_frames
 
 
 def read_with_rosbags(path):
@@ -139,7 +141,10 @@ def main():
             if len(mcaps) != 1:
                 fail(path, f'{len(mcaps)} .mcap files in the bag')
             file = mcaps[0]
-        counts, frames, urdf, plan = read_with_mcap(path, file)
+        counts, frames, urdf, plan, marker_frames = read_with_mcap(path, file)
+        known = {'world'} | {c for _, _, c in frames}
+        if not marker_frames or marker_frames - known:
+            fail(path, f'scene markers in frames not on /tf: {sorted(marker_frames - known)}')
         if read_with_rosbags(path) != counts:
             fail(path, 'rosbags and mcap-ros2-support count different messages')
         if p.is_dir() and read_with_rosbags(str(file)) != counts:
