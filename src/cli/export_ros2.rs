@@ -87,6 +87,10 @@ pub fn run(args: ExportRos2Args) -> anyhow::Result<i32> {
     } else {
         args.input.clone()
     };
+    if is_an_input(&args.out, &[&input]) {
+        eprintln!("error: --out {} is the run log it reads", args.out.display());
+        return Ok(exit::INPUT_ERROR);
+    }
     let bytes = match std::fs::read(&input) {
         Ok(b) => b,
         Err(e) => {
