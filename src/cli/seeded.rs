@@ -48,6 +48,10 @@ pub struct SeededArgs {
     /// Generated kitchen tasks for the review measurement (besides the bundled ones).
     #[arg(long, default_value_t = 40)]
     pub review_tasks: usize,
+    /// Generated tasks per domain family of `domains/families/` (house, workcell, porters,
+    /// garden, utility) for the review measurement, besides their problem files.
+    #[arg(long, default_value_t = 20)]
+    pub family_tasks: usize,
     /// Seed of the task generator.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -403,30 +407,35 @@ pub fn run(args: SeededArgs) -> anyhow::Result<i32> {
             print!("{table}");
         }
     }
-    let review =
+    let mut review =
         super::seeded_review::review_benchmark(&args.domains, args.review_tasks, args.seed)?;
+    let families =
+        super::seeded_review::family_benchmark(&args.domains, args.family_tasks, args.seed)?;
+    review.cases.extend(families.cases);
+    review.skipped.extend(families.skipped);
     let _ = writeln!(summary);
-    let generated = |c: &super::seeded_review::ReviewCase| c.source.starts_with("kitchen-gen-");
-    for (label, keep) in [
-        ("all", &(|_: &super::seeded_review::ReviewCase| true) as &dyn Fn(&_) -> bool),
-        ("bundled", &|c: &super::seeded_review::ReviewCase| !generated(c)),
-        ("generated kitchen", &|c: &super::seeded_review::ReviewCase| generated(c)),
-    ] {
-        let cases: Vec<_> = review.cases.iter().filter(|c| keep(c)).collect();
-        if cases.is_empty() {
-            continue;
-        }
-        let (tp, fp, fneg) =
-            cases.iter().fold((0, 0, 0), |(a, b, c), x| (a + x.tp(), b + x.fp(), c + x.fneg()));
-        let with_truth = cases.iter().filter(|c| !c.truth.is_empty()).count();
+    let (tp, fp, fneg) = review.totals();
+    let _ = writeln!(
+        summary,
+        "reviewer, all: {} cases: TP {tp}, FP {fp}, FN {fneg}; precision {:.1}%, recall {:.1}%; median review {:.3} s",
+        review.cases.len(),
+        pct(tp, tp + fp),
+        pct(tp, tp + fneg),
+        median(review.cases.iter().map(|c| c.secs).collect())
+    );
+    for (family, cases, tp, fp, fneg) in review.per_family() {
+        let with_truth =
+            review.cases.iter().filter(|c| c.family == family && !c.truth.is_empty()).count();
+        let shape = super::seeded_review::FAMILIES
+            .iter()
+            .find(|f| f.name == family)
+            .map(|f| format!(" [{}]", f.shape))
+            .unwrap_or_default();
         let _ = writeln!(
             summary,
-            "reviewer, {label}: {} cases ({with_truth} with seeded omissions, {} without): TP {tp}, FP {fp}, FN {fneg}; precision {:.1}%, recall {:.1}%; median review {:.3} s",
-            cases.len(),
-            cases.len() - with_truth,
+            "reviewer, {family}{shape}: {cases} cases ({with_truth} with seeded omissions): TP {tp}, FP {fp}, FN {fneg}; precision {:.1}%, recall {:.1}%",
             pct(tp, tp + fp),
             pct(tp, tp + fneg),
-            median(cases.iter().map(|c| c.secs).collect())
         );
     }
     if !review.skipped.is_empty() {

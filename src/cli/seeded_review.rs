@@ -8,11 +8,20 @@
 //! to three cases: as written (its optimal plan leaves toggles changed), with those toggles
 //! required by the goal (nothing left to flag), and with the toggles starting as the plan
 //! leaves them (nothing left to flag).
+//!
+//! The [`FAMILIES`] extend this beyond one kitchen: domains under `domains/families/` whose
+//! agents look different (a robot that moves between rooms where every action names a room, a
+//! fixed arm with no location, two agents, an agent named without any agent word, predicates
+//! whose names hold such words), with tools moved and not put back, consumption (heating,
+//! filling, oiling, washing: never an omission) and changes the goal forces. Each family labels
+//! its own omissions by predicate; the reviewer never sees the labels.
 
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+use anyhow::Context as _;
 
 use crate::llm::offline::review::{side_effects, ReviewOptions};
 use crate::pddl::patch::{self, Fix};
@@ -62,6 +71,8 @@ fn atom_args(atom: &str) -> String {
 /// One reviewed case.
 #[derive(Clone, Debug)]
 pub struct ReviewCase {
+    /// `bundled`, `kitchen` or a [`Family`]'s name.
+    pub family: String,
     pub source: String,
     /// `as-written`, `restored-by-goal` or `starts-as-left`.
     pub variant: &'static str,
@@ -92,19 +103,41 @@ pub struct ReviewResult {
 }
 
 impl ReviewResult {
+    /// (cases, TP, FP, FN) per family, in first-seen order.
+    pub fn per_family(&self) -> Vec<(String, usize, usize, usize, usize)> {
+        let mut out: Vec<(String, usize, usize, usize, usize)> = Vec::new();
+        for c in &self.cases {
+            let i = match out.iter().position(|f| f.0 == c.family) {
+                Some(i) => i,
+                None => {
+                    out.push((c.family.clone(), 0, 0, 0, 0));
+                    out.len() - 1
+                }
+            };
+            let f = &mut out[i];
+            f.1 += 1;
+            f.2 += c.tp();
+            f.3 += c.fp();
+            f.4 += c.fneg();
+        }
+        out
+    }
+
     pub fn totals(&self) -> (usize, usize, usize) {
         self.cases.iter().fold((0, 0, 0), |(a, b, c), x| (a + x.tp(), b + x.fp(), c + x.fneg()))
     }
 
     /// Tab-separated, one row per case.
     pub fn table(&self) -> String {
-        let mut t =
-            String::from("source\tvariant\tplan_len\ttruth\tflagged\ttp\tfp\tfn\treview_s\n");
+        let mut t = String::from(
+            "family\tsource\tvariant\tplan_len\ttruth\tflagged\ttp\tfp\tfn\treview_s\n",
+        );
         for c in &self.cases {
             let join = |s: &BTreeSet<String>| s.iter().cloned().collect::<Vec<_>>().join(" ");
             let _ = writeln!(
                 t,
-                "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.3}",
+                "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{:.3}",
+                c.family,
                 c.source,
                 c.variant,
                 c.plan_len,
@@ -130,15 +163,20 @@ fn optimal(domain: &Domain, problem: &Problem, limit: f64) -> Option<planner::Pl
 
 /// The three cases of one task, with their labels (empty when the task's optimal plan is not
 /// found within `limit`).
-fn variants_of(domain: &Domain, problem: &Problem, limit: f64) -> Vec<(&'static str, Problem)> {
+fn variants_of(
+    domain: &Domain,
+    problem: &Problem,
+    limit: f64,
+    labels: Labels,
+) -> Vec<(&'static str, Problem)> {
     let Some(r) = optimal(domain, problem, limit) else { return Vec::new() };
-    let (changed, added) = changed_toggles(domain, problem, &r);
+    let (changed, added) = changed_toggles(domain, problem, &r, labels);
     let mut out = vec![("as-written", problem.clone())];
-    if changed.is_empty() {
+    if changed.is_empty() && added.is_empty() {
         return out;
     }
-    let fixes =
-        patch::FixSet::new(changed.iter().map(|t| Fix::AddGoal { literal: t.clone() }).collect());
+    let restore = changed.iter().cloned().chain(added.iter().map(|a| format!("(not {a})")));
+    let fixes = patch::FixSet::new(restore.map(|literal| Fix::AddGoal { literal }).collect());
     if let Ok((_, pb)) = patch::apply(domain, problem, &fixes) {
         out.push(("restored-by-goal", pb));
     }
@@ -153,41 +191,36 @@ fn variants_of(domain: &Domain, problem: &Problem, limit: f64) -> Vec<(&'static 
     out
 }
 
-/// Toggle facts the plan deleted and added that the goal does not mention.
+/// Labelled facts the plan deleted and added that the goal does not change itself.
 fn changed_toggles(
     domain: &Domain,
     problem: &Problem,
     r: &planner::PlanReport,
+    labels: Labels,
 ) -> (Vec<String>, Vec<String>) {
     let init: BTreeSet<String> =
         validate::initial_state(domain, problem).unwrap_or_default().into_iter().collect();
     let fin: BTreeSet<String> =
         r.validation.as_ref().map(|v| v.final_state.iter().cloned().collect()).unwrap_or_default();
     // What the goal asks for is never an omission (the beer must end open), and neither is the
-    // other half of a toggle the goal sets (a fridge the goal wants open cannot end closed).
+    // other half of a toggle the goal sets (a fridge the goal wants open cannot end closed), nor
+    // another place of a thing the goal moves.
     let goal_text = crate::pddl::printer::print_condition(&problem.goal);
-    let goal_toggles: BTreeSet<String> = goal_atoms(&goal_text)
-        .into_iter()
-        .filter(|a| is_toggle(&atom_pred(a)))
-        .map(|a| atom_args(&a))
-        .collect();
-    let in_goal =
-        |a: &String| goal_text.contains(a.as_str()) || goal_toggles.contains(&atom_args(a));
-    let changed = init
-        .difference(&fin)
-        .filter(|a| is_toggle(&atom_pred(a)) && !in_goal(a))
-        .cloned()
-        .collect();
-    let added = fin
-        .difference(&init)
-        .filter(|a| is_toggle(&atom_pred(a)) && !in_goal(a))
-        .cloned()
-        .collect();
+    let goal_keys: BTreeSet<String> =
+        goal_atoms(&goal_text).iter().filter_map(|a| labels.key(a)).collect();
+    let omission = |a: &&String| {
+        labels.key(a).is_some_and(|k| !goal_keys.contains(&k)) && !goal_text.contains(a.as_str())
+    };
+    let changed = init.difference(&fin).filter(omission).cloned().collect();
+    let added = fin.difference(&init).filter(omission).cloned().collect();
     (changed, added)
 }
 
 /// Solves one case optimally, labels it, and runs the reviewer on the plan.
+#[allow(clippy::too_many_arguments)]
 fn review_case(
+    family: &str,
+    labels: Labels,
     source: &str,
     variant: &'static str,
     domain: &Domain,
@@ -196,12 +229,13 @@ fn review_case(
     opts: &ReviewOptions,
 ) -> Option<ReviewCase> {
     let r = optimal(domain, problem, limit)?;
-    let (changed, added) = changed_toggles(domain, problem, &r);
+    let (changed, added) = changed_toggles(domain, problem, &r, labels);
     let truth: BTreeSet<String> =
         changed.iter().cloned().chain(added.iter().map(|a| format!("(not {a})"))).collect();
     let t = Instant::now();
-    let effects =
-        side_effects(domain, problem, &r.plan, opts, &CancelToken::new()).unwrap_or_default();
+    let effects = side_effects(domain, problem, &r.plan, opts, &CancelToken::new())
+        .map(|r| r.effects)
+        .unwrap_or_default();
     let secs = t.elapsed().as_secs_f64();
     let flagged: BTreeSet<String> = effects
         .iter()
@@ -214,6 +248,7 @@ fn review_case(
         eprintln!("review: {source} ({variant}): flagged {extra}, not a seeded omission");
     }
     Some(ReviewCase {
+        family: family.to_string(),
         source: source.to_string(),
         variant,
         plan_len: r.plan.len(),
@@ -260,7 +295,7 @@ fn bundled(domains: &Path) -> anyhow::Result<Vec<(String, Domain, Problem)>> {
 }
 
 /// xorshift64*: the generator's only randomness, so a seed names a task set.
-struct Rng(u64);
+pub struct Rng(u64);
 
 impl Rng {
     fn next(&mut self) -> u64 {
@@ -388,34 +423,535 @@ pub fn review_benchmark(
     generated: usize,
     seed: u64,
 ) -> anyhow::Result<ReviewResult> {
-    let opts = ReviewOptions::default();
-    let limit = 5.0;
-    let mut tasks = bundled(domains)?;
+    let mut tasks: Vec<(String, String, Labels, Domain, Problem)> = bundled(domains)?
+        .into_iter()
+        .map(|(n, d, p)| ("bundled".to_string(), n, Labels::Toggles, d, p))
+        .collect();
     let kitchen = domains.join("kitchen").join("domain.pddl");
     if generated > 0 {
         match crate::pddl::load_domain(&kitchen) {
             Ok(k) => {
                 for (name, p) in generated_kitchen_tasks(&k, generated, seed) {
-                    tasks.push((name, k.clone(), p));
+                    tasks.push(("kitchen".into(), name, Labels::Toggles, k.clone(), p));
                 }
             }
             Err(e) => eprintln!("review: no generated tasks ({}): {e}", kitchen.display()),
         }
     }
+    Ok(run_cases(&tasks))
+}
+
+/// The families' review benchmark: for each of [`FAMILIES`], the problem files of
+/// `domains/families/NAME/` and `per_family` generated tasks.
+pub fn family_benchmark(
+    domains: &Path,
+    per_family: usize,
+    seed: u64,
+) -> anyhow::Result<ReviewResult> {
+    let mut tasks: Vec<(String, String, Labels, Domain, Problem)> = Vec::new();
+    for f in FAMILIES {
+        let dir = domains.join("families").join(f.name);
+        let d = crate::pddl::load_domain(&dir.join("domain.pddl"))
+            .with_context(|| format!("family {}", f.name))?;
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .with_context(|| format!("reading {}", dir.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| {
+                p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with("problem") && n.ends_with(".pddl"))
+            })
+            .collect();
+        files.sort();
+        for p in files {
+            let text = std::fs::read_to_string(&p).with_context(|| p.display().to_string())?;
+            let pb = crate::pddl::parse_problem(&text)
+                .map_err(|e| anyhow::anyhow!("{}: {}", p.display(), e.message))?;
+            let file = p.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+            tasks.push((f.name.into(), format!("{}/{file}", f.name), f.labels, d.clone(), pb));
+        }
+        for (name, p) in generated_family_tasks(f, &d, per_family, seed) {
+            tasks.push((f.name.into(), name, f.labels, d.clone(), p));
+        }
+    }
+    Ok(run_cases(&tasks))
+}
+
+fn run_cases(tasks: &[(String, String, Labels, Domain, Problem)]) -> ReviewResult {
+    let opts = ReviewOptions::default();
+    let limit = 5.0;
     let mut result = ReviewResult::default();
-    for (name, d, p) in &tasks {
-        let variants = variants_of(d, p, limit);
+    for (family, name, labels, d, p) in tasks {
+        let variants = variants_of(d, p, limit, *labels);
         if variants.is_empty() {
             result.skipped.push(name.clone());
             continue;
         }
         for (variant, pv) in variants {
-            if let Some(c) = review_case(name, variant, d, &pv, limit, &opts) {
+            if let Some(c) = review_case(family, *labels, name, variant, d, &pv, limit, &opts) {
                 result.cases.push(c);
             }
         }
     }
-    Ok(result)
+    result
+}
+
+/// What a change counts as in a family's tasks: the family names the predicates whose changes a
+/// person would want undone, each with the argument positions that name the object (the door,
+/// the tool). A change to an object the goal itself changes (the goal asks for the door open,
+/// or moves that tool) is never an omission. Labels come from the family, never the reviewer.
+#[derive(Clone, Copy, Debug)]
+pub enum Labels {
+    /// The household toggle vocabulary (doors, lids, taps, power) of the bundled tasks and the
+    /// kitchen.
+    Toggles,
+    /// (predicate, object argument positions).
+    Declared(&'static [(&'static str, &'static [usize])]),
+}
+
+impl Labels {
+    /// The object a labelled atom is about, or `None` when the atom is not labelled.
+    fn key(&self, atom: &str) -> Option<String> {
+        let pred = atom_pred(atom);
+        match self {
+            Labels::Toggles => is_toggle(&pred).then(|| atom_args(atom)),
+            Labels::Declared(list) => {
+                let (_, positions) = list.iter().find(|(p, _)| *p == pred)?;
+                let inner = atom.trim_start_matches("(not ").trim_start_matches('(');
+                let args: Vec<&str> =
+                    inner.trim_end_matches(')').split_whitespace().skip(1).collect();
+                if positions.is_empty() {
+                    return Some(pred);
+                }
+                Some(
+                    positions
+                        .iter()
+                        .filter_map(|&i| args.get(i).copied())
+                        .collect::<Vec<_>>()
+                        .join(" "),
+                )
+            }
+        }
+    }
+}
+
+/// A family of generated review tasks over one domain of `domains/families/`.
+pub struct Family {
+    pub name: &'static str,
+    /// What its agents look like.
+    pub shape: &'static str,
+    pub labels: Labels,
+    problem: fn(&mut Rng, usize) -> String,
+}
+
+/// The families, each an agent shape the reviewer must read from the domain's structure.
+pub const FAMILIES: &[Family] = &[
+    Family {
+        name: "house",
+        shape: "a robot moving between rooms; every action names a room; an alarm",
+        labels: Labels::Declared(&[
+            ("door-open", &[0]),
+            ("light-on", &[0]),
+            ("alarm-armed", &[0]),
+            ("lies", &[0]),
+        ]),
+        problem: house_problem,
+    },
+    Family {
+        name: "workcell",
+        shape: "a fixed arm with no location; a handle",
+        labels: Labels::Declared(&[
+            ("drawer-open", &[0]),
+            ("handle-turned", &[0]),
+            ("in-drawer", &[0]),
+            ("on", &[0]),
+        ]),
+        problem: workcell_problem,
+    },
+    Family {
+        name: "porters",
+        shape: "two agents that walk between wards and hand things over",
+        labels: Labels::Declared(&[
+            ("cabinet-open", &[0]),
+            ("blinds-up", &[0]),
+            ("placed", &[0]),
+            ("stored", &[0]),
+        ]),
+        problem: porters_problem,
+    },
+    Family {
+        name: "garden",
+        shape: "an agent named without any agent word (a valet that stands and bears)",
+        labels: Labels::Declared(&[
+            ("shed-door-open", &[]),
+            ("tap-running", &[]),
+            ("lying", &[0]),
+            ("hangs", &[0]),
+        ]),
+        problem: garden_problem,
+    },
+    Family {
+        name: "utility",
+        shape: "predicates named with agent words (alarm-armed, handle-turned, warm, charging-arm-out, robot-vacuum-docked)",
+        labels: Labels::Declared(&[
+            ("alarm-armed", &[0]),
+            ("charging-arm-out", &[0]),
+            ("handle-turned", &[0]),
+            ("warm", &[0]),
+            ("robot-vacuum-docked", &[0]),
+            ("kept", &[0]),
+            ("in-washer", &[0]),
+        ]),
+        problem: utility_problem,
+    },
+];
+
+fn define(
+    domain: &str,
+    index: usize,
+    what: &str,
+    objects: &str,
+    init: &[String],
+    goal: &[String],
+) -> String {
+    format!(
+        "; generated review task {index}: {what}\n(define (problem {domain}-gen-{index})\n  (:domain {domain})\n  (:objects {objects})\n  (:init\n    {})\n  (:goal (and {})))\n",
+        init.join("\n    "),
+        goal.join(" ")
+    )
+}
+
+/// Both directions of a symmetric relation.
+fn both(pred: &str, pairs: &[(&str, &str)], extra: &str) -> Vec<String> {
+    pairs
+        .iter()
+        .flat_map(|(a, b)| [format!("({pred} {extra}{a} {b})"), format!("({pred} {extra}{b} {a})")])
+        .map(|s| s.replace("  ", " "))
+        .collect()
+}
+
+/// Errands drawn without repetition: one or two.
+fn errands<'a>(rng: &mut Rng, all: &[&'a str]) -> Vec<&'a str> {
+    let n = 1 + rng.below(2);
+    let mut out: Vec<&str> = Vec::new();
+    while out.len() < n {
+        let e = rng.pick(all);
+        if !out.contains(&e) {
+            out.push(e);
+        }
+    }
+    out
+}
+
+fn house_problem(rng: &mut Rng, index: usize) -> String {
+    let mut init = vec![
+        format!("(at robot1 {})", rng.pick(&["kitchen", "hall", "living"])),
+        "(empty-handed robot1)".to_string(),
+        "(guarded front-door)".into(),
+        "(guards house-alarm front-door)".into(),
+        "(keypad-in house-alarm hall)".into(),
+        "(light-on garden)".into(),
+        "(lies honey pantry)".into(),
+        "(lies bin kitchen)".into(),
+        "(lies book living)".into(),
+        "(lies step-ladder closet)".into(),
+        format!("(lies tin {})", rng.pick(&["pantry", "closet"])),
+    ];
+    for (door, a, b) in [
+        ("kitchen-door", "hall", "kitchen"),
+        ("pantry-door", "kitchen", "pantry"),
+        ("living-door", "hall", "living"),
+        ("closet-door", "hall", "closet"),
+        ("front-door", "hall", "garden"),
+    ] {
+        init.extend(both("link", &[(a, b)], &format!("{door} ")));
+        if door != "front-door" && rng.chance(50) {
+            init.push(format!("(door-open {door})"));
+        }
+    }
+    for (room, p) in [("hall", 70), ("kitchen", 70), ("living", 60), ("pantry", 15), ("closet", 20)]
+    {
+        if rng.chance(p) {
+            init.push(format!("(light-on {room})"));
+        }
+    }
+    if rng.chance(85) {
+        init.push("(alarm-armed house-alarm)".into());
+    }
+    if rng.chance(60) {
+        init.push("(high tin)".into());
+    }
+    let jobs = errands(rng, &["honey", "tin", "bin", "book", "wipe"]);
+    let mut goal: Vec<String> = Vec::new();
+    for j in &jobs {
+        goal.push(match *j {
+            "honey" => "(lies honey kitchen)".into(),
+            "tin" => "(lies tin kitchen)".into(),
+            "bin" => "(lies bin garden)".into(),
+            "book" => format!("(lies book {})", rng.pick(&["hall", "kitchen"])),
+            _ => "(wiped pantry)".into(),
+        });
+    }
+    if rng.chance(15) {
+        goal.push(rng.pick(&["(door-open living-door)", "(light-on hall)"]).to_string());
+    }
+    define(
+        "house",
+        index,
+        &jobs.join(" + "),
+        "robot1 - robot hall kitchen pantry living closet garden - room kitchen-door pantry-door living-door closet-door front-door - door house-alarm - alarm honey bin book tin - thing step-ladder - ladder",
+        &init,
+        &goal,
+    )
+}
+
+fn workcell_problem(rng: &mut Rng, index: usize) -> String {
+    let mut init = vec![
+        "(idle ur5)".to_string(),
+        "(fixture vise)".into(),
+        "(bit drill)".into(),
+        "(in-drawer drill tool-drawer)".into(),
+        format!("(on gauge {})", rng.pick(&["bench", "out-tray"])),
+        "(on bracket in-tray)".into(),
+        "(on flange in-tray)".into(),
+        format!("(on spacer {})", rng.pick(&["in-tray", "bench"])),
+    ];
+    if rng.chance(25) {
+        init.push("(drawer-open tool-drawer)".into());
+    }
+    if rng.chance(15) {
+        init.push("(handle-turned coolant)".into());
+    }
+    if rng.chance(30) {
+        init.push("(oiled drill)".into());
+    }
+    let jobs = errands(rng, &["drill-bracket", "drill-flange", "spacer", "gauge"]);
+    let mut goal: Vec<String> = Vec::new();
+    for j in &jobs {
+        match *j {
+            "drill-bracket" => {
+                goal.extend(["(drilled bracket)".into(), "(on bracket out-tray)".into()])
+            }
+            "drill-flange" => {
+                goal.extend(["(drilled flange)".into(), "(on flange out-tray)".into()])
+            }
+            "spacer" => goal.push("(on spacer out-tray)".into()),
+            _ => goal.push("(in-drawer gauge tool-drawer)".into()),
+        }
+    }
+    if rng.chance(15) {
+        goal.push("(drawer-open tool-drawer)".into());
+    }
+    define(
+        "workcell",
+        index,
+        &jobs.join(" + "),
+        "ur5 - arm in-tray out-tray bench vise - spot tool-drawer - drawer coolant - valve bracket flange spacer - part drill gauge - tool",
+        &init,
+        &goal,
+    )
+}
+
+fn porters_problem(rng: &mut Rng, index: usize) -> String {
+    let mut init = vec![
+        format!("(at alba {})", rng.pick(&["lobby", "ward-a"])),
+        format!("(at bruno {})", rng.pick(&["lab", "store-room", "lobby"])),
+        "(free alba)".to_string(),
+        "(free bruno)".into(),
+        "(cabinet-in lab-cabinet lab)".into(),
+        "(cabinet-in supply-cabinet store-room)".into(),
+        "(placed sample1 ward-a)".into(),
+        "(stored linen supply-cabinet)".into(),
+        "(placed oxygen ward-b)".into(),
+        "(bulky oxygen)".into(),
+        "(placed trolley store-room)".into(),
+        "(labelled linen)".into(),
+    ];
+    init.extend(both(
+        "corridor",
+        &[("lobby", "ward-a"), ("lobby", "ward-b"), ("lobby", "lab"), ("lab", "store-room")],
+        "",
+    ));
+    for w in ["ward-a", "ward-b"] {
+        if rng.chance(20) {
+            init.push(format!("(blinds-up {w})"));
+        }
+    }
+    for c in ["lab-cabinet", "supply-cabinet"] {
+        if rng.chance(20) {
+            init.push(format!("(cabinet-open {c})"));
+        }
+    }
+    let jobs = errands(rng, &["sample", "linen", "oxygen"]);
+    let mut goal: Vec<String> = Vec::new();
+    for j in &jobs {
+        goal.push(match *j {
+            "sample" => "(stored sample1 lab-cabinet)".into(),
+            "linen" => format!("(placed linen {})", rng.pick(&["ward-a", "ward-b"])),
+            _ => "(placed oxygen lab)".into(),
+        });
+    }
+    if rng.chance(15) {
+        goal.push("(blinds-up ward-b)".into());
+    }
+    define(
+        "porters",
+        index,
+        &jobs.join(" + "),
+        "alba bruno - porter lobby ward-a ward-b lab store-room - ward lab-cabinet supply-cabinet - cabinet sample1 linen oxygen - thing trolley - trolley",
+        &init,
+        &goal,
+    )
+}
+
+fn garden_problem(rng: &mut Rng, index: usize) -> String {
+    let mut init = vec![
+        format!("(stands jeeves {})", rng.pick(&["yard", "lawn"])),
+        "(unladen jeeves)".to_string(),
+        "(indoors shed)".into(),
+        "(tap-spot yard)".into(),
+        "(hook-at hook1 shed)".into(),
+        "(hook-at hook2 shed)".into(),
+        "(hangs hedge-shears hook1)".into(),
+        "(hangs watering-can hook2)".into(),
+        "(can watering-can)".into(),
+        "(shears hedge-shears)".into(),
+        format!("(lying spade {})", rng.pick(&["yard", "beds"])),
+        "(grows roses beds)".into(),
+        "(grows fern lawn)".into(),
+        "(hedge-at privet hedge-row)".into(),
+    ];
+    init.extend(both(
+        "path",
+        &[
+            ("shed", "yard"),
+            ("yard", "lawn"),
+            ("yard", "beds"),
+            ("lawn", "hedge-row"),
+            ("lawn", "beds"),
+        ],
+        "",
+    ));
+    if rng.chance(20) {
+        init.push("(shed-door-open)".into());
+    }
+    if rng.chance(15) {
+        init.push("(tap-running)".into());
+    }
+    let jobs = errands(rng, &["roses", "fern", "privet", "spade"]);
+    let mut goal: Vec<String> = Vec::new();
+    for j in &jobs {
+        goal.push(match *j {
+            "roses" => "(watered roses)".into(),
+            "fern" => "(watered fern)".into(),
+            "privet" => "(trimmed privet)".into(),
+            _ => "(lying spade shed)".into(),
+        });
+    }
+    if rng.chance(15) {
+        goal.push("(shed-door-open)".into());
+    }
+    define(
+        "garden",
+        index,
+        &jobs.join(" + "),
+        "jeeves - valet shed yard lawn beds hedge-row - spot hedge-shears watering-can spade - gear hook1 hook2 - hook roses fern - plant privet - hedge",
+        &init,
+        &goal,
+    )
+}
+
+fn utility_problem(rng: &mut Rng, index: usize) -> String {
+    let mut init = vec![
+        format!("(droid-in kip {})", rng.pick(&["hallway", "lounge", "bedroom"])),
+        "(unburdened kip)".to_string(),
+        "(protected garage)".into(),
+        "(alarm-in garage-alarm garage)".into(),
+        "(charger-in wallbox garage)".into(),
+        "(parked hatchback garage)".into(),
+        "(washer-in washer1 laundry)".into(),
+        "(iron-in iron1 laundry)".into(),
+        "(dock-in vac lounge)".into(),
+        "(kept shirt bedroom)".into(),
+        "(kept towels bedroom)".into(),
+        format!("(kept laundry-basket {})", rng.pick(&["bedroom", "hallway"])),
+        "(clothing shirt)".into(),
+        "(clothing towels)".into(),
+    ];
+    init.extend(both(
+        "adjoins",
+        &[
+            ("hallway", "laundry"),
+            ("hallway", "garage"),
+            ("hallway", "bedroom"),
+            ("hallway", "lounge"),
+        ],
+        "",
+    ));
+    if rng.chance(85) {
+        init.push("(alarm-armed garage-alarm)".into());
+    }
+    if rng.chance(90) {
+        init.push("(robot-vacuum-docked vac)".into());
+    }
+    if rng.chance(10) {
+        init.push("(warm iron1)".into());
+    }
+    let jobs = errands(rng, &["charge", "wash", "iron", "vacuum"]);
+    let mut goal: Vec<String> = Vec::new();
+    for j in &jobs {
+        match *j {
+            "charge" => goal.push("(car-charged hatchback)".into()),
+            "wash" => goal.extend(["(washed towels)".into(), "(kept towels bedroom)".into()]),
+            "iron" => goal.extend(["(ironed shirt)".into(), "(kept shirt bedroom)".into()]),
+            _ => goal.push(format!("(vacuumed {})", rng.pick(&["lounge", "bedroom"]))),
+        }
+    }
+    if rng.chance(15) {
+        goal.push("(not (alarm-armed garage-alarm))".into());
+    }
+    define(
+        "utility",
+        index,
+        &jobs.join(" + "),
+        "kip - droid hallway laundry garage bedroom lounge - room shirt towels - stuff laundry-basket - basket garage-alarm - alarm wallbox - charger hatchback - car washer1 - washer iron1 - iron vac - vacuum",
+        &init,
+        &goal,
+    )
+}
+
+/// `count` distinct tasks of `family` from `seed`, checked against its domain.
+pub fn generated_family_tasks(
+    family: &Family,
+    domain: &Domain,
+    count: usize,
+    seed: u64,
+) -> Vec<(String, Problem)> {
+    let mut rng = Rng(seed.max(1) ^ (family.name.len() as u64) << 32);
+    let mut seen = BTreeSet::new();
+    let mut out = Vec::new();
+    let mut attempts = 0;
+    while out.len() < count && attempts < count * 20 {
+        attempts += 1;
+        let text = (family.problem)(&mut rng, out.len() + 1);
+        let body: String = text.lines().skip(2).collect::<Vec<_>>().join("\n");
+        if !seen.insert(body) {
+            continue;
+        }
+        match crate::pddl::parse_problem(&text) {
+            Ok(p) if crate::pddl::check_problem(domain, &p).is_ok() => {
+                let what = text.lines().next().and_then(|l| l.split(": ").nth(1)).unwrap_or("");
+                out.push((format!("{}-gen-{} ({what})", family.name, out.len() + 1), p));
+            }
+            Ok(p) => eprintln!(
+                "review: generated {} task does not check: {:?}",
+                family.name,
+                crate::pddl::check_problem(domain, &p).err()
+            ),
+            Err(e) => eprintln!("review: generated {} task does not parse: {e}", family.name),
+        }
+    }
+    out
 }
 
 #[cfg(test)]

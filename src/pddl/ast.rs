@@ -316,6 +316,9 @@ pub struct Domain {
     pub predicates: Vec<PredicateDecl>,
     pub functions: Vec<FunctionDecl>,
     pub actions: Vec<ActionSchema>,
+    /// Names (types or objects) declared the acting agent by `;; cogent: agent NAME` comment
+    /// lines of the source; the printer writes them back, so they survive canonical printing.
+    pub agent_hints: Vec<String>,
     pub span: Span,
 }
 

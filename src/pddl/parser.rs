@@ -555,6 +555,27 @@ fn parse_action(items: &[SExpr<'_>], span: Span) -> R<ActionSchema> {
 }
 
 /// Parses a domain file.
+/// The names of `;; cogent: agent NAME [NAME...]` comment lines (any number of `;`), in order.
+pub fn agent_hints(text: &str) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for line in text.lines() {
+        let Some(rest) = line.trim_start().strip_prefix(';') else { continue };
+        let rest = rest.trim_start_matches(';').trim_start();
+        let Some(rest) = rest.strip_prefix("cogent:") else { continue };
+        let mut words = rest.split_whitespace();
+        if words.next() != Some("agent") {
+            continue;
+        }
+        for w in words {
+            let w = w.to_lowercase();
+            if !out.contains(&w) {
+                out.push(w);
+            }
+        }
+    }
+    out
+}
+
 pub fn parse_domain(text: &str) -> Result<Domain, PddlError> {
     let root = read_one(text)?;
     let (name, sections) = parse_define(&root, "domain")?;
@@ -566,6 +587,7 @@ pub fn parse_domain(text: &str) -> Result<Domain, PddlError> {
         predicates: Vec::new(),
         functions: Vec::new(),
         actions: Vec::new(),
+        agent_hints: agent_hints(text),
         span: root.span(),
     };
     let mut seen = Vec::new();

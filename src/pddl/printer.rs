@@ -12,6 +12,9 @@ use std::fmt::Write;
 /// Prints a domain as canonical PDDL.
 pub fn print_domain(d: &Domain) -> String {
     let mut o = String::with_capacity(1024);
+    if !d.agent_hints.is_empty() {
+        let _ = writeln!(o, ";; cogent: agent {}", d.agent_hints.join(" "));
+    }
     let _ = writeln!(o, "(define (domain {})", d.name);
     if !d.requirements.is_empty() {
         let reqs: Vec<_> = d.requirements.iter().map(|r| r.keyword()).collect();

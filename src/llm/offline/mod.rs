@@ -13,6 +13,7 @@
 //! - goal parsing: [`goal::parse_goal`]: lexical matching against reachable ground atoms;
 //! - subgoals: the task's fact landmarks, in the order of their relaxed levels.
 
+pub mod agent;
 pub mod goal;
 pub mod repair;
 pub mod review;
@@ -91,14 +92,20 @@ impl Offline {
     fn review(&self, ctx: &Value) -> Result<Value, LlmError> {
         let (domain, problem) = self.task(ctx)?;
         let plan = self.plan(ctx)?;
-        let effects = review::side_effects(&domain, &problem, &plan, &self.review, &self.cancel)
+        let review = review::side_effects(&domain, &problem, &plan, &self.review, &self.cancel)
             .map_err(|e| bad(e.to_string()))?;
-        let feedback: Vec<Value> = effects
+        let note = review.agent_note();
+        let feedback: Vec<Value> = review
+            .effects
             .iter()
-            .map(|e| {
+            .enumerate()
+            .map(|(i, e)| {
                 let mut reason = e.reason();
                 if !e.also_restores.is_empty() {
                     reason.push_str(&format!("; restoring it also restores {}", e.also_restores.join(", ")));
+                }
+                if let (0, Some(n)) = (i, &note) {
+                    reason.push_str(&format!("; {n}"));
                 }
                 json!({"issue": e.issue(), "literal": e.literal, "reason": reason, "weight": e.weight()})
             })

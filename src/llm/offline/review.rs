@@ -4,14 +4,20 @@
 //! goal does not mention, and that can be restored: a plan exists that reaches the goal and
 //! leaves the fact as it was. Those are the omissions an operator cares about (the fridge left
 //! open, the microwave door left open). What the goal forces (the beer is no longer in the
-//! fridge), what cannot be undone (knowledge gained, a tool that cannot be put back) and the
-//! robot's own state (its position, its grip) are not flagged.
+//! fridge), what cannot be undone (knowledge gained, food heated, a cup filled, a tool that
+//! cannot be put back), what restoring would undo the goal, and the agent's own state (its
+//! position, its grip, its load: see [`super::agent`]) are not flagged.
+//!
+//! Flags come in the order a person would restore them: an object's own state first (close the
+//! door, switch off the light), then what was moved out of its place (the pump back in its
+//! drawer), each cheapest first.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::time::Duration;
 
+use super::agent::AgentAnalysis;
 use crate::pddl::patch::{self, Fix, FixSet};
-use crate::pddl::{Condition, Domain, Problem};
+use crate::pddl::{Condition, Domain, Effect, Problem};
 use crate::planner::{self, PlanOptions, Status};
 use crate::search::{CancelToken, SearchConfig};
 use crate::validate::{self, PlanStep};
@@ -72,36 +78,6 @@ pub enum ReviewError {
     Patch(#[from] patch::PatchError),
 }
 
-/// Predicate-name fragments that describe the robot's own grip and position.
-const AGENT_WORDS: &[&str] = &["hold", "hand", "grip", "carry", "arm", "robot", "agent", "gripper"];
-
-/// Types that every (non-internal) action takes a parameter of: the agent's type(s).
-fn agent_objects(domain: &Domain, problem: &Problem) -> BTreeSet<String> {
-    let actions: Vec<_> = domain.actions.iter().filter(|a| !a.internal).collect();
-    if actions.is_empty() {
-        return BTreeSet::new();
-    }
-    let mut common: Option<BTreeSet<String>> = None;
-    for a in &actions {
-        let tys: BTreeSet<String> =
-            a.params.iter().flat_map(|p| p.ty.0.iter().map(|n| n.text.clone())).collect();
-        common = Some(match common {
-            None => tys,
-            Some(c) => c.intersection(&tys).cloned().collect(),
-        });
-    }
-    let common = common.unwrap_or_default();
-    // `object` in every action says nothing about agents.
-    let common: BTreeSet<String> = common.into_iter().filter(|t| t != "object").collect();
-    problem
-        .objects
-        .iter()
-        .chain(domain.constants.iter())
-        .filter(|o| o.ty.0.iter().any(|t| common.contains(&t.text)))
-        .map(|o| o.name.text.clone())
-        .collect()
-}
-
 fn goal_atoms(c: &Condition, out: &mut BTreeSet<String>) {
     match c {
         Condition::And(v) | Condition::Or(v) => v.iter().for_each(|x| goal_atoms(x, out)),
@@ -144,14 +120,107 @@ fn atom_args(atom: &str) -> Vec<String> {
 pub struct ReviewOptions {
     /// Time for each feasibility check ("can it be restored and the goal still reached?").
     pub check_time: Duration,
-    /// At most this many candidates are checked (largest changes first).
+    /// At most this many candidates are checked (an object's own state first).
     pub max_candidates: usize,
+    /// Types or objects that are the acting agent, replacing the structural analysis (as a
+    /// `;; cogent: agent NAME` comment in the domain does).
+    pub agents: Vec<String>,
 }
 
 impl Default for ReviewOptions {
     fn default() -> Self {
-        ReviewOptions { check_time: Duration::from_secs(2), max_candidates: 32 }
+        ReviewOptions { check_time: Duration::from_secs(2), max_candidates: 32, agents: Vec::new() }
     }
+}
+
+/// What the reviewer found, and what it left alone as the agent's.
+#[derive(Clone, Debug, Default)]
+pub struct Review {
+    /// Confirmed side effects, in the order a person would restore them.
+    pub effects: Vec<SideEffect>,
+    /// Who the agents are, and why.
+    pub agents: AgentAnalysis,
+    /// Facts the plan changed that were not reviewed because they are the agent's own state
+    /// (as literals that would restore them).
+    pub agent_facts: Vec<String>,
+}
+
+impl Review {
+    /// Which changed facts were treated as the agent's, and why (none: `None`).
+    pub fn agent_note(&self) -> Option<String> {
+        self.agents.explain(&self.agent_facts)
+    }
+}
+
+/// Can some action change `pred` in this direction at all (add it, or delete it)?
+fn changeable(domain: &Domain, pred: &str, add: bool) -> bool {
+    domain.actions.iter().filter(|a| !a.internal).any(|a| changes(&a.effect, pred, add))
+}
+
+/// The (predicate, holds) pairs the actions that could restore `literal` require: restoring an
+/// alarm needs the door closed first.
+fn restorer_needs(domain: &Domain, literal: &str) -> BTreeSet<(String, bool)> {
+    fn conj(c: &Condition, positive: bool, out: &mut BTreeSet<(String, bool)>) {
+        match c {
+            Condition::And(v) => v.iter().for_each(|x| conj(x, positive, out)),
+            Condition::Not(b) => conj(b, !positive, out),
+            Condition::Atom(a) => {
+                out.insert((a.predicate.text.clone(), positive));
+            }
+            _ => {}
+        }
+    }
+    let add = !literal.starts_with("(not ");
+    let pred = atom_args(atom_of(literal)).into_iter().next().unwrap_or_default();
+    let mut out = BTreeSet::new();
+    for a in domain.actions.iter().filter(|a| !a.internal) {
+        if changes(&a.effect, &pred, add) {
+            conj(&a.precondition, true, &mut out);
+        }
+    }
+    out
+}
+
+fn changes(e: &Effect, pred: &str, add: bool) -> bool {
+    match e {
+        Effect::And(v) => v.iter().any(|x| changes(x, pred, add)),
+        Effect::Add(a) => add && a.predicate.as_str() == pred,
+        Effect::Delete(a) => !add && a.predicate.as_str() == pred,
+        Effect::Forall { body, .. } | Effect::When { body, .. } => changes(body, pred, add),
+        Effect::IncreaseCost { .. } => false,
+    }
+}
+
+/// For each candidate, how many other candidates must be restored before it can be (the door
+/// is closed before the alarm is armed).
+fn waits_for(domain: &Domain, candidates: &[String]) -> BTreeMap<String, usize> {
+    let states: Vec<(String, bool)> = candidates
+        .iter()
+        .map(|c| {
+            let pred = atom_args(atom_of(c)).into_iter().next().unwrap_or_default();
+            (pred, !c.starts_with("(not "))
+        })
+        .collect();
+    candidates
+        .iter()
+        .map(|c| {
+            let needs = restorer_needs(domain, c);
+            let n = candidates
+                .iter()
+                .zip(&states)
+                .filter(|(o, st)| *o != c && needs.contains(st))
+                .count();
+            (c.clone(), n)
+        })
+        .collect()
+}
+
+/// How natural a restoration reads (lower first): an object's own state (one argument or
+/// none: a door, a light, a tap) before a relation between objects (an item in a drawer).
+fn naturalness(literal: &str, agents: &AgentAnalysis) -> usize {
+    let args = atom_args(atom_of(literal));
+    let objects = args.iter().skip(1).filter(|a| !agents.agents.contains_key(a.as_str())).count();
+    usize::from(objects > 1)
 }
 
 /// Finds the side effects of `plan` (which must be valid for `problem`).
@@ -161,7 +230,7 @@ pub fn side_effects(
     plan: &[PlanStep],
     options: &ReviewOptions,
     cancel: &CancelToken,
-) -> Result<Vec<SideEffect>, ReviewError> {
+) -> Result<Review, ReviewError> {
     let report = validate::validate(domain, problem, plan);
     if !report.valid {
         let why = report.failure.as_ref().map(|f| f.reason.clone()).unwrap_or_default();
@@ -178,25 +247,34 @@ pub fn side_effects(
     for p in &problem.preferences {
         goal_atoms(&p.condition, &mut mentioned);
     }
-    let agents = agent_objects(domain, problem);
-    let is_agent_fact = |atom: &str| {
-        let parts = atom_args(atom);
-        let pred = parts.first().map(String::as_str).unwrap_or("");
-        AGENT_WORDS.iter().any(|w| pred.contains(w))
-            || parts.iter().skip(1).any(|a| agents.contains(a))
-    };
-    // Restore deleted facts first (they read naturally: "close the fridge"), then added ones.
+    let agents = AgentAnalysis::of(domain, problem, &options.agents);
+    let mut agent_facts = Vec::new();
+    // Every changed fact as the literal that restores it; what the goal mentions, what no action
+    // can change back (heated, baked, full) and the agent's own state are never candidates.
     let mut candidates: Vec<String> = Vec::new();
-    for a in init.difference(&fin) {
-        if !mentioned.contains(a) && !is_agent_fact(a) {
-            candidates.push(a.clone());
+    let changed = init
+        .difference(&fin)
+        .map(|a| (a.clone(), true))
+        .chain(fin.difference(&init).map(|a| (a.clone(), false)));
+    for (atom, restore_by_adding) in changed {
+        if mentioned.contains(&atom) {
+            continue;
+        }
+        let literal = if restore_by_adding { atom.clone() } else { format!("(not {atom})") };
+        if agents.owns(&atom) {
+            agent_facts.push(literal);
+            continue;
+        }
+        let pred = atom_args(&atom).into_iter().next().unwrap_or_default();
+        if changeable(domain, &pred, restore_by_adding) {
+            candidates.push(literal);
         }
     }
-    for a in fin.difference(&init) {
-        if !mentioned.contains(a) && !is_agent_fact(a) {
-            candidates.push(format!("(not {a})"));
-        }
-    }
+    // Restore an object's state first, what others wait for before them, deleted facts before
+    // added ones ("close the fridge" reads better than "the fridge is no longer open").
+    let waits = waits_for(domain, &candidates);
+    let order = |c: &String| (naturalness(c, &agents), waits.get(c).copied().unwrap_or(0));
+    candidates.sort_by_key(|c| (order(c), c.starts_with("(not ")));
     candidates.truncate(options.max_candidates);
     let trace = validate::trace(domain, problem, plan).ok();
     let mut found: Vec<SideEffect> = Vec::new();
@@ -251,7 +329,8 @@ pub fn side_effects(
             extra_cost: r.cost.unwrap_or(base_cost) - base_cost,
         });
     }
-    Ok(found)
+    found.sort_by_key(|e| (order(&e.literal), e.extra_cost));
+    Ok(Review { effects: found, agents, agent_facts })
 }
 
 /// The last step whose successor state differs from its predecessor on `atom`.
