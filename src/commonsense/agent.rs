@@ -21,7 +21,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 
-use crate::pddl::{ActionSchema, Atom, Domain, Effect, Problem, Term, TypeHierarchy, TypeSpec};
+use crate::pddl::{ActionSchema, Atom, Domain, Problem, Term, TypeHierarchy, TypeSpec};
 
 /// The share of actions a performer type must take part in.
 pub const NEARLY_EVERY: f64 = 0.75;
@@ -61,17 +61,6 @@ pub struct AgentAnalysis {
     pub positions: BTreeMap<String, String>,
     /// Types that agents move between (never agents themselves).
     pub places: BTreeSet<String>,
-}
-
-/// The literals of an effect, conditional and quantified ones included: (added, atom).
-fn effect_atoms(e: &Effect, out: &mut Vec<(bool, Atom)>) {
-    match e {
-        Effect::And(v) => v.iter().for_each(|x| effect_atoms(x, out)),
-        Effect::Add(a) => out.push((true, a.clone())),
-        Effect::Delete(a) => out.push((false, a.clone())),
-        Effect::Forall { body, .. } | Effect::When { body, .. } => effect_atoms(body, out),
-        Effect::IncreaseCost { .. } => {}
-    }
 }
 
 fn param_type<'a>(action: &'a ActionSchema, term: &Term) -> Option<&'a TypeSpec> {
@@ -137,8 +126,8 @@ impl AgentAnalysis {
         // Movers and places.
         let mut movers: Vec<(TypeSpec, Why)> = Vec::new();
         for a in &actions {
-            let mut atoms = Vec::new();
-            effect_atoms(&a.effect, &mut atoms);
+            let atoms: Vec<(bool, Atom)> =
+                a.effect.literals().iter().map(|l| (l.positive, l.atom.clone())).collect();
             for m in moves(&atoms) {
                 // It moves itself only if every effect of the action concerns the mover (a
                 // hand-over moves the thing between porters, but the porters do it).

@@ -23,7 +23,7 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 
-use crate::llm::offline::review::{side_effects, ReviewOptions};
+use crate::commonsense::review::{side_effects, ReviewOptions};
 use crate::pddl::patch::{self, Fix};
 use crate::pddl::printer::print_atom;
 use crate::pddl::{Domain, InitItem, Problem};

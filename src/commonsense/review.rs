@@ -78,22 +78,11 @@ pub enum ReviewError {
     Patch(#[from] patch::PatchError),
 }
 
+/// Every atom a goal or preference mentions, whatever its polarity.
 fn goal_atoms(c: &Condition, out: &mut BTreeSet<String>) {
-    match c {
-        Condition::And(v) | Condition::Or(v) => v.iter().for_each(|x| goal_atoms(x, out)),
-        Condition::Not(b) => goal_atoms(b, out),
-        Condition::Imply(a, b) => {
-            goal_atoms(a, out);
-            goal_atoms(b, out);
-        }
-        Condition::Atom(a) => {
-            out.insert(format_atom(
-                &a.predicate.text,
-                a.args.iter().map(|t| t.name().text.as_str()),
-            ));
-        }
-        Condition::Exists { body, .. } | Condition::Forall { body, .. } => goal_atoms(body, out),
-        Condition::Equal { .. } => {}
+    for l in c.literals() {
+        let a = l.atom;
+        out.insert(format_atom(&a.predicate.text, a.args.iter().map(|t| t.name().text.as_str())));
     }
 }
 
@@ -160,35 +149,25 @@ fn changeable(domain: &Domain, pred: &str, add: bool) -> bool {
 /// The (predicate, holds) pairs the actions that could restore `literal` require: restoring an
 /// alarm needs the door closed first.
 fn restorer_needs(domain: &Domain, literal: &str) -> BTreeSet<(String, bool)> {
-    fn conj(c: &Condition, positive: bool, out: &mut BTreeSet<(String, bool)>) {
-        match c {
-            Condition::And(v) => v.iter().for_each(|x| conj(x, positive, out)),
-            Condition::Not(b) => conj(b, !positive, out),
-            Condition::Atom(a) => {
-                out.insert((a.predicate.text.clone(), positive));
-            }
-            _ => {}
-        }
-    }
     let add = !literal.starts_with("(not ");
     let pred = atom_args(atom_of(literal)).into_iter().next().unwrap_or_default();
     let mut out = BTreeSet::new();
     for a in domain.actions.iter().filter(|a| !a.internal) {
         if changes(&a.effect, &pred, add) {
-            conj(&a.precondition, true, &mut out);
+            out.extend(
+                a.precondition
+                    .literals()
+                    .iter()
+                    .filter(|l| l.top_level)
+                    .map(|l| (l.atom.predicate.text.clone(), l.positive)),
+            );
         }
     }
     out
 }
 
 fn changes(e: &Effect, pred: &str, add: bool) -> bool {
-    match e {
-        Effect::And(v) => v.iter().any(|x| changes(x, pred, add)),
-        Effect::Add(a) => add && a.predicate.as_str() == pred,
-        Effect::Delete(a) => !add && a.predicate.as_str() == pred,
-        Effect::Forall { body, .. } | Effect::When { body, .. } => changes(body, pred, add),
-        Effect::IncreaseCost { .. } => false,
-    }
+    e.literals().iter().any(|l| l.positive == add && l.atom.predicate.as_str() == pred)
 }
 
 /// For each candidate, how many other candidates must be restored before it can be (the door
