@@ -3,7 +3,7 @@
 //! The modules follow the pipeline, lowest layer first; a module only imports modules above
 //! it in this list (`tests/architecture.rs` keeps it so):
 //! `pddl` → `ground`/`task` → `search` → `validate` → `planner` → `llm` → `cache` → `hybrid`
-//! → `sim` → `session` → `tui` → `cli`.
+//! → `sim` → `vision` → `session` → `tui` → `cli`.
 
 pub mod cache;
 pub mod cli;
@@ -18,3 +18,4 @@ pub mod sim;
 pub mod task;
 pub mod tui;
 pub mod validate;
+pub mod vision;

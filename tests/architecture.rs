@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 /// The layers, lowest first (the order of `src/lib.rs`).
 const LAYERS: &[&str] = &[
     "pddl", "task", "ground", "search", "validate", "planner", "llm", "cache", "hybrid", "sim",
-    "session", "tui", "cli",
+    "vision", "session", "tui", "cli",
 ];
 
 /// Extra prohibitions beyond the order: (module, crate module it must not use, why).
@@ -113,4 +113,38 @@ fn every_layer_is_declared_in_lib_rs() {
     let mut layers = LAYERS.to_vec();
     layers.sort_unstable();
     assert_eq!(declared, layers, "src/lib.rs declares exactly the layers this test knows");
+}
+
+/// The pixel reader gets what a real RGB-D camera gives and the scene's names and colours:
+/// it never touches the physics world, the physics-state perception or the renderer.
+#[test]
+fn the_pixel_reader_never_uses_the_physics_world() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/vision");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    assert!(!files.is_empty(), "src/vision has no files");
+    let banned = [
+        "sim::world",
+        "sim::perception",
+        "sim::render",
+        "sim::executor",
+        "SimWorld",
+        "rapier",
+        "state_guard",
+        "PhysicsWorld",
+    ];
+    let mut violations = Vec::new();
+    for f in &files {
+        let code = code_of(&std::fs::read_to_string(f).unwrap());
+        for b in banned {
+            if code.contains(b) {
+                violations.push(format!("{} uses {b}", f.display()));
+            }
+        }
+    }
+    assert!(
+        violations.is_empty(),
+        "the pixel reader reaches the physics:\n{}",
+        violations.join("\n")
+    );
 }

@@ -8,16 +8,21 @@
 //! the joint motors at 1 kHz; afterwards [`perception::perceive`] reads PDDL atoms off the
 //! rapier state and compares them with what the plan expected.
 
+pub mod appearance;
+pub mod camera;
 pub mod executor;
 pub mod kinematics;
 pub mod mcap_log;
 pub mod monitor;
 pub mod perception;
 pub mod plan_file;
+pub mod randomize;
+pub mod render;
 pub mod robot;
 pub mod ros2_export;
 pub mod scene;
 pub mod skills;
+pub mod state_guard;
 pub mod world;
 
 pub use executor::{

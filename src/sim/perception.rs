@@ -21,6 +21,7 @@ const HOLD_RADIUS: f64 = 0.03;
 
 /// Reads every perceivable fact, sorted.
 pub fn perceive(world: &SimWorld) -> Vec<String> {
+    super::state_guard::check("perception::perceive");
     let spec = &world.scene.perception;
     let mut facts = BTreeSet::new();
     let held = world.attached.as_ref().map(|a| a.cube.clone());

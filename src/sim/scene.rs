@@ -2,6 +2,8 @@
 //! predicates perception produces. Read from TOML (`assets/scenes/*.toml`); the bundled
 //! cube tabletop is compiled in, so the binary runs from any directory.
 
+use super::appearance::Appearance;
+use super::camera::{default_cameras, CameraSpec};
 use super::SimError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -87,6 +89,10 @@ pub struct PerceptionSpec {
     /// `(hand-empty)`, or empty if the domain has none.
     #[serde(default)]
     pub hand_empty: String,
+    /// `(dot-on ?cube ?side)` as the camera finds it, or empty. Only the pixel reader emits
+    /// it (a dot is seen or not); an unseen dot is not evidence of its absence.
+    #[serde(default)]
+    pub black_dot: String,
     /// Horizontal slack beyond a platform's edge (m).
     pub position_tolerance: f64,
     /// Vertical slack of "standing on the top surface" (m).
@@ -120,6 +126,12 @@ pub struct Scene {
     pub platforms: Vec<PlatformSpec>,
     pub cubes: Vec<CubeSpec>,
     pub perception: PerceptionSpec,
+    /// Cameras (`[[cameras]]`); a scene without any gets [`default_cameras`].
+    #[serde(default)]
+    pub cameras: Vec<CameraSpec>,
+    /// Colours the renderer paints and the pixel reader segments by.
+    #[serde(default)]
+    pub appearance: Appearance,
 }
 
 impl Scene {
@@ -148,6 +160,20 @@ impl Scene {
         self.platforms.iter().find(|p| p.name == name)
     }
 
+    /// The scene's cameras, or the default overview and hand cameras when it names none.
+    pub fn cameras(&self) -> Vec<CameraSpec> {
+        if self.cameras.is_empty() {
+            default_cameras()
+        } else {
+            self.cameras.clone()
+        }
+    }
+
+    /// A camera by name.
+    pub fn camera(&self, name: &str) -> Option<CameraSpec> {
+        self.cameras().into_iter().find(|c| c.name == name)
+    }
+
     /// A cube by name.
     pub fn cube(&self, name: &str) -> Option<&CubeSpec> {
         self.cubes.iter().find(|c| c.name == name)
@@ -156,6 +182,9 @@ impl Scene {
     fn check(&self) -> Result<(), SimError> {
         let bad =
             |message: String| SimError::Data { what: format!("scene {}", self.name), message };
+        for cam in &self.cameras {
+            cam.check()?;
+        }
         for c in &self.cubes {
             let Some(p) = self.platform(&c.platform) else {
                 return Err(bad(format!(

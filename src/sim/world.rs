@@ -147,12 +147,14 @@ impl SimWorld {
 
     /// World pose of a cube.
     pub fn cube_pose(&self, name: &str) -> Option<Isometry3<f64>> {
+        super::state_guard::check("cube_pose");
         let c = self.cubes.get(name)?;
         self.physics.bodies.get(c.body).map(|b| to_iso(b.position()))
     }
 
     /// Pose of the TCP from the simulated hand.
     pub fn tcp_pose(&self) -> Isometry3<f64> {
+        super::state_guard::check("tcp_pose");
         to_iso(&self.robot.hand_pose(&self.physics))
             * Translation3::new(0.0, 0.0, super::kinematics::TCP_OFFSET)
     }
@@ -234,6 +236,7 @@ impl SimWorld {
 
     /// The simulated arm configuration.
     pub fn arm_q(&self) -> JointVector {
+        super::state_guard::check("arm_q");
         self.robot.arm_q(&self.physics)
     }
 
@@ -244,6 +247,7 @@ impl SimWorld {
 
     /// World poses of every robot link and cube, for `/tf`.
     pub fn frames(&self) -> Vec<(String, Isometry3<f64>)> {
+        super::state_guard::check("frames");
         let mut out = Vec::new();
         for l in &self.robot.links {
             if let Some(b) = self.physics.bodies.get(l.body) {

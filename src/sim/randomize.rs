@@ -1,0 +1,103 @@
+//! Deterministic scene perturbation: each cube is put on a platform at a random place inside
+//! it, with a random named side up and a random yaw, at rest. The same seed gives the same
+//! scene on every machine (ChaCha8).
+
+use super::scene::face_key_normal;
+use super::world::{from_iso, SimWorld};
+use super::SimError;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Largest yaw of a perturbed cube from the scene's axes (degrees).
+pub const MAX_YAW_DEG: f64 = 40.0;
+/// Smallest distance between two cube centres on one platform (m), beyond their size.
+pub const MIN_GAP: f64 = 0.03;
+/// Distance a cube keeps from a platform's edge (m).
+pub const EDGE_MARGIN: f64 = 0.008;
+
+/// Where [`randomize`] put a cube.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Placement {
+    pub cube: String,
+    pub platform: String,
+    pub position: [f64; 3],
+    pub side_up: Option<String>,
+    pub yaw_deg: f64,
+}
+
+/// Moves every cube of `world` to a random resting pose from `seed`.
+pub fn randomize(world: &mut SimWorld, seed: u64) -> Result<Vec<Placement>, SimError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let bad = |message: String| SimError::Data { what: "randomize".into(), message };
+    if world.scene.platforms.is_empty() {
+        return Err(bad("the scene has no platform to put cubes on".into()));
+    }
+    if world.attached.is_some() {
+        world.detach();
+    }
+    let mut placed: Vec<Placement> = Vec::new();
+    for cube in world.scene.cubes.clone() {
+        let half = cube.size / 2.0;
+        let keys: Vec<&String> = cube.sides.keys().collect();
+        let mut chosen = None;
+        for _ in 0..200 {
+            let p = &world.scene.platforms[rng.gen_range(0..world.scene.platforms.len())];
+            // Half-diagonal of the cube's footprint at the worst yaw keeps it on the top.
+            let reach = half * std::f64::consts::SQRT_2 + EDGE_MARGIN;
+            let (rx, ry) = (p.half_extents[0] - reach, p.half_extents[1] - reach);
+            if rx < 0.0 || ry < 0.0 {
+                continue;
+            }
+            let x = p.center[0] + rng.gen_range(-rx..=rx);
+            let y = p.center[1] + rng.gen_range(-ry..=ry);
+            let clear = placed.iter().all(|q| {
+                let other = world.scene.cube(&q.cube).map(|c| c.size).unwrap_or(cube.size);
+                let d = ((q.position[0] - x).powi(2) + (q.position[1] - y).powi(2)).sqrt();
+                d >= (cube.size + other) * std::f64::consts::FRAC_1_SQRT_2 + MIN_GAP
+            });
+            if clear {
+                chosen = Some((p.name.clone(), [x, y, p.top() + half]));
+                break;
+            }
+        }
+        let Some((platform, position)) = chosen else {
+            return Err(bad(format!("no free place for {} after 200 tries", cube.name)));
+        };
+        let key = if keys.is_empty() {
+            "+z".to_string()
+        } else {
+            keys[rng.gen_range(0..keys.len())].clone()
+        };
+        let n = face_key_normal(&key).unwrap_or([0.0, 0.0, 1.0]);
+        let n = Vector3::new(n[0], n[1], n[2]);
+        let up = UnitQuaternion::rotation_between(&n, &Vector3::z()).unwrap_or_else(|| {
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+        });
+        let yaw_deg = rng.gen_range(-MAX_YAW_DEG..=MAX_YAW_DEG);
+        let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_deg.to_radians()) * up;
+        let pose =
+            Isometry3::from_parts(Translation3::new(position[0], position[1], position[2]), rot);
+        let body = world
+            .cubes
+            .get(&cube.name)
+            .map(|c| c.body)
+            .ok_or_else(|| bad(format!("no body for {}", cube.name)))?;
+        let b = world
+            .physics
+            .bodies
+            .get_mut(body)
+            .ok_or_else(|| bad(format!("no body for {}", cube.name)))?;
+        b.set_position(from_iso(&pose), true);
+        b.set_linvel(rapier3d::prelude::Vector::ZERO, true);
+        b.set_angvel(rapier3d::prelude::Vector::ZERO, true);
+        placed.push(Placement {
+            cube: cube.name.clone(),
+            platform,
+            position,
+            side_up: cube.sides.get(&key).cloned(),
+            yaw_deg,
+        });
+    }
+    Ok(placed)
+}
