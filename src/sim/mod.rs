@@ -21,6 +21,7 @@ pub mod render;
 pub mod robot;
 pub mod ros2_export;
 pub mod scene;
+pub mod seen_truth;
 pub mod skills;
 pub mod state_guard;
 pub mod world;

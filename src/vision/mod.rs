@@ -10,6 +10,7 @@
 
 pub mod model;
 pub mod noise;
+pub mod problem;
 pub mod reader;
 pub mod segment;
 
