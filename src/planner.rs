@@ -147,36 +147,67 @@ pub fn plan(
     cancel: &CancelToken,
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<PlanReport, PlannerError> {
-    plan_phased(domain, problem, options, None, cancel, progress, &mut |_| {})
+    let mut control = RunControl::default();
+    plan_phased(domain, problem, options, &mut control, cancel, progress)
 }
 
-/// [`plan`] within a whole-run `deadline` (grounding stops with
-/// [`ground::GroundError::TimeLimit`] and the search gets only the time that is left), calling
-/// `on_phase` as each phase starts.
+/// How a whole run is bounded and watched, beyond [`PlanOptions`].
+#[derive(Default)]
+pub struct RunControl<'a> {
+    /// When the whole run must end: grounding stops with [`ground::GroundError::TimeLimit`]
+    /// and the search gets only the time that is left.
+    pub deadline: Option<Instant>,
+    /// Called as each phase starts.
+    pub on_phase: Option<&'a mut dyn FnMut(Phase)>,
+    /// When set, the search is anytime ([`search::anytime`]): after the first plan it keeps
+    /// improving until the time limit, reporting each better plan here. The shown plan is the
+    /// cheapest, validated like any other.
+    pub on_improvement: Option<&'a mut dyn FnMut(&search::anytime::Improvement)>,
+}
+
+impl RunControl<'_> {
+    fn enter(&mut self, phase: Phase) {
+        if let Some(f) = self.on_phase.as_mut() {
+            f(phase);
+        }
+    }
+}
+
+/// [`plan`] under a [`RunControl`].
 pub fn plan_phased(
     domain: &Domain,
     problem: &Problem,
     options: &PlanOptions,
-    deadline: Option<Instant>,
+    control: &mut RunControl,
     cancel: &CancelToken,
     progress: &mut dyn FnMut(&Progress),
-    on_phase: &mut dyn FnMut(Phase),
 ) -> Result<PlanReport, PlannerError> {
+    let deadline = control.deadline;
     let start = Instant::now();
-    on_phase(Phase::Ground);
+    control.enter(Phase::Ground);
     let (cd, cp) = crate::pddl::compile_soft_goals(domain, problem);
     let ground_limits = ground::GroundLimits { deadline, ..Default::default() };
     let grounded = ground::ground_with(&cd, &cp, &ground_limits)?;
     let ground_ms = ms(start.elapsed());
     let task = &grounded.task;
-    on_phase(Phase::Search);
+    control.enter(Phase::Search);
     let search_start = Instant::now();
     let mut limits = options.limits.clone();
     if let Some(d) = deadline {
         let left = d.saturating_duration_since(search_start);
         limits.time = Some(limits.time.map_or(left, |t| t.min(left)));
     }
-    let result = search::search(task, &options.search, &limits, cancel, progress);
+    let result = match control.on_improvement.as_mut() {
+        None => search::search(task, &options.search, &limits, cancel, progress),
+        Some(report) => {
+            // Leave a tenth of the time (at most 1 s) for validating the best plan.
+            if let Some(t) = limits.time {
+                limits.time = Some(t - (t / 10).min(Duration::from_secs(1)));
+            }
+            let r = search::anytime::anytime(task, &options.search, &limits, cancel, *report);
+            r.result
+        }
+    };
     let search_ms = ms(search_start.elapsed());
     let stats = &result.stats;
     let mut report = PlanReport {
@@ -200,7 +231,7 @@ pub fn plan_phased(
         Outcome::Solved { plan, .. } => {
             let steps =
                 task.plan_names(&plan).iter().map(|n| step_of(n)).collect::<Result<Vec<_>, _>>()?;
-            on_phase(Phase::Validate);
+            control.enter(Phase::Validate);
             let v = validate::validate(domain, problem, &steps);
             if !v.valid {
                 let why = v.failure.as_ref().map(|f| f.reason.clone()).unwrap_or_default();

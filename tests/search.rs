@@ -1018,3 +1018,32 @@ fn ipc_suite() {
     println!("solved {solved}, FD optimal solved {fd_solved}, cost mismatches {mismatches}");
     assert_eq!(mismatches, 0, "optimal costs must equal FD's");
 }
+
+/// Anytime improvement: costs strictly decrease, every plan is valid, and with time enough
+/// the restarts reach the brute-force optimum and prove it.
+#[test]
+fn anytime_improves_to_the_optimum_and_proves_it() {
+    use cogent::search::anytime::anytime;
+    let mut improved_somewhere = false;
+    for (name, task, _) in named_tasks() {
+        let opt = optimal_cost(&task).expect("solvable");
+        let limits = Limits { time: Some(Duration::from_secs(60)), nodes: None };
+        let mut seen = Vec::new();
+        let r = anytime(&task, &SearchConfig::default(), &limits, &CancelToken::new(), &mut |i| {
+            seen.push(i.cost)
+        });
+        for i in &r.improvements {
+            check_plan(&task, &i.plan, i.cost, name);
+        }
+        assert_eq!(seen, r.improvements.iter().map(|i| i.cost).collect::<Vec<_>>());
+        assert!(seen.windows(2).all(|w| w[1] < w[0]), "{name}: costs decrease: {seen:?}");
+        let Outcome::Solved { plan, cost } = &r.result.outcome else {
+            panic!("{name}: {:?}", r.result.outcome)
+        };
+        check_plan(&task, plan, *cost, name);
+        assert_eq!(*cost, opt, "{name}: the restarts reach the optimum ({seen:?})");
+        assert!(r.proved_optimal, "{name}: the last restart exhausts under the bound");
+        improved_somewhere |= seen.len() > 1;
+    }
+    assert!(improved_somewhere, "some first plan was improved on");
+}

@@ -43,6 +43,11 @@ pub struct PlanArgs {
     /// Also write the plan to FILE in IPC form.
     #[arg(long, value_name = "FILE")]
     pub plan_file: Option<PathBuf>,
+    /// Keep improving after the first plan (restarting weighted A* with weights 5, 3, 2, 1,
+    /// pruned by the best cost so far) until the time limit or a proof of optimality; each
+    /// better plan's cost is printed as it is found, then the best plan.
+    #[arg(long)]
+    pub anytime: bool,
     /// Print one JSON object instead of the plan.
     #[arg(long)]
     pub json: bool,
@@ -82,6 +87,10 @@ impl PlanArgs {
         if let Some(mb) = self.memory_limit {
             anyhow::ensure!(mb > 0, "--memory-limit must be a positive number of MB");
         }
+        anyhow::ensure!(
+            !self.anytime || self.time_limit.is_some(),
+            "--anytime needs --time-limit (it improves until the time runs out)"
+        );
         Ok(options)
     }
 }
@@ -132,14 +141,25 @@ pub fn run(args: PlanArgs) -> anyhow::Result<i32> {
             return Ok(exit::INPUT_ERROR);
         }
     };
+    let mut on_phase = budget::enter;
+    let json = args.json;
+    let mut on_improvement = |i: &crate::search::anytime::Improvement| {
+        if !json {
+            println!("; improved: cost {} by {} after {:.2} s", i.cost, i.by, i.seconds);
+        }
+    };
+    let mut control = planner::RunControl {
+        deadline,
+        on_phase: Some(&mut on_phase),
+        on_improvement: if args.anytime { Some(&mut on_improvement) } else { None },
+    };
     let report = match planner::plan_phased(
         &domain,
         &problem,
         &options,
-        deadline,
+        &mut control,
         &CancelToken::new(),
         &mut |_| {},
-        &mut budget::enter,
     ) {
         Ok(r) => r,
         Err(PlannerError::Ground(GroundError::TimeLimit)) => {

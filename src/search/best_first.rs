@@ -92,6 +92,8 @@ pub struct BestFirst<'a> {
     next: Vec<u64>,
     ops: Vec<OpId>,
     marks: PreferredMarks,
+    /// Successors reached with g ≥ bound are pruned (anytime search: the best cost so far).
+    bound: u64,
 }
 
 impl<'a> BestFirst<'a> {
@@ -116,7 +118,15 @@ impl<'a> BestFirst<'a> {
             next: Vec::new(),
             ops: Vec::new(),
             marks: PreferredMarks::new(task.operators.len()),
+            bound: u64::MAX,
         }
+    }
+
+    /// Prunes every node reached with g ≥ `bound`: the search then finds only plans cheaper
+    /// than `bound`, and running out of nodes proves there is none.
+    pub fn with_bound(mut self, bound: u64) -> Self {
+        self.bound = bound;
+        self
     }
 
     fn push(&mut self, id: StateId, preferred: bool) {
@@ -204,6 +214,9 @@ impl Engine for BestFirst<'_> {
         }
         let mut next = std::mem::take(&mut self.next);
         for &op in &ops {
+            if node.g.saturating_add(self.task.operators[op as usize].cost) >= self.bound {
+                continue;
+            }
             apply_into(self.task, op, &cur, &mut next);
             self.counters.generated += 1;
             let (sid, is_new) = self.reg.insert(&next);

@@ -6,6 +6,7 @@
 //! ([`ehc`]). Heuristics live in [`heuristic`]. States are interned in a [`registry`]; the
 //! applicable operators come from a [`successor`] generator.
 
+pub mod anytime;
 pub mod best_first;
 pub mod bfs;
 pub mod ehc;
@@ -396,6 +397,18 @@ pub fn search_task(
     start: Instant,
 ) -> SearchResult {
     let mut engine = make_engine(task, config);
+    drive(engine.as_mut(), limits, cancel, progress, start)
+}
+
+/// The driver loop: steps `engine` until it ends or a limit is reached (the limits count
+/// from `start`).
+pub(crate) fn drive(
+    engine: &mut dyn Engine,
+    limits: &Limits,
+    cancel: &CancelToken,
+    progress: &mut dyn FnMut(&Progress),
+    start: Instant,
+) -> SearchResult {
     let mut last_report = start;
     let outcome = loop {
         if cancel.is_cancelled() {

@@ -1,0 +1,123 @@
+//! Anytime improvement, as LAMA does it: a first plan from the satisficing search, then
+//! restarting weighted A* with weights 5, 3, 2 and 1, each pruning every node whose g reaches
+//! the best cost so far, until the time limit. The weighted searches use h_FF with
+//! cost-type plus-one (each operator costs one more inside the heuristic), so zero-cost
+//! operators do not make plateaus. A restart that runs out of nodes under the bound proves
+//! the best plan optimal (pruning is by g alone and closed nodes are reopened), which ends
+//! the run early.
+
+use std::time::Instant;
+
+use crate::task::{OpId, Task};
+
+use super::best_first::{BestFirst, Ordering};
+use super::heuristic;
+use super::{
+    drive, make_engine, mutex, CancelToken, HeuristicKind, Limits, Outcome, Progress, SearchConfig,
+    SearchResult, H2_BUDGET,
+};
+
+/// The weights of the restarts after the first plan.
+pub const WEIGHTS: [u64; 4] = [5, 3, 2, 1];
+
+/// One better plan found during an anytime run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Improvement {
+    /// In the task's own operator ids.
+    pub plan: Vec<OpId>,
+    pub cost: u64,
+    /// Which search found it: `first` or `wastar(w=5)`, ...
+    pub by: String,
+    /// Seconds since the run started.
+    pub seconds: f64,
+}
+
+/// The end of an anytime run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnytimeResult {
+    /// The best plan's outcome (`Solved` with the cheapest plan), or how the first search
+    /// ended when it found none.
+    pub result: SearchResult,
+    /// Every improvement, first plan included, in order.
+    pub improvements: Vec<Improvement>,
+    /// True when a restart proved the best plan optimal.
+    pub proved_optimal: bool,
+}
+
+/// The task with every operator one cost unit dearer (for the heuristic only).
+fn plus_one(task: &Task) -> Task {
+    let mut t = task.clone();
+    for o in &mut t.operators {
+        o.cost = o.cost.saturating_add(1);
+    }
+    t
+}
+
+/// Runs the first search with `first`, then the weighted-A* restarts, within `limits`;
+/// `on_improvement` sees each better plan as it is found.
+pub fn anytime(
+    task: &Task,
+    first: &SearchConfig,
+    limits: &Limits,
+    cancel: &CancelToken,
+    on_improvement: &mut dyn FnMut(&Improvement),
+) -> AnytimeResult {
+    let start = Instant::now();
+    let budget = limits.time.map_or(H2_BUDGET, |t| H2_BUDGET.min(t / 4));
+    let pruned = mutex::prune(task, budget);
+    let stats0 = || Progress { elapsed: start.elapsed(), ..Progress::default() };
+    if pruned.as_ref().is_some_and(|p| p.goal_unreachable) {
+        let result = SearchResult { outcome: Outcome::ProvedUnsolvable, stats: stats0() };
+        return AnytimeResult { result, improvements: Vec::new(), proved_optimal: false };
+    }
+    let t = pruned.as_ref().map_or(task, |p| &p.task);
+    let original = |plan: &[OpId]| pruned.as_ref().map_or(plan.to_vec(), |p| p.map_plan(plan));
+    let mut improvements = Vec::new();
+    let mut engine = make_engine(t, first);
+    let mut result = drive(engine.as_mut(), limits, cancel, &mut |_| {}, start);
+    drop(engine);
+    let Outcome::Solved { plan, cost } = &result.outcome else {
+        return AnytimeResult { result, improvements, proved_optimal: false };
+    };
+    let mut best = (plan.clone(), *cost);
+    let found = Improvement {
+        plan: original(plan),
+        cost: *cost,
+        by: "first".into(),
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    on_improvement(&found);
+    improvements.push(found);
+    let costed = plus_one(t);
+    let mut proved_optimal = best.1 == 0;
+    for w in WEIGHTS {
+        if proved_optimal || cancel.is_cancelled() {
+            break;
+        }
+        if limits.time.is_some_and(|l| start.elapsed() >= l) {
+            break;
+        }
+        let h = heuristic::make(HeuristicKind::Ff, &costed);
+        let order = if w == 1 { Ordering::Astar } else { Ordering::Weighted(w) };
+        let mut engine = BestFirst::new(t, h, order, false).with_bound(best.1);
+        let r = drive(&mut engine, limits, cancel, &mut |_| {}, start);
+        result.stats = r.stats.clone();
+        match r.outcome {
+            Outcome::Solved { plan, cost } if cost < best.1 => {
+                let found = Improvement {
+                    plan: original(&plan),
+                    cost,
+                    by: format!("wastar(ff plus-one, w={w})"),
+                    seconds: start.elapsed().as_secs_f64(),
+                };
+                on_improvement(&found);
+                improvements.push(found);
+                best = (plan, cost);
+            }
+            Outcome::ProvedUnsolvable => proved_optimal = true,
+            _ => {}
+        }
+    }
+    result.outcome = Outcome::Solved { plan: original(&best.0), cost: best.1 };
+    AnytimeResult { result, improvements, proved_optimal }
+}
