@@ -546,3 +546,25 @@ fn hundred_thousand_objects_normalise_in_linear_time() {
     assert_eq!(g.task.operators.len(), 1);
     assert!(secs < 30.0, "{secs:.1} s for {n} objects");
 }
+
+#[test]
+fn plan_anytime_prints_each_improvement_and_the_best_plan() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/microwave");
+    let (d, p) = (dir.join("domain.pddl"), dir.join("problem-door-closed.pddl"));
+    let (d, p) = (d.to_string_lossy(), p.to_string_lossy());
+    let m = cogent_measured(&["plan", &d, &p, "--anytime", "--time-limit", "20"], 120.0, 2048);
+    assert_eq!(m.code, 0, "{}", m.stderr);
+    let costs: Vec<u64> = m
+        .stdout
+        .lines()
+        .filter_map(|l| l.strip_prefix("; improved: cost "))
+        .filter_map(|l| l.split_whitespace().next()?.parse().ok())
+        .collect();
+    assert!(!costs.is_empty(), "{}", m.stdout);
+    assert!(costs.windows(2).all(|w| w[1] < w[0]), "{costs:?}");
+    // The optimum (checked with Fast Downward's A*+LM-cut) is 12; the best plan is printed.
+    assert_eq!(costs.last(), Some(&12), "{}", m.stdout);
+    assert!(m.stdout.contains("; cost = 12"), "{}", m.stdout);
+    let m = cogent_measured(&["plan", &d, &p, "--anytime"], 120.0, 2048);
+    assert_eq!(m.code, 2, "--anytime needs a time limit: {}", m.stderr);
+}

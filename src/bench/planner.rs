@@ -35,6 +35,13 @@ pub struct PlannerBench {
     /// Also run ferroplan's `ff` if it is on the PATH.
     #[arg(long)]
     pub ferroplan: bool,
+    /// Run this `ff` binary beside ours (implies `--ferroplan`).
+    #[arg(long, value_name = "PATH")]
+    pub ff: Option<PathBuf>,
+    /// Only every K-th problem of the suite (after `--domains`, before `--first`), for small
+    /// samples of the whole suite.
+    #[arg(long, value_name = "K", default_value_t = 1)]
+    pub every: usize,
     /// Which of our configurations: opt, sat or both.
     #[arg(long, default_value = "both")]
     pub configs: String,
@@ -152,9 +159,9 @@ fn absolute(p: &Path) -> PathBuf {
     std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
 }
 
-fn ferroplan(domain: &Path, problem: &Path, limit: f64) -> Run {
+fn ferroplan(ff: &Path, domain: &Path, problem: &Path, limit: f64) -> Run {
     let start = Instant::now();
-    let child = Command::new("ff").arg("-o").arg(domain).arg("-f").arg(problem).output();
+    let child = Command::new(ff).arg("-o").arg(domain).arg("-f").arg(problem).output();
     let wall_s = start.elapsed().as_secs_f64();
     match child {
         Ok(o) => {
@@ -194,6 +201,14 @@ fn cell<T: std::fmt::Display>(v: Option<T>) -> String {
 
 /// Runs the planner benchmark; exit code 1 when an optimal cost differs from the reference.
 pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
+    anyhow::ensure!(b.every >= 1, "--every must be at least 1");
+    let ff_path: Option<PathBuf> =
+        b.ff.clone().map(|p| absolute(&p)).or_else(|| b.ferroplan.then(|| PathBuf::from("ff")));
+    let mut seen = 0usize;
+    let mut sampled = move || {
+        seen += 1;
+        (seen - 1) % b.every == 0
+    };
     let reference_path = b.suite.join("reference.tsv");
     let mut tasks: Vec<(String, String, PathBuf, PathBuf, Option<Reference>)> = Vec::new();
     let filter: Option<Vec<String>> =
@@ -201,7 +216,7 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
     if reference_path.exists() {
         let mut per_domain: BTreeMap<String, usize> = BTreeMap::new();
         for r in read_reference(&reference_path)? {
-            if filter.as_ref().is_some_and(|f| !f.contains(&r.domain)) {
+            if filter.as_ref().is_some_and(|f| !f.contains(&r.domain)) || !sampled() {
                 continue;
             }
             let n = per_domain.entry(r.domain.clone()).or_default();
@@ -237,7 +252,7 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
                 })
                 .collect();
             probs.sort();
-            for p in probs.into_iter().take(b.first) {
+            for p in probs.into_iter().filter(|_| sampled()).take(b.first) {
                 let pn = p.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
                 tasks.push((name.clone(), pn, dir.join("domain.pddl"), p, None));
             }
@@ -272,7 +287,10 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
             (Some(fd), true) => fast_downward(&absolute(fd), dfile, pfile, false, b.limit),
             _ => Run::default(),
         };
-        let ff = if b.ferroplan { ferroplan(dfile, pfile, b.limit) } else { Run::default() };
+        let ff = match &ff_path {
+            Some(ff) => ferroplan(ff, dfile, pfile, b.limit),
+            None => Run::default(),
+        };
         cov_opt += usize::from(o.solved);
         cov_fd_opt += usize::from(fo.solved);
         cov_sat += usize::from(s.solved);
@@ -363,7 +381,7 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
             );
         }
     }
-    if b.ferroplan {
+    if ff_path.is_some() {
         let _ = writeln!(summary, "ferroplan ff coverage: {cov_ff}");
     }
     if let Some(out) = &b.out {
