@@ -11,6 +11,7 @@ pub mod export_ros2;
 pub mod plan;
 pub mod replay;
 pub mod sim;
+pub mod sim_log;
 pub mod solve;
 pub mod tui;
 pub mod validate;
