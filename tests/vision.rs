@@ -97,3 +97,43 @@ fn pixel_perception_reads_no_physics_state() {
         got.facts.into_iter().filter(|f| !f.starts_with("(dot-on ")).collect();
     assert_eq!(got, want);
 }
+
+fn cogent(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run cogent: {e}"));
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const DOMAIN: &str = "domains/cube-black-dot/domain.pddl";
+const PROBLEM: &str = "domains/cube-black-dot/problem.pddl";
+
+#[test]
+fn cli_perceive_writes_the_image_and_reports_facts_truth_and_difference() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let png = dir.path().join("scene.png");
+    let png_s = png.to_string_lossy().to_string();
+    let (code, out, err) =
+        cogent(&["perceive", DOMAIN, PROBLEM, "--randomize", "7", "--image", &png_s, "--json"]);
+    assert_eq!(code, 0, "{out}\n{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    for field in ["facts", "truth", "missing", "extra"] {
+        assert!(v[field].is_array(), "no list {field} in {out}");
+    }
+    assert_eq!(v["facts"], v["truth"]);
+    assert!(v["facts"].as_array().map(|a| a.len() >= 4).unwrap_or(false), "{out}");
+    let img = image::open(&png).unwrap_or_else(|e| panic!("the PNG does not decode: {e}"));
+    assert_eq!((img.width(), img.height()), (640, 480));
+    // An input is never overwritten.
+    let before = std::fs::read(PROBLEM).unwrap_or_default();
+    let (code, _, err) = cogent(&["perceive", DOMAIN, PROBLEM, "--image", PROBLEM]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("refusing to overwrite"), "{err}");
+    assert_eq!(std::fs::read(PROBLEM).unwrap_or_default(), before);
+}

@@ -12,6 +12,7 @@
 //! parses the arguments and calls [`planner::run`], [`cache::run`] or [`seeded_flaws::run`].
 
 pub mod cache;
+pub mod perception;
 pub mod planner;
 pub mod seeded_flaws;
 pub mod seeded_review;

@@ -19,6 +19,8 @@ pub enum BenchWhat {
     Cache(bench::cache::CacheBench),
     /// Seed flaws into domains, measure the offline repairer and reviewer.
     SeededFlaws(bench::seeded_flaws::SeededArgs),
+    /// Randomised scenes read from pixels against the physics truth: precision and recall.
+    Perception(bench::perception::PerceptionArgs),
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
@@ -26,5 +28,6 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
         BenchWhat::Planner(b) => bench::planner::run(b),
         BenchWhat::Cache(b) => bench::cache::run(b),
         BenchWhat::SeededFlaws(b) => bench::seeded_flaws::run(b),
+        BenchWhat::Perception(a) => bench::perception::run_args(a),
     }
 }

@@ -7,6 +7,7 @@ pub mod bench;
 pub mod cache;
 pub mod check;
 pub mod export_ros2;
+pub mod perceive;
 pub mod plan;
 pub mod replay;
 pub mod sim;
@@ -56,6 +57,8 @@ pub enum Command {
     /// Write a ROS 2 rclpy script replaying a simulated run (from its MCAP log or a plan).
     #[command(name = "export-ros2")]
     ExportRos2(export_ros2::ExportRos2Args),
+    /// Render the scene's camera, read the facts from the pixels, compare with the physics truth.
+    Perceive(perceive::PerceiveArgs),
     /// Benchmarks: planner vs Fast Downward, cache vs solver, seeded flaws.
     Bench(bench::BenchArgs),
     /// The operator TUI (also what `cogent` with no arguments opens).
@@ -79,6 +82,7 @@ pub fn main() -> i32 {
         Some(Command::Sim(a)) => report(sim::run(a)),
         Some(Command::ExportRos2(a)) => report(export_ros2::run(a)),
         Some(Command::Bench(a)) => report(bench::run(a)),
+        Some(Command::Perceive(a)) => report(perceive::run(a)),
     }
 }
 

@@ -206,13 +206,19 @@ impl Provider for Offline {
 
     fn complete(&self, req: &LlmRequest) -> Result<LlmResponse, LlmError> {
         let ctx = &req.context;
-        let value = match req.mode {
-            Mode::ReviewCommonsense => self.review(ctx)?,
-            Mode::GenerateFixedPlan => self.fixed_plan(ctx)?,
-            Mode::GapAnalysisForDomain => self.gap_analysis(ctx)?,
-            Mode::ParseGoal => self.parse_goal(ctx)?,
-            Mode::SuggestSubgoals => self.subgoals(ctx)?,
-        };
+        let value =
+            match req.mode {
+                Mode::ReviewCommonsense => self.review(ctx)?,
+                Mode::GenerateFixedPlan => self.fixed_plan(ctx)?,
+                Mode::GapAnalysisForDomain => self.gap_analysis(ctx)?,
+                Mode::ParseGoal => self.parse_goal(ctx)?,
+                Mode::SuggestSubgoals => self.subgoals(ctx)?,
+                // The offline way from pixels to facts is the pixel reader (`vision`), which needs
+                // the depth image too; a PNG alone is not enough for it.
+                Mode::PerceiveScene => return Err(bad(
+                    "the offline provider reads no images: offline perception is the pixel reader",
+                )),
+            };
         Ok(LlmResponse {
             text: serde_json::to_string_pretty(&value).map_err(|e| bad(e.to_string()))?,
             model: OFFLINE_MODEL.to_string(),

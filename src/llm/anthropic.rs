@@ -83,6 +83,19 @@ impl AnthropicProvider {
             "system": req.system,
             "messages": [{"role": "user", "content": req.prompt}],
         });
+        if !req.images.is_empty() {
+            let mut content: Vec<Value> = req
+                .images
+                .iter()
+                .map(|i| {
+                    json!({"type": "image", "source": {
+                        "type": "base64", "media_type": i.media_type, "data": i.data_base64,
+                    }})
+                })
+                .collect();
+            content.push(json!({"type": "text", "text": req.prompt}));
+            body["messages"] = json!([{"role": "user", "content": content}]);
+        }
         match self.config.structured {
             Structured::Tool => {
                 body["tools"] = json!([{

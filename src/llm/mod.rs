@@ -24,7 +24,7 @@ pub use config::{ConfigError, LlmConfig, ProviderKind};
 pub use prompt::{PromptError, PromptSet, Rendered};
 pub use reply::{
     parse_reply, Feedback, FixedPlanReply, GapAnalysisReply, MissingPrecondition, ParseGoalReply,
-    PreconditionSuggestion, Reply, ReplyError, ReviewReply, SubgoalsReply,
+    PerceiveSceneReply, PreconditionSuggestion, Reply, ReplyError, ReviewReply, SubgoalsReply,
 };
 pub use transport::{CancelFlag, Transport, TransportConfig, TransportError};
 
@@ -42,16 +42,19 @@ pub enum Mode {
     ParseGoal,
     /// SUGGEST_SUBGOALS(problem, domain, search status): ordered subgoals and preconditions.
     SuggestSubgoals,
+    /// PERCEIVE_SCENE(image, predicates, types, objects): the facts a camera image shows.
+    PerceiveScene,
 }
 
 impl Mode {
     /// Every mode, in a fixed order.
-    pub const ALL: [Mode; 5] = [
+    pub const ALL: [Mode; 6] = [
         Mode::ReviewCommonsense,
         Mode::GenerateFixedPlan,
         Mode::GapAnalysisForDomain,
         Mode::ParseGoal,
         Mode::SuggestSubgoals,
+        Mode::PerceiveScene,
     ];
 
     /// The kebab-case name (`review-commonsense`), as serialised.
@@ -62,6 +65,7 @@ impl Mode {
             Mode::GapAnalysisForDomain => "gap-analysis-for-domain",
             Mode::ParseGoal => "parse-goal",
             Mode::SuggestSubgoals => "suggest-subgoals",
+            Mode::PerceiveScene => "perceive-scene",
         }
     }
 
@@ -73,6 +77,7 @@ impl Mode {
             Mode::GapAnalysisForDomain => "gap_analysis_for_domain",
             Mode::ParseGoal => "parse_goal",
             Mode::SuggestSubgoals => "suggest_subgoals",
+            Mode::PerceiveScene => "perceive_scene",
         }
     }
 
@@ -88,6 +93,7 @@ impl Mode {
             Mode::GenerateFixedPlan => FixedPlanReply::schema(),
             Mode::GapAnalysisForDomain => GapAnalysisReply::schema(),
             Mode::ParseGoal => ParseGoalReply::schema(),
+            Mode::PerceiveScene => reply::PerceiveSceneReply::schema(),
             Mode::SuggestSubgoals => SubgoalsReply::schema(),
         }
     }
@@ -114,6 +120,39 @@ pub struct LlmRequest {
     /// prompt; the offline provider reasons over this.
     #[serde(default)]
     pub context: serde_json::Value,
+    /// Images sent with the prompt (PERCEIVE_SCENE): Anthropic `image` blocks, OpenAI
+    /// `image_url` data URLs.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub images: Vec<ImageInput>,
+}
+
+/// An image for a vision-language model, already size-capped.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ImageInput {
+    /// `image/png`.
+    pub media_type: String,
+    /// The file, base64 (standard alphabet, padded).
+    pub data_base64: String,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl ImageInput {
+    /// A PNG file's bytes as an image input.
+    pub fn png(bytes: &[u8], width: u32, height: u32) -> ImageInput {
+        use base64::Engine;
+        ImageInput {
+            media_type: "image/png".into(),
+            data_base64: base64::engine::general_purpose::STANDARD.encode(bytes),
+            width,
+            height,
+        }
+    }
+
+    /// The `data:` URL form (OpenAI-compatible servers).
+    pub fn data_url(&self) -> String {
+        format!("data:{};base64,{}", self.media_type, self.data_base64)
+    }
 }
 
 impl LlmRequest {
@@ -129,6 +168,7 @@ impl LlmRequest {
             schema: mode.schema(),
             prompt_sha,
             context: serde_json::Value::Null,
+            images: Vec::new(),
         }
     }
 }
@@ -320,5 +360,6 @@ pub fn follow_up_request(
         schema: original.schema.clone(),
         prompt_sha,
         context: original.context.clone(),
+        images: original.images.clone(),
     }
 }

@@ -112,6 +112,15 @@ impl OpenAiProvider {
                 {"role": "user", "content": req.prompt},
             ],
         });
+        if !req.images.is_empty() {
+            let mut content = vec![json!({"type": "text", "text": req.prompt})];
+            content.extend(
+                req.images
+                    .iter()
+                    .map(|i| json!({"type": "image_url", "image_url": {"url": i.data_url()}})),
+            );
+            body["messages"][1]["content"] = json!(content);
+        }
         if let Some(n) = self.config.max_tokens {
             body["max_tokens"] = json!(n);
         }

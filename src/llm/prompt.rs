@@ -52,6 +52,7 @@ impl Rendered {
             schema: self.mode.schema(),
             prompt_sha: self.prompt_sha.clone(),
             context: serde_json::Value::Null,
+            images: Vec::new(),
         }
     }
 }
@@ -64,6 +65,7 @@ pub fn builtin(mode: Mode) -> &'static str {
         Mode::GapAnalysisForDomain => include_str!("../../prompts/gap_analysis_for_domain.md"),
         Mode::ParseGoal => include_str!("../../prompts/parse_goal.md"),
         Mode::SuggestSubgoals => include_str!("../../prompts/suggest_subgoals.md"),
+        Mode::PerceiveScene => include_str!("../../prompts/perceive_scene.md"),
     }
 }
 

@@ -436,6 +436,31 @@ impl Reply for ParseGoalReply {
 }
 
 // ---------------------------------------------------------------------------------------------
+// PERCEIVE_SCENE
+
+/// Reply of PERCEIVE_SCENE: the ground atoms the image shows.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerceiveSceneReply {
+    pub facts: Vec<String>,
+}
+
+impl Reply for PerceiveSceneReply {
+    const MODE: Mode = Mode::PerceiveScene;
+    fn schema() -> Value {
+        strict_object(
+            json!({"facts": string_array("ground atoms the image shows, e.g. (on-platform cube-a platform-a)")}),
+        )
+    }
+    fn validate(&self) -> Result<(), String> {
+        if let Some(f) = self.facts.iter().find(|f| f.trim_start().starts_with("(not")) {
+            return Err(format!("facts are positive atoms; {f} is a negation"));
+        }
+        check_literals("facts", &self.facts)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
 // SUGGEST_SUBGOALS
 
 /// An extra precondition proposed to prune a hard search.

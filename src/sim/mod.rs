@@ -22,6 +22,7 @@ pub mod robot;
 pub mod ros2_export;
 pub mod scene;
 pub mod seen_truth;
+pub mod shoot;
 pub mod skills;
 pub mod state_guard;
 pub mod world;

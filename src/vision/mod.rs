@@ -8,15 +8,18 @@
 //! segmentation buffer, no poses (`tests/architecture.rs` keeps this module away from
 //! `sim::world`, `sim::perception`, `sim::render` and rapier).
 
+pub mod compare;
 pub mod model;
 pub mod noise;
 pub mod problem;
 pub mod reader;
 pub mod segment;
+pub mod vlm;
 
+pub use compare::Comparison;
 pub use model::SceneModel;
 pub use noise::{add_noise, CameraNoise};
-pub use reader::{perceive, CubeSeen, Perceived, PlatformSeen};
+pub use reader::{perceive, read_frame, CubeSeen, Perceived, PlatformSeen};
 
 /// Errors of the pixel reader.
 #[derive(Debug, thiserror::Error)]

@@ -286,3 +286,24 @@ pub fn perceive(
         table_top,
     })
 }
+
+/// Reads a frame after adding camera noise if asked; returns what was seen and the time the
+/// reading took (ms, noise excluded).
+pub fn read_frame(
+    frame: &RgbdFrame,
+    camera: &CameraView,
+    model: &SceneModel,
+    noise: Option<(super::CameraNoise, u64)>,
+) -> Result<(Perceived, f64), VisionError> {
+    let noisy;
+    let frame = match noise {
+        Some((n, seed)) => {
+            noisy = super::add_noise(frame, &n, seed);
+            &noisy
+        }
+        None => frame,
+    };
+    let t0 = std::time::Instant::now();
+    let p = perceive(frame, camera, model)?;
+    Ok((p, t0.elapsed().as_secs_f64() * 1e3))
+}

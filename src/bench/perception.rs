@@ -1,0 +1,230 @@
+//! `bench perception`: randomised scenes rendered and read by the pixel reader, scored against
+//! the physics truth for the camera. Precision and recall per predicate and overall, with and
+//! without camera noise, and the render and read times per frame.
+//!
+//! The peer on the same work is the physics-state reader (`sim::perception`), which is the
+//! truth itself (precision and recall 1 by definition); the figures here are the pixel
+//! reader's ratios to it.
+
+use crate::sim::perception::predicate_of;
+use crate::sim::shoot::capture;
+use crate::sim::Scene;
+use crate::vision::{read_frame, CameraNoise, Comparison, SceneModel};
+use clap::Args;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct PerceptionBench {
+    pub scene: Scene,
+    pub camera: String,
+    /// Seeds `first..=last`.
+    pub first: u64,
+    pub last: u64,
+    pub noise: Option<CameraNoise>,
+}
+
+/// Counts of one predicate (or all).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Score {
+    pub true_positives: usize,
+    pub false_positives: usize,
+    pub false_negatives: usize,
+    pub precision: f64,
+    pub recall: f64,
+}
+
+impl Score {
+    fn finish(&mut self) {
+        let (tp, fp, fneg) =
+            (self.true_positives as f64, self.false_positives as f64, self.false_negatives as f64);
+        self.precision = if tp + fp > 0.0 { tp / (tp + fp) } else { 1.0 };
+        self.recall = if tp + fneg > 0.0 { tp / (tp + fneg) } else { 1.0 };
+    }
+}
+
+/// One seed's outcome.
+#[derive(Clone, Debug, Serialize)]
+pub struct SeedResult {
+    pub seed: u64,
+    pub missing: Vec<String>,
+    pub extra: Vec<String>,
+    pub render_ms: f64,
+    pub perceive_ms: f64,
+}
+
+/// The whole run.
+#[derive(Clone, Debug, Serialize)]
+pub struct PerceptionResult {
+    pub scene: String,
+    pub camera: String,
+    pub seeds: String,
+    pub camera_noise: bool,
+    pub precision: f64,
+    pub recall: f64,
+    pub by_predicate: BTreeMap<String, Score>,
+    pub overall: Score,
+    /// Mean and worst time per frame (ms).
+    pub render_ms_mean: f64,
+    pub render_ms_max: f64,
+    pub perceive_ms_mean: f64,
+    /// Seeds with any difference.
+    pub failures: Vec<SeedResult>,
+}
+
+/// Runs the benchmark.
+pub fn run(b: &PerceptionBench) -> anyhow::Result<PerceptionResult> {
+    let model = SceneModel::from_scene(&b.scene)?;
+    let mut by: BTreeMap<String, Score> = BTreeMap::new();
+    let mut overall = Score::default();
+    let mut failures = Vec::new();
+    let (mut rsum, mut rmax, mut psum, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+    for seed in b.first..=b.last {
+        let (_world, shot) = capture(&b.scene, Some(seed), &b.camera)?;
+        let (seen, read_ms) =
+            read_frame(&shot.frame, &shot.view, &model, b.noise.map(|x| (x, seed)))?;
+        let cmp = Comparison::new(&seen.facts, &shot.truth);
+        for a in &shot.truth {
+            let s = by.entry(predicate_of(a).to_string()).or_default();
+            if cmp.missing.contains(a) {
+                s.false_negatives += 1;
+                overall.false_negatives += 1;
+            } else {
+                s.true_positives += 1;
+                overall.true_positives += 1;
+            }
+        }
+        for a in &cmp.extra {
+            by.entry(predicate_of(a).to_string()).or_default().false_positives += 1;
+            overall.false_positives += 1;
+        }
+        rsum += shot.render_ms;
+        rmax = rmax.max(shot.render_ms);
+        psum += read_ms;
+        n += 1;
+        if !cmp.missing.is_empty() || !cmp.extra.is_empty() {
+            failures.push(SeedResult {
+                seed,
+                missing: cmp.missing,
+                extra: cmp.extra,
+                render_ms: shot.render_ms,
+                perceive_ms: read_ms,
+            });
+        }
+    }
+    for s in by.values_mut() {
+        s.finish();
+    }
+    overall.finish();
+    let n = n.max(1) as f64;
+    Ok(PerceptionResult {
+        scene: b.scene.name.clone(),
+        camera: b.camera.clone(),
+        seeds: format!("{}..{}", b.first, b.last),
+        camera_noise: b.noise.is_some(),
+        precision: overall.precision,
+        recall: overall.recall,
+        by_predicate: by,
+        overall,
+        render_ms_mean: rsum / n,
+        render_ms_max: rmax,
+        perceive_ms_mean: psum / n,
+        failures,
+    })
+}
+
+fn parse_seeds(text: &str) -> anyhow::Result<(u64, u64)> {
+    let (a, b) = text
+        .split_once("..")
+        .ok_or_else(|| anyhow::anyhow!("--seeds {text:?}: expected A..B, e.g. 100..149"))?;
+    let a: u64 =
+        a.trim().parse().map_err(|_| anyhow::anyhow!("--seeds {text:?}: {a:?} is not a number"))?;
+    let b: u64 = b
+        .trim()
+        .trim_start_matches('=')
+        .parse()
+        .map_err(|_| anyhow::anyhow!("--seeds {text:?}: {b:?} is not a number"))?;
+    if b < a {
+        anyhow::bail!("--seeds {text:?}: the last seed is below the first");
+    }
+    Ok((a, b))
+}
+
+/// Runs the benchmark over `seeds` (`A..B`, both included) and prints it (table or JSON).
+pub fn run_and_print(
+    scene: Option<&std::path::Path>,
+    camera: &str,
+    seeds: &str,
+    camera_noise: bool,
+    json: bool,
+) -> anyhow::Result<i32> {
+    let (first, last) = parse_seeds(seeds)?;
+    let scene = match scene {
+        Some(p) => Scene::from_file(p)?,
+        None => Scene::cube_tabletop()?,
+    };
+    let b = PerceptionBench {
+        scene,
+        camera: camera.to_string(),
+        first,
+        last,
+        noise: camera_noise.then(CameraNoise::default),
+    };
+    let r = run(&b)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+            "bench perception: scene {} camera {} seeds {} ({}), {} camera noise",
+            r.scene,
+            r.camera,
+            r.seeds,
+            last - first + 1,
+            if r.camera_noise { "with" } else { "without" }
+        );
+        println!(
+            "{:<16} {:>5} {:>5} {:>5} {:>9} {:>7}",
+            "predicate", "tp", "fp", "fn", "precision", "recall"
+        );
+        for (p, s) in r.by_predicate.iter().chain([(&"overall".to_string(), &r.overall)]) {
+            println!(
+                "{:<16} {:>5} {:>5} {:>5} {:>9.4} {:>7.4}",
+                p, s.true_positives, s.false_positives, s.false_negatives, s.precision, s.recall
+            );
+        }
+        println!(
+            "render {:.1} ms mean, {:.1} ms worst; read {:.1} ms mean (physics truth: precision = recall = 1 by definition)",
+            r.render_ms_mean, r.render_ms_max, r.perceive_ms_mean
+        );
+        for f in &r.failures {
+            println!("  seed {}: missing {:?} extra {:?}", f.seed, f.missing, f.extra);
+        }
+    }
+    Ok(0)
+}
+
+/// `cogent bench perception --seeds A..B [--camera-noise] [--json] [--scene F] [--camera NAME]`.
+#[derive(Args, Debug, Clone)]
+pub struct PerceptionArgs {
+    /// Seeds, both ends included: `100..149` is 50 scenes.
+    #[arg(long, default_value = "1000..1049")]
+    pub seeds: String,
+    /// Add camera noise (blur, pixel and depth noise).
+    #[arg(long)]
+    pub camera_noise: bool,
+    /// Print JSON (`precision`, `recall`, `by_predicate`, timings, failures).
+    #[arg(long)]
+    pub json: bool,
+    /// Scene file (TOML); default: the bundled cube tabletop.
+    #[arg(long)]
+    pub scene: Option<std::path::PathBuf>,
+    /// Which camera of the scene.
+    #[arg(long, default_value = "overview")]
+    pub camera: String,
+}
+
+/// Runs `cogent bench perception` from its arguments.
+pub fn run_args(a: PerceptionArgs) -> anyhow::Result<i32> {
+    run_and_print(a.scene.as_deref(), &a.camera, &a.seeds, a.camera_noise, a.json)
+}
