@@ -19,6 +19,7 @@ pub mod plan_file;
 pub mod randomize;
 pub mod render;
 pub mod robot;
+pub mod ros2;
 pub mod ros2_export;
 pub mod scene;
 pub mod seen_truth;
