@@ -23,6 +23,7 @@ pub mod ros2;
 pub mod ros2_export;
 pub mod scene;
 pub mod seen_truth;
+pub mod shoot;
 pub mod skills;
 pub mod state_guard;
 pub mod world;
