@@ -399,3 +399,104 @@ fn subgoals_rescue_a_search_that_hits_its_limit_and_the_plan_validates() {
     assert_eq!(out.plan.len(), 15, "the stages add up to the shortest plan here");
     assert_valid(&cube, &out.plan);
 }
+
+fn family(name: &str, problem: &str) -> Input {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/families").join(name);
+    let (domain, problem) =
+        cogent::pddl::load_files(&root.join("domain.pddl"), &root.join(problem))
+            .expect("family domain loads");
+    Input { domain, problem, label: name.to_string() }
+}
+
+/// A robot in a house where every action names the room it happens in: the room is a place,
+/// not the agent, so the light it switched on in the dark pantry is flagged.
+#[test]
+fn the_light_left_on_in_the_dark_pantry_is_flagged() {
+    let house = family("house", "problem-pantry-light.pddl");
+    let (out, _) = run(&house, &Offline::new(), None, &mut ApproveAll);
+    assert_eq!(out.branch, Branch::ReviewedFixed, "{:?}", out.feedback);
+    let literals: Vec<&str> = out.feedback.iter().map(|f| f.literal.as_str()).collect();
+    assert_eq!(literals, vec!["(not (light-on pantry))"]);
+    assert!(out.plan.iter().any(|s| s == "(switch-off robot1 pantry)"), "{:?}", out.plan);
+    assert_valid(&house, &out.plan);
+}
+
+/// The alarm disarmed to step outside is flagged beside the front door (its name holds "arm",
+/// which no longer matters), and the door comes first: it must be closed before the alarm can
+/// be armed again.
+#[test]
+fn the_alarm_left_disarmed_is_flagged_after_the_front_door() {
+    let house = family("house", "problem-alarm.pddl");
+    let (out, _) = run(&house, &Offline::new(), None, &mut ApproveAll);
+    assert_eq!(out.branch, Branch::ReviewedFixed, "{:?}", out.feedback);
+    let literals: Vec<&str> = out.feedback.iter().map(|f| f.literal.as_str()).collect();
+    assert_eq!(literals, vec!["(not (door-open front-door))", "(alarm-armed house-alarm)"]);
+    // The explanation says whose state was left alone, and why: the robot ends in the garden.
+    assert!(out.feedback[0].reason.contains("robot1 (it moves itself"), "{:?}", out.feedback);
+    let close = out.plan.iter().position(|s| s.starts_with("(close-door robot1 front-door"));
+    let arm = out.plan.iter().position(|s| s.starts_with("(arm robot1 house-alarm"));
+    assert!(matches!((close, arm), (Some(c), Some(a)) if c < a), "{:?}", out.plan);
+    assert_valid(&house, &out.plan);
+}
+
+/// `;; cogent: agent NAME` replaces the structural analysis, and it reaches the offline
+/// reviewer through the canonical PDDL the loop sends: declaring the rooms the agent makes the
+/// pantry's light the agent's own state, so nothing is flagged.
+#[test]
+fn the_agent_comment_overrides_the_analysis() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/families/house");
+    let text = std::fs::read_to_string(root.join("domain.pddl")).unwrap();
+    let mut house = family("house", "problem-pantry-light.pddl");
+    house.domain = cogent::pddl::parse_domain(&format!(";; cogent: agent room\n{text}")).unwrap();
+    assert_eq!(house.domain.agent_hints, vec!["room"]);
+    let (out, _) = run(&house, &Offline::new(), None, &mut ApproveAll);
+    assert_eq!(out.branch, Branch::ReviewedOk, "{:?}", out.feedback);
+    // Without the comment the same task is flagged (see the pantry test): the comment decided.
+    let analysis =
+        cogent::commonsense::agent::AgentAnalysis::of(&house.domain, &house.problem, &[]);
+    assert!(analysis.owns("(light-on pantry)"));
+    assert!(!analysis.owns("(carrying robot1 honey)"));
+}
+
+/// A deleted `close-container` is repaired with its sibling's mirror: the same parameters,
+/// `open-container`'s preconditions turned over, its effects undone, and named after it.
+#[test]
+fn a_lost_action_is_repaired_with_the_mirror_of_its_sibling() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/kitchen");
+    let d = std::fs::read_to_string(root.join("domain.pddl")).unwrap();
+    let (from, to) =
+        (d.find("  (:action close-container").unwrap(), d.find("  (:action pick-up").unwrap());
+    let d = format!("{}{}", &d[..from], &d[to..]);
+    // Every container starts open, and only a closed microwave starts: the lost action is needed.
+    let p =
+        std::fs::read_to_string(root.join("problem.pddl")).unwrap().replace("(closed ", "(open ");
+    let kitchen = Input {
+        domain: cogent::pddl::parse_domain(&d).unwrap(),
+        problem: cogent::pddl::parse_problem(&p).unwrap(),
+        label: "kitchen".into(),
+    };
+    let (out, _) = run(&kitchen, &Offline::new(), None, &mut ApproveAll);
+    assert_eq!(out.branch, Branch::Repaired, "{:?} {:?}", out.warnings, out.fixes);
+    let json = serde_json::to_string(&out.fixes[0].fixes).unwrap();
+    assert!(json.contains("add-action") && json.contains("close-container"), "{json}");
+    assert!(json.contains("(closed ?c)") && json.contains("(not (open ?c))"), "{json}");
+    assert!(out.validated);
+}
+
+/// The review benchmark's families at a size `cargo test` affords: each family's problem files
+/// and one generated task, three variants each; precision and recall at least 90% in every
+/// family, and every family has omissions to find.
+#[test]
+fn the_reviewer_meets_its_targets_in_every_family() {
+    let domains = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains");
+    let r = cogent::bench::seeded_review::family_benchmark(&domains, 1, 1).expect("runs");
+    let table = r.table();
+    let families = r.per_family();
+    assert_eq!(families.len(), cogent::bench::seeded_review::FAMILIES.len(), "{table}");
+    for (name, cases, tp, fp, fneg) in families {
+        assert!(cases >= 2 && tp >= 1, "{name}: too little to measure\n{table}");
+        let precision = tp as f64 / (tp + fp) as f64;
+        let recall = tp as f64 / (tp + fneg) as f64;
+        assert!(precision >= 0.9 && recall >= 0.9, "{name}: {precision} {recall}\n{table}");
+    }
+}

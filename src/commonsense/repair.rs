@@ -47,6 +47,8 @@ pub struct RepairOptions {
     pub max_repairs: usize,
     /// At most this many ground atoms are tried as initial facts per predicate.
     pub max_init_atoms: usize,
+    /// How candidates are ranked before verification.
+    pub scoring: Scoring,
 }
 
 impl Default for RepairOptions {
@@ -56,6 +58,80 @@ impl Default for RepairOptions {
             budget: Duration::from_secs(20),
             max_repairs: 3,
             max_init_atoms: 400,
+            scoring: Scoring::default(),
+        }
+    }
+}
+
+/// How the repairer ranks candidate fixes before verifying them, cheapest first: a person mends
+/// the blocked chain where the diagnosis points, with the kind of fix the diagnosis suggests,
+/// and prefers a fix that fits the domain's own structure (a sibling's mirror, an action whose
+/// name fits) to one that merely type-checks. The weights are additive penalties; only their
+/// order matters, and each band is wide enough that the one below never overtakes it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Scoring {
+    /// Per place of the predicate on the blocked chain (root causes first): mend the first
+    /// link before a later one.
+    pub per_target: u32,
+    /// A fix that makes a goal predicate true directly explains nothing when other links of the
+    /// chain are broken: it comes after all of them.
+    pub conjures_goal: u32,
+    /// Kind bands by diagnosis. A static predicate some object lacks: initial facts first.
+    pub static_init: u32,
+    pub static_effect: u32,
+    pub static_action: u32,
+    /// A fluent the domain can make true, but not from this start: initial facts first.
+    pub reachable_init: u32,
+    pub reachable_effect: u32,
+    pub reachable_action: u32,
+    /// Nothing makes the predicate true: a lost effect first, then a lost action, facts last.
+    pub unachieved_effect: u32,
+    pub unachieved_action: u32,
+    pub unachieved_init: u32,
+    /// Initial facts that complete the pattern of their type (every other hoist is
+    /// `available`; this one is not) come first in their band; those no pattern judges this
+    /// much later.
+    pub init_unjudged: u32,
+    /// Initial facts against the pattern (a robot in a second place, a crate made a truck)
+    /// come after every new action and effect of their link.
+    pub init_breaks_pattern: u32,
+    /// Owner of a lost effect, within the effect band: an action that adds nothing at all (an
+    /// action that only deletes has lost its add effect)...
+    pub owner_adds_nothing: u32,
+    /// ...an action whose name shares a word with the predicate (the effect its name implies)...
+    pub owner_name_fits: u32,
+    /// ...an action that undoes one that deletes the predicate (a weaker hint: close-door undoes
+    /// open-door, which stops the microwave)...
+    pub owner_undoes_deleter: u32,
+    /// ...any action whose parameters can carry the predicate's arguments.
+    pub owner_params_fit: u32,
+    /// A new action that mirrors a sibling with no inverse (`close-x` for an existing `open-x`:
+    /// its parameters, its preconditions turned over, its effects undone) comes before new
+    /// actions built from a consumer's preconditions, and before weak effect owners.
+    pub mirrored_sibling: u32,
+}
+
+impl Default for Scoring {
+    fn default() -> Self {
+        Scoring {
+            per_target: 1000,
+            conjures_goal: 5000,
+            static_init: 0,
+            static_effect: 300,
+            static_action: 500,
+            reachable_init: 5,
+            reachable_effect: 300,
+            reachable_action: 500,
+            unachieved_effect: 0,
+            unachieved_action: 100,
+            unachieved_init: 600,
+            init_unjudged: 1,
+            init_breaks_pattern: 700,
+            owner_adds_nothing: 10,
+            owner_name_fits: 30,
+            owner_undoes_deleter: 150,
+            owner_params_fit: 200,
+            mirrored_sibling: 20,
         }
     }
 }
@@ -132,6 +208,280 @@ fn type_of(params: &[TypedName], var: &str) -> String {
         .and_then(|p| p.ty.0.first())
         .map(|t| t.text.clone())
         .unwrap_or_else(|| "object".to_string())
+}
+
+/// Words that name an action's undoing, both ways; used only to name a mirrored action.
+const UNDO_WORDS: &[(&str, &str)] = &[
+    ("open", "close"),
+    ("on", "off"),
+    ("pick-up", "put-down"),
+    ("take-out", "put-in"),
+    ("take", "put"),
+    ("pick", "drop"),
+    ("lift", "drop"),
+    ("load", "unload"),
+    ("lock", "unlock"),
+    ("start", "stop"),
+    ("arm", "disarm"),
+    ("raise", "lower"),
+    ("mount", "dismount"),
+    ("board", "depart"),
+    ("push", "pull"),
+];
+
+/// A name for the action that undoes `sibling`: its verb's opposite, else `undo-SIBLING`.
+fn mirror_name(sibling: &str, domain: &Domain) -> String {
+    let mut base = format!("undo-{sibling}");
+    'found: for (a, b) in UNDO_WORDS {
+        for (from, to) in [(a, b), (b, a)] {
+            let parts: Vec<&str> = sibling.split('-').collect();
+            let words: Vec<&str> = from.split('-').collect();
+            if let Some(i) = (0..parts.len()).find(|&i| parts[i..].starts_with(&words)) {
+                let mut out: Vec<&str> = parts[..i].to_vec();
+                out.extend(to.split('-'));
+                out.extend(&parts[i + words.len()..]);
+                base = out.join("-");
+                break 'found;
+            }
+        }
+    }
+    let mut name = base.clone();
+    let mut n = 2;
+    while domain.action(&name).is_some() {
+        name = format!("{base}-{n}");
+        n += 1;
+    }
+    name
+}
+
+/// The (predicate, polarity) set of an action's top-level preconditions and its parameter types:
+/// what makes two actions "the same action".
+fn signature(
+    params: &[TypedName],
+    pre: &[(bool, crate::pddl::Atom)],
+) -> (Vec<String>, BTreeSet<(String, bool)>) {
+    let mut tys: Vec<String> = params.iter().map(|p| type_of(params, p.name.as_str())).collect();
+    tys.sort();
+    (tys, pre.iter().map(|(pos, a)| (a.predicate.text.clone(), *pos)).collect())
+}
+
+/// Candidate new actions that mirror an action deleting `pred` (`close-x` for `open-x`): the
+/// sibling's parameters; its preconditions with what it changes turned over (what it adds must
+/// hold); its effects undone. Only for a sibling with plain effects that nothing undoes already,
+/// that does not make something for good (a mirror of heating would un-heat), and whose mirror
+/// is not an existing action under another name (close-door is open-door's mirror minus the
+/// `microwave-on` it stops).
+fn mirror_candidates(domain: &Domain, decl: &PredicateDecl, rank: u32) -> Vec<Candidate> {
+    let pred = decl.name.as_str();
+    let actions: Vec<_> = domain.actions.iter().filter(|a| !a.internal).collect();
+    let deleted_somewhere = |p: &str| {
+        actions
+            .iter()
+            .any(|a| effect_literals(&a.effect, false).iter().any(|x| x.predicate.as_str() == p))
+    };
+    let signatures: Vec<_> =
+        actions.iter().map(|a| signature(&a.params, &pre_literals(&a.precondition))).collect();
+    let mut out = Vec::new();
+    for s in &actions {
+        let lits = s.effect.literals();
+        if lits.iter().any(|l| !l.top_level) {
+            continue;
+        }
+        let adds: Vec<&crate::pddl::Atom> =
+            lits.iter().filter(|l| l.positive).map(|l| l.atom).collect();
+        let dels: Vec<&crate::pddl::Atom> =
+            lits.iter().filter(|l| !l.positive).map(|l| l.atom).collect();
+        if adds.is_empty() || !dels.iter().any(|d| d.predicate.as_str() == pred) {
+            continue;
+        }
+        // What it makes for good (heated, baked: never deleted, never required by an action)
+        // is a product, not a state to turn back.
+        let required = |p: &str| {
+            actions.iter().any(|a| {
+                pre_literals(&a.precondition).iter().any(|(_, q)| q.predicate.as_str() == p)
+            })
+        };
+        if adds.iter().any(|a| {
+            let p = a.predicate.as_str();
+            !deleted_somewhere(p) && !required(p)
+        }) {
+            continue;
+        }
+        // Something undoes it already: it adds every predicate the sibling deletes and deletes
+        // every one it adds.
+        let undone = actions.iter().any(|t| {
+            let (ta, td) = (effect_literals(&t.effect, true), effect_literals(&t.effect, false));
+            t.name != s.name
+                && dels.iter().all(|d| ta.iter().any(|x| x.predicate == d.predicate))
+                && adds.iter().all(|a| td.iter().any(|x| x.predicate == a.predicate))
+        });
+        if undone {
+            continue;
+        }
+        let changed: Vec<&crate::pddl::Atom> = adds.iter().chain(dels.iter()).copied().collect();
+        let mut pre: Vec<(bool, crate::pddl::Atom)> = pre_literals(&s.precondition)
+            .into_iter()
+            .filter(|(_, a)| {
+                !changed.iter().any(|c| c.predicate == a.predicate && c.args == a.args)
+            })
+            .collect();
+        pre.extend(adds.iter().map(|a| (true, (*a).clone())));
+        if signatures.contains(&signature(&s.params, &pre)) {
+            continue;
+        }
+        let effect: Vec<String> = dels
+            .iter()
+            .map(|d| literal_text(true, d))
+            .chain(adds.iter().map(|a| literal_text(false, a)))
+            .collect();
+        let name = mirror_name(s.name.as_str(), domain);
+        let params: Vec<ParamSpec> = s
+            .params
+            .iter()
+            .map(|p| ParamSpec {
+                name: p.name.text.clone(),
+                ty: type_of(&s.params, p.name.as_str()),
+            })
+            .collect();
+        let precondition = format!(
+            "(and {})",
+            pre.iter().map(|(pos, a)| literal_text(*pos, a)).collect::<Vec<_>>().join(" ")
+        );
+        out.push(Candidate {
+            rank: rank + out.len() as u32,
+            fixes: vec![Fix::AddAction {
+                name: name.clone(),
+                parameters: params,
+                precondition,
+                effect: format!("(and {})", effect.join(" ")),
+            }],
+            rationale: format!(
+                "No action makes `{pred}` true again, and nothing undoes `{}`. Added `{name}`, its mirror: the same parameters, what it adds required, its effects undone.",
+                s.name
+            ),
+            missing_actions: vec![name],
+        });
+    }
+    out
+}
+
+/// How an initial fact fits the pattern of the facts of its predicate, judged by its first
+/// argument against the initial state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum InitFit {
+    /// Its object lacks the fact that other objects of its type have (every other hoist is
+    /// `available`).
+    Completes,
+    /// No pattern to judge by: the predicate has no initial facts, or no arguments.
+    Unknown,
+    /// Against the pattern: objects of its type never have such a fact while others do (a crate
+    /// made a `truck`), or its object already has the one such fact every object has at most
+    /// (a robot in a second place).
+    Breaks,
+}
+
+/// Does `atom` contradict the initial state by the domain's own mutexes? An action that needs
+/// `q`, deletes it and adds the atom's predicate says the two never hold together (picking up
+/// needs the hand empty and empties it: holding something contradicts an empty hand).
+fn contradicts_init(domain: &Domain, problem: &Problem, atom: &str) -> bool {
+    let parts: Vec<&str> =
+        atom.trim_start_matches('(').trim_end_matches(')').split_whitespace().collect();
+    let Some((pred, args)) = parts.split_first() else { return false };
+    let init: BTreeSet<String> = problem.init_atoms().map(|a| literal_text(true, a)).collect();
+    for x in domain.actions.iter().filter(|a| !a.internal) {
+        let lits = x.effect.literals();
+        let pre = pre_literals(&x.precondition);
+        for add in lits.iter().filter(|l| l.positive && l.top_level) {
+            if add.atom.predicate.as_str() != *pred || add.atom.args.len() != args.len() {
+                continue;
+            }
+            let bind: std::collections::BTreeMap<&str, &str> = add
+                .atom
+                .args
+                .iter()
+                .zip(args.iter())
+                .map(|(t, a)| (t.name().as_str(), *a))
+                .collect();
+            for del in lits.iter().filter(|l| !l.positive && l.top_level) {
+                if !pre.iter().any(|(pos, q)| *pos && q == del.atom) {
+                    continue;
+                }
+                let ground: Option<Vec<&str>> =
+                    del.atom.args.iter().map(|t| bind.get(t.name().as_str()).copied()).collect();
+                if let Some(g) = ground {
+                    let q = if g.is_empty() {
+                        format!("({})", del.atom.predicate)
+                    } else {
+                        format!("({} {})", del.atom.predicate, g.join(" "))
+                    };
+                    if init.contains(&q) {
+                        return true;
+                    }
+                }
+            }
+        }
+    }
+    false
+}
+
+fn init_fit(domain: &Domain, problem: &Problem, atom: &str) -> InitFit {
+    let parts: Vec<&str> =
+        atom.trim_start_matches('(').trim_end_matches(')').split_whitespace().collect();
+    let (Some(pred), Some(first)) = (parts.first(), parts.get(1)) else {
+        return if contradicts_init(domain, problem, atom) {
+            InitFit::Breaks
+        } else {
+            InitFit::Unknown
+        };
+    };
+    if contradicts_init(domain, problem, atom) {
+        return InitFit::Breaks;
+    }
+    // An object's kind: its declared types and the static one-argument facts it has (untyped
+    // domains say `(truck t1)`), the predicate itself left out.
+    let changed: BTreeSet<String> = domain
+        .actions
+        .iter()
+        .flat_map(|a| a.effect.literals().into_iter().map(|l| l.atom.predicate.text.clone()))
+        .collect();
+    let kind = |o: &str| {
+        let mut k: BTreeSet<String> = problem
+            .objects
+            .iter()
+            .chain(domain.constants.iter())
+            .filter(|x| x.name.as_str() == o)
+            .flat_map(|x| x.ty.0.iter().map(|n| n.text.clone()))
+            .collect();
+        k.extend(
+            problem
+                .init_atoms()
+                .filter(|a| a.args.len() == 1 && a.args[0].name().as_str() == o)
+                .map(|a| a.predicate.text.clone())
+                .filter(|p| p != pred && !changed.contains(p))
+                .map(|p| format!("({p})")),
+        );
+        k
+    };
+    let firsts: Vec<&str> = problem
+        .init_atoms()
+        .filter(|a| a.predicate.as_str() == *pred)
+        .filter_map(|a| a.args.first().map(|t| t.name().as_str()))
+        .collect();
+    if firsts.is_empty() {
+        return InitFit::Unknown;
+    }
+    if firsts.contains(first) {
+        let mut sorted = firsts.clone();
+        sorted.sort();
+        let functional = sorted.windows(2).all(|w| w[0] != w[1]);
+        return if functional && parts.len() > 2 { InitFit::Breaks } else { InitFit::Unknown };
+    }
+    let k = kind(first);
+    if firsts.iter().any(|o| kind(o) == k) {
+        InitFit::Completes
+    } else {
+        InitFit::Breaks
+    }
 }
 
 /// Candidate new actions achieving `pred`, built from each action that needs it.
@@ -327,7 +677,12 @@ fn mappings(
 /// arguments gets `(pred ...)` as an effect. What makes an action the likely owner of a lost
 /// effect: it adds nothing at all (an action that only deletes), its name shares a word with the
 /// predicate, or it undoes an action that deletes the predicate (the inverse of pick is drop).
-fn add_effect_candidates(domain: &Domain, decl: &PredicateDecl, base: u32) -> Vec<Candidate> {
+fn add_effect_candidates(
+    domain: &Domain,
+    decl: &PredicateDecl,
+    base: u32,
+    scoring: &Scoring,
+) -> Vec<Candidate> {
     let pred = decl.name.as_str();
     let ptoks = tokens(pred);
     // Predicates added by actions that delete `pred` (their inverse deletes those).
@@ -367,13 +722,13 @@ fn add_effect_candidates(domain: &Domain, decl: &PredicateDecl, base: u32) -> Ve
         // undoes a deleter is a weaker hint (close-door undoes open-door, which stops the
         // microwave) and comes after it.
         let bonus = if no_adds {
-            10
+            scoring.owner_adds_nothing
         } else if overlap {
-            30
+            scoring.owner_name_fits
         } else if inverse {
-            150
+            scoring.owner_undoes_deleter
         } else {
-            200
+            scoring.owner_params_fit
         };
         for args in mappings(domain, decl, &a.params, 12) {
             let literal = if args.is_empty() {
@@ -463,6 +818,7 @@ pub fn repair(
     cancel: &CancelToken,
 ) -> Vec<Repair> {
     let start = Instant::now();
+    let scoring = &options.scoring;
     let targets = target_predicates(domain, problem, explanation);
     let init_preds: BTreeSet<String> =
         problem.init_atoms().map(|a| a.predicate.text.clone()).collect();
@@ -480,8 +836,9 @@ pub fn repair(
         let pred = decl.name.as_str();
         // Repairs that make a goal predicate true directly come after those that mend the
         // chain leading to it (an action that conjures the goal explains nothing).
-        let penalty = if goal_preds.contains(pred) && targets.len() > 1 { 5000 } else { 0 };
-        let base = (i as u32) * 1000 + penalty;
+        let penalty =
+            if goal_preds.contains(pred) && targets.len() > 1 { scoring.conjures_goal } else { 0 };
+        let base = (i as u32) * scoring.per_target + penalty;
         let no_adder = adders(domain, pred).is_empty();
         let no_deleter = !domain.actions.iter().any(|a| {
             effect_literals(&a.effect, false).iter().any(|x| x.predicate.as_str() == pred)
@@ -498,21 +855,58 @@ pub fn repair(
         // the initial state; some atoms of a fluent reachable but not these (a lost initial
         // fact); or nothing adds the fluent at all (a lost effect or a lost action).
         let (action_rank, effect_base, init_rank) = if is_static {
-            (base + 500, base + 300, base)
+            (scoring.static_action, scoring.static_effect, scoring.static_init)
         } else if !no_adder {
-            // The domain can make it true but the start state lacks what it takes.
-            (base + 500, base + 300, base + 5)
+            (scoring.reachable_action, scoring.reachable_effect, scoring.reachable_init)
         } else {
-            (base + 100, base, base + 600)
+            (scoring.unachieved_action, scoring.unachieved_effect, scoring.unachieved_init)
         };
-        candidates.extend(new_action_candidates(domain, decl, action_rank));
-        candidates.extend(add_effect_candidates(domain, decl, effect_base));
-        if !missing.is_empty() {
+        // A static predicate has no deleter, so no mirror either.
+        candidates.extend(mirror_candidates(
+            domain,
+            decl,
+            base + effect_base + scoring.mirrored_sibling,
+        ));
+        candidates.extend(new_action_candidates(domain, decl, base + action_rank));
+        candidates.extend(add_effect_candidates(domain, decl, base + effect_base, scoring));
+        // Initial facts that complete their type's pattern first, then those no pattern
+        // judges, and those against the pattern only after new actions and effects.
+        let fits: Vec<InitFit> = missing.iter().map(|a| init_fit(domain, problem, a)).collect();
+        let upto = |worst: InitFit| -> Vec<String> {
+            let allowed = |f: InitFit| match worst {
+                InitFit::Completes => f == InitFit::Completes,
+                InitFit::Unknown => f != InitFit::Breaks,
+                InitFit::Breaks => true,
+            };
+            missing
+                .iter()
+                .zip(&fits)
+                .filter(|(_, f)| allowed(**f))
+                .map(|(a, _)| a.clone())
+                .collect()
+        };
+        let mut offered: Vec<usize> = Vec::new();
+        for (worst, offset, why) in [
+            (InitFit::Completes, 0, ": objects that lack the facts others of their type have"),
+            (InitFit::Unknown, scoring.init_unjudged, ""),
+            (
+                InitFit::Breaks,
+                scoring.init_breaks_pattern,
+                ", against the pattern of the facts it has",
+            ),
+        ] {
+            let atoms = upto(worst);
+            if atoms.is_empty() || offered.contains(&atoms.len()) {
+                continue;
+            }
+            offered.push(atoms.len());
+            let rank =
+                if worst == InitFit::Breaks { base + offset } else { base + init_rank + offset };
             candidates.push(Candidate {
-                rank: init_rank,
-                fixes: missing.into_iter().map(|atom| Fix::AddInitFact { atom }).collect(),
+                rank,
+                fixes: atoms.into_iter().map(|atom| Fix::AddInitFact { atom }).collect(),
                 rationale: format!(
-                    "`{pred}` facts the task needs are missing from the initial state."
+                    "`{pred}` facts the task needs are missing from the initial state{why}."
                 ),
                 missing_actions: vec![],
             });
