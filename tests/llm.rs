@@ -759,6 +759,20 @@ fn cases() -> Vec<Case> {
             at_least: z,
         },
         Case {
+            name: "truncated body without a length, then ok",
+            script: |w| {
+                let Canned { body: Body::Full(b), .. } = envelope(w, &beer_review()) else {
+                    unreachable!()
+                };
+                let n = b.len() / 2;
+                vec![raw(200, Body::UntilClose(b[..n].to_vec())), envelope(w, &beer_review())]
+            },
+            expect: Expect::Ok,
+            requests: (2, 2),
+            exchanges: 1,
+            at_least: z,
+        },
+        Case {
             name: "truncated body forever",
             script: |w| {
                 let Canned { body: Body::Full(b), .. } = envelope(w, &beer_review()) else {

@@ -348,10 +348,90 @@ fn cogent_replay_exit_codes() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // The cut tore the final `quit` input, after both runs finished: they still match.
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     // Not a session: exit 2, naming the line.
     let bad = dir.path().join("bad.jsonl");
     std::fs::write(&bad, "not json\n").expect("write");
     let out = std::process::Command::new(bin).arg("replay").arg(&bad).output().expect("run");
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad.jsonl:1"));
+}
+
+fn replay_text(text: &str) -> std::process::Output {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let f = dir.path().join("s.jsonl");
+    std::fs::write(&f, text).expect("write");
+    std::process::Command::new(env!("CARGO_BIN_EXE_cogent"))
+        .arg("replay")
+        .arg(&f)
+        .output()
+        .expect("run")
+}
+
+fn kind_of(line: &str) -> String {
+    serde_json::from_str::<serde_json::Value>(line)
+        .ok()
+        .and_then(|v| v.get("kind").and_then(|k| k.as_str()).map(str::to_string))
+        .unwrap_or_default()
+}
+
+/// A session cut between two lines (no torn line to warn about) before a run's outcome, and
+/// one with an outcome line deleted: each run that started and never finished is reported
+/// incomplete, with a non-zero exit, never "every outcome matches".
+#[test]
+fn a_run_that_never_finished_is_incomplete() {
+    for f in shipped_sessions() {
+        let text = std::fs::read_to_string(&f).expect("text");
+        let lines: Vec<&str> = text.lines().collect();
+        let last_outcome =
+            lines.iter().rposition(|l| kind_of(l) == "outcome").expect("an outcome line");
+        // Cut between lines, just before the last outcome.
+        let cut: String = lines[..last_outcome].iter().map(|l| format!("{l}\n")).collect();
+        // Delete the first outcome line only.
+        let first_outcome = lines.iter().position(|l| kind_of(l) == "outcome").expect("outcome");
+        let deleted: String = lines
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != first_outcome)
+            .map(|(_, l)| format!("{l}\n"))
+            .collect();
+        for (what, t) in [("cut between lines", cut), ("outcome deleted", deleted)] {
+            let out = replay_text(&t);
+            let (so, se) =
+                (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+            assert_eq!(out.status.code(), Some(1), "{}: {what}: {so}{se}", f.display());
+            assert!(se.contains("incomplete"), "{}: {what}: {se}", f.display());
+            assert!(!so.contains("every outcome matches"), "{}: {what}: {so}", f.display());
+        }
+    }
+}
+
+/// Every recorded event is compared, not only outcomes: an edited solver cost or branch event
+/// in the middle of a run is a divergence naming the event.
+#[test]
+fn an_edited_intermediate_event_is_a_divergence() {
+    let s = beer_session();
+    let text = std::fs::read_to_string(&s.path).expect("text");
+    let edit = |from: &str, to: &str| {
+        assert!(text.contains(from), "the recording has {from}");
+        text.replacen(from, to, 1)
+    };
+    let finished = text
+        .lines()
+        .find(|l| l.contains("\"event\":\"solver-finished\""))
+        .expect("a solver-finished event")
+        .to_string();
+    let cost: serde_json::Value = serde_json::from_str(&finished).expect("json");
+    let c = cost["event"]["cost"].as_u64().expect("a cost");
+    let cases = [
+        ("solver cost", edit(&format!("\"cost\":{c},"), &format!("\"cost\":{},", c + 5))),
+        ("branch", edit("\"branch\":\"reviewed-fixed\"}}", "\"branch\":\"reviewed-ok\"}}")),
+    ];
+    for (what, t) in cases {
+        let out = replay_text(&t);
+        let se = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{what}: {se}");
+        assert!(se.contains("divergence: run 1") && se.contains("event "), "{what}: {se}");
+    }
 }

@@ -933,6 +933,23 @@ fn pty_beer_review_accept_then_cache_hit() {
     assert_eq!(runs[0].decisions[0].decision, Decision::Accept);
     assert!(runs[0].exchanges.len() >= 2, "review and fixed-plan exchanges");
     assert!(matches!(&runs[0].result, Some(Ok(o)) if o.branch == Branch::ReviewedFixed));
+
+    // The second session was recorded on a populated cache: its run read the approved plan. It
+    // records that read, and replays on an empty cache (replay never opens the user's).
+    let second = cogent::session::read_session(&files[1]).expect("session");
+    let runs = recorded_runs(&second).expect("runs");
+    let read = runs[0].cache_read.as_ref().expect("the cache read is recorded");
+    assert_eq!(read.plans.len(), 1, "the run read the approved plan");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"))
+        .arg("replay")
+        .arg(&files[1])
+        .env("COGENT_CACHE", dir.path().join("empty.sqlite"))
+        .output()
+        .expect("replay");
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{so}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(so.contains("cached-plan") && so.contains("every outcome matches"), "{so}");
+    assert!(!dir.path().join("empty.sqlite").exists(), "replay touched no cache file");
 }
 
 /// The flawed microwave in the pseudo-terminal: proved unsolvable, the repair's diff is shown,
@@ -973,4 +990,71 @@ fn pty_microwave_patch_accept_caches_the_flaw() {
         "{:?}",
         export.plans
     );
+}
+
+/// Skips loudly in a user's copy; fails under `CI=true`, where the check must run.
+fn skip_or_fail(why: &str) {
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("cannot run under CI: {why}");
+    }
+    eprintln!("SKIPPED: {why}");
+}
+
+/// The newcomer's first command, `cogent` with no flags in a checkout, then `git status`: the
+/// TUI records into the user's data directory (`cogent/sessions/`), never into the checkout, so
+/// the tree stays clean. Run in a fresh clone of this repository with a private home.
+#[test]
+fn pty_bare_cogent_leaves_the_checkout_clean() {
+    use expectrl::Session;
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let clone = tmp.path().join("clone");
+    let git = |dir: &std::path::Path, args: &[&str]| {
+        std::process::Command::new("git").args(args).current_dir(dir).output()
+    };
+    match git(std::path::Path::new(env!("CARGO_MANIFEST_DIR")), &["rev-parse", "--git-dir"]) {
+        Ok(o) if o.status.success() => {}
+        _ => return skip_or_fail("no git, or this copy is not a git checkout"),
+    }
+    let cloned = std::process::Command::new("git")
+        .args(["clone", "--quiet", "--local", env!("CARGO_MANIFEST_DIR")])
+        .arg(&clone)
+        .output()
+        .expect("git clone");
+    assert!(cloned.status.success(), "{}", String::from_utf8_lossy(&cloned.stderr));
+    let home = tmp.path().join("home");
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"));
+    cmd.current_dir(&clone)
+        .env("TERM", "xterm-256color")
+        .env("HOME", &home)
+        .env("XDG_DATA_HOME", home.join("data"))
+        .env("XDG_CONFIG_HOME", home.join("config"))
+        .env_remove("COGENT_SESSIONS")
+        .env_remove("COGENT_CACHE")
+        .env_remove("COGENT_DOMAINS")
+        .env_remove("COGENT_LLM");
+    let mut session = Session::spawn(cmd).expect("spawn in a pty");
+    session.get_process_mut().set_window_size(120, 40).expect("window size");
+    let mut p = Pty { session, screen: VtScreen::new(120, 40) };
+    p.wait_for("Domains (");
+    // beer/problem with its own goal: the review proposes closing the fridge; accept, quit.
+    p.send("\r");
+    p.send("\r");
+    p.wait_for("Goal in plain words");
+    p.send("r");
+    p.wait_for("Review: commonsense feedback");
+    p.send("a");
+    p.wait_for("✓ validated");
+    p.send("q");
+    let status = p.wait_exit();
+    assert!(matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 0)), "{status:?}");
+    let porcelain = git(&clone, &["status", "--porcelain", "--untracked-files=all", "--ignored"])
+        .expect("git status");
+    let porcelain = String::from_utf8_lossy(&porcelain.stdout).into_owned();
+    assert_eq!(porcelain, "", "running the TUI changed the checkout");
+    let recorded: Vec<_> = std::fs::read_dir(home.join("data/cogent/sessions"))
+        .expect("sessions in the data directory")
+        .flatten()
+        .collect();
+    assert_eq!(recorded.len(), 1, "one session recorded in the data directory");
+    assert!(home.join("data/cogent/cache.sqlite").exists(), "the cache in the data directory");
 }

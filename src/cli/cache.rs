@@ -120,6 +120,12 @@ pub fn run(args: CacheArgs) -> anyhow::Result<i32> {
             } else if entries.is_empty() {
                 writeln!(out, "(empty cache: {})", path.display())?;
             } else {
+                let w = entries.iter().map(|e| e.signature.len()).max().unwrap_or(9);
+                writeln!(
+                    out,
+                    "KIND  {:<w$}  DOMAIN{:15}{:<9} {:>9}  APPROVED BY, AT",
+                    "SIGNATURE", "", "SOURCE", "SIZE"
+                )?;
                 for e in &entries {
                     let kind = match e.kind {
                         crate::cache::EntryKind::Plan => "plan",

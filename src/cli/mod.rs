@@ -8,6 +8,7 @@ pub mod bench_cache;
 pub mod cache;
 pub mod check;
 pub mod export_ros2;
+pub mod output;
 pub mod plan;
 pub mod replay;
 pub mod seeded;
@@ -33,13 +34,21 @@ pub mod exit {
     name = "cogent",
     version,
     about = "Robot task planning with commonsense: classical planner first, LLM review and repair, validated and cached.",
-    after_help = "With no command, cogent opens the operator TUI on the bundled domains/.\n\
+    args_conflicts_with_subcommands = true,
+    after_help = "With no command, cogent opens the operator TUI on the bundled domains/ and takes \
+the flags of `cogent tui`.\n\
 Exit codes: 0 success; 1 invalid plan (validate) or diagnostics (check); 2 input error; \
 10 proved unsolvable; 11 search exhausted; 12 limit reached."
 )]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// The flags of `cogent tui`, for `cogent` with no command.
+    #[command(flatten)]
+    pub tui: tui::TuiArgs,
+    /// The largest input file read (domain, problem, plan, session), in MB.
+    #[arg(long, global = true, value_name = "MB", default_value_t = crate::pddl::input::DEFAULT_MAX_INPUT_MB)]
+    pub max_input_mb: u64,
 }
 
 #[derive(Subcommand, Debug)]
@@ -69,9 +78,52 @@ pub enum Command {
 
 /// Runs the program; returns the process exit code.
 pub fn main() -> i32 {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        // Help, version and usage errors: printed by clap, but a failed print is exit 2.
+        Err(e) => {
+            if let Err(w) = e.print() {
+                eprintln!("error: cannot write the output: {w}");
+                return exit::INPUT_ERROR;
+            }
+            use std::io::Write as _;
+            if let Err(w) = std::io::stdout().flush() {
+                eprintln!("error: cannot write the output: {w}");
+                return exit::INPUT_ERROR;
+            }
+            return e.exit_code();
+        }
+    };
+    crate::pddl::input::set_max_input_mb(cli.max_input_mb);
+    // A stdout that cannot be written (a full disk, `/dev/full`) makes `println!` panic: that
+    // is an output error (exit 2 with a message), never a crash.
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if output::stdout_failure(info.payload()).is_none() {
+            default_hook(info);
+        }
+    }));
+    let code = match std::panic::catch_unwind(move || dispatch(cli)) {
+        Ok(code) => code,
+        Err(payload) => match output::stdout_failure(payload.as_ref()) {
+            Some(what) => {
+                eprintln!("error: cannot write the output: {what}");
+                return exit::INPUT_ERROR;
+            }
+            None => std::panic::resume_unwind(payload),
+        },
+    };
+    use std::io::Write as _;
+    if let Err(e) = std::io::stdout().flush() {
+        eprintln!("error: cannot write the output: {e}");
+        return exit::INPUT_ERROR;
+    }
+    code
+}
+
+fn dispatch(cli: Cli) -> i32 {
     match cli.command {
-        None => report(tui::run(tui::TuiArgs::default())),
+        None => report(tui::run(cli.tui)),
         Some(Command::Tui(a)) => report(tui::run(a)),
         Some(Command::Replay(a)) => report(replay::run(a)),
         Some(Command::Plan(a)) => report(plan::run(a)),

@@ -28,8 +28,8 @@ pub struct PlanArgs {
     /// Weight for weighted A*.
     #[arg(long)]
     pub weight: Option<u32>,
-    /// Time limit for the search, in seconds.
-    #[arg(long, value_name = "SECONDS")]
+    /// Time limit for the search, in seconds (positive, at most one week).
+    #[arg(long, value_name = "SECONDS", value_parser = super::output::seconds)]
     pub time_limit: Option<f64>,
     /// Node (expansion) limit.
     #[arg(long)]
@@ -69,7 +69,7 @@ impl PlanArgs {
         }
         let mut options = PlanOptions { search: config, ..Default::default() };
         if let Some(t) = self.time_limit {
-            anyhow::ensure!(t.is_finite() && t > 0.0, "--time-limit must be a positive number");
+            super::output::seconds(&t.to_string()).map_err(anyhow::Error::msg)?;
             options = options.with_time_limit(t);
         }
         options.limits.nodes = self.node_limit;
@@ -85,6 +85,12 @@ pub fn run(args: PlanArgs) -> anyhow::Result<i32> {
             return Ok(exit::INPUT_ERROR);
         }
     };
+    if let Some(out) = &args.plan_file {
+        if let Err(e) = super::output::refuse_inputs(out, &[&args.domain, &args.problem]) {
+            eprintln!("error: {e}");
+            return Ok(exit::INPUT_ERROR);
+        }
+    }
     let (domain, problem) = match crate::pddl::load_files(&args.domain, &args.problem) {
         Ok(x) => x,
         Err(e) => {
@@ -110,7 +116,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<i32> {
         crate::validate::format_plan(&report.plan, report.cost.unwrap_or(0), report.general_cost);
     if let Some(path) = &args.plan_file {
         if report.status == Status::Solved {
-            std::fs::write(path, &text)
+            super::output::write_atomic(path, text.as_bytes())
                 .with_context(|| format!("cannot write the plan to {}", path.display()))?;
         }
     }

@@ -1,8 +1,10 @@
 //! `cogent replay FILE [--tui] [--speed X]`: re-runs a recorded session deterministically, with
 //! the recorded LLM replies as the provider and the recorded decisions as the operator, on a fresh
-//! in-memory cache. Headless, it checks every outcome against the recording.
+//! in-memory cache rebuilt from the cache rows each run read. Headless, it checks every event
+//! and every outcome against the recording.
 //!
-//! Exit codes: 0 every run matched; 1 a divergence (named on stderr); 2 the file is unreadable.
+//! Exit codes: 0 every run matched; 1 a divergence (named on stderr) or a run that started and
+//! never finished (incomplete); 2 the file is unreadable.
 
 use std::path::PathBuf;
 
@@ -23,7 +25,7 @@ pub struct ReplayArgs {
     #[arg(long)]
     pub tui: bool,
     /// With `--tui`: replay speed (1 = about one event per 50 ms; larger is faster).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = super::output::factor)]
     pub speed: f64,
     /// Print every event.
     #[arg(long, short)]
@@ -87,7 +89,19 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<i32> {
                     );
                 }
             }
-            println!("{} run(s) replayed; every outcome matches the recording", runs.len());
+            let incomplete: Vec<String> =
+                runs.iter().filter(|r| !r.complete).map(|r| r.run.to_string()).collect();
+            if !incomplete.is_empty() {
+                eprintln!(
+                    "incomplete: run(s) {} started and never finished in the recording; nothing to compare them with",
+                    incomplete.join(", ")
+                );
+                return Ok(exit::INVALID);
+            }
+            println!(
+                "{} run(s) replayed; every event matches and every outcome matches the recording",
+                runs.len()
+            );
             Ok(exit::OK)
         }
         Err(d) => {

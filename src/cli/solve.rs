@@ -32,7 +32,9 @@ pub enum ApproveMode {
 12 limit reached; 2 input error."
 )]
 pub struct SolveArgs {
+    /// The PDDL domain file (types, predicates, actions).
     pub domain: PathBuf,
+    /// The PDDL problem file for DOMAIN (objects, initial state, goal).
     pub problem: PathBuf,
     /// A natural-language goal that replaces the problem's own (parsed by the provider).
     #[arg(long)]
@@ -48,8 +50,8 @@ pub struct SolveArgs {
     /// Run without any cache.
     #[arg(long)]
     pub no_cache: bool,
-    /// Time limit of the first search, in seconds.
-    #[arg(long, default_value_t = 30.0)]
+    /// Time limit of the first search, in seconds (positive, at most one week).
+    #[arg(long, default_value_t = 30.0, value_parser = super::output::seconds)]
     pub time_limit: f64,
     /// Print one JSON object.
     #[arg(long)]
@@ -86,6 +88,21 @@ pub fn make_provider(
     Ok((provider, config))
 }
 
+/// Prints the transport's "waiting for the model (attempt 2 of 3, 37 s)" on stderr while a
+/// request is in flight: one line rewritten in place on a terminal, else a line at 1 s and every
+/// 5 s after.
+pub fn show_waits_on_stderr() {
+    use std::io::IsTerminal;
+    let tty = std::io::stderr().is_terminal();
+    crate::llm::transport::set_wait_observer(Some(std::sync::Arc::new(move |n| {
+        if tty {
+            eprint!("\r\x1b[K{}", n.message());
+        } else if n.elapsed_secs == 1 || n.elapsed_secs % 5 == 0 {
+            eprintln!("{}", n.message());
+        }
+    })));
+}
+
 /// Opens the cache the flags ask for.
 pub fn open_cache(path: Option<&PathBuf>, none: bool) -> anyhow::Result<Option<Cache>> {
     if none {
@@ -115,6 +132,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
     };
     let cancel = CancelToken::new();
     let (provider, config) = make_provider(args.llm.as_deref(), &cancel)?;
+    show_waits_on_stderr();
     let cache = open_cache(args.cache.as_ref(), args.no_cache)?;
     let mut approver: Box<dyn Approver> = match args.approve {
         ApproveMode::All => Box::new(ApproveAll),
@@ -142,7 +160,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
         review_repaired: !args.no_review_repaired,
         ..Options::default()
     };
-    options.limits.time = Some(std::time::Duration::from_secs_f64(args.time_limit.max(0.001)));
+    options.limits.time = Some(std::time::Duration::from_secs_f64(args.time_limit));
     let mut goal_calls = 0;
     if let Some(text) = &args.goal {
         let parsed =

@@ -1,6 +1,7 @@
-//! `cogent tui [DOMAIN PROBLEM] [--domains DIR] [--llm ...] [--cache PATH] [--no-record]`, and
-//! `cogent` with no arguments: the operator TUI on the bundled `domains/` with the offline
-//! provider.
+//! `cogent tui [DOMAIN PROBLEM] [--domains DIR] [--llm ...] [--cache PATH] [--no-record]
+//! [--sessions DIR]`, and `cogent` with the same flags: the operator TUI on the bundled
+//! `domains/` with the offline provider. Sessions are recorded in the user's data directory
+//! (`cogent/sessions/`), never in the working directory.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -34,34 +35,16 @@ pub struct TuiArgs {
     /// Run without a cache.
     #[arg(long, conflicts_with = "cache")]
     pub no_cache: bool,
-    /// Do not record this run in `sessions/`.
+    /// Do not record this session.
     #[arg(long)]
     pub no_record: bool,
     /// A few words naming the session (its file name's slug).
     #[arg(long, default_value = "tui")]
     pub label: String,
-    /// Where sessions are recorded.
-    #[arg(long, env = "COGENT_SESSIONS", default_value = "sessions")]
-    pub sessions: PathBuf,
-}
-
-impl Default for TuiArgs {
-    fn default() -> Self {
-        TuiArgs {
-            domain: None,
-            problem: None,
-            domains: std::env::var_os("COGENT_DOMAINS").map(PathBuf::from),
-            llm: "offline".into(),
-            cache: std::env::var_os("COGENT_CACHE").filter(|v| !v.is_empty()).map(PathBuf::from),
-            no_cache: false,
-            no_record: false,
-            label: "tui".into(),
-            sessions: std::env::var_os("COGENT_SESSIONS")
-                .filter(|v| !v.is_empty())
-                .map(PathBuf::from)
-                .unwrap_or_else(|| PathBuf::from("sessions")),
-        }
-    }
+    /// Where sessions are recorded (default: `COGENT_SESSIONS`, else `cogent/sessions/` in the
+    /// user's data directory).
+    #[arg(long, env = "COGENT_SESSIONS", value_name = "DIR")]
+    pub sessions: Option<PathBuf>,
 }
 
 /// `domains/` in the working directory, else the one this binary was built from.
@@ -107,6 +90,15 @@ pub fn provider(llm: &str) -> anyhow::Result<(ProviderFactory, String)> {
 
 /// Runs the TUI; exit code 0 when the operator quits.
 pub fn run(args: TuiArgs) -> anyhow::Result<i32> {
+    use std::io::IsTerminal;
+    // Checked before anything is created: a TUI without a terminal writes nothing.
+    if !std::io::stdin().is_terminal() || !std::io::stdout().is_terminal() {
+        eprintln!(
+            "error: the TUI needs a terminal (stdin and stdout must both be one); \
+for scripts use `cogent solve DOMAIN PROBLEM` (see `cogent solve --help`)"
+        );
+        return Ok(crate::cli::exit::INPUT_ERROR);
+    }
     let (provider, provider_name) = provider(&args.llm)?;
     let domains = args.domains.clone().unwrap_or_else(default_domains);
     let catalogue = match (&args.domain, &args.problem) {
@@ -138,9 +130,15 @@ pub fn run(args: TuiArgs) -> anyhow::Result<i32> {
             model: provider(&CancelToken::new()).model().to_string(),
             label: args.label.clone(),
         };
+        let dir = match args.sessions.clone().filter(|d| !d.as_os_str().is_empty()) {
+            Some(d) => d,
+            None => crate::session::default_dir().context(
+                "no data directory for sessions: give --sessions DIR, set COGENT_SESSIONS, or use --no-record",
+            )?,
+        };
         Some(
-            Recorder::create(&args.sessions, header)
-                .with_context(|| format!("recording in {}", args.sessions.display()))?,
+            Recorder::create(&dir, header)
+                .with_context(|| format!("recording in {}", dir.display()))?,
         )
     };
     let session = recorder.as_ref().map(|r| r.path().to_path_buf());

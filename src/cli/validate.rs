@@ -38,7 +38,7 @@ pub fn run(args: ValidateArgs) -> anyhow::Result<i32> {
             return Ok(exit::INPUT_ERROR);
         }
     };
-    let text = match std::fs::read(&args.plan) {
+    let text = match crate::pddl::input::read_capped(&args.plan) {
         Ok(bytes) => String::from_utf8_lossy(&bytes).into_owned(),
         Err(e) => {
             eprintln!("error: cannot read {}: {e}", args.plan.display());
@@ -53,12 +53,43 @@ pub fn run(args: ValidateArgs) -> anyhow::Result<i32> {
         }
     };
     let report = validate(&domain, &problem, &plan);
+    // Costs are summed saturating: a sum at the bound is an overflow, not a cost.
+    if report.action_cost == i64::MAX || report.metric == i64::MAX || report.metric == i64::MIN {
+        eprintln!(
+            "error: {}: the plan's cost overflows a 64-bit integer; no cost can be reported",
+            args.plan.display()
+        );
+        return Ok(exit::INPUT_ERROR);
+    }
+    if report.valid {
+        if let Some((line, claimed)) = claimed_cost(&text) {
+            if claimed != report.action_cost {
+                eprintln!(
+                    "warning: {}:{line}: the plan file says `; cost = {claimed}`, but the plan costs {}",
+                    args.plan.display(),
+                    report.action_cost
+                );
+            }
+        }
+    }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print!("{}", render(&report, &plan));
     }
     Ok(if report.valid { exit::OK } else { exit::INVALID })
+}
+
+/// The cost a plan file states on its `; cost = N ...` line (Fast Downward's form), with the
+/// 1-based line.
+fn claimed_cost(text: &str) -> Option<(usize, i64)> {
+    let text = text.replace("\r\n", "\n").replace('\r', "\n");
+    text.lines().enumerate().find_map(|(i, l)| {
+        let rest = l.trim().strip_prefix(';')?.trim_start().strip_prefix("cost")?;
+        let rest = rest.trim_start().strip_prefix('=')?.trim_start();
+        let n = rest.split_whitespace().next()?;
+        n.parse::<i64>().ok().map(|v| (i + 1, v))
+    })
 }
 
 /// The human-readable report.
@@ -83,11 +114,15 @@ fn render(report: &ValidationReport, plan: &[crate::validate::PlanStep]) -> Stri
                 (Some(n), Some(a)) => {
                     let line = plan.get(n.saturating_sub(1)).map(|s| s.line).unwrap_or(0);
                     out.push_str(&format!(
-                        "Plan invalid: step {n} {a} (line {line}): {}\n",
-                        f.reason
+                        "Plan invalid: step {n} {} (line {line}): {}\n",
+                        crate::pddl::input::echo(a),
+                        crate::pddl::input::echo_at(&f.reason, 1000)
                     ));
                 }
-                _ => out.push_str(&format!("Plan invalid: {}\n", f.reason)),
+                _ => out.push_str(&format!(
+                    "Plan invalid: {}\n",
+                    crate::pddl::input::echo_at(&f.reason, 1000)
+                )),
             }
             for u in &f.unsatisfied {
                 out.push_str(&format!("  unsatisfied: {u}\n"));

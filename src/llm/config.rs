@@ -22,8 +22,8 @@
 //! structured = "json-schema"    # json-schema | json-object | plain
 //! [transport]
 //! connect_timeout_secs = 10
-//! timeout_secs = 120
-//! max_retries = 3
+//! timeout_secs = 60              # per attempt; at most 1 + max_retries attempts
+//! max_retries = 2
 //! retry_after_cap_secs = 30
 //! max_reply_bytes = 2097152
 //! ```

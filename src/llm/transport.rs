@@ -1,6 +1,8 @@
 //! HTTP transport shared by the network providers: a blocking `reqwest` client with connect and
-//! total timeouts, bounded retries with exponential backoff (`backon`) on 429, 5xx, connection
-//! errors, timeouts and cut-off bodies, honouring `retry-after` (seconds or HTTP date) and
+//! total timeouts (10 s and 60 s by default, at most 3 attempts), a once-a-second wait notice
+//! while an attempt is in flight, bounded retries with exponential backoff (`backon`) on 429, 5xx, connection
+//! errors, timeouts and cut-off bodies (a 2xx body shorter than its length, or
+//! whose JSON stops mid-value, included), honouring `retry-after` (seconds or HTTP date) and
 //! `retry-after-ms` up to a cap, a size cap on replies, and a cancel flag that stops a request
 //! at once: in flight, between attempts, or during a backoff sleep.
 //!
@@ -53,6 +55,50 @@ impl CancelFlag {
     }
 }
 
+/// The default whole-request timeout, in seconds.
+pub const DEFAULT_TIMEOUT_SECS: u64 = 60;
+/// The default number of retries after the first attempt (so at most 3 attempts of 60 s).
+pub const DEFAULT_MAX_RETRIES: u32 = 2;
+
+/// What a wait observer is told about once a second while an attempt is in flight.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct WaitNotice {
+    /// The attempt in flight (1-based) and the most there will be.
+    pub attempt: u32,
+    pub max_attempts: u32,
+    /// Whole seconds since this attempt started.
+    pub elapsed_secs: u64,
+}
+
+impl WaitNotice {
+    /// `waiting for the model (attempt 2 of 3, 37 s)`.
+    pub fn message(&self) -> String {
+        format!(
+            "waiting for the model (attempt {} of {}, {} s)",
+            self.attempt, self.max_attempts, self.elapsed_secs
+        )
+    }
+}
+
+/// Sees every in-flight request once a second (the CLI's stderr line, the TUI's status bar).
+pub type WaitObserver = Arc<dyn Fn(&WaitNotice) + Send + Sync>;
+
+static WAIT_OBSERVER: Mutex<Option<WaitObserver>> = Mutex::new(None);
+
+/// Installs the process-wide observer of in-flight requests (replacing any earlier one).
+pub fn set_wait_observer(observer: Option<WaitObserver>) {
+    if let Ok(mut slot) = WAIT_OBSERVER.lock() {
+        *slot = observer;
+    }
+}
+
+fn notify_wait(notice: &WaitNotice) {
+    let observer = WAIT_OBSERVER.lock().ok().and_then(|s| s.clone());
+    if let Some(o) = observer {
+        o(notice);
+    }
+}
+
 /// Timeouts, retries and limits.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TransportConfig {
@@ -73,8 +119,8 @@ impl Default for TransportConfig {
     fn default() -> Self {
         TransportConfig {
             connect_timeout: Duration::from_secs(10),
-            timeout: Duration::from_secs(120),
-            max_retries: 3,
+            timeout: Duration::from_secs(DEFAULT_TIMEOUT_SECS),
+            max_retries: DEFAULT_MAX_RETRIES,
             min_backoff: Duration::from_millis(500),
             max_backoff: Duration::from_secs(8),
             retry_after_cap: Duration::from_secs(30),
@@ -302,7 +348,8 @@ impl Transport {
             if let Ok(mut n) = attempts.lock() {
                 *n += 1;
             }
-            let r = self.attempt(url, &map, &body);
+            let n = attempts.lock().map(|n| *n).unwrap_or(1);
+            let r = self.attempt(url, &map, &body, n);
             if let Err(AttemptError::Status { retry_after: Some(d), .. }) = &r {
                 if let Ok(mut slot) = retry_after.lock() {
                     *slot = Some((*d).min(self.config.retry_after_cap));
@@ -371,6 +418,7 @@ impl Transport {
         url: &str,
         headers: &HeaderMap,
         body: &[u8],
+        attempt: u32,
     ) -> Result<(u16, Vec<u8>), AttemptError> {
         if self.cancel.is_cancelled() {
             return Err(AttemptError::Cancelled);
@@ -385,12 +433,23 @@ impl Transport {
                 let _ = tx.send(send_once(&client, &url_owned, headers, body, limit));
             })
             .map_err(|e| AttemptError::Setup(format!("cannot start the request thread: {e}")))?;
+        let started = std::time::Instant::now();
+        let mut told = 0u64;
         loop {
             match rx.recv_timeout(Duration::from_millis(10)) {
                 Ok(r) => return r,
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
                     if self.cancel.is_cancelled() {
                         return Err(AttemptError::Cancelled);
+                    }
+                    let secs = started.elapsed().as_secs();
+                    if secs > told {
+                        told = secs;
+                        notify_wait(&WaitNotice {
+                            attempt,
+                            max_attempts: self.config.max_retries + 1,
+                            elapsed_secs: secs,
+                        });
                     }
                 }
                 Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
@@ -418,6 +477,7 @@ fn send_once(
         return Err(AttemptError::TooLarge);
     }
     let retry_after = parse_retry_after(resp.headers());
+    let resp_len = resp.content_length();
     let mut buf = Vec::new();
     let read = resp.take(limit as u64 + 1).read_to_end(&mut buf);
     if buf.len() > limit {
@@ -430,6 +490,24 @@ fn send_once(
         return Err(AttemptError::Body(e.to_string()));
     }
     if (200..300).contains(&status) {
+        // A 2xx body cut off in transit (a closed connection without a length, or one shorter
+        // than its Content-Length) is a failed attempt like a 5xx, not a reply to parse.
+        if resp_len.is_some_and(|n| (buf.len() as u64) < n) {
+            return Err(AttemptError::Body(format!(
+                "{} of {} bytes",
+                buf.len(),
+                resp_len.unwrap_or(0)
+            )));
+        }
+        if let Err(e) = serde_json::from_slice::<serde::de::IgnoredAny>(&buf) {
+            // JSON that stops mid-value was cut off; other malformed JSON is the server's answer.
+            if !buf.is_empty() && e.classify() == serde_json::error::Category::Eof {
+                return Err(AttemptError::Body(format!(
+                    "the reply stops after {} bytes, inside its JSON",
+                    buf.len()
+                )));
+            }
+        }
         Ok((status, buf))
     } else {
         Err(AttemptError::Status { status, retry_after, body: excerpt(&buf) })

@@ -48,7 +48,7 @@ pub struct SourceFile {
 impl SourceFile {
     /// Reads `path`.
     pub fn read(path: &Path) -> Result<SourceFile, LoadError> {
-        let bytes = std::fs::read(path)
+        let bytes = crate::pddl::input::read_capped(path)
             .map_err(|source| LoadError::Io { path: path.to_path_buf(), source })?;
         Ok(SourceFile::from_bytes(path, bytes))
     }

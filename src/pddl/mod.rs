@@ -4,6 +4,7 @@
 pub mod ast;
 pub mod check;
 pub mod error;
+pub mod input;
 pub mod load;
 pub mod parser;
 pub mod patch;

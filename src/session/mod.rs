@@ -1,4 +1,5 @@
-//! Sessions: every TUI run recorded as an append-only JSONL file (`sessions/<timestamp>-<slug>.jsonl`),
+//! Sessions: every TUI run recorded as an append-only JSONL file (`<data dir>/cogent/sessions/<timestamp>-<slug>.jsonl`;
+//! the repository's `sessions/` holds only the shipped examples),
 //! read back with errors that name the line, and replayed deterministically.
 //!
 //! - [`record`]: the schema (one [`Record`] per line, a versioned [`Header`] first).
@@ -19,3 +20,12 @@ pub mod writer;
 pub use reader::{read_session, Session, SessionError};
 pub use record::{GoalRecord, Header, OutcomeRecord, Record, SESSION_VERSION};
 pub use writer::{redact, Recorder};
+
+/// Where TUI sessions are recorded by default: `COGENT_SESSIONS`, else `cogent/sessions/` in
+/// the user's data directory.
+pub fn default_dir() -> Option<std::path::PathBuf> {
+    if let Some(p) = std::env::var_os("COGENT_SESSIONS").filter(|p| !p.is_empty()) {
+        return Some(std::path::PathBuf::from(p));
+    }
+    directories::ProjectDirs::from("", "", "cogent").map(|d| d.data_dir().join("sessions"))
+}

@@ -20,7 +20,7 @@ pub enum SessionError {
     NoHeader { path: PathBuf },
     #[error("{}:1: session format version {found} is not supported (this build reads {supported})", path.display())]
     Version { path: PathBuf, found: u32, supported: u32 },
-    #[error("{}:{line}: {message}", path.display())]
+    #[error("{}:{line}: {}", path.display(), crate::pddl::input::echo(message))]
     Corrupt { path: PathBuf, line: usize, message: String },
     #[error("cannot encode a session record: {message}")]
     Encode { message: String },
@@ -47,7 +47,7 @@ pub struct Session {
 
 /// Reads and checks a session file.
 pub fn read_session(path: &Path) -> Result<Session, SessionError> {
-    let bytes = std::fs::read(path)
+    let bytes = crate::pddl::input::read_capped(path)
         .map_err(|source| SessionError::Io { path: path.to_path_buf(), source })?;
     parse_session(path, &bytes)
 }

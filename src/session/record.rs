@@ -74,6 +74,15 @@ pub enum Record {
         #[serde(default)]
         review_repaired: bool,
     },
+    /// The cache rows a run could read, as they were when it started: every known plan and
+    /// known flaw of its signature. A replay rebuilds its isolated cache from these, so it
+    /// never depends on the cache of the machine it runs on.
+    CacheRead {
+        run: u32,
+        signature: String,
+        plans: Vec<crate::cache::KnownPlan>,
+        flaws: Vec<crate::cache::KnownFlaw>,
+    },
     /// A hybrid-loop event of a run (LLM requests and replies with mode and prompt hash, solver
     /// progress summaries, validations, cache writes).
     Event {

@@ -32,8 +32,21 @@ pub struct RecordedRun {
     pub review_repaired: bool,
     pub exchanges: Vec<Exchange>,
     pub decisions: Vec<RecordedDecision>,
+    /// Every recorded event of the run (solver progress samples are not recorded).
+    pub events: Vec<Event>,
+    /// The cache rows the run could read (signature, plans, flaws); `None` in recordings that
+    /// predate them (those replay on a fresh cache).
+    pub cache_read: Option<CacheRead>,
     /// The recorded outcome, or the recorded failure; `None` when the file ends mid-run.
     pub result: Option<Result<OutcomeRecord, String>>,
+}
+
+/// The cache rows a run could read when it started.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CacheRead {
+    pub signature: String,
+    pub plans: Vec<crate::cache::KnownPlan>,
+    pub flaws: Vec<crate::cache::KnownFlaw>,
 }
 
 /// Why a session cannot be replayed.
@@ -127,6 +140,8 @@ pub fn recorded_runs(session: &Session) -> Result<Vec<RecordedRun>, ReplayError>
                     review_repaired: *review_repaired,
                     exchanges: vec![],
                     decisions: vec![],
+                    events: vec![],
+                    cache_read: None,
                     result: None,
                 });
                 events.push(vec![]);
@@ -136,6 +151,16 @@ pub fn recorded_runs(session: &Session) -> Result<Vec<RecordedRun>, ReplayError>
                 let i = find(&mut runs, *run).ok_or(ReplayError::Orphan { run: *run })?;
                 if let Some(ex) = recorded.get_mut(i) {
                     ex.push(exchange.clone());
+                }
+            }
+            Record::CacheRead { run, signature, plans, flaws } => {
+                let i = find(&mut runs, *run).ok_or(ReplayError::Orphan { run: *run })?;
+                if let Some(r) = runs.get_mut(i) {
+                    r.cache_read = Some(CacheRead {
+                        signature: signature.clone(),
+                        plans: plans.clone(),
+                        flaws: flaws.clone(),
+                    });
                 }
             }
             Record::Event { run, event } => {
@@ -167,12 +192,13 @@ pub fn recorded_runs(session: &Session) -> Result<Vec<RecordedRun>, ReplayError>
         }
     }
     // The exchanges as recorded when there are any; else rebuilt from the events.
-    for ((r, ev), ex) in runs.iter_mut().zip(events.iter()).zip(recorded) {
+    for ((r, ev), ex) in runs.iter_mut().zip(events).zip(recorded) {
         r.exchanges = if ex.is_empty() {
-            exchanges_from_events(r.run, ev, &session.header.provider)?
+            exchanges_from_events(r.run, &ev, &session.header.provider)?
         } else {
             ex
         };
+        r.events = ev;
     }
     Ok(runs)
 }
@@ -306,6 +332,66 @@ pub fn compare_outcomes(recorded: &OutcomeRecord, replayed: &OutcomeRecord) -> O
     None
 }
 
+/// An event with what legitimately differs between a recording and its replay blanked out:
+/// durations, who approved, and prompt text (an edited template changes the prompt while the
+/// recorded reply still answers it; counted as a prompt mismatch instead).
+fn comparable(e: &Event) -> Event {
+    let mut e = e.clone();
+    match &mut e {
+        Event::SolverFinished { ms, .. } => *ms = 0,
+        Event::LlmResponse { ms, .. } => *ms = 0,
+        Event::LlmRequest { prompt, prompt_sha, .. } => {
+            prompt.clear();
+            prompt_sha.clear();
+        }
+        Event::Approval { by, .. } => by.clear(),
+        _ => {}
+    }
+    e
+}
+
+/// The first difference between the recorded and the replayed events of a run (solver progress
+/// samples are not recorded and not compared).
+pub fn compare_events(recorded: &[Event], replayed: &[Event]) -> Option<String> {
+    let replayed: Vec<&Event> =
+        replayed.iter().filter(|e| !matches!(e, Event::SolverProgress { .. })).collect();
+    let recorded: Vec<&Event> =
+        recorded.iter().filter(|e| !matches!(e, Event::SolverProgress { .. })).collect();
+    let show = |e: &Event| {
+        crate::pddl::input::echo_at(&serde_json::to_string(&comparable(e)).unwrap_or_default(), 300)
+    };
+    for (i, (a, b)) in recorded.iter().zip(&replayed).enumerate() {
+        if comparable(a) != comparable(b) {
+            return Some(format!("event {}: recorded {}, replayed {}", i + 1, show(a), show(b)));
+        }
+    }
+    match recorded.len().cmp(&replayed.len()) {
+        std::cmp::Ordering::Equal => None,
+        std::cmp::Ordering::Less => Some(format!(
+            "event {}: the recording ends, the replay goes on with {}",
+            recorded.len() + 1,
+            replayed.get(recorded.len()).map(|e| show(e)).unwrap_or_default()
+        )),
+        std::cmp::Ordering::Greater => Some(format!(
+            "event {}: the replay ends, the recording goes on with {}",
+            replayed.len() + 1,
+            recorded.get(replayed.len()).map(|e| show(e)).unwrap_or_default()
+        )),
+    }
+}
+
+/// Makes `cache` hold exactly the rows the run read for its signature.
+fn seed_cache(cache: &crate::cache::Cache, read: &CacheRead) -> Result<(), String> {
+    cache.delete(&read.signature).map_err(|e| e.to_string())?;
+    for p in &read.plans {
+        cache.put_plan(p).map_err(|e| e.to_string())?;
+    }
+    for f in &read.flaws {
+        cache.put_flaw(f).map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
 /// The `replay` provider for a whole session: every run's exchanges, in order.
 pub fn replay_provider(
     session: &Session,
@@ -350,7 +436,8 @@ pub struct ReplayedRun {
 
 /// What a replay needs besides the session.
 pub struct ReplayContext<'a> {
-    /// The cache the runs share (a fresh one reproduces a recording made on a fresh cache).
+    /// The isolated cache the runs share; before each run it is made to hold the rows the run
+    /// read when recorded (a fresh one for recordings that predate those records).
     pub cache: Option<&'a crate::cache::Cache>,
     pub options: crate::hybrid::Options,
     /// Sees every event of every run (the `--tui` view, progress printing).
@@ -423,9 +510,19 @@ pub fn replay_run(
     // In recorded order; a request of another mode than the next recorded one fails.
     let provider = crate::llm::replay::ReplayProvider::new(run.exchanges.clone());
     let mut recorded = RecordedApprover::new(run.decisions.clone());
+    if let (Some(read), Some(cache)) = (&run.cache_read, ctx.cache) {
+        seed_cache(cache, read)
+            .map_err(|e| diverge(format!("rebuilding the recorded cache: {e}")))?;
+    }
     let run_no = run.run;
     let events = &mut *ctx.events;
-    let mut sink = |e: &Event| events(run_no, e);
+    let mut seen: Vec<Event> = Vec::new();
+    let mut sink = |e: &Event| {
+        if !matches!(e, Event::SolverProgress { .. }) {
+            seen.push(e.clone());
+        }
+        events(run_no, e)
+    };
     let result = {
         let mut observed;
         let approver: &mut dyn Approver = match ctx.on_decision.as_mut() {
@@ -452,6 +549,11 @@ pub fn replay_run(
     };
     if let Some(d) = recorded.divergences.first() {
         return Err(diverge(d.clone()));
+    }
+    if run.result.is_some() {
+        if let Some(d) = compare_events(&run.events, &seen) {
+            return Err(diverge(d));
+        }
     }
     let replayed = result.map(|o| OutcomeRecord::from_outcome(&o)).map_err(|e| e.to_string());
     let mismatches = provider.prompt_mismatches().len();

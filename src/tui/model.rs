@@ -477,6 +477,8 @@ pub struct Model {
     pub provider: String,
     /// Session file being written, if any.
     pub session_path: Option<String>,
+    /// A model request in flight, as the transport reports it once a second.
+    pub waiting: Option<String>,
 }
 
 /// Vertical scroll offsets.

@@ -85,6 +85,12 @@ pub enum Msg {
     RunStarted { scene: SceneRef },
     /// A replay answered the pending approval with the recorded decision.
     ReplayDecision(Decision),
+    /// The cache rows the starting run can read (recorded so a replay rebuilds them).
+    CacheRead {
+        signature: String,
+        plans: Vec<crate::cache::KnownPlan>,
+        flaws: Vec<crate::cache::KnownFlaw>,
+    },
     /// The hybrid loop returned.
     SolveFinished(Result<RunSummary, String>),
     /// The cache was read.
@@ -95,6 +101,8 @@ pub enum Msg {
     Sim(SimUpdate),
     /// A background failure that is not tied to one request.
     Error(String),
+    /// A request to the model is in flight: `waiting for the model (attempt 2 of 3, 37 s)`.
+    Waiting(String),
     /// A note for the log pane.
     Log(String),
 }

@@ -231,6 +231,12 @@ impl Executor {
             // Progress samples are many and replay does not need them.
             Msg::Hybrid(Event::SolverProgress { .. }) => {}
             Msg::Hybrid(e) => self.record(Record::Event { run, event: e.clone() }),
+            Msg::CacheRead { signature, plans, flaws } => self.record(Record::CacheRead {
+                run,
+                signature: signature.clone(),
+                plans: plans.clone(),
+                flaws: flaws.clone(),
+            }),
             Msg::SolveFinished(Ok(s)) => {
                 for ex in &s.exchanges {
                     self.record(Record::Llm { run, exchange: ex.clone() });
@@ -458,6 +464,13 @@ fn solve(
         Some(p) => Some(Cache::open(p).map_err(|e| format!("cache {}: {e}", p.display()))?),
         None => None,
     };
+    if let Some(c) = &cache {
+        let signature = crate::hybrid::signature::problem_signature(&problem);
+        let read = |e: crate::cache::CacheError| format!("cache: {e}");
+        let plans = c.plans_for(&signature).map_err(read)?;
+        let flaws = c.flaws_for(&signature).map_err(read)?;
+        let _ = tx.send(Msg::CacheRead { signature, plans, flaws });
+    }
     let mut approver = TuiApprover::new(tx.clone());
     let events_tx = tx.clone();
     let mut events = move |e: &Event| {
@@ -665,7 +678,12 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
         last_scene: None,
         sim_cancel: None,
     };
+    let wait_tx = exec.tx.clone();
+    crate::llm::transport::set_wait_observer(Some(Arc::new(move |n| {
+        let _ = wait_tx.send(Msg::Waiting(n.message()));
+    })));
     let result = rt.block_on(event_loop(&mut model, &mut exec, &mut rx, config.tick));
+    crate::llm::transport::set_wait_observer(None);
     // Unblock a loop still waiting for an answer, and stop its search.
     if let Some(c) = &exec.cancel {
         c.cancel();

@@ -53,7 +53,9 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
             model.scenes.error = Some(e);
         }
         Msg::Hybrid(event) => on_event(model, event, &mut cmds),
+        Msg::CacheRead { .. } => {}
         Msg::GoalParsed { text, result } => {
+            model.waiting = None;
             if text == model.goal.text {
                 model.goal.parsing = false;
                 match result {
@@ -103,6 +105,7 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
         Msg::ReplayDecision(decision) => answer(model, decision, &mut cmds),
         Msg::SolveFinished(result) => {
             model.pending = None;
+            model.waiting = None;
             let cancelled = model.run.status == RunStatus::Cancelling;
             match result {
                 Ok(summary) => {
@@ -159,6 +162,12 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
             model.flash = Some(e);
         }
         Msg::Log(s) => model.log(Level::Info, s),
+        Msg::Waiting(w) => {
+            if model.waiting.is_none() {
+                model.log(Level::Warn, format!("the model is slow to answer: {w}"));
+            }
+            model.waiting = Some(w);
+        }
     }
     cmds
 }
@@ -549,6 +558,9 @@ fn start_run(model: &mut Model, cmds: &mut Vec<Command>) {
 }
 
 fn on_event(model: &mut Model, event: Event, cmds: &mut Vec<Command>) {
+    if matches!(event, Event::LlmResponse { .. } | Event::LlmRejected { .. }) {
+        model.waiting = None;
+    }
     let run = &mut model.run;
     let line: Option<(Level, String)> = match event {
         Event::Signature { signature, .. } => {

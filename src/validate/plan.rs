@@ -60,10 +60,16 @@ pub enum PlanParseError {
     #[error("line {line}, column {column}: empty step `()`")]
     EmptyStep { line: usize, column: usize },
     /// Text that is neither a step nor a comment.
-    #[error("line {line}, column {column}: expected `(action arg ...)` or a `;` comment, found `{found}`")]
+    #[error(
+        "line {line}, column {column}: expected `(action arg ...)` or a `;` comment, found `{}`",
+        crate::pddl::input::echo(found)
+    )]
     Unexpected { line: usize, column: usize, found: String },
     /// A name with characters PDDL names cannot have.
-    #[error("line {line}, column {column}: `{name}` is not a valid PDDL name")]
+    #[error(
+        "line {line}, column {column}: `{}` is not a valid PDDL name",
+        crate::pddl::input::echo(name)
+    )]
     BadName { line: usize, column: usize, name: String },
 }
 
@@ -81,8 +87,11 @@ impl PlanParseError {
     }
 }
 
-/// Reads an IPC plan. Everything after `;` on a line is a comment; names are lower-cased.
+/// Reads an IPC plan. Everything after `;` on a line is a comment; names are lower-cased. A
+/// leading byte-order mark is skipped, and lines may end in LF, CR LF or a lone CR.
 pub fn parse_plan(text: &str) -> Result<Vec<PlanStep>, PlanParseError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let text = text.replace("\r\n", "\n").replace('\r', "\n");
     let mut steps = Vec::new();
     for (i, raw) in text.lines().enumerate() {
         let line = i + 1;

@@ -139,6 +139,10 @@ fn draw_status(model: &Model, area: Rect, frame: &mut Frame) {
     }
     spans.push(sep());
     spans.push(status_word(model));
+    if let Some(w) = &model.waiting {
+        spans.push(sep());
+        spans.push(Span::raw(w.clone()).fg(Color::Yellow));
+    }
     if let Some(f) = &model.flash {
         spans.push(sep());
         spans.push(Span::raw(f.clone()).fg(Color::Yellow));

@@ -1,0 +1,422 @@
+//! The command line as a user meets it: the binary run as a process, its exit codes, what it
+//! prints and what it leaves on disk (only ever inside temp dirs).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The binary with a private home and data directory, so nothing reaches the user's.
+fn cogent(home: &Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_cogent"));
+    c.current_dir(root())
+        .env("HOME", home)
+        .env("XDG_DATA_HOME", home.join("data"))
+        .env("XDG_CONFIG_HOME", home.join("config"))
+        .env_remove("COGENT_SESSIONS")
+        .env_remove("COGENT_CACHE")
+        .env_remove("COGENT_DOMAINS")
+        .env_remove("COGENT_LLM")
+        .stdin(Stdio::null());
+    c
+}
+
+fn run(c: &mut Command) -> Output {
+    c.output().expect("run cogent")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// Every file below `dir`.
+fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let Ok(rd) = std::fs::read_dir(dir) else { return out };
+    for e in rd.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            out.extend(files_under(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}
+
+fn d(rel: &str) -> PathBuf {
+    root().join(rel)
+}
+
+#[test]
+fn tui_without_a_terminal_says_so_points_to_solve_and_writes_nothing() {
+    let home = tempfile::tempdir().expect("tempdir");
+    for args in [&[][..], &["tui"][..], &["--no-record"][..], &["tui", "--no-record"][..]] {
+        let out = run(cogent(home.path()).args(args));
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("the TUI needs a terminal"), "{args:?}: {err}");
+        assert!(err.contains("cogent solve"), "{args:?}: {err}");
+        assert!(!err.contains("os error"), "{args:?}: {err}");
+    }
+    assert_eq!(files_under(home.path()), Vec::<PathBuf>::new(), "nothing written");
+}
+
+#[test]
+fn bare_cogent_takes_the_same_flags_as_cogent_tui() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let sessions = home.path().join("elsewhere");
+    let flags = ["--llm", "offline", "--no-cache", "--label", "x", "--domains", "domains"];
+    for prefix in [&[][..], &["tui"][..]] {
+        let mut args: Vec<&str> = prefix.to_vec();
+        args.extend(flags);
+        let out = run(cogent(home.path()).args(&args).arg("--sessions").arg(&sessions));
+        let err = text(&out.stderr);
+        assert!(err.contains("the TUI needs a terminal"), "{args:?} refused: {err}");
+    }
+    let top = text(&run(cogent(home.path()).arg("--help")).stdout);
+    let tui = text(&run(cogent(home.path()).args(["tui", "--help"])).stdout);
+    for flag in ["--no-record", "--sessions", "--cache", "--no-cache", "--llm", "--domains"] {
+        assert!(top.contains(flag), "`cogent --help` lacks {flag}:\n{top}");
+        assert!(tui.contains(flag), "`cogent tui --help` lacks {flag}:\n{tui}");
+    }
+    // A subcommand is still a subcommand.
+    let out = run(cogent(home.path()).args(["check", "domains/beer/domain.pddl"]));
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+}
+
+#[test]
+fn solve_help_describes_domain_and_problem() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let out = text(&run(cogent(home.path()).args(["solve", "-h"])).stdout);
+    let line = |name: &str| {
+        out.lines()
+            .find(|l| l.trim_start().starts_with(name))
+            .map(str::to_string)
+            .unwrap_or_default()
+    };
+    assert!(line("<DOMAIN>").contains("domain file"), "{out}");
+    assert!(line("<PROBLEM>").contains("problem file"), "{out}");
+}
+
+#[test]
+fn cache_list_has_a_header_row() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let cache = home.path().join("c.sqlite");
+    let out = run(cogent(home.path())
+        .args(["solve", "domains/beer/domain.pddl", "domains/beer/problem.pddl"])
+        .args(["--approve", "all", "--cache"])
+        .arg(&cache));
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let out = run(cogent(home.path()).args(["cache", "list", "--cache"]).arg(&cache));
+    let list = text(&out.stdout);
+    let mut lines = list.lines();
+    let head = lines.next().unwrap_or_default();
+    for col in ["KIND", "SIGNATURE", "DOMAIN", "SOURCE", "SIZE", "APPROVED BY"] {
+        assert!(head.contains(col), "header {head:?} lacks {col}");
+    }
+    let row = lines.next().unwrap_or_default();
+    assert!(row.starts_with("plan  "), "{list}");
+    // The columns line up: the signature starts under SIGNATURE.
+    assert_eq!(head.find("SIGNATURE"), Some(6), "{list}");
+    assert_eq!(head.find("SOURCE"), row.find(" llm-fixed").or(row.find(" solver")).map(|i| i + 1));
+}
+
+#[test]
+fn readme_names_the_cache_file_the_code_uses() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let readme = std::fs::read_to_string(root().join("README.md")).expect("README");
+    assert!(!readme.contains("cache.sqlite3"), "README names cache.sqlite3");
+    assert!(readme.contains("cogent/cache.sqlite"), "README does not name the cache file");
+    assert!(readme.contains("cogent/sessions/"), "README does not say where sessions go");
+    // The code's default, seen through a command that creates it.
+    let out = run(cogent(home.path()).args([
+        "solve",
+        "domains/beer/domain.pddl",
+        "domains/beer/problem.pddl",
+        "--approve",
+        "none",
+    ]));
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let made = files_under(home.path());
+    assert!(
+        made.iter().any(|p| p.ends_with("data/cogent/cache.sqlite")),
+        "the default cache is not <data>/cogent/cache.sqlite: {made:?}"
+    );
+    assert!(d("README.md").exists());
+}
+
+/// Runs with stdout going to `path` (e.g. `/dev/full`).
+fn run_to(c: &mut Command, path: &str) -> Output {
+    let f = std::fs::OpenOptions::new().write(true).open(path).expect("open the output");
+    c.stdout(f).stderr(Stdio::piped());
+    let child = c.spawn().expect("spawn");
+    child.wait_with_output().expect("wait")
+}
+
+const BEER_D: &str = "domains/beer/domain.pddl";
+const BEER_P: &str = "domains/beer/problem.pddl";
+const BEER_PLAN: &str = "domains/beer/fast-downward.plan";
+
+#[test]
+fn durations_are_checked_once_for_every_command() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let bad = ["2e19", "inf", "1e300", "nan", "0", "-1", "soon", "700000"];
+    for t in bad {
+        for cmd in
+            [&["plan", BEER_D, BEER_P][..], &["solve", BEER_D, BEER_P, "--approve", "none"][..]]
+        {
+            let out = run(cogent(home.path())
+                .args(cmd)
+                .args(["--no-cache"].iter().filter(|_| cmd[0] == "solve"))
+                .arg(format!("--time-limit={t}")));
+            let err = text(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{} --time-limit {t}: {err}", cmd[0]);
+            assert!(err.contains("--time-limit"), "{} --time-limit {t}: {err}", cmd[0]);
+            assert!(!err.contains("panicked"), "{err}");
+        }
+    }
+    let out = run(cogent(home.path()).args(["replay", "sessions/x.jsonl", "--speed", "inf"]));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("--speed"), "{}", text(&out.stderr));
+    // The stated maximum is accepted.
+    let out = run(cogent(home.path()).args(["plan", BEER_D, BEER_P, "--time-limit", "604800"]));
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let help = text(&run(cogent(home.path()).args(["plan", "--help"])).stdout);
+    assert!(help.contains("at most one week"), "{help}");
+}
+
+#[test]
+fn a_full_stdout_is_exit_2_with_a_message() {
+    if !Path::new("/dev/full").exists() {
+        return eprintln!("SKIPPED: no /dev/full here");
+    }
+    let home = tempfile::tempdir().expect("tempdir");
+    let cache = home.path().join("c.sqlite");
+    let cmds: Vec<Vec<String>> = vec![
+        vec!["plan".into(), BEER_D.into(), BEER_P.into()],
+        vec!["plan".into(), BEER_D.into(), BEER_P.into(), "--json".into()],
+        vec!["validate".into(), BEER_D.into(), BEER_P.into(), BEER_PLAN.into()],
+        vec!["check".into(), BEER_D.into(), BEER_P.into()],
+        vec!["solve".into(), BEER_D.into(), BEER_P.into(), "--approve".into(), "all".into()],
+        vec!["cache".into(), "list".into()],
+        vec!["replay".into(), "sessions".into()],
+        vec!["--help".into()],
+    ];
+    for args in cmds {
+        let out = run_to(cogent(home.path()).args(&args).env("COGENT_CACHE", &cache), "/dev/full");
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        if args[0] != "replay" {
+            assert!(err.contains("cannot write the output"), "{args:?}: {err}");
+        }
+    }
+}
+
+#[test]
+fn an_output_path_that_is_an_input_is_refused() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let dir = home.path();
+    let d = dir.join("domain.pddl");
+    let p = dir.join("problem.pddl");
+    std::fs::copy(d_path(BEER_D), &d).expect("copy");
+    std::fs::copy(d_path(BEER_P), &p).expect("copy");
+    let before = std::fs::read(&d).expect("read");
+    std::fs::hard_link(&d, dir.join("link.pddl")).expect("hard link");
+    for out_name in ["domain.pddl", "./domain.pddl", "link.pddl", "problem.pddl"] {
+        let out = run(cogent(dir).current_dir(dir).args([
+            "plan",
+            "domain.pddl",
+            "problem.pddl",
+            "--plan-file",
+            out_name,
+        ]));
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{out_name}: {err}");
+        assert!(err.contains("is an input"), "{out_name}: {err}");
+    }
+    assert_eq!(std::fs::read(&d).expect("read"), before, "the domain is unchanged");
+    // A plan file that is not an input is written whole, and replaces an old one atomically
+    // (nothing else is left in the folder).
+    let plan = dir.join("out.plan");
+    std::fs::write(&plan, "old").expect("write");
+    let out = run(cogent(dir).current_dir(dir).args([
+        "plan",
+        "domain.pddl",
+        "problem.pddl",
+        "--plan-file",
+        "out.plan",
+    ]));
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let written = std::fs::read_to_string(&plan).expect("plan");
+    assert!(written.starts_with('(') && written.contains("; cost = 7"), "{written}");
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .expect("dir")
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["domain.pddl", "link.pddl", "out.plan", "problem.pddl"]);
+}
+
+fn d_path(rel: &str) -> PathBuf {
+    root().join(rel)
+}
+
+#[test]
+fn inputs_are_capped_and_the_cap_can_be_raised() {
+    let home = tempfile::tempdir().expect("tempdir");
+    if !Path::new("/dev/zero").exists() {
+        return eprintln!("SKIPPED: no /dev/zero here");
+    }
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["check", "/dev/zero"],
+        vec!["plan", "/dev/zero", BEER_P],
+        vec!["validate", BEER_D, BEER_P, "/dev/zero"],
+        vec!["replay", "/dev/zero"],
+    ];
+    for args in cases {
+        let out = run(cogent(home.path()).args(&args).args(["--max-input-mb", "2"]));
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("larger than the 2 MB input limit"), "{args:?}: {err}");
+        assert!(err.contains("--max-input-mb"), "{args:?}: {err}");
+        assert!(err.len() < 2000, "{args:?}: {} bytes of error", err.len());
+    }
+    // A 3 MB plan file: refused at 2 MB, read at 4 MB (it is then a plan of comments).
+    let big = home.path().join("big.plan");
+    let mut body = std::fs::read_to_string(d_path(BEER_PLAN)).expect("plan");
+    body.push_str(&format!("; {}\n", "x".repeat(3 * 1024 * 1024)));
+    std::fs::write(&big, body).expect("write");
+    let args = ["validate", BEER_D, BEER_P];
+    let out = run(cogent(home.path()).args(args).arg(&big).args(["--max-input-mb", "2"]));
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let out = run(cogent(home.path()).args(args).arg(&big).args(["--max-input-mb", "4"]));
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+}
+
+#[test]
+fn echoed_input_is_cut_and_control_characters_are_escaped() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let dir = home.path();
+    let cases = [
+        ("long", format!("(pick-up-tool robot {})\n", "a".repeat(5_000_000))),
+        ("junk", format!("{}\n", "z".repeat(5_000_000))),
+        ("escape", "(move robot \x1b[2J\x1b]0;owned\x07 fridge)\n".to_string()),
+        ("escape-word", "\x1b[31mred\n".to_string()),
+    ];
+    for (name, body) in cases {
+        let f = dir.join(format!("{name}.plan"));
+        std::fs::write(&f, body).expect("write");
+        let out = run(cogent(dir).args(["validate", BEER_D, BEER_P]).arg(&f));
+        let (so, se) = (text(&out.stdout), text(&out.stderr));
+        assert!(matches!(out.status.code(), Some(1) | Some(2)), "{name}: {so}{se}");
+        assert!(so.len() + se.len() < 4000, "{name}: {} bytes echoed", so.len() + se.len());
+        assert!(
+            !so.contains('\x1b') && !se.contains('\x1b'),
+            "{name}: raw ESC reached the terminal"
+        );
+    }
+    // A session line of 5 MB: the replay error is cut too.
+    let s = dir.join("s.jsonl");
+    let head = std::fs::read_to_string(
+        d_path("sessions")
+            .read_dir()
+            .expect("sessions")
+            .flatten()
+            .next()
+            .expect("a session")
+            .path(),
+    )
+    .expect("text");
+    let first = head.lines().next().expect("header");
+    std::fs::write(&s, format!("{first}\n{{\"kind\":\"{}\x1b\"}}\n", "k".repeat(5_000_000)))
+        .expect("write");
+    let out = run(cogent(dir).arg("replay").arg(&s));
+    let se = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{se}");
+    assert!(se.len() < 4000 && !se.contains('\x1b'), "{} bytes", se.len());
+}
+
+#[test]
+fn plan_files_with_a_bom_or_cr_line_endings_validate() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let plan = std::fs::read_to_string(d_path(BEER_PLAN)).expect("plan");
+    for (name, body) in [
+        ("bom", format!("\u{feff}{plan}")),
+        ("cr", plan.replace('\n', "\r")),
+        ("crlf", plan.replace('\n', "\r\n")),
+        ("bom-cr", format!("\u{feff}{}", plan.replace('\n', "\r"))),
+    ] {
+        let f = home.path().join(format!("{name}.plan"));
+        std::fs::write(&f, body).expect("write");
+        let out = run(cogent(home.path()).args(["validate", BEER_D, BEER_P]).arg(&f));
+        let so = text(&out.stdout);
+        assert_eq!(out.status.code(), Some(0), "{name}: {so}{}", text(&out.stderr));
+        assert!(so.contains("Plan valid: 7 steps"), "{name}: {so}");
+    }
+}
+
+#[test]
+fn validate_warns_when_the_cost_line_lies() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let plan = std::fs::read_to_string(d_path(BEER_PLAN)).expect("plan");
+    let f = home.path().join("lie.plan");
+    std::fs::write(&f, plan.replace("; cost = 7", "; cost = 3")).expect("write");
+    let out = run(cogent(home.path()).args(["validate", BEER_D, BEER_P]).arg(&f));
+    let se = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{se}");
+    assert!(se.contains("says `; cost = 3`, but the plan costs 7"), "{se}");
+    // The honest file says nothing.
+    let out = run(cogent(home.path()).args(["validate", BEER_D, BEER_P, BEER_PLAN]));
+    assert!(!text(&out.stderr).contains("warning"), "{}", text(&out.stderr));
+}
+
+#[test]
+fn a_cost_that_overflows_is_reported() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let dir = home.path();
+    std::fs::write(
+        dir.join("d.pddl"),
+        "(define (domain big) (:requirements :action-costs)\n\
+         (:predicates (p) (q))\n(:functions (total-cost) - number)\n\
+         (:action a :parameters () :precondition (p) :effect (and (q) (increase (total-cost) 9000000000000000000))))\n",
+    )
+    .expect("write");
+    std::fs::write(
+        dir.join("p.pddl"),
+        "(define (problem big1) (:domain big) (:init (p) (= (total-cost) 0)) (:goal (q)) (:metric minimize (total-cost)))\n",
+    )
+    .expect("write");
+    std::fs::write(dir.join("x.plan"), "(a)\n(a)\n").expect("write");
+    let out = run(cogent(dir).current_dir(dir).args(["validate", "d.pddl", "p.pddl", "x.plan"]));
+    let (so, se) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(2), "{so}{se}");
+    assert!(se.contains("overflows"), "{so}{se}");
+    assert!(!so.contains("9223372036854775807"), "{so}");
+}
+
+/// Every bad input above, once more, as a sweep: nothing exits 101.
+#[test]
+fn nothing_exits_101_on_the_listed_inputs() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let sweeps: Vec<Vec<&str>> = vec![
+        vec!["plan", BEER_D, BEER_P, "--time-limit", "2e19"],
+        vec!["solve", BEER_D, BEER_P, "--time-limit", "inf", "--no-cache"],
+        vec!["solve", BEER_D, BEER_P, "--time-limit", "1e300", "--no-cache"],
+        vec!["solve", BEER_D, BEER_P, "--time-limit", "nan", "--no-cache"],
+        vec!["solve", BEER_D, BEER_P, "--time-limit", "0", "--no-cache"],
+        vec!["plan", BEER_D, BEER_P, "--plan-file", BEER_D],
+        vec!["check", "/dev/zero", "--max-input-mb", "1"],
+        vec!["replay", "/dev/zero", "--max-input-mb", "1"],
+        vec!["validate", BEER_D, BEER_P, "/dev/zero", "--max-input-mb", "1"],
+    ];
+    for args in sweeps {
+        let out = run(cogent(home.path()).args(&args));
+        assert_ne!(out.status.code(), Some(101), "{args:?}: {}", text(&out.stderr));
+        assert!(out.status.code().is_some(), "{args:?} was killed");
+    }
+}
