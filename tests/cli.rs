@@ -420,3 +420,36 @@ fn nothing_exits_101_on_the_listed_inputs() {
         assert!(out.status.code().is_some(), "{args:?} was killed");
     }
 }
+
+/// A server that accepts connections and never answers: `solve` shows a live wait line on
+/// stderr for each attempt, and the transport's defaults are the stated 60 s × 3 attempts.
+#[test]
+fn a_hung_server_shows_a_live_wait_on_stderr() {
+    let d = cogent::llm::transport::TransportConfig::default();
+    assert_eq!((d.timeout.as_secs(), d.max_retries + 1), (60, 3), "the stated default");
+    let readme = std::fs::read_to_string(root().join("README.md")).expect("README");
+    assert!(readme.contains("60 s") && readme.contains("3 attempts"), "README states the timeout");
+
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").expect("bind");
+    let port = listener.local_addr().expect("addr").port();
+    let held = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let keep = held.clone();
+    std::thread::spawn(move || {
+        for s in listener.incoming().flatten() {
+            keep.lock().map(|mut v| v.push(s)).ok();
+        }
+    });
+    let home = tempfile::tempdir().expect("tempdir");
+    let cfg = home.path().join("config.toml");
+    std::fs::write(&cfg, "[transport]\ntimeout_secs = 2.5\nmax_retries = 1\nmin_backoff_ms = 10\n")
+        .expect("write");
+    let out = run(cogent(home.path())
+        .args(["solve", BEER_D, BEER_P, "--llm", "anthropic", "--approve", "all", "--no-cache"])
+        .env("COGENT_CONFIG", &cfg)
+        .env("ANTHROPIC_API_KEY", "x")
+        .env("ANTHROPIC_BASE_URL", format!("http://127.0.0.1:{port}")));
+    let err = text(&out.stderr);
+    assert!(err.contains("waiting for the model (attempt 1 of 2, 1 s)"), "{err}");
+    assert!(err.contains("waiting for the model (attempt 2 of 2, 1 s)"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}

@@ -1058,3 +1058,24 @@ fn pty_bare_cogent_leaves_the_checkout_clean() {
     assert_eq!(recorded.len(), 1, "one session recorded in the data directory");
     assert!(home.join("data/cogent/cache.sqlite").exists(), "the cache in the data directory");
 }
+
+/// A model request in flight shows the transport's live wait line in the status bar until the
+/// reply arrives.
+#[test]
+fn waiting_for_the_model_is_shown_live() {
+    let mut m = solving();
+    update(&mut m, Msg::Waiting("waiting for the model (attempt 2 of 3, 37 s)".into()));
+    let t = render(&m, 120, 40);
+    assert!(t.backend().to_string().contains("waiting for the model (attempt 2 of 3, 37 s)"));
+    update(
+        &mut m,
+        Msg::Hybrid(Event::LlmResponse {
+            mode: "REVIEW_COMMONSENSE".into(),
+            model: "m".into(),
+            text: "{}".into(),
+            ms: 1,
+        }),
+    );
+    let t = render(&m, 120, 40);
+    assert!(!t.backend().to_string().contains("waiting for the model"));
+}
