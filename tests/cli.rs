@@ -453,3 +453,90 @@ fn a_hung_server_shows_a_live_wait_on_stderr() {
     assert!(err.contains("waiting for the model (attempt 2 of 2, 1 s)"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// The gap analysis's provider fails (nothing listens at the base URL): the run says so in a
+/// warning and exits 15, which scripts can tell from a proof (10).
+#[test]
+fn a_failed_gap_analysis_is_a_warning_and_exit_15() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let cfg = home.path().join("config.toml");
+    std::fs::write(&cfg, "[transport]\ntimeout_secs = 2\nmax_retries = 0\n").expect("write");
+    let out = run(cogent(home.path())
+        .args(["solve", "domains/microwave-flawed/domain.pddl"])
+        .args(["domains/microwave-flawed/problem.pddl", "--llm", "anthropic"])
+        .args(["--approve", "all", "--json", "--no-cache"])
+        .env("COGENT_CONFIG", &cfg)
+        .env("ANTHROPIC_API_KEY", "x")
+        .env("ANTHROPIC_BASE_URL", "http://127.0.0.1:9"));
+    let so = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(15), "{so}{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_str(&so).expect("one JSON object");
+    assert_eq!(v["branch"], "unsolvable");
+    assert_eq!(v["provider_failed"], true);
+    let warnings = v["warnings"].as_array().expect("warnings");
+    assert!(
+        warnings.iter().any(|w| w.as_str().is_some_and(|w| w.contains("gap analysis failed"))),
+        "{so}"
+    );
+    // The offline provider's answer to the same task is a repair, not a provider failure.
+    let out = run(cogent(home.path())
+        .args(["solve", "domains/microwave-flawed/domain.pddl"])
+        .args(["domains/microwave-flawed/problem.pddl", "--approve", "none", "--no-cache"]));
+    assert_ne!(out.status.code(), Some(15), "{}", text(&out.stdout));
+}
+
+/// A cache write that fails (here: another process holds the write lock past the busy
+/// timeout) keeps the finished result: the validated plan is printed with one warning, exit 0.
+#[test]
+fn a_failed_cache_write_keeps_the_result() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let cache = home.path().join("c.sqlite");
+    let seed =
+        ["solve", "domains/glass-of-water/domain.pddl", "domains/glass-of-water/problem.pddl"];
+    let out = run(cogent(home.path()).args(seed).args(["--approve", "all", "--cache"]).arg(&cache));
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let lock = rusqlite::Connection::open(&cache).expect("open");
+    lock.execute_batch("BEGIN IMMEDIATE").expect("hold the write lock");
+    let out = run(cogent(home.path())
+        .args(["solve", BEER_D, BEER_P, "--approve", "all", "--cache"])
+        .arg(&cache));
+    drop(lock);
+    let (so, se) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(0), "{so}{se}");
+    assert!(so.contains("plan (8 steps, cost 8, validated)"), "{so}");
+    assert_eq!(so.matches("warning: the result was not cached").count(), 1, "{so}");
+    assert!(!so.contains("; approved result cached"), "{so}");
+    assert!(se.matches("locked").count() <= 1, "{se}");
+}
+
+/// `cache list` on a cache that cannot be looked at is an error, not "(empty cache)".
+#[test]
+fn cache_list_on_an_unreachable_cache_is_an_error() {
+    let home = tempfile::tempdir().expect("tempdir");
+    // A path through a file: the folder cannot be entered (ENOTDIR, for every user).
+    let file = home.path().join("file");
+    std::fs::write(&file, "x").expect("write");
+    let out =
+        run(cogent(home.path()).args(["cache", "list", "--cache"]).arg(file.join("c.sqlite")));
+    let (so, se) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(2), "{so}{se}");
+    assert!(se.contains("cannot read the cache"), "{se}");
+    assert!(!so.contains("empty cache"), "{so}");
+    // A folder without search permission (only meaningful for a user the kernel checks).
+    use std::os::unix::fs::PermissionsExt;
+    let locked = home.path().join("locked");
+    std::fs::create_dir(&locked).expect("mkdir");
+    std::fs::write(locked.join("c.sqlite"), "").expect("write");
+    std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o000)).expect("chmod");
+    let probe = std::fs::metadata(locked.join("c.sqlite"));
+    if probe.is_ok() {
+        eprintln!("SKIPPED (part): this user enters any folder (root); the ENOTDIR case ran");
+    } else {
+        let out = run(cogent(home.path())
+            .args(["cache", "list", "--cache"])
+            .arg(locked.join("c.sqlite")));
+        assert_eq!(out.status.code(), Some(2), "{}", text(&out.stdout));
+        assert!(text(&out.stderr).contains("ermission denied"), "{}", text(&out.stderr));
+    }
+    std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+}

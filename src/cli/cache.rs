@@ -45,9 +45,14 @@ fn open(args: &CacheArgs) -> anyhow::Result<(PathBuf, Result<Cache, CacheError>)
         None => crate::cache::default_path()
             .context("no cache location: give --cache PATH or set COGENT_CACHE")?,
     };
-    // Browsing a cache that does not exist yet must not create one: use an empty one.
-    if !path.exists() {
-        return Ok((path, Cache::open_in_memory()));
+    // Browsing a cache that does not exist yet must not create one: use an empty one. A path
+    // that cannot be looked at (a folder the user cannot enter) is an error, not an empty cache.
+    match std::fs::metadata(&path) {
+        Ok(_) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Ok((path, Cache::open_in_memory()))
+        }
+        Err(e) => anyhow::bail!("cannot read the cache {}: {e}", path.display()),
     }
     let cache = Cache::open(&path);
     Ok((path, cache))

@@ -24,6 +24,8 @@ pub mod exit {
     pub const UNSOLVABLE: i32 = 10;
     pub const EXHAUSTED: i32 = 11;
     pub const LIMIT: i32 = 12;
+    /// `solve`: the provider failed where the loop needed it (no proof either way).
+    pub const PROVIDER_FAILED: i32 = 15;
 }
 
 #[derive(Parser, Debug)]
@@ -35,7 +37,7 @@ pub mod exit {
     after_help = "With no command, cogent opens the operator TUI on the bundled domains/ and takes \
 the flags of `cogent tui`.\n\
 Exit codes: 0 success; 1 invalid plan (validate) or diagnostics (check); 2 input error; \
-10 proved unsolvable; 11 search exhausted; 12 limit reached."
+10 proved unsolvable; 11 search exhausted; 12 limit reached; 15 the provider failed."
 )]
 pub struct Cli {
     #[command(subcommand)]

@@ -29,7 +29,8 @@ pub enum ApproveMode {
 #[derive(Args, Debug, Clone)]
 #[command(
     after_help = "Exit codes: 0 a validated plan; 10 unsolvable (no fix found or approved); \
-12 limit reached; 2 input error."
+12 limit reached; 15 the provider failed (the gap analysis could not run: no proof either way); \
+2 input error."
 )]
 pub struct SolveArgs {
     /// The PDDL domain file (types, predicates, actions).
@@ -173,6 +174,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
         _ if out.validated && !out.plan.is_empty() => exit::OK,
         _ if out.validated => exit::OK,
         Branch::LimitReached => exit::LIMIT,
+        _ if out.provider_failed => exit::PROVIDER_FAILED,
         _ => exit::UNSOLVABLE,
     };
     if args.json {
@@ -187,6 +189,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
             "cache": if out.cache_hit { "hit" } else { "miss" },
             "cached": out.cached,
             "warnings": out.warnings,
+            "provider_failed": out.provider_failed,
             "original_plan": out.original_plan,
             "explanation": out.explanation,
             "signature": out.signature,

@@ -114,6 +114,9 @@ pub struct Outcome {
     /// What went wrong on the way without stopping the loop (e.g. a review that failed: the
     /// plan is valid but unreviewed, so it is shown and not cached).
     pub warnings: Vec<String>,
+    /// The provider failed where the branch needed it (the gap analysis's call errored), so an
+    /// `unsolvable` outcome is not a proof that no fix exists.
+    pub provider_failed: bool,
     pub signature: String,
     pub domain_fp: String,
     /// Requests and replies of every LLM exchange (for sessions); never keys or headers.
@@ -143,6 +146,8 @@ struct Run<'a, 'b> {
     exchanges: Vec<Exchange>,
     /// While a repaired plan is reviewed, the review's branch events are not the run's branch.
     nested_review: bool,
+    /// Why a cache write failed (the result is kept and shown; one warning says so).
+    cache_failure: Option<String>,
 }
 
 fn steps_of(plan: &[String]) -> Option<Vec<PlanStep>> {
@@ -160,6 +165,37 @@ impl<'a, 'b> Run<'a, 'b> {
 
     fn log(&mut self, message: impl Into<String>) {
         self.emit(Event::Log { message: message.into() });
+    }
+
+    /// Writes to the cache and emits the write; a failed write is remembered (the finished
+    /// result is still returned, with one warning) and reported as `false`.
+    fn write_cache(
+        &mut self,
+        table: &str,
+        write: impl FnOnce(&crate::cache::Cache) -> Result<(), crate::cache::CacheError>,
+    ) -> bool {
+        let Some(cache) = self.ctx.cache else { return false };
+        match write(cache) {
+            Ok(()) => {
+                self.emit(Event::CacheWrite { table: table.into(), signature: self.sig.clone() });
+                true
+            }
+            Err(e) => {
+                let text = e.to_string();
+                let lower = text.to_ascii_lowercase();
+                let why = if lower.contains("readonly")
+                    || lower.contains("read-only")
+                    || lower.contains("permission denied")
+                {
+                    format!("permission denied ({text})")
+                } else {
+                    text
+                };
+                self.log(format!("writing {table} failed: {why}"));
+                self.cache_failure.get_or_insert(why);
+                false
+            }
+        }
     }
 
     fn solve(
@@ -317,6 +353,7 @@ fn outcome(run: &mut Run, branch: Branch) -> Outcome {
         explanation: None,
         cached: false,
         warnings: Vec::new(),
+        provider_failed: false,
         signature: run.sig.clone(),
         domain_fp: run.fp.clone(),
         exchanges: Vec::new(),
@@ -339,9 +376,14 @@ pub fn get_plan(
         llm_calls: 0,
         exchanges: Vec::new(),
         nested_review: false,
+        cache_failure: None,
     };
     run.emit(Event::Signature { signature: sig.clone(), domain_fp: fp.clone() });
     let mut out = get_plan_inner(&mut run, input)?;
+    if let Some(why) = run.cache_failure.take() {
+        out.cached = false;
+        out.warnings.push(format!("the result was not cached: {why}"));
+    }
     out.llm_calls = run.llm_calls;
     out.exchanges = std::mem::take(&mut run.exchanges);
     Ok(out)
@@ -428,8 +470,8 @@ fn known_flaw(
             let cost = r.cost.unwrap_or(0);
             if options.review_repaired {
                 to_review = Some((p.clone(), cost));
-            } else if let Some(cache) = run.ctx.cache {
-                cache.put_plan(&KnownPlan {
+            } else {
+                let entry = KnownPlan {
                     signature: run.sig.clone(),
                     domain_fp: fp2.clone(),
                     plan: p.clone(),
@@ -440,12 +482,8 @@ fn known_flaw(
                     prompt_sha: flaw.prompt_sha.clone(),
                     approved_by: flaw.approved_by.clone(),
                     approved_at: now_rfc3339(),
-                })?;
-                run.emit(Event::CacheWrite {
-                    table: "known_plans".into(),
-                    signature: run.sig.clone(),
-                });
-                cached = true;
+                };
+                cached = run.write_cache("known_plans", |c| c.put_plan(&entry));
             }
             plan = Some((p, cost));
         }
@@ -764,8 +802,10 @@ fn cache_plan(
     prompt_sha: Option<String>,
     who: &str,
 ) -> Result<bool, HybridError> {
-    let Some(cache) = run.ctx.cache else { return Ok(false) };
-    cache.put_plan(&KnownPlan {
+    if run.ctx.cache.is_none() {
+        return Ok(false);
+    }
+    let entry = KnownPlan {
         signature: run.sig.clone(),
         domain_fp: run.fp.clone(),
         plan: plan.to_vec(),
@@ -776,9 +816,8 @@ fn cache_plan(
         prompt_sha,
         approved_by: who.to_string(),
         approved_at: now_rfc3339(),
-    })?;
-    run.emit(Event::CacheWrite { table: "known_plans".into(), signature: run.sig.clone() });
-    Ok(true)
+    };
+    Ok(run.write_cache("known_plans", |c| c.put_plan(&entry)))
 }
 
 fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outcome, HybridError> {
@@ -821,6 +860,10 @@ fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outc
                 reason: e.to_string(),
             });
             run.emit(Event::Branch { branch: Branch::Unsolvable });
+            o.warnings.push(format!(
+                "the gap analysis failed, so no repair was tried (not a proof that none exists): {e}"
+            ));
+            o.provider_failed = true;
             return Ok(o);
         }
         Err(e) => return Err(e),
@@ -884,8 +927,8 @@ fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outc
     o.plan = plan.clone();
     o.cost = r.cost;
     o.validated = true;
-    if let Some(cache) = run.ctx.cache {
-        cache.put_flaw(&KnownFlaw {
+    if run.ctx.cache.is_some() {
+        let entry = KnownFlaw {
             signature: run.sig.clone(),
             domain_fp: run.fp.clone(),
             fixes: fixes.clone(),
@@ -894,17 +937,16 @@ fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outc
             prompt_sha: Some(sha.clone()),
             approved_by: who.clone(),
             approved_at: now_rfc3339(),
-        })?;
-        run.emit(Event::CacheWrite { table: "known_flaws".into(), signature: run.sig.clone() });
-        o.cached = true;
+        };
+        o.cached = run.write_cache("known_flaws", |c| c.put_flaw(&entry));
     }
     if run.options.review_repaired {
         // The repaired plan is a plan like any other: reviewed on the patched task, and cached
         // for the patched domain only as the operator approves it.
         let patched = Input { domain: d2, problem: p2, label: input.label.clone() };
         review_repaired(run, &patched, &mut o, plan, r.cost.unwrap_or(0))?;
-    } else if let Some(cache) = run.ctx.cache {
-        cache.put_plan(&KnownPlan {
+    } else if run.ctx.cache.is_some() {
+        let entry = KnownPlan {
             signature: run.sig.clone(),
             domain_fp: domain_fingerprint(&d2),
             plan,
@@ -915,8 +957,8 @@ fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outc
             prompt_sha: Some(sha),
             approved_by: who,
             approved_at: now_rfc3339(),
-        })?;
-        run.emit(Event::CacheWrite { table: "known_plans".into(), signature: run.sig.clone() });
+        };
+        run.write_cache("known_plans", |c| c.put_plan(&entry));
     }
     run.emit(Event::Branch { branch: Branch::Repaired });
     Ok(o)
