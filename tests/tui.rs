@@ -341,7 +341,6 @@ fn goal_entry_and_parse() {
     update(&mut m, code(KeyCode::Enter));
     assert_eq!(m.screen, Screen::Goal);
     snap("goal_default_80x24", &m, 80, 24);
-    update(&mut m, key('e'));
     for c in "bring me an open beer".chars() {
         update(&mut m, key(c));
     }
@@ -470,6 +469,15 @@ fn error_state() {
     snap("solve_error_80x24", &m, 80, 24);
 }
 
+fn microwave_explanation() -> serde_json::Value {
+    let (d, p) = cogent::pddl::load_files(
+        std::path::Path::new("domains/microwave-flawed/domain.pddl"),
+        std::path::Path::new("domains/microwave-flawed/problem.pddl"),
+    )
+    .expect("bundled");
+    serde_json::to_value(cogent::ground::explain::explain(&d, &p)).expect("json")
+}
+
 #[test]
 fn unsolvable_with_explanation() {
     let mut m = solving();
@@ -482,12 +490,8 @@ fn unsolvable_with_explanation() {
             validated: false,
             llm_calls: 1,
             cache_hit: false,
-            explanation: Some(serde_json::json!({
-                "unreachable_goals": ["(food-hot bowl)"],
-                "never_achieved": ["(microwave-on mw)"],
-                "needed_by": ["heat-food"],
-                "reason": "no action adds (microwave-on ?m), and the initial state does not contain it"
-            })),
+            // The planner's real explanation of the bundled flawed microwave.
+            explanation: Some(microwave_explanation()),
             ..Default::default()
         })),
     );
@@ -870,11 +874,10 @@ fn type_goal_and_run(p: &mut Pty) {
     p.send("\r");
     p.send("\r");
     p.wait_for("Goal in plain words");
-    p.send("e");
     p.send("open the beer bottle");
     p.wait_for("open the beer bottle");
     p.send("\r");
-    p.wait_for("Parsed into 1 goal atoms");
+    p.wait_for("Parsed into 1 goal atom:");
     p.wait_for("  (bottle-open beer-bottle)  ");
     p.send("\r");
     p.wait_for("goal confirmed");
@@ -1078,4 +1081,195 @@ fn waiting_for_the_model_is_shown_live() {
     );
     let t = render(&m, 120, 40);
     assert!(!t.backend().to_string().contains("waiting for the model"));
+}
+
+fn ctrl_key(c: char) -> Msg {
+    Msg::Key(KeyEvent::new(KeyCode::Char(c), KeyModifiers::CONTROL))
+}
+
+fn typed(m: &mut Model, text: &str) {
+    for c in text.chars() {
+        update(m, key(c));
+    }
+}
+
+/// On the Goal screen typing starts editing at once (the letters are not commands), and
+/// Ctrl-U clears the field.
+#[test]
+fn goal_typing_starts_editing_and_ctrl_u_clears() {
+    let mut m = fresh();
+    update(&mut m, code(KeyCode::Right));
+    update(&mut m, code(KeyCode::Enter));
+    assert_eq!(m.screen, Screen::Goal);
+    typed(&mut m, "put cube a on platform b");
+    assert_eq!(m.goal.text, "put cube a on platform b");
+    assert!(m.goal.editing);
+    update(&mut m, ctrl_key('u'));
+    assert_eq!(m.goal.text, "");
+    // Esc stops typing; r then runs the problem's own goal.
+    update(&mut m, code(KeyCode::Esc));
+    let cmds = update(&mut m, key('r'));
+    assert!(matches!(cmds.as_slice(), [Command::StartSolve { goal: GoalChoice::ProblemGoal, .. }]));
+}
+
+/// `r` on a newly highlighted scene runs it with its own goal, not the goal typed for another
+/// scene, and the status bar names the highlighted scene.
+#[test]
+fn r_on_another_scene_uses_its_own_goal() {
+    let mut m = fresh();
+    update(&mut m, code(KeyCode::Right));
+    update(&mut m, code(KeyCode::Enter));
+    typed(&mut m, "open the beer");
+    update(&mut m, code(KeyCode::Enter));
+    update(
+        &mut m,
+        Msg::GoalParsed {
+            text: "open the beer".into(),
+            result: Ok(vec!["(beer-open beer)".into()]),
+        },
+    );
+    update(&mut m, code(KeyCode::Enter));
+    assert!(matches!(m.goal.confirmed, Some(GoalChoice::Atoms { .. })));
+    update(&mut m, key('1'));
+    update(&mut m, code(KeyCode::Down));
+    let t = render(&m, 120, 40).backend().to_string();
+    let status = t.lines().last().unwrap_or_default().to_string();
+    assert!(status.contains("kitchen/broken"), "{status}");
+    let cmds = update(&mut m, key('r'));
+    match cmds.as_slice() {
+        [Command::StartSolve { scene, goal }] => {
+            assert_eq!(scene.label, "kitchen/broken");
+            assert_eq!(goal, &GoalChoice::ProblemGoal);
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// `q` asks first while an approval is pending; any other key stays; `q` again quits and the
+/// pending item is rejected.
+#[test]
+fn q_asks_while_an_approval_is_pending() {
+    let (mut m, rx) = review_pending();
+    assert!(update(&mut m, key('q')).is_empty());
+    assert!(!m.quit && m.pending.is_some());
+    let t = render(&m, 120, 40).backend().to_string();
+    assert!(t.contains("awaits your answer"), "{t}");
+    update(&mut m, key('x'));
+    assert!(!m.quit && m.pending.is_some(), "x after q only cancels the question");
+    update(&mut m, key('q'));
+    let cmds = update(&mut m, key('q'));
+    assert!(m.quit);
+    run_cmds(cmds);
+    assert_eq!(rx.try_recv().ok(), Some(Decision::Reject));
+}
+
+/// A rejected item can be offered again with `u`, and `A` accepts this and every further item.
+#[test]
+fn u_reoffers_a_rejected_item_and_accept_all_accepts_the_rest() {
+    let (mut m, _rx) = review_pending();
+    update(
+        &mut m,
+        Msg::Hybrid(Event::Signature { signature: "sig".into(), domain_fp: "fp".into() }),
+    );
+    let cmds = update(&mut m, key('x'));
+    run_cmds(cmds);
+    let cmds = update(&mut m, key('u'));
+    match cmds.as_slice() {
+        [Command::Unreject { signature, key }] => {
+            assert_eq!(signature, "sig");
+            assert_eq!(key, &beer_feedback().literal);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(update(&mut m, key('u')).is_empty(), "offered once");
+    // Accept all: the next approval is answered without asking.
+    let (reply, rx) = Reply::channel();
+    update(
+        &mut m,
+        Msg::Approval {
+            item: ApprovalItem::Feedback {
+                feedback: beer_feedback(),
+                original: beer_plan(),
+                fixed: beer_fixed(),
+            },
+            reply,
+        },
+    );
+    run_cmds(update(&mut m, key('A')));
+    assert_eq!(rx.try_recv().ok(), Some(Decision::Accept));
+    let (reply, rx) = Reply::channel();
+    let cmds = update(
+        &mut m,
+        Msg::Approval { item: ApprovalItem::Patch { patch: microwave_patch() }, reply },
+    );
+    run_cmds(cmds);
+    assert_eq!(rx.try_recv().ok(), Some(Decision::Accept), "accepted without asking");
+    assert!(m.pending.is_none());
+}
+
+/// The Log follows its tail even when lines wrap: the newest entry is on screen.
+#[test]
+fn log_follows_the_tail() {
+    let mut m = fresh();
+    for i in 0..80 {
+        update(&mut m, Msg::Log(format!("entry {i} {}", "long words that wrap ".repeat(6))));
+    }
+    update(&mut m, Msg::Log("the newest entry".into()));
+    update(&mut m, key('9'));
+    let t = render(&m, 80, 24).backend().to_string();
+    assert!(t.contains("the newest entry"), "{t}");
+    update(&mut m, code(KeyCode::PageUp));
+    update(&mut m, code(KeyCode::End));
+    assert!(render(&m, 80, 24).backend().to_string().contains("the newest entry"));
+}
+
+/// Wording: one atom, one call; and a parsed goal that already holds is said to.
+#[test]
+fn wording_and_goals_that_already_hold() {
+    let mut m = fresh();
+    update(&mut m, code(KeyCode::Right));
+    update(&mut m, code(KeyCode::Enter));
+    typed(&mut m, "beer in the fridge");
+    update(&mut m, code(KeyCode::Enter));
+    let text = "beer in the fridge".to_string();
+    update(
+        &mut m,
+        Msg::GoalParsed { text: text.clone(), result: Ok(vec!["(in beer fridge)".into()]) },
+    );
+    update(&mut m, Msg::GoalAlreadyHolds { text, atoms: vec!["(in beer fridge)".into()] });
+    let t = render(&m, 120, 40).backend().to_string();
+    assert!(t.contains("Parsed into 1 goal atom:"), "{t}");
+    assert!(t.contains("already holds in the initial state"), "{t}");
+    let m = approved();
+    let t = render(&m, 120, 40).backend().to_string();
+    assert!(!t.contains("1 LLM calls") && !t.contains("1 goal atoms"), "{t}");
+}
+
+/// The Unsolvable screen shows the real explanation (from the planner, on the bundled flawed
+/// microwave) as text, with the JSON one key away.
+#[test]
+fn unsolvable_explanation_is_text_with_json_on_j() {
+    let (d, p) = cogent::pddl::load_files(
+        std::path::Path::new("domains/microwave-flawed/domain.pddl"),
+        std::path::Path::new("domains/microwave-flawed/problem.pddl"),
+    )
+    .expect("bundled");
+    let e = cogent::ground::explain::explain(&d, &p);
+    let mut m = solving();
+    update(
+        &mut m,
+        Msg::SolveFinished(Ok(RunSummary {
+            branch: Some(Branch::Unsolvable),
+            explanation: Some(serde_json::to_value(&e).expect("json")),
+            ..Default::default()
+        })),
+    );
+    let t = render(&m, 120, 40).backend().to_string();
+    assert!(t.contains("Goal atoms that cannot be reached"), "{t}");
+    assert!(t.contains("(food-hot soup-bowl)"), "{t}");
+    assert!(t.contains("microwave-on  (needed by wait-finish)"), "{t}");
+    assert!(!t.contains("\"blocked_actions\""), "{t}");
+    update(&mut m, key('J'));
+    let t = render(&m, 120, 40).backend().to_string();
+    assert!(t.contains("\"blocked_actions\""), "{t}");
 }

@@ -72,6 +72,10 @@ impl Memory {
     pub fn reject(&mut self, signature: &str, item: &str) {
         self.rejected.insert(Memory::key(signature, item));
     }
+    /// Forgets a rejection, so the item is proposed again (the operator reconsidered).
+    pub fn forget(&mut self, signature: &str, item: &str) -> bool {
+        self.rejected.remove(&Memory::key(signature, item))
+    }
     pub fn is_rejected(&self, signature: &str, item: &str) -> bool {
         self.rejected.contains(&Memory::key(signature, item))
     }

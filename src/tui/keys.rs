@@ -62,9 +62,18 @@ pub enum Action {
     ConfirmDelete,
     Reload,
     StartSim,
-    /// Text field: confirm / cancel.
+    /// Text field: confirm / cancel / clear.
     TextSubmit,
     TextCancel,
+    TextClear,
+    /// Review: accept this item and every further one of the run.
+    AcceptAll,
+    /// Review/Patch/Log: offer the last rejected item again on the next run.
+    Undo,
+    /// Plan: the unsolvability explanation as JSON or as text.
+    ToggleJson,
+    /// Plan: write the patched domain and the final plan to files.
+    Save,
 }
 
 /// A key: a code plus whether Ctrl is held.
@@ -135,15 +144,51 @@ pub const BINDINGS: &[Binding] = &[
     b(On(Screen::Scenes), &[code(KeyCode::Right), k('l')], "→ l", A::FocusRight, "focus right"),
     b(On(Screen::Scenes), &[code(KeyCode::Enter)], "Enter", A::Select, "choose; then the goal"),
     b(On(Screen::Scenes), &[k('R')], "R", A::Reload, "re-read the domains folder"),
-    b(On(Screen::Goal), &[k('e'), k('i')], "e i", A::EditGoal, "type a goal in plain words"),
-    b(On(Screen::Goal), &[k('p')], "p", A::UseProblemGoal, "use the problem's own goal"),
+    b(
+        On(Screen::Goal),
+        &[code(KeyCode::Insert)],
+        "letters Ins",
+        A::EditGoal,
+        "type a goal in plain words (any letter but q and r starts typing)",
+    ),
+    b(On(Screen::Goal), &[ctrl('p')], "Ctrl-P", A::UseProblemGoal, "use the problem's own goal"),
     b(On(Screen::Goal), &[code(KeyCode::Enter)], "Enter", A::ConfirmGoal, "confirm parsed atoms"),
     b(On(Screen::Plan), &[k('a')], "a", A::Accept, "approve caching the plan"),
     b(On(Screen::Plan), &[k('x')], "x", A::Reject, "do not cache the plan"),
     b(On(Screen::Plan), &[k('s')], "s", A::StartSim, "execute the plan in the simulator"),
+    b(
+        On(Screen::Plan),
+        &[k('J')],
+        "J",
+        A::ToggleJson,
+        "the unsolvability explanation as JSON / text",
+    ),
+    b(
+        On(Screen::Plan),
+        &[k('w')],
+        "w",
+        A::Save,
+        "write the final plan (and patched domain) to files",
+    ),
     b(On(Screen::Review), &[k('a')], "a", A::Accept, "accept the feedback and fixed plan"),
     b(On(Screen::Review), &[k('x')], "x", A::Reject, "reject the feedback"),
     b(On(Screen::Review), &[k('e')], "e", A::Edit, "edit the literal, then accept"),
+    b(
+        On(Screen::Review),
+        &[k('A')],
+        "A",
+        A::AcceptAll,
+        "accept this and every further item of the run",
+    ),
+    b(
+        On(Screen::Review),
+        &[k('u')],
+        "u",
+        A::Undo,
+        "offer the last rejected feedback again (next run)",
+    ),
+    b(On(Screen::Patch), &[k('u')], "u", A::Undo, "offer the last rejected patch again (next run)"),
+    b(On(Screen::Log), &[k('u')], "u", A::Undo, "offer the last rejected item again (next run)"),
     b(On(Screen::Patch), &[k('a')], "a", A::Accept, "accept the domain patch"),
     b(On(Screen::Patch), &[k('x')], "x", A::Reject, "reject the domain patch"),
     b(On(Screen::Cache), &[code(KeyCode::Enter)], "Enter", A::Select, "inspect the entry"),
@@ -153,6 +198,7 @@ pub const BINDINGS: &[Binding] = &[
     b(On(Screen::Sim), &[k('s')], "s", A::StartSim, "execute the plan in the simulator"),
     b(T, &[code(KeyCode::Enter)], "Enter", A::TextSubmit, "submit"),
     b(T, &[code(KeyCode::Esc)], "Esc", A::TextCancel, "stop typing"),
+    b(T, &[ctrl('u')], "Ctrl-U", A::TextClear, "clear the field"),
 ];
 
 fn key_of(ev: &KeyEvent) -> Key {

@@ -166,6 +166,10 @@ pub struct GoalState {
     pub error: Option<String>,
     /// The goal that the next run will use.
     pub confirmed: Option<GoalChoice>,
+    /// The scene (`domain/problem`) the typed goal belongs to: another scene runs its own goal.
+    pub scene: Option<String>,
+    /// Parsed atoms that already hold in the initial state (running them changes nothing).
+    pub already_true: Vec<String>,
 }
 
 /// What the run is doing.
@@ -351,6 +355,21 @@ impl TextBuffer {
 pub struct Decided {
     pub item: ApprovalItem,
     pub decision: Decision,
+    /// The signature of the run that asked (what the loop's memory of rejections is keyed by).
+    pub signature: Option<String>,
+    /// Offered again with `u` (the rejection was forgotten).
+    pub reoffered: bool,
+}
+
+impl ApprovalItem {
+    /// The key the hybrid loop remembers a rejection of this item by.
+    pub fn memory_key(&self) -> Option<String> {
+        match self {
+            ApprovalItem::Feedback { feedback, .. } => Some(feedback.literal.clone()),
+            ApprovalItem::Patch { patch } => serde_json::to_string(&patch.fixes).ok(),
+            ApprovalItem::Plan { .. } => None,
+        }
+    }
 }
 
 /// One row of the cache browser.
@@ -479,6 +498,16 @@ pub struct Model {
     pub session_path: Option<String>,
     /// A model request in flight, as the transport reports it once a second.
     pub waiting: Option<String>,
+    /// `q` was pressed while an approval is pending: the next `q` or `y` quits.
+    pub confirm_quit: bool,
+    /// Accept every further approval of the current run without asking.
+    pub accept_all: bool,
+    /// The Plan screen shows the unsolvability explanation as JSON instead of text.
+    pub show_json: bool,
+    /// `w` was pressed: the folder to write the plan (and patched domain) into, being edited.
+    pub save_to: Option<TextBuffer>,
+    /// The default folder `w` offers (`<data dir>/cogent/saved`).
+    pub save_root: String,
 }
 
 /// Vertical scroll offsets.

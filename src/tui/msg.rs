@@ -79,6 +79,8 @@ pub enum Msg {
     Hybrid(Event),
     /// PARSE_GOAL answered for `text`.
     GoalParsed { text: String, result: Result<Vec<String>, String> },
+    /// Parsed atoms of `text` that already hold in the problem's initial state.
+    GoalAlreadyHolds { text: String, atoms: Vec<String> },
     /// The hybrid loop asks the operator.
     Approval { item: ApprovalItem, reply: Reply },
     /// A run started that the operator did not start here (a replay).

@@ -325,6 +325,23 @@ impl Executor {
                 }
                 reply.send(decision);
             }
+            Command::Save { dir, scene, plan, cost, fixes } => {
+                self.input("save", dir.clone());
+                let tx = self.tx.clone();
+                tokio::task::spawn_blocking(move || {
+                    let msg = match save_run(&dir, &scene, &plan, cost, fixes.as_ref()) {
+                        Ok(files) => Msg::Log(format!("wrote {}", files.join(", "))),
+                        Err(e) => Msg::Error(format!("saving to {dir} failed: {e}")),
+                    };
+                    let _ = tx.send(msg);
+                });
+            }
+            Command::Unreject { signature, key } => {
+                self.input("reoffer", key.clone());
+                if let Ok(mut m) = self.memory.lock() {
+                    m.forget(&signature, &key);
+                }
+            }
             Command::CancelSolve => {
                 self.input("cancel", String::new());
                 if let Some(c) = &self.cancel {
@@ -337,7 +354,14 @@ impl Executor {
                 let provider = (self.provider)(&CancelToken::new());
                 tokio::task::spawn_blocking(move || {
                     let result = parse_goal(provider.as_ref(), &scene, &text, &tx);
-                    let _ = tx.send(Msg::GoalParsed { text, result });
+                    let holding = match &result {
+                        Ok(atoms) => already_true(&scene, atoms),
+                        Err(_) => vec![],
+                    };
+                    let _ = tx.send(Msg::GoalParsed { text: text.clone(), result });
+                    if !holding.is_empty() {
+                        let _ = tx.send(Msg::GoalAlreadyHolds { text, atoms: holding });
+                    }
                 });
             }
             Command::StartSolve { scene, goal } => self.start_solve(scene, goal),
@@ -418,7 +442,70 @@ fn parse_goal(
     let attempts = Options::default().max_llm_attempts;
     crate::hybrid::goal::parse_goal(&domain, &problem, text, attempts, &mut ctx)
         .map(|g| g.atoms)
-        .map_err(|e| e.to_string())
+        .map_err(|e| match e {
+            // Name the provider that failed (`offline` is not a language model).
+            crate::hybrid::HybridError::Llm(e) => format!("{}: {e}", provider.name()),
+            e => e.to_string(),
+        })
+}
+
+/// Writes `plan.ipc` (and, with `fixes`, the patched `domain.pddl` and `problem.pddl`) into a
+/// new folder `dir`; never replaces an existing file.
+fn save_run(
+    dir: &str,
+    scene: &SceneRef,
+    plan: &[String],
+    cost: i64,
+    fixes: Option<&crate::pddl::patch::FixSet>,
+) -> Result<Vec<String>, String> {
+    use std::io::Write as _;
+    let dir = std::path::Path::new(dir);
+    std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+    let mut files: Vec<(std::path::PathBuf, String)> = Vec::new();
+    let mut text = plan.join("\n");
+    text.push_str(&format!("\n; cost = {cost} ({})\n", scene.label));
+    files.push((dir.join("plan.ipc"), text));
+    if let Some(f) = fixes {
+        let (d, p) =
+            load_files(&scene.domain_path, &scene.problem_path).map_err(|e| e.to_string())?;
+        let (d2, p2) = crate::pddl::patch::apply(&d, &p, f).map_err(|e| e.to_string())?;
+        files.push((dir.join("domain.pddl"), crate::pddl::printer::print_domain(&d2)));
+        files.push((dir.join("problem.pddl"), crate::pddl::printer::print_problem(&p2)));
+    }
+    let mut written = Vec::new();
+    for (path, body) in files {
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        f.write_all(body.as_bytes())
+            .and_then(|_| f.sync_all())
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        written.push(path.display().to_string());
+    }
+    Ok(written)
+}
+
+/// The atoms of `atoms` that hold in the scene's initial state, when every one of them does
+/// (such a goal is reached by the empty plan).
+fn already_true(scene: &SceneRef, atoms: &[String]) -> Vec<String> {
+    let Ok((domain, problem)) = load_files(&scene.domain_path, &scene.problem_path) else {
+        return vec![];
+    };
+    let Ok(g) = crate::ground::ground(&domain, &problem) else { return vec![] };
+    let init: std::collections::HashSet<&str> = g
+        .task
+        .init
+        .iter()
+        .filter_map(|f| g.task.facts.get(*f as usize))
+        .map(String::as_str)
+        .collect();
+    if !atoms.is_empty() && atoms.iter().all(|a| init.contains(a.as_str())) {
+        atoms.to_vec()
+    } else {
+        vec![]
+    }
 }
 
 /// The goal condition of confirmed atoms.
@@ -664,6 +751,9 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
     let mut model = Model::new(config.domains.clone(), &config.provider_name);
     model.cache.path = config.cache_path.as_ref().map(|p| p.display().to_string());
     model.session_path = config.recorder.as_ref().map(|r| r.path().display().to_string());
+    model.save_root = directories::ProjectDirs::from("", "", "cogent")
+        .map(|d| d.data_dir().join("saved").display().to_string())
+        .unwrap_or_else(|| "cogent-saved".into());
     let mut exec = Executor {
         tx,
         provider: config.provider,

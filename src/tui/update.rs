@@ -27,6 +27,17 @@ pub enum Command {
     LoadCache,
     /// Delete one cache entry.
     DeleteCacheEntry { table: String, signature: String },
+    /// Forget a rejection: the item is proposed again on the next run.
+    Unreject { signature: String, key: String },
+    /// Write the final plan, and the patched domain and problem when a patch was approved, into
+    /// a new folder.
+    Save {
+        dir: String,
+        scene: SceneRef,
+        plan: Vec<String>,
+        cost: i64,
+        fixes: Option<crate::pddl::patch::FixSet>,
+    },
     /// Execute the plan in the simulator.
     StartSim { plan: Vec<String> },
     /// Leave the program.
@@ -60,6 +71,7 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
                 model.goal.parsing = false;
                 match result {
                     Ok(atoms) => {
+                        model.goal.already_true.clear();
                         model.log(Level::Info, format!("goal parsed: {}", atoms.join(" ")));
                         model.goal.parsed = Some(atoms);
                         model.goal.error = None;
@@ -71,6 +83,25 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
                     }
                 }
             }
+        }
+        Msg::GoalAlreadyHolds { text, atoms } => {
+            if text == model.goal.text {
+                model.log(
+                    Level::Warn,
+                    format!("the parsed goal already holds: {}", atoms.join(" ")),
+                );
+                model.goal.already_true = atoms;
+            }
+        }
+        Msg::Approval { item, reply } if model.accept_all => {
+            model.log(Level::Info, format!("{}: accepted (accept all)", item.describe()));
+            model.decided.push(Decided {
+                item: item.clone(),
+                decision: Decision::Accept,
+                signature: model.run.signature.clone(),
+                reoffered: false,
+            });
+            cmds.push(Command::Reply { reply, item, decision: Decision::Accept });
         }
         Msg::Approval { item, reply } => {
             if let Some(old) = model.pending.take() {
@@ -113,10 +144,10 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
                     model.log(
                         Level::Info,
                         format!(
-                            "done: {branch}, {} steps, validated {}, {} LLM calls{}",
+                            "done: {branch}, {} steps, validated {}, {}{}",
                             summary.plan.len(),
                             summary.validated,
-                            summary.llm_calls,
+                            plural(summary.llm_calls as usize, "LLM call", "LLM calls"),
                             if summary.cache_hit { ", cache hit" } else { "" }
                         ),
                     );
@@ -172,6 +203,11 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
     cmds
 }
 
+/// `1 goal atom`, `2 goal atoms`.
+pub fn plural(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
 /// The first 12 chars of a hash.
 pub fn short(s: &str) -> &str {
     s.get(..12).unwrap_or(s)
@@ -188,6 +224,16 @@ fn on_key(model: &mut Model, ev: KeyEvent, cmds: &mut Vec<Command>) {
         return;
     }
     model.flash = None;
+    if model.confirm_quit {
+        model.confirm_quit = false;
+        if matches!(ev.code, KeyCode::Char('q') | KeyCode::Char('y')) {
+            model.quit = true;
+            quit_now(model, cmds);
+        } else {
+            model.flash = Some("not quitting; the approval is still pending".into());
+        }
+        return;
+    }
     if model.help {
         match keys::lookup(model.screen, &ev) {
             Some(Action::Quit) => quit(model, cmds),
@@ -196,8 +242,35 @@ fn on_key(model: &mut Model, ev: KeyEvent, cmds: &mut Vec<Command>) {
         return;
     }
     // A text field has the focus: the goal text or the feedback literal.
+    // On the Goal screen a letter starts typing (q quits, r runs, digits switch screens).
+    if model.screen == Screen::Goal && !model.goal.editing && model.pending.is_none() {
+        if let KeyCode::Char(c) = ev.code {
+            let plain = !ev.modifiers.contains(KeyModifiers::CONTROL)
+                && !ev.modifiers.contains(KeyModifiers::ALT);
+            if plain && !c.is_ascii_digit() && !matches!(c, 'q' | 'r' | '?') && !c.is_control() {
+                model.goal.editing = true;
+                model.goal.cursor = model.goal.text.chars().count();
+            }
+        }
+    }
     let goal_typing = model.screen == Screen::Goal && model.goal.editing;
     let edit_typing = model.pending.as_ref().is_some_and(|p| p.edit.is_some());
+    if let Some(buf) = model.save_to.as_mut() {
+        match keys::lookup_text(&ev) {
+            Some(Action::Quit) => quit(model, cmds),
+            Some(Action::TextSubmit) => {
+                let dir = buf.text.trim().to_string();
+                model.save_to = None;
+                submit_save(model, dir, cmds);
+            }
+            Some(Action::TextCancel) => model.save_to = None,
+            Some(Action::TextClear) => *buf = TextBuffer::default(),
+            _ => {
+                edit_text(buf, &ev);
+            }
+        }
+        return;
+    }
     if goal_typing || edit_typing {
         match keys::lookup_text(&ev) {
             Some(Action::Quit) => quit(model, cmds),
@@ -206,6 +279,17 @@ fn on_key(model: &mut Model, ev: KeyEvent, cmds: &mut Vec<Command>) {
                     submit_goal(model, cmds)
                 } else {
                     submit_edit(model, cmds)
+                }
+            }
+            Some(Action::TextClear) => {
+                if goal_typing {
+                    model.goal.text.clear();
+                    model.goal.cursor = 0;
+                    model.goal.parsed = None;
+                    model.goal.error = None;
+                    model.goal.already_true.clear();
+                } else if let Some(buf) = model.pending.as_mut().and_then(|p| p.edit.as_mut()) {
+                    *buf = TextBuffer::default();
                 }
             }
             Some(Action::TextCancel) => {
@@ -282,6 +366,18 @@ fn edit_text(buf: &mut TextBuffer, ev: &KeyEvent) -> bool {
 }
 
 fn quit(model: &mut Model, cmds: &mut Vec<Command>) {
+    if model.pending.is_some() {
+        model.confirm_quit = true;
+        let what = model.pending.as_ref().map(|p| p.item.describe()).unwrap_or_default();
+        model.flash = Some(format!(
+            "{what} awaits your answer: q or y quits (rejecting it), any other key stays"
+        ));
+        return;
+    }
+    quit_now(model, cmds);
+}
+
+fn quit_now(model: &mut Model, cmds: &mut Vec<Command>) {
     if model.busy() {
         cancel(model, cmds);
     }
@@ -308,7 +404,8 @@ fn submit_goal(model: &mut Model, cmds: &mut Vec<Command>) {
     model.goal.editing = false;
     let text = model.goal.text.trim().to_string();
     if text.is_empty() {
-        model.flash = Some("type a goal first, or press p for the problem's goal".into());
+        model.goal.confirmed = Some(GoalChoice::ProblemGoal);
+        model.flash = Some("no text: using the problem's own goal; r runs".into());
         return;
     }
     let Some(scene) = model.selected_scene() else {
@@ -340,7 +437,12 @@ fn submit_edit(model: &mut Model, cmds: &mut Vec<Command>) {
 fn answer(model: &mut Model, decision: Decision, cmds: &mut Vec<Command>) {
     let Some(p) = model.pending.take() else { return };
     model.log(Level::Info, format!("{}: {}", p.item.describe(), decision_word(&decision)));
-    model.decided.push(Decided { item: p.item.clone(), decision: decision.clone() });
+    model.decided.push(Decided {
+        item: p.item.clone(),
+        decision: decision.clone(),
+        signature: model.run.signature.clone(),
+        reoffered: false,
+    });
     if let Some(reply) = p.reply {
         cmds.push(Command::Reply { reply, item: p.item, decision });
     }
@@ -456,6 +558,7 @@ fn on_action(model: &mut Model, action: Action, cmds: &mut Vec<Command>) {
                         model.log(Level::Info, format!("scene: {}", scene.label));
                         model.goal = GoalState {
                             confirmed: Some(GoalChoice::ProblemGoal),
+                            scene: Some(scene.label.clone()),
                             ..Default::default()
                         };
                         model.screen = Screen::Goal;
@@ -480,6 +583,7 @@ fn on_action(model: &mut Model, action: Action, cmds: &mut Vec<Command>) {
         }
         Action::ConfirmGoal => match model.goal.parsed.clone() {
             Some(atoms) if !atoms.is_empty() => {
+                model.goal.scene = model.selected_scene().map(|s| s.label);
                 model.goal.confirmed =
                     Some(GoalChoice::Atoms { text: model.goal.text.clone(), atoms });
                 model.flash = Some("goal confirmed; r runs".into());
@@ -535,8 +639,82 @@ fn on_action(model: &mut Model, action: Action, cmds: &mut Vec<Command>) {
                 cmds.push(Command::StartSim { plan });
             }
         }
-        Action::TextSubmit | Action::TextCancel => {}
+        Action::AcceptAll => {
+            if pending_on(model, model.screen) {
+                model.accept_all = true;
+                answer(model, Decision::Accept, cmds);
+                model.flash = Some("accepting every further item of this run".into());
+            } else {
+                model.flash = Some("nothing to approve on this screen".into());
+            }
+        }
+        Action::Undo => undo(model, cmds),
+        Action::ToggleJson => model.show_json = !model.show_json,
+        Action::Save => save(model, cmds),
+        Action::TextSubmit | Action::TextCancel | Action::TextClear => {}
     }
+}
+
+/// Forgets the newest rejection (of this screen's kind; any kind from the Log) so the loop
+/// proposes that item again on the next run.
+fn undo(model: &mut Model, cmds: &mut Vec<Command>) {
+    let screen = model.screen;
+    let found = model.decided.iter_mut().rev().find(|d| {
+        d.decision == Decision::Reject
+            && !d.reoffered
+            && match (&d.item, screen) {
+                (ApprovalItem::Feedback { .. }, Screen::Review) => true,
+                (ApprovalItem::Patch { .. }, Screen::Patch) => true,
+                (ApprovalItem::Plan { .. }, _) => false,
+                (_, Screen::Log) => true,
+                _ => false,
+            }
+    });
+    let Some(d) = found else {
+        model.flash = Some("no rejected item to offer again".into());
+        return;
+    };
+    let (Some(signature), Some(key)) = (d.signature.clone(), d.item.memory_key()) else {
+        model.flash = Some("this item cannot be offered again".into());
+        return;
+    };
+    d.reoffered = true;
+    let what = d.item.describe();
+    model.log(Level::Info, format!("{what} will be offered again on the next run (r)"));
+    model.flash = Some(format!("{what} will be offered again: r runs"));
+    cmds.push(Command::Unreject { signature, key });
+}
+
+fn save(model: &mut Model, _cmds: &mut [Command]) {
+    let Some(s) = model.run.summary.as_ref().filter(|s| !s.plan.is_empty() && s.validated) else {
+        model.flash = Some("no validated plan to write yet".into());
+        return;
+    };
+    let label = model.run.scene.as_ref().map(|r| r.label.replace('/', "-")).unwrap_or_default();
+    let n = s.plan.len();
+    let root = model.save_root.trim_end_matches('/');
+    model.save_to = Some(TextBuffer::new(&format!("{root}/{label}-{n}-steps")));
+    model.flash = Some("w: the folder to write into (Enter writes, Esc cancels)".into());
+}
+
+fn submit_save(model: &mut Model, dir: String, cmds: &mut Vec<Command>) {
+    let (Some(s), Some(scene)) = (model.run.summary.as_ref(), model.run.scene.clone()) else {
+        return;
+    };
+    if dir.is_empty() {
+        model.flash = Some("no folder given; nothing written".into());
+        return;
+    }
+    // The approved patch of this run, if any: the domain is written patched.
+    let fixes = model.decided.iter().rev().find_map(|d| match (&d.item, &d.decision) {
+        (ApprovalItem::Patch { patch }, Decision::Accept)
+            if d.signature == model.run.signature && s.fixes.contains(&patch.id) =>
+        {
+            Some(patch.fixes.clone())
+        }
+        _ => None,
+    });
+    cmds.push(Command::Save { dir, scene, plan: s.plan.clone(), cost: s.cost.unwrap_or(0), fixes });
 }
 
 fn start_run(model: &mut Model, cmds: &mut Vec<Command>) {
@@ -548,7 +726,31 @@ fn start_run(model: &mut Model, cmds: &mut Vec<Command>) {
         model.flash = Some("pick a scene first".into());
         return;
     };
-    let goal = model.goal.confirmed.clone().unwrap_or(GoalChoice::ProblemGoal);
+    let mut goal = model.goal.confirmed.clone().unwrap_or(GoalChoice::ProblemGoal);
+    if matches!(goal, GoalChoice::Atoms { .. })
+        && model.goal.scene.as_deref() != Some(scene.label.as_str())
+    {
+        // The typed goal belongs to another scene: this one runs with its own goal.
+        model.log(
+            Level::Info,
+            format!(
+                "the typed goal was for {}; {} runs with its own goal",
+                model.goal.scene.as_deref().unwrap_or("another scene"),
+                scene.label
+            ),
+        );
+        model.goal = GoalState {
+            confirmed: Some(GoalChoice::ProblemGoal),
+            scene: Some(scene.label.clone()),
+            ..Default::default()
+        };
+        goal = GoalChoice::ProblemGoal;
+    }
+    model.accept_all = false;
+    // A new run starts a new plan: the simulator's state of the last one is stale.
+    if model.sim.status != SimStatus::Running {
+        model.sim = SimState::default();
+    }
     model.log(Level::Info, format!("run {}", scene.label));
     model.run =
         RunState { scene: Some(scene.clone()), status: RunStatus::Solving, ..Default::default() };
@@ -712,6 +914,8 @@ fn on_sim(model: &mut Model, u: SimUpdate) {
         }
         SimUpdate::Finished { summary } => {
             sim.status = SimStatus::Finished;
+            sim.progress = 1.0;
+            sim.step = None;
             model.log(Level::Info, format!("simulation finished: {summary}"));
         }
         SimUpdate::Failed { error } => {

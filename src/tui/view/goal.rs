@@ -43,7 +43,7 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         block("Goal in plain words (Enter parses, Esc stops typing)")
             .border_style(Style::default().fg(Color::Yellow))
     } else {
-        block("Goal in plain words (e to type)")
+        block("Goal in plain words (type to enter; q quits, r runs)")
     };
     let shown = if g.text.is_empty() && !g.editing {
         Line::from("e.g. \"bring me a beer and leave the kitchen tidy\"".dark_gray())
@@ -64,15 +64,26 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         lines.push(Line::from("The goal was not understood:".red().bold()));
         lines.push(Line::from(e.clone()));
     } else if let Some(atoms) = &g.parsed {
-        lines.push(Line::from(format!("Parsed into {} goal atoms:", atoms.len()).cyan()));
+        let n = crate::tui::update::plural(atoms.len(), "goal atom", "goal atoms");
+        lines.push(Line::from(format!("Parsed into {n}:").cyan()));
         for a in atoms {
             lines.push(Line::from(format!("  {a}")));
         }
         lines.push(Line::from(""));
-        lines.push(dim("Enter confirms these atoms; e edits the text again."));
+        if !g.already_true.is_empty() {
+            lines.push(Line::from(
+                "This goal already holds in the initial state: a run would do nothing."
+                    .yellow()
+                    .bold(),
+            ));
+            lines.push(dim(
+                "Say what should be true afterwards (e.g. \"hold the beer\", \"open the bottle\").",
+            ));
+        }
+        lines.push(dim("Enter confirms these atoms; typing edits the text again."));
     } else {
         lines.push(dim("Type a goal and press Enter to parse it into PDDL atoms,"));
-        lines.push(dim("or press p to use the problem's own goal."));
+        lines.push(dim("or press Ctrl-P (or Enter on an empty field) for the problem's own goal."));
     }
     frame.render_widget(
         Paragraph::new(lines).wrap(Wrap { trim: false }).block(block("Parsed goal")),

@@ -31,8 +31,11 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
             .collect()
     };
     // Follow the tail: the offset counts lines up from the bottom.
+    // Counted in wrapped rows, so the newest entry is on screen however long the lines are.
     let inner_h = area.height.saturating_sub(2) as usize;
-    let from_top = lines.len().saturating_sub(inner_h).saturating_sub(model.scroll.log as usize);
+    let inner_w = area.width.saturating_sub(2).max(1);
+    let total: usize = lines.iter().map(|l| super::common::line_rows(l, inner_w) as usize).sum();
+    let from_top = total.saturating_sub(inner_h).saturating_sub(model.scroll.log as usize);
     let title = if model.session_path.is_some() {
         format!("Log — recording {}", model.session_path.as_deref().unwrap_or(""))
     } else {

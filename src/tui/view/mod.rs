@@ -122,6 +122,9 @@ fn status_word(model: &Model) -> Span<'static> {
         }
         RunStatus::AwaitingApproval => "awaiting approval".fg(Color::Magenta).bold(),
         RunStatus::Cancelling => "cancelling".fg(Color::Yellow),
+        RunStatus::Done if model.sim.status == super::model::SimStatus::Running => {
+            "simulating".fg(Color::Blue).bold()
+        }
         RunStatus::Done => "done".fg(Color::Green),
         RunStatus::Failed(_) => "failed".fg(Color::Red).bold(),
     }
@@ -130,7 +133,9 @@ fn status_word(model: &Model) -> Span<'static> {
 fn draw_status(model: &Model, area: Rect, frame: &mut Frame) {
     let sep = || Span::raw(" │ ").fg(Color::DarkGray);
     let mut spans = vec![Span::raw(" "), Span::raw(model.provider.clone()).fg(Color::Cyan), sep()];
-    match model.run.scene.as_ref().or(None) {
+    // The running scene while busy; otherwise the highlighted one (what `r` would run).
+    let shown = if model.busy() { model.run.scene.clone() } else { model.selected_scene() };
+    match shown.as_ref().or(model.run.scene.as_ref()) {
         Some(s) => spans.push(Span::raw(s.label.clone())),
         None => match model.selected_scene() {
             Some(s) => spans.push(Span::raw(s.label).fg(Color::Gray)),
@@ -139,6 +144,10 @@ fn draw_status(model: &Model, area: Rect, frame: &mut Frame) {
     }
     spans.push(sep());
     spans.push(status_word(model));
+    if let Some(b) = &model.save_to {
+        spans.push(sep());
+        spans.push(Span::raw(format!("write to: {}▏", b.text)).fg(Color::Yellow));
+    }
     if let Some(w) = &model.waiting {
         spans.push(sep());
         spans.push(Span::raw(w.clone()).fg(Color::Yellow));

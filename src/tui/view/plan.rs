@@ -8,6 +8,7 @@ use ratatui::widgets::{Paragraph, Wrap};
 use ratatui::Frame;
 
 use super::common::{attention_block, block, dim, opt, plan_lines, scrolled};
+use crate::ground::explain::Explanation;
 use crate::hybrid::Branch;
 use crate::tui::model::{ApprovalItem, Model, RunStatus};
 
@@ -74,10 +75,10 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
                 Span::raw("   "),
                 valid,
                 Span::raw(format!(
-                    "   {} steps, cost {}, {} LLM calls, cache {}",
+                    "   {} steps, cost {}, {}, cache {}",
                     s.plan.len(),
                     opt(s.cost),
-                    s.llm_calls,
+                    crate::tui::update::plural(s.llm_calls as usize, "LLM call", "LLM calls"),
                     if s.cache_hit { "hit" } else { "miss" }
                 )),
             ]),
@@ -98,13 +99,29 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
             ),
             Line::from(""),
         ];
-        match &s.explanation {
-            Some(e) => {
+        let parsed = s
+            .explanation
+            .as_ref()
+            .and_then(|e| serde_json::from_value::<Explanation>(e.clone()).ok());
+        match (&s.explanation, parsed) {
+            (Some(e), _) if model.show_json => {
+                lines.push(Line::from(
+                    "The planner's explanation (JSON; J shows it as text):".cyan(),
+                ));
+                let text = serde_json::to_string_pretty(e).unwrap_or_else(|_| e.to_string());
+                lines.extend(text.lines().map(|l| Line::from(l.to_string())));
+            }
+            (Some(_), Some(x)) => {
+                lines.extend(explanation_lines(&x));
+                lines.push(Line::from(""));
+                lines.push(dim("J shows the explanation as JSON."));
+            }
+            (Some(e), None) => {
                 lines.push(Line::from("The planner's explanation:".cyan()));
                 let text = serde_json::to_string_pretty(e).unwrap_or_else(|_| e.to_string());
                 lines.extend(text.lines().map(|l| Line::from(l.to_string())));
             }
-            None => lines.push(dim("The planner gave no explanation.")),
+            (None, _) => lines.push(dim("The planner gave no explanation.")),
         }
         scrolled(frame, body, block("Unsolvable"), lines, model.scroll.plan);
         return;
@@ -116,4 +133,38 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         plan_lines(&s.plan, model.sim.step, &[]),
         model.scroll.plan,
     );
+}
+
+/// The explanation as sentences: the summary, the goal atoms no relaxed plan reaches, the
+/// predicates nothing achieves (and who needs them), and the blocked actions.
+fn explanation_lines(x: &Explanation) -> Vec<Line<'static>> {
+    let mut out = vec![Line::from(x.summary.clone())];
+    if let Some(e) = &x.error {
+        out.push(Line::from(format!("(the explanation is partial: {e})")).yellow());
+    }
+    if !x.unreachable_goals.is_empty() {
+        out.push(Line::from(""));
+        out.push(Line::from("Goal atoms that cannot be reached:".cyan()));
+        out.extend(x.unreachable_goals.iter().map(|g| Line::from(format!("  {g}"))));
+    }
+    let none: Vec<_> = x.unachievable_predicates.iter().filter(|p| p.init_atoms == 0).collect();
+    if !none.is_empty() {
+        out.push(Line::from(""));
+        out.push(Line::from("Predicates that no action adds and the initial state lacks:".cyan()));
+        for p in none {
+            out.push(Line::from(format!(
+                "  {}  (needed by {})",
+                p.predicate,
+                p.needed_by.join(", ")
+            )));
+        }
+    }
+    if !x.blocked_actions.is_empty() {
+        out.push(Line::from(""));
+        out.push(Line::from("Actions that can never apply:".cyan()));
+        for b in &x.blocked_actions {
+            out.push(Line::from(format!("  {}: {}", b.action, b.reason)));
+        }
+    }
+    out
 }
