@@ -981,6 +981,28 @@ fn pty_microwave_patch_accept_caches_the_flaw() {
     p.send("a");
     p.wait_for("Branch repaired");
     p.wait_for("✓ validated");
+    // w writes the final plan and the patched domain into a folder the operator names.
+    let saved = dir.path().join("saved");
+    p.send("w");
+    p.wait_for("write to:");
+    p.send("\x15");
+    p.send(&saved.display().to_string());
+    p.send("\r");
+    let deadline = Instant::now() + std::time::Duration::from_secs(30);
+    while !saved.join("problem.pddl").exists() && Instant::now() < deadline {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let domain = std::fs::read_to_string(saved.join("domain.pddl")).expect("patched domain");
+    assert!(domain.contains("turn-on-microwave"), "{domain}");
+    let plan = std::fs::read_to_string(saved.join("plan.ipc")).expect("plan");
+    let (d, pr) = cogent::pddl::load_files(&saved.join("domain.pddl"), &saved.join("problem.pddl"))
+        .expect("loads");
+    let steps = cogent::validate::parse_plan(&plan).expect("plan parses");
+    assert!(
+        cogent::validate::validate(&d, &pr, &steps).valid,
+        "the saved plan is valid on the saved domain"
+    );
     p.send("q");
     let status = p.wait_exit();
     assert!(matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 0)), "{status:?}");
