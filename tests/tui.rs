@@ -265,6 +265,7 @@ fn approved() -> Model {
             feedback: vec!["f1".into()],
             fixes: vec![],
             exchanges: vec![],
+            sim_unbound: None,
         })),
     );
     m
@@ -1069,6 +1070,12 @@ fn pty_bare_cogent_leaves_the_checkout_clean() {
     p.wait_for("Review: commonsense feedback");
     p.send("a");
     p.wait_for("✓ validated");
+    // No simulator scene binds the beer domain: the Plan screen says so, and s is refused.
+    p.wait_for("no simulator scene binds the beer domain");
+    p.send("s");
+    p.send("8");
+    p.wait_for("Sim");
+    p.send("4");
     p.send("q");
     let status = p.wait_exit();
     assert!(matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 0)), "{status:?}");
@@ -1081,6 +1088,14 @@ fn pty_bare_cogent_leaves_the_checkout_clean() {
         .flatten()
         .collect();
     assert_eq!(recorded.len(), 1, "one session recorded in the data directory");
+    let session = cogent::session::read_session(&recorded[0].path()).expect("session");
+    assert!(
+        !session
+            .records
+            .iter()
+            .any(|r| matches!(r, cogent::session::Record::Input { what, .. } if what == "sim")),
+        "s started no simulation"
+    );
     assert!(home.join("data/cogent/cache.sqlite").exists(), "the cache in the data directory");
 }
 

@@ -245,6 +245,8 @@ pub struct RunSummary {
     pub fixes: Vec<String>,
     /// Every LLM exchange of the run (recorded in the session; never keys or headers).
     pub exchanges: Vec<crate::llm::Exchange>,
+    /// Why the simulator cannot execute this plan (no scene binds its domain); `None` when it can.
+    pub sim_unbound: Option<String>,
 }
 
 /// The solver/hybrid-loop state of the current run.

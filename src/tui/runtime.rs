@@ -524,6 +524,7 @@ pub fn summary(out: Outcome) -> RunSummary {
         feedback: out.feedback.iter().map(|f| f.id.clone()).collect(),
         fixes: out.fixes.iter().map(|p| p.id.clone()).collect(),
         exchanges: out.exchanges,
+        sim_unbound: None,
     }
 }
 
@@ -577,7 +578,30 @@ fn solve(
     if let Ok(mut m) = memory.lock() {
         *m = ctx.memory.clone();
     }
-    result.map(summary).map_err(|e| e.to_string())
+    let domain_name = input.domain.name.to_string();
+    result
+        .map(summary)
+        .map(|mut s| {
+            s.sim_unbound = sim_unbound(&domain_name, &s.plan);
+            s
+        })
+        .map_err(|e| e.to_string())
+}
+
+/// Why the bundled simulator scene cannot execute `plan`: an action its skill table does not
+/// bind. `None` when every step has a skill.
+fn sim_unbound(domain: &str, plan: &[String]) -> Option<String> {
+    let skills = match crate::sim::SkillTable::cube_black_dot() {
+        Ok(s) => s,
+        Err(e) => return Some(format!("the simulator's skill table: {e}")),
+    };
+    let missing = plan.iter().find_map(|step| {
+        let name = step.trim_start_matches('(').split_whitespace().next()?.to_string();
+        skills.skill(&name).is_none().then_some(name)
+    })?;
+    Some(format!(
+        "no simulator scene binds the {domain} domain (no skill for `{missing}`), so s is not offered"
+    ))
 }
 
 /// Executes `plan` on the simulated Panda (bundled tabletop scene and skill table), paced to
@@ -801,6 +825,7 @@ fn summary_of_record(o: &OutcomeRecord) -> RunSummary {
         feedback: o.feedback.clone(),
         fixes: o.fixes.clone(),
         exchanges: vec![],
+        sim_unbound: None,
     }
 }
 

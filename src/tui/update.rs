@@ -629,8 +629,11 @@ fn on_action(model: &mut Model, action: Action, cmds: &mut Vec<Command>) {
         },
         Action::StartSim => {
             let plan = model.run.summary.as_ref().map(|s| s.plan.clone()).unwrap_or_default();
+            let unbound = model.run.summary.as_ref().and_then(|s| s.sim_unbound.clone());
             if plan.is_empty() {
                 model.flash = Some("no plan to execute yet".into());
+            } else if let Some(why) = unbound {
+                model.flash = Some(why);
             } else if model.sim.status == SimStatus::Running {
                 model.flash = Some("the simulation is already running".into());
             } else {

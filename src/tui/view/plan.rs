@@ -85,6 +85,7 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
             match model.sim.step {
                 Some(i) => Line::from(format!("The simulator is executing step {}.", i + 1).blue()),
                 None if s.plan.is_empty() => dim("Nothing to execute."),
+                None if s.sim_unbound.is_some() => dim(s.sim_unbound.clone().unwrap_or_default()),
                 None => dim("s executes the plan in the simulator."),
             },
         ])
