@@ -3,7 +3,7 @@
 //! The modules follow the pipeline, lowest layer first; a module only imports modules before
 //! it in this list (`tests/architecture.rs` keeps it so):
 //! `cancel` → `pddl` → `task` → `ground` → `search` → `validate` → `planner` → `llm`
-//! → `commonsense` → `cache` → `hybrid` → `sim` → `session` → `bench` → `tui` → `cli`.
+//! → `commonsense` → `cache` → `hybrid` → `sim` → `vision` → `session` → `bench` → `tui` → `cli`.
 
 pub mod bench;
 pub mod cache;
@@ -21,3 +21,4 @@ pub mod sim;
 pub mod task;
 pub mod tui;
 pub mod validate;
+pub mod vision;

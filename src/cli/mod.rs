@@ -4,6 +4,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod bench;
+pub mod budget;
 pub mod cache;
 pub mod check;
 pub mod export_ros2;
@@ -11,6 +12,7 @@ pub mod output;
 pub mod plan;
 pub mod replay;
 pub mod sim;
+pub mod sim_log;
 pub mod solve;
 pub mod tui;
 pub mod validate;

@@ -74,36 +74,19 @@ fn tokens(s: &str) -> BTreeSet<String> {
 
 /// Does any action add `pred` (anywhere in its effect)?
 fn adders<'a>(domain: &'a Domain, pred: &str) -> Vec<&'a str> {
-    fn adds(e: &Effect, pred: &str) -> bool {
-        match e {
-            Effect::And(v) => v.iter().any(|x| adds(x, pred)),
-            Effect::Add(a) => a.predicate.as_str() == pred,
-            Effect::Forall { body, .. } | Effect::When { body, .. } => adds(body, pred),
-            Effect::Delete(_) | Effect::IncreaseCost { .. } => false,
-        }
-    }
-    domain.actions.iter().filter(|a| adds(&a.effect, pred)).map(|a| a.name.as_str()).collect()
+    domain
+        .actions
+        .iter()
+        .filter(|a| {
+            a.effect.literals().iter().any(|l| l.positive && l.atom.predicate.as_str() == pred)
+        })
+        .map(|a| a.name.as_str())
+        .collect()
 }
 
 /// Top-level precondition literals: (positive, atom) pairs; other conditions are skipped.
 fn pre_literals(c: &Condition) -> Vec<(bool, crate::pddl::Atom)> {
-    let mut out = Vec::new();
-    let items = match c {
-        Condition::And(v) => v.clone(),
-        other => vec![other.clone()],
-    };
-    for it in items {
-        match it {
-            Condition::Atom(a) => out.push((true, a)),
-            Condition::Not(b) => {
-                if let Condition::Atom(a) = *b {
-                    out.push((false, a));
-                }
-            }
-            _ => {}
-        }
-    }
-    out
+    c.literals().into_iter().filter(|l| l.top_level).map(|l| (l.positive, l.atom.clone())).collect()
 }
 
 fn literal_text(positive: bool, a: &crate::pddl::Atom) -> String {
@@ -303,34 +286,12 @@ fn guards_for(domain: &Domain, target: &crate::pddl::Atom) -> Vec<(bool, crate::
 }
 
 fn effect_predicates(e: &Effect) -> BTreeSet<String> {
-    let mut out = BTreeSet::new();
-    fn walk(e: &Effect, out: &mut BTreeSet<String>) {
-        match e {
-            Effect::And(v) => v.iter().for_each(|x| walk(x, out)),
-            Effect::Add(a) | Effect::Delete(a) => {
-                out.insert(a.predicate.text.clone());
-            }
-            Effect::Forall { body, .. } | Effect::When { body, .. } => walk(body, out),
-            Effect::IncreaseCost { .. } => {}
-        }
-    }
-    walk(e, &mut out);
-    out
+    e.literals().iter().map(|l| l.atom.predicate.text.clone()).collect()
 }
 
+/// The atoms an effect adds (`positive`) or deletes, conditional and quantified ones included.
 fn effect_literals(e: &Effect, positive: bool) -> Vec<crate::pddl::Atom> {
-    let mut out = Vec::new();
-    fn walk(e: &Effect, positive: bool, out: &mut Vec<crate::pddl::Atom>) {
-        match e {
-            Effect::And(v) => v.iter().for_each(|x| walk(x, positive, out)),
-            Effect::Add(a) if positive => out.push(a.clone()),
-            Effect::Delete(a) if !positive => out.push(a.clone()),
-            Effect::Forall { body, .. } | Effect::When { body, .. } => walk(body, positive, out),
-            _ => {}
-        }
-    }
-    walk(e, positive, &mut out);
-    out
+    e.literals().into_iter().filter(|l| l.positive == positive).map(|l| l.atom.clone()).collect()
 }
 
 /// All injective assignments of the predicate's arguments to fitting parameters (bounded).
@@ -490,19 +451,7 @@ fn ground_atoms(
 }
 
 fn collect_atoms(c: &Condition, out: &mut BTreeSet<String>) {
-    match c {
-        Condition::And(v) | Condition::Or(v) => v.iter().for_each(|x| collect_atoms(x, out)),
-        Condition::Not(b) => collect_atoms(b, out),
-        Condition::Imply(a, b) => {
-            collect_atoms(a, out);
-            collect_atoms(b, out);
-        }
-        Condition::Atom(a) => {
-            out.insert(literal_text(true, a));
-        }
-        Condition::Exists { body, .. } | Condition::Forall { body, .. } => collect_atoms(body, out),
-        Condition::Equal { .. } => {}
-    }
+    out.extend(c.literals().into_iter().map(|l| literal_text(true, l.atom)));
 }
 
 /// Proposes verified repairs for an unsolvable task, best first.
