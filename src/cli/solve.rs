@@ -29,10 +29,13 @@ pub enum ApproveMode {
 #[derive(Args, Debug, Clone)]
 #[command(
     after_help = "Exit codes: 0 a validated plan; 10 unsolvable (no fix found or approved); \
-12 limit reached; 2 input error."
+12 limit reached; 15 the provider failed (the gap analysis could not run: no proof either way); \
+2 input error."
 )]
 pub struct SolveArgs {
+    /// The PDDL domain file (types, predicates, actions).
     pub domain: PathBuf,
+    /// The PDDL problem file for DOMAIN (objects, initial state, goal).
     pub problem: PathBuf,
     /// A natural-language goal that replaces the problem's own (parsed by the provider).
     #[arg(long)]
@@ -48,8 +51,8 @@ pub struct SolveArgs {
     /// Run without any cache.
     #[arg(long)]
     pub no_cache: bool,
-    /// Time limit of the first search, in seconds.
-    #[arg(long, default_value_t = 30.0)]
+    /// Time limit of the first search, in seconds (positive, at most one week).
+    #[arg(long, default_value_t = 30.0, value_parser = super::output::seconds)]
     pub time_limit: f64,
     /// Print one JSON object.
     #[arg(long)]
@@ -84,6 +87,21 @@ pub fn make_provider(
     Ok((provider, config))
 }
 
+/// Prints the transport's "waiting for the model (attempt 2 of 3, 37 s)" on stderr while a
+/// request is in flight: one line rewritten in place on a terminal, else a line at 1 s and every
+/// 5 s after.
+pub fn show_waits_on_stderr() {
+    use std::io::IsTerminal;
+    let tty = std::io::stderr().is_terminal();
+    crate::llm::transport::set_wait_observer(Some(std::sync::Arc::new(move |n| {
+        if tty {
+            eprint!("\r\x1b[K{}", n.message());
+        } else if n.elapsed_secs == 1 || n.elapsed_secs % 5 == 0 {
+            eprintln!("{}", n.message());
+        }
+    })));
+}
+
 /// Opens the cache the flags ask for.
 pub fn open_cache(path: Option<&PathBuf>, none: bool) -> anyhow::Result<Option<Cache>> {
     if none {
@@ -113,6 +131,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
     };
     let cancel = CancelToken::new();
     let (provider, config) = make_provider(args.llm.as_deref(), &cancel)?;
+    show_waits_on_stderr();
     let cache = open_cache(args.cache.as_ref(), args.no_cache)?;
     let mut approver: Box<dyn Approver> = match args.approve {
         ApproveMode::All => Box::new(ApproveAll),
@@ -140,7 +159,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
         review_repaired: !args.no_review_repaired,
         ..Options::default()
     };
-    options.limits.time = Some(std::time::Duration::from_secs_f64(args.time_limit.max(0.001)));
+    options.limits.time = Some(std::time::Duration::from_secs_f64(args.time_limit));
     let mut goal_calls = 0;
     if let Some(text) = &args.goal {
         let parsed =
@@ -155,6 +174,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
         _ if out.validated && !out.plan.is_empty() => exit::OK,
         _ if out.validated => exit::OK,
         Branch::LimitReached => exit::LIMIT,
+        _ if out.provider_failed => exit::PROVIDER_FAILED,
         _ => exit::UNSOLVABLE,
     };
     if args.json {
@@ -169,6 +189,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
             "cache": if out.cache_hit { "hit" } else { "miss" },
             "cached": out.cached,
             "warnings": out.warnings,
+            "provider_failed": out.provider_failed,
             "original_plan": out.original_plan,
             "explanation": out.explanation,
             "signature": out.signature,

@@ -23,8 +23,17 @@ pub(super) fn gap_analysis(
     let explanation = to_json("the planner's explanation", &report.explanation)?;
     let mut v = Verdict::new(Branch::Unsolvable);
     v.explanation = Some(explanation.clone());
-    let Some((reply, sha)) = ask_gap_analysis(run, domain, problem, &report, explanation)? else {
-        return Ok(v);
+    let (reply, sha) = match ask_gap_analysis(run, domain, problem, &report, explanation)? {
+        Ok(Some(x)) => x,
+        Ok(None) => return Ok(v),
+        Err(why) => {
+            // The provider failed: no repair was tried, which is not a proof that none exists.
+            v.warnings.push(format!(
+                "the gap analysis failed, so no repair was tried (not a proof that none exists): {why}"
+            ));
+            v.provider_failed = true;
+            return Ok(v);
+        }
     };
     let Some(fixes) = reply.fixes.clone().filter(|f| !f.fixes.is_empty()) else {
         run.log("the gap analysis found no fix: truly unsolvable");
@@ -103,14 +112,14 @@ pub(super) fn gap_analysis(
 }
 
 /// Asks for the gap analysis; the reply (its fixes applicable and type-correct) and the
-/// prompt's hash, or `None` when the model gave none.
+/// prompt's hash, `None` when the model gave none, or why the provider failed.
 fn ask_gap_analysis(
     run: &mut Run,
     domain: &Domain,
     problem: &Problem,
     report: &PlanReport,
     explanation: serde_json::Value,
-) -> Result<Option<(GapAnalysisReply, String)>, HybridError> {
+) -> Result<Result<Option<(GapAnalysisReply, String)>, String>, HybridError> {
     let expl_text = report.explanation.as_ref().map(|e| e.to_string()).unwrap_or_default();
     let mut ctx = context(domain, problem);
     ctx["explanation"] = explanation;
@@ -137,5 +146,8 @@ fn ask_gap_analysis(
             Some(f) => patch::apply(&d, &p, f).map(|_| ()).map_err(|e| e.to_string()),
         }
     };
-    Ok(run.ask(&req, check).ok().map(|r| (r, req.prompt_sha)))
+    Ok(match run.ask(&req, check) {
+        Ok(r) => Ok(Some((r, req.prompt_sha))),
+        Err(u) => Err(u.reason),
+    })
 }

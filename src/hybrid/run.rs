@@ -80,6 +80,10 @@ impl Memory {
     pub fn reject(&mut self, signature: &str, item: &str) {
         self.rejected.insert(Memory::key(signature, item));
     }
+    /// Forgets a rejection, so the item is proposed again (the operator reconsidered).
+    pub fn forget(&mut self, signature: &str, item: &str) -> bool {
+        self.rejected.remove(&Memory::key(signature, item))
+    }
     pub fn is_rejected(&self, signature: &str, item: &str) -> bool {
         self.rejected.contains(&Memory::key(signature, item))
     }
@@ -122,6 +126,9 @@ pub struct Outcome {
     /// What went wrong on the way without stopping the loop (e.g. a review that failed: the
     /// plan is valid but unreviewed, so it is shown and not cached).
     pub warnings: Vec<String>,
+    /// The provider failed where the branch needed it (the gap analysis's call errored), so an
+    /// `unsolvable` outcome is not a proof that no fix exists.
+    pub provider_failed: bool,
     pub signature: String,
     pub domain_fp: String,
     /// Requests and replies of every LLM exchange (for sessions); never keys or headers.
@@ -180,6 +187,8 @@ pub(super) struct Verdict {
     pub cache_hit: bool,
     pub cached: bool,
     pub warnings: Vec<String>,
+    /// See [`Outcome::provider_failed`].
+    pub provider_failed: bool,
 }
 
 impl Verdict {
@@ -194,6 +203,7 @@ impl Verdict {
             cache_hit: false,
             cached: false,
             warnings: Vec::new(),
+            provider_failed: false,
         }
     }
 
@@ -218,6 +228,8 @@ pub(super) struct Run<'a, 'b> {
     pub fp: String,
     llm_calls: u32,
     exchanges: Vec<Exchange>,
+    /// Why a cache write failed (the result is kept and shown, with one warning).
+    cache_failure: Option<String>,
 }
 
 /// Parses a plan given as IPC lines.
@@ -262,8 +274,15 @@ impl<'a, 'b> Run<'a, 'b> {
             cache_hit: v.cache_hit,
             original_plan: v.original_plan,
             explanation: v.explanation,
-            cached: v.cached,
-            warnings: v.warnings,
+            cached: v.cached && self.cache_failure.is_none(),
+            warnings: {
+                let mut w = v.warnings;
+                if let Some(why) = self.cache_failure.take() {
+                    w.push(format!("the result was not cached: {why}"));
+                }
+                w
+            },
+            provider_failed: v.provider_failed,
             signature: self.sig.clone(),
             domain_fp: self.fp.clone(),
             exchanges: std::mem::take(&mut self.exchanges),
@@ -441,18 +460,44 @@ impl<'a, 'b> Run<'a, 'b> {
 
     /// Writes an approved plan to the cache, if there is one; `Ok(true)` when written.
     pub fn cache_plan(&mut self, row: KnownPlan) -> Result<bool, HybridError> {
-        let Some(cache) = self.ctx.cache else { return Ok(false) };
-        cache.put_plan(&row)?;
-        self.emit(Event::CacheWrite { table: "known_plans".into(), signature: self.sig.clone() });
-        Ok(true)
+        Ok(self.write_cache("known_plans", |c| c.put_plan(&row)))
     }
 
     /// Writes an approved domain fix to the cache, if there is one; `Ok(true)` when written.
     pub fn cache_flaw(&mut self, row: KnownFlaw) -> Result<bool, HybridError> {
-        let Some(cache) = self.ctx.cache else { return Ok(false) };
-        cache.put_flaw(&row)?;
-        self.emit(Event::CacheWrite { table: "known_flaws".into(), signature: self.sig.clone() });
-        Ok(true)
+        Ok(self.write_cache("known_flaws", |c| c.put_flaw(&row)))
+    }
+
+    /// Writes to the cache and emits the write. A failed write keeps the finished result: it is
+    /// remembered for one warning on the outcome (naming "permission denied" when that is the
+    /// cause) and reported as `false`.
+    fn write_cache(
+        &mut self,
+        table: &str,
+        write: impl FnOnce(&crate::cache::Cache) -> Result<(), crate::cache::CacheError>,
+    ) -> bool {
+        let Some(cache) = self.ctx.cache else { return false };
+        match write(cache) {
+            Ok(()) => {
+                self.emit(Event::CacheWrite { table: table.into(), signature: self.sig.clone() });
+                true
+            }
+            Err(e) => {
+                let text = e.to_string();
+                let lower = text.to_ascii_lowercase();
+                let why = if lower.contains("readonly")
+                    || lower.contains("read-only")
+                    || lower.contains("permission denied")
+                {
+                    format!("permission denied ({text})")
+                } else {
+                    text
+                };
+                self.log(format!("writing {table} failed: {why}"));
+                self.cache_failure.get_or_insert(why);
+                false
+            }
+        }
     }
 }
 
@@ -474,8 +519,15 @@ pub fn get_plan(
 ) -> Result<Outcome, HybridError> {
     let sig = problem_signature(&input.problem);
     let fp = domain_fingerprint(&input.domain);
-    let mut run =
-        Run { ctx, options, sig: sig.clone(), fp: fp.clone(), llm_calls: 0, exchanges: Vec::new() };
+    let mut run = Run {
+        ctx,
+        options,
+        sig: sig.clone(),
+        fp: fp.clone(),
+        llm_calls: 0,
+        exchanges: Vec::new(),
+        cache_failure: None,
+    };
     run.emit(Event::Signature { signature: sig, domain_fp: fp });
     let verdict = dispatch(&mut run, input)?;
     Ok(run.finish(verdict))

@@ -231,6 +231,12 @@ impl Executor {
             // Progress samples are many and replay does not need them.
             Msg::Hybrid(Event::SolverProgress { .. }) => {}
             Msg::Hybrid(e) => self.record(Record::Event { run, event: e.clone() }),
+            Msg::CacheRead { signature, plans, flaws } => self.record(Record::CacheRead {
+                run,
+                signature: signature.clone(),
+                plans: plans.clone(),
+                flaws: flaws.clone(),
+            }),
             Msg::SolveFinished(Ok(s)) => {
                 for ex in &s.exchanges {
                     self.record(Record::Llm { run, exchange: ex.clone() });
@@ -319,6 +325,23 @@ impl Executor {
                 }
                 reply.send(decision);
             }
+            Command::Save { dir, scene, plan, cost, fixes } => {
+                self.input("save", dir.clone());
+                let tx = self.tx.clone();
+                tokio::task::spawn_blocking(move || {
+                    let msg = match save_run(&dir, &scene, &plan, cost, fixes.as_ref()) {
+                        Ok(files) => Msg::Log(format!("wrote {}", files.join(", "))),
+                        Err(e) => Msg::Error(format!("saving to {dir} failed: {e}")),
+                    };
+                    let _ = tx.send(msg);
+                });
+            }
+            Command::Unreject { signature, key } => {
+                self.input("reoffer", key.clone());
+                if let Ok(mut m) = self.memory.lock() {
+                    m.forget(&signature, &key);
+                }
+            }
             Command::CancelSolve => {
                 self.input("cancel", String::new());
                 if let Some(c) = &self.cancel {
@@ -331,7 +354,14 @@ impl Executor {
                 let provider = (self.provider)(&CancelToken::new());
                 tokio::task::spawn_blocking(move || {
                     let result = parse_goal(provider.as_ref(), &scene, &text, &tx);
-                    let _ = tx.send(Msg::GoalParsed { text, result });
+                    let holding = match &result {
+                        Ok(atoms) => already_true(&scene, atoms),
+                        Err(_) => vec![],
+                    };
+                    let _ = tx.send(Msg::GoalParsed { text: text.clone(), result });
+                    if !holding.is_empty() {
+                        let _ = tx.send(Msg::GoalAlreadyHolds { text, atoms: holding });
+                    }
                 });
             }
             Command::StartSolve { scene, goal } => self.start_solve(scene, goal),
@@ -412,7 +442,70 @@ fn parse_goal(
     let attempts = Options::default().max_llm_attempts;
     crate::hybrid::goal::parse_goal(&domain, &problem, text, attempts, &mut ctx)
         .map(|g| g.atoms)
-        .map_err(|e| e.to_string())
+        .map_err(|e| match e {
+            // Name the provider that failed (`offline` is not a language model).
+            crate::hybrid::HybridError::Llm(e) => format!("{}: {e}", provider.name()),
+            e => e.to_string(),
+        })
+}
+
+/// Writes `plan.ipc` (and, with `fixes`, the patched `domain.pddl` and `problem.pddl`) into a
+/// new folder `dir`; never replaces an existing file.
+fn save_run(
+    dir: &str,
+    scene: &SceneRef,
+    plan: &[String],
+    cost: i64,
+    fixes: Option<&crate::pddl::patch::FixSet>,
+) -> Result<Vec<String>, String> {
+    use std::io::Write as _;
+    let dir = std::path::Path::new(dir);
+    std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+    let mut files: Vec<(std::path::PathBuf, String)> = Vec::new();
+    let mut text = plan.join("\n");
+    text.push_str(&format!("\n; cost = {cost} ({})\n", scene.label));
+    files.push((dir.join("plan.ipc"), text));
+    if let Some(f) = fixes {
+        let (d, p) =
+            load_files(&scene.domain_path, &scene.problem_path).map_err(|e| e.to_string())?;
+        let (d2, p2) = crate::pddl::patch::apply(&d, &p, f).map_err(|e| e.to_string())?;
+        files.push((dir.join("domain.pddl"), crate::pddl::printer::print_domain(&d2)));
+        files.push((dir.join("problem.pddl"), crate::pddl::printer::print_problem(&p2)));
+    }
+    let mut written = Vec::new();
+    for (path, body) in files {
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        f.write_all(body.as_bytes())
+            .and_then(|_| f.sync_all())
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        written.push(path.display().to_string());
+    }
+    Ok(written)
+}
+
+/// The atoms of `atoms` that hold in the scene's initial state, when every one of them does
+/// (such a goal is reached by the empty plan).
+fn already_true(scene: &SceneRef, atoms: &[String]) -> Vec<String> {
+    let Ok((domain, problem)) = load_files(&scene.domain_path, &scene.problem_path) else {
+        return vec![];
+    };
+    let Ok(g) = crate::ground::ground(&domain, &problem) else { return vec![] };
+    let init: std::collections::HashSet<&str> = g
+        .task
+        .init
+        .iter()
+        .filter_map(|f| g.task.facts.get(*f as usize))
+        .map(String::as_str)
+        .collect();
+    if !atoms.is_empty() && atoms.iter().all(|a| init.contains(a.as_str())) {
+        atoms.to_vec()
+    } else {
+        vec![]
+    }
 }
 
 /// The goal condition of confirmed atoms.
@@ -431,6 +524,7 @@ pub fn summary(out: Outcome) -> RunSummary {
         feedback: out.feedback.iter().map(|f| f.id.clone()).collect(),
         fixes: out.fixes.iter().map(|p| p.id.clone()).collect(),
         exchanges: out.exchanges,
+        sim_unbound: None,
     }
 }
 
@@ -458,6 +552,13 @@ fn solve(
         Some(p) => Some(Cache::open(p).map_err(|e| format!("cache {}: {e}", p.display()))?),
         None => None,
     };
+    if let Some(c) = &cache {
+        let signature = crate::hybrid::signature::problem_signature(&problem);
+        let read = |e: crate::cache::CacheError| format!("cache: {e}");
+        let plans = c.plans_for(&signature).map_err(read)?;
+        let flaws = c.flaws_for(&signature).map_err(read)?;
+        let _ = tx.send(Msg::CacheRead { signature, plans, flaws });
+    }
     let mut approver = TuiApprover::new(tx.clone());
     let events_tx = tx.clone();
     let mut events = move |e: &Event| {
@@ -477,7 +578,30 @@ fn solve(
     if let Ok(mut m) = memory.lock() {
         *m = ctx.memory.clone();
     }
-    result.map(summary).map_err(|e| e.to_string())
+    let domain_name = input.domain.name.to_string();
+    result
+        .map(summary)
+        .map(|mut s| {
+            s.sim_unbound = sim_unbound(&domain_name, &s.plan);
+            s
+        })
+        .map_err(|e| e.to_string())
+}
+
+/// Why the bundled simulator scene cannot execute `plan`: an action its skill table does not
+/// bind. `None` when every step has a skill.
+fn sim_unbound(domain: &str, plan: &[String]) -> Option<String> {
+    let skills = match crate::sim::SkillTable::cube_black_dot() {
+        Ok(s) => s,
+        Err(e) => return Some(format!("the simulator's skill table: {e}")),
+    };
+    let missing = plan.iter().find_map(|step| {
+        let name = step.trim_start_matches('(').split_whitespace().next()?.to_string();
+        skills.skill(&name).is_none().then_some(name)
+    })?;
+    Some(format!(
+        "no simulator scene binds the {domain} domain (no skill for `{missing}`), so s is not offered"
+    ))
 }
 
 /// Executes `plan` on the simulated Panda (bundled tabletop scene and skill table), paced to
@@ -652,6 +776,9 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
     let mut model = Model::new(config.domains.clone(), &config.provider_name);
     model.cache.path = config.cache_path.as_ref().map(|p| p.display().to_string());
     model.session_path = config.recorder.as_ref().map(|r| r.path().display().to_string());
+    model.save_root = directories::ProjectDirs::from("", "", "cogent")
+        .map(|d| d.data_dir().join("saved").display().to_string())
+        .unwrap_or_else(|| "cogent-saved".into());
     let mut exec = Executor {
         tx,
         provider: config.provider,
@@ -666,7 +793,12 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
         last_scene: None,
         sim_cancel: None,
     };
+    let wait_tx = exec.tx.clone();
+    crate::llm::transport::set_wait_observer(Some(Arc::new(move |n| {
+        let _ = wait_tx.send(Msg::Waiting(n.message()));
+    })));
     let result = rt.block_on(event_loop(&mut model, &mut exec, &mut rx, config.tick));
+    crate::llm::transport::set_wait_observer(None);
     // Unblock a loop still waiting for an answer, and stop its search.
     if let Some(c) = &exec.cancel {
         c.cancel();
@@ -694,6 +826,7 @@ fn summary_of_record(o: &OutcomeRecord) -> RunSummary {
         feedback: o.feedback.clone(),
         fixes: o.fixes.clone(),
         exchanges: vec![],
+        sim_unbound: None,
     }
 }
 
