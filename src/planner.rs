@@ -13,7 +13,7 @@ use crate::search::{self, CancelToken, LimitKind, Limits, Outcome, Progress, Sea
 use crate::validate::{self, PlanStep, ValidationReport};
 
 /// How a planner run ended (a contract: `cogent plan --json` prints these names).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Status {
     Solved,
@@ -30,6 +30,12 @@ impl Status {
             Status::Exhausted => "exhausted",
             Status::Limit => "limit",
         }
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
     }
 }
 

@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::sync::Mutex;
 
-use cogent::cache::Cache;
+use cogent::cache::{Cache, EntryKind};
 use cogent::commonsense::Offline;
 use cogent::hybrid::approve::{ApproveAll, ApproveNone};
 use cogent::hybrid::{self, Approver, Branch, Context, Decision, Event, Input, Options, Outcome};
@@ -64,9 +64,7 @@ fn beer_review_flags_the_open_fridge_and_the_fixed_plan_closes_it() {
     assert!(out.validated);
     assert_valid(&beer, &out.plan);
     assert!(out.cached);
-    assert!(events
-        .iter()
-        .any(|e| matches!(e, Event::CacheWrite { table, .. } if table == "known_plans")));
+    assert!(events.iter().any(|e| matches!(e, Event::CacheWrite { table: EntryKind::Plan, .. })));
     // Again: branch 1, no LLM call.
     let (again, _) = run(&beer, &Offline::new(), Some(&cache), &mut ApproveAll);
     assert_eq!(again.branch, Branch::CachedPlan);
@@ -386,9 +384,8 @@ fn subgoals_rescue_a_search_that_hits_its_limit_and_the_plan_validates() {
         memory: hybrid::Memory::default(),
     };
     let out = hybrid::get_plan(&cube, &options, &mut ctx).unwrap();
-    let asked = events
-        .iter()
-        .any(|e| matches!(e, Event::LlmRequest { mode, .. } if mode == "suggest-subgoals"));
+    let asked =
+        events.iter().any(|e| matches!(e, Event::LlmRequest { mode: Mode::SuggestSubgoals, .. }));
     assert!(asked, "the limit led to a subgoal request");
     println!("branch {:?}, {} steps", out.branch, out.plan.len());
     assert!(

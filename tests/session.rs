@@ -53,7 +53,7 @@ fn sample_records(run: u32) -> Vec<Record> {
         Record::Event {
             run,
             event: Event::LlmRequest {
-                mode: "review-commonsense".into(),
+                mode: Mode::ReviewCommonsense,
                 prompt_sha: "aa".into(),
                 prompt: "review this".into(),
             },
@@ -61,7 +61,7 @@ fn sample_records(run: u32) -> Vec<Record> {
         Record::Event {
             run,
             event: Event::LlmResponse {
-                mode: "review-commonsense".into(),
+                mode: Mode::ReviewCommonsense,
                 model: "offline".into(),
                 text: "{\"ok\":false}".into(),
                 ms: 1,
@@ -70,7 +70,7 @@ fn sample_records(run: u32) -> Vec<Record> {
         Record::Event {
             run,
             event: Event::LlmRequest {
-                mode: "REVIEW_COMMONSENSE".into(),
+                mode: Mode::ReviewCommonsense,
                 prompt_sha: "bb".into(),
                 prompt: "again".into(),
             },
@@ -354,4 +354,41 @@ fn cogent_replay_exit_codes() {
     let out = std::process::Command::new(bin).arg("replay").arg(&bad).output().expect("run");
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad.jsonl:1"));
+}
+
+#[test]
+fn events_of_older_recordings_read_with_any_mode_spelling() {
+    for spelling in ["review-commonsense", "review_commonsense", "REVIEW_COMMONSENSE"] {
+        let line = format!(
+            r#"{{"event":"llm-request","mode":"{spelling}","prompt_sha":"aa","prompt":"p"}}"#
+        );
+        let e: Event = serde_json::from_str(&line).expect("reads");
+        assert!(matches!(e, Event::LlmRequest { mode: Mode::ReviewCommonsense, .. }), "{e:?}");
+        // Written back in the one spelling.
+        assert!(serde_json::to_string(&e).unwrap().contains(r#""mode":"review-commonsense""#));
+    }
+    let bad = r#"{"event":"cache-lookup","table":"known_rows","hit":true}"#;
+    let err = serde_json::from_str::<Event>(bad).unwrap_err().to_string();
+    assert!(err.contains("unknown cache table `known_rows`"), "{err}");
+}
+
+#[test]
+fn shipped_sessions_events_round_trip_byte_identical() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+    let mut lines = 0;
+    for entry in std::fs::read_dir(&dir).expect("sessions/ is shipped") {
+        let path = entry.expect("entry").path();
+        let text = std::fs::read_to_string(&path).expect("readable");
+        for (i, line) in text.lines().enumerate() {
+            let r: Record = serde_json::from_str(line)
+                .unwrap_or_else(|e| panic!("{}:{}: {e}", path.display(), i + 1));
+            if !matches!(r, Record::Event { .. }) {
+                continue;
+            }
+            let again = serde_json::to_string(&r).expect("json");
+            assert_eq!(again, line, "{}:{}", path.display(), i + 1);
+            lines += 1;
+        }
+    }
+    assert!(lines > 0, "no event line was checked");
 }

@@ -5,8 +5,11 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use cogent::cache::EntryKind;
 use cogent::hybrid::{Branch, Decision, Event, Feedback, PatchProposal};
+use cogent::llm::Mode;
 use cogent::pddl::patch::{Fix, FixSet, ParamSpec};
+use cogent::planner::Status;
 use cogent::tui::model::*;
 use cogent::tui::msg::{JointSample, Msg, Reply, SimSample, SimUpdate};
 use cogent::tui::update::{update, Command};
@@ -158,8 +161,8 @@ fn solving() -> Model {
     assert!(matches!(cmds.as_slice(), [Command::StartSolve { .. }]), "{cmds:?}");
     for e in [
         Event::Signature { signature: "9f2c4e1a77b0d3e5aa01".into(), domain_fp: "fp1".into() },
-        Event::CacheLookup { table: "known_plans".into(), hit: false },
-        Event::CacheLookup { table: "known_flaws".into(), hit: false },
+        Event::CacheLookup { table: EntryKind::Plan, hit: false },
+        Event::CacheLookup { table: EntryKind::Flaw, hit: false },
         Event::SolverStarted { purpose: "initial".into(), search: "astar(hmax)".into() },
     ] {
         update(&mut m, Msg::Hybrid(e));
@@ -184,7 +187,7 @@ fn finish_initial(m: &mut Model) {
     update(
         m,
         Msg::Hybrid(Event::SolverFinished {
-            status: "solved".into(),
+            status: Status::Solved,
             cost: Some(6),
             plan_len: 6,
             expanded: 975,
@@ -195,7 +198,7 @@ fn finish_initial(m: &mut Model) {
     update(
         m,
         Msg::Hybrid(Event::LlmRequest {
-            mode: "REVIEW_COMMONSENSE".into(),
+            mode: Mode::ReviewCommonsense,
             prompt_sha: "ab12cd34ef56ab12cd34".into(),
             prompt: "review".into(),
         }),
@@ -203,7 +206,7 @@ fn finish_initial(m: &mut Model) {
     update(
         m,
         Msg::Hybrid(Event::LlmResponse {
-            mode: "REVIEW_COMMONSENSE".into(),
+            mode: Mode::ReviewCommonsense,
             model: "offline".into(),
             text: "{}".into(),
             ms: 3,
@@ -248,7 +251,7 @@ fn approved() -> Model {
     update(
         &mut m,
         Msg::Hybrid(Event::CacheWrite {
-            table: "known_plans".into(),
+            table: EntryKind::Plan,
             signature: "9f2c4e1a77b0d3e5aa01".into(),
         }),
     );
@@ -275,7 +278,7 @@ fn patch_pending() -> Model {
     update(
         &mut m,
         Msg::Hybrid(Event::SolverFinished {
-            status: "unsolvable".into(),
+            status: Status::Unsolvable,
             cost: None,
             plan_len: 0,
             expanded: 31,

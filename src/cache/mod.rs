@@ -108,6 +108,21 @@ pub enum EntryKind {
     Flaw,
 }
 
+impl EntryKind {
+    /// The table the entry is in, as events and the TUI name it.
+    pub fn table(self) -> &'static str {
+        match self {
+            EntryKind::Plan => "known_plans",
+            EntryKind::Flaw => "known_flaws",
+        }
+    }
+
+    /// The kind whose [`table`](EntryKind::table) is `name`.
+    pub fn from_table(name: &str) -> Option<EntryKind> {
+        [EntryKind::Plan, EntryKind::Flaw].into_iter().find(|k| k.table() == name)
+    }
+}
+
 /// One line of `cogent cache list`.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct EntrySummary {

@@ -4,7 +4,7 @@ use super::events::{Branch, Event, PatchProposal};
 use super::review::review_repaired;
 use super::run::{HybridError, Input, Run, Verdict};
 use super::signature::domain_fingerprint;
-use crate::cache::{KnownFlaw, KnownPlan, PlanSource};
+use crate::cache::{EntryKind, KnownFlaw, KnownPlan, PlanSource};
 use crate::pddl::patch;
 use crate::pddl::{Domain, Problem};
 use crate::planner::Status;
@@ -20,19 +20,19 @@ pub(super) fn lookup(run: &mut Run, input: &Input) -> Result<Option<Verdict>, Hy
     }
     // Branch 2: a known flaw of this domain for this signature.
     let flaw = cache.get_flaw(&run.sig, &run.fp)?;
-    run.emit(Event::CacheLookup { table: "known_flaws".into(), hit: flaw.is_some() });
+    run.emit(Event::CacheLookup { table: EntryKind::Flaw, hit: flaw.is_some() });
     let Some(flaw) = flaw else { return Ok(None) };
     match patch::apply(domain, problem, &flaw.fixes) {
         Ok((d2, p2)) => known_flaw(run, input, &flaw, &d2, &p2, &plans).map(Some),
         Err(e) => {
-            stale(run, "known_flaws", format!("the cached fixes no longer apply: {e}"));
+            stale(run, EntryKind::Flaw, format!("the cached fixes no longer apply: {e}"));
             Ok(None)
         }
     }
 }
 
-fn stale(run: &mut Run, table: &str, reason: String) {
-    run.emit(Event::StaleCacheEntry { table: table.into(), reason });
+fn stale(run: &mut Run, table: EntryKind, reason: String) {
+    run.emit(Event::StaleCacheEntry { table, reason });
 }
 
 /// Branch 1: the cached plan for this domain, when it still validates.
@@ -43,7 +43,7 @@ fn known_plan(
     plans: &[KnownPlan],
 ) -> Option<Verdict> {
     let hit = plans.iter().find(|p| p.domain_fp == run.fp);
-    run.emit(Event::CacheLookup { table: "known_plans".into(), hit: hit.is_some() });
+    run.emit(Event::CacheLookup { table: EntryKind::Plan, hit: hit.is_some() });
     let entry = hit?;
     if let Some(cost) = run.check_plan(domain, problem, &entry.plan) {
         let mut v = Verdict::new(Branch::CachedPlan).with_plan(entry.plan.clone(), cost);
@@ -52,7 +52,7 @@ fn known_plan(
     }
     stale(
         run,
-        "known_plans",
+        EntryKind::Plan,
         "the cached plan no longer validates against this domain and problem".into(),
     );
     None

@@ -3,6 +3,29 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::cache::EntryKind;
+use crate::llm::Mode;
+use crate::planner::Status;
+
+/// Cache tables travel in events by their table names (`known_plans`, `known_flaws`).
+mod table {
+    use crate::cache::EntryKind;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(kind: &EntryKind, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(kind.table())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<EntryKind, D::Error> {
+        let name = String::deserialize(d)?;
+        EntryKind::from_table(&name).ok_or_else(|| {
+            serde::de::Error::custom(format!(
+                "unknown cache table `{name}` (expected known_plans or known_flaws)"
+            ))
+        })
+    }
+}
+
 /// Which branch of GetPlan produced the result (a contract: `cogent solve --json` prints it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -100,9 +123,17 @@ pub enum Event {
     /// The problem signature and domain fingerprint were computed.
     Signature { signature: String, domain_fp: String },
     /// A cache lookup.
-    CacheLookup { table: String, hit: bool },
+    CacheLookup {
+        #[serde(with = "table")]
+        table: EntryKind,
+        hit: bool,
+    },
     /// A cached entry did not re-validate against the current domain and was skipped.
-    StaleCacheEntry { table: String, reason: String },
+    StaleCacheEntry {
+        #[serde(with = "table")]
+        table: EntryKind,
+        reason: String,
+    },
     /// The loop entered a branch.
     Branch { branch: Branch },
     /// A solver run starts (`purpose`: "initial", "fixed-plan", "repair", "known-flaw", "subgoal").
@@ -117,13 +148,13 @@ pub enum Event {
         elapsed_ms: u64,
     },
     /// A solver run ended (`status`: solved / unsolvable / exhausted / limit).
-    SolverFinished { status: String, cost: Option<u64>, plan_len: usize, expanded: u64, ms: u64 },
+    SolverFinished { status: Status, cost: Option<u64>, plan_len: usize, expanded: u64, ms: u64 },
     /// A request to the language model (or the offline provider).
-    LlmRequest { mode: String, prompt_sha: String, prompt: String },
+    LlmRequest { mode: Mode, prompt_sha: String, prompt: String },
     /// Its reply (raw text, as received).
-    LlmResponse { mode: String, model: String, text: String, ms: u64 },
+    LlmResponse { mode: Mode, model: String, text: String, ms: u64 },
     /// An LLM reply was rejected (schema, names, validation) and maybe retried.
-    LlmRejected { mode: String, reason: String },
+    LlmRejected { mode: Mode, reason: String },
     /// A plan went through the validator.
     Validation { plan: Vec<String>, valid: bool, detail: String },
     /// Review feedback produced.
@@ -133,7 +164,11 @@ pub enum Event {
     /// The approver answered.
     Approval { item: String, decision: Decision, by: String },
     /// Something was written to a cache.
-    CacheWrite { table: String, signature: String },
+    CacheWrite {
+        #[serde(with = "table")]
+        table: EntryKind,
+        signature: String,
+    },
     /// Free-form progress note.
     Log { message: String },
 }

@@ -43,7 +43,7 @@ pub fn parse_goal(
         "goal_text": text,
     });
     (ctx.events)(&Event::LlmRequest {
-        mode: Mode::ParseGoal.name().into(),
+        mode: Mode::ParseGoal,
         prompt_sha: req.prompt_sha.clone(),
         prompt: req.prompt.clone(),
     });
@@ -61,7 +61,7 @@ pub fn parse_goal(
     for ex in &log {
         if let Some(text) = &ex.response {
             (ctx.events)(&Event::LlmResponse {
-                mode: ex.mode.name().into(),
+                mode: ex.mode,
                 model: ex.model.clone(),
                 text: text.clone(),
                 ms: ex.millis,

@@ -16,7 +16,7 @@ use serde::Serialize;
 use super::events::{Approver, Branch, Event, Feedback, PatchProposal};
 use super::signature::{domain_fingerprint, problem_signature};
 use super::{cached, repair, review, subgoals};
-use crate::cache::{now_rfc3339, Cache, CacheError, KnownFlaw, KnownPlan, PlanSource};
+use crate::cache::{now_rfc3339, Cache, CacheError, EntryKind, KnownFlaw, KnownPlan, PlanSource};
 use crate::llm::reply;
 use crate::llm::{complete_typed_logged, Exchange, LlmError, LlmRequest, Mode, Provider};
 use crate::pddl::printer::{print_domain, print_problem};
@@ -302,7 +302,7 @@ impl<'a, 'b> Run<'a, 'b> {
             report = planner::plan(domain, problem, &fallback, &cancel, &mut progress)?;
         }
         self.emit(Event::SolverFinished {
-            status: report.status.as_str().to_string(),
+            status: report.status,
             cost: report.cost.map(|c| c.max(0) as u64),
             plan_len: report.plan.len(),
             expanded: report.expanded,
@@ -356,7 +356,7 @@ impl<'a, 'b> Run<'a, 'b> {
         let mut req = rendered.request();
         req.context = context;
         self.emit(Event::LlmRequest {
-            mode: mode.name().to_string(),
+            mode,
             prompt_sha: req.prompt_sha.clone(),
             prompt: req.prompt.clone(),
         });
@@ -385,7 +385,7 @@ impl<'a, 'b> Run<'a, 'b> {
             match (&ex.response, &ex.error) {
                 (Some(text), _) => {
                     let e = Event::LlmResponse {
-                        mode: ex.mode.name().to_string(),
+                        mode: ex.mode,
                         model: ex.model.clone(),
                         text: text.clone(),
                         ms: ex.millis,
@@ -393,10 +393,7 @@ impl<'a, 'b> Run<'a, 'b> {
                     (self.ctx.events)(&e);
                 }
                 (None, Some(err)) => {
-                    let e = Event::LlmRejected {
-                        mode: ex.mode.name().to_string(),
-                        reason: err.clone(),
-                    };
+                    let e = Event::LlmRejected { mode: ex.mode, reason: err.clone() };
                     (self.ctx.events)(&e);
                 }
                 (None, None) => {}
@@ -415,7 +412,7 @@ impl<'a, 'b> Run<'a, 'b> {
 
     /// Reports a model answer the loop could not use (every LLM failure passes here).
     pub fn llm_failed(&mut self, mode: Mode, reason: &str) {
-        self.emit(Event::LlmRejected { mode: mode.name().into(), reason: reason.to_string() });
+        self.emit(Event::LlmRejected { mode, reason: reason.to_string() });
     }
 
     pub fn model(&self) -> Option<String> {
@@ -443,7 +440,7 @@ impl<'a, 'b> Run<'a, 'b> {
     pub fn cache_plan(&mut self, row: KnownPlan) -> Result<bool, HybridError> {
         let Some(cache) = self.ctx.cache else { return Ok(false) };
         cache.put_plan(&row)?;
-        self.emit(Event::CacheWrite { table: "known_plans".into(), signature: self.sig.clone() });
+        self.emit(Event::CacheWrite { table: EntryKind::Plan, signature: self.sig.clone() });
         Ok(true)
     }
 
@@ -451,7 +448,7 @@ impl<'a, 'b> Run<'a, 'b> {
     pub fn cache_flaw(&mut self, row: KnownFlaw) -> Result<bool, HybridError> {
         let Some(cache) = self.ctx.cache else { return Ok(false) };
         cache.put_flaw(&row)?;
-        self.emit(Event::CacheWrite { table: "known_flaws".into(), signature: self.sig.clone() });
+        self.emit(Event::CacheWrite { table: EntryKind::Flaw, signature: self.sig.clone() });
         Ok(true)
     }
 }

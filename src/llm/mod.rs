@@ -29,18 +29,26 @@ pub use reply::{
 pub use transport::{CancelFlag, Transport, TransportConfig, TransportError};
 
 /// The query modes of the seed's Algorithm 1, plus goal parsing and subgoal suggestion.
+///
+/// Serialised by the kebab-case [`name`](Mode::name); the snake-case and upper-case spellings
+/// of older recordings are read too.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Mode {
     /// REVIEW_COMMONSENSE(problem, plan): does the plan violate an unstated household norm?
+    #[serde(alias = "review_commonsense", alias = "REVIEW_COMMONSENSE")]
     ReviewCommonsense,
     /// GENERATE_FIXED_PLAN(problem, plan, feedback): a corrected plan.
+    #[serde(alias = "generate_fixed_plan", alias = "GENERATE_FIXED_PLAN")]
     GenerateFixedPlan,
     /// GAP_ANALYSIS_FOR_DOMAIN(problem, domain, error): why is the task unsolvable, and the fix.
+    #[serde(alias = "gap_analysis_for_domain", alias = "GAP_ANALYSIS_FOR_DOMAIN")]
     GapAnalysisForDomain,
     /// PARSE_GOAL(text, domain, objects): goal atoms.
+    #[serde(alias = "parse_goal", alias = "PARSE_GOAL")]
     ParseGoal,
     /// SUGGEST_SUBGOALS(problem, domain, search status): ordered subgoals and preconditions.
+    #[serde(alias = "suggest_subgoals", alias = "SUGGEST_SUBGOALS")]
     SuggestSubgoals,
 }
 

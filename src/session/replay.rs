@@ -41,21 +41,12 @@ pub struct RecordedRun {
 pub enum ReplayError {
     #[error("record of run {run} before that run started")]
     Orphan { run: u32 },
-    #[error("run {run}: unknown LLM mode `{mode}` in the recording")]
-    UnknownMode { run: u32, mode: String },
-}
-
-fn mode_of(run: u32, s: &str) -> Result<Mode, ReplayError> {
-    Mode::from_name(s)
-        .or_else(|| Mode::from_name(&s.to_ascii_lowercase()))
-        .or_else(|| Mode::from_name(&s.to_ascii_lowercase().replace('_', "-")))
-        .ok_or_else(|| ReplayError::UnknownMode { run, mode: s.to_string() })
 }
 
 /// The exchanges of a run's events: each request paired with the reply that followed it (a
 /// request without a reply is a recorded failure).
 pub fn exchanges_from_events<'a>(
-    run: u32,
+    _run: u32,
     events: impl IntoIterator<Item = &'a Event>,
     provider: &str,
 ) -> Result<Vec<Exchange>, ReplayError> {
@@ -64,7 +55,7 @@ pub fn exchanges_from_events<'a>(
     for e in events {
         match e {
             Event::LlmRequest { mode, prompt_sha, prompt } => {
-                let mode = mode_of(run, mode)?;
+                let mode = *mode;
                 let attempt = attempts.entry(mode).or_insert(0);
                 *attempt += 1;
                 out.push(Exchange {
@@ -82,7 +73,7 @@ pub fn exchanges_from_events<'a>(
                 });
             }
             Event::LlmResponse { mode, model, text, ms } => {
-                let mode = mode_of(run, mode)?;
+                let mode = *mode;
                 if let Some(ex) =
                     out.iter_mut().rev().find(|x| x.mode == mode && x.response.is_none())
                 {

@@ -557,12 +557,13 @@ fn on_event(model: &mut Model, event: Event, cmds: &mut Vec<Command>) {
             Some((Level::Info, l))
         }
         Event::CacheLookup { table, hit } => {
+            let table = table.table().to_string();
             let l = format!("{table}: {}", if hit { "hit" } else { "miss" });
             run.lookups.push((table, hit));
             Some((Level::Info, l))
         }
         Event::StaleCacheEntry { table, reason } => {
-            Some((Level::Warn, format!("stale {table} entry skipped: {reason}")))
+            Some((Level::Warn, format!("stale {} entry skipped: {reason}", table.table())))
         }
         Event::Branch { branch } => {
             run.branch = Some(branch);
@@ -600,17 +601,20 @@ fn on_event(model: &mut Model, event: Event, cmds: &mut Vec<Command>) {
                 s.elapsed_ms = ms;
             }
             let purpose = run.solver.as_ref().map(|s| s.purpose.clone()).unwrap_or_default();
+            let status = status.to_string();
             run.runs.push(SolverRun { purpose, status, cost, plan_len, expanded, ms });
             Some((Level::Info, l))
         }
         Event::LlmRequest { mode, prompt_sha, .. } => {
             let l = format!("LLM {mode} request (prompt {})", short(&prompt_sha));
+            let mode = mode.to_string();
             run.llm.push(LlmCall { mode, prompt_sha, model: None, ms: None, rejected: None });
             Some((Level::Info, l))
         }
         Event::LlmResponse { mode, model: m, ms, .. } => {
             let l = format!("LLM {mode} reply from {m} in {ms} ms");
-            if let Some(c) = run.llm.iter_mut().rev().find(|c| c.mode == mode && c.model.is_none())
+            if let Some(c) =
+                run.llm.iter_mut().rev().find(|c| c.mode == mode.name() && c.model.is_none())
             {
                 c.model = Some(m);
                 c.ms = Some(ms);
@@ -618,7 +622,7 @@ fn on_event(model: &mut Model, event: Event, cmds: &mut Vec<Command>) {
             Some((Level::Info, l))
         }
         Event::LlmRejected { mode, reason } => {
-            if let Some(c) = run.llm.iter_mut().rev().find(|c| c.mode == mode) {
+            if let Some(c) = run.llm.iter_mut().rev().find(|c| c.mode == mode.name()) {
                 c.rejected = Some(reason.clone());
             }
             Some((Level::Warn, format!("LLM {mode} reply rejected: {reason}")))
@@ -650,6 +654,7 @@ fn on_event(model: &mut Model, event: Event, cmds: &mut Vec<Command>) {
             Some((Level::Info, format!("{item} {} by {by}", decision_word(&decision))))
         }
         Event::CacheWrite { table, signature } => {
+            let table = table.table().to_string();
             let l = format!("cached in {table}: {}", short(&signature));
             run.cache_writes.push((table, signature));
             model.cache.loaded = false;
