@@ -948,7 +948,7 @@ fn no_written_byte_holds_an_api_key_or_auth_header() {
                     })
                     .expect("config");
                 let provider = cfg
-                    .build_provider(&cfg.provider, cogent::llm::transport::CancelFlag::new())
+                    .build_provider(&cfg.provider, cogent::cancel::CancelToken::new())
                     .expect("provider")
                     .expect("a network provider");
                 let (domain, problem) = task("beer", "problem.pddl");

@@ -10,15 +10,16 @@ use std::net::{TcpListener, TcpStream};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use cogent::cancel::CancelToken;
 use cogent::llm::anthropic::{AnthropicConfig, AnthropicProvider};
 use cogent::llm::config::{ApiKey, LlmConfig, ProviderKind};
 use cogent::llm::openai::{self, OpenAiConfig, OpenAiProvider};
 use cogent::llm::prompt::{self, PromptSet};
 use cogent::llm::reply::normalize_step;
 use cogent::llm::{
-    complete_typed, complete_typed_logged, parse_reply, CancelFlag, Exchange, FixedPlanReply,
-    GapAnalysisReply, LlmError, LlmRequest, Mode, ParseGoalReply, Provider, Reply, ReplyError,
-    ReviewReply, SubgoalsReply, TransportConfig, TransportError,
+    complete_typed, complete_typed_logged, parse_reply, Exchange, FixedPlanReply, GapAnalysisReply,
+    LlmError, LlmRequest, Mode, ParseGoalReply, Provider, Reply, ReplyError, ReviewReply,
+    SubgoalsReply, TransportConfig, TransportError,
 };
 use cogent::pddl::patch::Fix;
 use serde_json::{json, Value};
@@ -322,7 +323,7 @@ enum Wire {
     OpenAi,
 }
 
-fn provider(wire: Wire, base: &str, t: TransportConfig, cancel: CancelFlag) -> Box<dyn Provider> {
+fn provider(wire: Wire, base: &str, t: TransportConfig, cancel: CancelToken) -> Box<dyn Provider> {
     match wire {
         Wire::Anthropic => Box::new(
             AnthropicProvider::new(
@@ -397,7 +398,7 @@ fn assert_no_key(what: &str, text: &str) {
 #[test]
 fn anthropic_wire_format_and_seed_gap_reply() {
     let server = Server::start(vec![ok_json(&anthropic_envelope(&seed_gap_reply()))]);
-    let p = provider(Wire::Anthropic, &server.base, fast_transport(), CancelFlag::new());
+    let p = provider(Wire::Anthropic, &server.base, fast_transport(), CancelToken::new());
     let req = gap_request();
     let (reply, log): (GapAnalysisReply, Vec<Exchange>) =
         complete_typed(p.as_ref(), &req, 2).expect("typed reply");
@@ -438,7 +439,7 @@ fn anthropic_wire_format_and_seed_gap_reply() {
 #[test]
 fn anthropic_full_fix_set_parses_to_the_fix_model() {
     let server = Server::start(vec![ok_json(&anthropic_envelope(&full_gap_reply()))]);
-    let p = provider(Wire::Anthropic, &server.base, fast_transport(), CancelFlag::new());
+    let p = provider(Wire::Anthropic, &server.base, fast_transport(), CancelToken::new());
     let (reply, _) =
         complete_typed::<GapAnalysisReply>(p.as_ref(), &gap_request(), 1).expect("reply");
     assert!(!reply.needs_follow_up());
@@ -468,7 +469,7 @@ fn anthropic_json_text_mode_tolerates_fence_and_prose() {
         transport: fast_transport(),
         ..Default::default()
     };
-    let p = AnthropicProvider::new(cfg, CancelFlag::new()).expect("provider");
+    let p = AnthropicProvider::new(cfg, CancelToken::new()).expect("provider");
     let (reply, _) = complete_typed::<ReviewReply>(&p, &review_request(), 1).expect("reply");
     assert!(!reply.is_good);
     assert_eq!(reply.feedback[0].literal, "(fridge-closed)");
@@ -482,20 +483,20 @@ fn anthropic_json_text_mode_tolerates_fence_and_prose() {
 
 #[test]
 fn anthropic_requires_a_key() {
-    let r = AnthropicProvider::new(AnthropicConfig::default(), CancelFlag::new());
+    let r = AnthropicProvider::new(AnthropicConfig::default(), CancelToken::new());
     assert!(matches!(r, Err(LlmError::MissingKey { ref var, .. }) if var == "ANTHROPIC_API_KEY"));
     let cfg = AnthropicConfig { api_key: Some(ApiKey::new(KEY)), ..Default::default() };
-    let p = AnthropicProvider::new(cfg, CancelFlag::new()).expect("provider");
+    let p = AnthropicProvider::new(cfg, CancelToken::new()).expect("provider");
     assert_no_key("AnthropicProvider Debug", &format!("{p:?}"));
     let cfg = OpenAiConfig { api_key: Some(ApiKey::new(KEY)), ..Default::default() };
-    let p = OpenAiProvider::new(cfg, CancelFlag::new()).expect("provider");
+    let p = OpenAiProvider::new(cfg, CancelToken::new()).expect("provider");
     assert_no_key("OpenAiProvider Debug", &format!("{p:?}"));
 }
 
 #[test]
 fn openai_wire_format_and_beer_review() {
     let server = Server::start(vec![ok_json(&openai_envelope(&beer_review().to_string()))]);
-    let p = provider(Wire::OpenAi, &server.base, fast_transport(), CancelFlag::new());
+    let p = provider(Wire::OpenAi, &server.base, fast_transport(), CancelToken::new());
     let req = review_request();
     let (reply, log) = complete_typed::<ReviewReply>(p.as_ref(), &req, 1).expect("reply");
     let r = &server.requests()[0];
@@ -523,7 +524,7 @@ fn openai_without_key_sends_no_authorization() {
         transport: fast_transport(),
         ..Default::default()
     };
-    let p = OpenAiProvider::new(cfg, CancelFlag::new()).expect("provider");
+    let p = OpenAiProvider::new(cfg, CancelToken::new()).expect("provider");
     let req = prompt::render(
         Mode::GenerateFixedPlan,
         &[("domain", "d"), ("problem", "p"), ("plan", "(a)"), ("feedback", "(fridge-closed)")],
@@ -552,7 +553,7 @@ fn openai_falls_back_when_json_schema_is_refused() {
         transport: fast_transport(),
         ..Default::default()
     };
-    let p = OpenAiProvider::new(cfg, CancelFlag::new()).expect("provider");
+    let p = OpenAiProvider::new(cfg, CancelToken::new()).expect("provider");
     let req = prompt::render(
         Mode::ParseGoal,
         &[("domain", "d"), ("objects", "beer-bottle"), ("goal_text", "beer on the table")],
@@ -855,7 +856,7 @@ fn fault_matrix_both_wire_formats() {
                     t.timeout = Duration::from_millis(400);
                     t.max_retries = 1;
                 }
-                let p = provider(wire, &server.base, t, CancelFlag::new());
+                let p = provider(wire, &server.base, t, CancelToken::new());
                 let mut log = Vec::new();
                 let started = Instant::now();
                 let r = complete_typed_logged::<ReviewReply, _>(
@@ -954,7 +955,7 @@ fn connection_refused_is_retried_then_reported() {
             wire,
             &format!("http://127.0.0.1:{port}"),
             fast_transport(),
-            CancelFlag::new(),
+            CancelToken::new(),
         );
         let mut log = Vec::new();
         let r = complete_typed_logged::<ReviewReply, _>(
@@ -983,7 +984,7 @@ fn wrong_schema_retry_sends_the_validation_error_back() {
             envelope(wire, &json!({"is_good": false, "feedback": []})),
             envelope(wire, &beer_review()),
         ]);
-        let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
+        let p = provider(wire, &server.base, fast_transport(), CancelToken::new());
         let req = review_request();
         let (reply, log) =
             complete_typed::<ReviewReply>(p.as_ref(), &req, 3).expect("second attempt is valid");
@@ -1031,7 +1032,7 @@ fn hallucinated_action_names_are_rejected_by_the_caller_check_and_retried() {
     for wire in [Wire::Anthropic, Wire::OpenAi] {
         let bad = json!({"plan": ["(teleport robot fridge)", "(pick-up-beer robot beer-bottle)"]});
         let server = Server::start(vec![envelope(wire, &bad), envelope(wire, &bad)]);
-        let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
+        let p = provider(wire, &server.base, fast_transport(), CancelToken::new());
         let mut log = Vec::new();
         let req = prompt::render(
             Mode::GenerateFixedPlan,
@@ -1054,7 +1055,7 @@ fn hallucinated_action_names_are_rejected_by_the_caller_check_and_retried() {
         assert!(log.iter().all(|e| e.error.as_deref().is_some_and(|m| m.contains("teleport"))));
 
         let server = Server::start(vec![envelope(wire, &bad), envelope(wire, &beer_fixed_plan())]);
-        let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
+        let p = provider(wire, &server.base, fast_transport(), CancelToken::new());
         let mut log = Vec::new();
         let ok = complete_typed_logged(p.as_ref(), &req, 2, check, &mut log)
             .expect("second reply passes");
@@ -1081,7 +1082,7 @@ fn cancellation_stops_a_backoff_sleep_and_a_request_in_flight() {
             t.retry_after_cap = Duration::from_secs(30);
             t.connect_timeout = Duration::from_secs(5);
             t.timeout = Duration::from_secs(60);
-            let cancel = CancelFlag::new();
+            let cancel = CancelToken::new();
             let p = provider(wire, &server.base, t, cancel.clone());
             let c2 = cancel.clone();
             let seen = Arc::clone(&server.requests);
@@ -1120,8 +1121,8 @@ fn cancellation_stops_a_backoff_sleep_and_a_request_in_flight() {
 
 #[test]
 fn a_linked_search_token_cancels_requests() {
-    let token = cogent::search::CancelToken::new();
-    let flag = CancelFlag::linked(token.clone());
+    let token = CancelToken::new();
+    let flag = token.clone();
     assert!(!flag.is_cancelled());
     let server = Server::start(vec![with_header(status(429, "{}"), "retry-after", "30")]);
     let mut t = fast_transport();
@@ -1140,9 +1141,9 @@ fn a_linked_search_token_cancels_requests() {
     assert!(matches!(r, Err(LlmError::Transport(TransportError::Cancelled))), "{r:?}");
     assert!(started.elapsed() < Duration::from_secs(3));
     assert!(flag.is_cancelled());
-    // And the other way: cancelling the flag stops the search too.
-    let token2 = cogent::search::CancelToken::new();
-    CancelFlag::linked(token2.clone()).cancel();
+    // And the other way: cancelling the provider's clone stops the search too.
+    let token2 = CancelToken::new();
+    token2.clone().cancel();
     assert!(token2.is_cancelled());
 }
 
@@ -1150,11 +1151,11 @@ fn a_linked_search_token_cancels_requests() {
 fn cut_off_replies_are_reported() {
     let a = json!({"model": "m", "content": [{"type": "tool_use", "name": "reply", "input": {}}], "stop_reason": "max_tokens"});
     let server = Server::start(vec![ok_json(&a)]);
-    let p = provider(Wire::Anthropic, &server.base, fast_transport(), CancelFlag::new());
+    let p = provider(Wire::Anthropic, &server.base, fast_transport(), CancelToken::new());
     assert!(matches!(p.complete(&review_request()), Err(LlmError::CutOff { .. })));
     let o = json!({"model": "m", "choices": [{"message": {"role": "assistant", "content": "{\"is_go"}, "finish_reason": "length"}]});
     let server = Server::start(vec![ok_json(&o)]);
-    let p = provider(Wire::OpenAi, &server.base, fast_transport(), CancelFlag::new());
+    let p = provider(Wire::OpenAi, &server.base, fast_transport(), CancelToken::new());
     assert!(matches!(p.complete(&review_request()), Err(LlmError::CutOff { .. })));
 }
 
@@ -1165,7 +1166,7 @@ fn cut_off_replies_are_reported() {
 fn works_from_plain_threads_and_spawn_blocking() {
     let server = Server::start(vec![ok_json(&openai_envelope(&beer_review().to_string()))]);
     let p: Arc<dyn Provider> =
-        Arc::from(provider(Wire::OpenAi, &server.base, fast_transport(), CancelFlag::new()));
+        Arc::from(provider(Wire::OpenAi, &server.base, fast_transport(), CancelToken::new()));
 
     let p1 = Arc::clone(&p);
     let plain = std::thread::spawn(move || {
@@ -1191,7 +1192,7 @@ fn works_from_plain_threads_and_spawn_blocking() {
             .expect("join");
             // A provider built, used and dropped inside spawn_blocking.
             let fresh = tokio::task::spawn_blocking(move || {
-                let p = provider(Wire::OpenAi, &base, fast_transport(), CancelFlag::new());
+                let p = provider(Wire::OpenAi, &base, fast_transport(), CancelToken::new());
                 complete_typed::<ReviewReply>(p.as_ref(), &review_request(), 1)
                     .map(|r| r.0.feedback.len())
             })
@@ -1490,9 +1491,9 @@ fn config_file_and_environment() {
     let d = LlmConfig::resolve(None, none).expect("defaults");
     assert_eq!(d.provider, ProviderKind::Offline);
     assert_eq!(d.anthropic.model, "claude-sonnet-4-5");
-    assert!(d.build_provider(&ProviderKind::Offline, CancelFlag::new()).expect("ok").is_none());
+    assert!(d.build_provider(&ProviderKind::Offline, CancelToken::new()).expect("ok").is_none());
     assert!(matches!(
-        d.build_provider(&ProviderKind::Anthropic, CancelFlag::new()),
+        d.build_provider(&ProviderKind::Anthropic, CancelToken::new()),
         Err(LlmError::MissingKey { .. })
     ));
     let replay: ProviderKind = "replay:sessions/a.jsonl".parse().expect("replay");
@@ -1535,7 +1536,7 @@ fn providers_from_config_speak_to_the_configured_base() {
     };
     let c = LlmConfig::resolve(None, env).expect("config");
     let p = c
-        .build_provider(&ProviderKind::Anthropic, CancelFlag::new())
+        .build_provider(&ProviderKind::Anthropic, CancelToken::new())
         .expect("build")
         .expect("network provider");
     assert_eq!((p.name(), p.model()), ("anthropic", "claude-sonnet-4-5"));
@@ -1557,7 +1558,7 @@ fn replay_answers_a_recorded_session_faithfully() {
         envelope(Wire::OpenAi, &json!({"is_good": "yes"})),
         envelope(Wire::OpenAi, &beer_review()),
     ]);
-    let p = provider(Wire::OpenAi, &server.base, fast_transport(), CancelFlag::new());
+    let p = provider(Wire::OpenAi, &server.base, fast_transport(), CancelToken::new());
     let req = review_request();
     let mut log = Vec::new();
     let live = complete_typed_logged::<ReviewReply, _>(p.as_ref(), &req, 3, |_| Ok(()), &mut log)
@@ -1612,7 +1613,7 @@ fn the_key_never_reaches_a_written_byte() {
     };
     let cfg = LlmConfig::resolve(Some(&cfg_path), env).expect("config");
     let p = cfg
-        .build_provider(&ProviderKind::Anthropic, CancelFlag::new())
+        .build_provider(&ProviderKind::Anthropic, CancelToken::new())
         .expect("build")
         .expect("provider");
     let mut log = Vec::new();
@@ -1717,7 +1718,7 @@ fn retry_observer_sees_each_retry_with_its_wait() {
         transport: fast_transport(),
         ..Default::default()
     };
-    let p = AnthropicProvider::new(cfg, CancelFlag::new())
+    let p = AnthropicProvider::new(cfg, CancelToken::new())
         .expect("provider")
         .with_retry_observer(Arc::new(move |n| sink.lock().expect("lock").push(n.clone())));
     p.complete(&review_request()).expect("third attempt succeeds");
@@ -1763,7 +1764,6 @@ mod through_the_loop {
     use cogent::cache::Cache;
     use cogent::hybrid::approve::ApproveAll;
     use cogent::hybrid::{self, Branch, Context, Event, Input, Options, Outcome};
-    use cogent::search::CancelToken;
 
     fn input(dir: &str) -> Option<Input> {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("domains").join(dir);
@@ -1918,7 +1918,7 @@ mod through_the_loop {
             for case in loop_cases() {
                 let reply = case.reply;
                 let server = Server::route(move |_| reply(wire));
-                let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
+                let p = provider(wire, &server.base, fast_transport(), CancelToken::new());
                 let cache = Cache::open_in_memory().expect("cache");
                 // The gap analysis alone: the review of the repaired plan (another mode, which
                 // this server does not answer) has its own test in tests/hybrid.rs.
@@ -1996,7 +1996,7 @@ mod through_the_loop {
                     _ => status(400, "unexpected mode"),
                 }
             });
-            let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
+            let p = provider(wire, &server.base, fast_transport(), CancelToken::new());
             let cache = Cache::open_in_memory().expect("cache");
             let (out, _) = run(&beer, p.as_ref(), &cache);
             assert_eq!(out.branch, Branch::ReviewedFixed, "{wire:?}");
@@ -2037,7 +2037,7 @@ mod through_the_loop {
                     &json!({"plan": ["(teleport robot fridge)", "(pick-up-beer robot beer-bottle)"]}),
                 ),
             });
-            let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
+            let p = provider(wire, &server.base, fast_transport(), CancelToken::new());
             let cache = Cache::open_in_memory().expect("cache");
             let (out, _) = run(&beer, p.as_ref(), &cache);
             assert_eq!(out.branch, Branch::ReviewedFixed, "{wire:?}");
@@ -2067,7 +2067,7 @@ mod through_the_loop {
                     &json!({"is_good": false, "feedback": [{"issue": "i", "literal": "(fridge-shut)", "reason": "r", "weight": 3}]}),
                 )
             });
-            let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
+            let p = provider(wire, &server.base, fast_transport(), CancelToken::new());
             let cache = Cache::open_in_memory().expect("cache");
             let mut sink = |_: &Event| {};
             let mut approver = ApproveAll;
@@ -2116,7 +2116,7 @@ mod through_the_loop {
                 c.delay = Duration::from_millis(delay);
                 c
             });
-            let p = provider(wire, &server.base, fast_transport(), CancelFlag::new());
+            let p = provider(wire, &server.base, fast_transport(), CancelToken::new());
             let cache = Cache::open_in_memory().expect("cache");
             for pass in 1..=3 {
                 let started = Instant::now();
@@ -2130,7 +2130,7 @@ mod through_the_loop {
         }
         // Transport overhead on loopback, no delay.
         let server = Server::start(vec![ok_json(&openai_envelope(&beer_review().to_string()))]);
-        let p = provider(Wire::OpenAi, &server.base, fast_transport(), CancelFlag::new());
+        let p = provider(Wire::OpenAi, &server.base, fast_transport(), CancelToken::new());
         let n = 200u32;
         let started = Instant::now();
         for _ in 0..n {

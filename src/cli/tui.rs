@@ -9,7 +9,7 @@ use std::time::Duration;
 use anyhow::Context;
 
 use crate::commonsense::Offline;
-use crate::llm::{CancelFlag, LlmConfig, Provider, ProviderKind};
+use crate::llm::{LlmConfig, Provider, ProviderKind};
 use crate::search::CancelToken;
 use crate::session::{Header, Recorder};
 use crate::tui::runtime::{run as run_tui, ProviderFactory, TuiConfig};
@@ -95,7 +95,7 @@ pub fn provider(llm: &str) -> anyhow::Result<(ProviderFactory, String)> {
             (Arc::new(move |_: &CancelToken| p.clone()), "replay".into())
         }
         _ => {
-            let p: Arc<dyn Provider> = match cfg.network_provider(&kind, CancelFlag::new())? {
+            let p: Arc<dyn Provider> = match cfg.network_provider(&kind, CancelToken::new())? {
                 Some(p) => Arc::from(p),
                 None => anyhow::bail!("cannot build the {kind} provider"),
             };

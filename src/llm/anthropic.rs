@@ -6,8 +6,9 @@
 use serde_json::{json, Value};
 
 use super::config::ApiKey;
-use super::transport::{CancelFlag, Header, Transport, TransportConfig};
+use super::transport::{Header, Transport, TransportConfig};
 use super::{LlmError, LlmRequest, LlmResponse, Provider, Usage};
+use crate::cancel::CancelToken;
 
 /// Default API base.
 pub const DEFAULT_BASE_URL: &str = "https://api.anthropic.com";
@@ -62,7 +63,7 @@ pub struct AnthropicProvider {
 
 impl AnthropicProvider {
     /// Builds the provider; fails without a key.
-    pub fn new(config: AnthropicConfig, cancel: CancelFlag) -> Result<Self, LlmError> {
+    pub fn new(config: AnthropicConfig, cancel: CancelToken) -> Result<Self, LlmError> {
         if config.api_key.as_ref().is_none_or(|k| k.expose().trim().is_empty()) {
             return Err(LlmError::MissingKey {
                 provider: "anthropic".into(),

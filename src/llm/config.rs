@@ -37,8 +37,9 @@ use serde::Deserialize;
 
 use super::anthropic::{self, AnthropicConfig, AnthropicProvider};
 use super::openai::{self, OpenAiConfig, OpenAiProvider};
-use super::transport::{CancelFlag, TransportConfig};
+use super::transport::TransportConfig;
 use super::{LlmError, Provider};
+use crate::cancel::CancelToken;
 
 /// An API key. It can be read, but it cannot be printed, serialised or formatted by accident.
 #[derive(Clone, PartialEq, Eq, Deserialize)]
@@ -366,7 +367,7 @@ impl LlmConfig {
     pub fn build_provider(
         &self,
         kind: &ProviderKind,
-        cancel: CancelFlag,
+        cancel: CancelToken,
     ) -> Result<Option<Box<dyn Provider>>, LlmError> {
         Ok(match kind {
             ProviderKind::Anthropic => {
@@ -385,7 +386,7 @@ impl LlmConfig {
     pub fn network_provider(
         &self,
         kind: &ProviderKind,
-        cancel: CancelFlag,
+        cancel: CancelToken,
     ) -> Result<Option<Box<dyn Provider>>, LlmError> {
         self.build_provider(kind, cancel)
     }

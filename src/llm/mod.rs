@@ -26,7 +26,7 @@ pub use reply::{
     parse_reply, Feedback, FixedPlanReply, GapAnalysisReply, MissingPrecondition, ParseGoalReply,
     PreconditionSuggestion, Reply, ReplyError, ReviewReply, SubgoalsReply,
 };
-pub use transport::{CancelFlag, Transport, TransportConfig, TransportError};
+pub use transport::{Transport, TransportConfig, TransportError};
 
 /// The query modes of the seed's Algorithm 1, plus goal parsing and subgoal suggestion.
 ///

@@ -9,8 +9,9 @@ use std::sync::atomic::{AtomicU8, Ordering};
 use serde_json::{json, Value};
 
 use super::config::ApiKey;
-use super::transport::{CancelFlag, Header, Transport, TransportConfig, TransportError};
+use super::transport::{Header, Transport, TransportConfig, TransportError};
 use super::{LlmError, LlmRequest, LlmResponse, Provider, Usage};
+use crate::cancel::CancelToken;
 
 /// Default API base.
 pub const DEFAULT_BASE_URL: &str = "https://api.openai.com/v1";
@@ -84,7 +85,7 @@ pub struct OpenAiProvider {
 
 impl OpenAiProvider {
     /// Builds the provider.
-    pub fn new(config: OpenAiConfig, cancel: CancelFlag) -> Result<Self, LlmError> {
+    pub fn new(config: OpenAiConfig, cancel: CancelToken) -> Result<Self, LlmError> {
         let base = config.base_url.trim_end_matches('/').to_string();
         let transport = Transport::new(config.transport.clone(), &base, cancel)?;
         let url = format!("{base}/chat/completions");

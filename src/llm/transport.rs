@@ -9,49 +9,13 @@
 //! Header values given as secret are marked sensitive; nothing here logs.
 
 use std::io::Read;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, Once};
 use std::time::Duration;
 
 use backon::{BlockingRetryable, ExponentialBuilder};
 use reqwest::header::{HeaderMap, HeaderName, HeaderValue, CONTENT_TYPE};
 
-/// A cancel flag shared between the caller (a TUI key, Ctrl-C) and a running request. Checked
-/// every 10 ms while an attempt is in flight and during backoff sleeps: a cancelled request
-/// returns at once (an in-flight HTTP exchange is abandoned and ends at its timeout).
-#[derive(Clone, Debug, Default)]
-pub struct CancelFlag {
-    own: Arc<AtomicBool>,
-    /// The search's token, when linked: cancelling either stops the request.
-    linked: Option<crate::cancel::CancelToken>,
-}
-
-impl CancelFlag {
-    /// A fresh, unset flag.
-    pub fn new() -> Self {
-        Self::default()
-    }
-    /// A flag that is also set whenever `token` (the search's cancel token, which the TUI and
-    /// Ctrl-C already drive) is cancelled, so one key stops both planning and LLM requests.
-    pub fn linked(token: crate::cancel::CancelToken) -> Self {
-        CancelFlag { own: Arc::default(), linked: Some(token) }
-    }
-    /// Requests cancellation (of the linked token too).
-    pub fn cancel(&self) {
-        self.own.store(true, Ordering::SeqCst);
-        if let Some(t) = &self.linked {
-            t.cancel();
-        }
-    }
-    /// Clears this flag so the next request may run (a linked token is the search's to clear).
-    pub fn reset(&self) {
-        self.own.store(false, Ordering::SeqCst);
-    }
-    /// Has cancellation been requested, here or on the linked token?
-    pub fn is_cancelled(&self) -> bool {
-        self.own.load(Ordering::SeqCst) || self.linked.as_ref().is_some_and(|t| t.is_cancelled())
-    }
-}
+use crate::cancel::CancelToken;
 
 /// Timeouts, retries and limits.
 #[derive(Clone, Debug, PartialEq)]
@@ -214,7 +178,7 @@ pub type RetryObserver = Arc<dyn Fn(&RetryNotice) + Send + Sync>;
 pub struct Transport {
     client: reqwest::blocking::Client,
     config: TransportConfig,
-    cancel: CancelFlag,
+    cancel: CancelToken,
     observer: Option<RetryObserver>,
 }
 
@@ -238,7 +202,7 @@ impl Transport {
     pub fn new(
         config: TransportConfig,
         base_url: &str,
-        cancel: CancelFlag,
+        cancel: CancelToken,
     ) -> Result<Self, TransportError> {
         install_crypto_provider();
         let mut b = reqwest::blocking::Client::builder()
@@ -263,7 +227,7 @@ impl Transport {
     }
 
     /// The cancel flag this transport checks.
-    pub fn cancel_flag(&self) -> &CancelFlag {
+    pub fn cancel_token(&self) -> &CancelToken {
         &self.cancel
     }
 
@@ -512,7 +476,7 @@ pub fn parse_retry_after_value(v: &str, now: chrono::DateTime<chrono::Utc>) -> O
 }
 
 /// Sleeps `d`, waking early if `cancel` is set.
-fn cancellable_sleep(d: Duration, cancel: &CancelFlag) {
+fn cancellable_sleep(d: Duration, cancel: &CancelToken) {
     let slice = Duration::from_millis(10);
     let mut left = d;
     while !left.is_zero() && !cancel.is_cancelled() {
