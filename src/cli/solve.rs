@@ -78,7 +78,7 @@ pub fn make_provider(
             anyhow::bail!("replay:{} needs the session reader", path.display())
         }
         other => config
-            .network_provider(other, cancel.clone())?
+            .build_provider(other, cancel.clone())?
             .context("no network provider for this kind")?,
     };
     Ok((provider, config))

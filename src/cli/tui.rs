@@ -95,7 +95,7 @@ pub fn provider(llm: &str) -> anyhow::Result<(ProviderFactory, String)> {
             (Arc::new(move |_: &CancelToken| p.clone()), "replay".into())
         }
         _ => {
-            let p: Arc<dyn Provider> = match cfg.network_provider(&kind, CancelToken::new())? {
+            let p: Arc<dyn Provider> = match cfg.build_provider(&kind, CancelToken::new())? {
                 Some(p) => Arc::from(p),
                 None => anyhow::bail!("cannot build the {kind} provider"),
             };

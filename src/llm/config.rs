@@ -382,15 +382,6 @@ impl LlmConfig {
         })
     }
 
-    /// The same as [`LlmConfig::build_provider`] (the name callers were first written against).
-    pub fn network_provider(
-        &self,
-        kind: &ProviderKind,
-        cancel: CancelToken,
-    ) -> Result<Option<Box<dyn Provider>>, LlmError> {
-        self.build_provider(kind, cancel)
-    }
-
     /// The prompt templates to use: `prompts_dir` (config or `COGENT_PROMPTS`) over the
     /// built-in ones.
     pub fn prompt_set(&self) -> super::prompt::PromptSet {
