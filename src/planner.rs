@@ -13,8 +13,21 @@ use crate::search::{self, CancelToken, LimitKind, Limits, Outcome, Progress, Sea
 use crate::validate::{self, PlanStep, ValidationReport};
 
 /// How a planner run ended (a contract: `cogent plan --json` prints these names).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Serialize,
+    serde::Deserialize,
+    strum::Display,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+)]
 #[serde(rename_all = "kebab-case")]
+#[strum(serialize_all = "kebab-case")]
 pub enum Status {
     Solved,
     Unsolvable,
@@ -23,19 +36,12 @@ pub enum Status {
 }
 
 impl Status {
-    pub fn as_str(&self) -> &'static str {
-        match self {
-            Status::Solved => "solved",
-            Status::Unsolvable => "unsolvable",
-            Status::Exhausted => "exhausted",
-            Status::Limit => "limit",
-        }
-    }
-}
+    /// Every status, in a fixed order.
+    pub const ALL: &'static [Status] = <Status as strum::VariantArray>::VARIANTS;
 
-impl std::fmt::Display for Status {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
+    /// The kebab-case name, as serialised and displayed.
+    pub fn as_str(&self) -> &'static str {
+        self.into()
     }
 }
 

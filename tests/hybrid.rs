@@ -434,3 +434,16 @@ fn every_branch_reports_one_event_equal_to_its_outcome() {
         assert_eq!(branches(&events), vec![expected], "{domain}/{problem}");
     }
 }
+
+#[test]
+fn solver_statuses_have_one_name_for_display_parse_and_json() {
+    use cogent::planner::Status;
+    assert_eq!(Status::ALL.len(), 4);
+    for &s in Status::ALL {
+        assert_eq!(s.to_string(), s.as_str());
+        assert_eq!(s.as_str().parse::<Status>().ok(), Some(s));
+        assert_eq!(serde_json::to_value(s).ok(), Some(serde_json::json!(s.as_str())));
+    }
+    assert_eq!(Status::Limit.as_str(), "limit");
+    assert!("LIMIT".parse::<Status>().is_err());
+}

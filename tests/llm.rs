@@ -1340,7 +1340,7 @@ fn schemas_are_strict_mode_shaped() {
             _ => {}
         }
     }
-    for mode in Mode::ALL {
+    for &mode in Mode::ALL {
         let mut problems = Vec::new();
         walk(&mode.schema(), mode.name(), &mut problems);
         assert!(problems.is_empty(), "{problems:?}");
@@ -1353,9 +1353,10 @@ fn schemas_are_strict_mode_shaped() {
 
 #[test]
 fn modes_have_names_and_round_trip() {
-    for m in Mode::ALL {
+    for &m in Mode::ALL {
         assert_eq!(Mode::from_name(m.name()), Some(m));
         assert_eq!(Mode::from_name(m.snake_name()), Some(m));
+        assert_eq!(m.name().parse::<Mode>().ok(), Some(m));
         assert_eq!(m.to_string(), m.name());
         assert_eq!(serde_json::to_value(m).ok(), Some(Value::String(m.name().into())));
     }
@@ -1386,7 +1387,7 @@ fn vars_for(mode: Mode) -> Vec<(&'static str, &'static str)> {
 
 #[test]
 fn builtin_prompts_render_with_their_variables() {
-    for mode in Mode::ALL {
+    for &mode in Mode::ALL {
         let vars = vars_for(mode);
         let r = prompt::render(mode, &vars).unwrap_or_else(|e| panic!("{mode}: {e}"));
         assert!(!r.system.is_empty(), "{mode}: empty system prompt");
@@ -1780,7 +1781,7 @@ mod through_the_loop {
         } else {
             schema
         };
-        Mode::ALL.into_iter().find(|m| m.schema() == schema)
+        Mode::ALL.iter().copied().find(|m| m.schema() == schema)
     }
 
     fn run(input: &Input, p: &dyn Provider, cache: &Cache) -> (Outcome, Vec<Event>) {

@@ -7,7 +7,6 @@
 //! from the environment or the config file, sent in a header marked sensitive, and never logged,
 //! stored, printed by `Debug`, or put into an [`Exchange`].
 
-use std::fmt;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -32,8 +31,24 @@ pub use transport::{Transport, TransportConfig, TransportError};
 ///
 /// Serialised by the kebab-case [`name`](Mode::name); the snake-case and upper-case spellings
 /// of older recordings are read too.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Serialize,
+    Deserialize,
+    strum::Display,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+)]
 #[serde(rename_all = "kebab-case")]
+#[strum(serialize_all = "kebab-case")]
 pub enum Mode {
     /// REVIEW_COMMONSENSE(problem, plan): does the plan violate an unstated household norm?
     #[serde(alias = "review_commonsense", alias = "REVIEW_COMMONSENSE")]
@@ -54,23 +69,11 @@ pub enum Mode {
 
 impl Mode {
     /// Every mode, in a fixed order.
-    pub const ALL: [Mode; 5] = [
-        Mode::ReviewCommonsense,
-        Mode::GenerateFixedPlan,
-        Mode::GapAnalysisForDomain,
-        Mode::ParseGoal,
-        Mode::SuggestSubgoals,
-    ];
+    pub const ALL: &'static [Mode] = <Mode as strum::VariantArray>::VARIANTS;
 
-    /// The kebab-case name (`review-commonsense`), as serialised.
+    /// The kebab-case name (`review-commonsense`), as serialised and displayed.
     pub fn name(self) -> &'static str {
-        match self {
-            Mode::ReviewCommonsense => "review-commonsense",
-            Mode::GenerateFixedPlan => "generate-fixed-plan",
-            Mode::GapAnalysisForDomain => "gap-analysis-for-domain",
-            Mode::ParseGoal => "parse-goal",
-            Mode::SuggestSubgoals => "suggest-subgoals",
-        }
+        self.into()
     }
 
     /// The snake-case name (`review_commonsense`): the prompt template's file stem.
@@ -84,9 +87,9 @@ impl Mode {
         }
     }
 
-    /// Parses either the kebab-case or the snake-case name.
+    /// Parses the name, or the snake-case template stem.
     pub fn from_name(s: &str) -> Option<Mode> {
-        Mode::ALL.into_iter().find(|m| m.name() == s || m.snake_name() == s)
+        s.parse().ok().or_else(|| Mode::ALL.iter().copied().find(|m| m.snake_name() == s))
     }
 
     /// The JSON schema of this mode's reply.
@@ -98,12 +101,6 @@ impl Mode {
             Mode::ParseGoal => ParseGoalReply::schema(),
             Mode::SuggestSubgoals => SubgoalsReply::schema(),
         }
-    }
-}
-
-impl fmt::Display for Mode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
     }
 }
 

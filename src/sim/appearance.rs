@@ -61,6 +61,9 @@ pub fn colour_tag(rgb: Rgb) -> u128 {
 
 /// The colour a `user_data` carries, if it was made by [`colour_tag`].
 pub fn tagged_colour(user_data: u128) -> Option<Rgb> {
-    (user_data >> 127 == 1)
-        .then_some([(user_data >> 16) as u8, (user_data >> 8) as u8, user_data as u8])
+    (user_data >> 127 == 1).then_some([
+        (user_data >> 16) as u8,
+        (user_data >> 8) as u8,
+        user_data as u8,
+    ])
 }
