@@ -16,7 +16,7 @@ use serde::Serialize;
 use super::events::{Approver, Branch, Event, Feedback, PatchProposal};
 use super::signature::{domain_fingerprint, problem_signature};
 use super::{cached, repair, review, subgoals};
-use crate::cache::{now_rfc3339, Cache, CacheError, KnownFlaw, KnownPlan, PlanSource};
+use crate::cache::{now_rfc3339, Cache, CacheError, EntryKind, KnownFlaw, KnownPlan, PlanSource};
 use crate::llm::reply;
 use crate::llm::{complete_typed_logged, Exchange, LlmError, LlmRequest, Mode, Provider};
 use crate::pddl::printer::{print_domain, print_problem};
@@ -321,7 +321,7 @@ impl<'a, 'b> Run<'a, 'b> {
             report = planner::plan(domain, problem, &fallback, &cancel, &mut progress)?;
         }
         self.emit(Event::SolverFinished {
-            status: report.status.as_str().to_string(),
+            status: report.status,
             cost: report.cost.map(|c| c.max(0) as u64),
             plan_len: report.plan.len(),
             expanded: report.expanded,
@@ -375,7 +375,7 @@ impl<'a, 'b> Run<'a, 'b> {
         let mut req = rendered.request();
         req.context = context;
         self.emit(Event::LlmRequest {
-            mode: mode.name().to_string(),
+            mode,
             prompt_sha: req.prompt_sha.clone(),
             prompt: req.prompt.clone(),
         });
@@ -404,7 +404,7 @@ impl<'a, 'b> Run<'a, 'b> {
             match (&ex.response, &ex.error) {
                 (Some(text), _) => {
                     let e = Event::LlmResponse {
-                        mode: ex.mode.name().to_string(),
+                        mode: ex.mode,
                         model: ex.model.clone(),
                         text: text.clone(),
                         ms: ex.millis,
@@ -412,10 +412,7 @@ impl<'a, 'b> Run<'a, 'b> {
                     (self.ctx.events)(&e);
                 }
                 (None, Some(err)) => {
-                    let e = Event::LlmRejected {
-                        mode: ex.mode.name().to_string(),
-                        reason: err.clone(),
-                    };
+                    let e = Event::LlmRejected { mode: ex.mode, reason: err.clone() };
                     (self.ctx.events)(&e);
                 }
                 (None, None) => {}
@@ -434,7 +431,7 @@ impl<'a, 'b> Run<'a, 'b> {
 
     /// Reports a model answer the loop could not use (every LLM failure passes here).
     pub fn llm_failed(&mut self, mode: Mode, reason: &str) {
-        self.emit(Event::LlmRejected { mode: mode.name().into(), reason: reason.to_string() });
+        self.emit(Event::LlmRejected { mode, reason: reason.to_string() });
     }
 
     pub fn model(&self) -> Option<String> {
@@ -460,12 +457,12 @@ impl<'a, 'b> Run<'a, 'b> {
 
     /// Writes an approved plan to the cache, if there is one; `Ok(true)` when written.
     pub fn cache_plan(&mut self, row: KnownPlan) -> Result<bool, HybridError> {
-        Ok(self.write_cache("known_plans", |c| c.put_plan(&row)))
+        Ok(self.write_cache(EntryKind::Plan, |c| c.put_plan(&row)))
     }
 
     /// Writes an approved domain fix to the cache, if there is one; `Ok(true)` when written.
     pub fn cache_flaw(&mut self, row: KnownFlaw) -> Result<bool, HybridError> {
-        Ok(self.write_cache("known_flaws", |c| c.put_flaw(&row)))
+        Ok(self.write_cache(EntryKind::Flaw, |c| c.put_flaw(&row)))
     }
 
     /// Writes to the cache and emits the write. A failed write keeps the finished result: it is
@@ -473,13 +470,13 @@ impl<'a, 'b> Run<'a, 'b> {
     /// cause) and reported as `false`.
     fn write_cache(
         &mut self,
-        table: &str,
+        kind: EntryKind,
         write: impl FnOnce(&crate::cache::Cache) -> Result<(), crate::cache::CacheError>,
     ) -> bool {
         let Some(cache) = self.ctx.cache else { return false };
         match write(cache) {
             Ok(()) => {
-                self.emit(Event::CacheWrite { table: table.into(), signature: self.sig.clone() });
+                self.emit(Event::CacheWrite { table: kind, signature: self.sig.clone() });
                 true
             }
             Err(e) => {
@@ -493,7 +490,7 @@ impl<'a, 'b> Run<'a, 'b> {
                 } else {
                     text
                 };
-                self.log(format!("writing {table} failed: {why}"));
+                self.log(format!("writing {} failed: {why}", kind.table()));
                 self.cache_failure.get_or_insert(why);
                 false
             }

@@ -7,7 +7,6 @@
 //! from the environment or the config file, sent in a header marked sensitive, and never logged,
 //! stored, printed by `Debug`, or put into an [`Exchange`].
 
-use std::fmt;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -26,47 +25,58 @@ pub use reply::{
     parse_reply, Feedback, FixedPlanReply, GapAnalysisReply, MissingPrecondition, ParseGoalReply,
     PerceiveSceneReply, PreconditionSuggestion, Reply, ReplyError, ReviewReply, SubgoalsReply,
 };
-pub use transport::{CancelFlag, Transport, TransportConfig, TransportError};
+pub use transport::{Transport, TransportConfig, TransportError};
 
 /// The query modes of the seed's Algorithm 1, plus goal parsing and subgoal suggestion.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+///
+/// Serialised by the kebab-case [`name`](Mode::name); the snake-case and upper-case spellings
+/// of older recordings are read too.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Serialize,
+    Deserialize,
+    strum::Display,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+)]
 #[serde(rename_all = "kebab-case")]
+#[strum(serialize_all = "kebab-case")]
 pub enum Mode {
     /// REVIEW_COMMONSENSE(problem, plan): does the plan violate an unstated household norm?
+    #[serde(alias = "review_commonsense", alias = "REVIEW_COMMONSENSE")]
     ReviewCommonsense,
     /// GENERATE_FIXED_PLAN(problem, plan, feedback): a corrected plan.
+    #[serde(alias = "generate_fixed_plan", alias = "GENERATE_FIXED_PLAN")]
     GenerateFixedPlan,
     /// GAP_ANALYSIS_FOR_DOMAIN(problem, domain, error): why is the task unsolvable, and the fix.
+    #[serde(alias = "gap_analysis_for_domain", alias = "GAP_ANALYSIS_FOR_DOMAIN")]
     GapAnalysisForDomain,
     /// PARSE_GOAL(text, domain, objects): goal atoms.
+    #[serde(alias = "parse_goal", alias = "PARSE_GOAL")]
     ParseGoal,
     /// SUGGEST_SUBGOALS(problem, domain, search status): ordered subgoals and preconditions.
+    #[serde(alias = "suggest_subgoals", alias = "SUGGEST_SUBGOALS")]
     SuggestSubgoals,
     /// PERCEIVE_SCENE(image, predicates, types, objects): the facts a camera image shows.
+    #[serde(alias = "perceive_scene", alias = "PERCEIVE_SCENE")]
     PerceiveScene,
 }
 
 impl Mode {
     /// Every mode, in a fixed order.
-    pub const ALL: [Mode; 6] = [
-        Mode::ReviewCommonsense,
-        Mode::GenerateFixedPlan,
-        Mode::GapAnalysisForDomain,
-        Mode::ParseGoal,
-        Mode::SuggestSubgoals,
-        Mode::PerceiveScene,
-    ];
+    pub const ALL: &'static [Mode] = <Mode as strum::VariantArray>::VARIANTS;
 
-    /// The kebab-case name (`review-commonsense`), as serialised.
+    /// The kebab-case name (`review-commonsense`), as serialised and displayed.
     pub fn name(self) -> &'static str {
-        match self {
-            Mode::ReviewCommonsense => "review-commonsense",
-            Mode::GenerateFixedPlan => "generate-fixed-plan",
-            Mode::GapAnalysisForDomain => "gap-analysis-for-domain",
-            Mode::ParseGoal => "parse-goal",
-            Mode::SuggestSubgoals => "suggest-subgoals",
-            Mode::PerceiveScene => "perceive-scene",
-        }
+        self.into()
     }
 
     /// The snake-case name (`review_commonsense`): the prompt template's file stem.
@@ -81,9 +91,9 @@ impl Mode {
         }
     }
 
-    /// Parses either the kebab-case or the snake-case name.
+    /// Parses the name, or the snake-case template stem.
     pub fn from_name(s: &str) -> Option<Mode> {
-        Mode::ALL.into_iter().find(|m| m.name() == s || m.snake_name() == s)
+        s.parse().ok().or_else(|| Mode::ALL.iter().copied().find(|m| m.snake_name() == s))
     }
 
     /// The JSON schema of this mode's reply.
@@ -96,12 +106,6 @@ impl Mode {
             Mode::PerceiveScene => reply::PerceiveSceneReply::schema(),
             Mode::SuggestSubgoals => SubgoalsReply::schema(),
         }
-    }
-}
-
-impl fmt::Display for Mode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
     }
 }
 
