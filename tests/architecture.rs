@@ -25,6 +25,8 @@ const EXCLUSIVE: &[(&str, &[&str])] = &[
     ("crossterm", &["tui"]),
     ("reqwest", &["llm"]),
     ("rusqlite", &["cache"]),
+    ("postgres", &["cache"]),
+    ("tokio_postgres", &["cache"]),
     ("rapier3d", &["sim"]),
     ("mcap", &["sim"]),
 ];

@@ -1636,6 +1636,7 @@ fn the_key_never_reaches_a_written_byte() {
             prompt_sha: log.last().map(|e| e.prompt_sha.clone()),
             approved_by: "test".into(),
             approved_at: cogent::cache::now_rfc3339(),
+            provenance: cogent::cache::Provenance::default(),
         })
         .expect("put");
     std::fs::write(

@@ -1,5 +1,8 @@
-//! The persistent caches of the seed's Algorithm 1, in one SQLite file: `known_plans` (problem
-//! signature → approved plan) and `known_flaws` (problem signature → approved domain fix set).
+//! The persistent caches of the seed's Algorithm 1: `known_plans` (problem signature → approved
+//! plan) and `known_flaws` (problem signature → approved domain fix set), behind one [`Store`]
+//! trait with two backends chosen by the cache location ([`Location`]): a path opens an SQLite
+//! file ([`sqlite`], the embedded default), a `postgres://` URL opens a PostgreSQL database
+//! shared by a fleet ([`postgres`]). This is the only module that touches a database crate.
 //!
 //! Invariants:
 //! - **The cache stores only what it is given.** It does not validate plans or fixes and does not
@@ -11,30 +14,40 @@
 //! - The schema comes from numbered migrations (`migrations/NNNN_*.sql`) applied at open. A file
 //!   from a newer Cogent, or a database that is not a Cogent cache, is refused before anything
 //!   is written to it.
-//! - WAL journal, `synchronous = FULL` and a busy timeout: several processes share one file, and
-//!   an acknowledged write survives the process being killed.
+//! - **The first approval wins.** Writing a key that is already stored never replaces the row:
+//!   the later approval is recorded in `confirmations` (with `same` telling whether it approved
+//!   the same plan or fixes), so two robots writing the same signature at once end with one row,
+//!   the one whose insert committed first, and no error.
+//! - Every row carries its provenance: who approved it (`approved_by`, the `operator` name), where
+//!   (`host`, `robot`), when (`approved_at`) and which `provider` and `model` proposed it.
+//! - Both backends run the same numbered migrations in meaning (`migrations/NNNN_*.sql` and
+//!   `migrations/pg/NNNN_*.sql`), and record the version in the database.
+//! - A write the store cannot make (connection lost, read-only file, permission denied, a lock
+//!   held past the busy timeout) does not stop the hybrid loop: [`Cache`]'s loop-facing methods
+//!   turn it into a warning (see [`Cache::take_warnings`]) and report the entry as not cached.
 
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::sync::Mutex;
 
-use rusqlite::{params, Connection, OpenFlags, OptionalExtension};
-use rusqlite_migration::{Migrations, M};
 use serde::{Deserialize, Serialize};
 
-use crate::llm::Feedback;
 use crate::pddl::patch::FixSet;
 
-/// The migrations, in order; the schema version is their count.
-const MIGRATION_LIST: &[M<'static>] = &[M::up(include_str!("migrations/0001_init.sql"))];
+pub mod config;
+pub mod location;
+pub mod postgres;
+pub mod rows;
+pub mod sqlite;
+pub mod sync;
 
-/// The schema version this build writes.
-pub const SCHEMA_VERSION: u32 = MIGRATION_LIST.len() as u32;
+pub use location::Location;
+pub use rows::ReviewNote;
+pub use sqlite::{APPLICATION_ID, BUSY_TIMEOUT};
+pub use sync::{sync, SyncReport};
 
-/// SQLite `application_id` of a Cogent cache (`'COGN'`).
-pub const APPLICATION_ID: i64 = 0x434F_474E;
-
-/// How long a writer waits for another process's lock before giving up.
-pub const BUSY_TIMEOUT: Duration = Duration::from_secs(10);
+/// The schema version this build writes (the number of migrations, the same on both backends).
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// Where a plan came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -61,7 +74,7 @@ impl PlanSource {
         }
     }
 
-    fn parse(s: &str) -> Option<PlanSource> {
+    pub(crate) fn parse(s: &str) -> Option<PlanSource> {
         [PlanSource::Solver, PlanSource::LlmFixed, PlanSource::Compiled, PlanSource::Repaired]
             .into_iter()
             .find(|p| p.as_str() == s)
@@ -78,13 +91,16 @@ pub struct KnownPlan {
     pub cost: i64,
     pub source: PlanSource,
     /// The review feedback the plan answers (empty when reviewed OK).
-    pub review_feedback: Vec<Feedback>,
+    pub review_feedback: Vec<ReviewNote>,
     pub model: Option<String>,
     pub prompt_sha: Option<String>,
     /// Who approved it (`operator`, `auto`, a user name). Must not be empty.
     pub approved_by: String,
     /// RFC 3339 UTC time of approval.
     pub approved_at: String,
+    /// Who, where and with which provider.
+    #[serde(flatten)]
+    pub provenance: Provenance,
 }
 
 /// A row of `known_flaws`.
@@ -98,6 +114,88 @@ pub struct KnownFlaw {
     pub prompt_sha: Option<String>,
     pub approved_by: String,
     pub approved_at: String,
+    #[serde(flatten)]
+    pub provenance: Provenance,
+}
+
+/// Where an approval came from, besides `approved_by` and `approved_at`.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// The operator's name (default: the OS user). Empty on rows from before provenance.
+    #[serde(default)]
+    pub operator: String,
+    /// The machine that approved it.
+    #[serde(default)]
+    pub host: String,
+    /// The robot id from the config, if one is set.
+    #[serde(default)]
+    pub robot: Option<String>,
+    /// The provider that proposed the plan or fixes (`offline`, `anthropic`, ...).
+    #[serde(default)]
+    pub provider: Option<String>,
+}
+
+impl Provenance {
+    /// Provenance naming only the proposing provider; [`Cache`] fills in who and where.
+    pub fn proposed_by(provider: &str) -> Provenance {
+        Provenance { provider: Some(provider.to_string()), ..Provenance::default() }
+    }
+
+    /// This machine and user: `COGENT_OPERATOR`, `COGENT_HOST`, `COGENT_ROBOT`, else the
+    /// `[cache]` table of `config.toml`, else the OS user and host name (no robot).
+    pub fn local() -> Provenance {
+        let file = config::default_file();
+        config::CacheConfig::load(file.as_deref()).unwrap_or_default().identity()
+    }
+
+    /// Fills the fields `self` lacks from `base`.
+    fn or(&self, base: &Provenance) -> Provenance {
+        let pick = |a: &String, b: &String| if a.trim().is_empty() { b.clone() } else { a.clone() };
+        Provenance {
+            operator: pick(&self.operator, &base.operator),
+            host: pick(&self.host, &base.host),
+            robot: self.robot.clone().or_else(|| base.robot.clone()),
+            provider: self.provider.clone().or_else(|| base.provider.clone()),
+        }
+    }
+}
+
+/// A later approval of a key that was already stored (the first approval keeps the row).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Confirmation {
+    pub kind: EntryKind,
+    pub signature: String,
+    pub domain_fp: String,
+    pub operator: String,
+    pub host: String,
+    pub robot: Option<String>,
+    pub approved_by: String,
+    pub approved_at: String,
+    pub provider: Option<String>,
+    pub model: Option<String>,
+    /// Whether it approved the same plan (or fixes) as the stored row.
+    pub same: bool,
+}
+
+/// What a `put_*` did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Written {
+    /// The row is new.
+    Inserted,
+    /// This very row (same approval) was already stored: nothing changed.
+    AlreadyStored,
+    /// Another approval of the key was stored first; this one was recorded as a confirmation.
+    Confirmed { same: bool },
+    /// The store could not write it (see the warnings); nothing is cached.
+    NotCached,
+}
+
+impl Written {
+    /// Is the approved entry in the cache now (this row or the first approval of its key)?
+    pub fn stored(self) -> bool {
+        !matches!(self, Written::NotCached)
+    }
 }
 
 /// Which table an entry is in.
@@ -120,6 +218,10 @@ pub struct EntrySummary {
     pub size: usize,
     pub approved_by: String,
     pub approved_at: String,
+    #[serde(flatten)]
+    pub provenance: Provenance,
+    #[serde(default)]
+    pub model: Option<String>,
 }
 
 /// Everything stored for one signature.
@@ -127,6 +229,9 @@ pub struct EntrySummary {
 pub struct Entries {
     pub plans: Vec<KnownPlan>,
     pub flaws: Vec<KnownFlaw>,
+    /// Later approvals of the same keys.
+    #[serde(default)]
+    pub confirmations: Vec<Confirmation>,
 }
 
 impl Entries {
@@ -174,6 +279,18 @@ pub enum CacheError {
         #[source]
         source: rusqlite::Error,
     },
+    /// The store cannot be reached or written right now (server down or gone, connection lost,
+    /// read-only file, permission denied, a lock held past the timeout). `location` never
+    /// holds a password.
+    #[error("cache {location}: {what}")]
+    Unavailable { location: String, what: String },
+    /// A PostgreSQL statement failed for another reason.
+    #[error("cache {location}: {what}: {message}")]
+    Server { location: String, what: &'static str, message: String },
+    #[error("cache location {location:?}: {what}")]
+    BadLocation { location: String, what: String },
+    #[error("{what} is an SQLite check; the cache at {location} is PostgreSQL")]
+    NotSqlite { what: &'static str, location: String },
     #[error("refusing to cache an unapproved entry for {signature}: approved_by is empty")]
     Unapproved { signature: String },
     #[error("refusing to cache an entry with an empty {field}")]
@@ -184,8 +301,12 @@ pub enum CacheError {
     Ambiguous { prefix: String, count: usize },
 }
 
-fn sql(what: &'static str) -> impl FnOnce(rusqlite::Error) -> CacheError {
-    move |source| CacheError::Sql { what, source }
+impl CacheError {
+    /// A failure of the store's reachability or rights, not of the data: the loop carries on
+    /// without the cache and says so.
+    pub fn is_unavailable(&self) -> bool {
+        matches!(self, CacheError::Unavailable { .. })
+    }
 }
 
 /// The current time in RFC 3339 UTC (for `approved_at`).
@@ -201,109 +322,142 @@ pub fn default_path() -> Option<PathBuf> {
     directories::ProjectDirs::from("", "", "cogent").map(|d| d.data_dir().join("cache.sqlite"))
 }
 
-/// An open cache.
-#[derive(Debug)]
+/// One storage backend. Keys are `(signature, domain_fp)`; inserts never replace a row.
+pub trait Store: Send {
+    /// The location, without any password.
+    fn describe(&self) -> String;
+    /// The SQLite file, when this is one.
+    fn path(&self) -> Option<&Path> {
+        None
+    }
+    /// The schema version recorded in the database.
+    fn schema_version(&mut self) -> Result<u32, CacheError>;
+    /// An SQLite `PRAGMA` answer (`journal_mode`, `integrity_check`); `None` on PostgreSQL.
+    fn sqlite_pragma(&mut self, _pragma: &'static str) -> Option<Result<String, CacheError>> {
+        None
+    }
+    /// Plan rows matching `signature` (and `domain_fp` when given), ordered by domain_fp.
+    fn plans(
+        &mut self,
+        signature: &str,
+        domain_fp: Option<&str>,
+    ) -> Result<Vec<rows::PlanRow>, CacheError>;
+    /// Flaw rows, likewise.
+    fn flaws(
+        &mut self,
+        signature: &str,
+        domain_fp: Option<&str>,
+    ) -> Result<Vec<rows::FlawRow>, CacheError>;
+    /// Every plan row, ordered by signature and domain_fp.
+    fn all_plans(&mut self) -> Result<Vec<rows::PlanRow>, CacheError>;
+    /// Every flaw row, ordered by signature and domain_fp.
+    fn all_flaws(&mut self) -> Result<Vec<rows::FlawRow>, CacheError>;
+    /// Inserts the row unless its key is stored; true when inserted.
+    fn insert_plan(&mut self, row: &rows::PlanRow) -> Result<bool, CacheError>;
+    /// Inserts the row unless its key is stored; true when inserted.
+    fn insert_flaw(&mut self, row: &rows::FlawRow) -> Result<bool, CacheError>;
+    /// Records a later approval (idempotent on the whole record).
+    fn confirm(&mut self, c: &Confirmation) -> Result<(), CacheError>;
+    /// The confirmations of a signature.
+    fn confirmations(&mut self, signature: &str) -> Result<Vec<Confirmation>, CacheError>;
+    /// Signatures equal to `q` or starting with it (when `q` has at least 4 characters).
+    fn signatures_like(&mut self, q: &str) -> Result<Vec<String>, CacheError>;
+    /// Deletes every row of a signature; how many rows went.
+    fn delete(&mut self, signature: &str) -> Result<usize, CacheError>;
+}
+
+/// An open cache: one [`Store`], this machine's provenance, and the warnings of writes and
+/// reads that could not be made.
 pub struct Cache {
-    conn: Connection,
+    store: Mutex<Box<dyn Store>>,
     path: Option<PathBuf>,
+    describe: String,
+    identity: Provenance,
+    warnings: Mutex<Vec<String>>,
+}
+
+impl std::fmt::Debug for Cache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Cache").field("location", &self.describe).finish_non_exhaustive()
+    }
 }
 
 impl Cache {
-    /// Opens (creating if needed) the cache file at `path`, checks it is ours and not newer,
-    /// switches it to WAL and applies pending migrations.
-    pub fn open(path: impl AsRef<Path>) -> Result<Cache, CacheError> {
-        let path = path.as_ref().to_path_buf();
-        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-            if !parent.exists() {
-                std::fs::create_dir_all(parent).map_err(|source| CacheError::CreateDir {
-                    path: parent.to_path_buf(),
-                    source,
-                })?;
-            }
-        }
-        let flags = OpenFlags::SQLITE_OPEN_READ_WRITE
-            | OpenFlags::SQLITE_OPEN_CREATE
-            | OpenFlags::SQLITE_OPEN_NO_MUTEX
-            | OpenFlags::SQLITE_OPEN_URI;
-        let conn = Connection::open_with_flags(&path, flags)
-            .map_err(|source| CacheError::Open { path: path.clone(), source })?;
-        Self::init(conn, Some(path))
+    /// Opens the cache at `location`: a path (SQLite, created with its folder if needed) or a
+    /// `postgres://` URL. Checks it is a Cogent cache not newer than this build and applies
+    /// pending migrations.
+    pub fn open(location: impl AsRef<OsStr>) -> Result<Cache, CacheError> {
+        Cache::open_location(&Location::parse(location.as_ref())?)
     }
 
-    /// A private in-memory cache (tests, `--approve none` runs).
+    /// Opens a parsed location.
+    pub fn open_location(location: &Location) -> Result<Cache, CacheError> {
+        let store: Box<dyn Store> = match location {
+            Location::Sqlite(path) => Box::new(sqlite::SqliteStore::open(path)?),
+            Location::Postgres(url) => Box::new(postgres::PgStore::connect(url)?),
+        };
+        Ok(Cache::from_store(store))
+    }
+
+    /// A private in-memory SQLite cache (tests, `--approve none` runs).
     pub fn open_in_memory() -> Result<Cache, CacheError> {
-        let conn = Connection::open_in_memory()
-            .map_err(|source| CacheError::Open { path: PathBuf::from(":memory:"), source })?;
-        Self::init(conn, None)
+        Ok(Cache::from_store(Box::new(sqlite::SqliteStore::open_in_memory()?)))
     }
 
-    fn init(mut conn: Connection, path: Option<PathBuf>) -> Result<Cache, CacheError> {
-        let p = path.clone().unwrap_or_else(|| PathBuf::from(":memory:"));
-        conn.busy_timeout(BUSY_TIMEOUT)
-            .map_err(|source| CacheError::Open { path: p.clone(), source })?;
-        check_ours(&conn, &p)?;
-        if path.is_some() {
-            // Switching to WAL takes a lock the busy timeout does not wait for: another
-            // process opening the same new file at the same moment makes it fail with
-            // SQLITE_BUSY, so it is retried for as long as the busy timeout.
-            let mut waited = Duration::ZERO;
-            let mode: String = loop {
-                match conn.query_row("PRAGMA journal_mode = WAL", [], |r| r.get::<_, String>(0)) {
-                    Err(rusqlite::Error::SqliteFailure(f, _))
-                        if f.code == rusqlite::ErrorCode::DatabaseBusy && waited < BUSY_TIMEOUT =>
-                    {
-                        std::thread::sleep(Duration::from_millis(20));
-                        waited += Duration::from_millis(20);
-                    }
-                    other => {
-                        break other
-                            .map_err(|source| CacheError::Open { path: p.clone(), source })?
-                    }
-                }
-            };
-            if !mode.eq_ignore_ascii_case("wal") {
-                return Err(CacheError::Migrate {
-                    path: p,
-                    what: format!("cannot switch to WAL journaling (journal_mode is {mode})"),
-                });
-            }
+    fn from_store(store: Box<dyn Store>) -> Cache {
+        Cache {
+            path: store.path().map(Path::to_path_buf),
+            describe: store.describe(),
+            store: Mutex::new(store),
+            identity: Provenance::local(),
+            warnings: Mutex::new(Vec::new()),
         }
-        conn.pragma_update(None, "synchronous", "FULL")
-            .map_err(|source| CacheError::Open { path: p.clone(), source })?;
-        let migrations = Migrations::from_slice(MIGRATION_LIST);
-        if let Err(e) = migrations.to_latest(&mut conn) {
-            // Another process may have migrated the file at the same moment: fine if it is
-            // now at our version.
-            let now = user_version(&conn).unwrap_or(0);
-            if now != SCHEMA_VERSION {
-                return Err(CacheError::Migrate { path: p, what: e.to_string() });
-            }
-        }
-        Ok(Cache { conn, path })
     }
 
-    /// The file, or `None` in memory.
+    /// Sets who and where this cache's writes are approved (fields a row leaves empty).
+    pub fn with_identity(mut self, identity: Provenance) -> Cache {
+        self.identity = identity;
+        self
+    }
+
+    /// Who and where this cache's writes are approved.
+    pub fn identity(&self) -> &Provenance {
+        &self.identity
+    }
+
+    fn store(&self) -> std::sync::MutexGuard<'_, Box<dyn Store>> {
+        self.store.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// The file, or `None` in memory and on PostgreSQL.
     pub fn path(&self) -> Option<&Path> {
         self.path.as_deref()
     }
 
-    /// The schema version of the open file.
+    /// The location, without any password.
+    pub fn describe(&self) -> &str {
+        &self.describe
+    }
+
+    /// The schema version of the open database.
     pub fn schema_version(&self) -> Result<u32, CacheError> {
-        user_version(&self.conn).map_err(sql("reading the schema version"))
+        self.store().schema_version()
     }
 
-    /// `PRAGMA journal_mode` (`wal` for a file).
+    fn pragma(&self, what: &'static str) -> Result<String, CacheError> {
+        self.store()
+            .sqlite_pragma(what)
+            .unwrap_or_else(|| Err(CacheError::NotSqlite { what, location: self.describe.clone() }))
+    }
+
+    /// `PRAGMA journal_mode` (`wal` for a file); an error on PostgreSQL.
     pub fn journal_mode(&self) -> Result<String, CacheError> {
-        self.conn
-            .query_row("PRAGMA journal_mode", [], |r| r.get(0))
-            .map_err(sql("reading journal_mode"))
+        self.pragma("journal_mode")
     }
 
-    /// `PRAGMA integrity_check`: `ok` when the file is sound.
+    /// `PRAGMA integrity_check`: `ok` when the file is sound; an error on PostgreSQL.
     pub fn integrity_check(&self) -> Result<String, CacheError> {
-        self.conn
-            .query_row("PRAGMA integrity_check", [], |r| r.get(0))
-            .map_err(sql("checking integrity"))
+        self.pragma("integrity_check")
     }
 
     /// The approved plan for a signature under this domain fingerprint.
@@ -312,55 +466,14 @@ impl Cache {
         signature: &str,
         domain_fp: &str,
     ) -> Result<Option<KnownPlan>, CacheError> {
-        let row = self
-            .conn
-            .prepare_cached(&format!(
-                "SELECT {PLAN_COLS} FROM known_plans WHERE signature = ?1 AND domain_fp = ?2"
-            ))
-            .map_err(sql("reading a plan"))?
-            .query_row(params![signature, domain_fp], plan_row)
-            .optional()
-            .map_err(sql("reading a plan"))?;
-        row.map(decode_plan).transpose()
+        let rows = self.store().plans(signature, Some(domain_fp))?;
+        rows.into_iter().next().map(rows::PlanRow::decode).transpose()
     }
 
     /// Every plan stored for a signature, under any domain fingerprint.
     pub fn plans_for(&self, signature: &str) -> Result<Vec<KnownPlan>, CacheError> {
-        self.query_plans("WHERE signature = ?1 ORDER BY domain_fp", params![signature])
-    }
-
-    /// Stores (or replaces) an approved plan. See the module invariant: call only after
-    /// validation and approval.
-    pub fn put_plan(&self, p: &KnownPlan) -> Result<(), CacheError> {
-        check_key(&p.signature, &p.domain_fp, &p.approved_by, &p.approved_at)?;
-        if p.plan.is_empty() {
-            return Err(CacheError::MissingField { field: "plan" });
-        }
-        let plan = to_json(&p.plan)?;
-        let feedback = to_json(&p.review_feedback)?;
-        self.conn
-            .prepare_cached(
-                "INSERT INTO known_plans (signature, domain_fp, plan, cost, source, review_feedback, \
-                 model, prompt_sha, approved_by, approved_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10) \
-                 ON CONFLICT (signature, domain_fp) DO UPDATE SET plan = excluded.plan, cost = excluded.cost, \
-                 source = excluded.source, review_feedback = excluded.review_feedback, model = excluded.model, \
-                 prompt_sha = excluded.prompt_sha, approved_by = excluded.approved_by, approved_at = excluded.approved_at",
-            )
-            .map_err(sql("writing a plan"))?
-            .execute(params![
-                p.signature,
-                p.domain_fp,
-                plan,
-                p.cost,
-                p.source.as_str(),
-                feedback,
-                p.model,
-                p.prompt_sha,
-                p.approved_by,
-                p.approved_at
-            ])
-            .map_err(sql("writing a plan"))?;
-        Ok(())
+        let rows = self.store().plans(signature, None)?;
+        rows.into_iter().map(rows::PlanRow::decode).collect()
     }
 
     /// The approved fix set for a signature under this domain fingerprint.
@@ -369,57 +482,158 @@ impl Cache {
         signature: &str,
         domain_fp: &str,
     ) -> Result<Option<KnownFlaw>, CacheError> {
-        let row = self
-            .conn
-            .prepare_cached(&format!(
-                "SELECT {FLAW_COLS} FROM known_flaws WHERE signature = ?1 AND domain_fp = ?2"
-            ))
-            .map_err(sql("reading a flaw"))?
-            .query_row(params![signature, domain_fp], flaw_row)
-            .optional()
-            .map_err(sql("reading a flaw"))?;
-        row.map(decode_flaw).transpose()
+        let rows = self.store().flaws(signature, Some(domain_fp))?;
+        rows.into_iter().next().map(rows::FlawRow::decode).transpose()
     }
 
     /// Every fix set stored for a signature, under any domain fingerprint.
     pub fn flaws_for(&self, signature: &str) -> Result<Vec<KnownFlaw>, CacheError> {
-        self.query_flaws("WHERE signature = ?1 ORDER BY domain_fp", params![signature])
+        let rows = self.store().flaws(signature, None)?;
+        rows.into_iter().map(rows::FlawRow::decode).collect()
     }
 
-    /// Stores (or replaces) an approved fix set. Call only after validation and approval.
-    pub fn put_flaw(&self, f: &KnownFlaw) -> Result<(), CacheError> {
+    /// Stores an approved plan unless its key is stored already, in which case this approval
+    /// is recorded as a confirmation of the first. Call only after validation and approval.
+    /// Fields of `provenance` left empty are filled from [`Cache::identity`].
+    pub fn put_plan(&self, p: &KnownPlan) -> Result<Written, CacheError> {
+        check_key(&p.signature, &p.domain_fp, &p.approved_by, &p.approved_at)?;
+        if p.plan.is_empty() {
+            return Err(CacheError::MissingField { field: "plan" });
+        }
+        let mut p = p.clone();
+        p.provenance = p.provenance.or(&self.identity);
+        let row = rows::PlanRow::encode(&p)?;
+        let mut store = self.store();
+        if store.insert_plan(&row)? {
+            return Ok(Written::Inserted);
+        }
+        let Some(first) = store.plans(&p.signature, Some(&p.domain_fp))?.into_iter().next() else {
+            // Deleted between the insert and the read: the key is free again.
+            return Ok(if store.insert_plan(&row)? {
+                Written::Inserted
+            } else {
+                Written::NotCached
+            });
+        };
+        if first == row {
+            return Ok(Written::AlreadyStored);
+        }
+        let same = first.plan == row.plan;
+        store.confirm(&confirmation(
+            EntryKind::Plan,
+            &p.signature,
+            &p.domain_fp,
+            &p.approved_by,
+            &p.approved_at,
+            &p.provenance,
+            &p.model,
+            same,
+        ))?;
+        Ok(Written::Confirmed { same })
+    }
+
+    /// Stores an approved fix set unless its key is stored (then: a confirmation).
+    pub fn put_flaw(&self, f: &KnownFlaw) -> Result<Written, CacheError> {
         check_key(&f.signature, &f.domain_fp, &f.approved_by, &f.approved_at)?;
         if f.fixes.fixes.is_empty() {
             return Err(CacheError::MissingField { field: "fixes" });
         }
-        let fixes = to_json(&f.fixes)?;
-        self.conn
-            .prepare_cached(
-                "INSERT INTO known_flaws (signature, domain_fp, fixes, rationale, model, prompt_sha, \
-                 approved_by, approved_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8) \
-                 ON CONFLICT (signature, domain_fp) DO UPDATE SET fixes = excluded.fixes, \
-                 rationale = excluded.rationale, model = excluded.model, prompt_sha = excluded.prompt_sha, \
-                 approved_by = excluded.approved_by, approved_at = excluded.approved_at",
-            )
-            .map_err(sql("writing a flaw"))?
-            .execute(params![
-                f.signature,
-                f.domain_fp,
-                fixes,
-                f.rationale,
-                f.model,
-                f.prompt_sha,
-                f.approved_by,
-                f.approved_at
-            ])
-            .map_err(sql("writing a flaw"))?;
-        Ok(())
+        let mut f = f.clone();
+        f.provenance = f.provenance.or(&self.identity);
+        let row = rows::FlawRow::encode(&f)?;
+        let mut store = self.store();
+        if store.insert_flaw(&row)? {
+            return Ok(Written::Inserted);
+        }
+        let Some(first) = store.flaws(&f.signature, Some(&f.domain_fp))?.into_iter().next() else {
+            return Ok(if store.insert_flaw(&row)? {
+                Written::Inserted
+            } else {
+                Written::NotCached
+            });
+        };
+        if first == row {
+            return Ok(Written::AlreadyStored);
+        }
+        let same = first.fixes == row.fixes;
+        store.confirm(&confirmation(
+            EntryKind::Flaw,
+            &f.signature,
+            &f.domain_fp,
+            &f.approved_by,
+            &f.approved_at,
+            &f.provenance,
+            &f.model,
+            same,
+        ))?;
+        Ok(Written::Confirmed { same })
+    }
+
+    /// For the hybrid loop: the plans of a signature, or none with a warning when the store
+    /// is unavailable (the loop then runs as without a cache).
+    pub fn lookup_plans(&self, signature: &str) -> Result<Vec<KnownPlan>, CacheError> {
+        self.lenient(self.plans_for(signature), Vec::new(), "was not read")
+    }
+
+    /// For the hybrid loop: the fix set of a key, or none with a warning when unavailable.
+    pub fn lookup_flaw(
+        &self,
+        signature: &str,
+        domain_fp: &str,
+    ) -> Result<Option<KnownFlaw>, CacheError> {
+        self.lenient(self.get_flaw(signature, domain_fp), None, "was not read")
+    }
+
+    /// For the hybrid loop: [`Cache::put_plan`], with an unavailable store turned into a
+    /// warning and [`Written::NotCached`].
+    pub fn store_plan(&self, p: &KnownPlan) -> Result<Written, CacheError> {
+        self.lenient(self.put_plan(p), Written::NotCached, "the approved plan was not cached")
+    }
+
+    /// For the hybrid loop: [`Cache::put_flaw`], leniently.
+    pub fn store_flaw(&self, f: &KnownFlaw) -> Result<Written, CacheError> {
+        self.lenient(self.put_flaw(f), Written::NotCached, "the approved fixes were not cached")
+    }
+
+    fn lenient<T>(
+        &self,
+        r: Result<T, CacheError>,
+        fallback: T,
+        what: &str,
+    ) -> Result<T, CacheError> {
+        match r {
+            Err(e) if e.is_unavailable() => {
+                let what = if what == "was not read" {
+                    "the cache was not read".to_string()
+                } else {
+                    what.to_string()
+                };
+                let msg = format!("{what}: {e}");
+                let mut w = self.warnings.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                if !w.contains(&msg) {
+                    w.push(msg);
+                }
+                Ok(fallback)
+            }
+            other => other,
+        }
+    }
+
+    /// The warnings collected since the last call (each once).
+    pub fn take_warnings(&self) -> Vec<String> {
+        std::mem::take(
+            &mut *self.warnings.lock().unwrap_or_else(std::sync::PoisonError::into_inner),
+        )
     }
 
     /// A summary of every entry, plans first, newest approval first within each.
     pub fn list(&self) -> Result<Vec<EntrySummary>, CacheError> {
+        let mut plans = self.all_plans()?;
+        plans.sort_by(|a, b| b.approved_at.cmp(&a.approved_at).then(a.signature.cmp(&b.signature)));
+        let mut flaws = self.all_flaws()?;
+        flaws.sort_by(|a, b| b.approved_at.cmp(&a.approved_at).then(a.signature.cmp(&b.signature)));
         let mut out = Vec::new();
-        for p in self.query_plans("ORDER BY approved_at DESC, signature", params![])? {
+        for p in plans {
             out.push(EntrySummary {
                 kind: EntryKind::Plan,
                 size: p.plan.len(),
@@ -428,9 +642,11 @@ impl Cache {
                 domain_fp: p.domain_fp,
                 approved_by: p.approved_by,
                 approved_at: p.approved_at,
+                provenance: p.provenance,
+                model: p.model,
             });
         }
-        for f in self.query_flaws("ORDER BY approved_at DESC, signature", params![])? {
+        for f in flaws {
             out.push(EntrySummary {
                 kind: EntryKind::Flaw,
                 size: f.fixes.fixes.len(),
@@ -439,9 +655,23 @@ impl Cache {
                 domain_fp: f.domain_fp,
                 approved_by: f.approved_by,
                 approved_at: f.approved_at,
+                provenance: f.provenance,
+                model: f.model,
             });
         }
         Ok(out)
+    }
+
+    /// Every plan, ordered by signature and domain fingerprint.
+    pub fn all_plans(&self) -> Result<Vec<KnownPlan>, CacheError> {
+        let rows = self.store().all_plans()?;
+        rows.into_iter().map(rows::PlanRow::decode).collect()
+    }
+
+    /// Every fix set, ordered by signature and domain fingerprint.
+    pub fn all_flaws(&self) -> Result<Vec<KnownFlaw>, CacheError> {
+        let rows = self.store().all_flaws()?;
+        rows.into_iter().map(rows::FlawRow::decode).collect()
     }
 
     /// Resolves a full signature or a unique prefix of one (at least 4 characters).
@@ -450,18 +680,9 @@ impl Cache {
         if q.is_empty() {
             return Ok(None);
         }
-        let mut stmt = self
-            .conn
-            .prepare_cached(
-                "SELECT signature FROM known_plans WHERE signature = ?1 OR (length(?1) >= 4 AND substr(signature, 1, length(?1)) = ?1) \
-                 UNION SELECT signature FROM known_flaws WHERE signature = ?1 OR (length(?1) >= 4 AND substr(signature, 1, length(?1)) = ?1)",
-            )
-            .map_err(sql("looking up a signature"))?;
-        let sigs: Vec<String> = stmt
-            .query_map(params![q], |r| r.get(0))
-            .map_err(sql("looking up a signature"))?
-            .collect::<Result<_, _>>()
-            .map_err(sql("looking up a signature"))?;
+        let mut sigs = self.store().signatures_like(q)?;
+        sigs.sort();
+        sigs.dedup();
         if sigs.iter().any(|s| s == q) {
             return Ok(Some(q.to_string()));
         }
@@ -472,119 +693,56 @@ impl Cache {
         }
     }
 
-    /// Everything stored for a signature (or unique prefix).
+    /// Everything stored for a signature (or unique prefix), with its confirmations.
     pub fn show(&self, sig_or_prefix: &str) -> Result<Entries, CacheError> {
         let Some(sig) = self.resolve(sig_or_prefix)? else { return Ok(Entries::default()) };
-        Ok(Entries { plans: self.plans_for(&sig)?, flaws: self.flaws_for(&sig)? })
+        Ok(Entries {
+            plans: self.plans_for(&sig)?,
+            flaws: self.flaws_for(&sig)?,
+            confirmations: self.store().confirmations(&sig)?,
+        })
     }
 
     /// Deletes every entry of a signature (or unique prefix); returns how many rows went.
     pub fn delete(&self, sig_or_prefix: &str) -> Result<usize, CacheError> {
         let Some(sig) = self.resolve(sig_or_prefix)? else { return Ok(0) };
-        let a = self
-            .conn
-            .execute("DELETE FROM known_plans WHERE signature = ?1", params![sig])
-            .map_err(sql("deleting plans"))?;
-        let b = self
-            .conn
-            .execute("DELETE FROM known_flaws WHERE signature = ?1", params![sig])
-            .map_err(sql("deleting flaws"))?;
-        Ok(a + b)
+        self.store().delete(&sig)
     }
 
     /// Every entry, for `cache export`.
     pub fn export(&self) -> Result<CacheExport, CacheError> {
         Ok(CacheExport {
             schema_version: self.schema_version()?,
-            plans: self.query_plans("ORDER BY signature, domain_fp", params![])?,
-            flaws: self.query_flaws("ORDER BY signature, domain_fp", params![])?,
+            plans: self.all_plans()?,
+            flaws: self.all_flaws()?,
         })
     }
-
-    fn query_plans(
-        &self,
-        tail: &str,
-        args: &[&dyn rusqlite::ToSql],
-    ) -> Result<Vec<KnownPlan>, CacheError> {
-        let mut stmt = self
-            .conn
-            .prepare_cached(&format!("SELECT {PLAN_COLS} FROM known_plans {tail}"))
-            .map_err(sql("reading plans"))?;
-        let rows: Vec<RawPlan> = stmt
-            .query_map(args, plan_row)
-            .map_err(sql("reading plans"))?
-            .collect::<Result<_, _>>()
-            .map_err(sql("reading plans"))?;
-        rows.into_iter().map(decode_plan).collect()
-    }
-
-    fn query_flaws(
-        &self,
-        tail: &str,
-        args: &[&dyn rusqlite::ToSql],
-    ) -> Result<Vec<KnownFlaw>, CacheError> {
-        let mut stmt = self
-            .conn
-            .prepare_cached(&format!("SELECT {FLAW_COLS} FROM known_flaws {tail}"))
-            .map_err(sql("reading flaws"))?;
-        let rows: Vec<RawFlaw> = stmt
-            .query_map(args, flaw_row)
-            .map_err(sql("reading flaws"))?
-            .collect::<Result<_, _>>()
-            .map_err(sql("reading flaws"))?;
-        rows.into_iter().map(decode_flaw).collect()
-    }
 }
 
-fn user_version(conn: &Connection) -> Result<u32, rusqlite::Error> {
-    conn.query_row("PRAGMA user_version", [], |r| r.get::<_, i64>(0))
-        .map(|v| u32::try_from(v).unwrap_or(u32::MAX))
-}
-
-/// Refuses a file that is not a Cogent cache or is newer than this build, before any write.
-/// Its reads share one read transaction: another process may be migrating the file right now,
-/// and separate reads could see the header from before its commit and the tables from after.
-fn check_ours(conn: &Connection, path: &Path) -> Result<(), CacheError> {
-    let snapshot = conn
-        .unchecked_transaction()
-        .map_err(|source| CacheError::Open { path: path.to_path_buf(), source })?;
-    let checked = check_header(&snapshot, path);
-    let ended = snapshot.finish();
-    checked?;
-    ended.map_err(|source| CacheError::Open { path: path.to_path_buf(), source })
-}
-
-fn check_header(conn: &Connection, path: &Path) -> Result<(), CacheError> {
-    let foreign = |what: String| CacheError::Foreign { path: path.to_path_buf(), what };
-    let header = |e: rusqlite::Error| match e {
-        rusqlite::Error::SqliteFailure(f, _) if f.code == rusqlite::ErrorCode::NotADatabase => {
-            foreign("the file is not an SQLite database".to_string())
-        }
-        source => CacheError::Open { path: path.to_path_buf(), source },
-    };
-    let version = user_version(conn).map_err(header)?;
-    let app_id: i64 = conn.query_row("PRAGMA application_id", [], |r| r.get(0)).map_err(header)?;
-    if app_id != 0 && app_id != APPLICATION_ID {
-        return Err(foreign(format!("its SQLite application_id is {app_id:#x}")));
+#[allow(clippy::too_many_arguments)]
+fn confirmation(
+    kind: EntryKind,
+    signature: &str,
+    domain_fp: &str,
+    approved_by: &str,
+    approved_at: &str,
+    p: &Provenance,
+    model: &Option<String>,
+    same: bool,
+) -> Confirmation {
+    Confirmation {
+        kind,
+        signature: signature.to_string(),
+        domain_fp: domain_fp.to_string(),
+        operator: p.operator.clone(),
+        host: p.host.clone(),
+        robot: p.robot.clone(),
+        approved_by: approved_by.to_string(),
+        approved_at: approved_at.to_string(),
+        provider: p.provider.clone(),
+        model: model.clone(),
+        same,
     }
-    if app_id == 0 {
-        let tables: i64 = conn
-            .query_row("SELECT count(*) FROM sqlite_master WHERE type = 'table'", [], |r| r.get(0))
-            .map_err(header)?;
-        if version != 0 || tables != 0 {
-            return Err(foreign(format!(
-                "an SQLite database with {tables} table(s) and user_version {version}, but no Cogent mark"
-            )));
-        }
-    }
-    if version > SCHEMA_VERSION {
-        return Err(CacheError::TooNew {
-            path: path.to_path_buf(),
-            found: version,
-            supported: SCHEMA_VERSION,
-        });
-    }
-    Ok(())
 }
 
 fn check_key(sig: &str, fp: &str, by: &str, at: &str) -> Result<(), CacheError> {
@@ -601,107 +759,4 @@ fn check_key(sig: &str, fp: &str, by: &str, at: &str) -> Result<(), CacheError> 
         return Err(CacheError::MissingField { field: "approved_at" });
     }
     Ok(())
-}
-
-fn to_json<T: Serialize>(v: &T) -> Result<String, CacheError> {
-    serde_json::to_string(v).map_err(|e| CacheError::Corrupt {
-        signature: String::new(),
-        field: "json",
-        what: e.to_string(),
-    })
-}
-
-const PLAN_COLS: &str =
-    "signature, domain_fp, plan, cost, source, review_feedback, model, prompt_sha, approved_by, approved_at";
-const FLAW_COLS: &str =
-    "signature, domain_fp, fixes, rationale, model, prompt_sha, approved_by, approved_at";
-
-type RawPlan =
-    (String, String, String, i64, String, String, Option<String>, Option<String>, String, String);
-type RawFlaw = (String, String, String, String, Option<String>, Option<String>, String, String);
-
-fn plan_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<RawPlan> {
-    Ok((
-        r.get(0)?,
-        r.get(1)?,
-        r.get(2)?,
-        r.get(3)?,
-        r.get(4)?,
-        r.get(5)?,
-        r.get(6)?,
-        r.get(7)?,
-        r.get(8)?,
-        r.get(9)?,
-    ))
-}
-
-fn flaw_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<RawFlaw> {
-    Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?, r.get(5)?, r.get(6)?, r.get(7)?))
-}
-
-fn decode_plan(raw: RawPlan) -> Result<KnownPlan, CacheError> {
-    let (
-        signature,
-        domain_fp,
-        plan,
-        cost,
-        source,
-        feedback,
-        model,
-        prompt_sha,
-        approved_by,
-        approved_at,
-    ) = raw;
-    let corrupt = |field: &'static str, what: String| CacheError::Corrupt {
-        signature: signature.clone(),
-        field,
-        what,
-    };
-    let plan: Vec<String> =
-        serde_json::from_str(&plan).map_err(|e| corrupt("plan", e.to_string()))?;
-    let review_feedback: Vec<Feedback> =
-        serde_json::from_str(&feedback).map_err(|e| corrupt("review_feedback", e.to_string()))?;
-    let source = PlanSource::parse(&source).ok_or_else(|| corrupt("source", source.clone()))?;
-    Ok(KnownPlan {
-        signature,
-        domain_fp,
-        plan,
-        cost,
-        source,
-        review_feedback,
-        model,
-        prompt_sha,
-        approved_by,
-        approved_at,
-    })
-}
-
-fn decode_flaw(raw: RawFlaw) -> Result<KnownFlaw, CacheError> {
-    let (signature, domain_fp, fixes, rationale, model, prompt_sha, approved_by, approved_at) = raw;
-    let fixes: FixSet = serde_json::from_str(&fixes).map_err(|e| CacheError::Corrupt {
-        signature: signature.clone(),
-        field: "fixes",
-        what: e.to_string(),
-    })?;
-    Ok(KnownFlaw {
-        signature,
-        domain_fp,
-        fixes,
-        rationale,
-        model,
-        prompt_sha,
-        approved_by,
-        approved_at,
-    })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn migrations_are_valid() {
-        assert!(Migrations::from_slice(MIGRATION_LIST).validate().is_ok());
-        assert_eq!(SCHEMA_VERSION, 1);
-    }
 }

@@ -1,9 +1,19 @@
-//! `cogent cache list|show SIG|delete SIG|export [--json] [--cache PATH]`: browse and prune the
-//! known-plans and known-flaws caches.
+//! `cogent cache list [--by KEY[=VALUE]]|show SIG|delete SIG|export|sync --from A --to B
+//! [--json] [--cache LOCATION]`: browse, prune and copy the known-plans and known-flaws caches,
+//! and the cache-opening rules every command shares.
+//!
+//! A location is a path (SQLite) or a `postgres://user@host:port/db?sslmode=...` URL. It comes
+//! from `--cache`, else `COGENT_CACHE`, else `location` in `config.toml`'s `[cache]` table, else
+//! the user's data directory. Messages name it without its password.
+//!
+//! `list --by KEY` groups the list by KEY (`operator`, `host`, `robot`, `provider`, `model`,
+//! `approved-by`); `list --by KEY=VALUE` keeps only the entries whose KEY is VALUE
+//! (`--by operator=alice`).
 //!
 //! Exit codes: 0 done; 1 `show`/`delete` found no entry; 2 the cache cannot be opened (missing
-//! location, foreign or newer file) or the prefix is ambiguous.
+//! location, foreign or newer file, server down) or the prefix is ambiguous.
 
+use std::ffi::OsString;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -11,13 +21,15 @@ use anyhow::Context;
 use clap::{Args, Subcommand};
 
 use super::exit;
-use crate::cache::{Cache, CacheError, Entries};
+use crate::cache::config::{default_file, CacheConfig};
+use crate::cache::{Cache, CacheError, Entries, EntryKind, EntrySummary, Location};
 
 /// Arguments of `cogent cache`.
 #[derive(Args, Debug)]
 pub struct CacheArgs {
-    /// The cache file (default: `COGENT_CACHE`, else the user's data directory).
-    #[arg(long, global = true, value_name = "PATH")]
+    /// The cache: a file path or a postgres:// URL (default: `COGENT_CACHE`, else config.toml's
+    /// `[cache] location`, else the user's data directory).
+    #[arg(long, global = true, value_name = "LOCATION", env = "COGENT_CACHE")]
     pub cache: Option<PathBuf>,
     /// Print JSON instead of text.
     #[arg(long, global = true)]
@@ -29,44 +41,111 @@ pub struct CacheArgs {
 /// What to do with the cache.
 #[derive(Subcommand, Debug)]
 pub enum CacheAction {
-    /// One line per entry: kind, signature, source, size, approval.
-    List,
-    /// Every entry of a signature (a unique prefix of at least 4 characters will do).
+    /// One line per entry: kind, signature, source, size, approval and its provenance.
+    List {
+        /// `KEY` groups by it; `KEY=VALUE` keeps only entries whose KEY is VALUE. KEY is one of
+        /// operator, host, robot, provider, model, approved-by.
+        #[arg(long, value_name = "KEY[=VALUE]")]
+        by: Option<String>,
+    },
+    /// Every entry of a signature (a unique prefix of at least 4 characters will do), with its
+    /// provenance and confirmations.
     Show { signature: String },
     /// Deletes every entry of a signature (or unique prefix).
     Delete { signature: String },
     /// The whole cache (text, or with `--json` one object).
     Export,
+    /// Copies the approved rows of one cache into another (SQLite or PostgreSQL, either way):
+    /// idempotent, keeps provenance, reports added, skipped and conflicts.
+    Sync {
+        /// The cache to read.
+        #[arg(long, value_name = "LOCATION")]
+        from: PathBuf,
+        /// The cache to write (created if it is a file that does not exist).
+        #[arg(long, value_name = "LOCATION")]
+        to: PathBuf,
+    },
 }
 
-fn open(args: &CacheArgs) -> anyhow::Result<(PathBuf, Result<Cache, CacheError>)> {
-    let path = match &args.cache {
-        Some(p) => p.clone(),
-        None => crate::cache::default_path()
-            .context("no cache location: give --cache PATH or set COGENT_CACHE")?,
-    };
-    // Browsing a cache that does not exist yet must not create one: use an empty one.
-    if !path.exists() {
-        return Ok((path, Cache::open_in_memory()));
+/// The location the flag (or `COGENT_CACHE`, through clap), the config or the default names.
+pub fn resolve_location(flag: Option<&PathBuf>, cfg: &CacheConfig) -> Option<OsString> {
+    flag.map(|p| p.clone().into_os_string())
+        .or_else(|| cfg.location.clone().map(OsString::from))
+        .or_else(|| crate::cache::default_path().map(PathBuf::into_os_string))
+}
+
+/// Opens a cache for writing (creating an SQLite file and its folder if needed).
+pub fn open_location(loc: &OsString) -> anyhow::Result<Cache> {
+    let location = Location::parse(loc)?;
+    if let Location::Sqlite(path) = &location {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create the cache folder {}", dir.display()))?;
+        }
     }
-    let cache = Cache::open(&path);
-    Ok((path, cache))
+    Cache::open_location(&location).with_context(|| format!("opening the cache {location}"))
+}
+
+/// Opens the cache a run (`solve`, `tui`) asks for: `None` with `--no-cache`, or, when the
+/// cache cannot be opened and `--cache-optional` (or `optional = true` in the config) is set,
+/// `None` after a warning on stderr. Otherwise an open failure is an error (exit 2).
+pub fn open_for_run(
+    flag: Option<&PathBuf>,
+    no_cache: bool,
+    optional: bool,
+) -> anyhow::Result<Option<Cache>> {
+    if no_cache {
+        return Ok(None);
+    }
+    let cfg = CacheConfig::load(default_file().as_deref())?;
+    let loc = resolve_location(flag, &cfg)
+        .context("no cache location: give --cache PATH, set COGENT_CACHE, or use --no-cache")?;
+    match open_location(&loc) {
+        Ok(c) => Ok(Some(c)),
+        Err(e) if optional || cfg.optional => {
+            eprintln!("warning: running without the cache: {e:#}");
+            Ok(None)
+        }
+        Err(e) => Err(e),
+    }
 }
 
 fn short(s: &str) -> &str {
     s.get(..12).unwrap_or(s)
 }
 
+fn or_dash(s: &str) -> &str {
+    if s.trim().is_empty() {
+        "-"
+    } else {
+        s
+    }
+}
+
+fn provenance_line(
+    by: &str,
+    at: &str,
+    p: &crate::cache::Provenance,
+    model: Option<&str>,
+) -> String {
+    format!(
+        "approved by {by} (operator {}) at {at} on host {}, robot {}; proposed by {} {}",
+        or_dash(&p.operator),
+        or_dash(&p.host),
+        p.robot.as_deref().map_or("-", or_dash),
+        p.provider.as_deref().map_or("-", or_dash),
+        model.map_or("-", or_dash),
+    )
+}
+
 fn print_entries(out: &mut impl Write, e: &Entries) -> anyhow::Result<()> {
     for p in &e.plans {
         writeln!(out, "plan {} (domain {})", p.signature, short(&p.domain_fp))?;
+        writeln!(out, "  source {}, cost {}", p.source.as_str(), p.cost)?;
         writeln!(
             out,
-            "  source {}, cost {}, approved by {} at {}",
-            p.source.as_str(),
-            p.cost,
-            p.approved_by,
-            p.approved_at
+            "  {}",
+            provenance_line(&p.approved_by, &p.approved_at, &p.provenance, p.model.as_deref())
         )?;
         if let Some(m) = &p.model {
             writeln!(out, "  model {m}, prompt {}", p.prompt_sha.as_deref().map_or("-", short))?;
@@ -80,28 +159,124 @@ fn print_entries(out: &mut impl Write, e: &Entries) -> anyhow::Result<()> {
     }
     for f in &e.flaws {
         writeln!(out, "flaw {} (domain {})", f.signature, short(&f.domain_fp))?;
-        writeln!(out, "  approved by {} at {}", f.approved_by, f.approved_at)?;
+        writeln!(
+            out,
+            "  {}",
+            provenance_line(&f.approved_by, &f.approved_at, &f.provenance, f.model.as_deref())
+        )?;
         if let Some(m) = &f.model {
             writeln!(out, "  model {m}, prompt {}", f.prompt_sha.as_deref().map_or("-", short))?;
         }
         writeln!(out, "  rationale: {}", f.rationale)?;
         writeln!(out, "  fixes: {}", serde_json::to_string(&f.fixes)?)?;
     }
+    for c in &e.confirmations {
+        writeln!(
+            out,
+            "confirmed {} {} (domain {}) by {} (operator {}) at {} on host {}, robot {}: {}",
+            match c.kind {
+                EntryKind::Plan => "plan",
+                EntryKind::Flaw => "flaw",
+            },
+            short(&c.signature),
+            short(&c.domain_fp),
+            c.approved_by,
+            or_dash(&c.operator),
+            c.approved_at,
+            or_dash(&c.host),
+            c.robot.as_deref().unwrap_or("-"),
+            if c.same { "the same entry" } else { "a different entry (the first was kept)" }
+        )?;
+    }
     Ok(())
+}
+
+/// The keys `list --by` knows.
+const BY_KEYS: &[&str] = &["operator", "host", "robot", "provider", "model", "approved-by"];
+
+fn key_of<'a>(e: &'a EntrySummary, key: &str) -> &'a str {
+    match key {
+        "operator" => &e.provenance.operator,
+        "host" => &e.provenance.host,
+        "robot" => e.provenance.robot.as_deref().unwrap_or(""),
+        "provider" => e.provenance.provider.as_deref().unwrap_or(""),
+        "model" => e.model.as_deref().unwrap_or(""),
+        _ => &e.approved_by,
+    }
+}
+
+/// Opens the cache a `cache` subcommand browses; a file that does not exist yet is not
+/// created (an empty in-memory cache stands in for it).
+fn open_browse(loc: &std::ffi::OsStr) -> Result<Cache, CacheError> {
+    match Location::parse(loc)? {
+        Location::Sqlite(path) if !path.exists() => Cache::open_in_memory(),
+        location => Cache::open_location(&location),
+    }
 }
 
 /// Runs `cogent cache ...`; returns the exit code.
 pub fn run(args: CacheArgs) -> anyhow::Result<i32> {
-    let (path, cache) = open(&args)?;
-    let cache = match cache {
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    if let CacheAction::Sync { from, to } = &args.action {
+        let from = match open_browse(from.as_os_str()) {
+            Ok(c) => c,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return Ok(exit::INPUT_ERROR);
+            }
+        };
+        let to = match open_location(&to.clone().into_os_string()) {
+            Ok(c) => c,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                return Ok(exit::INPUT_ERROR);
+            }
+        };
+        let report = crate::cache::sync(&from, &to)?;
+        if args.json {
+            writeln!(out, "{}", serde_json::to_string_pretty(&report)?)?;
+        } else {
+            writeln!(out, "sync {} -> {}", report.from, report.to)?;
+            writeln!(
+                out,
+                "plans: {} added, {} skipped, {} conflicts",
+                report.plans.added, report.plans.skipped, report.plans.conflicts
+            )?;
+            writeln!(
+                out,
+                "flaws: {} added, {} skipped, {} conflicts",
+                report.flaws.added, report.flaws.skipped, report.flaws.conflicts
+            )?;
+            for c in &report.conflicts {
+                writeln!(
+                    out,
+                    "conflict {} {}: kept the approval by {} at {}; recorded the one by {} at {} as a confirmation",
+                    match c.kind {
+                        EntryKind::Plan => "plan",
+                        EntryKind::Flaw => "flaw",
+                    },
+                    c.signature,
+                    c.kept_approved_by,
+                    c.kept_approved_at,
+                    c.incoming_approved_by,
+                    c.incoming_approved_at
+                )?;
+            }
+        }
+        return Ok(exit::OK);
+    }
+    let cfg = CacheConfig::load(default_file().as_deref())?;
+    let loc = resolve_location(args.cache.as_ref(), &cfg)
+        .context("no cache location: give --cache PATH or set COGENT_CACHE")?;
+    let cache = match open_browse(&loc) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("error: {e}");
             return Ok(exit::INPUT_ERROR);
         }
     };
-    let stdout = std::io::stdout();
-    let mut out = stdout.lock();
+    let shown = Location::parse(&loc).map(|l| l.to_string()).unwrap_or_default();
     let resolved = |r: Result<Entries, CacheError>| -> anyhow::Result<Option<Entries>> {
         match r {
             Ok(e) => Ok(Some(e)),
@@ -113,29 +288,60 @@ pub fn run(args: CacheArgs) -> anyhow::Result<i32> {
         }
     };
     match &args.action {
-        CacheAction::List => {
-            let entries = cache.list()?;
+        CacheAction::List { by } => {
+            let mut entries = cache.list()?;
+            let mut group = None;
+            if let Some(by) = by {
+                let (key, value) = match by.split_once('=') {
+                    Some((k, v)) => (k.trim(), Some(v.trim())),
+                    None => (by.trim(), None),
+                };
+                if !BY_KEYS.contains(&key) {
+                    eprintln!(
+                        "error: --by {by}: unknown key {key:?}; use one of {}, as KEY or KEY=VALUE",
+                        BY_KEYS.join(", ")
+                    );
+                    return Ok(exit::INPUT_ERROR);
+                }
+                match value {
+                    Some(v) => entries.retain(|e| key_of(e, key) == v),
+                    None => {
+                        entries.sort_by(|a, b| key_of(a, key).cmp(key_of(b, key)));
+                        group = Some(key.to_string());
+                    }
+                }
+            }
             if args.json {
                 writeln!(out, "{}", serde_json::to_string_pretty(&entries)?)?;
             } else if entries.is_empty() {
-                writeln!(out, "(empty cache: {})", path.display())?;
+                writeln!(out, "(empty cache: {shown})")?;
             } else {
+                let mut last: Option<String> = None;
                 for e in &entries {
-                    let kind = match e.kind {
-                        crate::cache::EntryKind::Plan => "plan",
-                        crate::cache::EntryKind::Flaw => "flaw",
+                    if let Some(key) = &group {
+                        let v = or_dash(key_of(e, key)).to_string();
+                        if last.as_ref() != Some(&v) {
+                            writeln!(out, "{key} {v}:")?;
+                            last = Some(v);
+                        }
+                    }
+                    let (kind, unit) = match e.kind {
+                        EntryKind::Plan => ("plan", "steps"),
+                        EntryKind::Flaw => ("flaw", "fixes"),
                     };
-                    let unit =
-                        if e.kind == crate::cache::EntryKind::Plan { "steps" } else { "fixes" };
                     writeln!(
                         out,
-                        "{kind}  {}  domain {}  {:<9} {:>3} {unit}  {} {}",
+                        "{kind}  {}  domain {}  {:<9} {:>3} {unit}  {} {}  operator {} host {} robot {} provider {}",
                         e.signature,
                         short(&e.domain_fp),
                         e.source,
                         e.size,
                         e.approved_by,
-                        e.approved_at
+                        e.approved_at,
+                        or_dash(&e.provenance.operator),
+                        or_dash(&e.provenance.host),
+                        e.provenance.robot.as_deref().unwrap_or("-"),
+                        e.provenance.provider.as_deref().unwrap_or("-"),
                     )?;
                 }
             }
@@ -178,9 +384,13 @@ pub fn run(args: CacheArgs) -> anyhow::Result<i32> {
                 writeln!(out, "{}", serde_json::to_string_pretty(&all)?)?;
             } else {
                 writeln!(out, "schema version {}", all.schema_version)?;
-                print_entries(&mut out, &Entries { plans: all.plans, flaws: all.flaws })?;
+                print_entries(
+                    &mut out,
+                    &Entries { plans: all.plans, flaws: all.flaws, confirmations: Vec::new() },
+                )?;
             }
             Ok(exit::OK)
         }
+        CacheAction::Sync { .. } => Ok(exit::OK),
     }
 }

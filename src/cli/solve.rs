@@ -1,5 +1,5 @@
 //! `cogent solve DOMAIN PROBLEM [--goal TEXT] [--llm offline|anthropic|openai|replay:FILE]
-//! [--approve ask|all|none] [--cache PATH] [--json]`: runs GetPlan once.
+//! [--approve ask|all|none] [--cache LOCATION] [--cache-optional] [--json]`: runs GetPlan once.
 
 use std::path::PathBuf;
 
@@ -8,7 +8,6 @@ use clap::{Args, ValueEnum};
 use serde_json::json;
 
 use super::exit;
-use crate::cache::Cache;
 use crate::hybrid::approve::{ApproveAll, ApproveNone, AskLines};
 use crate::hybrid::{self, Approver, Branch, Event, Input, Options};
 use crate::llm::config::{LlmConfig, ProviderKind};
@@ -42,12 +41,17 @@ pub struct SolveArgs {
     pub llm: Option<String>,
     #[arg(long, value_enum, default_value_t = ApproveMode::Ask)]
     pub approve: ApproveMode,
-    /// The cache file (default: COGENT_CACHE, else the user's data directory).
-    #[arg(long, env = "COGENT_CACHE")]
+    /// The cache: a file path or a postgres:// URL (default: COGENT_CACHE, else config.toml's
+    /// `[cache] location`, else the user's data directory).
+    #[arg(long, env = "COGENT_CACHE", value_name = "LOCATION")]
     pub cache: Option<PathBuf>,
     /// Run without any cache.
     #[arg(long)]
     pub no_cache: bool,
+    /// When the cache cannot be opened (server down, unreadable file), warn and run without it
+    /// instead of failing with exit 2.
+    #[arg(long)]
+    pub cache_optional: bool,
     /// Time limit of the first search, in seconds.
     #[arg(long, default_value_t = 30.0)]
     pub time_limit: f64,
@@ -86,25 +90,6 @@ pub fn make_provider(
     Ok((provider, config))
 }
 
-/// Opens the cache the flags ask for.
-pub fn open_cache(path: Option<&PathBuf>, none: bool) -> anyhow::Result<Option<Cache>> {
-    if none {
-        return Ok(None);
-    }
-    let path = match path {
-        Some(p) => p.clone(),
-        None => crate::cache::default_path()
-            .context("no cache location: give --cache PATH, set COGENT_CACHE, or use --no-cache")?,
-    };
-    if let Some(dir) = path.parent() {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create the cache folder {}", dir.display()))?;
-        }
-    }
-    Ok(Some(Cache::open(&path).with_context(|| format!("opening the cache {}", path.display()))?))
-}
-
 pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
     let (domain, mut problem) = match crate::pddl::load_files(&args.domain, &args.problem) {
         Ok(x) => x,
@@ -115,7 +100,8 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
     };
     let cancel = CancelToken::new();
     let (provider, config) = make_provider(args.llm.as_deref(), &cancel)?;
-    let cache = open_cache(args.cache.as_ref(), args.no_cache)?;
+    let cache =
+        super::cache::open_for_run(args.cache.as_ref(), args.no_cache, args.cache_optional)?;
     let mut approver: Box<dyn Approver> = match args.approve {
         ApproveMode::All => Box::new(ApproveAll),
         ApproveMode::None => Box::new(ApproveNone),

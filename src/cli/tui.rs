@@ -28,7 +28,8 @@ pub struct TuiArgs {
     /// The language model: offline, anthropic, openai or replay:FILE.
     #[arg(long, default_value = "offline")]
     pub llm: String,
-    /// The cache file (default: `COGENT_CACHE`, else the user's data directory).
+    /// The cache: a file path or a postgres:// URL (default: `COGENT_CACHE`, else config.toml's
+    /// `[cache] location`, else the user's data directory).
     #[arg(long, env = "COGENT_CACHE")]
     pub cache: Option<PathBuf>,
     /// Run without a cache.
@@ -116,13 +117,19 @@ pub fn run(args: TuiArgs) -> anyhow::Result<i32> {
     let cache_path = if args.no_cache {
         None
     } else {
-        match args.cache.clone().or_else(crate::cache::default_path) {
-            Some(p) => {
-                if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-                    std::fs::create_dir_all(dir)
-                        .with_context(|| format!("creating {}", dir.display()))?;
+        let cfg = crate::cache::config::CacheConfig::load(
+            crate::cache::config::default_file().as_deref(),
+        )?;
+        match super::cache::resolve_location(args.cache.as_ref(), &cfg) {
+            Some(loc) => {
+                // A postgres:// location is opened by each run; a file's folder is made now.
+                if let crate::cache::Location::Sqlite(p) = crate::cache::Location::parse(&loc)? {
+                    if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+                        std::fs::create_dir_all(dir)
+                            .with_context(|| format!("creating {}", dir.display()))?;
+                    }
                 }
-                Some(p)
+                Some(PathBuf::from(loc))
             }
             None => None,
         }

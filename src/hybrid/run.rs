@@ -7,7 +7,9 @@ use serde::Serialize;
 
 use super::events::{Approver, Branch, Decision, Event, Feedback, PatchProposal};
 use super::signature::{domain_fingerprint, problem_signature};
-use crate::cache::{now_rfc3339, Cache, CacheError, KnownFlaw, KnownPlan, PlanSource};
+use crate::cache::{
+    now_rfc3339, Cache, CacheError, KnownFlaw, KnownPlan, PlanSource, Provenance, ReviewNote,
+};
 use crate::llm::reply::{self, FixedPlanReply, GapAnalysisReply, ReviewReply, SubgoalsReply};
 use crate::llm::{complete_typed_logged, Exchange, LlmError, LlmRequest, Mode, Provider};
 use crate::pddl::patch::{self, Fix, FixSet};
@@ -342,6 +344,11 @@ pub fn get_plan(
     };
     run.emit(Event::Signature { signature: sig.clone(), domain_fp: fp.clone() });
     let mut out = get_plan_inner(&mut run, input)?;
+    if let Some(cache) = run.ctx.cache {
+        // Reads and writes the store could not make (server gone, read-only file): the loop ran
+        // as without a cache for them, and says so once each.
+        out.warnings.extend(cache.take_warnings());
+    }
     out.llm_calls = run.llm_calls;
     out.exchanges = std::mem::take(&mut run.exchanges);
     Ok(out)
@@ -351,7 +358,7 @@ fn get_plan_inner(run: &mut Run, input: &Input) -> Result<Outcome, HybridError> 
     let (domain, problem) = (&input.domain, &input.problem);
     // Branch 1: a known plan for this signature and this very domain.
     if let Some(cache) = run.ctx.cache {
-        let plans = cache.plans_for(&run.sig)?;
+        let plans = cache.lookup_plans(&run.sig)?;
         let hit = plans.iter().find(|p| p.domain_fp == run.fp).cloned();
         run.emit(Event::CacheLookup { table: "known_plans".into(), hit: hit.is_some() });
         if let Some(entry) = hit {
@@ -371,7 +378,7 @@ fn get_plan_inner(run: &mut Run, input: &Input) -> Result<Outcome, HybridError> 
             });
         }
         // Branch 2: a known flaw of this domain for this signature.
-        let flaw = cache.get_flaw(&run.sig, &run.fp)?;
+        let flaw = cache.lookup_flaw(&run.sig, &run.fp)?;
         run.emit(Event::CacheLookup { table: "known_flaws".into(), hit: flaw.is_some() });
         if let Some(flaw) = flaw {
             match patch::apply(domain, problem, &flaw.fixes) {
@@ -429,7 +436,7 @@ fn known_flaw(
             if options.review_repaired {
                 to_review = Some((p.clone(), cost));
             } else if let Some(cache) = run.ctx.cache {
-                cache.put_plan(&KnownPlan {
+                let written = cache.store_plan(&KnownPlan {
                     signature: run.sig.clone(),
                     domain_fp: fp2.clone(),
                     plan: p.clone(),
@@ -440,12 +447,18 @@ fn known_flaw(
                     prompt_sha: flaw.prompt_sha.clone(),
                     approved_by: flaw.approved_by.clone(),
                     approved_at: now_rfc3339(),
+                    provenance: Provenance {
+                        provider: flaw.provenance.provider.clone(),
+                        ..Provenance::default()
+                    },
                 })?;
-                run.emit(Event::CacheWrite {
-                    table: "known_plans".into(),
-                    signature: run.sig.clone(),
-                });
-                cached = true;
+                if written.stored() {
+                    run.emit(Event::CacheWrite {
+                        table: "known_plans".into(),
+                        signature: run.sig.clone(),
+                    });
+                    cached = true;
+                }
             }
             plan = Some((p, cost));
         }
@@ -765,20 +778,31 @@ fn cache_plan(
     who: &str,
 ) -> Result<bool, HybridError> {
     let Some(cache) = run.ctx.cache else { return Ok(false) };
-    cache.put_plan(&KnownPlan {
+    let written = cache.store_plan(&KnownPlan {
         signature: run.sig.clone(),
         domain_fp: run.fp.clone(),
         plan: plan.to_vec(),
         cost,
         source,
-        review_feedback: feedback.to_vec(),
+        review_feedback: feedback
+            .iter()
+            .map(|f| ReviewNote {
+                issue: f.issue.clone(),
+                literal: f.literal.clone(),
+                reason: f.reason.clone(),
+                weight: f.weight,
+            })
+            .collect(),
         model: run.model(),
         prompt_sha,
         approved_by: who.to_string(),
         approved_at: now_rfc3339(),
+        provenance: Provenance::proposed_by(run.ctx.provider.name()),
     })?;
-    run.emit(Event::CacheWrite { table: "known_plans".into(), signature: run.sig.clone() });
-    Ok(true)
+    if written.stored() {
+        run.emit(Event::CacheWrite { table: "known_plans".into(), signature: run.sig.clone() });
+    }
+    Ok(written.stored())
 }
 
 fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outcome, HybridError> {
@@ -885,7 +909,7 @@ fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outc
     o.cost = r.cost;
     o.validated = true;
     if let Some(cache) = run.ctx.cache {
-        cache.put_flaw(&KnownFlaw {
+        let written = cache.store_flaw(&KnownFlaw {
             signature: run.sig.clone(),
             domain_fp: run.fp.clone(),
             fixes: fixes.clone(),
@@ -894,9 +918,12 @@ fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outc
             prompt_sha: Some(sha.clone()),
             approved_by: who.clone(),
             approved_at: now_rfc3339(),
+            provenance: Provenance::proposed_by(run.ctx.provider.name()),
         })?;
-        run.emit(Event::CacheWrite { table: "known_flaws".into(), signature: run.sig.clone() });
-        o.cached = true;
+        if written.stored() {
+            run.emit(Event::CacheWrite { table: "known_flaws".into(), signature: run.sig.clone() });
+            o.cached = true;
+        }
     }
     if run.options.review_repaired {
         // The repaired plan is a plan like any other: reviewed on the patched task, and cached
@@ -904,7 +931,7 @@ fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outc
         let patched = Input { domain: d2, problem: p2, label: input.label.clone() };
         review_repaired(run, &patched, &mut o, plan, r.cost.unwrap_or(0))?;
     } else if let Some(cache) = run.ctx.cache {
-        cache.put_plan(&KnownPlan {
+        let written = cache.store_plan(&KnownPlan {
             signature: run.sig.clone(),
             domain_fp: domain_fingerprint(&d2),
             plan,
@@ -915,8 +942,11 @@ fn gap_analysis(run: &mut Run, input: &Input, report: PlanReport) -> Result<Outc
             prompt_sha: Some(sha),
             approved_by: who,
             approved_at: now_rfc3339(),
+            provenance: Provenance::proposed_by(run.ctx.provider.name()),
         })?;
-        run.emit(Event::CacheWrite { table: "known_plans".into(), signature: run.sig.clone() });
+        if written.stored() {
+            run.emit(Event::CacheWrite { table: "known_plans".into(), signature: run.sig.clone() });
+        }
     }
     run.emit(Event::Branch { branch: Branch::Repaired });
     Ok(o)

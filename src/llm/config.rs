@@ -128,6 +128,9 @@ struct FileConfig {
     openai: FileProvider,
     #[serde(default)]
     transport: FileTransport,
+    /// The `[cache]` table belongs to the cache (`cache::config`); it is not read here.
+    #[serde(default, rename = "cache")]
+    _cache: Option<toml::Value>,
 }
 
 #[derive(Debug, Default, Deserialize)]

@@ -455,7 +455,7 @@ fn solve(
         problem.goal = goal_condition(atoms)?;
     }
     let cache = match job.cache_path {
-        Some(p) => Some(Cache::open(p).map_err(|e| format!("cache {}: {e}", p.display()))?),
+        Some(p) => Some(Cache::open(p).map_err(|e| e.to_string())?),
         None => None,
     };
     let mut approver = TuiApprover::new(tx.clone());
@@ -649,7 +649,11 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
     let (tx, mut rx) = unbounded_channel();
     let mut model = Model::new(config.domains.clone(), &config.provider_name);
-    model.cache.path = config.cache_path.as_ref().map(|p| p.display().to_string());
+    // Shown without any password a postgres:// location holds.
+    model.cache.path = config.cache_path.as_ref().map(|p| {
+        crate::cache::Location::parse(p.as_os_str())
+            .map_or_else(|e| e.to_string(), |l| l.to_string())
+    });
     model.session_path = config.recorder.as_ref().map(|r| r.path().display().to_string());
     let mut exec = Executor {
         tx,
