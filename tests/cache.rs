@@ -790,7 +790,7 @@ fn solve_with(
     let approver: &mut dyn cogent::hybrid::Approver = if approve { &mut all } else { &mut none };
     let mut events = Vec::new();
     let mut sink = |e: &cogent::hybrid::Event| events.push(e.clone());
-    let provider = cogent::llm::offline::Offline::new();
+    let provider = cogent::commonsense::Offline::new();
     let mut ctx = cogent::hybrid::Context {
         provider: &provider,
         cache: Some(cache),
@@ -967,7 +967,22 @@ fn child_resilient_writer() {
     let parts: Vec<&str> = spec.split('|').collect();
     let (url, prefix, count): (&str, u32, u32) =
         (parts[0], parts[1].parse().expect("prefix"), parts[2].parse().expect("count"));
-    let c = Cache::open(url).expect("child open");
+    // The server may be down at this moment: keep trying to open for a while.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let c = loop {
+        match Cache::open(url) {
+            Ok(c) => break c,
+            Err(e) if Instant::now() < deadline => {
+                println!("failed: {e}");
+                std::thread::sleep(Duration::from_millis(200));
+            }
+            Err(e) => {
+                println!("failed: {e}");
+                println!("done");
+                return;
+            }
+        }
+    };
     for i in 0..count {
         let s = sig(prefix * 1_000_000 + i);
         match c.store_plan(&plan(&s, "fp")) {
@@ -1027,7 +1042,18 @@ fn server_killed_and_restarted_mid_run_loses_no_committed_row() {
                 .expect("spawn")
         })
         .collect();
-    std::thread::sleep(Duration::from_millis(400));
+    // Kill it once the writers are well under way.
+    let waited = Instant::now();
+    loop {
+        let n: i64 = pg_client(&url)
+            .query_one("SELECT count(*) FROM known_plans", &[])
+            .map(|r| r.get(0))
+            .unwrap_or(0);
+        if n >= 40 || waited.elapsed() > Duration::from_secs(60) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
     cluster("kill");
     std::thread::sleep(Duration::from_millis(300));
     cluster("restart");
@@ -1112,7 +1138,7 @@ fn the_least_rights_role_can_use_a_migrated_cache_but_not_change_its_schema() {
     // The grants docs/cache.md gives.
     pg_client(&url)
         .batch_execute(
-            "GRANT SELECT, INSERT, UPDATE ON known_plans, known_flaws, confirmations TO cogent_robot; \
+            "GRANT SELECT, INSERT ON known_plans, known_flaws, confirmations TO cogent_robot; \
              GRANT SELECT ON cogent_schema TO cogent_robot; \
              REVOKE CREATE ON SCHEMA public FROM PUBLIC;",
         )
