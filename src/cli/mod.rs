@@ -4,12 +4,14 @@
 use clap::{Parser, Subcommand};
 
 pub mod bench;
+pub mod budget;
 pub mod cache;
 pub mod check;
 pub mod export_ros2;
 pub mod plan;
 pub mod replay;
 pub mod sim;
+pub mod sim_log;
 pub mod solve;
 pub mod tui;
 pub mod validate;
