@@ -3,6 +3,7 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use anyhow::Context as _;
 use clap::Args;
 
 use crate::cache::Cache;
@@ -25,6 +26,20 @@ pub struct CacheBench {
     /// Cache hits to time for the latency figure.
     #[arg(long, default_value_t = 2000)]
     pub hits: usize,
+    /// A second cache to measure against the SQLite file in the same run, e.g. a
+    /// `postgres://` URL: hit latency, first-solve cost, and hit throughput of `--processes`
+    /// concurrent processes against one.
+    #[arg(long, value_name = "LOCATION")]
+    pub cache: Option<std::path::PathBuf>,
+    /// Concurrent processes for the throughput figure.
+    #[arg(long, default_value_t = 8)]
+    pub processes: usize,
+    /// Seconds each throughput run lasts.
+    #[arg(long, default_value_t = 3.0)]
+    pub seconds: f64,
+    /// Internal: run as one throughput worker (hits for `--seconds`, then print the count).
+    #[arg(long, hide = true)]
+    pub hit_worker: bool,
 }
 
 /// A provider that answers like another one, after a fixed delay per call: the seed's T(LLM).
@@ -81,6 +96,12 @@ fn micros(d: Duration) -> f64 {
 }
 
 pub fn run(b: CacheBench) -> anyhow::Result<i32> {
+    if b.hit_worker {
+        return hit_worker(&b);
+    }
+    if let Some(loc) = &b.cache {
+        return fleet(&b, loc);
+    }
     let dir = tempfile::tempdir()?;
     // 1. Cache-hit latency against the solver path, on the beer task.
     let beer = load("beer", "problem.pddl")?;
@@ -164,5 +185,145 @@ pub fn run(b: CacheBench) -> anyhow::Result<i32> {
             println!("  LLM calls per problem: {:.2}", calls as f64 / inputs.len() as f64);
         }
     }
+    Ok(0)
+}
+
+fn percentile(sorted: &[Duration], p: usize) -> Duration {
+    sorted[(sorted.len() * p / 100).min(sorted.len() - 1)]
+}
+
+/// Median and p99 of `n` timed calls of `f`.
+fn timed(
+    n: usize,
+    mut f: impl FnMut() -> anyhow::Result<()>,
+) -> anyhow::Result<(Duration, Duration)> {
+    let mut t = Vec::with_capacity(n);
+    for _ in 0..n {
+        let start = Instant::now();
+        f()?;
+        t.push(start.elapsed());
+    }
+    t.sort();
+    Ok((percentile(&t, 50), percentile(&t, 99)))
+}
+
+/// One throughput worker: full branch-1 hits (lookup + re-validation) for `--seconds`.
+fn hit_worker(b: &CacheBench) -> anyhow::Result<i32> {
+    let loc = b.cache.as_ref().context("--hit-worker needs --cache")?;
+    let cache = Cache::open(loc)?;
+    let beer = load("beer", "problem.pddl")?;
+    let provider = Offline::new();
+    let until = Instant::now() + Duration::from_secs_f64(b.seconds);
+    let mut n = 0u64;
+    while Instant::now() < until {
+        let out = once(&beer, &provider, &cache)?;
+        anyhow::ensure!(out.cache_hit, "expected a cache hit");
+        n += 1;
+    }
+    println!("hits {n}");
+    Ok(0)
+}
+
+/// Hits per second of `procs` worker processes running at once.
+fn throughput(b: &CacheBench, loc: &std::ffi::OsStr, procs: usize) -> anyhow::Result<f64> {
+    let exe = std::env::current_exe()?;
+    let children: Vec<_> = (0..procs)
+        .map(|_| {
+            std::process::Command::new(&exe)
+                .args([
+                    "bench",
+                    "cache",
+                    "--hit-worker",
+                    "--seconds",
+                    &b.seconds.to_string(),
+                    "--cache",
+                ])
+                .arg(loc)
+                .stdout(std::process::Stdio::piped())
+                .spawn()
+        })
+        .collect::<Result<_, _>>()?;
+    let mut total = 0u64;
+    for c in children {
+        let out = c.wait_with_output()?;
+        anyhow::ensure!(out.status.success(), "a throughput worker failed");
+        let text = String::from_utf8_lossy(&out.stdout);
+        let n: u64 = text
+            .lines()
+            .find_map(|l| l.strip_prefix("hits "))
+            .and_then(|n| n.trim().parse().ok())
+            .context("a worker printed no count")?;
+        total += n;
+    }
+    Ok(total as f64 / b.seconds)
+}
+
+/// `bench cache --cache LOCATION`: LOCATION against an SQLite file in the same run.
+fn fleet(b: &CacheBench, loc: &std::path::Path) -> anyhow::Result<i32> {
+    let dir = tempfile::tempdir()?;
+    let sqlite = dir.path().join("bench.sqlite");
+    let beer = load("beer", "problem.pddl")?;
+    let provider = Offline::new();
+    let shown = crate::cache::Location::parse(loc.as_os_str())?.to_string();
+    println!(
+        "cache bench: {shown} against {} (same run, beer task, offline provider)",
+        sqlite.display()
+    );
+    println!("{:<44}{:>12}{:>12}{:>10}", "", "sqlite", "other", "ratio");
+    let mut rows: Vec<(String, f64, f64)> = Vec::new();
+    let mut caches = Vec::new();
+    for l in [sqlite.as_os_str(), loc.as_os_str()] {
+        let c = Cache::open(l)?;
+        // A clean key for the first-solve figure: this task's rows go first.
+        let sig = crate::hybrid::signature::problem_signature(&beer.problem);
+        c.delete(&sig)?;
+        let t = Instant::now();
+        let out = once(&beer, &provider, &c)?;
+        anyhow::ensure!(out.cached, "the first solve was not cached: {:?}", out.warnings);
+        caches.push((c, t.elapsed()));
+    }
+    rows.push((
+        "first solve (miss, review, write) ms".into(),
+        caches[0].1.as_secs_f64() * 1e3,
+        caches[1].1.as_secs_f64() * 1e3,
+    ));
+    let sig = crate::hybrid::signature::problem_signature(&beer.problem);
+    let fp = crate::hybrid::signature::domain_fingerprint(&beer.domain);
+    let mut lookups = Vec::new();
+    let mut hits = Vec::new();
+    for (c, _) in &caches {
+        lookups.push(timed(b.hits, || {
+            anyhow::ensure!(c.get_plan(&sig, &fp)?.is_some(), "no row");
+            Ok(())
+        })?);
+        hits.push(timed(b.hits, || {
+            anyhow::ensure!(once(&beer, &provider, c)?.cache_hit, "expected a hit");
+            Ok(())
+        })?);
+    }
+    let ms = |d: Duration| d.as_secs_f64() * 1e3;
+    rows.push(("store lookup median ms".into(), ms(lookups[0].0), ms(lookups[1].0)));
+    rows.push(("store lookup p99 ms".into(), ms(lookups[0].1), ms(lookups[1].1)));
+    rows.push(("hit (lookup + re-validation) median ms".into(), ms(hits[0].0), ms(hits[1].0)));
+    rows.push(("hit (lookup + re-validation) p99 ms".into(), ms(hits[0].1), ms(hits[1].1)));
+    drop(caches);
+    let one = [throughput(b, sqlite.as_os_str(), 1)?, throughput(b, loc.as_os_str(), 1)?];
+    let many = [
+        throughput(b, sqlite.as_os_str(), b.processes)?,
+        throughput(b, loc.as_os_str(), b.processes)?,
+    ];
+    rows.push(("hits/s, 1 process".into(), one[0], one[1]));
+    rows.push((format!("hits/s, {} processes", b.processes), many[0], many[1]));
+    for (name, a, o) in &rows {
+        println!("{name:<44}{a:>12.3}{o:>12.3}{:>10.2}", o / a);
+    }
+    println!(
+        "scaling {} processes / 1: sqlite {:.2}x, other {:.2}x (on {} CPU cores)",
+        b.processes,
+        many[0] / one[0],
+        many[1] / one[1],
+        std::thread::available_parallelism().map_or(0, |n| n.get())
+    );
+    println!("({} timed calls each; ratio = other / sqlite)", b.hits);
     Ok(0)
 }

@@ -14,12 +14,12 @@ pub(super) fn lookup(run: &mut Run, input: &Input) -> Result<Option<Verdict>, Hy
     let Some(cache) = run.ctx.cache else { return Ok(None) };
     let (domain, problem) = (&input.domain, &input.problem);
     // Branch 1: a known plan for this signature and this very domain.
-    let plans = cache.plans_for(&run.sig)?;
+    let plans = cache.lookup_plans(&run.sig)?;
     if let Some(v) = known_plan(run, domain, problem, &plans) {
         return Ok(Some(v));
     }
     // Branch 2: a known flaw of this domain for this signature.
-    let flaw = cache.get_flaw(&run.sig, &run.fp)?;
+    let flaw = cache.lookup_flaw(&run.sig, &run.fp)?;
     run.emit(Event::CacheLookup { table: EntryKind::Flaw, hit: flaw.is_some() });
     let Some(flaw) = flaw else { return Ok(None) };
     match patch::apply(domain, problem, &flaw.fixes) {

@@ -5,7 +5,7 @@ use super::events::{Branch, Decision, Event, PatchProposal};
 use super::review::review_repaired;
 use super::run::{context, to_json, to_json_text, HybridError, Input, Run, Verdict};
 use super::signature::domain_fingerprint;
-use crate::cache::{now_rfc3339, KnownFlaw, KnownPlan, PlanSource};
+use crate::cache::{now_rfc3339, KnownFlaw, KnownPlan, PlanSource, Provenance};
 use crate::llm::reply::GapAnalysisReply;
 use crate::llm::Mode;
 use crate::pddl::patch;
@@ -94,6 +94,7 @@ pub(super) fn gap_analysis(
         prompt_sha: Some(sha.clone()),
         approved_by: who.clone(),
         approved_at: now_rfc3339(),
+        provenance: Provenance::proposed_by(run.ctx.provider.name()),
     })?;
     if run.options.review_repaired {
         // The repaired plan is a plan like any other: reviewed on the patched task, and cached

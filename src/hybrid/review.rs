@@ -4,8 +4,8 @@
 use super::events::{Branch, Decision, Event, Feedback};
 use super::run::{context, steps_of, to_json, to_json_text, HybridError, Input, Run, Verdict};
 use super::signature::domain_fingerprint;
-use crate::cache::{KnownPlan, PlanSource};
-use crate::llm::reply::{self, FixedPlanReply, ReviewReply};
+use crate::cache::{KnownPlan, PlanSource, ReviewNote};
+use crate::llm::reply::{FixedPlanReply, ReviewReply};
 use crate::llm::Mode;
 use crate::pddl::patch::{self, Fix, FixSet};
 use crate::pddl::printer::{print_domain, print_problem};
@@ -72,7 +72,15 @@ pub(super) fn review(
     v.original_plan = original.clone();
     v.feedback = items;
     v.cached = run.cache_plan(KnownPlan {
-        review_feedback: accepted.iter().map(reply_feedback).collect(),
+        review_feedback: accepted
+            .iter()
+            .map(|f| ReviewNote {
+                issue: f.issue.clone(),
+                literal: f.literal.clone(),
+                reason: f.reason.clone(),
+                weight: f.weight,
+            })
+            .collect(),
         prompt_sha: Some(review_sha),
         approved_by: who,
         ..run.known_plan(&plan, cost, source)
@@ -165,16 +173,6 @@ fn decide(
         }
     }
     (accepted, edited)
-}
-
-/// Feedback as the cache stores it.
-fn reply_feedback(f: &Feedback) -> reply::Feedback {
-    reply::Feedback {
-        issue: f.issue.clone(),
-        literal: f.literal.clone(),
-        reason: f.reason.clone(),
-        weight: f.weight,
-    }
 }
 
 /// Asks the approver whether the (reviewed, unchanged) plan may be cached, and caches it if so.

@@ -16,7 +16,9 @@ use serde::Serialize;
 use super::events::{Approver, Branch, Event, Feedback, PatchProposal};
 use super::signature::{domain_fingerprint, problem_signature};
 use super::{cached, repair, review, subgoals};
-use crate::cache::{now_rfc3339, Cache, CacheError, EntryKind, KnownFlaw, KnownPlan, PlanSource};
+use crate::cache::{
+    now_rfc3339, Cache, CacheError, EntryKind, KnownFlaw, KnownPlan, PlanSource, Provenance,
+};
 use crate::llm::reply;
 use crate::llm::{complete_typed_logged, Exchange, LlmError, LlmRequest, Mode, Provider};
 use crate::pddl::printer::{print_domain, print_problem};
@@ -452,30 +454,35 @@ impl<'a, 'b> Run<'a, 'b> {
             prompt_sha: None,
             approved_by: String::new(),
             approved_at: now_rfc3339(),
+            provenance: Provenance::proposed_by(self.ctx.provider.name()),
         }
     }
 
-    /// Writes an approved plan to the cache, if there is one; `Ok(true)` when written.
+    /// Writes an approved plan to the cache, if there is one; `Ok(true)` when it is stored (a
+    /// store that cannot be written leaves a warning instead, see `Cache::store_plan`).
     pub fn cache_plan(&mut self, row: KnownPlan) -> Result<bool, HybridError> {
-        Ok(self.write_cache(EntryKind::Plan, |c| c.put_plan(&row)))
+        Ok(self.write_cache(EntryKind::Plan, |c| c.store_plan(&row).map(|s| s.stored())))
     }
 
-    /// Writes an approved domain fix to the cache, if there is one; `Ok(true)` when written.
+    /// Writes an approved domain fix to the cache, if there is one; `Ok(true)` when stored.
     pub fn cache_flaw(&mut self, row: KnownFlaw) -> Result<bool, HybridError> {
-        Ok(self.write_cache(EntryKind::Flaw, |c| c.put_flaw(&row)))
+        Ok(self.write_cache(EntryKind::Flaw, |c| c.store_flaw(&row).map(|s| s.stored())))
     }
 
-    /// Writes to the cache and emits the write. A failed write keeps the finished result: it is
+    /// Writes to the cache and emits the write. A store that cannot be written (server gone,
+    /// read-only file) reports it through `Cache::take_warnings`; any other failed write keeps the finished result: it is
     /// remembered for one warning on the outcome (naming "permission denied" when that is the
     /// cause) and reported as `false`.
     fn write_cache(
         &mut self,
         kind: EntryKind,
-        write: impl FnOnce(&crate::cache::Cache) -> Result<(), crate::cache::CacheError>,
+        write: impl FnOnce(&crate::cache::Cache) -> Result<bool, crate::cache::CacheError>,
     ) -> bool {
         let Some(cache) = self.ctx.cache else { return false };
         match write(cache) {
-            Ok(()) => {
+            // Not stored: the store could not be written and left its own warning.
+            Ok(false) => false,
+            Ok(true) => {
                 self.emit(Event::CacheWrite { table: kind, signature: self.sig.clone() });
                 true
             }
@@ -527,7 +534,14 @@ pub fn get_plan(
     };
     run.emit(Event::Signature { signature: sig, domain_fp: fp });
     let verdict = dispatch(&mut run, input)?;
-    Ok(run.finish(verdict))
+    let cache = run.ctx.cache;
+    let mut out = run.finish(verdict);
+    if let Some(cache) = cache {
+        // Reads and writes the store could not make (server gone, read-only file): the loop ran
+        // as without a cache for them, and says so once each.
+        out.warnings.extend(cache.take_warnings());
+    }
+    Ok(out)
 }
 
 /// Picks the branch: the caches first, then the classical solver, then by its status.

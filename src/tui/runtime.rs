@@ -549,7 +549,7 @@ fn solve(
         problem.goal = goal_condition(atoms)?;
     }
     let cache = match job.cache_path {
-        Some(p) => Some(Cache::open(p).map_err(|e| format!("cache {}: {e}", p.display()))?),
+        Some(p) => Some(Cache::open(p).map_err(|e| e.to_string())?),
         None => None,
     };
     if let Some(c) = &cache {
@@ -774,7 +774,11 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
     let (tx, mut rx) = unbounded_channel();
     let mut model = Model::new(config.domains.clone(), &config.provider_name);
-    model.cache.path = config.cache_path.as_ref().map(|p| p.display().to_string());
+    // Shown without any password a postgres:// location holds.
+    model.cache.path = config.cache_path.as_ref().map(|p| {
+        crate::cache::Location::parse(p.as_os_str())
+            .map_or_else(|e| e.to_string(), |l| l.to_string())
+    });
     model.session_path = config.recorder.as_ref().map(|r| r.path().display().to_string());
     model.save_root = directories::ProjectDirs::from("", "", "cogent")
         .map(|d| d.data_dir().join("saved").display().to_string())
