@@ -6,9 +6,10 @@ use cogent::sim::kinematics::{self, hand_pose, link_frames, JointVector};
 use cogent::sim::mcap_log::read_run_log;
 use cogent::sim::world::to_iso;
 use cogent::sim::{
-    run_plan, spawn_execution, CancelToken, Outcome, Perturbation, RunOptions, Scene, SimEvent,
-    SimWorld, SkillTable, Step,
+    run_plan, run_task, spawn_task, CancelToken, Outcome, Perturbation, RunConfig, RunOptions,
+    RunOutcome, Scene, SimEvent, SimWorld, SkillTable,
 };
+use cogent::validate::PlanStep as Step;
 
 fn world() -> SimWorld {
     let scene = Scene::cube_tabletop().unwrap_or_else(|e| panic!("scene: {e}"));
@@ -100,73 +101,92 @@ fn arm_holds_a_pose_under_gravity() {
 
 const CUBE_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/cube-black-dot");
 
-/// The bundled domain, problem and canonical plan, with the monitor's expectations.
-fn cube_task() -> (Vec<Step>, Vec<Vec<String>>, Vec<String>) {
-    let (domain, problem) = cogent::pddl::load_files(
+fn cube_files() -> (cogent::pddl::Domain, cogent::pddl::Problem) {
+    cogent::pddl::load_files(
         &std::path::Path::new(CUBE_DIR).join("domain.pddl"),
         &std::path::Path::new(CUBE_DIR).join("problem.pddl"),
     )
-    .unwrap_or_else(|e| panic!("{e}"));
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The bundled domain, problem and canonical plan.
+fn cube_task() -> (cogent::pddl::Domain, cogent::pddl::Problem, Vec<Step>) {
+    let (domain, problem) = cube_files();
     let text = std::fs::read_to_string(std::path::Path::new(CUBE_DIR).join("canonical.plan"))
         .unwrap_or_else(|e| panic!("{e}"));
-    let plan = cogent::sim::parse_plan(&text).unwrap_or_else(|e| panic!("{e}"));
-    let expected =
-        cogent::sim::expectations(&domain, &problem, &plan).unwrap_or_else(|e| panic!("{e}"));
-    (plan, expected, cogent::sim::goal_atoms(&problem))
+    let plan = cogent::validate::parse_plan(&text).unwrap_or_else(|e| panic!("{e}"));
+    (domain, problem, plan)
 }
 
 #[test]
-fn cube_task_runs_with_every_expectation_met_and_logs_mcap() {
+fn cube_task_runs_on_its_kernels_and_logs_mcap() {
     let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let path = dir.path().join("run.mcap");
     let mut w = world();
-    let (plan, expected, goal) = cube_task();
-    // What the monitor checks: after the pick-up, the held cube and its red side (rotate-cube's
-    // preconditions); after the place, what mark-correctly-placed needs.
+    let (domain, problem, plan) = cube_task();
+    let kernels = cogent::sim::kernels(&domain, &problem, &plan).unwrap_or_else(|e| panic!("{e}"));
+    // What the monitor checks: before step 1, the cube on platform-a (inspect's
+    // precondition) and the dot's side; before the rotation, the held cube and its red side;
+    // before the mark, what mark-correctly-placed needs. Never (on-platform cube-a platform-a)
+    // after the pick-up, which the add-only model keeps and the world does not.
+    assert!(kernels[0].contains(&"(on-platform cube-a platform-a)".to_string()));
+    assert!(kernels[0].contains(&"(dot-on cube-a side-yellow)".to_string()));
     assert_eq!(
-        expected[3]
+        kernels[4]
             .iter()
             .filter(|a| a.starts_with("(holding") || a.starts_with("(cube-side-up"))
             .count(),
         2,
         "{:?}",
-        expected[3]
+        kernels[4]
     );
+    assert!(kernels[4..]
+        .iter()
+        .all(|k| !k.contains(&"(on-platform cube-a platform-a)".to_string())));
     assert!(
-        expected[5].contains(&"(on-platform cube-a platform-b)".to_string())
-            && expected[5].contains(&"(cube-side-up cube-a side-green)".to_string())
+        kernels[6].contains(&"(on-platform cube-a platform-b)".to_string())
+            && kernels[6].contains(&"(cube-side-up cube-a side-green)".to_string())
     );
-    let opts = RunOptions { expected, goal, mcap: Some(path.clone()), ..RunOptions::default() };
-    let report = run_plan(&mut w, &plan, &skills(), &opts).unwrap_or_else(|e| panic!("{e}"));
+    let cfg = RunConfig { mcap: Some(path.clone()), ..RunConfig::default() };
+    let report = run_task(
+        &mut w,
+        &domain,
+        &problem,
+        &plan,
+        &skills(),
+        &cfg,
+        &CancelToken::new(),
+        &mut |_| {},
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     for s in &report.steps {
-        eprintln!(
-            "{} {:.2}s held={:?} missing={:?} notes={:?}",
-            s.step, s.sim_duration, s.expected_held, s.missing, s.notes
-        );
+        eprintln!("{} {:.2}s checks={:?} notes={:?}", s.action, s.sim_s, s.checks, s.notes);
     }
-    assert_eq!(report.outcome, Outcome::Completed, "final facts {:?}", report.final_facts);
-    // The goal (correct-cube-on-platform ...) is not perceivable; what is, holds.
-    assert!(report.goal_held, "goal missing {:?}", report.goal_missing);
+    assert_eq!(report.outcome, RunOutcome::Completed, "{:?}", report.failure);
+    assert!(report.replans.is_empty());
+    // The goal (correct-cube-on-platform ...) is not perceivable: it was made true by the
+    // executed mark step.
+    assert_eq!(report.goal_held, Some(true));
     assert_eq!(report.steps.len(), 7);
-    assert!(report.steps.iter().all(|s| s.expected_held != Some(false)));
+    // The dot's side is checked once the camera has seen the cube (before discover), and the
+    // scene says it is on yellow.
+    assert!(report.steps[0].checks.unchecked.contains(&"(dot-on cube-a side-yellow)".to_string()));
+    assert!(report.steps[1]
+        .checks
+        .checked
+        .iter()
+        .any(|c| c.fact == "(dot-on cube-a side-yellow)" && c.held));
+    for f in [
+        "(on-platform cube-a platform-b)",
+        "(cube-side-up cube-a side-green)",
+        "(on-platform cube-b platform-a)",
+    ] {
+        assert!(report.perceived.contains(&f.to_string()), "{f}: {:?}", report.perceived);
+    }
     assert!(
-        report.final_facts.contains(&"(on-platform cube-a platform-b)".to_string()),
-        "{:?}",
-        report.final_facts
-    );
-    assert!(
-        report.final_facts.contains(&"(cube-side-up cube-a side-green)".to_string()),
-        "{:?}",
-        report.final_facts
-    );
-    assert!(
-        report.final_facts.contains(&"(on-platform cube-b platform-a)".to_string()),
-        "{:?}",
-        report.final_facts
-    );
-    assert!(
-        report.steps[1].notes.iter().any(|n| n.contains("no black dot")),
-        "inspect sees red up, the dot is on yellow"
+        report.steps[1].notes.iter().any(|n| n.contains("seen the black dot on side-yellow")),
+        "the camera's front view shows the yellow side: {:?}",
+        report.steps[1].notes
     );
 
     // The log reads back: schemas, channels, monotonic sim-time stamps.
@@ -215,20 +235,21 @@ fn cube_task_runs_with_every_expectation_met_and_logs_mcap() {
     assert_eq!(count as u64, stats.message_count);
     let log = read_run_log(&bytes).unwrap_or_else(|e| panic!("{e}"));
     // 100 Hz joint states over the run's sim time.
-    let expected_js = (report.sim_time * 100.0) as usize;
+    let expected_js = (report.sim_s * 100.0) as usize;
     assert!(
         log.joint_states.len() + 5 >= expected_js && log.joint_states.len() <= expected_js + 5,
         "{} joint states for {} s",
         log.joint_states.len(),
-        report.sim_time
+        report.sim_s
     );
     assert!(
-        (last as f64 * 1e-9 - report.sim_time).abs() < 0.2,
+        (last as f64 * 1e-9 - report.sim_s).abs() < 0.2,
         "last stamp {} vs sim time {}",
         last as f64 * 1e-9,
-        report.sim_time
+        report.sim_s
     );
     assert_eq!(log.plan_events.iter().filter(|e| e.event == "start").count(), 7);
+    assert_eq!(log.plan_events.last().map(|e| e.event.as_str()), Some("finished"));
     assert!(log.tf_messages > 10);
 
     // The ROS 2 export compiles as Python.
@@ -248,22 +269,23 @@ fn cube_task_runs_with_every_expectation_met_and_logs_mcap() {
 fn perturbed_world_is_detected_and_a_replan_from_the_perceived_state_succeeds() {
     let mut w = world();
     let plan = vec![
-        Step::new("pick-up", &["cube-a", "platform-a"]),
-        Step::new("place", &["cube-a", "platform-b"]),
-        Step::new("pick-up", &["cube-b", "platform-a"]),
-        Step::new("place", &["cube-b", "platform-b"]),
+        Step::new("pick-up", ["cube-a", "platform-a"]),
+        Step::new("place", ["cube-a", "platform-b"]),
+        Step::new("pick-up", ["cube-b", "platform-a"]),
+        Step::new("place", ["cube-b", "platform-b"]),
     ];
-    let expected = vec![
+    let goal = facts(&["(on-platform cube-a platform-b)", "(on-platform cube-b platform-b)"]);
+    // The kernels before each step and after the last.
+    let kernels = vec![
+        facts(&["(on-platform cube-a platform-a)", "(on-platform cube-b platform-a)"]),
         facts(&["(holding cube-a)", "(on-platform cube-b platform-a)"]),
         facts(&["(on-platform cube-a platform-b)", "(on-platform cube-b platform-a)"]),
         facts(&["(holding cube-b)", "(on-platform cube-a platform-b)"]),
-        facts(&["(on-platform cube-a platform-b)", "(on-platform cube-b platform-b)"]),
+        goal.clone(),
     ];
-    let goal = facts(&["(on-platform cube-a platform-b)", "(on-platform cube-b platform-b)"]);
     // Someone moves cube-b onto platform-b while cube-a is in the gripper.
     let opts = RunOptions {
-        expected: expected.clone(),
-        goal: goal.clone(),
+        kernels,
         perturbations: vec![Perturbation {
             after_step: 0,
             cube: "cube-b".into(),
@@ -273,8 +295,9 @@ fn perturbed_world_is_detected_and_a_replan_from_the_perceived_state_succeeds() 
     };
     let report = run_plan(&mut w, &plan, &skills(), &opts).unwrap_or_else(|e| panic!("{e}"));
     match &report.outcome {
-        Outcome::Mismatch { step, missing, .. } => {
-            assert_eq!(*step, 0);
+        Outcome::Mismatch { step, missing } => {
+            // Caught before step 2, naming only the failed kernel fact.
+            assert_eq!(*step, 1);
             assert_eq!(missing, &facts(&["(on-platform cube-b platform-a)"]));
         }
         other => panic!("expected a mismatch, got {other:?}"),
@@ -292,12 +315,14 @@ fn perturbed_world_is_detected_and_a_replan_from_the_perceived_state_succeeds() 
 
     // Re-plan from the perceived state: a tiny planner over this domain's two actions.
     let replan = replan_pick_place(&report.final_facts, &goal);
-    assert_eq!(replan, vec![Step::new("place", &["cube-a", "platform-b"])]);
-    let opts =
-        RunOptions { expected: vec![goal.clone()], goal: goal.clone(), ..RunOptions::default() };
+    assert_eq!(replan, vec![Step::new("place", ["cube-a", "platform-b"])]);
+    let opts = RunOptions {
+        kernels: vec![facts(&["(holding cube-a)"]), goal.clone()],
+        ..RunOptions::default()
+    };
     let report = run_plan(&mut w, &replan, &skills(), &opts).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(report.outcome, Outcome::Completed, "{:?}", report.final_facts);
-    assert!(report.goal_held);
+    assert!(report.last_check.holds() && report.last_check.checked.len() == 2);
 }
 
 /// Breadth-first search over pick-up/place on `(on-platform c p)` / `(holding c)` facts.
@@ -328,12 +353,12 @@ fn replan_pick_place(state: &[String], goal: &[String]) -> Vec<Step> {
                     None if s.contains(&on) => {
                         next.remove(&on);
                         next.insert(format!("(holding {c})"));
-                        Step::new("pick-up", &[c, p])
+                        Step::new("pick-up", [c, p])
                     }
                     Some(h) if *h == c => {
                         next.remove(&format!("(holding {c})"));
                         next.insert(on);
-                        Step::new("place", &[c, p])
+                        Step::new("place", [c, p])
                     }
                     _ => continue,
                 };
@@ -350,8 +375,8 @@ fn replan_pick_place(state: &[String], goal: &[String]) -> Vec<Step> {
 fn an_action_without_a_skill_is_reported_not_skipped() {
     let mut w = world();
     let plan = vec![
-        Step::new("discover-black-dot", &["cube-a", "side-red"]),
-        Step::new("teleport", &["cube-a"]),
+        Step::new("discover-black-dot", ["cube-a", "side-red"]),
+        Step::new("teleport", ["cube-a"]),
     ];
     let report = run_plan(&mut w, &plan, &skills(), &RunOptions::default())
         .unwrap_or_else(|e| panic!("{e}"));
@@ -362,13 +387,11 @@ fn an_action_without_a_skill_is_reported_not_skipped() {
 #[test]
 fn background_execution_streams_joint_states_and_can_be_cancelled() {
     let w = world();
-    let plan = vec![
-        Step::new("pick-up", &["cube-a", "platform-a"]),
-        Step::new("place", &["cube-a", "platform-b"]),
-    ];
+    let (domain, problem, plan) = cube_task();
     let cancel = CancelToken::new();
     let (handle, events) =
-        spawn_execution(w, plan, skills(), RunOptions::default(), cancel.clone());
+        spawn_task(w, domain, problem, plan, skills(), RunConfig::default(), cancel.clone());
+    let mut done = false;
     let mut joints = 0;
     let mut last_time = -1.0;
     let mut progress_seen = false;
@@ -390,15 +413,19 @@ fn background_execution_streams_joint_states_and_can_be_cancelled() {
             SimEvent::Finished(report) => {
                 assert_eq!(report.outcome, Outcome::Cancelled { step: 0 });
             }
+            SimEvent::TaskDone(report) => {
+                assert_eq!(report.outcome, RunOutcome::Cancelled);
+                done = true;
+            }
             _ => {}
         }
     }
     let (_world, result) = handle.join().unwrap_or_else(|_| panic!("sim thread panicked"));
     let report = result.unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(report.outcome, Outcome::Cancelled { step: 0 });
-    assert!(joints >= 50 && progress_seen);
+    assert_eq!(report.outcome, RunOutcome::Cancelled);
+    assert!(joints >= 50 && progress_seen && done);
     // Cancelled after about 50 × 20 ms of sim time.
-    assert!(report.sim_time < 1.5, "ran {} s after cancel", report.sim_time);
+    assert!(report.sim_s < 1.5, "ran {} s after cancel", report.sim_s);
 }
 
 fn cogent(args: &[&str]) -> (i32, String, String) {
@@ -419,21 +446,82 @@ fn cli_sim_exit_codes_follow_the_perceived_outcome() {
     let domain = format!("{CUBE_DIR}/domain.pddl");
     let problem = format!("{CUBE_DIR}/problem.pddl");
     let plan = format!("{CUBE_DIR}/canonical.plan");
-    let (code, out, err) = cogent(&["sim", &domain, &problem, &plan, "--json"]);
+
+    // Without a plan file the planner plans; the seed's add-only domain runs to the end.
+    let mcap = dir.path().join("run.mcap");
+    let (code, out, err) =
+        cogent(&["sim", &domain, &problem, "--json", "--mcap", mcap.to_str().unwrap_or_default()]);
     assert_eq!(code, 0, "{out}\n{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
-    assert_eq!(v["ok"], serde_json::json!(true));
-    assert_eq!(v["steps"].as_array().map(|a| a.len()), Some(7));
-    assert_eq!(v["outcome"]["kind"], serde_json::json!("completed"));
+    assert_eq!(v["outcome"], serde_json::json!("completed"));
+    assert_eq!(v["goal_held"], serde_json::json!(true));
+    assert!(v["steps"].as_array().map(|a| !a.is_empty()).unwrap_or(false));
+    for field in ["perceived", "steps", "replans", "sim_s", "wall_s"] {
+        assert!(!v[field].is_null(), "no {field} in {out}");
+    }
+    let step = &v["steps"][0];
+    assert!(step["action"].is_string() && step["sim_time"].is_number(), "{step}");
+    assert!(step["checks"]["checked"].is_array(), "{step}");
+    assert!(mcap.exists());
 
-    // Without the pick-up, nothing adds (holding cube-a), which rotate-cube needs: the monitor
-    // stops after the first step (exit 1) and names the missing fact.
+    // The dot is really on side-green: the plan's (discover-black-dot cube-a side-yellow) does
+    // not pass. Without re-planning the run stops before it, naming only that kernel fact.
+    let scene_text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/scenes/cube-tabletop.toml"
+    ))
+    .unwrap_or_else(|e| panic!("{e}"))
+    .replacen("black_dot = \"side-yellow\"", "black_dot = \"side-green\"", 1);
+    let scene = dir.path().join("green-dot.toml");
+    std::fs::write(&scene, scene_text).unwrap_or_else(|e| panic!("{e}"));
+    let skills = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/cube-black-dot.skills.toml");
+    let (code, out, err) = cogent(&[
+        "sim",
+        &domain,
+        &problem,
+        &plan,
+        "--json",
+        "--max-replans",
+        "0",
+        "--scene",
+        scene.to_str().unwrap_or_default(),
+        "--skills",
+        skills,
+    ]);
+    assert_eq!(code, 14, "{out}\n{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!(v["outcome"], serde_json::json!("mismatch"));
+    assert_eq!(v["goal_held"], serde_json::json!(false));
+    assert_eq!(v["steps"].as_array().map(|a| a.len()), Some(1), "stops before discover");
+    assert_eq!(
+        v["last_check"]["checked"]
+            .as_array()
+            .map(|c| c.iter().filter(|c| c["held"] == serde_json::json!(false)).count()),
+        Some(1)
+    );
+    assert!(err.contains("(dot-on cube-a side-yellow)"), "{err}");
+
+    // A domain without a scene binding is refused by name (exit 13), never run in the cubes.
+    let large = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/cube-black-dot-large");
+    let (code, out, err) = cogent(&[
+        "sim",
+        &format!("{large}/domain.pddl"),
+        &format!("{large}/problem.pddl"),
+        "--json",
+    ]);
+    assert_eq!(code, 13, "{out}\n{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!(v["outcome"], serde_json::json!("no-scene"));
+    assert_eq!(v["goal_held"], serde_json::Value::Null);
+    assert!(err.contains("cube-black-dot-large") && err.contains("cube-tabletop"), "{err}");
+
+    // Without the pick-up, nothing adds (holding cube-a), which rotate-cube needs.
     let broken = dir.path().join("broken.plan");
     let text = std::fs::read_to_string(&plan)
         .unwrap_or_else(|e| panic!("{e}"))
         .replace("(pick-up cube-a platform-a)", "");
     std::fs::write(&broken, text).unwrap_or_else(|e| panic!("{e}"));
-    // The validator refuses it first: only validated plans are executed.
+    // The validator refuses it first: only validated plans are executed (exit 1).
     let (code, out, err) = cogent(&["sim", &domain, &problem, broken.to_str().unwrap_or_default()]);
     assert_eq!(code, 1, "{out}");
     assert!(

@@ -7,8 +7,9 @@
 use crate::cli::exit;
 use crate::cli::sim::load_scene_and_skills;
 use crate::sim::mcap_log::read_run_log;
+use crate::sim::mcap_log::McapLog;
 use crate::sim::ros2_export::rclpy_script;
-use crate::sim::{parse_plan, run_plan, RunOptions, SimWorld};
+use crate::sim::{execute, CancelToken, RunOptions, SimWorld};
 use anyhow::Context;
 use clap::Args;
 use std::path::PathBuf;
@@ -40,12 +41,25 @@ pub fn run(args: ExportRos2Args) -> anyhow::Result<i32> {
     } else {
         let text = String::from_utf8(bytes)
             .with_context(|| format!("{} is neither MCAP nor a text plan", args.input.display()))?;
-        let plan = parse_plan(&text).with_context(|| args.input.display().to_string())?;
-        let (scene, skills) = load_scene_and_skills(args.scene.as_deref(), args.skills.as_deref())?;
+        let plan =
+            crate::validate::parse_plan(&text).with_context(|| args.input.display().to_string())?;
+        // A bare plan file names no domain: it runs in the cube domain's bound scene.
+        let (scene, skills) =
+            load_scene_and_skills("cube-black-dot", args.scene.as_deref(), args.skills.as_deref())?
+                .context("the cube-black-dot scene binding is missing")?;
         let mut world = SimWorld::new(scene)?;
         let log_path = args.out.with_extension("mcap");
-        let opts = RunOptions { mcap: Some(log_path.clone()), ..RunOptions::default() };
-        let report = run_plan(&mut world, &plan, &skills, &opts)?;
+        let mut log = McapLog::create(&log_path)?;
+        let report = execute(
+            &mut world,
+            &plan,
+            &skills,
+            &RunOptions::default(),
+            &CancelToken::new(),
+            Some(&mut log),
+            &mut |_| {},
+        )?;
+        log.finish()?;
         let note = format!(
             " (simulated {} steps, {:.2} s sim; log {})",
             report.steps.len(),

@@ -26,6 +26,10 @@ pub mod exit {
     pub const UNSOLVABLE: i32 = 10;
     pub const EXHAUSTED: i32 = 11;
     pub const LIMIT: i32 = 12;
+    /// `sim`: the domain has no scene binding.
+    pub const NO_SCENE: i32 = 13;
+    /// `sim`: the execution failed (a mismatch not recovered, a failed skill, the goal not held).
+    pub const EXECUTION_FAILED: i32 = 14;
 }
 
 #[derive(Parser, Debug)]
@@ -35,7 +39,8 @@ pub mod exit {
     about = "Robot task planning with commonsense: classical planner first, LLM review and repair, validated and cached.",
     after_help = "With no command, cogent opens the operator TUI on the bundled domains/.\n\
 Exit codes: 0 success; 1 invalid plan (validate) or diagnostics (check); 2 input error; \
-10 proved unsolvable; 11 search exhausted; 12 limit reached."
+10 proved unsolvable; 11 search exhausted; 12 limit reached; 13 no scene for the domain (sim); \
+14 execution failed (sim)."
 )]
 pub struct Cli {
     #[command(subcommand)]

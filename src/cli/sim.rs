@@ -1,18 +1,17 @@
-//! `cogent sim DOMAIN PROBLEM [PLANFILE] [--mcap FILE] [--realtime] [--json] [--bench]`: run a
-//! plan on the simulated Panda, monitoring each step against what the plan expects.
+//! `cogent sim DOMAIN PROBLEM [PLANFILE] [--mcap FILE] [--realtime] [--json] [--bench]
+//! [--max-replans N] [--replan-time-limit S]`: run a plan (the planner's, without PLANFILE) in
+//! the domain's bound scene on the simulated Panda; the run itself is `sim::run_task`.
 //!
-//! Exit codes: 0 every step's expected facts held and the perceivable goal atoms hold in the
-//! perceived final state; 1 otherwise (mismatch, missing skill, failed skill, goal not held);
-//! 2 input error.
+//! Exit codes: 0 the goal holds; 1 the plan is invalid (not executed); 2 input error; 13 the
+//! domain has no scene binding; 14 the execution failed (a mismatch not recovered, a failed
+//! skill, the goal not held).
 
 use crate::cli::exit;
 use crate::pddl::load::load_files;
 use crate::sim::world::DT;
 use crate::sim::{
-    expectations, goal_atoms, parse_plan, run_plan, Outcome, RunOptions, Scene, SimReport,
-    SimWorld, SkillTable,
+    run_task, Binding, CancelToken, RunConfig, RunOutcome, Scene, SimWorld, SkillTable, TaskReport,
 };
-use anyhow::Context;
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -39,28 +38,39 @@ pub struct SimArgs {
     /// Also measure the headless real-time factor and print the timings.
     #[arg(long)]
     pub bench: bool,
-    /// Scene file (TOML); default: the bundled cube tabletop.
-    #[arg(long)]
+    /// Scene file (TOML) instead of the domain's bound scene (then --skills is needed too).
+    #[arg(long, requires = "skills")]
     pub scene: Option<PathBuf>,
-    /// Skill table (TOML); default: the bundled cube-black-dot table.
+    /// Skill table (TOML) instead of the domain's bound one.
     #[arg(long)]
     pub skills: Option<PathBuf>,
+    /// Re-plans allowed after kernel mismatches.
+    #[arg(long, default_value_t = 2)]
+    pub max_replans: usize,
+    /// Time limit of each re-planning search (s).
+    #[arg(long, default_value_t = 30.0)]
+    pub replan_time_limit: f64,
 }
 
-/// Loads the scene and skill table from the options or the bundled defaults.
+/// The scene and skill table for `domain`: the files given, or the domain's bundled binding.
+/// `Ok(None)`: the domain has no binding.
 pub fn load_scene_and_skills(
+    domain: &str,
     scene: Option<&Path>,
     skills: Option<&Path>,
-) -> anyhow::Result<(Scene, SkillTable)> {
-    let scene = match scene {
-        Some(p) => Scene::from_file(p)?,
-        None => Scene::cube_tabletop()?,
+) -> anyhow::Result<Option<(Scene, SkillTable)>> {
+    let binding = Binding::for_domain(domain)?;
+    let skills = match (skills, &binding) {
+        (Some(p), _) => SkillTable::from_file(p)?,
+        (None, Some(b)) => b.skills()?,
+        (None, None) => return Ok(None),
     };
-    let skills = match skills {
-        Some(p) => SkillTable::from_file(p)?,
-        None => SkillTable::cube_black_dot()?,
+    let scene = match (scene, &binding) {
+        (Some(p), _) => Scene::from_file(p)?,
+        (None, Some(b)) => b.scene()?,
+        (None, None) => return Ok(None),
     };
-    Ok((scene, skills))
+    Ok(Some((scene, skills)))
 }
 
 /// This thread's CPU time (s) from `/proc/thread-self/schedstat` (Linux), if available.
@@ -111,211 +121,189 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
             return Ok(exit::INPUT_ERROR);
         }
     };
-    // Only a validated plan is executed: a given plan file goes through the validator, and
-    // without one the planner (which validates what it finds) plans first.
-    let text = match &args.plan {
+    let plan = match &args.plan {
         Some(plan_path) => {
-            let text = std::fs::read_to_string(plan_path)
-                .with_context(|| format!("cannot read {}", plan_path.display()))?;
-            let steps = match crate::validate::parse_plan(&text) {
+            let text = match std::fs::read_to_string(plan_path) {
+                Ok(t) => t,
+                Err(e) => {
+                    eprintln!("error: cannot read {}: {e}", plan_path.display());
+                    return Ok(exit::INPUT_ERROR);
+                }
+            };
+            match crate::validate::parse_plan(&text) {
                 Ok(s) => s,
                 Err(e) => {
                     eprintln!("error: {}: {e}", plan_path.display());
                     return Ok(exit::INPUT_ERROR);
                 }
-            };
-            let v = crate::validate::validate(&domain, &problem, &steps);
-            if let Some(f) = v.failure {
-                eprintln!(
-                    "the plan is not valid, so it is not executed: {}{}",
-                    f.step.map(|s| format!("step {s}: ")).unwrap_or_default(),
-                    f.reason
-                );
-                return Ok(exit::INVALID);
             }
-            text
         }
-        None => {
-            let report = crate::planner::plan(
-                &domain,
-                &problem,
-                &crate::planner::PlanOptions::default().with_time_limit(30.0),
-                &crate::search::CancelToken::new(),
-                &mut |_| {},
-            )?;
-            if report.status != crate::planner::Status::Solved {
-                eprintln!("no plan to execute: the planner says {}", report.status.as_str());
-                return Ok(exit::INVALID);
-            }
-            eprintln!("planned {} steps (validated)", report.plan.len());
-            report.plan_strings().join("\n")
-        }
+        None => Vec::new(),
     };
-    let goal = goal_atoms(&problem);
-    let (scene, skills) = load_scene_and_skills(args.scene.as_deref(), args.skills.as_deref())?;
-    let bench = if args.bench { Some(bench_stepping(&scene, 10.0)?) } else { None };
-    let mut world = SimWorld::new(scene)?;
-    let perceivable_preds: Vec<String> =
-        world.scene.perception.predicates().iter().map(|s| s.to_string()).collect();
-    // Execute; on a mismatch, re-plan from the perceived state (the seed's "adapts when the
-    // environment changes") and go on in the same world, a bounded number of times.
-    let mut current = problem.clone();
-    let mut text = text;
-    let mut attempt = 0;
-    let report = loop {
-        let plan = parse_plan(&text).context("the plan")?;
-        let expected = expectations(&domain, &current, &plan)?;
-        let mcap = args.mcap.as_ref().map(|p| {
-            if attempt == 0 {
-                p.clone()
-            } else {
-                p.with_extension(format!("replan-{attempt}.mcap"))
-            }
-        });
-        let opts = RunOptions {
-            expected,
-            goal: goal.clone(),
-            realtime: args.realtime,
-            mcap,
-            perturbations: Vec::new(),
-        };
-        let report = run_plan(&mut world, &plan, &skills, &opts)?;
-        let Outcome::Mismatch { step, .. } = &report.outcome else { break report };
-        if attempt >= 2 {
-            break report;
-        }
-        // The model's state after the executed steps, with what can be perceived replaced by
-        // what was perceived.
-        let done: Vec<String> = text
-            .lines()
-            .filter(|l| l.trim_start().starts_with('('))
-            .take(step + 1)
-            .map(str::to_string)
-            .collect();
-        let steps = crate::validate::parse_plan(&done.join("\n")).context("the executed steps")?;
-        let model = match crate::validate::trace(&domain, &current, &steps) {
-            Ok(states) => states.last().cloned().unwrap_or_default(),
-            Err(_) => break report,
-        };
-        let mut init: Vec<String> = model
-            .into_iter()
-            .filter(|a| {
-                !perceivable_preds.iter().any(|p| crate::sim::perception::predicate_of(a) == p)
-            })
-            .collect();
-        init.extend(report.final_facts.iter().cloned());
-        let next = crate::pddl::with_initial_state(&current, &init);
-        let replan = crate::planner::plan(
+    let Some((scene, skills)) =
+        load_scene_and_skills(domain.name.as_str(), args.scene.as_deref(), args.skills.as_deref())?
+    else {
+        let bound = Binding::domains()?;
+        let why = format!(
+            "domain {} has no scene binding (bound domains: {}); nothing was executed",
+            domain.name,
+            bound.join(", ")
+        );
+        let report = TaskReport::not_run(RunOutcome::NoScene, &problem, &plan, why.clone());
+        return finish(&args, &report, None, &why);
+    };
+    // Without a plan file the planner (which validates what it finds) plans first.
+    let plan = if args.plan.is_some() {
+        plan
+    } else {
+        let report = crate::planner::plan(
             &domain,
-            &next,
-            &crate::planner::PlanOptions::default().with_time_limit(30.0),
+            &problem,
+            &crate::planner::PlanOptions::default().with_time_limit(args.replan_time_limit),
             &crate::search::CancelToken::new(),
             &mut |_| {},
         )?;
-        if replan.status != crate::planner::Status::Solved {
-            eprintln!("re-planning from the perceived state failed: {}", replan.status.as_str());
-            break report;
+        if report.status != crate::planner::Status::Solved {
+            let why = format!("no plan to execute: the planner says {}", report.status.as_str());
+            let r = TaskReport::not_run(RunOutcome::InvalidPlan, &problem, &[], why.clone());
+            return finish(&args, &r, None, &why);
         }
         if !args.json {
-            print_human(&report, &goal, &perceivable_preds);
-            println!(
-                "re-planning from the perceived state: {} steps (validated)\n",
-                replan.plan.len()
-            );
+            eprintln!("planned {} steps (validated)", report.plan.len());
         }
-        text = replan.plan_strings().join("\n");
-        current = next;
-        attempt += 1;
+        report.plan
     };
-    let perceivable =
-        world.scene.perception.predicates().iter().map(|s| s.to_string()).collect::<Vec<_>>();
-    let ok = report.outcome == Outcome::Completed && report.goal_held;
+    let bench = if args.bench { Some(bench_stepping(&scene, 10.0)?) } else { None };
+    let mut world = SimWorld::new(scene)?;
+    let cfg = RunConfig {
+        max_replans: args.max_replans,
+        replan_time_limit: args.replan_time_limit,
+        realtime: args.realtime,
+        mcap: args.mcap.clone(),
+        perturbations: Vec::new(),
+    };
+    let report = run_task(
+        &mut world,
+        &domain,
+        &problem,
+        &plan,
+        &skills,
+        &cfg,
+        &CancelToken::new(),
+        &mut |_| {},
+    )?;
+    let why = report.failure.clone().unwrap_or_default();
+    finish(&args, &report, bench, &why)
+}
 
+/// Prints the report and returns the exit code.
+fn finish(
+    args: &SimArgs,
+    report: &TaskReport,
+    bench: Option<StepBench>,
+    why: &str,
+) -> anyhow::Result<i32> {
+    let code = match report.outcome {
+        RunOutcome::InvalidPlan => exit::INVALID,
+        RunOutcome::NoScene => exit::NO_SCENE,
+        RunOutcome::Completed if report.goal_held == Some(true) => exit::OK,
+        _ => exit::EXECUTION_FAILED,
+    };
     if args.json {
-        let mut v = serde_json::to_value(&report)?;
+        let mut v = serde_json::to_value(report)?;
         if let serde_json::Value::Object(m) = &mut v {
-            m.insert("goal".into(), serde_json::json!(goal));
-            m.insert("perceivable_predicates".into(), serde_json::json!(perceivable));
             if let Some(b) = bench {
                 m.insert(
                     "bench".into(),
-                    serde_json::json!({"stepping": b, "task_wall_seconds": report.wall_time}),
+                    serde_json::json!({"stepping": b, "task_wall_seconds": report.wall_s}),
                 );
             }
-            m.insert("ok".into(), serde_json::json!(ok));
+            m.insert("ok".into(), serde_json::json!(code == exit::OK));
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        print_human(&report, &goal, &perceivable);
-        if let Some(p) = &args.mcap {
-            println!("log: {}", p.display());
+        if code != exit::OK && !why.is_empty() {
+            eprintln!("{why}");
         }
-        if let Some(b) = bench {
-            let cpu = b
-                .cpu_real_time_factor
-                .map(|c| format!(", {c:.1}x per CPU second"))
-                .unwrap_or_default();
-            println!(
-                "bench: {:.1} µs per physics step at 1 kHz = {:.1}x real time{cpu} (headless, one thread, 10 s hold); plan {:.2} s sim in {:.3} s wall ({:.1}x)",
-                b.micros_per_step, b.real_time_factor, report.sim_time, report.wall_time, report.real_time_factor
-            );
-        }
+        return Ok(code);
     }
-    Ok(if ok { exit::OK } else { exit::INVALID })
+    if matches!(report.outcome, RunOutcome::InvalidPlan | RunOutcome::NoScene) {
+        eprintln!("{why}");
+        return Ok(code);
+    }
+    print_human(report);
+    if let Some(p) = &args.mcap {
+        println!("log: {}", p.display());
+    }
+    if let Some(b) = bench {
+        let cpu =
+            b.cpu_real_time_factor.map(|c| format!(", {c:.1}x per CPU second")).unwrap_or_default();
+        println!(
+            "bench: {:.1} µs per physics step at 1 kHz = {:.1}x real time{cpu} (headless, one thread, 10 s hold); task {:.2} s sim in {:.3} s wall ({:.1}x)",
+            b.micros_per_step, b.real_time_factor, report.sim_s, report.wall_s, report.real_time_factor
+        );
+    }
+    Ok(code)
 }
 
-fn print_human(report: &SimReport, goal: &[String], perceivable: &[String]) {
-    println!("{:>4}  {:<46} {:>7} {:>7}  expected facts", "step", "action", "sim s", "wall s");
+fn print_human(report: &TaskReport) {
+    println!(
+        "{:>4}  {:<50} {:>7} {:>7}  kernel before the step",
+        "step", "action", "sim s", "wall s"
+    );
+    let mut plan = 0;
     for s in &report.steps {
-        let held = match s.expected_held {
-            Some(true) => "held".to_string(),
-            Some(false) => format!("NOT HELD: missing {}", s.missing.join(" ")),
-            None => "-".to_string(),
+        if s.plan != plan {
+            plan = s.plan;
+            if let Some(r) = report.replans.get(plan - 1) {
+                println!(
+                    "re-plan {plan}: kernel failed ({}), {} new steps (validated)",
+                    r.mismatch.join(" "),
+                    r.plan.len()
+                );
+            }
+        }
+        let checks = if s.checks.checked.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{} facts held", s.checks.checked.len())
         };
         println!(
-            "{:>4}  {:<46} {:>7.2} {:>7.3}  {held}",
+            "{:>4}  {:<50} {:>7.2} {:>7.3}  {checks}",
             s.index + 1,
-            s.step,
-            s.sim_duration,
-            s.wall_seconds
+            s.action,
+            s.sim_s,
+            s.wall_s
         );
         for n in &s.notes {
             println!("      {n}");
         }
     }
-    match &report.outcome {
-        Outcome::Completed => println!("outcome: completed"),
-        Outcome::Mismatch { step, missing, unexpected } => {
-            println!("outcome: MISMATCH after step {}: missing {}", step + 1, missing.join(" "));
-            if !unexpected.is_empty() {
-                println!("         perceived instead: {}", unexpected.join(" "));
-            }
-        }
-        Outcome::NoSkill { step, action } => {
-            println!("outcome: step {} ({action}) has no skill in the skill table", step + 1)
-        }
-        Outcome::SkillFailed { step, action, message } => {
-            println!("outcome: step {} ({action}) failed: {message}", step + 1)
-        }
-        Outcome::Cancelled { step } => println!("outcome: cancelled during step {}", step + 1),
+    if let Some(r) = report.replans.last().filter(|r| r.plan.is_empty()) {
+        println!(
+            "re-plan: kernel failed ({}); the planner says {}",
+            r.mismatch.join(" "),
+            r.status
+        );
+    }
+    match &report.failure {
+        None => println!("outcome: {}", report.outcome.as_str()),
+        Some(f) => println!("outcome: {}: {f}", report.outcome.as_str()),
     }
     println!("perceived facts:");
-    for f in &report.final_facts {
+    for f in &report.perceived {
         println!("  {f}");
     }
-    let checked: Vec<&String> = goal
-        .iter()
-        .filter(|g| perceivable.iter().any(|p| crate::sim::perception::predicate_of(g) == p))
-        .collect();
-    if checked.is_empty() {
-        println!("goal: no perceivable atoms ({}); judged by the steps' checks", goal.join(" "));
-    } else if report.goal_held {
-        println!("goal: holds ({} perceivable atoms)", checked.len());
-    } else {
-        println!("goal: NOT held, missing {}", report.goal_missing.join(" "));
+    match report.goal_held {
+        Some(true) => println!("goal: holds ({})", report.goal.join(" ")),
+        Some(false) => println!("goal: NOT held ({})", report.goal.join(" ")),
+        None => println!("goal: not judged (no step ran)"),
     }
     println!(
-        "sim {:.2} s in {:.3} s wall ({:.1}x real time, {} steps at 1 kHz)",
-        report.sim_time, report.wall_time, report.real_time_factor, report.physics_steps
+        "sim {:.2} s in {:.3} s wall ({:.1}x real time, {} steps at 1 kHz, {} re-plans)",
+        report.sim_s,
+        report.wall_s,
+        report.real_time_factor,
+        report.physics_steps,
+        report.replans.len()
     );
 }

@@ -1,26 +1,24 @@
 //! Plan execution in sim time with execution monitoring.
 //!
-//! For each step: look the action up in the [`SkillTable`] (no entry is an error, never a
-//! skip), compile the skill against the current world, track it with the joint motors at
-//! 1 kHz, settle, then perceive the facts and compare them with the facts the plan expected
-//! after that step. A mismatch stops execution and reports the step, the differing facts and
-//! the perceived state, so the caller can re-plan from it.
+//! Before each step: perceive the facts and check the step's kernel (what the rest of the
+//! plan and the goal still need, [`super::monitor::kernels`]); a failed kernel fact stops
+//! execution before the step runs and reports exactly the failed facts and the perceived
+//! state, so the caller can re-plan from it. Then look the action up in the [`SkillTable`]
+//! (no entry is an error, never a skip), compile the skill against the current world and
+//! track it with the joint motors at 1 kHz. After the last step the goal is the kernel.
 //!
 //! [`run_plan`] runs on the caller's thread; [`spawn_execution`] on a background thread that
 //! streams [`SimEvent`]s (joint states, action progress, sim time, real-time factor).
 
 use super::mcap_log::{McapLog, PlanEvent};
-use super::perception::{compare_facts, perceive};
-use super::plan_file::Step;
+use super::perception::{check_kernel, perceive, KernelCheck};
 use super::skills::{compile, Segment, SkillKind, SkillTable};
 use super::world::{SimWorld, DT};
 use super::SimError;
+use crate::validate::PlanStep;
 use serde::Serialize;
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{channel, Receiver};
 use std::sync::Arc;
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// Shared flag that stops a running execution at the next physics step.
@@ -56,15 +54,13 @@ pub struct Perturbation {
 /// How to run a plan.
 #[derive(Clone, Debug, Default)]
 pub struct RunOptions {
-    /// Facts expected to hold after step `i` (`expected[i]`); missing entries check nothing.
-    /// Atoms of predicates the scene cannot perceive are ignored.
-    pub expected: Vec<Vec<String>>,
-    /// Goal atoms checked on the final perceived state.
-    pub goal: Vec<String>,
+    /// The plan's kernels ([`super::monitor::kernels`]): entry `i` is checked before step
+    /// `i`, entry `n` after the last step; missing entries check nothing.
+    pub kernels: Vec<Vec<String>>,
+    /// Predicates no action of the domain deletes ([`super::monitor::monotone_predicates`]).
+    pub monotone: Vec<String>,
     /// Pace the simulation to wall-clock time.
     pub realtime: bool,
-    /// Write an MCAP log here.
-    pub mcap: Option<PathBuf>,
     pub perturbations: Vec<Perturbation>,
 }
 
@@ -72,10 +68,11 @@ pub struct RunOptions {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum Outcome {
-    /// Every step ran and its expected facts held.
+    /// Every step ran and every kernel, the goal's included, held.
     Completed,
-    /// Perception after `step` disagreed with the plan.
-    Mismatch { step: usize, missing: Vec<String>, unexpected: Vec<String> },
+    /// The kernel checked before `step` failed (`step == n`: the goal after the last step);
+    /// `missing` are the failed kernel facts, nothing else.
+    Mismatch { step: usize, missing: Vec<String> },
     /// The skill table has no entry for this action.
     NoSkill { step: usize, action: String },
     /// The skill could not be carried out (unreachable pose, nothing held, ...).
@@ -84,7 +81,7 @@ pub enum Outcome {
     Cancelled { step: usize },
 }
 
-/// What happened in one step.
+/// What happened in one executed step.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StepReport {
     pub index: usize,
@@ -94,11 +91,8 @@ pub struct StepReport {
     pub sim_start: f64,
     pub sim_duration: f64,
     pub wall_seconds: f64,
-    /// `None` when nothing perceivable was expected after this step.
-    pub expected_held: Option<bool>,
-    pub missing: Vec<String>,
-    pub unexpected: Vec<String>,
-    pub perceived: Vec<String>,
+    /// The kernel checked before the step ran (every fact held, or it would not have run).
+    pub checks: KernelCheck,
     pub notes: Vec<String>,
 }
 
@@ -107,12 +101,10 @@ pub struct StepReport {
 pub struct SimReport {
     pub outcome: Outcome,
     pub steps: Vec<StepReport>,
+    /// The last kernel checked: the failed one on a mismatch, the goal's on completion.
+    pub last_check: KernelCheck,
     /// Facts perceived at the end (the state to re-plan from).
     pub final_facts: Vec<String>,
-    /// Goal atoms (perceivable ones) not perceived at the end.
-    pub goal_missing: Vec<String>,
-    /// Whether every perceivable goal atom holds at the end.
-    pub goal_held: bool,
     pub sim_time: f64,
     pub wall_time: f64,
     /// Sim seconds per wall second over the whole run.
@@ -135,10 +127,17 @@ pub enum SimEvent {
     },
     /// The current action and its progress in `[0, 1]`.
     Progress { index: usize, step: String, progress: f64, sim_time: f64, real_time_factor: f64 },
-    /// A step finished (with its perception).
+    /// A kernel was checked before step `index` (`index == n`: the goal).
+    Checked { index: usize, check: KernelCheck },
+    /// A step finished.
     StepDone(StepReport),
-    /// The run ended.
+    /// One plan's execution ended.
     Finished(SimReport),
+    /// A kernel failed before `before_step` and the planner planned again from the perceived
+    /// state (`plan` empty: it found none).
+    Replanned { before_step: usize, missing: Vec<String>, plan: Vec<String> },
+    /// The whole task ended (after any re-plans).
+    TaskDone(Box<super::run::TaskReport>),
 }
 
 /// Streaming period of `SimEvent::Joints` and `Progress` (sim steps).
@@ -156,7 +155,7 @@ const REST_TIME: f64 = 0.2;
 
 struct Ctx<'a> {
     sink: &'a mut dyn FnMut(SimEvent),
-    log: Option<McapLog>,
+    log: Option<&'a mut McapLog>,
     cancel: &'a CancelToken,
     realtime: bool,
     wall_start: Instant,
@@ -198,7 +197,7 @@ impl Ctx<'_> {
         if n % JOINTS_LOG_EVERY == 0 || n % EVENT_EVERY == 0 {
             let st = world.robot.joint_state(&mut world.physics, true);
             if n % JOINTS_LOG_EVERY == 0 {
-                if let Some(log) = &mut self.log {
+                if let Some(log) = self.log.as_deref_mut() {
                     log.joint_state(
                         world.time,
                         &self.names,
@@ -232,7 +231,7 @@ impl Ctx<'_> {
             }
         }
         if n % TF_LOG_EVERY == 0 {
-            if let Some(log) = &mut self.log {
+            if let Some(log) = self.log.as_deref_mut() {
                 log.tf(world.time, &world.frames())?;
             }
         }
@@ -358,23 +357,29 @@ fn run_segment(
             notes.push(format!("turned {label}"));
         }
         Segment::Dwell { duration } => ctx.hold(world, *duration)?,
+        Segment::Look { cube, camera } => world.look(cube, camera),
     }
     Ok(())
 }
 
-/// Runs `plan` on `world` on this thread, calling `sink` with every event.
+fn log_event(log: &mut Option<&mut McapLog>, ev: &PlanEvent) -> Result<(), SimError> {
+    match log.as_deref_mut() {
+        Some(l) => l.plan_event(ev),
+        None => Ok(()),
+    }
+}
+
+/// Runs `plan` on `world` on this thread, calling `sink` with every event and logging to
+/// `log` (the caller creates and finishes it, so one file can cover several plans).
 pub fn execute(
     world: &mut SimWorld,
-    plan: &[Step],
+    plan: &[PlanStep],
     skills: &SkillTable,
     opts: &RunOptions,
     cancel: &CancelToken,
+    log: Option<&mut McapLog>,
     sink: &mut dyn FnMut(SimEvent),
 ) -> Result<SimReport, SimError> {
-    let log = match &opts.mcap {
-        Some(p) => Some(McapLog::create(p)?),
-        None => None,
-    };
     sink(SimEvent::Started { steps: plan.iter().map(|s| s.to_string()).collect() });
     let names = world.joint_names();
     let mut ctx = Ctx {
@@ -390,14 +395,37 @@ pub fn execute(
         progress_total: 0.0,
         names,
     };
-    let perceivable: Vec<String> =
-        world.scene.perception.predicates().iter().map(|s| s.to_string()).collect();
-    let perceivable: Vec<&str> = perceivable.iter().map(|s| s.as_str()).collect();
     let start_steps = world.steps;
     let mut reports = Vec::new();
     let mut outcome = Outcome::Completed;
+    let mut last_check = KernelCheck::default();
 
-    for (index, step) in plan.iter().enumerate() {
+    for index in 0..=plan.len() {
+        // The kernel before this step (the goal after the last one).
+        let perceived = perceive(world);
+        world.history.extend(perceived.iter().cloned());
+        let kernel = opts.kernels.get(index).cloned().unwrap_or_default();
+        let check = check_kernel(world, &kernel, &perceived, &opts.monotone);
+        (ctx.sink)(SimEvent::Checked { index, check: check.clone() });
+        last_check = check.clone();
+        if !check.holds() {
+            log_event(
+                &mut ctx.log,
+                &PlanEvent {
+                    event: "mismatch".into(),
+                    step: index,
+                    action: plan.get(index).map(|s| s.action.clone()).unwrap_or_default(),
+                    args: plan.get(index).map(|s| s.args.clone()).unwrap_or_default(),
+                    sim_time: world.time,
+                    facts: perceived,
+                    missing: check.missing(),
+                    notes: Vec::new(),
+                },
+            )?;
+            outcome = Outcome::Mismatch { step: index, missing: check.missing() };
+            break;
+        }
+        let Some(step) = plan.get(index) else { break };
         let step_wall = Instant::now();
         let sim_start = world.time;
         ctx.index = index;
@@ -410,9 +438,7 @@ pub fn execute(
             sim_time: world.time,
             ..PlanEvent::default()
         };
-        if let Some(log) = &mut ctx.log {
-            log.plan_event(&plan_ev)?;
-        }
+        log_event(&mut ctx.log, &plan_ev)?;
         let Some(kind) = skills.skill(&step.action) else {
             outcome = Outcome::NoSkill { step: index, action: step.action.clone() };
             break;
@@ -466,11 +492,6 @@ pub fn execute(
                 world.step();
             }
         }
-        let perceived = perceive(world);
-        let expected = opts.expected.get(index).cloned().unwrap_or_default();
-        let diff = compare_facts(&expected, &perceived, &perceivable);
-        let checked =
-            expected.iter().any(|a| perceivable.contains(&super::perception::predicate_of(a)));
         let report = StepReport {
             index,
             step: step.to_string(),
@@ -478,91 +499,40 @@ pub fn execute(
             sim_start,
             sim_duration: world.time - sim_start,
             wall_seconds: step_wall.elapsed().as_secs_f64(),
-            expected_held: checked.then(|| diff.holds()),
-            missing: diff.missing.clone(),
-            unexpected: diff.unexpected.clone(),
-            perceived: perceived.clone(),
+            checks: check,
             notes,
         };
-        plan_ev.event = if diff.holds() { "end".into() } else { "mismatch".into() };
+        plan_ev.event = "end".into();
         plan_ev.sim_time = world.time;
-        plan_ev.facts = perceived;
-        plan_ev.missing = diff.missing.clone();
         plan_ev.notes = report.notes.clone();
-        if let Some(log) = &mut ctx.log {
-            log.plan_event(&plan_ev)?;
-        }
+        log_event(&mut ctx.log, &plan_ev)?;
         (ctx.sink)(SimEvent::StepDone(report.clone()));
         reports.push(report);
-        if !diff.holds() {
-            outcome = Outcome::Mismatch {
-                step: index,
-                missing: diff.missing,
-                unexpected: diff.unexpected,
-            };
-            break;
-        }
     }
 
     let final_facts = perceive(world);
-    let goal_diff = compare_facts(&opts.goal, &final_facts, &perceivable);
     let wall_time = ctx.wall_start.elapsed().as_secs_f64();
     let sim_time = world.time - ctx.sim_start;
     let report = SimReport {
         outcome,
         steps: reports,
-        goal_held: goal_diff.holds(),
-        goal_missing: goal_diff.missing,
-        final_facts: final_facts.clone(),
+        last_check,
+        final_facts,
         sim_time,
         wall_time,
         real_time_factor: if wall_time > 0.0 { sim_time / wall_time } else { 0.0 },
         physics_steps: world.steps - start_steps,
     };
-    if let Some(mut log) = ctx.log.take() {
-        log.plan_event(&PlanEvent {
-            event: "finished".into(),
-            step: report.steps.len(),
-            sim_time: world.time,
-            facts: final_facts,
-            ..PlanEvent::default()
-        })?;
-        log.finish()?;
-    }
     (ctx.sink)(SimEvent::Finished(report.clone()));
     Ok(report)
 }
 
-/// Runs `plan` synchronously (for the CLI and tests).
+/// Runs `plan` synchronously without a log (for tests and benchmarks).
 pub fn run_plan(
     world: &mut SimWorld,
-    plan: &[Step],
+    plan: &[PlanStep],
     skills: &SkillTable,
     opts: &RunOptions,
 ) -> Result<SimReport, SimError> {
-    execute(world, plan, skills, opts, &CancelToken::new(), &mut |_| {})
-}
-
-/// The background thread's result: the world (to continue or re-plan from) and the report.
-pub type SimJoinHandle = JoinHandle<(SimWorld, Result<SimReport, SimError>)>;
-
-/// Runs `plan` on a background thread. Events stream through the receiver (dropped events
-/// are fine: a closed receiver does not stop the run); the handle returns the world (to
-/// continue or re-plan from) and the report. Cancel with `cancel`.
-pub fn spawn_execution(
-    mut world: SimWorld,
-    plan: Vec<Step>,
-    skills: SkillTable,
-    opts: RunOptions,
-    cancel: CancelToken,
-) -> (SimJoinHandle, Receiver<SimEvent>) {
-    let (tx, rx) = channel();
-    let handle = std::thread::spawn(move || {
-        let mut sink = |ev: SimEvent| {
-            let _ = tx.send(ev);
-        };
-        let result = execute(&mut world, &plan, &skills, &opts, &cancel, &mut sink);
-        (world, result)
-    });
-    (handle, rx)
+    execute(world, plan, skills, opts, &CancelToken::new(), None, &mut |_| {})
 }

@@ -241,6 +241,16 @@ pub fn top_down(yaw: f64) -> UnitQuaternion<f64> {
         * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI)
 }
 
+/// A TCP orientation whose z axis (the approach and camera axis) points along `dir`, with
+/// the hand's x axis as close to world `-z` as it can be (fingers close horizontally).
+pub fn looking(dir: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let z = dir.normalize();
+    let hint = if z.z.abs() > 0.95 { Vector3::x() } else { -Vector3::z() };
+    let y = z.cross(&hint).normalize();
+    let x = y.cross(&z);
+    UnitQuaternion::from_matrix(&nalgebra::Matrix3::from_columns(&[x, y, z]))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

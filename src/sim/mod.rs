@@ -2,31 +2,35 @@
 //! skills that turn symbolic actions into motion, an executor that runs a plan in sim time
 //! while perceiving facts off the world, an MCAP log with ROS 2 schemas, and a ROS 2 export.
 //!
-//! Data flow: a plan (`Vec<Step>`) and a [`SkillTable`] go into [`run_plan`] (synchronous) or
-//! [`spawn_execution`] (background thread streaming [`SimEvent`]s). Each step's skill is
-//! compiled against the current world into joint trajectories and gripper events, tracked by
-//! the joint motors at 1 kHz; afterwards [`perception::perceive`] reads PDDL atoms off the
-//! rapier state and compares them with what the plan expected.
+//! Data flow: a validated plan (`Vec<PlanStep>`) and a [`SkillTable`] go into [`run_task`]
+//! (synchronous) or [`spawn_task`] (background thread streaming [`SimEvent`]s). Before each
+//! step [`perception::perceive`] reads PDDL atoms off the rapier state and the step's kernel
+//! (what the rest of the plan still needs, [`monitor::kernels`]) is checked on them; the
+//! step's skill is then compiled against the current world into joint trajectories and
+//! gripper events, tracked by the joint motors at 1 kHz. A failed kernel re-plans from the
+//! perceived state, a bounded number of times.
 
+pub mod binding;
 pub mod executor;
 pub mod kinematics;
 pub mod mcap_log;
 pub mod monitor;
 pub mod perception;
-pub mod plan_file;
 pub mod robot;
 pub mod ros2_export;
+pub mod run;
 pub mod scene;
 pub mod skills;
 pub mod world;
 
+pub use binding::Binding;
 pub use executor::{
-    run_plan, spawn_execution, CancelToken, Outcome, Perturbation, RunOptions, SimEvent,
-    SimJoinHandle, SimReport, StepReport,
+    execute, run_plan, CancelToken, Outcome, Perturbation, RunOptions, SimEvent, SimReport,
+    StepReport,
 };
-pub use monitor::{expectations, goal_atoms};
-pub use perception::{compare_facts, perceive, FactDiff};
-pub use plan_file::{parse_plan, Step};
+pub use monitor::{goal_atoms, kernels};
+pub use perception::{check_kernel, perceive, FactCheck, KernelCheck};
+pub use run::{run_task, spawn_task, RunConfig, RunOutcome, TaskJoinHandle, TaskReport};
 pub use scene::Scene;
 pub use skills::{SkillKind, SkillTable};
 pub use world::SimWorld;

@@ -1,19 +1,24 @@
-//! What the plan expects after each step, for execution monitoring, computed from the PDDL
-//! domain the way triangle tables do (Fikes, Hart & Nilsson 1972):
+//! Execution monitoring on the plan's kernels (triangle tables, Fikes, Hart & Nilsson 1972).
 //!
-//! after step `i`, expect (a) the add effects of step `i`, and (b) the *kernel*: every
-//! precondition atom of a later step `j` (and every goal atom) that no step between `i` and
-//! `j` adds — it must already be true now, or the rest of the plan cannot work.
+//! The kernel before step `i` (`kernels(..)[i]`) is the set of facts the rest of the plan and
+//! the goal still need: every precondition atom of a step `j ≥ i` that no step in `i..j` adds,
+//! and every goal atom that no step from `i` on adds. `kernels(..)[n]` (after the last step)
+//! is the goal. The executor checks kernel `i` on the perceived state *before* step `i` runs,
+//! so a world that differs from `:init` is caught before step 1, and it never checks an add
+//! effect for its own sake: the add-only (monotone) cube domain, whose model keeps a picked-up
+//! cube "on" its platform, runs to the end when its plan works in the world.
 //!
-//! This stays right for the add-only (monotone) cube domain, whose progressed states carry
-//! stale facts (a picked-up cube is still "on" its platform): only facts the rest of the plan
-//! relies on are checked. Only positive atoms of conjunctive preconditions and unconditional
-//! add effects are used; disjunctions, negations, quantifiers and conditional effects are
-//! left out (the check is then weaker, never wrong).
+//! A fact of a predicate no action deletes ([`monotone_predicates`]) means "has held" in such a
+//! model, and the executor credits it once perceived (the camera saw the cube on platform-a
+//! before it was picked up); facts of every other predicate must be perceived when checked.
+//!
+//! Only positive atoms of conjunctive preconditions and unconditional add effects are used;
+//! disjunctions, negations, quantifiers and conditional effects are left out (the check is
+//! then weaker, never wrong).
 
-use super::plan_file::Step;
 use super::SimError;
 use crate::pddl::{Atom, Condition, Domain, Effect, Problem, Term};
+use crate::validate::PlanStep;
 use std::collections::{BTreeMap, BTreeSet};
 
 fn collect_condition(c: &Condition, out: &mut Vec<Atom>) {
@@ -48,9 +53,9 @@ fn ground(atom: &Atom, binding: &BTreeMap<String, String>) -> String {
 }
 
 /// Ground precondition atoms and add effects of one step.
-fn step_atoms(
+pub fn step_atoms(
     domain: &Domain,
-    step: &Step,
+    step: &PlanStep,
     index: usize,
 ) -> Result<(Vec<String>, Vec<String>), SimError> {
     let bad =
@@ -81,6 +86,32 @@ fn step_atoms(
     ))
 }
 
+fn collect_deletes(e: &Effect, out: &mut BTreeSet<String>) {
+    match e {
+        Effect::And(parts) => parts.iter().for_each(|p| collect_deletes(p, out)),
+        Effect::Delete(a) => {
+            out.insert(a.predicate.as_str().to_string());
+        }
+        Effect::When { body, .. } | Effect::Forall { body, .. } => collect_deletes(body, out),
+        _ => {}
+    }
+}
+
+/// The domain's predicates that no action deletes (not even conditionally): in the model
+/// their facts, once true, stay true, so they mean "has held".
+pub fn monotone_predicates(domain: &Domain) -> Vec<String> {
+    let mut deleted = BTreeSet::new();
+    for a in &domain.actions {
+        collect_deletes(&a.effect, &mut deleted);
+    }
+    domain
+        .predicates
+        .iter()
+        .map(|p| p.name.as_str().to_string())
+        .filter(|p| !deleted.contains(p))
+        .collect()
+}
+
 /// Positive atoms of the problem's (hard) goal conjunction.
 pub fn goal_atoms(problem: &Problem) -> Vec<String> {
     let mut atoms = Vec::new();
@@ -89,11 +120,12 @@ pub fn goal_atoms(problem: &Problem) -> Vec<String> {
     atoms.iter().map(|a| ground(a, &none)).collect()
 }
 
-/// The facts expected after each step of `plan` (see the module docs).
-pub fn expectations(
+/// The kernels of `plan`: `n + 1` sorted fact lists; entry `i < n` is checked before step `i`,
+/// entry `n` (the goal) after the last step (see the module docs).
+pub fn kernels(
     domain: &Domain,
     problem: &Problem,
-    plan: &[Step],
+    plan: &[PlanStep],
 ) -> Result<Vec<Vec<String>>, SimError> {
     let mut pres = Vec::new();
     let mut adds = Vec::new();
@@ -103,25 +135,27 @@ pub fn expectations(
         adds.push(a);
     }
     let goal = goal_atoms(problem);
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(plan.len() + 1);
     for i in 0..plan.len() {
-        let mut expected: BTreeSet<String> = adds[i].iter().cloned().collect();
+        let mut kernel: BTreeSet<String> = BTreeSet::new();
         let mut added_since: BTreeSet<&String> = BTreeSet::new();
-        for j in i + 1..plan.len() {
+        for j in i..plan.len() {
             for p in &pres[j] {
                 if !added_since.contains(p) {
-                    expected.insert(p.clone());
+                    kernel.insert(p.clone());
                 }
             }
             added_since.extend(adds[j].iter());
         }
         for g in &goal {
             if !added_since.contains(g) {
-                expected.insert(g.clone());
+                kernel.insert(g.clone());
             }
         }
-        out.push(expected.into_iter().collect());
+        out.push(kernel.into_iter().collect());
     }
+    let goal: BTreeSet<String> = goal.into_iter().collect();
+    out.push(goal.into_iter().collect());
     Ok(out)
 }
 
@@ -144,20 +178,35 @@ mod tests {
             panic!("parse")
         };
         let plan = vec![
-            Step::new("pick", &["x", "a"]),
-            Step::new("put", &["x", "b"]),
-            Step::new("finish", &["x"]),
+            PlanStep::new("pick", ["x", "a"]),
+            PlanStep::new("put", ["x", "b"]),
+            PlanStep::new("finish", ["x"]),
         ];
-        let e = match expectations(&d, &p, &plan) {
-            Ok(e) => e,
+        let k = match kernels(&d, &p, &plan) {
+            Ok(k) => k,
             Err(err) => panic!("{err}"),
         };
-        // After pick: its effect, put's precondition, finish's (on y a) and the goal's (on y a);
-        // (on x b) is added by put, so it is not expected yet.
-        assert_eq!(e[0], vec!["(holding x)".to_string(), "(on y a)".to_string()]);
-        assert_eq!(e[1], vec!["(on x b)".to_string(), "(on y a)".to_string()]);
-        assert_eq!(e[2], vec!["(done)".to_string(), "(on y a)".to_string()]);
+        assert_eq!(k.len(), 4);
+        // Before pick: its own precondition and (on y a), which finish and the goal need;
+        // (holding x) and (on x b) are added by the plan itself, so they are never checked
+        // before the step that adds them has run.
+        assert_eq!(k[0], vec!["(on x a)".to_string(), "(on y a)".to_string()]);
+        // (on x a) is no longer needed once pick has run: the add-only model keeps it, the
+        // world does not, and the monitor does not care.
+        assert_eq!(k[1], vec!["(holding x)".to_string(), "(on y a)".to_string()]);
+        assert_eq!(k[2], vec!["(on x b)".to_string(), "(on y a)".to_string()]);
+        assert_eq!(k[3], vec!["(done)".to_string(), "(on y a)".to_string()]);
         assert_eq!(goal_atoms(&p), vec!["(done)".to_string(), "(on y a)".to_string()]);
+    }
+
+    #[test]
+    fn predicates_no_action_deletes_are_monotone() {
+        let Ok(d) = parse_domain(DOMAIN) else { panic!("parse") };
+        assert_eq!(monotone_predicates(&d), vec!["on", "holding", "done"]);
+        let with_delete =
+            DOMAIN.replace(":effect (holding ?c))", ":effect (and (holding ?c) (not (on ?c ?p))))");
+        let Ok(d) = parse_domain(&with_delete) else { panic!("parse") };
+        assert_eq!(monotone_predicates(&d), vec!["holding", "done"]);
     }
 
     #[test]
@@ -166,11 +215,11 @@ mod tests {
             panic!("parse")
         };
         assert!(matches!(
-            expectations(&d, &p, &[Step::new("fly", &["x"])]),
+            kernels(&d, &p, &[PlanStep::new("fly", ["x"])]),
             Err(SimError::Skill { step: 0, .. })
         ));
         assert!(matches!(
-            expectations(&d, &p, &[Step::new("pick", &["x"])]),
+            kernels(&d, &p, &[PlanStep::new("pick", ["x"])]),
             Err(SimError::Skill { step: 0, .. })
         ));
     }

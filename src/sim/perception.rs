@@ -6,7 +6,10 @@
 //! - `(cube-side-up c s)`: the face named `s` has its world normal within the angle
 //!   tolerance of +z;
 //! - `(holding c)`: `c` is attached to the closed gripper and within 3 cm of the TCP;
-//! - `(hand-empty)` (if the scene names it): nothing is held.
+//! - `(hand-empty)` (if the scene names it): nothing is held;
+//! - `(dot-on c s)` (if the scene names it): the black dot is on side `s` of `c`, perceived
+//!   once the camera has seen that side; known false once the camera has seen side `s`
+//!   without the dot or the dot on another side; unknown (never checked) before.
 //!
 //! Predicate names come from the scene's `[perception]` table.
 
@@ -61,7 +64,88 @@ pub fn perceive(world: &SimWorld) -> Vec<String> {
     if !spec.hand_empty.is_empty() && held.is_none() {
         facts.insert(format!("({})", spec.hand_empty));
     }
+    if !spec.dot_on.is_empty() {
+        for cube in &world.scene.cubes {
+            if let Some(dot) = &cube.black_dot {
+                if world.observed.contains(&(cube.name.clone(), dot.clone())) {
+                    facts.insert(format!("({} {} {dot})", spec.dot_on, cube.name));
+                }
+            }
+        }
+    }
     facts.into_iter().collect()
+}
+
+/// Whether perception can tell `atom` true or false now: its predicate is perceived, and for
+/// `dot-on` the camera has looked at the cube.
+pub fn knowable(world: &SimWorld, atom: &str) -> bool {
+    let atom = normalise(atom);
+    let pred = predicate_of(&atom);
+    let spec = &world.scene.perception;
+    if !spec.predicates().contains(&pred) {
+        return false;
+    }
+    if pred == spec.dot_on {
+        let words: Vec<&str> =
+            atom.trim_matches(|c| c == '(' || c == ')').split_whitespace().collect();
+        let (Some(cube), Some(side)) = (words.get(1), words.get(2)) else { return false };
+        let seen = |s: &str| world.observed.contains(&(cube.to_string(), s.to_string()));
+        let dot = world.scene.cube(cube).and_then(|c| c.black_dot.clone());
+        return seen(side) || dot.map(|d| seen(&d)).unwrap_or(false);
+    }
+    true
+}
+
+/// One kernel fact and whether it was perceived.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct FactCheck {
+    pub fact: String,
+    pub held: bool,
+}
+
+/// A kernel checked on the perceived state: the knowable facts with their results, and the
+/// kernel facts perception cannot tell (not checked, never assumed false).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct KernelCheck {
+    pub checked: Vec<FactCheck>,
+    pub unchecked: Vec<String>,
+}
+
+impl KernelCheck {
+    /// True when every checked fact was perceived.
+    pub fn holds(&self) -> bool {
+        self.checked.iter().all(|c| c.held)
+    }
+    /// The failed facts.
+    pub fn missing(&self) -> Vec<String> {
+        self.checked.iter().filter(|c| !c.held).map(|c| c.fact.clone()).collect()
+    }
+}
+
+/// Checks `kernel` on `perceived` (facts read off `world` just now).
+///
+/// A fact of a `monotone` predicate (one no action of the domain deletes, as in the seed's
+/// add-only cube domain) means "has held" in the model, so it holds if perception has ever
+/// reported it in this world ([`SimWorld::history`]); every other fact must be perceived now.
+pub fn check_kernel(
+    world: &SimWorld,
+    kernel: &[String],
+    perceived: &[String],
+    monotone: &[String],
+) -> KernelCheck {
+    let perceived: BTreeSet<String> = perceived.iter().map(|a| normalise(a)).collect();
+    let mut out = KernelCheck::default();
+    for fact in kernel.iter().map(|a| normalise(a)) {
+        if knowable(world, &fact) {
+            let held = perceived.contains(&fact)
+                || (monotone.iter().any(|m| m == predicate_of(&fact))
+                    && world.history.contains(&fact));
+            out.checked.push(FactCheck { fact, held });
+        } else {
+            out.unchecked.push(fact);
+        }
+    }
+    out
 }
 
 /// The side of `cube` that faces up, if a named one does.
@@ -102,7 +186,8 @@ pub fn predicate_of(atom: &str) -> &str {
         .unwrap_or("")
 }
 
-fn normalise(atom: &str) -> String {
+/// `( P  A B )` → `(p a b)`.
+pub fn normalise(atom: &str) -> String {
     let inner = atom.trim().trim_start_matches('(').trim_end_matches(')').to_lowercase();
     format!("({})", inner.split_whitespace().collect::<Vec<_>>().join(" "))
 }

@@ -87,6 +87,9 @@ pub struct PerceptionSpec {
     /// `(hand-empty)`, or empty if the domain has none.
     #[serde(default)]
     pub hand_empty: String,
+    /// `(dot-on ?cube ?side)`, or empty: where the black dot is, known once the cube is seen.
+    #[serde(default)]
+    pub dot_on: String,
     /// Horizontal slack beyond a platform's edge (m).
     pub position_tolerance: f64,
     /// Vertical slack of "standing on the top surface" (m).
@@ -98,7 +101,7 @@ pub struct PerceptionSpec {
 impl PerceptionSpec {
     /// The predicate names this scene can perceive.
     pub fn predicates(&self) -> Vec<&str> {
-        [&self.on_platform, &self.holding, &self.side_up, &self.hand_empty]
+        [&self.on_platform, &self.holding, &self.side_up, &self.hand_empty, &self.dot_on]
             .into_iter()
             .filter(|s| !s.is_empty())
             .map(|s| s.as_str())

@@ -6,11 +6,11 @@
 //! Arguments are resolved by name: the first argument naming a scene cube is the cube, the
 //! first naming a platform is the platform, the first naming a side of that cube the side.
 
-use super::kinematics::{self, solve_ik, top_down, IkOptions, JointVector, ARM_DOF};
+use super::kinematics::{self, looking, solve_ik, top_down, IkOptions, JointVector, ARM_DOF};
 use super::perception;
-use super::plan_file::Step;
 use super::world::SimWorld;
 use super::SimError;
+use crate::validate::PlanStep;
 use nalgebra::{Isometry3, Translation3, Unit, Vector3};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -99,6 +99,8 @@ pub enum Segment {
     TurnHeld { axis: Unit<Vector3<f64>>, angle: f64, duration: f64, label: String },
     /// Hold still.
     Dwell { duration: f64 },
+    /// The hand camera, at `camera` (world position), sees the sides of `cube` facing it.
+    Look { cube: String, camera: Vector3<f64> },
 }
 
 impl Segment {
@@ -109,7 +111,7 @@ impl Segment {
             Segment::Gripper { duration, .. }
             | Segment::TurnHeld { duration, .. }
             | Segment::Dwell { duration } => *duration,
-            Segment::Attach { .. } | Segment::Release => 0.0,
+            Segment::Attach { .. } | Segment::Release | Segment::Look { .. } => 0.0,
         }
     }
 }
@@ -183,11 +185,11 @@ fn grasp_yaw(pose: &Isometry3<f64>) -> f64 {
     yaw - (yaw / q).round() * q
 }
 
-fn resolve(step: &Step, pred: impl Fn(&str) -> bool) -> Option<&str> {
+fn resolve(step: &PlanStep, pred: impl Fn(&str) -> bool) -> Option<&str> {
     step.args.iter().map(|s| s.as_str()).find(|a| pred(a))
 }
 
-fn resolve_last(step: &Step, pred: impl Fn(&str) -> bool) -> Option<&str> {
+fn resolve_last(step: &PlanStep, pred: impl Fn(&str) -> bool) -> Option<&str> {
     step.args.iter().map(|s| s.as_str()).rev().find(|a| pred(a))
 }
 
@@ -201,7 +203,7 @@ pub struct Compiled {
 /// Compiles one step into segments against the current world.
 pub fn compile(
     kind: SkillKind,
-    step: &Step,
+    step: &PlanStep,
     world: &SimWorld,
     p: &SkillParams,
 ) -> Result<Compiled, String> {
@@ -335,7 +337,21 @@ pub fn compile(
             let q_cam = ik(&cam, &q0, "camera pose")?;
             out.segments.push(joint_move(&q0, &q_cam, p.joint_speed_fraction, "camera"));
             out.segments.push(Segment::Dwell { duration: p.dwell_time });
-            out.notes.push(look_note(world, cube));
+            out.segments
+                .push(Segment::Look { cube: cube.to_string(), camera: cam.translation.vector });
+            // Then from the front and the back (45° down), for the sides.
+            let mut q = q_cam;
+            for dy in [-1.0, 1.0] {
+                let eye =
+                    c + Vector3::new(0.0, dy * p.inspect_height * 0.7, p.inspect_height * 0.7);
+                let view = Isometry3::from_parts(Translation3::from(eye), looking(&(c - eye)));
+                let q_view = ik(&view, &q, "side view")?;
+                out.segments.push(joint_move(&q, &q_view, p.joint_speed_fraction, "camera"));
+                out.segments.push(Segment::Dwell { duration: p.dwell_time });
+                out.segments.push(Segment::Look { cube: cube.to_string(), camera: eye });
+                q = q_view;
+            }
+            out.notes.push(format!("{cube}: looked from above, the front and the back"));
         }
         SkillKind::Perceive => {
             out.segments.push(Segment::Dwell { duration: p.dwell_time });
@@ -347,14 +363,13 @@ pub fn compile(
     Ok(out)
 }
 
-/// "cube-a shows side-red up (black dot on side-green)".
+/// "cube-a shows side-red up; the camera has seen the black dot on side-yellow".
 fn look_note(world: &SimWorld, cube: &str) -> String {
     let up = perception::side_up(world, cube).unwrap_or_else(|| "an unnamed side".into());
     let dot = world.scene.cube(cube).and_then(|c| c.black_dot.clone());
-    if dot.as_deref() == Some(up.as_str()) {
-        format!("{cube} shows {up} up: the black dot is visible")
-    } else {
-        format!("{cube} shows {up} up; no black dot visible")
+    match dot.filter(|d| world.observed.contains(&(cube.to_string(), d.clone()))) {
+        Some(d) => format!("{cube} shows {up} up; the camera has seen the black dot on {d}"),
+        None => format!("{cube} shows {up} up; no black dot seen"),
     }
 }
 

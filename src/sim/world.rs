@@ -42,6 +42,11 @@ pub struct SimWorld {
     pub scene: Scene,
     pub cubes: BTreeMap<String, CubeBody>,
     pub attached: Option<Attachment>,
+    /// Sides the camera has seen, as `(cube, side)`.
+    pub observed: std::collections::BTreeSet<(String, String)>,
+    /// Every fact perception has reported so far (for monotone predicates, see
+    /// [`super::perception::check_kernel`]).
+    pub history: std::collections::BTreeSet<String>,
     /// Sim time (s).
     pub time: f64,
     /// Steps taken.
@@ -127,7 +132,17 @@ impl SimWorld {
                 CubeBody { name: c.name.clone(), body: handle, collider: ch, half },
             );
         }
-        Ok(SimWorld { physics, robot, scene, cubes, attached: None, time: 0.0, steps: 0 })
+        Ok(SimWorld {
+            physics,
+            robot,
+            scene,
+            cubes,
+            attached: None,
+            observed: Default::default(),
+            history: Default::default(),
+            time: 0.0,
+            steps: 0,
+        })
     }
 
     /// Advances one physics step (a held cube follows the hand).
@@ -230,6 +245,22 @@ impl SimWorld {
         b.set_linvel(Vector::ZERO, true);
         b.set_angvel(Vector::ZERO, true);
         Ok(())
+    }
+
+    /// Records the named sides of `cube` that face the camera at `camera` (world position):
+    /// those whose outward normal points within 60° of the direction to the camera.
+    pub fn look(&mut self, cube: &str, camera: &nalgebra::Vector3<f64>) {
+        let (Some(spec), Some(pose)) = (self.scene.cube(cube), self.cube_pose(cube)) else {
+            return;
+        };
+        let to_cam = (camera - pose.translation.vector).normalize();
+        for (key, side) in &spec.sides {
+            let Some(n) = super::scene::face_key_normal(key) else { continue };
+            let wn = pose.rotation * nalgebra::Vector3::new(n[0], n[1], n[2]);
+            if wn.dot(&to_cam) > 0.5 {
+                self.observed.insert((cube.to_string(), side.clone()));
+            }
+        }
     }
 
     /// The simulated arm configuration.

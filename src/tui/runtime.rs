@@ -480,8 +480,9 @@ fn solve(
     result.map(summary).map_err(|e| e.to_string())
 }
 
-/// Executes `plan` on the simulated Panda (bundled tabletop scene and skill table), paced to
-/// wall-clock time, streaming joint states and progress to the UI; writes an MCAP log.
+/// Executes `plan` on the simulated Panda in the domain's bound scene, paced to wall-clock
+/// time with kernel monitoring and re-planning, streaming joint states and progress to the
+/// UI; writes one MCAP log.
 fn simulate(
     scene: &SceneRef,
     plan: &[String],
@@ -489,34 +490,36 @@ fn simulate(
     tx: &UnboundedSender<Msg>,
 ) -> Result<(), String> {
     use super::msg::{JointSample, SimSample};
-    use crate::sim::{
-        expectations, goal_atoms, parse_plan, spawn_execution, Outcome as SimOutcome, RunOptions,
-        Scene, SimEvent, SimWorld, SkillTable,
-    };
-    let steps = parse_plan(&plan.join("\n")).map_err(|e| e.to_string())?;
+    use crate::sim::{spawn_task, Binding, RunConfig, SimEvent, SimWorld};
+    let steps = crate::validate::parse_plan(&plan.join("\n")).map_err(|e| e.to_string())?;
     let (domain, problem) =
         load_files(&scene.domain_path, &scene.problem_path).map_err(|e| e.to_string())?;
-    let expected = expectations(&domain, &problem, &steps).map_err(|e| e.to_string())?;
-    let world = SimWorld::new(Scene::cube_tabletop().map_err(|e| e.to_string())?)
-        .map_err(|e| e.to_string())?;
-    let skills = SkillTable::cube_black_dot().map_err(|e| e.to_string())?;
+    let binding =
+        Binding::for_domain(domain.name.as_str()).map_err(|e| e.to_string())?.ok_or_else(|| {
+            format!(
+                "domain {} has no scene binding (bound: {})",
+                domain.name,
+                Binding::domains().unwrap_or_default().join(", ")
+            )
+        })?;
+    let world =
+        SimWorld::new(binding.scene().map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
+    let skills = binding.skills().map_err(|e| e.to_string())?;
     let limits: std::collections::HashMap<String, (f64, f64)> =
         world.robot.joints.iter().map(|j| (j.name.clone(), (j.lower, j.upper))).collect();
     let stamp = chrono::Utc::now().format("%Y%m%dT%H%M%SZ");
     let mcap = std::env::temp_dir().join(format!("cogent-{stamp}.mcap"));
-    let opts = RunOptions {
-        expected,
-        goal: goal_atoms(&problem),
-        realtime: true,
-        mcap: Some(mcap.clone()),
-        perturbations: vec![],
-    };
+    let cfg = RunConfig { realtime: true, mcap: Some(mcap.clone()), ..RunConfig::default() };
     let _ = tx.send(Msg::Sim(SimUpdate::Started { mcap_path: Some(mcap.display().to_string()) }));
-    let (handle, rx) = spawn_execution(world, steps, skills, opts, cancel);
+    let (handle, rx) = spawn_task(world, domain, problem, steps, skills, cfg, cancel);
     let mut progress: (Option<usize>, Option<String>, f64, Option<f64>) = (None, None, 0.0, None);
     for ev in rx {
         match ev {
-            SimEvent::Started { .. } | SimEvent::StepDone(_) => {}
+            SimEvent::Started { .. }
+            | SimEvent::StepDone(_)
+            | SimEvent::Checked { .. }
+            | SimEvent::Finished(_)
+            | SimEvent::Replanned { .. } => {}
             SimEvent::Progress { index, step, progress: p, real_time_factor, .. } => {
                 progress = (Some(index), Some(step), p, Some(real_time_factor));
             }
@@ -559,24 +562,18 @@ fn simulate(
                 };
                 let _ = tx.send(Msg::Sim(SimUpdate::Sample(sample)));
             }
-            SimEvent::Finished(report) => {
-                let outcome = match &report.outcome {
-                    SimOutcome::Completed => "completed".to_string(),
-                    SimOutcome::Mismatch { step, missing, .. } => {
-                        format!("step {} did not hold: missing {}", step + 1, missing.join(" "))
-                    }
-                    SimOutcome::NoSkill { step, action } => {
-                        format!("step {}: no skill for `{action}` in the bundled table", step + 1)
-                    }
-                    SimOutcome::SkillFailed { step, action, message } => {
-                        format!("step {} ({action}) failed: {message}", step + 1)
-                    }
-                    SimOutcome::Cancelled { step } => format!("cancelled at step {}", step + 1),
-                };
+            SimEvent::TaskDone(report) => {
                 let summary = format!(
-                    "{outcome}; goal {}; {:.2} s sim, real-time factor {:.2}",
-                    if report.goal_held { "held" } else { "not held" },
-                    report.sim_time,
+                    "{}{}; goal {}; {} re-plans; {:.2} s sim, real-time factor {:.2}",
+                    report.outcome.as_str(),
+                    report.failure.as_ref().map(|f| format!(" ({f})")).unwrap_or_default(),
+                    match report.goal_held {
+                        Some(true) => "held",
+                        Some(false) => "not held",
+                        None => "not judged",
+                    },
+                    report.replans.len(),
+                    report.sim_s,
                     report.real_time_factor
                 );
                 let _ = tx.send(Msg::Sim(SimUpdate::Finished { summary }));

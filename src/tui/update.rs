@@ -667,10 +667,11 @@ fn on_sim(model: &mut Model, u: SimUpdate) {
     let sim = &mut model.sim;
     match u {
         SimUpdate::Started { mcap_path } => {
+            // A new run starts from a clean panel: nothing of the last plan's step, progress
+            // or joints stays on screen.
+            *sim = Default::default();
             sim.status = SimStatus::Running;
-            if let Some(p) = &mcap_path {
-                sim.mcap_path = Some(p.clone());
-            }
+            sim.mcap_path = mcap_path;
         }
         SimUpdate::Sample(s) => {
             let keep = |old: Option<&JointView>, j: &super::msg::JointSample| {
@@ -700,6 +701,8 @@ fn on_sim(model: &mut Model, u: SimUpdate) {
         }
         SimUpdate::Finished { summary } => {
             sim.status = SimStatus::Finished;
+            // The last sample arrives before the final rest; the run is over, so it is done.
+            sim.progress = 1.0;
             model.log(Level::Info, format!("simulation finished: {summary}"));
         }
         SimUpdate::Failed { error } => {

@@ -1,0 +1,401 @@
+//! A whole task run on the simulated robot: validate the plan, execute it with kernel
+//! monitoring, re-plan from the perceived state a bounded number of times, log everything to
+//! one MCAP file, and report (the report `cogent sim --json` prints).
+//!
+//! Re-planning: after a mismatch before step `k`, the model's state after the executed steps
+//! (the validator's trace) keeps what perception cannot tell and takes what it perceived for
+//! the rest; the planner (which validates what it finds) plans from there, and execution goes
+//! on in the same world with the new plan's kernels.
+
+use super::executor::{execute, CancelToken, Outcome, Perturbation, RunOptions, SimEvent};
+use super::mcap_log::{McapLog, PlanEvent};
+use super::monitor::{goal_atoms, kernels, monotone_predicates};
+use super::perception::{knowable, KernelCheck};
+use super::skills::SkillTable;
+use super::world::SimWorld;
+use super::SimError;
+use crate::pddl::{Domain, Problem};
+use crate::validate::PlanStep;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// How a task is run.
+#[derive(Clone, Debug)]
+pub struct RunConfig {
+    /// Re-plans allowed after mismatches (0: stop at the first one).
+    pub max_replans: usize,
+    /// Time limit of each re-planning search (s).
+    pub replan_time_limit: f64,
+    /// Pace the simulation to wall-clock time.
+    pub realtime: bool,
+    /// One MCAP log for the whole run, re-plans included.
+    pub mcap: Option<PathBuf>,
+    /// Changes to the world from outside (applied during the first plan).
+    pub perturbations: Vec<Perturbation>,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            max_replans: 2,
+            replan_time_limit: 30.0,
+            realtime: false,
+            mcap: None,
+            perturbations: Vec::new(),
+        }
+    }
+}
+
+/// How the task ended (`outcome` in the report).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RunOutcome {
+    /// Every step ran and the goal's kernel held at the end.
+    Completed,
+    /// A kernel failed and re-planning did not recover.
+    Mismatch,
+    /// The plan did not pass the validator; nothing was executed.
+    InvalidPlan,
+    /// The domain has no scene binding; nothing was executed.
+    NoScene,
+    /// An action has no skill in the skill table.
+    NoSkill,
+    /// A skill could not be carried out.
+    SkillFailed,
+    /// Cancelled from outside.
+    Cancelled,
+}
+
+impl RunOutcome {
+    /// The kebab-case name used in the JSON report.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RunOutcome::Completed => "completed",
+            RunOutcome::Mismatch => "mismatch",
+            RunOutcome::InvalidPlan => "invalid-plan",
+            RunOutcome::NoScene => "no-scene",
+            RunOutcome::NoSkill => "no-skill",
+            RunOutcome::SkillFailed => "skill-failed",
+            RunOutcome::Cancelled => "cancelled",
+        }
+    }
+}
+
+/// One executed step.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StepRecord {
+    /// Which plan it belongs to: 0 the given plan, `k` the `k`-th re-plan.
+    pub plan: usize,
+    /// Index in that plan (0-based).
+    pub index: usize,
+    /// `(action args...)`.
+    pub action: String,
+    /// Sim time at the start of the step (s).
+    pub sim_time: f64,
+    /// Sim time the step took (s).
+    pub sim_s: f64,
+    pub wall_s: f64,
+    /// The kernel checked before the step.
+    pub checks: KernelCheck,
+    pub notes: Vec<String>,
+}
+
+/// One re-plan.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ReplanRecord {
+    /// The plan that failed (0 the given plan) and the step its kernel failed before
+    /// (0-based; equal to its length for the goal).
+    pub failed_plan: usize,
+    pub before_step: usize,
+    /// The failed kernel facts.
+    pub mismatch: Vec<String>,
+    /// The new, validated plan (empty when the planner found none).
+    pub plan: Vec<String>,
+    /// The planner's status.
+    pub status: String,
+}
+
+/// The report of a task run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TaskReport {
+    pub outcome: RunOutcome,
+    /// Every goal atom perceived, or (perception cannot tell it) made true by the executed
+    /// steps; `None` when no step ran.
+    pub goal_held: Option<bool>,
+    pub goal: Vec<String>,
+    /// The final perceived facts.
+    pub perceived: Vec<String>,
+    pub steps: Vec<StepRecord>,
+    pub replans: Vec<ReplanRecord>,
+    /// The given plan.
+    pub plan: Vec<String>,
+    /// What failed, in words (absent on completion).
+    pub failure: Option<String>,
+    /// The last kernel checked (the goal's on completion).
+    pub last_check: KernelCheck,
+    pub sim_s: f64,
+    pub wall_s: f64,
+    pub real_time_factor: f64,
+    pub physics_steps: u64,
+}
+
+impl TaskReport {
+    /// A report for a run that executed nothing.
+    pub fn not_run(
+        outcome: RunOutcome,
+        problem: &Problem,
+        plan: &[PlanStep],
+        failure: String,
+    ) -> TaskReport {
+        TaskReport {
+            outcome,
+            goal_held: None,
+            goal: goal_atoms(problem),
+            perceived: Vec::new(),
+            steps: Vec::new(),
+            replans: Vec::new(),
+            plan: plan.iter().map(|s| s.to_string()).collect(),
+            failure: Some(failure),
+            last_check: KernelCheck::default(),
+            sim_s: 0.0,
+            wall_s: 0.0,
+            real_time_factor: 0.0,
+            physics_steps: 0,
+        }
+    }
+}
+
+fn failure_text(outcome: &Outcome, plan: &[PlanStep]) -> Option<String> {
+    let at = |i: usize| {
+        plan.get(i)
+            .map(|s| format!("before step {} {s}", i + 1))
+            .unwrap_or_else(|| "after the last step (the goal)".into())
+    };
+    match outcome {
+        Outcome::Completed => None,
+        Outcome::Mismatch { step, missing } => {
+            Some(format!("kernel failed {}: {} not perceived", at(*step), missing.join(" ")))
+        }
+        Outcome::NoSkill { step, action } => {
+            Some(format!("step {} ({action}) has no skill in the skill table", step + 1))
+        }
+        Outcome::SkillFailed { step, action, message } => {
+            Some(format!("step {} ({action}) failed: {message}", step + 1))
+        }
+        Outcome::Cancelled { step } => Some(format!("cancelled during step {}", step + 1)),
+    }
+}
+
+/// Runs `plan` for `problem` on `world`, re-planning on mismatches (see the module docs).
+#[allow(clippy::too_many_arguments)]
+pub fn run_task(
+    world: &mut SimWorld,
+    domain: &Domain,
+    problem: &Problem,
+    plan: &[PlanStep],
+    skills: &SkillTable,
+    cfg: &RunConfig,
+    cancel: &CancelToken,
+    sink: &mut dyn FnMut(SimEvent),
+) -> Result<TaskReport, SimError> {
+    let wall = Instant::now();
+    let v = crate::validate::validate(domain, problem, plan);
+    if let Some(f) = v.failure {
+        let why = format!(
+            "the plan is not valid, so it is not executed: {}{}",
+            f.step.map(|s| format!("step {s}: ")).unwrap_or_default(),
+            f.reason
+        );
+        return Ok(TaskReport::not_run(RunOutcome::InvalidPlan, problem, plan, why));
+    }
+    let mut log = match &cfg.mcap {
+        Some(p) => Some(McapLog::create(p)?),
+        None => None,
+    };
+    let goal = goal_atoms(problem);
+    let sim_start = world.time;
+    let steps_start = world.steps;
+    let mut current = problem.clone();
+    let mut steps_now: Vec<PlanStep> = plan.to_vec();
+    let mut attempt = 0;
+    let mut records = Vec::new();
+    let mut replans = Vec::new();
+    let (outcome, failure, last_check) = loop {
+        let opts = RunOptions {
+            kernels: kernels(domain, &current, &steps_now)?,
+            monotone: monotone_predicates(domain),
+            realtime: cfg.realtime,
+            perturbations: if attempt == 0 { cfg.perturbations.clone() } else { Vec::new() },
+        };
+        let report = execute(world, &steps_now, skills, &opts, cancel, log.as_mut(), sink)?;
+        for s in &report.steps {
+            records.push(StepRecord {
+                plan: attempt,
+                index: s.index,
+                action: s.step.clone(),
+                sim_time: s.sim_start,
+                sim_s: s.sim_duration,
+                wall_s: s.wall_seconds,
+                checks: s.checks.clone(),
+                notes: s.notes.clone(),
+            });
+        }
+        let failure = failure_text(&report.outcome, &steps_now);
+        let (step, missing) = match &report.outcome {
+            Outcome::Completed => break (RunOutcome::Completed, None, report.last_check),
+            Outcome::NoSkill { .. } => break (RunOutcome::NoSkill, failure, report.last_check),
+            Outcome::SkillFailed { .. } => {
+                break (RunOutcome::SkillFailed, failure, report.last_check)
+            }
+            Outcome::Cancelled { .. } => break (RunOutcome::Cancelled, failure, report.last_check),
+            Outcome::Mismatch { step, missing } => (*step, missing.clone()),
+        };
+        if replans.len() >= cfg.max_replans {
+            break (RunOutcome::Mismatch, failure, report.last_check);
+        }
+        // The model after the executed steps; what perception can tell is replaced by what
+        // it perceived.
+        let done = &steps_now[..step.min(steps_now.len())];
+        let model = match crate::validate::trace(domain, &current, done) {
+            Ok(states) => states.last().cloned().unwrap_or_else(|| initial_atoms(domain, &current)),
+            Err(e) => {
+                break (RunOutcome::Mismatch, Some(format!("{failure:?}; {e}")), report.last_check)
+            }
+        };
+        let mut init: Vec<String> = model.into_iter().filter(|a| !knowable(world, a)).collect();
+        init.extend(report.final_facts.iter().cloned());
+        let next = crate::pddl::with_initial_state(&current, &init);
+        let found = crate::planner::plan(
+            domain,
+            &next,
+            &crate::planner::PlanOptions::default().with_time_limit(cfg.replan_time_limit),
+            &crate::search::CancelToken::new(),
+            &mut |_| {},
+        )
+        .map_err(|e| SimError::Data { what: "re-planning".into(), message: e.to_string() })?;
+        let solved = found.status == crate::planner::Status::Solved;
+        let record = ReplanRecord {
+            failed_plan: attempt,
+            before_step: step,
+            mismatch: missing.clone(),
+            plan: if solved { found.plan_strings() } else { Vec::new() },
+            status: found.status.as_str().to_string(),
+        };
+        if let Some(l) = log.as_mut() {
+            l.plan_event(&PlanEvent {
+                event: "replan".into(),
+                step,
+                sim_time: world.time,
+                facts: report.final_facts.clone(),
+                missing: missing.clone(),
+                notes: record.plan.clone(),
+                ..PlanEvent::default()
+            })?;
+        }
+        sink(SimEvent::Replanned {
+            before_step: step,
+            missing: missing.clone(),
+            plan: record.plan.clone(),
+        });
+        replans.push(record);
+        if !solved {
+            let why = format!(
+                "{}; re-planning from the perceived state: {}",
+                failure.unwrap_or_default(),
+                found.status.as_str()
+            );
+            break (RunOutcome::Mismatch, Some(why), report.last_check);
+        }
+        steps_now = found.plan;
+        current = next;
+        attempt += 1;
+    };
+
+    let perceived = super::perception::perceive(world);
+    let goal_held = if records.is_empty() {
+        None
+    } else {
+        // The symbolic state after this attempt's executed steps, for goal atoms perception
+        // cannot tell.
+        let done: Vec<PlanStep> = records
+            .iter()
+            .filter(|r| r.plan == attempt)
+            .filter_map(|r| steps_now.get(r.index).cloned())
+            .collect();
+        let model = crate::validate::trace(domain, &current, &done)
+            .ok()
+            .and_then(|s| s.last().cloned())
+            .unwrap_or_else(|| initial_atoms(domain, &current));
+        Some(goal.iter().all(|g| {
+            let g = super::perception::normalise(g);
+            if knowable(world, &g) {
+                perceived.contains(&g)
+            } else {
+                model.contains(&g)
+            }
+        }))
+    };
+    let sim_s = world.time - sim_start;
+    let wall_s = wall.elapsed().as_secs_f64();
+    let report = TaskReport {
+        outcome,
+        goal_held,
+        goal,
+        perceived: perceived.clone(),
+        steps: records,
+        replans,
+        plan: plan.iter().map(|s| s.to_string()).collect(),
+        failure,
+        last_check,
+        sim_s,
+        wall_s,
+        real_time_factor: if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
+        physics_steps: world.steps - steps_start,
+    };
+    if let Some(mut l) = log.take() {
+        let ok = report.outcome == RunOutcome::Completed && report.goal_held == Some(true);
+        l.plan_event(&PlanEvent {
+            event: if ok { "finished".into() } else { "failed".into() },
+            step: report.steps.len(),
+            sim_time: world.time,
+            facts: perceived,
+            missing: report.last_check.missing(),
+            notes: report.failure.iter().cloned().collect(),
+            ..PlanEvent::default()
+        })?;
+        l.finish()?;
+    }
+    sink(SimEvent::TaskDone(Box::new(report.clone())));
+    Ok(report)
+}
+
+fn initial_atoms(domain: &Domain, problem: &Problem) -> Vec<String> {
+    crate::validate::initial_state(domain, problem).unwrap_or_default()
+}
+
+/// The background thread's result: the world and the report.
+pub type TaskJoinHandle = std::thread::JoinHandle<(SimWorld, Result<TaskReport, SimError>)>;
+
+/// Runs [`run_task`] on a background thread; events stream through the receiver (a closed
+/// receiver does not stop the run). Cancel with `cancel`.
+pub fn spawn_task(
+    mut world: SimWorld,
+    domain: Domain,
+    problem: Problem,
+    plan: Vec<PlanStep>,
+    skills: SkillTable,
+    cfg: RunConfig,
+    cancel: CancelToken,
+) -> (TaskJoinHandle, std::sync::mpsc::Receiver<SimEvent>) {
+    let (tx, rx) = std::sync::mpsc::channel();
+    let handle = std::thread::spawn(move || {
+        let mut sink = |ev: SimEvent| {
+            let _ = tx.send(ev);
+        };
+        let result =
+            run_task(&mut world, &domain, &problem, &plan, &skills, &cfg, &cancel, &mut sink);
+        (world, result)
+    });
+    (handle, rx)
+}
