@@ -1,12 +1,15 @@
 //! Cogent: a terminal assistant that gives robot task planning commonsense.
 //!
-//! The modules follow the pipeline, lowest layer first; a module only imports modules above
+//! The modules follow the pipeline, lowest layer first; a module only imports modules before
 //! it in this list (`tests/architecture.rs` keeps it so):
-//! `pddl` → `ground`/`task` → `search` → `validate` → `planner` → `llm` → `cache` → `hybrid`
-//! → `sim` → `session` → `tui` → `cli`.
+//! `cancel` → `pddl` → `task` → `ground` → `search` → `validate` → `planner` → `llm`
+//! → `commonsense` → `cache` → `hybrid` → `sim` → `vision` → `session` → `bench` → `tui` → `cli`.
 
+pub mod bench;
 pub mod cache;
+pub mod cancel;
 pub mod cli;
+pub mod commonsense;
 pub mod ground;
 pub mod hybrid;
 pub mod llm;
@@ -18,3 +21,4 @@ pub mod sim;
 pub mod task;
 pub mod tui;
 pub mod validate;
+pub mod vision;

@@ -3,7 +3,7 @@
 //! and the ROS 2 export.
 
 use cogent::sim::kinematics::{self, hand_pose, link_frames, JointVector};
-use cogent::sim::mcap_log::read_run_log;
+use cogent::sim::mcap_log::{read_run_log, RunEnd, RunRecorder};
 use cogent::sim::world::to_iso;
 use cogent::sim::{
     run_plan, run_task, spawn_task, CancelToken, Outcome, Perturbation, RunConfig, RunOptions,
@@ -147,7 +147,8 @@ fn cube_task_runs_on_its_kernels_and_logs_mcap() {
         kernels[6].contains(&"(on-platform cube-a platform-b)".to_string())
             && kernels[6].contains(&"(cube-side-up cube-a side-green)".to_string())
     );
-    let cfg = RunConfig { mcap: Some(path.clone()), ..RunConfig::default() };
+    let recorder = RunRecorder::create(&path, &w).unwrap_or_else(|e| panic!("{e}"));
+    let cfg = RunConfig { recorder: Some(recorder.clone()), ..RunConfig::default() };
     let report = run_task(
         &mut w,
         &domain,
@@ -159,6 +160,8 @@ fn cube_task_runs_on_its_kernels_and_logs_mcap() {
         &mut |_| {},
     )
     .unwrap_or_else(|e| panic!("{e}"));
+    let recording = recorder.finish(&w, &RunEnd::from(&report)).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(recording.outcome, "completed");
     for s in &report.steps {
         eprintln!("{} {:.2}s checks={:?} notes={:?}", s.action, s.sim_s, s.checks, s.notes);
     }
@@ -206,30 +209,31 @@ fn cube_task_runs_on_its_kernels_and_logs_mcap() {
         })
         .collect();
     topics.sort();
-    assert_eq!(
-        topics,
-        vec![
-            ("/cogent/plan".to_string(), "cogent/PlanEvent".to_string(), "json".to_string()),
-            (
-                "/joint_states".to_string(),
-                "sensor_msgs/msg/JointState".to_string(),
-                "cdr".to_string()
-            ),
-            ("/tf".to_string(), "tf2_msgs/msg/TFMessage".to_string(), "cdr".to_string()),
-        ]
-    );
+    let mut want: Vec<(String, String, String)> = cogent::sim::mcap_log::TOPICS
+        .iter()
+        .map(|t| (t.name.to_string(), t.ros_type.to_string(), "cdr".to_string()))
+        .collect();
+    want.sort();
+    assert_eq!(topics, want);
+    assert!(summary.schemas.values().all(|s| s.encoding == "ros2msg"));
     for s in summary.schemas.values().filter(|s| s.encoding == "ros2msg") {
         let text = String::from_utf8_lossy(&s.data);
-        assert!(text.contains("MSG: std_msgs/Header"), "{} schema lacks its dependencies", s.name);
+        assert!(
+            text.contains("MSG: std_msgs/Header") || !text.contains("std_msgs/Header "),
+            "{} schema lacks its dependencies",
+            s.name
+        );
     }
     let stats = summary.stats.unwrap_or_else(|| panic!("no statistics"));
-    assert_eq!(stats.channel_count, 3);
+    assert_eq!(stats.channel_count as usize, cogent::sim::mcap_log::TOPICS.len());
     let mut last = 0u64;
+    let mut first = None;
     let mut count = 0;
     for m in mcap::MessageStream::new(&bytes).unwrap_or_else(|e| panic!("{e}")) {
         let m = m.unwrap_or_else(|e| panic!("{e}"));
         assert!(m.log_time >= last, "timestamps go back: {} after {last}", m.log_time);
         last = m.log_time;
+        first.get_or_insert(m.log_time);
         count += 1;
     }
     assert_eq!(count as u64, stats.message_count);
@@ -243,13 +247,14 @@ fn cube_task_runs_on_its_kernels_and_logs_mcap() {
         report.sim_s
     );
     assert!(
-        (last as f64 * 1e-9 - report.sim_s).abs() < 0.2,
-        "last stamp {} vs sim time {}",
-        last as f64 * 1e-9,
+        ((last - first.unwrap_or(0)) as f64 * 1e-9 - report.sim_s).abs() < 0.2,
+        "stamps span {} s vs sim time {}",
+        (last - first.unwrap_or(0)) as f64 * 1e-9,
         report.sim_s
     );
     assert_eq!(log.plan_events.iter().filter(|e| e.event == "start").count(), 7);
-    assert_eq!(log.plan_events.last().map(|e| e.event.as_str()), Some("finished"));
+    assert_eq!(log.plan_events.last().map(|e| e.event.as_str()), Some("outcome"));
+    assert_eq!(log.outcome(), Some("completed"));
     assert!(log.tf_messages > 10);
 
     // The ROS 2 export compiles as Python.
@@ -533,12 +538,21 @@ fn cli_sim_exit_codes_follow_the_perceived_outcome() {
     let (code, _, err) = cogent(&["sim", &domain, &problem, "/nonexistent.plan"]);
     assert_eq!(code, 2, "{err}");
 
-    // export-ros2 from a plan simulates it and writes a script that compiles.
+    // export-ros2 from a plan validates and simulates it and writes a script that compiles,
+    // and nothing beside it.
     let py = dir.path().join("replay.py");
-    let (code, out, err) =
-        cogent(&["export-ros2", &plan, "--out", py.to_str().unwrap_or_default()]);
+    let (code, out, err) = cogent(&[
+        "export-ros2",
+        &plan,
+        "--out",
+        py.to_str().unwrap_or_default(),
+        "--domain",
+        &domain,
+        "--problem",
+        &problem,
+    ]);
     assert_eq!(code, 0, "{out}\n{err}");
-    assert!(dir.path().join("replay.mcap").exists());
+    assert!(!dir.path().join("replay.mcap").exists());
     match std::process::Command::new("python3").arg("-m").arg("py_compile").arg(&py).output() {
         Ok(o) => assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr)),
         Err(e) => eprintln!("SKIP py_compile: python3 not available ({e})"),

@@ -1,5 +1,5 @@
-//! `cogent sim DOMAIN PROBLEM [PLANFILE] [--mcap FILE] [--realtime] [--json] [--bench]
-//! [--max-replans N] [--replan-time-limit S]`: run a plan (the planner's, without PLANFILE) in
+//! `cogent sim DOMAIN PROBLEM [PLANFILE] [--mcap FILE|DIR] [--bag DIR] [--realtime] [--json]
+//! [--bench] [--max-replans N] [--replan-time-limit S]`: run a plan (the planner's, without PLANFILE) in
 //! the domain's bound scene on the simulated Panda; the run itself is `sim::run_task`.
 //!
 //! Exit codes: 0 the goal holds; 1 the plan is invalid (not executed); 2 input error; 13 the
@@ -8,6 +8,7 @@
 
 use crate::cli::exit;
 use crate::pddl::load::load_files;
+use crate::sim::mcap_log::RunEnd;
 use crate::sim::world::DT;
 use crate::sim::{
     run_task, Binding, CancelToken, RunConfig, RunOutcome, Scene, SimWorld, SkillTable, TaskReport,
@@ -26,9 +27,15 @@ pub struct SimArgs {
     pub problem: PathBuf,
     /// The plan, IPC form: one `(action args...)` per line, `;` comments.
     pub plan: Option<PathBuf>,
-    /// Write the run's MCAP log (/joint_states, /tf, /cogent/plan) here.
-    #[arg(long)]
+    /// Write the run's MCAP log (ROS 2: /robot_description, /tf, /joint_states, /clock,
+    /// /cogent/plan, /cogent/scene, ...): FILE.mcap, or a directory for
+    /// `DIR/<timestamp>-<slug>.mcap`. Re-plans go into the same file.
+    #[arg(long, conflicts_with = "bag")]
     pub mcap: Option<PathBuf>,
+    /// Write the run as a rosbag2 directory (metadata.yaml and one .mcap), as `ros2 bag
+    /// record -s mcap -o DIR` does; DIR must not exist.
+    #[arg(long)]
+    pub bag: Option<PathBuf>,
     /// Pace the simulation to wall-clock time.
     #[arg(long)]
     pub realtime: bool,
@@ -150,7 +157,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
             bound.join(", ")
         );
         let report = TaskReport::not_run(RunOutcome::NoScene, &problem, &plan, why.clone());
-        return finish(&args, &report, None, &why);
+        return finish(&args, &report, None, None, &why);
     };
     // Without a plan file the planner (which validates what it finds) plans first.
     let plan = if args.plan.is_some() {
@@ -166,7 +173,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         if report.status != crate::planner::Status::Solved {
             let why = format!("no plan to execute: the planner says {}", report.status.as_str());
             let r = TaskReport::not_run(RunOutcome::InvalidPlan, &problem, &[], why.clone());
-            return finish(&args, &r, None, &why);
+            return finish(&args, &r, None, None, &why);
         }
         if !args.json {
             eprintln!("planned {} steps (validated)", report.plan.len());
@@ -175,11 +182,27 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
     };
     let bench = if args.bench { Some(bench_stepping(&scene, 10.0)?) } else { None };
     let mut world = SimWorld::new(scene)?;
+    let mut inputs: Vec<&Path> = vec![&args.domain, &args.problem];
+    inputs
+        .extend([&args.plan, &args.scene, &args.skills].into_iter().flatten().map(|p| p.as_path()));
+    let recorder = match crate::cli::sim_log::open_recorder(
+        args.mcap.as_deref(),
+        args.bag.as_deref(),
+        &problem.name.to_string(),
+        &inputs,
+        &world,
+    ) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(exit::INPUT_ERROR);
+        }
+    };
     let cfg = RunConfig {
         max_replans: args.max_replans,
         replan_time_limit: args.replan_time_limit,
         realtime: args.realtime,
-        mcap: args.mcap.clone(),
+        recorder,
         perturbations: Vec::new(),
     };
     let report = run_task(
@@ -192,8 +215,13 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         &CancelToken::new(),
         &mut |_| {},
     )?;
+    let recording = match &cfg.recorder {
+        Some(r) => Some(r.finish(&world, &RunEnd::from(&report))?),
+        None => None,
+    };
+    let log_path = recording.and_then(|r| r.bag.or(r.path));
     let why = report.failure.clone().unwrap_or_default();
-    finish(&args, &report, bench, &why)
+    finish(&args, &report, bench, log_path, &why)
 }
 
 /// Prints the report and returns the exit code.
@@ -201,6 +229,7 @@ fn finish(
     args: &SimArgs,
     report: &TaskReport,
     bench: Option<StepBench>,
+    log_path: Option<PathBuf>,
     why: &str,
 ) -> anyhow::Result<i32> {
     let code = match report.outcome {
@@ -219,6 +248,9 @@ fn finish(
                 );
             }
             m.insert("ok".into(), serde_json::json!(code == exit::OK));
+            if let Some(p) = &log_path {
+                m.insert("log".into(), serde_json::json!(p.display().to_string()));
+            }
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
         if code != exit::OK && !why.is_empty() {
@@ -231,7 +263,7 @@ fn finish(
         return Ok(code);
     }
     print_human(report);
-    if let Some(p) = &args.mcap {
+    if let Some(p) = &log_path {
         println!("log: {}", p.display());
     }
     if let Some(b) = bench {
@@ -243,6 +275,36 @@ fn finish(
         );
     }
     Ok(code)
+}
+
+/// Reads and validates a plan file against the domain and problem. `Ok(Err(code))` is a
+/// refusal already reported on stderr: 2 for a plan that does not parse, 1 for an invalid
+/// plan (which is never executed).
+pub fn validated_plan(
+    domain: &crate::pddl::Domain,
+    problem: &crate::pddl::Problem,
+    plan_path: &Path,
+) -> anyhow::Result<Result<String, i32>> {
+    use anyhow::Context;
+    let text = std::fs::read_to_string(plan_path)
+        .with_context(|| format!("cannot read {}", plan_path.display()))?;
+    let steps = match crate::validate::parse_plan(&text) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {}: {e}", plan_path.display());
+            return Ok(Err(exit::INPUT_ERROR));
+        }
+    };
+    let v = crate::validate::validate(domain, problem, &steps);
+    if let Some(f) = v.failure {
+        eprintln!(
+            "the plan is not valid, so it is not executed: {}{}",
+            f.step.map(|s| format!("step {s}: ")).unwrap_or_default(),
+            f.reason
+        );
+        return Ok(Err(exit::INVALID));
+    }
+    Ok(Ok(text))
 }
 
 fn print_human(report: &TaskReport) {

@@ -10,7 +10,7 @@
 //! [`run_plan`] runs on the caller's thread; [`spawn_execution`] on a background thread that
 //! streams [`SimEvent`]s (joint states, action progress, sim time, real-time factor).
 
-use super::mcap_log::{McapLog, PlanEvent};
+use super::mcap_log::{PlanEvent, RunRecorder};
 use super::perception::{check_kernel, perceive, KernelCheck};
 use super::skills::{compile, Segment, SkillKind, SkillTable};
 use super::world::{SimWorld, DT};
@@ -155,7 +155,7 @@ const REST_TIME: f64 = 0.2;
 
 struct Ctx<'a> {
     sink: &'a mut dyn FnMut(SimEvent),
-    log: Option<&'a mut McapLog>,
+    log: Option<&'a RunRecorder>,
     cancel: &'a CancelToken,
     realtime: bool,
     wall_start: Instant,
@@ -197,14 +197,8 @@ impl Ctx<'_> {
         if n % JOINTS_LOG_EVERY == 0 || n % EVENT_EVERY == 0 {
             let st = world.robot.joint_state(&mut world.physics, true);
             if n % JOINTS_LOG_EVERY == 0 {
-                if let Some(log) = self.log.as_deref_mut() {
-                    log.joint_state(
-                        world.time,
-                        &self.names,
-                        &st.position,
-                        &st.velocity,
-                        &st.effort,
-                    )?;
+                if let Some(log) = &self.log {
+                    log.joint_state(world, &st)?;
                 }
             }
             if n % EVENT_EVERY == 0 {
@@ -231,8 +225,8 @@ impl Ctx<'_> {
             }
         }
         if n % TF_LOG_EVERY == 0 {
-            if let Some(log) = self.log.as_deref_mut() {
-                log.tf(world.time, &world.frames())?;
+            if let Some(log) = &self.log {
+                log.tf(world)?;
             }
         }
         if self.realtime {
@@ -325,6 +319,9 @@ fn run_segment(
             let start = world.robot.target_q.get(7).copied().unwrap_or(*position);
             let n = ((duration / DT).round() as usize).max(1);
             let vel = (position - start) / duration.max(DT);
+            if let Some(log) = &ctx.log {
+                log.gripper_command(world, 2.0 * position, *duration)?;
+            }
             for k in 0..n {
                 let s = (k + 1) as f64 / n as f64;
                 set_fingers(world, start + (position - start) * s, vel);
@@ -362,24 +359,28 @@ fn run_segment(
     Ok(())
 }
 
-fn log_event(log: &mut Option<&mut McapLog>, ev: &PlanEvent) -> Result<(), SimError> {
-    match log.as_deref_mut() {
+fn log_event(log: &Option<&RunRecorder>, ev: &PlanEvent) -> Result<(), SimError> {
+    match log {
         Some(l) => l.plan_event(ev),
         None => Ok(()),
     }
 }
 
 /// Runs `plan` on `world` on this thread, calling `sink` with every event and logging to
-/// `log` (the caller creates and finishes it, so one file can cover several plans).
+/// `log` (the run's recorder: this marks the attempt's beginning and end; the caller opens
+/// and finishes it, so one file covers every attempt of a run).
 pub fn execute(
     world: &mut SimWorld,
     plan: &[PlanStep],
     skills: &SkillTable,
     opts: &RunOptions,
     cancel: &CancelToken,
-    log: Option<&mut McapLog>,
+    log: Option<&RunRecorder>,
     sink: &mut dyn FnMut(SimEvent),
 ) -> Result<SimReport, SimError> {
+    if let Some(log) = log {
+        log.begin_attempt(world, &plan.iter().map(|s| s.to_string()).collect::<Vec<_>>())?;
+    }
     sink(SimEvent::Started { steps: plan.iter().map(|s| s.to_string()).collect() });
     let names = world.joint_names();
     let mut ctx = Ctx {
@@ -410,7 +411,7 @@ pub fn execute(
         last_check = check.clone();
         if !check.holds() {
             log_event(
-                &mut ctx.log,
+                &ctx.log,
                 &PlanEvent {
                     event: "mismatch".into(),
                     step: index,
@@ -419,7 +420,7 @@ pub fn execute(
                     sim_time: world.time,
                     facts: perceived,
                     missing: check.missing(),
-                    notes: Vec::new(),
+                    ..PlanEvent::default()
                 },
             )?;
             outcome = Outcome::Mismatch { step: index, missing: check.missing() };
@@ -438,7 +439,7 @@ pub fn execute(
             sim_time: world.time,
             ..PlanEvent::default()
         };
-        log_event(&mut ctx.log, &plan_ev)?;
+        log_event(&ctx.log, &plan_ev)?;
         let Some(kind) = skills.skill(&step.action) else {
             outcome = Outcome::NoSkill { step: index, action: step.action.clone() };
             break;
@@ -505,7 +506,7 @@ pub fn execute(
         plan_ev.event = "end".into();
         plan_ev.sim_time = world.time;
         plan_ev.notes = report.notes.clone();
-        log_event(&mut ctx.log, &plan_ev)?;
+        log_event(&ctx.log, &plan_ev)?;
         (ctx.sink)(SimEvent::StepDone(report.clone()));
         reports.push(report);
     }
@@ -523,6 +524,9 @@ pub fn execute(
         real_time_factor: if wall_time > 0.0 { sim_time / wall_time } else { 0.0 },
         physics_steps: world.steps - start_steps,
     };
+    if let Some(log) = ctx.log {
+        log.end_attempt(world, &report)?;
+    }
     (ctx.sink)(SimEvent::Finished(report.clone()));
     Ok(report)
 }

@@ -10,17 +10,24 @@
 //! gripper events, tracked by the joint motors at 1 kHz. A failed kernel re-plans from the
 //! perceived state, a bounded number of times.
 
+pub mod appearance;
 pub mod binding;
+pub mod camera;
 pub mod executor;
 pub mod kinematics;
 pub mod mcap_log;
 pub mod monitor;
 pub mod perception;
+pub mod randomize;
+pub mod render;
 pub mod robot;
+pub mod ros2;
 pub mod ros2_export;
 pub mod run;
 pub mod scene;
+pub mod seen_truth;
 pub mod skills;
+pub mod state_guard;
 pub mod world;
 
 pub use binding::Binding;

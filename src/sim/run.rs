@@ -1,6 +1,6 @@
 //! A whole task run on the simulated robot: validate the plan, execute it with kernel
 //! monitoring, re-plan from the perceived state a bounded number of times, log everything to
-//! one MCAP file, and report (the report `cogent sim --json` prints).
+//! the run's one [`RunRecorder`], and report (the report `cogent sim --json` prints).
 //!
 //! Re-planning: after a mismatch before step `k`, the model's state after the executed steps
 //! (the validator's trace) keeps what perception cannot tell and takes what it perceived for
@@ -8,7 +8,7 @@
 //! on in the same world with the new plan's kernels.
 
 use super::executor::{execute, CancelToken, Outcome, Perturbation, RunOptions, SimEvent};
-use super::mcap_log::{McapLog, PlanEvent};
+use super::mcap_log::{PlanEvent, RunEnd, RunRecorder};
 use super::monitor::{goal_atoms, kernels, monotone_predicates};
 use super::perception::{knowable, KernelCheck};
 use super::skills::SkillTable;
@@ -17,7 +17,6 @@ use super::SimError;
 use crate::pddl::{Domain, Problem};
 use crate::validate::PlanStep;
 use serde::Serialize;
-use std::path::PathBuf;
 use std::time::Instant;
 
 /// How a task is run.
@@ -29,8 +28,9 @@ pub struct RunConfig {
     pub replan_time_limit: f64,
     /// Pace the simulation to wall-clock time.
     pub realtime: bool,
-    /// One MCAP log for the whole run, re-plans included.
-    pub mcap: Option<PathBuf>,
+    /// The run's log, shared by every attempt (re-plans included). Whoever opened it
+    /// finishes it with [`RunEnd::from`] the report.
+    pub recorder: Option<RunRecorder>,
     /// Changes to the world from outside (applied during the first plan).
     pub perturbations: Vec<Perturbation>,
 }
@@ -41,7 +41,7 @@ impl Default for RunConfig {
             max_replans: 2,
             replan_time_limit: 30.0,
             realtime: false,
-            mcap: None,
+            recorder: None,
             perturbations: Vec::new(),
         }
     }
@@ -209,10 +209,7 @@ pub fn run_task(
         );
         return Ok(TaskReport::not_run(RunOutcome::InvalidPlan, problem, plan, why));
     }
-    let mut log = match &cfg.mcap {
-        Some(p) => Some(McapLog::create(p)?),
-        None => None,
-    };
+    let log = cfg.recorder.as_ref();
     let goal = goal_atoms(problem);
     let sim_start = world.time;
     let steps_start = world.steps;
@@ -228,7 +225,7 @@ pub fn run_task(
             realtime: cfg.realtime,
             perturbations: if attempt == 0 { cfg.perturbations.clone() } else { Vec::new() },
         };
-        let report = execute(world, &steps_now, skills, &opts, cancel, log.as_mut(), sink)?;
+        let report = execute(world, &steps_now, skills, &opts, cancel, log, sink)?;
         for s in &report.steps {
             records.push(StepRecord {
                 plan: attempt,
@@ -282,7 +279,7 @@ pub fn run_task(
             plan: if solved { found.plan_strings() } else { Vec::new() },
             status: found.status.as_str().to_string(),
         };
-        if let Some(l) = log.as_mut() {
+        if let Some(l) = log {
             l.plan_event(&PlanEvent {
                 event: "replan".into(),
                 step,
@@ -353,21 +350,20 @@ pub fn run_task(
         real_time_factor: if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
         physics_steps: world.steps - steps_start,
     };
-    if let Some(mut l) = log.take() {
-        let ok = report.outcome == RunOutcome::Completed && report.goal_held == Some(true);
-        l.plan_event(&PlanEvent {
-            event: if ok { "finished".into() } else { "failed".into() },
-            step: report.steps.len(),
-            sim_time: world.time,
-            facts: perceived,
-            missing: report.last_check.missing(),
-            notes: report.failure.iter().cloned().collect(),
-            ..PlanEvent::default()
-        })?;
-        l.finish()?;
-    }
     sink(SimEvent::TaskDone(Box::new(report.clone())));
     Ok(report)
+}
+
+impl From<&TaskReport> for RunEnd {
+    /// `completed` only when the task completed with its goal held; otherwise `failed`.
+    fn from(report: &TaskReport) -> RunEnd {
+        RunEnd {
+            completed: report.outcome == RunOutcome::Completed && report.goal_held == Some(true),
+            facts: report.perceived.clone(),
+            missing: report.last_check.missing(),
+            notes: report.failure.iter().cloned().collect(),
+        }
+    }
 }
 
 fn initial_atoms(domain: &Domain, problem: &Problem) -> Vec<String> {

@@ -509,7 +509,10 @@ fn simulate(
         world.robot.joints.iter().map(|j| (j.name.clone(), (j.lower, j.upper))).collect();
     let stamp = chrono::Utc::now().format("%Y%m%dT%H%M%SZ");
     let mcap = std::env::temp_dir().join(format!("cogent-{stamp}.mcap"));
-    let cfg = RunConfig { realtime: true, mcap: Some(mcap.clone()), ..RunConfig::default() };
+    let recorder = crate::sim::mcap_log::RunRecorder::create(&mcap, &world)
+        .map_err(|e| format!("{}: {e}", mcap.display()))?;
+    let cfg =
+        RunConfig { realtime: true, recorder: Some(recorder.clone()), ..RunConfig::default() };
     let _ = tx.send(Msg::Sim(SimUpdate::Started { mcap_path: Some(mcap.display().to_string()) }));
     let (handle, rx) = spawn_task(world, domain, problem, steps, skills, cfg, cancel);
     let mut progress: (Option<usize>, Option<String>, f64, Option<f64>) = (None, None, 0.0, None);
@@ -581,7 +584,10 @@ fn simulate(
         }
     }
     match handle.join() {
-        Ok((_, Ok(_))) => Ok(()),
+        Ok((world, Ok(report))) => recorder
+            .finish(&world, &crate::sim::mcap_log::RunEnd::from(&report))
+            .map(|_| ())
+            .map_err(|e| format!("{}: {e}", mcap.display())),
         Ok((_, Err(e))) => Err(e.to_string()),
         Err(_) => Err("the simulation thread panicked".into()),
     }

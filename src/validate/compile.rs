@@ -275,22 +275,19 @@ fn has_cost_effect(e: &Effect) -> bool {
 }
 
 fn collect_achievers(world: &World, name: &str, e: &Effect, out: &mut Achievers) {
+    // Actions are collected one after another, so a repeat of `name` is the list's last entry
+    // (a scan of the whole list made compiling quadratic in the number of actions).
     let note = |map: &mut HashMap<u32, Vec<String>>, pred: &str| {
         if let Some(info) = world.predicate(pred) {
             let v = map.entry(info.id).or_default();
-            if !v.iter().any(|n| n == name) {
+            if v.last().is_none_or(|n| n != name) {
                 v.push(name.to_string());
             }
         }
     };
-    match e {
-        Effect::And(es) => es.iter().for_each(|x| collect_achievers(world, name, x, out)),
-        Effect::Forall { body, .. } | Effect::When { body, .. } => {
-            collect_achievers(world, name, body, out)
-        }
-        Effect::Add(a) => note(&mut out.adders, a.predicate.as_str()),
-        Effect::Delete(a) => note(&mut out.deleters, a.predicate.as_str()),
-        Effect::IncreaseCost { .. } => {}
+    for l in e.literals() {
+        let map = if l.positive { &mut out.adders } else { &mut out.deleters };
+        note(map, l.atom.predicate.as_str());
     }
 }
 

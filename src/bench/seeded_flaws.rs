@@ -12,9 +12,9 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use clap::Args;
 
+use crate::commonsense::Offline;
 use crate::hybrid::approve::ApproveAll;
 use crate::hybrid::{self, Branch, Context, Event, Input, Options};
-use crate::llm::offline::Offline;
 use crate::pddl::patch::{self, Fix};
 use crate::pddl::printer::print_atom;
 use crate::pddl::{Domain, Effect, InitItem, Problem};
@@ -25,10 +25,10 @@ use crate::validate;
 #[derive(Args, Debug, Clone)]
 pub struct SeededArgs {
     /// The bundled domains folder.
-    #[arg(long, default_value = "domains")]
+    #[arg(long, default_value = super::BUNDLED_DOMAINS)]
     pub domains: PathBuf,
     /// The IPC suite (skipped when absent).
-    #[arg(long, default_value = "../shared/benchmarks/ipc")]
+    #[arg(long, default_value = super::IPC_SUITE)]
     pub suite: PathBuf,
     /// IPC domains to use (comma-separated); default: all STRIPS-like ones of the suite.
     #[arg(long)]
@@ -48,6 +48,10 @@ pub struct SeededArgs {
     /// Generated kitchen tasks for the review measurement (besides the bundled ones).
     #[arg(long, default_value_t = 40)]
     pub review_tasks: usize,
+    /// Generated tasks per domain family of `domains/families/` (house, workcell, porters,
+    /// garden, utility) for the review measurement, besides their problem files.
+    #[arg(long, default_value_t = 20)]
+    pub family_tasks: usize,
     /// Seed of the task generator.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -84,21 +88,19 @@ impl Flaw {
     }
 }
 
+/// The add effects not under `forall` or `when`: the ones a flaw may drop.
 fn top_adds(e: &Effect) -> Vec<crate::pddl::Atom> {
-    match e {
-        Effect::And(v) => v
-            .iter()
-            .filter_map(|x| if let Effect::Add(a) = x { Some(a.clone()) } else { None })
-            .collect(),
-        Effect::Add(a) => vec![a.clone()],
-        _ => Vec::new(),
-    }
+    e.literals().into_iter().filter(|l| l.positive && l.top_level).map(|l| l.atom.clone()).collect()
 }
 
+/// `e` without the add effect `atom` wherever [`top_adds`] finds it.
 fn remove_add(e: &Effect, atom: &crate::pddl::Atom) -> Effect {
     match e {
         Effect::And(v) => Effect::And(
-            v.iter().filter(|x| !matches!(x, Effect::Add(a) if a == atom)).cloned().collect(),
+            v.iter()
+                .filter(|x| !matches!(x, Effect::Add(a) if a == atom))
+                .map(|x| remove_add(x, atom))
+                .collect(),
         ),
         Effect::Add(a) if a == atom => Effect::And(Vec::new()),
         other => other.clone(),
@@ -248,7 +250,7 @@ fn sources(args: &SeededArgs) -> anyhow::Result<Vec<Source>> {
             .collect(),
         };
         let refs =
-            super::bench::read_reference(&args.suite.join("reference.tsv")).unwrap_or_default();
+            super::planner::read_reference(&args.suite.join("reference.tsv")).unwrap_or_default();
         for w in wanted {
             let Some(r) = refs.iter().find(|r| r.domain == w) else { continue };
             let dir = args.suite.join(&r.domain);
@@ -403,30 +405,35 @@ pub fn run(args: SeededArgs) -> anyhow::Result<i32> {
             print!("{table}");
         }
     }
-    let review =
+    let mut review =
         super::seeded_review::review_benchmark(&args.domains, args.review_tasks, args.seed)?;
+    let families =
+        super::seeded_review::family_benchmark(&args.domains, args.family_tasks, args.seed)?;
+    review.cases.extend(families.cases);
+    review.skipped.extend(families.skipped);
     let _ = writeln!(summary);
-    let generated = |c: &super::seeded_review::ReviewCase| c.source.starts_with("kitchen-gen-");
-    for (label, keep) in [
-        ("all", &(|_: &super::seeded_review::ReviewCase| true) as &dyn Fn(&_) -> bool),
-        ("bundled", &|c: &super::seeded_review::ReviewCase| !generated(c)),
-        ("generated kitchen", &|c: &super::seeded_review::ReviewCase| generated(c)),
-    ] {
-        let cases: Vec<_> = review.cases.iter().filter(|c| keep(c)).collect();
-        if cases.is_empty() {
-            continue;
-        }
-        let (tp, fp, fneg) =
-            cases.iter().fold((0, 0, 0), |(a, b, c), x| (a + x.tp(), b + x.fp(), c + x.fneg()));
-        let with_truth = cases.iter().filter(|c| !c.truth.is_empty()).count();
+    let (tp, fp, fneg) = review.totals();
+    let _ = writeln!(
+        summary,
+        "reviewer, all: {} cases: TP {tp}, FP {fp}, FN {fneg}; precision {:.1}%, recall {:.1}%; median review {:.3} s",
+        review.cases.len(),
+        pct(tp, tp + fp),
+        pct(tp, tp + fneg),
+        median(review.cases.iter().map(|c| c.secs).collect())
+    );
+    for (family, cases, tp, fp, fneg) in review.per_family() {
+        let with_truth =
+            review.cases.iter().filter(|c| c.family == family && !c.truth.is_empty()).count();
+        let shape = super::seeded_review::FAMILIES
+            .iter()
+            .find(|f| f.name == family)
+            .map(|f| format!(" [{}]", f.shape))
+            .unwrap_or_default();
         let _ = writeln!(
             summary,
-            "reviewer, {label}: {} cases ({with_truth} with seeded omissions, {} without): TP {tp}, FP {fp}, FN {fneg}; precision {:.1}%, recall {:.1}%; median review {:.3} s",
-            cases.len(),
-            cases.len() - with_truth,
+            "reviewer, {family}{shape}: {cases} cases ({with_truth} with seeded omissions): TP {tp}, FP {fp}, FN {fneg}; precision {:.1}%, recall {:.1}%",
             pct(tp, tp + fp),
             pct(tp, tp + fneg),
-            median(cases.iter().map(|c| c.secs).collect())
         );
     }
     if !review.skipped.is_empty() {
