@@ -6,8 +6,11 @@
 //! The Python readers come from the virtualenv `.ci/run` makes (`COGENT_PYTHON`); without
 //! it these tests skip loudly, and under `CI=true` they fail.
 
-use cogent::sim::mcap_log::{read_run_log, RunRecorder};
-use cogent::sim::{run_plan, Outcome, Perturbation, RunOptions, Scene, SimWorld, SkillTable, Step};
+use cogent::sim::mcap_log::{read_run_log, RunEnd, RunRecorder};
+use cogent::sim::{
+    execute, CancelToken, Outcome, Perturbation, RunOptions, Scene, SimWorld, SkillTable,
+};
+use cogent::validate::PlanStep;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -83,8 +86,8 @@ fn files_in(dir: &Path) -> Vec<String> {
 }
 
 /// A run that fails after a re-plan, recorded in one file through the same recorder API
-/// the CLI uses: attempt 0 is perturbed (cube-b moved while cube-a is held), attempt 1
-/// expects cube-b where it no longer is.
+/// the task runner uses: attempt 0 is perturbed (cube-b moved while cube-a is held), so the
+/// kernel before its step 2 fails; attempt 1's goal expects cube-b where it no longer is.
 fn failed_run_with_a_replan(path: &Path) -> String {
     let mut world = SimWorld::new(Scene::cube_tabletop().unwrap_or_else(|e| panic!("{e}")))
         .unwrap_or_else(|e| panic!("{e}"));
@@ -92,8 +95,7 @@ fn failed_run_with_a_replan(path: &Path) -> String {
     let rec = RunRecorder::create(path, &world).unwrap_or_else(|e| panic!("{e}"));
     let f = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let first = RunOptions {
-        expected: vec![f(&["(holding cube-a)", "(on-platform cube-b platform-a)"])],
-        recorder: Some(rec.clone()),
+        kernels: vec![vec![], f(&["(holding cube-a)", "(on-platform cube-b platform-a)"])],
         perturbations: vec![Perturbation {
             after_step: 0,
             cube: "cube-b".into(),
@@ -102,22 +104,28 @@ fn failed_run_with_a_replan(path: &Path) -> String {
         ..RunOptions::default()
     };
     let plan = vec![
-        Step::new("pick-up", &["cube-a", "platform-a"]),
-        Step::new("place", &["cube-a", "platform-b"]),
+        PlanStep::new("pick-up", ["cube-a", "platform-a"]),
+        PlanStep::new("place", ["cube-a", "platform-b"]),
     ];
-    let r0 = run_plan(&mut world, &plan, &skills, &first).unwrap_or_else(|e| panic!("{e}"));
-    assert!(matches!(r0.outcome, Outcome::Mismatch { step: 0, .. }), "{:?}", r0.outcome);
+    let cancel = CancelToken::new();
+    let r0 = execute(&mut world, &plan, &skills, &first, &cancel, Some(&rec), &mut |_| {})
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(matches!(r0.outcome, Outcome::Mismatch { step: 1, .. }), "{:?}", r0.outcome);
     let second = RunOptions {
-        expected: vec![f(&["(on-platform cube-a platform-b)", "(on-platform cube-b platform-a)"])],
-        recorder: Some(rec.clone()),
+        kernels: vec![
+            vec![],
+            f(&["(on-platform cube-a platform-b)", "(on-platform cube-b platform-a)"]),
+        ],
         ..RunOptions::default()
     };
-    let replan = vec![Step::new("place", &["cube-a", "platform-b"])];
-    let r1 = run_plan(&mut world, &replan, &skills, &second).unwrap_or_else(|e| panic!("{e}"));
+    let replan = vec![PlanStep::new("place", ["cube-a", "platform-b"])];
+    let r1 = execute(&mut world, &replan, &skills, &second, &cancel, Some(&rec), &mut |_| {})
+        .unwrap_or_else(|e| panic!("{e}"));
     assert!(matches!(r1.outcome, Outcome::Mismatch { .. }), "{:?}", r1.outcome);
-    let recording = rec.finish(&world, &r1).unwrap_or_else(|e| panic!("{e}"));
+    let end = RunEnd::of_attempt(&r1);
+    let recording = rec.finish(&world, &end).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(recording.outcome, "failed");
-    assert!(rec.finish(&world, &r1).is_err(), "a recorder finishes once");
+    assert!(rec.finish(&world, &end).is_err(), "a recorder finishes once");
     s(path)
 }
 
@@ -129,8 +137,10 @@ fn rosbags_and_mcap_ros2_read_every_log_whole() {
     // A completed run into a directory: DIR/<timestamp>-<slug>.mcap.
     let runs = dir.path().join("runs");
     let (code, out, err) =
-        cogent(&["sim", &domain, &problem, &plan, "--mcap", &format!("{}/", s(&runs))]);
+        cogent(&["sim", &domain, &problem, &plan, "--json", "--mcap", &format!("{}/", s(&runs))]);
     assert_eq!(code, 0, "{out}{err}");
+    let run: Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    let sim_s = run["sim_s"].as_f64().unwrap_or_else(|| panic!("no sim_s: {out}"));
     let names = files_in(&runs);
     assert_eq!(names.len(), 1, "{names:?}");
     assert!(names[0].ends_with("-cube-black-dot-2.mcap") && names[0].len() > 30, "{names:?}");
@@ -176,9 +186,9 @@ fn rosbags_and_mcap_ros2_read_every_log_whole() {
         assert_eq!(r["urdf_links"].as_u64(), Some(11), "{path}");
     }
     assert_eq!(report[&failed]["attempts"].as_u64(), Some(2));
-    // 100 Hz joint states over the 16.8 s cube plan.
-    let js = report[&completed]["counts"]["/joint_states"].as_u64().unwrap_or(0);
-    assert!((1600..1750).contains(&js), "{js} joint states");
+    // 100 Hz joint states over the cube plan's sim time.
+    let js = report[&completed]["counts"]["/joint_states"].as_u64().unwrap_or(0) as f64;
+    assert!(sim_s > 10.0 && (js - sim_s * 100.0).abs() < 10.0, "{js} joint states for {sim_s} s");
 }
 
 #[test]

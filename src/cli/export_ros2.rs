@@ -5,15 +5,15 @@
 //! `sim`) and simulated in memory; nothing but the script is written, atomically.
 //!
 //! Exit codes: 0 written; 1 the plan is not valid, or the run it records failed (nothing is
-//! written); 2 input error.
+//! written); 2 input error; 13 the plan's domain has no scene binding.
 
 use crate::cli::exit;
 use crate::cli::sim::{load_scene_and_skills, validated_plan};
 use crate::cli::sim_log::is_an_input;
 use crate::pddl::load::load_files;
-use crate::sim::mcap_log::{read_run_log, RunRecorder};
+use crate::sim::mcap_log::{read_run_log, RunEnd, RunRecorder};
 use crate::sim::ros2_export::rclpy_script;
-use crate::sim::{expectations, goal_atoms, parse_plan, run_plan, RunOptions, SimWorld};
+use crate::sim::{run_task, CancelToken, RunConfig, SimWorld};
 use anyhow::Context;
 use clap::Args;
 use std::io::Write;
@@ -161,19 +161,29 @@ fn simulate(
         Ok(t) => t,
         Err(code) => return Ok(Err(code)),
     };
-    let plan = parse_plan(&text).with_context(|| plan_path.display().to_string())?;
-    let (scene, skills) = load_scene_and_skills(args.scene.as_deref(), args.skills.as_deref())?;
+    let plan =
+        crate::validate::parse_plan(&text).with_context(|| plan_path.display().to_string())?;
+    let Some((scene, skills)) =
+        load_scene_and_skills(domain.name.as_str(), args.scene.as_deref(), args.skills.as_deref())?
+    else {
+        eprintln!("error: domain {} has no scene binding; nothing was simulated", domain.name);
+        return Ok(Err(exit::NO_SCENE));
+    };
     let mut world = SimWorld::new(scene)?;
     let recorder = RunRecorder::in_memory(&world)?;
-    let opts = RunOptions {
-        expected: expectations(&domain, &problem, &plan)?,
-        goal: goal_atoms(&problem),
-        recorder: Some(recorder.clone()),
-        ..RunOptions::default()
-    };
-    let report = run_plan(&mut world, &plan, &skills, &opts)?;
-    let recording = recorder.finish(&world, &report)?;
-    let note = format!(" (simulated {} steps, {:.2} s sim)", report.steps.len(), report.sim_time);
+    let cfg = RunConfig { recorder: Some(recorder.clone()), ..RunConfig::default() };
+    let report = run_task(
+        &mut world,
+        &domain,
+        &problem,
+        &plan,
+        &skills,
+        &cfg,
+        &CancelToken::new(),
+        &mut |_| {},
+    )?;
+    let recording = recorder.finish(&world, &RunEnd::from(&report))?;
+    let note = format!(" (simulated {} steps, {:.2} s sim)", report.steps.len(), report.sim_s);
     Ok(Ok((recording.bytes.unwrap_or_default(), note)))
 }
 

@@ -27,6 +27,10 @@ pub mod exit {
     pub const UNSOLVABLE: i32 = 10;
     pub const EXHAUSTED: i32 = 11;
     pub const LIMIT: i32 = 12;
+    /// `sim`: the domain has no scene binding.
+    pub const NO_SCENE: i32 = 13;
+    /// `sim`: the execution failed (a mismatch not recovered, a failed skill, the goal not held).
+    pub const EXECUTION_FAILED: i32 = 14;
     /// `solve`: the provider failed where the loop needed it (no proof either way).
     pub const PROVIDER_FAILED: i32 = 15;
 }
@@ -40,7 +44,8 @@ pub mod exit {
     after_help = "With no command, cogent opens the operator TUI on the bundled domains/ and takes \
 the flags of `cogent tui`.\n\
 Exit codes: 0 success; 1 invalid plan (validate) or diagnostics (check); 2 input error; \
-10 proved unsolvable; 11 search exhausted; 12 limit reached; 15 the provider failed."
+10 proved unsolvable; 11 search exhausted; 12 limit reached; 13 no scene for the domain (sim); \
+14 execution failed (sim); 15 the provider failed."
 )]
 pub struct Cli {
     #[command(subcommand)]

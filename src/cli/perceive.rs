@@ -93,11 +93,8 @@ pub fn run(args: PerceiveArgs) -> anyhow::Result<i32> {
     if args.llm != "offline" {
         let cancel = crate::search::CancelToken::new();
         let (provider, _) = crate::cli::solve::make_provider(Some(&args.llm), &cancel)?;
-        let mut predicates: Vec<String> =
+        let predicates: Vec<String> =
             scene.perception.predicates().iter().map(|s| s.to_string()).collect();
-        if !scene.perception.black_dot.is_empty() {
-            predicates.push(scene.perception.black_dot.clone());
-        }
         let t0 = std::time::Instant::now();
         let (facts, _) = crate::vision::vlm::perceive_with_model(
             provider.as_ref(),

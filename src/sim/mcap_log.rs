@@ -19,9 +19,10 @@
 //! publish time is that epoch plus the sim time elapsed since then (what a `use_sim_time`
 //! node sees on `/clock`). The epoch is also kept in the file's `cogent` metadata record.
 //!
-//! A [`RunRecorder`] is opened once per run and handed to each execution through
-//! `RunOptions::recorder`; the caller that opened it closes it with [`RunRecorder::finish`],
-//! which writes the run's outcome as the last plan event.
+//! A [`RunRecorder`] is opened once per run (by [`super::run::run_task`]'s caller, through
+//! `RunConfig::recorder`) and handed to each attempt's execution; the task runner adds a
+//! `replan` event between attempts and closes it with [`RunRecorder::finish`], which writes
+//! the run's outcome (`completed` or `failed`) as the last plan event.
 
 use super::robot::JointState;
 use super::ros2::markers::{marker_array, world_shapes};
@@ -86,7 +87,7 @@ pub const TOPICS: &[Topic] = &[
 /// A plan event, as the executor reports it and the reader hands it back.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlanEvent {
-    /// `attempt`, `start`, `end`, `mismatch`, `attempt-end` or `outcome`.
+    /// `attempt`, `start`, `end`, `mismatch`, `attempt-end`, `replan` or `outcome`.
     pub event: String,
     pub step: usize,
     pub action: String,
@@ -424,7 +425,7 @@ impl RunRecorder {
             event: "attempt-end".into(),
             sim_time: world.time,
             facts: report.final_facts.clone(),
-            missing: report.goal_missing.clone(),
+            missing: report.last_check.missing(),
             outcome: outcome_kind(&report.outcome).into(),
             notes: outcome_notes(report),
             ..PlanEvent::default()
@@ -432,20 +433,19 @@ impl RunRecorder {
         g.plan(&ev, -1)
     }
 
-    /// Writes the run's outcome (`completed` when `report` completed with its goal held,
-    /// else `failed`) as the last plan event, the summary, and moves the file into place
-    /// (for a bag, also `metadata.yaml`). Only the first call writes; later ones fail.
-    pub fn finish(&self, world: &SimWorld, report: &SimReport) -> Result<Recording, SimError> {
+    /// Writes the run's outcome (`completed` when `end.completed`, else `failed`) as the last
+    /// plan event, the summary, and moves the file into place (for a bag, also
+    /// `metadata.yaml`). Only the first call writes; later ones fail.
+    pub fn finish(&self, world: &SimWorld, end: &RunEnd) -> Result<Recording, SimError> {
         let mut g = self.lock()?;
-        let ok = report.outcome == Outcome::Completed && report.goal_held;
-        let outcome = if ok { "completed" } else { "failed" };
+        let outcome = if end.completed { "completed" } else { "failed" };
         let ev = PlanEvent {
             event: "outcome".into(),
             sim_time: world.time,
-            facts: report.final_facts.clone(),
-            missing: report.goal_missing.clone(),
+            facts: end.facts.clone(),
+            missing: end.missing.clone(),
             outcome: outcome.into(),
-            notes: outcome_notes(report),
+            notes: end.notes.clone(),
             ..PlanEvent::default()
         };
         g.plan(&ev, -1)?;
@@ -476,6 +476,31 @@ impl RunRecorder {
     }
 }
 
+/// How a run ended, as its last plan event records it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunEnd {
+    /// Every step ran and the goal held (`completed`); otherwise the run `failed`.
+    pub completed: bool,
+    /// The final perceived facts.
+    pub facts: Vec<String>,
+    /// The facts of the last kernel checked that did not hold.
+    pub missing: Vec<String>,
+    /// What happened, in words.
+    pub notes: Vec<String>,
+}
+
+impl RunEnd {
+    /// The end of a run that was this one execution.
+    pub fn of_attempt(report: &SimReport) -> RunEnd {
+        RunEnd {
+            completed: report.outcome == Outcome::Completed,
+            facts: report.final_facts.clone(),
+            missing: report.last_check.missing(),
+            notes: outcome_notes(report),
+        }
+    }
+}
+
 fn persist(f: BufWriter<tempfile::NamedTempFile>, path: &Path) -> Result<(), SimError> {
     let tmp = f.into_inner().map_err(|e| io_err(path, e.into_error()))?;
     tmp.as_file().sync_all().map_err(|e| io_err(path, e))?;
@@ -495,24 +520,17 @@ pub fn outcome_kind(o: &Outcome) -> &'static str {
 }
 
 fn outcome_notes(report: &SimReport) -> Vec<String> {
-    let mut notes = vec![match &report.outcome {
-        Outcome::Completed => "every step's expected facts held".to_string(),
-        Outcome::Mismatch { step, missing, unexpected } => format!(
-            "mismatch after step {}: missing {}; perceived instead {}",
-            step + 1,
-            missing.join(" "),
-            unexpected.join(" ")
-        ),
+    vec![match &report.outcome {
+        Outcome::Completed => "every kernel held, the goal's included".to_string(),
+        Outcome::Mismatch { step, missing } => {
+            format!("kernel failed before step {}: missing {}", step + 1, missing.join(" "))
+        }
         Outcome::NoSkill { step, action } => format!("step {}: no skill for {action}", step + 1),
         Outcome::SkillFailed { step, action, message } => {
             format!("step {} ({action}) failed: {message}", step + 1)
         }
         Outcome::Cancelled { step } => format!("cancelled during step {}", step + 1),
-    }];
-    if !report.goal_held {
-        notes.push(format!("goal not held: missing {}", report.goal_missing.join(" ")));
-    }
-    notes
+    }]
 }
 
 fn tf_message(transforms: &[FrameTransform], stamp: TimeMsg) -> TfMessageMsg {

@@ -89,10 +89,11 @@ pub struct PerceptionSpec {
     /// `(hand-empty)`, or empty if the domain has none.
     #[serde(default)]
     pub hand_empty: String,
-    /// `(dot-on ?cube ?side)` as the camera finds it, or empty. Only the pixel reader emits
-    /// it (a dot is seen or not); an unseen dot is not evidence of its absence.
-    #[serde(default)]
-    pub black_dot: String,
+    /// `(dot-on ?cube ?side)`, or empty: where the black dot is. The monitor knows it once
+    /// the camera has looked at the cube (`inspect`); the pixel reader emits it for a dot it
+    /// sees (an unseen dot is not evidence of its absence). `black_dot` is read as a synonym.
+    #[serde(default, alias = "black_dot")]
+    pub dot_on: String,
     /// Horizontal slack beyond a platform's edge (m).
     pub position_tolerance: f64,
     /// Vertical slack of "standing on the top surface" (m).
@@ -104,7 +105,7 @@ pub struct PerceptionSpec {
 impl PerceptionSpec {
     /// The predicate names this scene can perceive.
     pub fn predicates(&self) -> Vec<&str> {
-        [&self.on_platform, &self.holding, &self.side_up, &self.hand_empty]
+        [&self.on_platform, &self.holding, &self.side_up, &self.hand_empty, &self.dot_on]
             .into_iter()
             .filter(|s| !s.is_empty())
             .map(|s| s.as_str())

@@ -16,7 +16,7 @@ pub const DOT_VISIBLE_COS: f64 = 0.3;
 pub fn truth_for_camera(world: &SimWorld, view: &CameraView) -> Vec<String> {
     let mut facts = perceive(world);
     let spec = &world.scene.perception;
-    if !spec.black_dot.is_empty() {
+    if !spec.dot_on.is_empty() {
         let eye = view.pose.translation.vector;
         for cube in &world.scene.cubes {
             let Some(side) = &cube.black_dot else { continue };
@@ -29,7 +29,7 @@ pub fn truth_for_camera(world: &SimWorld, view: &CameraView) -> Vec<String> {
             let centre = pose.translation.vector + n * (cube.size / 2.0);
             let to_eye = (eye - centre).normalize();
             if n.dot(&to_eye) >= DOT_VISIBLE_COS {
-                facts.push(format!("({} {} {})", spec.black_dot, cube.name, side));
+                facts.push(format!("({} {} {})", spec.dot_on, cube.name, side));
             }
         }
     }

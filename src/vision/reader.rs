@@ -11,7 +11,7 @@
 //! - `(on-platform c p)`: the cube's centre lies over `p`'s measured extent (within the
 //!   position tolerance) and its bottom (top − edge) on `p`'s top (within the height
 //!   tolerance); `(holding c)`: the cube's bottom is above every surface by more than
-//!   [`LIFTED`]; `(cube-side-up c s)`; `(dot-on c s)` when the mapping names `black_dot`.
+//!   [`LIFTED`]; `(cube-side-up c s)`; `(dot-on c s)` when the mapping names `dot_on`.
 
 use super::model::SceneModel;
 use super::segment::{Palette, Role};
@@ -260,9 +260,9 @@ pub fn perceive(
         if let (Some(s), false) = (&side_up, spec.side_up.is_empty()) {
             facts.insert(format!("({} {} {})", spec.side_up, cube.name, s));
         }
-        if !spec.black_dot.is_empty() {
+        if !spec.dot_on.is_empty() {
             for s in &dots {
-                facts.insert(format!("({} {} {})", spec.black_dot, cube.name, s));
+                facts.insert(format!("({} {} {})", spec.dot_on, cube.name, s));
             }
         }
         seen_cubes.push(CubeSeen {
