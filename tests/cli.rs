@@ -504,7 +504,8 @@ fn a_failed_cache_write_keeps_the_result() {
     let (so, se) = (text(&out.stdout), text(&out.stderr));
     assert_eq!(out.status.code(), Some(0), "{so}{se}");
     assert!(so.contains("plan (8 steps, cost 8, validated)"), "{so}");
-    assert_eq!(so.matches("warning: the result was not cached").count(), 1, "{so}");
+    assert_eq!(so.matches("was not cached").count(), 1, "{so}");
+    assert!(so.contains("locked"), "the warning names the cause: {so}");
     assert!(!so.contains("; approved result cached"), "{so}");
     assert!(se.matches("locked").count() <= 1, "{se}");
 }
