@@ -173,7 +173,10 @@ fn reference_cases() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// Every bundled domain folder has at least one reference plan in cases.toml that validates.
+/// Every bundled domain folder with a problem file has at least one reference plan in
+/// cases.toml that validates. A folder without a `domain.pddl` (`domains/families/`) is a
+/// collection: its sub-folders are checked the same way; a domain with no problem file is a
+/// template the benchmarks generate problems for.
 #[test]
 fn every_bundled_domain_has_a_valid_reference_plan() {
     let valid: HashSet<String> = cases()
@@ -182,19 +185,37 @@ fn every_bundled_domain_has_a_valid_reference_plan() {
         .map(|c| c.domain.clone())
         .collect();
     let mut missing = Vec::new();
-    for entry in std::fs::read_dir(path("domains")).expect("domains/") {
-        let dir = entry.expect("entry").path();
-        if !dir.is_dir() {
-            continue;
-        }
-        let name = dir.file_name().and_then(|n| n.to_str()).unwrap_or("").to_string();
-        if name == "microwave-flawed" {
-            continue; // unsolvable by design
-        }
-        if !valid.contains(&format!("domains/{name}/domain.pddl")) {
-            missing.push(name);
+    let mut checked = 0;
+    let mut dirs = vec![path("domains")];
+    while let Some(d) = dirs.pop() {
+        for entry in std::fs::read_dir(&d).expect("domains/") {
+            let dir = entry.expect("entry").path();
+            if !dir.is_dir() {
+                continue;
+            }
+            let name = dir.file_name().and_then(|n| n.to_str()).unwrap_or("").to_string();
+            if name == "microwave-flawed" {
+                continue; // unsolvable by design
+            }
+            if !dir.join("domain.pddl").exists() {
+                dirs.push(dir);
+                continue;
+            }
+            let has_problem = std::fs::read_dir(&dir).expect("folder").flatten().any(|e| {
+                let n = e.file_name().to_string_lossy().to_string();
+                n.starts_with("problem") && n.ends_with(".pddl")
+            });
+            if !has_problem {
+                continue;
+            }
+            checked += 1;
+            let rel = dir.strip_prefix(path("")).expect("under the crate").display().to_string();
+            if !valid.contains(&format!("{rel}/domain.pddl")) {
+                missing.push(rel);
+            }
         }
     }
+    assert!(checked >= 8, "only {checked} domain folders were found");
     assert!(missing.is_empty(), "no valid reference plan for {missing:?}");
 }
 
