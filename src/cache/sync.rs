@@ -9,7 +9,8 @@
 
 use serde::Serialize;
 
-use super::{Cache, CacheError, Confirmation, EntryKind};
+use super::rows::{FlawRow, PlanRow};
+use super::{Cache, CacheError, Confirmation, EntryKind, Store};
 
 /// Counts for one table.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
@@ -88,96 +89,101 @@ pub fn sync(from: &Cache, to: &Cache) -> Result<SyncReport, CacheError> {
     let plans = from.store().all_plans()?;
     let flaws = from.store().all_flaws()?;
     let mut target = to.store();
+    let store: &mut dyn Store = target.as_mut();
     for row in &plans {
-        if target.insert_plan(row)? {
-            report.plans.added += 1;
-            continue;
-        }
-        let Some(kept) = target.plans(&row.signature, Some(&row.domain_fp))?.into_iter().next()
-        else {
-            continue;
-        };
-        if kept == *row {
-            report.plans.skipped += 1;
-            continue;
-        }
-        let same = kept.plan == row.plan;
-        let incoming = Incoming {
-            kind: EntryKind::Plan,
-            signature: &row.signature,
-            domain_fp: &row.domain_fp,
-            approved_by: &row.approved_by,
-            approved_at: &row.approved_at,
-            operator: &row.operator,
-            host: &row.host,
-            robot: &row.robot,
-            provider: &row.provider,
-            model: &row.model,
-        };
-        target.confirm(&confirmation(&incoming, same))?;
-        if same {
-            report.plans.skipped += 1;
-        } else {
-            report.plans.conflicts += 1;
-            report.conflicts.push(SyncConflict {
-                kind: EntryKind::Plan,
-                signature: row.signature.clone(),
-                domain_fp: row.domain_fp.clone(),
-                kept_approved_by: kept.approved_by,
-                kept_approved_at: kept.approved_at,
-                kept_operator: kept.operator,
-                incoming_approved_by: row.approved_by.clone(),
-                incoming_approved_at: row.approved_at.clone(),
-                incoming_operator: row.operator.clone(),
-            });
-        }
+        merge(store, row, &mut report.plans, &mut report.conflicts)?;
     }
     for row in &flaws {
-        if target.insert_flaw(row)? {
-            report.flaws.added += 1;
-            continue;
-        }
-        let Some(kept) = target.flaws(&row.signature, Some(&row.domain_fp))?.into_iter().next()
-        else {
-            continue;
-        };
-        if kept == *row {
-            report.flaws.skipped += 1;
-            continue;
-        }
-        let same = kept.fixes == row.fixes;
-        let incoming = Incoming {
-            kind: EntryKind::Flaw,
-            signature: &row.signature,
-            domain_fp: &row.domain_fp,
-            approved_by: &row.approved_by,
-            approved_at: &row.approved_at,
-            operator: &row.operator,
-            host: &row.host,
-            robot: &row.robot,
-            provider: &row.provider,
-            model: &row.model,
-        };
-        target.confirm(&confirmation(&incoming, same))?;
-        if same {
-            report.flaws.skipped += 1;
-        } else {
-            report.flaws.conflicts += 1;
-            report.conflicts.push(SyncConflict {
-                kind: EntryKind::Flaw,
-                signature: row.signature.clone(),
-                domain_fp: row.domain_fp.clone(),
-                kept_approved_by: kept.approved_by,
-                kept_approved_at: kept.approved_at,
-                kept_operator: kept.operator,
-                incoming_approved_by: row.approved_by.clone(),
-                incoming_approved_at: row.approved_at.clone(),
-                incoming_operator: row.operator.clone(),
-            });
-        }
+        merge(store, row, &mut report.flaws, &mut report.conflicts)?;
     }
     report.added = report.plans.added + report.flaws.added;
     report.skipped = report.plans.skipped + report.flaws.skipped;
     report.conflict_count = report.plans.conflicts + report.flaws.conflicts;
     Ok(report)
+}
+
+/// A row `sync` copies: a known plan or a known flaw, with its approval.
+trait Approved: PartialEq + Sized {
+    const KIND: EntryKind;
+    /// Inserts the row if its key is new; `true` when inserted.
+    fn insert(&self, store: &mut dyn Store) -> Result<bool, CacheError>;
+    /// The row the store holds for the same key, if any.
+    fn kept(&self, store: &mut dyn Store) -> Result<Option<Self>, CacheError>;
+    /// What was approved: the plan or the fixes.
+    fn content(&self) -> &str;
+    fn incoming(&self) -> Incoming<'_>;
+}
+
+macro_rules! approved {
+    ($row:ty, $kind:expr, $insert:ident, $lookup:ident, $content:ident) => {
+        impl Approved for $row {
+            const KIND: EntryKind = $kind;
+            fn insert(&self, store: &mut dyn Store) -> Result<bool, CacheError> {
+                store.$insert(self)
+            }
+            fn kept(&self, store: &mut dyn Store) -> Result<Option<Self>, CacheError> {
+                Ok(store.$lookup(&self.signature, Some(&self.domain_fp))?.into_iter().next())
+            }
+            fn content(&self) -> &str {
+                &self.$content
+            }
+            fn incoming(&self) -> Incoming<'_> {
+                Incoming {
+                    kind: Self::KIND,
+                    signature: &self.signature,
+                    domain_fp: &self.domain_fp,
+                    approved_by: &self.approved_by,
+                    approved_at: &self.approved_at,
+                    operator: &self.operator,
+                    host: &self.host,
+                    robot: &self.robot,
+                    provider: &self.provider,
+                    model: &self.model,
+                }
+            }
+        }
+    };
+}
+approved!(PlanRow, EntryKind::Plan, insert_plan, plans, plan);
+approved!(FlawRow, EntryKind::Flaw, insert_flaw, flaws, fixes);
+
+/// Copies one row: added when the key is new, skipped when the target holds the same row or
+/// the same content (recorded as a confirmation), a conflict otherwise (the target's row kept,
+/// the incoming approval recorded).
+fn merge<R: Approved>(
+    store: &mut dyn Store,
+    row: &R,
+    counts: &mut SyncCounts,
+    conflicts: &mut Vec<SyncConflict>,
+) -> Result<(), CacheError> {
+    if row.insert(store)? {
+        counts.added += 1;
+        return Ok(());
+    }
+    let Some(kept) = row.kept(store)? else { return Ok(()) };
+    if kept == *row {
+        counts.skipped += 1;
+        return Ok(());
+    }
+    let same = kept.content() == row.content();
+    let incoming = row.incoming();
+    store.confirm(&confirmation(&incoming, same))?;
+    if same {
+        counts.skipped += 1;
+    } else {
+        counts.conflicts += 1;
+        let kept = kept.incoming();
+        conflicts.push(SyncConflict {
+            kind: R::KIND,
+            signature: incoming.signature.to_string(),
+            domain_fp: incoming.domain_fp.to_string(),
+            kept_approved_by: kept.approved_by.to_string(),
+            kept_approved_at: kept.approved_at.to_string(),
+            kept_operator: kept.operator.to_string(),
+            incoming_approved_by: incoming.approved_by.to_string(),
+            incoming_approved_at: incoming.approved_at.to_string(),
+            incoming_operator: incoming.operator.to_string(),
+        });
+    }
+    Ok(())
 }
