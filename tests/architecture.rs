@@ -44,6 +44,7 @@ const FORBIDDEN: &[(&str, &str, &str)] = &[
 const EXCLUSIVE: &[(&str, &[&str])] = &[
     ("ratatui", &["tui"]),
     ("crossterm", &["tui"]),
+    ("ratatui_image", &["tui"]),
     ("reqwest", &["llm"]),
     ("rusqlite", &["cache"]),
     ("postgres", &["cache"]),

@@ -1313,3 +1313,275 @@ fn unsolvable_explanation_is_text_with_json_on_j() {
     let t = render(&m, 120, 40).backend().to_string();
     assert!(t.contains("\"blocked_actions\""), "{t}");
 }
+
+// ---- The camera as a scene source --------------------------------------------------------
+
+fn cube_catalogue() -> Vec<DomainEntry> {
+    vec![cogent::tui::scenes::single_scene(
+        std::path::Path::new("domains/cube-tabletop/domain.pddl"),
+        std::path::Path::new("domains/cube-tabletop/problem.pddl"),
+    )]
+}
+
+/// A look through the cube tabletop's overview camera with the offline pixel reader (the real
+/// renderer and reader, as the runtime runs them).
+fn look(scene: &SceneRef, seed: Option<u64>) -> cogent::tui::perception::Seen {
+    let provider = cogent::commonsense::provider::Offline::new();
+    cogent::tui::see::look(scene, seed, &provider).expect("the camera reads")
+}
+
+fn camera_model(rearrange: bool) -> Model {
+    let mut m = Model::new(PathBuf::from("domains"), "offline");
+    update(&mut m, Msg::Scenes(Ok(cube_catalogue())));
+    let cmds = update(&mut m, key('v'));
+    let scene = match cmds.as_slice() {
+        [Command::Perceive { scene, seed: None }] => scene.clone(),
+        other => panic!("v looks through the camera: {other:?}"),
+    };
+    assert_eq!(m.screen, Screen::Camera);
+    update(&mut m, Msg::Seen(Box::new(Ok(look(&scene, None)))));
+    if rearrange {
+        // n draws the next arrangement: seed 1.
+        let cmds = update(&mut m, key('n'));
+        assert!(matches!(cmds.as_slice(), [Command::Perceive { seed: Some(1), .. }]), "{cmds:?}");
+        update(&mut m, Msg::Seen(Box::new(Ok(look(&scene, Some(1))))));
+    }
+    m
+}
+
+/// The Camera screen: the image (half-blocks, so the snapshot is deterministic) beside the
+/// perceived facts; an edit that does not fit the domain shows its error on the field; only
+/// accepted facts become the initial state; the problem the operator runs is that problem, and
+/// the same facts give the same signature (the cache works unchanged).
+#[test]
+fn camera_screen_accept_edit_and_use() {
+    let mut m = camera_model(false);
+    let facts: Vec<String> = m.perception.facts.iter().map(|f| f.atom.clone()).collect();
+    assert!(facts.contains(&"(on-platform cube-a platform-a)".to_string()), "{facts:?}");
+    assert!(facts.contains(&"(cube-side-up cube-b side-red)".to_string()), "{facts:?}");
+    snap("camera_seen_80x24", &m, 80, 24);
+    snap("camera_seen_120x40", &m, 120, 40);
+    // The image is drawn: the left pane holds many coloured half-block cells.
+    let t = render(&m, 80, 24);
+    let buf = t.backend().buffer();
+    let mut colours = std::collections::HashSet::new();
+    let mut cells = 0;
+    for y in 2..20 {
+        for x in 1..39 {
+            let c = &buf[(x, y)];
+            if matches!(c.fg, Color::Rgb(..)) || matches!(c.bg, Color::Rgb(..)) {
+                cells += 1;
+                colours.insert(format!("{:?}{:?}", c.fg, c.bg));
+            }
+        }
+    }
+    assert!(cells > 300, "only {cells} image cells");
+    assert!(colours.len() > 20, "only {} colours", colours.len());
+
+    // Nothing is used while a fact is undecided.
+    assert!(update(&mut m, code(KeyCode::Enter)).is_empty());
+    assert!(m.flash.as_deref().unwrap_or("").contains("undecided"), "{:?}", m.flash);
+
+    // Edit where cube-a stands into a place the domain does not have: the error is on the field.
+    let at = facts.iter().position(|f| f == "(on-platform cube-a platform-a)").expect("seen");
+    for _ in 0..at {
+        update(&mut m, key('j'));
+    }
+    update(&mut m, key('e'));
+    update(&mut m, ctrl_key('u'));
+    typed(&mut m, "(on-platform cube-a nowhere)");
+    update(&mut m, code(KeyCode::Enter));
+    assert!(m.perception.edit.is_some(), "a bad edit stays open");
+    let err = m.perception.facts[at].error.clone().expect("type error");
+    assert!(err.contains("nowhere"), "{err}");
+    snap("camera_edit_error_80x24", &m, 80, 24);
+    // Escape keeps the fact as it was seen (with its error until fixed); fix it instead.
+    update(&mut m, ctrl_key('u'));
+    typed(&mut m, "(ON-PLATFORM  cube-a platform-b)");
+    update(&mut m, code(KeyCode::Enter));
+    assert!(m.perception.edit.is_none());
+    let f = &m.perception.facts[at];
+    assert_eq!(f.atom, "(on-platform cube-a platform-b)");
+    assert!(f.error.is_none() && f.edited());
+    assert_eq!(f.state, cogent::tui::perception::FactState::Accepted);
+    // Reject the next undecided one, accept the rest.
+    assert_ne!(m.perception.selected, at, "the selection moved on");
+    let rejected = m.perception.facts[m.perception.selected].atom.clone();
+    update(&mut m, key('x'));
+    update(&mut m, key('A'));
+    let (pending, accepted, rejected_n) = m.perception.counts();
+    assert_eq!((pending, rejected_n), (0, 1));
+    assert_eq!(accepted, facts.len() - 1);
+    let cmds = update(&mut m, code(KeyCode::Enter));
+    let (source, problem, seed) = match cmds.as_slice() {
+        [Command::UsePerception { source, problem, seed }] => {
+            (source.clone(), problem.clone(), *seed)
+        }
+        other => panic!("{other:?}"),
+    };
+    assert!(problem.contains("(on-platform cube-a platform-b)"), "{problem}");
+    assert!(!problem.contains(&rejected), "the rejected {rejected} is left out:\n{problem}");
+    assert!(!problem.contains("(on-platform cube-a platform-a)"), "{problem}");
+    assert!(problem.contains("(quarter-turn x side-red side-green)"), "static facts stay");
+
+    // The runtime writes it; the picker entry then runs it, with the goal typed next.
+    let written = cogent::tui::see::write_problem(&source, &problem, seed).expect("written");
+    update(&mut m, Msg::SeenApplied(Ok(written.scene.clone())));
+    assert_eq!(m.screen, Screen::Goal);
+    assert!(m.goal.editing, "the goal is typed next");
+    let scene = m.selected_scene().expect("scene");
+    assert_eq!(scene.label, "cube-tabletop/problem (seen)");
+    assert_eq!(scene.problem_path, written.scene.problem_path);
+    let cmds = update(&mut m, code(KeyCode::Esc));
+    assert!(cmds.is_empty());
+    let cmds = update(&mut m, key('r'));
+    assert!(
+        matches!(cmds.as_slice(), [Command::StartSolve { scene: s, .. }] if s.problem_path == written.scene.problem_path),
+        "{cmds:?}"
+    );
+
+    // The same facts seen twice make the same problem signature.
+    let again = cogent::tui::see::write_problem(&source, &problem, seed).expect("written");
+    let sig = |s: &SceneRef| {
+        let (_, p) = cogent::pddl::load_files(&s.domain_path, &s.problem_path).expect("loads");
+        cogent::hybrid::signature::problem_signature(&p)
+    };
+    assert_eq!(sig(&written.scene), sig(&again.scene));
+    assert_ne!(sig(&written.scene), sig(&source), "the perceived state differs from the file's");
+}
+
+/// A randomised arrangement (`n`) is read as what the physics says for that seed.
+#[test]
+fn camera_new_arrangement_matches_the_physics() {
+    let m = camera_model(true);
+    let seen = m.perception.seen.as_ref().expect("seen");
+    assert_eq!(seen.seed, Some(1));
+    let facts: Vec<&String> = seen.facts.iter().collect();
+    let truth: Vec<&String> = seen.truth.iter().collect();
+    assert_eq!(facts, truth);
+    let listed: Vec<&String> = m.perception.facts.iter().map(|f| &f.atom).collect();
+    assert_eq!(listed, facts, "the screen lists what was seen");
+    assert_ne!(
+        facts,
+        ["(cube-side-up cube-a side-red)", "(cube-side-up cube-b side-red)"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>()
+            .iter()
+            .collect::<Vec<_>>(),
+    );
+    snap("camera_rearranged_80x24", &m, 80, 24);
+}
+
+/// The sim panel draws the scene from above (the real cube tabletop world) with the live arm,
+/// shows each kernel check and the outcome, ends at 100 % "finished", and a new plan starts
+/// from a clean panel (no step of the last run stays on screen).
+#[test]
+fn sim_panel_top_down_checks_and_outcome() {
+    let world = cogent::sim::SimWorld::new(cogent::sim::Scene::cube_tabletop().expect("scene"))
+        .expect("world");
+    let layout = cogent::tui::topdown::TopDown::of_world(&world);
+    assert_eq!(layout.platforms.len(), 2);
+    assert_eq!(layout.cubes.len(), 2);
+    let mut m = approved();
+    update(&mut m, key('s'));
+    update(&mut m, Msg::Sim(SimUpdate::Started { mcap_path: Some("runs/cube.mcap".into()) }));
+    update(&mut m, Msg::Sim(SimUpdate::Layout(layout)));
+    for t in 0..10 {
+        update(&mut m, Msg::Sim(SimUpdate::Sample(sim_sample(t as f64))));
+    }
+    update(
+        &mut m,
+        Msg::Sim(SimUpdate::Checked {
+            index: 3,
+            goal: false,
+            held: 2,
+            checked: 2,
+            missing: vec![],
+        }),
+    );
+    update(&mut m, key('8'));
+    let t = render(&m, 120, 40).backend().to_string();
+    assert!(t.contains("cube-tabletop from above"), "{t}");
+    assert!(t.contains("platform-a") && t.contains("platform-b"), "{t}");
+    assert!(t.contains("before step 4: 2 of 2 facts hold"), "{t}");
+    assert!(t.contains("step 4: (close-fridge robot fridge)"), "{t}");
+    snap("sim_topdown_120x40", &m, 120, 40);
+    update(
+        &mut m,
+        Msg::Sim(SimUpdate::Checked { index: 7, goal: true, held: 1, checked: 1, missing: vec![] }),
+    );
+    update(
+        &mut m,
+        Msg::Sim(SimUpdate::Finished { summary: "completed; goal held; 0 re-plans".into() }),
+    );
+    let t = render(&m, 120, 40).backend().to_string();
+    assert!(t.contains("finished — 100%"), "{t}");
+    assert!(t.contains("the goal: 1 of 1 facts hold"), "{t}");
+    assert!(t.contains("Outcome  completed; goal held"), "{t}");
+    assert!(!t.contains("action 42%"), "{t}");
+    snap("sim_finished_80x24", &m, 80, 24);
+    // The next plan: nothing of this run stays.
+    update(&mut m, key('1'));
+    update(&mut m, key('r'));
+    assert_eq!(m.sim.step, None);
+    assert_eq!(m.sim.status, SimStatus::Idle);
+    assert!(m.sim.check.is_none() && m.sim.outcome.is_none() && m.sim.layout.is_none());
+    update(&mut m, key('8'));
+    let t = render(&m, 80, 24).backend().to_string();
+    assert!(!t.contains("step 4") && !t.contains("finished"), "{t}");
+}
+
+/// The camera as a scene source in the real binary: pick the cube tabletop, look through its
+/// camera (the offline pixel reader), accept all the facts, type a goal, and get a validated
+/// plan of the perceived problem, cached under its signature.
+#[test]
+fn pty_camera_accept_all_goal_and_plan() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cache = dir.path().join("cache.sqlite");
+    let mut p = spawn_tui(&cache, &dir.path().join("sessions"));
+    p.wait_for("Domains (9)");
+    // beer, cube-black-dot, cube-black-dot-large, cube-tabletop.
+    for _ in 0..3 {
+        p.send("\x1b[B");
+    }
+    p.wait_for("▶ cube-tabletop");
+    p.send("v");
+    p.wait_for("offline pixel reader");
+    p.wait_for("? (on-platform cube-b platform-a)");
+    p.send("A");
+    p.wait_for("facts accepted; Enter uses them");
+    p.send("\r");
+    p.wait_for("type the goal");
+    p.wait_for("cube-tabletop/problem (seen)");
+    p.send("put the correct cube on platform b");
+    p.wait_for("put the correct cube on platform b");
+    p.send("\r");
+    p.wait_for("Parsed into 1 goal atom:");
+    p.wait_for("│  (correct-cube-on-platform cube-a platform-b)");
+    p.send("\r");
+    p.wait_for("goal confirmed");
+    p.send("r");
+    p.wait_for("Approve plan");
+    p.wait_for("(place cube-a platform-b)");
+    p.send("a");
+    p.wait_for("✓ validated");
+    p.send("q");
+    let status = p.wait_exit();
+    assert!(matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 0)), "{status:?}");
+    // The camera saw what the problem file says (with the same goal typed): the perceived
+    // problem's signature is that of its facts, so it is the file's, and the plan is cached
+    // under it.
+    let (_, file) = cogent::pddl::load_files(
+        std::path::Path::new("domains/cube-tabletop/domain.pddl"),
+        std::path::Path::new("domains/cube-tabletop/problem.pddl"),
+    )
+    .expect("bundled");
+    let export = cogent::cache::Cache::open(&cache).expect("cache").export().expect("export");
+    assert_eq!(export.plans.len(), 1, "{:?}", export.plans);
+    assert_eq!(export.plans[0].signature, cogent::hybrid::signature::problem_signature(&file));
+    assert!(export.plans[0]
+        .plan
+        .iter()
+        .any(|s| s.to_string().contains("(place cube-a platform-b)")));
+}

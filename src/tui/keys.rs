@@ -74,6 +74,16 @@ pub enum Action {
     ToggleJson,
     /// Plan: write the patched domain and the final plan to files.
     Save,
+    /// Scenes/Camera: render the scene's camera and read the facts off the image.
+    Look,
+    /// Camera: look at a new random arrangement of the scene (the next seed).
+    NewScene,
+    /// Camera: add a fact the camera missed.
+    AddFact,
+    /// Camera: the accepted facts become the initial state; then the goal.
+    UsePerception,
+    /// Camera: back to the scene picker.
+    Back,
 }
 
 /// A key: a code plus whether Ctrl is held.
@@ -144,6 +154,22 @@ pub const BINDINGS: &[Binding] = &[
     b(On(Screen::Scenes), &[code(KeyCode::Right), k('l')], "→ l", A::FocusRight, "focus right"),
     b(On(Screen::Scenes), &[code(KeyCode::Enter)], "Enter", A::Select, "choose; then the goal"),
     b(On(Screen::Scenes), &[k('R')], "R", A::Reload, "re-read the domains folder"),
+    b(On(Screen::Scenes), &[k('v')], "v", A::Look, "look through the scene's camera"),
+    b(On(Screen::Camera), &[k('a')], "a", A::Accept, "accept the fact"),
+    b(On(Screen::Camera), &[k('x')], "x", A::Reject, "reject the fact"),
+    b(On(Screen::Camera), &[k('e')], "e", A::Edit, "edit the fact (checked against the domain)"),
+    b(On(Screen::Camera), &[k('o')], "o", A::AddFact, "add a fact the camera missed"),
+    b(On(Screen::Camera), &[k('A')], "A", A::AcceptAll, "accept every undecided fact"),
+    b(
+        On(Screen::Camera),
+        &[code(KeyCode::Enter)],
+        "Enter",
+        A::UsePerception,
+        "run on the accepted facts; then the goal",
+    ),
+    b(On(Screen::Camera), &[k('v')], "v", A::Look, "look again"),
+    b(On(Screen::Camera), &[k('n')], "n", A::NewScene, "a new random arrangement (next seed)"),
+    b(On(Screen::Camera), &[code(KeyCode::Esc)], "Esc", A::Back, "back to the scene picker"),
     b(
         On(Screen::Goal),
         &[code(KeyCode::Insert)],

@@ -7,7 +7,10 @@
 pub mod keys;
 pub mod model;
 pub mod msg;
+pub mod perception;
 pub mod runtime;
 pub mod scenes;
+pub mod see;
+pub mod topdown;
 pub mod update;
 pub mod view;

@@ -21,6 +21,9 @@ pub enum Screen {
     Cache,
     Sim,
     Log,
+    /// A scene's camera image and the facts perceived in it (opened from the picker with `v`;
+    /// not a tab of its own: the Scenes tab stays marked).
+    Camera,
 }
 
 impl Screen {
@@ -49,6 +52,7 @@ impl Screen {
             Screen::Cache => "Cache",
             Screen::Sim => "Sim",
             Screen::Log => "Log",
+            Screen::Camera => "Camera",
         }
     }
 
@@ -431,6 +435,18 @@ pub enum SimStatus {
     Failed(String),
 }
 
+/// A kernel checked during the run, as the sim panel shows it.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct KernelView {
+    /// Checked before this step (index into the plan)...
+    pub index: usize,
+    /// ...or it is the goal's, after the last step.
+    pub goal: bool,
+    pub held: usize,
+    pub checked: usize,
+    pub missing: Vec<String>,
+}
+
 /// The sim panel.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SimState {
@@ -447,6 +463,12 @@ pub struct SimState {
     pub sim_time: f64,
     pub real_time_factor: Option<f64>,
     pub mcap_path: Option<String>,
+    /// The scene from above (drawn on the panel's canvas).
+    pub layout: Option<super::topdown::TopDown>,
+    /// The last kernel check.
+    pub check: Option<KernelView>,
+    /// How the run ended, in words.
+    pub outcome: Option<String>,
 }
 
 /// Log levels.
@@ -488,6 +510,8 @@ pub struct Model {
     pub decided: Vec<Decided>,
     pub cache: CacheState,
     pub sim: SimState,
+    /// The camera as a scene source.
+    pub perception: super::perception::PerceptionState,
     pub logs: Vec<LogLine>,
     pub log_seq: u64,
     /// Per-screen vertical scroll offsets (Solve, Plan, Review, Patch, Sim, Log).
@@ -548,11 +572,16 @@ impl Model {
     pub fn selected_scene(&self) -> Option<SceneRef> {
         let d = self.scenes.domain()?;
         let p = d.problems.get(self.scenes.selected_problem)?;
-        Some(SceneRef {
+        let scene = SceneRef {
             domain_path: d.domain_path.clone(),
             problem_path: p.path.clone(),
             label: format!("{}/{}", d.name, p.name),
-        })
+        };
+        // A problem made of accepted perceived facts stands in for the entry it was seen for.
+        match &self.perception.applied {
+            Some((source, seen)) if *source == scene => Some(seen.clone()),
+            _ => Some(scene),
+        }
     }
 
     /// True while the hybrid loop runs (including while it waits for approval).

@@ -58,10 +58,26 @@ pub struct SimSample {
 /// What the simulation task reports.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SimUpdate {
-    Started { mcap_path: Option<String> },
+    Started {
+        mcap_path: Option<String>,
+    },
+    /// The scene from above, as the run starts.
+    Layout(super::topdown::TopDown),
+    /// A kernel was checked before step `index`, or the goal's (`goal`) after the last step.
+    Checked {
+        index: usize,
+        goal: bool,
+        held: usize,
+        checked: usize,
+        missing: Vec<String>,
+    },
     Sample(SimSample),
-    Finished { summary: String },
-    Failed { error: String },
+    Finished {
+        summary: String,
+    },
+    Failed {
+        error: String,
+    },
 }
 
 /// Everything that can happen.
@@ -101,6 +117,10 @@ pub enum Msg {
     CacheDeleted(Result<(String, String), String>),
     /// The simulation reported.
     Sim(SimUpdate),
+    /// A look through a scene's camera finished.
+    Seen(Box<Result<super::perception::Seen, String>>),
+    /// The problem of accepted perceived facts was written (its scene) or could not be.
+    SeenApplied(Result<SceneRef, String>),
     /// A background failure that is not tied to one request.
     Error(String),
     /// A request to the model is in flight: `waiting for the model (attempt 2 of 3, 37 s)`.

@@ -207,6 +207,8 @@ struct Executor {
     last_scene: Option<SceneRef>,
     /// Stops the running simulation.
     sim_cancel: Option<crate::sim::CancelToken>,
+    /// Problems written from accepted perceived facts (their folders go when the TUI exits).
+    seen: Vec<super::see::SeenProblem>,
 }
 
 impl Executor {
@@ -365,6 +367,24 @@ impl Executor {
                 });
             }
             Command::StartSolve { scene, goal } => self.start_solve(scene, goal),
+            Command::Perceive { scene, seed } => {
+                self.input("perceive", scene.label.clone());
+                let tx = self.tx.clone();
+                let provider = (self.provider)(&CancelToken::new());
+                tokio::task::spawn_blocking(move || {
+                    let r = super::see::look(&scene, seed, provider.as_ref());
+                    let _ = tx.send(Msg::Seen(Box::new(r)));
+                });
+            }
+            Command::UsePerception { source, problem, seed } => {
+                self.input("use-perception", source.label.clone());
+                let r = super::see::write_problem(&source, &problem, seed).map(|seen| {
+                    let scene = seen.scene.clone();
+                    self.seen.push(seen);
+                    scene
+                });
+                let _ = self.tx.send(Msg::SeenApplied(r));
+            }
             Command::StartSim { plan } => {
                 self.input("sim", format!("{} steps", plan.len()));
                 let Some(scene) = self.last_scene.clone() else {
@@ -379,8 +399,14 @@ impl Executor {
                 let cancel = crate::sim::CancelToken::new();
                 self.sim_cancel = Some(cancel.clone());
                 let tx = self.tx.clone();
+                // A problem seen in a perturbed scene runs in that scene.
+                let seed = self
+                    .seen
+                    .iter()
+                    .find(|s| s.scene.problem_path == scene.problem_path)
+                    .and_then(|s| s.seed);
                 std::thread::spawn(move || {
-                    if let Err(error) = simulate(&scene, &plan, cancel, &tx) {
+                    if let Err(error) = simulate(&scene, &plan, seed, cancel, &tx) {
                         let _ = tx.send(Msg::Sim(SimUpdate::Failed { error }));
                     }
                 });
@@ -610,6 +636,7 @@ fn sim_unbound(domain: &str, plan: &[String]) -> Option<String> {
 fn simulate(
     scene: &SceneRef,
     plan: &[String],
+    seed: Option<u64>,
     cancel: crate::sim::CancelToken,
     tx: &UnboundedSender<Msg>,
 ) -> Result<(), String> {
@@ -626,8 +653,11 @@ fn simulate(
                 Binding::domains().unwrap_or_default().join(", ")
             )
         })?;
-    let world =
+    let mut world =
         SimWorld::new(binding.scene().map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
+    if let Some(seed) = seed {
+        crate::sim::randomize::randomize(&mut world, seed).map_err(|e| e.to_string())?;
+    }
     let skills = binding.skills().map_err(|e| e.to_string())?;
     let limits: std::collections::HashMap<String, (f64, f64)> =
         world.robot.joints.iter().map(|j| (j.name.clone(), (j.lower, j.upper))).collect();
@@ -638,15 +668,24 @@ fn simulate(
     let cfg =
         RunConfig { realtime: true, recorder: Some(recorder.clone()), ..RunConfig::default() };
     let _ = tx.send(Msg::Sim(SimUpdate::Started { mcap_path: Some(mcap.display().to_string()) }));
+    let _ = tx.send(Msg::Sim(SimUpdate::Layout(super::topdown::TopDown::of_world(&world))));
+    let mut plan_len = steps.len();
     let (handle, rx) = spawn_task(world, domain, problem, steps, skills, cfg, cancel);
     let mut progress: (Option<usize>, Option<String>, f64, Option<f64>) = (None, None, 0.0, None);
     for ev in rx {
         match ev {
-            SimEvent::Started { .. }
-            | SimEvent::StepDone(_)
-            | SimEvent::Checked { .. }
-            | SimEvent::Finished(_)
-            | SimEvent::Replanned { .. } => {}
+            SimEvent::Started { steps } => plan_len = steps.len(),
+            SimEvent::Checked { index, check } => {
+                let held = check.checked.iter().filter(|c| c.held).count();
+                let _ = tx.send(Msg::Sim(SimUpdate::Checked {
+                    index,
+                    goal: index >= plan_len,
+                    held,
+                    checked: check.checked.len(),
+                    missing: check.missing(),
+                }));
+            }
+            SimEvent::StepDone(_) | SimEvent::Finished(_) | SimEvent::Replanned { .. } => {}
             SimEvent::Progress { index, step, progress: p, real_time_factor, .. } => {
                 progress = (Some(index), Some(step), p, Some(real_time_factor));
             }
@@ -771,6 +810,22 @@ async fn event_loop(
     Ok(())
 }
 
+/// How the terminal draws images: `COGENT_GRAPHICS=halfblocks` draws with half-blocks without
+/// asking; otherwise the terminal is asked (before any input is read) which of kitty, sixel or
+/// iTerm2 graphics it has, and half-blocks are used when it answers none.
+fn image_picker() -> ratatui_image::picker::Picker {
+    use ratatui_image::picker::{cap_parser::QueryStdioOptions, Picker};
+    if std::env::var("COGENT_GRAPHICS").is_ok_and(|v| v == "halfblocks") {
+        return Picker::halfblocks();
+    }
+    let options = QueryStdioOptions { timeout_ms: QUERY_TIMEOUT_MS, ..Default::default() };
+    Picker::from_query_stdio_with_options(options).unwrap_or_else(|_| Picker::halfblocks())
+}
+
+/// How long the terminal has to answer the graphics query (a terminal answers in a few ms;
+/// one that does not answer at all gets half-blocks after this).
+const QUERY_TIMEOUT_MS: i32 = 1000;
+
 /// Runs the TUI until the operator quits.
 pub fn run(config: TuiConfig) -> Result<(), TuiError> {
     let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
@@ -782,6 +837,7 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
             .map_or_else(|e| e.to_string(), |l| l.to_string())
     });
     model.session_path = config.recorder.as_ref().map(|r| r.path().display().to_string());
+    model.perception.picker = Some(image_picker());
     model.save_root = directories::ProjectDirs::from("", "", "cogent")
         .map(|d| d.data_dir().join("saved").display().to_string())
         .unwrap_or_else(|| "cogent-saved".into());
@@ -798,6 +854,7 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
         replaying: false,
         last_scene: None,
         sim_cancel: None,
+        seen: Vec::new(),
     };
     let wait_tx = exec.tx.clone();
     crate::llm::transport::set_wait_observer(Some(Arc::new(move |n| {
@@ -861,6 +918,7 @@ pub fn run_replay(session: crate::session::Session, speed: f64) -> Result<(), Tu
         replaying: true,
         last_scene: None,
         sim_cancel: None,
+        seen: Vec::new(),
     };
     let pace = Duration::from_secs_f64(0.05 / speed.max(0.01));
     let worker_tx = tx.clone();

@@ -40,6 +40,10 @@ pub enum Command {
     },
     /// Execute the plan in the simulator.
     StartSim { plan: Vec<String> },
+    /// Render the scene's camera (perturbed from `seed` if given) and read facts off it.
+    Perceive { scene: SceneRef, seed: Option<u64> },
+    /// Write `problem` (PDDL of accepted perceived facts) as the problem to run for `source`.
+    UsePerception { source: SceneRef, problem: String, seed: Option<u64> },
     /// Leave the program.
     Quit,
 }
@@ -188,6 +192,8 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
             model.flash = Some(format!("delete failed: {e}"));
         }
         Msg::Sim(u) => on_sim(model, u),
+        Msg::Seen(result) => super::perception::on_seen(model, *result),
+        Msg::SeenApplied(result) => super::perception::on_applied(model, result),
         Msg::Error(e) => {
             model.log(Level::Error, e.clone());
             model.flash = Some(e);
@@ -239,6 +245,9 @@ fn on_key(model: &mut Model, ev: KeyEvent, cmds: &mut Vec<Command>) {
             Some(Action::Quit) => quit(model, cmds),
             _ => model.help = false,
         }
+        return;
+    }
+    if model.screen == Screen::Camera && super::perception::on_key(model, &ev, cmds) {
         return;
     }
     // A text field has the focus: the goal text or the feedback literal.
@@ -331,7 +340,7 @@ fn on_key(model: &mut Model, ev: KeyEvent, cmds: &mut Vec<Command>) {
 }
 
 /// Applies a text-editing key; true when the text changed.
-fn edit_text(buf: &mut TextBuffer, ev: &KeyEvent) -> bool {
+pub fn edit_text(buf: &mut TextBuffer, ev: &KeyEvent) -> bool {
     match ev.code {
         KeyCode::Char(c) if !ev.modifiers.contains(KeyModifiers::CONTROL) => {
             buf.insert(c);
@@ -515,6 +524,7 @@ fn move_vertical(model: &mut Model, delta: i32) {
         Screen::Patch => scroll(&mut model.scroll.patch, delta),
         Screen::Sim => scroll(&mut model.scroll.sim, delta),
         Screen::Log => scroll(&mut model.scroll.log, -delta),
+        Screen::Camera => {}
     }
 }
 
@@ -654,6 +664,8 @@ fn on_action(model: &mut Model, action: Action, cmds: &mut Vec<Command>) {
         Action::Undo => undo(model, cmds),
         Action::ToggleJson => model.show_json = !model.show_json,
         Action::Save => save(model, cmds),
+        Action::Look => super::perception::look(model, None, cmds),
+        Action::NewScene | Action::AddFact | Action::UsePerception | Action::Back => {}
         Action::TextSubmit | Action::TextCancel | Action::TextClear => {}
     }
 }
@@ -921,14 +933,20 @@ fn on_sim(model: &mut Model, u: SimUpdate) {
             sim.sim_time = s.sim_time;
             sim.real_time_factor = s.real_time_factor;
         }
+        SimUpdate::Layout(l) => sim.layout = Some(l),
+        SimUpdate::Checked { index, goal, held, checked, missing } => {
+            sim.check = Some(KernelView { index, goal, held, checked, missing });
+        }
         SimUpdate::Finished { summary } => {
             sim.status = SimStatus::Finished;
             sim.progress = 1.0;
             sim.step = None;
+            sim.outcome = Some(summary.clone());
             model.log(Level::Info, format!("simulation finished: {summary}"));
         }
         SimUpdate::Failed { error } => {
             sim.status = SimStatus::Failed(error.clone());
+            sim.outcome = Some(format!("failed: {error}"));
             model.log(Level::Error, format!("simulation failed: {error}"));
         }
     }

@@ -15,11 +15,13 @@ mod goal;
 mod help;
 mod log;
 mod patch;
+mod perception;
 mod plan;
 mod review;
 mod scenes;
 mod sim;
 mod solve;
+mod topdown;
 
 /// The smallest terminal the layout is designed for.
 pub const MIN_WIDTH: u16 = 80;
@@ -46,6 +48,7 @@ pub fn view(model: &Model, frame: &mut Frame) {
         Screen::Cache => cache::draw(model, body, frame),
         Screen::Sim => sim::draw(model, body, frame),
         Screen::Log => log::draw(model, body, frame),
+        Screen::Camera => perception::draw(model, body, frame),
     }
     draw_status(model, status, frame);
     if model.help {

@@ -21,7 +21,23 @@ pub fn ratio(j: &JointView) -> f64 {
 
 pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
     let s = &model.sim;
-    let [head, joints] = Layout::vertical([Constraint::Length(6), Constraint::Min(3)]).areas(area);
+    let [head, rest] = Layout::vertical([Constraint::Length(8), Constraint::Min(3)]).areas(area);
+    // The scene from above beside the joints where the terminal is wide enough, below them
+    // where it is tall enough.
+    let joints = match &s.layout {
+        Some(l) if rest.width >= 100 => {
+            let [j, c] =
+                Layout::horizontal([Constraint::Min(60), Constraint::Percentage(38)]).areas(rest);
+            super::topdown::draw(l, s, c, frame);
+            j
+        }
+        Some(l) if rest.height >= 26 => {
+            let [j, c] = Layout::vertical([Constraint::Length(11), Constraint::Min(8)]).areas(rest);
+            super::topdown::draw(l, s, c, frame);
+            j
+        }
+        _ => rest,
+    };
     let status = match &s.status {
         SimStatus::Idle => Span::raw("idle — s executes the current plan").fg(Color::Gray),
         SimStatus::Running => Span::raw("running").fg(Color::Yellow).bold(),
@@ -34,7 +50,27 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         _ => "–".to_string(),
     };
     let rtf = s.real_time_factor.map(|r| format!("{r:.2}×")).unwrap_or_else(|| "–".into());
-    let [text, bar] = Layout::vertical([Constraint::Length(5), Constraint::Length(1)]).areas(head);
+    let kernel = match &s.check {
+        None => Span::raw("–"),
+        Some(k) => {
+            let at = if k.goal {
+                "the goal".to_string()
+            } else {
+                format!("before step {}", k.index + 1)
+            };
+            let text = format!("{at}: {} of {} facts hold", k.held, k.checked);
+            if k.missing.is_empty() {
+                Span::raw(text).fg(Color::Green)
+            } else {
+                Span::raw(format!("{text}; missing {}", k.missing.join(" "))).fg(Color::Red)
+            }
+        }
+    };
+    let outcome = match &s.outcome {
+        Some(o) => Span::raw(o.clone()),
+        None => Span::raw("–"),
+    };
+    let [text, bar] = Layout::vertical([Constraint::Length(7), Constraint::Length(1)]).areas(head);
     frame.render_widget(
         Paragraph::new(vec![
             Line::from(vec![Span::raw("Status  ").fg(Color::Gray), status]),
@@ -45,6 +81,8 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
                 Span::raw("   Real-time factor  ").fg(Color::Gray),
                 Span::raw(rtf),
             ]),
+            Line::from(vec![Span::raw("Kernel  ").fg(Color::Gray), kernel]),
+            Line::from(vec![Span::raw("Outcome  ").fg(Color::Gray), outcome]),
         ])
         .wrap(Wrap { trim: false })
         .block(block(format!(
@@ -56,7 +94,10 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
     frame.render_widget(
         Gauge::default()
             .ratio(s.progress.clamp(0.0, 1.0))
-            .label(format!("action {:.0}%", s.progress * 100.0))
+            .label(match s.status {
+                SimStatus::Finished => "finished — 100%".to_string(),
+                _ => format!("action {:.0}%", s.progress * 100.0),
+            })
             .gauge_style(Style::default().fg(Color::Blue).bg(Color::Black)),
         bar,
     );
