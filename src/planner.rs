@@ -10,7 +10,7 @@ use serde::Serialize;
 use crate::ground::{self, explain::Explanation};
 use crate::pddl::{Domain, Problem};
 use crate::search::{self, CancelToken, LimitKind, Limits, Outcome, Progress, SearchConfig};
-use crate::validate::{self, PlanStep, ValidationReport};
+use crate::validate::{self, Plan, PlanStep, ValidationReport};
 
 /// How a planner run ended (a contract: `cogent plan --json` prints these names).
 #[derive(
@@ -81,7 +81,7 @@ impl Phase {
 pub struct PlanReport {
     pub status: Status,
     /// The validated plan (empty unless solved).
-    pub plan: Vec<PlanStep>,
+    pub plan: Plan,
     /// The plan's metric value as computed by the validator (action costs plus violated
     /// preference weights); the search's own cost when not solved is absent.
     pub cost: Option<i64>,
@@ -103,13 +103,6 @@ pub struct PlanReport {
     pub operators: usize,
 }
 
-impl PlanReport {
-    /// The plan as `(action arg ...)` strings.
-    pub fn plan_strings(&self) -> Vec<String> {
-        self.plan.iter().map(|s| s.to_string()).collect()
-    }
-}
-
 /// Errors that are not search outcomes.
 #[derive(Debug, thiserror::Error)]
 pub enum PlannerError {
@@ -119,10 +112,6 @@ pub enum PlannerError {
     /// reported rather than shown.
     #[error("internal error: the plan found by search failed validation: {0}")]
     InvalidPlan(String),
-    #[error(
-        "internal error: the plan found by search names an operator that is not an IPC step: {0}"
-    )]
-    BadOperatorName(String),
 }
 
 /// Everything a planner run needs besides the task.
@@ -137,18 +126,6 @@ impl PlanOptions {
         self.limits.time = Some(Duration::from_secs_f64(seconds));
         self
     }
-}
-
-/// Parses an operator name `(move robot a b)` into a step.
-fn step_of(name: &str) -> Result<PlanStep, PlannerError> {
-    let inner = name
-        .trim()
-        .strip_prefix('(')
-        .and_then(|s| s.strip_suffix(')'))
-        .ok_or_else(|| PlannerError::BadOperatorName(name.to_string()))?;
-    let mut parts = inner.split_whitespace().map(str::to_string);
-    let action = parts.next().ok_or_else(|| PlannerError::BadOperatorName(name.to_string()))?;
-    Ok(PlanStep { action, args: parts.collect(), line: 0 })
 }
 
 /// Plans for `problem` in `domain`: the whole pipeline, with live progress and cancellation.
@@ -224,7 +201,7 @@ pub fn plan_phased(
     let stats = &result.stats;
     let mut report = PlanReport {
         status: Status::Exhausted,
-        plan: Vec::new(),
+        plan: Plan::default(),
         cost: None,
         general_cost: task.general_cost || problem.metric.is_some(),
         expanded: stats.expanded,
@@ -241,8 +218,15 @@ pub fn plan_phased(
     };
     match result.outcome {
         Outcome::Solved { plan, .. } => {
-            let steps =
-                task.plan_names(&plan).iter().map(|n| step_of(n)).collect::<Result<Vec<_>, _>>()?;
+            let steps: Vec<PlanStep> = task
+                .plan_steps(&plan)
+                .into_iter()
+                .map(|(action, args)| PlanStep {
+                    action: action.to_string(),
+                    args: args.into_iter().map(str::to_string).collect(),
+                    line: 0,
+                })
+                .collect();
             control.enter(Phase::Validate);
             let v = validate::validate(domain, problem, &steps);
             if !v.valid {
@@ -251,7 +235,7 @@ pub fn plan_phased(
             }
             report.status = Status::Solved;
             report.cost = Some(v.metric);
-            report.plan = steps;
+            report.plan = Plan::new(steps);
             report.validation = Some(v);
         }
         Outcome::ProvedUnsolvable => {

@@ -274,3 +274,61 @@ fn the_pixel_reader_never_uses_the_physics_world() {
         violations.join("\n")
     );
 }
+
+/// The names in `code` declared as a plan of strings (`plan: Vec<String>`, `fixed: &[String]`...).
+fn string_plans(code: &str) -> Vec<String> {
+    let is_word = |c: char| c.is_alphanumeric() || c == '_';
+    let mut out = Vec::new();
+    for ty in [": Vec<String>", ": &[String]", ": &'x [String]"] {
+        for (at, _) in code.match_indices(ty) {
+            let mut name: Vec<char> =
+                code[..at].chars().rev().take_while(|c| is_word(*c)).collect();
+            name.reverse();
+            let name: String = name.into_iter().collect();
+            if name.contains("plan") || ["steps", "original", "fixed"].contains(&name.as_str()) {
+                out.push(format!("{name}{ty}"));
+            }
+        }
+    }
+    out
+}
+
+/// Plans travel between layers as one type, `pddl::Plan`: text becomes a plan once, where it
+/// enters (`Plan::parse` for files, `Plan::from_lines` for LLM replies, requests and stored
+/// rows), and is printed where it leaves. So no module but `src/pddl/plan.rs` reads plan text
+/// itself, and no field or parameter holds a plan as strings outside the LLM wire schema
+/// (`src/llm/reply.rs`, whose replies are text).
+#[test]
+fn plans_travel_as_one_type() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    assert!(files.len() > 20, "found the sources");
+    let mut violations = Vec::new();
+    for f in &files {
+        let rel = f.strip_prefix(&src).unwrap_or(f).to_string_lossy().replace('\\', "/");
+        let code = code_of(&std::fs::read_to_string(f).unwrap_or_default());
+        if rel != "pddl/plan.rs" {
+            for bad in ["parse_plan(", "step_of("] {
+                if code.contains(bad) {
+                    violations.push(format!(
+                        "{rel}: calls `{bad}` (use `Plan::parse` or `Plan::from_lines` where text enters)"
+                    ));
+                }
+            }
+        }
+        if rel != "llm/reply.rs" {
+            for decl in string_plans(&code) {
+                violations.push(format!("{rel}: `{decl}` holds a plan as strings (use `Plan`)"));
+            }
+        }
+    }
+    assert!(violations.is_empty(), "plans outside the one plan type:\n{}", violations.join("\n"));
+}
+
+#[test]
+fn the_plan_rule_sees_string_plans() {
+    assert_eq!(string_plans("pub struct X { pub plan: Vec<String> }"), ["plan: Vec<String>"]);
+    assert_eq!(string_plans("fn f(original: &[String], fixed: &Plan)"), ["original: &[String]"]);
+    assert!(string_plans("pub struct X { pub plan: Plan, pub notes: Vec<String> }").is_empty());
+}

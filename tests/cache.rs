@@ -19,6 +19,7 @@ use cogent::cache::{
     ReviewNote, Written, APPLICATION_ID, SCHEMA_VERSION,
 };
 use cogent::pddl::patch::{Fix, FixSet, ParamSpec};
+use cogent::pddl::Plan;
 use sha2::{Digest, Sha256};
 
 fn sig(n: u32) -> String {
@@ -29,12 +30,13 @@ fn plan(signature: &str, fp: &str) -> KnownPlan {
     KnownPlan {
         signature: signature.to_string(),
         domain_fp: fp.to_string(),
-        plan: vec![
-            "(move robot table fridge)".into(),
-            "(open-fridge robot)".into(),
-            "(pick-up-beer robot beer-bottle)".into(),
-            "(close-fridge robot)".into(),
-        ],
+        plan: Plan::from_lines(&[
+            "(move robot table fridge)",
+            "(open-fridge robot)",
+            "(pick-up-beer robot beer-bottle)",
+            "(close-fridge robot)",
+        ])
+        .expect("a plan"),
         cost: 4,
         source: PlanSource::Compiled,
         review_feedback: vec![ReviewNote {
@@ -112,7 +114,7 @@ fn round_trip_and_domain_fingerprint() {
 
     // The first approval wins: a second one for the same key is a confirmation.
     let mut p2 = p.clone();
-    p2.plan.pop();
+    p2.plan.steps_mut().pop();
     p2.cost = 3;
     p2.approved_at = "2099-01-01T00:00:00.000Z".into();
     assert_eq!(c.put_plan(&p2).expect("second"), Written::Confirmed { same: false });
@@ -156,7 +158,7 @@ fn unapproved_or_empty_entries_are_refused_and_nothing_is_written() {
         assert!(matches!(c.put_flaw(&f), Err(CacheError::Unapproved { .. })));
     }
     let mut p = plan(&sig(1), "fp");
-    p.plan.clear();
+    p.plan.steps_mut().clear();
     assert!(matches!(c.put_plan(&p), Err(CacheError::MissingField { field: "plan" })));
     let mut p = plan("", "fp");
     p.signature = " ".into();
@@ -744,7 +746,7 @@ fn concurrent_writers_of_one_signature_end_with_one_row_and_no_error() {
                         let mut p = plan(&s, "fp");
                         p.provenance.operator = format!("op{i}");
                         if i % 2 == 1 {
-                            p.plan.pop();
+                            p.plan.steps_mut().pop();
                         }
                         c.put_plan(&p).expect("no error for a racing writer")
                     })
@@ -850,7 +852,7 @@ fn sync_both_ways_is_idempotent_and_keeps_provenance() {
         let p = pg.open();
         // The same key approved differently on the server: a conflict, the server's row kept.
         let mut other = plan(&sig(70), "fp");
-        other.plan.pop();
+        other.plan.steps_mut().pop();
         other.provenance.operator = "erin".into();
         p.put_plan(&other).expect("put");
     }

@@ -353,7 +353,7 @@ fn ipc_plans_from_the_grounded_task_validate() {
         match plan(&d, &p, &options, &CancelToken::new(), &mut |_| {}) {
             Ok(r) if r.status == Status::Solved => solved += 1,
             Ok(r) => println!("{dom}/{}: {}", pfile.display(), r.status.as_str()),
-            Err(e @ PlannerError::InvalidPlan(_)) | Err(e @ PlannerError::BadOperatorName(_)) => {
+            Err(e @ PlannerError::InvalidPlan(_)) => {
                 bad.push(format!("{dom}/{}: {e}", pfile.display()))
             }
             Err(e) => bad.push(format!("{dom}/{}: {e}", pfile.display())),

@@ -17,7 +17,7 @@ use cogent::llm::reply::{
     SubgoalsReply,
 };
 use cogent::pddl::patch::{self, Fix, FixSet};
-use cogent::pddl::{Domain, Problem};
+use cogent::pddl::{Domain, Plan, Problem};
 use cogent::search::CancelToken;
 use cogent::validate::{parse_plan, validate};
 
@@ -362,7 +362,7 @@ fn reply_entry(data: &[u8]) {
     let text = String::from_utf8_lossy(data);
     let _ = reply_one::<ReviewReply>(&text);
     if let Some(r) = reply_one::<FixedPlanReply>(&text) {
-        let _ = r.steps();
+        let _ = r.plan();
     }
     if let Some(r) = reply_one::<GapAnalysisReply>(&text) {
         if r.needs_follow_up() {
@@ -443,12 +443,7 @@ impl RandomOperator<'_> {
 }
 
 impl Approver for RandomOperator<'_> {
-    fn feedback(
-        &mut self,
-        feedback: &Feedback,
-        _original: &[String],
-        _fixed: &[String],
-    ) -> Decision {
+    fn feedback(&mut self, feedback: &Feedback, _original: &Plan, _fixed: &Plan) -> Decision {
         let d = self.pick(true);
         self.ledger.log.push(format!("feedback {} -> {d:?}", feedback.literal));
         match &d {
@@ -476,12 +471,12 @@ impl Approver for RandomOperator<'_> {
         }
         d
     }
-    fn plan(&mut self, plan: &[String], branch: Branch) -> Decision {
+    fn plan(&mut self, plan: &Plan, branch: Branch) -> Decision {
         let edit = self.rng.chance(50);
         let d = self.pick(edit);
         self.ledger.log.push(format!("plan ({branch}) {} steps -> {d:?}", plan.len()));
         if d != Decision::Reject {
-            self.ledger.plans.insert((self.sig.clone(), plan.to_vec()));
+            self.ledger.plans.insert((self.sig.clone(), plan.lines()));
         }
         d
     }
@@ -528,11 +523,10 @@ fn tasks_for_property() -> Vec<Task> {
 }
 
 /// Does `plan` validate on `(d, p)` with `extra` literals as hard goals?
-fn validates_with(d: &Domain, p: &Problem, plan: &[String], extra: &[String]) -> bool {
+fn validates_with(d: &Domain, p: &Problem, plan: &Plan, extra: &[String]) -> bool {
     let fixes = FixSet::new(extra.iter().map(|l| Fix::AddGoal { literal: l.clone() }).collect());
     let Ok((d2, p2)) = patch::apply(d, p, &fixes) else { return false };
-    let Ok(steps) = parse_plan(&plan.join("\n")) else { return false };
-    validate(&d2, &p2, &steps).valid
+    validate(&d2, &p2, plan).valid
 }
 
 /// Checks every cache entry against the ledger; returns the violations.
@@ -586,7 +580,7 @@ fn audit(cache: &Cache, tasks: &[Task], ledger: &Ledger) -> Vec<String> {
             ));
         }
         let approved = match plan.source {
-            PlanSource::Solver => ledger.plans.contains(&(t.sig.clone(), plan.plan.clone())),
+            PlanSource::Solver => ledger.plans.contains(&(t.sig.clone(), plan.plan.lines())),
             PlanSource::LlmFixed | PlanSource::Compiled => {
                 !literals.is_empty()
                     && literals

@@ -9,6 +9,7 @@ use cogent::commonsense::Offline;
 use cogent::hybrid::approve::{ApproveAll, ApproveNone};
 use cogent::hybrid::{self, Approver, Branch, Context, Decision, Event, Input, Options, Outcome};
 use cogent::llm::{LlmError, LlmRequest, LlmResponse, Mode, Provider};
+use cogent::pddl::Plan;
 use cogent::search::CancelToken;
 use cogent::validate::{parse_plan, validate};
 
@@ -40,9 +41,8 @@ fn run(
     (out, events)
 }
 
-fn assert_valid(input: &Input, plan: &[String]) {
-    let steps = parse_plan(&plan.join("\n")).expect("plan parses");
-    let v = validate(&input.domain, &input.problem, &steps);
+fn assert_valid(input: &Input, plan: &Plan) {
+    let v = validate(&input.domain, &input.problem, plan);
     assert!(v.valid, "plan must validate: {:?}", v.failure);
 }
 
@@ -53,13 +53,13 @@ fn beer_review_flags_the_open_fridge_and_the_fixed_plan_closes_it() {
     let (out, events) = run(&beer, &Offline::new(), Some(&cache), &mut ApproveAll);
     assert_eq!(out.branch, Branch::ReviewedFixed);
     assert_eq!(out.original_plan.len(), 7, "the classical plan has the seed's 7 steps");
-    assert!(!out.original_plan.iter().any(|s| s.contains("close-fridge")));
+    assert!(!out.original_plan.lines().iter().any(|s| s.contains("close-fridge")));
     assert_eq!(out.feedback.len(), 1, "{:?}", out.feedback);
     assert!(out.feedback[0].literal.contains("fridge-closed"), "{:?}", out.feedback);
     assert_eq!(out.plan.len(), 8, "the seed's 8-step plan: {:?}", out.plan);
-    assert!(out.plan.iter().any(|s| s == "(close-fridge robot)"));
-    let close = out.plan.iter().position(|s| s == "(close-fridge robot)").unwrap();
-    let pick = out.plan.iter().position(|s| s.starts_with("(pick-up-beer")).unwrap();
+    assert!(out.plan.lines().iter().any(|s| s == "(close-fridge robot)"));
+    let close = out.plan.lines().iter().position(|s| s == "(close-fridge robot)").unwrap();
+    let pick = out.plan.lines().iter().position(|s| s.starts_with("(pick-up-beer")).unwrap();
     assert!(close > pick, "the fridge is closed after the beer is taken");
     assert!(out.validated);
     assert_valid(&beer, &out.plan);
@@ -93,9 +93,8 @@ fn flawed_microwave_is_repaired_with_an_action_that_turns_it_on() {
     assert!(out.validated);
     // The plan is valid on the patched domain, and uses the new action.
     let (d2, p2) = cogent::pddl::patch::apply(&mw.domain, &mw.problem, &fix.fixes).unwrap();
-    let steps = parse_plan(&out.plan.join("\n")).unwrap();
-    assert!(validate(&d2, &p2, &steps).valid);
-    assert!(out.plan.iter().any(|s| s.starts_with("(turn-on-microwave")), "{:?}", out.plan);
+    assert!(validate(&d2, &p2, &out.plan).valid);
+    assert!(out.plan.lines().iter().any(|s| s.starts_with("(turn-on-microwave")), "{:?}", out.plan);
     // Again: branch 2 with the cached fix, no LLM call.
     let (again, _) = run(&mw, &Offline::new(), Some(&cache), &mut ApproveAll);
     assert_eq!(again.branch, Branch::KnownFlaw);
@@ -142,11 +141,11 @@ fn a_repaired_plan_is_reviewed_and_the_door_is_closed() {
         matches!((last_open, last_close), (Some(o), Some(c)) if c > o)
     };
     assert!(
-        !closes(&out.original_plan),
+        !closes(&out.original_plan.lines()),
         "the repaired plan leaves the door open: {:?}",
         out.original_plan
     );
-    assert!(closes(&out.plan), "the reviewed plan closes it: {:?}", out.plan);
+    assert!(closes(&out.plan.lines()), "the reviewed plan closes it: {:?}", out.plan);
     assert!(out.feedback.iter().any(|f| f.literal.contains("door-closed")), "{:?}", out.feedback);
     assert_eq!(out.llm_calls, 3, "gap analysis, review, fixed plan");
     // One branch event: the run's branch, not the nested review's.
@@ -158,7 +157,7 @@ fn a_repaired_plan_is_reviewed_and_the_door_is_closed() {
     // Valid on the patched task.
     let (d2, p2) =
         cogent::pddl::patch::apply(&mw.domain, &mw.problem, &out.fixes[0].fixes).unwrap();
-    assert!(validate(&d2, &p2, &parse_plan(&out.plan.join("\n")).unwrap()).valid);
+    assert!(validate(&d2, &p2, &out.plan).valid);
     let again = run(&mw, &Offline::new(), Some(&cache), &mut ApproveAll).0;
     assert_eq!(again.branch, Branch::KnownFlaw);
     assert_eq!(again.llm_calls, 0);
@@ -318,14 +317,14 @@ fn the_seed_suggested_plan_does_not_validate_even_with_the_action_added() {
 /// An approver that rejects feedback once, then would accept it.
 struct RejectFeedback(u32);
 impl Approver for RejectFeedback {
-    fn feedback(&mut self, _: &hybrid::Feedback, _: &[String], _: &[String]) -> Decision {
+    fn feedback(&mut self, _: &hybrid::Feedback, _: &Plan, _: &Plan) -> Decision {
         self.0 += 1;
         Decision::Reject
     }
     fn patch(&mut self, _: &hybrid::PatchProposal) -> Decision {
         Decision::Accept
     }
-    fn plan(&mut self, _: &[String], _: Branch) -> Decision {
+    fn plan(&mut self, _: &Plan, _: Branch) -> Decision {
         Decision::Reject
     }
     fn who(&self) -> String {
@@ -414,7 +413,7 @@ fn the_light_left_on_in_the_dark_pantry_is_flagged() {
     assert_eq!(out.branch, Branch::ReviewedFixed, "{:?}", out.feedback);
     let literals: Vec<&str> = out.feedback.iter().map(|f| f.literal.as_str()).collect();
     assert_eq!(literals, vec!["(not (light-on pantry))"]);
-    assert!(out.plan.iter().any(|s| s == "(switch-off robot1 pantry)"), "{:?}", out.plan);
+    assert!(out.plan.lines().iter().any(|s| s == "(switch-off robot1 pantry)"), "{:?}", out.plan);
     assert_valid(&house, &out.plan);
 }
 
@@ -430,8 +429,9 @@ fn the_alarm_left_disarmed_is_flagged_after_the_front_door() {
     assert_eq!(literals, vec!["(not (door-open front-door))", "(alarm-armed house-alarm)"]);
     // The explanation says whose state was left alone, and why: the robot ends in the garden.
     assert!(out.feedback[0].reason.contains("robot1 (it moves itself"), "{:?}", out.feedback);
-    let close = out.plan.iter().position(|s| s.starts_with("(close-door robot1 front-door"));
-    let arm = out.plan.iter().position(|s| s.starts_with("(arm robot1 house-alarm"));
+    let close =
+        out.plan.lines().iter().position(|s| s.starts_with("(close-door robot1 front-door"));
+    let arm = out.plan.lines().iter().position(|s| s.starts_with("(arm robot1 house-alarm"));
     assert!(matches!((close, arm), (Some(c), Some(a)) if c < a), "{:?}", out.plan);
     assert_valid(&house, &out.plan);
 }

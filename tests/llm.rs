@@ -532,8 +532,9 @@ fn openai_without_key_sends_no_authorization() {
     .expect("render")
     .request();
     let (reply, _) = complete_typed::<FixedPlanReply>(&p, &req, 1).expect("reply");
-    assert_eq!(reply.steps().len(), 8);
-    assert_eq!(reply.steps()[3], "(close-fridge robot)");
+    let plan = reply.plan().expect("the plan parses");
+    assert_eq!(plan.len(), 8);
+    assert_eq!(plan[3].to_string(), "(close-fridge robot)");
     assert!(server.requests()[0].header("authorization").is_none());
 }
 
@@ -1031,9 +1032,8 @@ fn hallucinated_action_names_are_rejected_by_the_caller_check_and_retried() {
         "put-down",
     ];
     let check = |r: &FixedPlanReply| {
-        for s in r.steps() {
-            let name =
-                s.trim_start_matches('(').split_whitespace().next().unwrap_or("").to_string();
+        for s in r.plan().map_err(|e| e.to_string())?.iter() {
+            let name = &s.action;
             if !known.contains(&name.as_str()) {
                 return Err(format!(
                     "unknown action {name:?}; the domain's actions are {}",
@@ -2035,7 +2035,7 @@ mod through_the_loop {
             );
             assert!(out.validated && out.cached, "{wire:?}");
             assert!(
-                out.plan.iter().any(|s| s == "(close-fridge robot)"),
+                out.plan.lines().iter().any(|s| s == "(close-fridge robot)"),
                 "{wire:?}: {:?}",
                 out.plan
             );
@@ -2071,11 +2071,11 @@ mod through_the_loop {
             assert_eq!(out.branch, Branch::ReviewedFixed, "{wire:?}");
             assert_eq!(out.llm_calls, 4, "{wire:?}: 1 review + 3 rejected fixed plans");
             assert!(
-                out.validated && !out.plan.iter().any(|s| s.contains("teleport")),
+                out.validated && !out.plan.iter().any(|s| s.action.contains("teleport")),
                 "{wire:?}: {:?}",
                 out.plan
             );
-            assert!(out.plan.iter().any(|s| s == "(close-fridge robot)"), "{wire:?}");
+            assert!(out.plan.lines().iter().any(|s| s == "(close-fridge robot)"), "{wire:?}");
             let cached = cache.export().expect("export").plans;
             assert_eq!(cached.len(), 1);
             assert_eq!(cached[0].source, cogent::cache::PlanSource::Compiled, "{wire:?}");

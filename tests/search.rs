@@ -49,6 +49,8 @@ impl Builder {
         let del = sorted(del.iter().map(|n| self.f(n)).collect());
         self.ops.push(Operator {
             name: format!("({name})"),
+            schema: 0,
+            args: Vec::new(),
             pre,
             add,
             del,
@@ -85,6 +87,7 @@ impl Builder {
             init: self.init,
             goal: self.goal,
             general_cost,
+            ..Task::default()
         }
     }
 }
@@ -336,6 +339,8 @@ fn random_task(seed: u64, costs: bool, cond: bool) -> Task {
         }
         operators.push(Operator {
             name: format!("(op{i})"),
+            schema: 0,
+            args: Vec::new(),
             pre,
             add,
             del,
@@ -346,7 +351,7 @@ fn random_task(seed: u64, costs: bool, cond: bool) -> Task {
     }
     let init = pick(&mut rng, 1, 3);
     let goal = pick(&mut rng, 1, 3);
-    Task { facts, operators, init, goal, general_cost: costs }
+    Task { facts, operators, init, goal, general_cost: costs, ..Task::default() }
 }
 
 /// Two doors, one key that is used up: relaxed-solvable, really unsolvable.

@@ -5,6 +5,7 @@ use std::io::Write;
 
 use cogent::hybrid::{Approver, Branch, Decision, Event, Feedback};
 use cogent::llm::Mode;
+use cogent::pddl::{Plan, PlanStep};
 use cogent::session::reader::parse_session;
 use cogent::session::replay::{
     compare_outcomes, recorded_runs, RecordedApprover, RecordedDecision,
@@ -27,7 +28,7 @@ fn header(label: &str) -> Header {
 fn outcome() -> OutcomeRecord {
     OutcomeRecord {
         branch: Branch::ReviewedFixed,
-        plan: vec!["(a)".into(), "(b)".into()],
+        plan: Plan::from_lines(&["(a)", "(b)"]).expect("a plan"),
         cost: Some(2),
         validated: true,
         llm_calls: 2,
@@ -206,9 +207,10 @@ fn recorded_approver_answers_in_order_and_notes_divergences() {
         literal: "(x)".into(),
         weight: None,
     };
-    assert_eq!(a.feedback(&fb, &[], &[]), Decision::Accept);
+    assert_eq!(a.feedback(&fb, &Plan::default(), &Plan::default()), Decision::Accept);
     // Asked about a plan where the recording has a patch: divergence, rejected.
-    assert_eq!(a.plan(&["(a)".into()], Branch::ReviewedOk), Decision::Reject);
+    let one = Plan::from_lines(&["(a)"]).expect("a plan");
+    assert_eq!(a.plan(&one, Branch::ReviewedOk), Decision::Reject);
     assert_eq!(a.divergences.len(), 1);
     assert!(a.divergences[0].contains("patch p1"), "{:?}", a.divergences);
     assert_eq!(a.unused(), 1);
@@ -219,7 +221,7 @@ fn outcome_differences_are_named() {
     let a = outcome();
     assert_eq!(compare_outcomes(&a, &a), None);
     let mut b = outcome();
-    b.plan[1] = "(c)".into();
+    b.plan.steps_mut()[1] = PlanStep::new("c", Vec::<String>::new());
     assert_eq!(
         compare_outcomes(&a, &b).as_deref(),
         Some("plan step 2: recorded (b), replayed (c)")

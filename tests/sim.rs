@@ -395,7 +395,7 @@ fn background_execution_streams_joint_states_and_can_be_cancelled() {
     let (domain, problem, plan) = cube_task();
     let cancel = CancelToken::new();
     let (handle, events) =
-        spawn_task(w, domain, problem, plan, skills(), RunConfig::default(), cancel.clone());
+        spawn_task(w, domain, problem, plan.into(), skills(), RunConfig::default(), cancel.clone());
     let mut done = false;
     let mut joints = 0;
     let mut last_time = -1.0;

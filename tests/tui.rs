@@ -9,6 +9,7 @@ use cogent::cache::EntryKind;
 use cogent::hybrid::{Branch, Decision, Event, Feedback, PatchProposal};
 use cogent::llm::Mode;
 use cogent::pddl::patch::{Fix, FixSet, ParamSpec};
+use cogent::pddl::Plan;
 use cogent::planner::Status;
 use cogent::tui::model::*;
 use cogent::tui::msg::{JointSample, Msg, Reply, SimSample, SimUpdate};
@@ -48,8 +49,12 @@ fn s(v: &[&str]) -> Vec<String> {
     v.iter().map(|x| x.to_string()).collect()
 }
 
-fn beer_plan() -> Vec<String> {
-    s(&[
+fn plan(v: &[&str]) -> Plan {
+    Plan::from_lines(v).expect("a plan")
+}
+
+fn beer_plan() -> Plan {
+    plan(&[
         "(move robot counter fridge)",
         "(open-fridge robot fridge)",
         "(pick robot beer fridge)",
@@ -59,8 +64,8 @@ fn beer_plan() -> Vec<String> {
     ])
 }
 
-fn beer_fixed() -> Vec<String> {
-    s(&[
+fn beer_fixed() -> Plan {
+    plan(&[
         "(move robot counter fridge)",
         "(open-fridge robot fridge)",
         "(pick robot beer fridge)",
@@ -148,7 +153,7 @@ fn microwave_patch() -> PatchProposal {
         rationale: "Nothing achieves (microwave-on ?m), which heat-food requires: add an action that turns the microwave on.".into(),
         diff: "--- domain.pddl\n+++ domain.pddl (patched)\n@@ -40,6 +40,11 @@\n   (:action close-door\n     :parameters (?r - robot ?m - microwave)\n     :effect (and (door-closed ?m) (not (door-open ?m))))\n+  (:action turn-on-microwave\n+    :parameters (?r - robot ?m - microwave)\n+    :precondition (and (door-closed ?m) (at ?r microwave-area))\n+    :effect (microwave-on ?m))\n-  ; no way to turn it on\n )\n".into(),
         resolves: true,
-        plan: s(&["(open-door robot mw)", "(put robot bowl mw)", "(close-door robot mw)", "(turn-on-microwave robot mw)"]),
+        plan: plan(&["(open-door robot mw)", "(put robot bowl mw)", "(close-door robot mw)", "(turn-on-microwave robot mw)"]),
     }
 }
 
@@ -303,7 +308,7 @@ fn cache_rows() -> Vec<CacheRow> {
             approved_by: "operator:tui".into(),
             approved_at: "2026-12-13T06:40:00Z".into(),
             summary: "7 steps".into(),
-            detail: beer_fixed(),
+            detail: beer_fixed().lines(),
         },
         CacheRow {
             table: "known_flaws".into(),
@@ -489,7 +494,7 @@ fn unsolvable_with_explanation() {
         &mut m,
         Msg::SolveFinished(Ok(RunSummary {
             branch: Some(Branch::Unsolvable),
-            plan: vec![],
+            plan: Plan::default(),
             cost: None,
             validated: false,
             llm_calls: 1,
@@ -620,8 +625,10 @@ fn too_small_terminal() {
 #[test]
 fn long_content_scrolls() {
     let mut m = approved();
-    let long: Vec<String> =
-        (0..200).map(|i| format!("(move robot place-{i} place-{})", i + 1)).collect();
+    let long = Plan::from_lines(
+        &(0..200).map(|i| format!("(move robot place-{i} place-{})", i + 1)).collect::<Vec<_>>(),
+    )
+    .expect("a plan");
     if let Some(s) = m.run.summary.as_mut() {
         s.plan = long;
     }
@@ -915,7 +922,7 @@ fn pty_beer_review_accept_then_cache_hit() {
     let export = c.export().expect("export");
     assert_eq!(export.plans.len(), 1, "one approved plan");
     let plan = &export.plans[0];
-    assert!(plan.plan.iter().any(|s| s.contains("close-fridge")), "{:?}", plan.plan);
+    assert!(plan.plan.iter().any(|s| s.action == "close-fridge"), "{:?}", plan.plan);
     assert!(plan.approved_by.starts_with("operator:"), "{}", plan.approved_by);
 
     // Reopen: the same task is answered from the cache.
@@ -1014,11 +1021,7 @@ fn pty_microwave_patch_accept_caches_the_flaw() {
     assert_eq!(export.flaws.len(), 1, "the approved repair is a known flaw");
     assert!(!export.flaws[0].fixes.fixes.is_empty());
     assert_eq!(export.plans.len(), 1, "the reviewed plan of the patched domain");
-    assert!(
-        export.plans[0].plan.iter().any(|s| s.starts_with("(close-door")),
-        "{:?}",
-        export.plans
-    );
+    assert!(export.plans[0].plan.iter().any(|s| s.action == "close-door"), "{:?}", export.plans);
 }
 
 /// Skips loudly in a user's copy; fails under `CI=true`, where the check must run.

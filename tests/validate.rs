@@ -918,7 +918,7 @@ fn bundled_domains_have_their_stated_properties() {
     for (dir, problem, cost, has, lacks) in expectations {
         let r = optimal(dir, problem);
         assert_eq!(r.status, Status::Solved, "{dir}/{problem}");
-        assert_eq!(r.cost, Some(*cost), "{dir}/{problem}: {:?}", r.plan_strings());
+        assert_eq!(r.cost, Some(*cost), "{dir}/{problem}: {:?}", r.plan.lines());
         assert_eq!(r.plan.len() as i64, *cost, "{dir}/{problem}: unit cost");
         let state = final_state(&r);
         for a in *has {
@@ -937,8 +937,8 @@ fn bundled_domains_have_their_stated_properties() {
     // With the closed fridge as a soft goal (the seed's ablation) the optimal plan closes it.
     let r = optimal("beer", "problem-soft-goal.pddl");
     assert_eq!(r.status, Status::Solved);
-    assert_eq!(r.plan.len(), 8, "{:?}", r.plan_strings());
-    assert!(r.plan_strings().contains(&"(close-fridge robot)".to_string()));
+    assert_eq!(r.plan.len(), 8, "{:?}", r.plan.lines());
+    assert!(r.plan.lines().contains(&"(close-fridge robot)".to_string()));
     assert_eq!(r.validation.as_ref().map(|v| v.violated_preferences.len()), Some(0));
     // The flawed microwave is unsolvable, and the explanation points at microwave-on.
     let r = optimal("microwave-flawed", "problem.pddl");

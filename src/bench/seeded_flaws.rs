@@ -326,11 +326,9 @@ pub fn run(args: SeededArgs) -> anyhow::Result<i32> {
             let mut offered_valid = true;
             if let Ok(o) = &out {
                 for prop in o.fixes.iter().filter(|f| f.resolves) {
-                    let valid = patch::apply(&d, &p, &prop.fixes).ok().and_then(|(d2, p2)| {
-                        validate::parse_plan(&prop.plan.join("\n"))
-                            .ok()
-                            .map(|st| validate::validate(&d2, &p2, &st).valid)
-                    });
+                    let valid = patch::apply(&d, &p, &prop.fixes)
+                        .ok()
+                        .map(|(d2, p2)| validate::validate(&d2, &p2, &prop.plan).valid);
                     if valid != Some(true) {
                         offered_valid = false;
                         invalid_offered += 1;

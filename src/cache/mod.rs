@@ -33,6 +33,7 @@ use std::sync::Mutex;
 use serde::{Deserialize, Serialize};
 
 use crate::pddl::patch::FixSet;
+use crate::pddl::Plan;
 
 pub mod config;
 pub mod location;
@@ -86,8 +87,8 @@ impl PlanSource {
 pub struct KnownPlan {
     pub signature: String,
     pub domain_fp: String,
-    /// Steps in IPC form `(action arg ...)`.
-    pub plan: Vec<String>,
+    /// The plan (stored as its steps in IPC form `(action arg ...)`).
+    pub plan: Plan,
     pub cost: i64,
     pub source: PlanSource,
     /// The review feedback the plan answers (empty when reviewed OK).

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{CacheError, KnownFlaw, KnownPlan, PlanSource, Provenance};
 use crate::pddl::patch::FixSet;
+use crate::pddl::Plan;
 
 /// One item of review feedback a cached plan answers, as stored.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -118,7 +119,7 @@ impl PlanRow {
             field,
             what,
         };
-        let plan: Vec<String> =
+        let plan: Plan =
             serde_json::from_str(&self.plan).map_err(|e| corrupt("plan", e.to_string()))?;
         let review_feedback: Vec<ReviewNote> = serde_json::from_str(&self.review_feedback)
             .map_err(|e| corrupt("review_feedback", e.to_string()))?;

@@ -157,12 +157,10 @@ fn simulate(
             return Ok(Err(exit::INPUT_ERROR));
         }
     };
-    let text = match validated_plan(&domain, &problem, plan_path)? {
-        Ok(t) => t,
+    let plan = match validated_plan(&domain, &problem, plan_path)? {
+        Ok(p) => p,
         Err(code) => return Ok(Err(code)),
     };
-    let plan =
-        crate::validate::parse_plan(&text).with_context(|| plan_path.display().to_string())?;
     let Some((scene, skills)) =
         load_scene_and_skills(domain.name.as_str(), args.scene.as_deref(), args.skills.as_deref())?
     else {

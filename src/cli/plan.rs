@@ -200,7 +200,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<i32> {
     if args.json {
         let v = json!({
             "status": report.status.as_str(),
-            "plan": report.plan_strings(),
+            "plan": report.plan.clone(),
             "cost": report.cost,
             "expanded": report.expanded,
             "generated": report.generated,

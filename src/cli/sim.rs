@@ -8,6 +8,7 @@
 
 use crate::cli::exit;
 use crate::pddl::load::load_files;
+use crate::pddl::Plan;
 use crate::sim::mcap_log::RunEnd;
 use crate::sim::world::DT;
 use crate::sim::{
@@ -137,15 +138,15 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
                     return Ok(exit::INPUT_ERROR);
                 }
             };
-            match crate::validate::parse_plan(&text) {
-                Ok(s) => s,
+            match Plan::parse(&text) {
+                Ok(p) => p,
                 Err(e) => {
                     eprintln!("error: {}: {e}", plan_path.display());
                     return Ok(exit::INPUT_ERROR);
                 }
             }
         }
-        None => Vec::new(),
+        None => Plan::default(),
     };
     let Some((scene, skills)) =
         load_scene_and_skills(domain.name.as_str(), args.scene.as_deref(), args.skills.as_deref())?
@@ -284,18 +285,18 @@ pub fn validated_plan(
     domain: &crate::pddl::Domain,
     problem: &crate::pddl::Problem,
     plan_path: &Path,
-) -> anyhow::Result<Result<String, i32>> {
+) -> anyhow::Result<Result<Plan, i32>> {
     use anyhow::Context;
     let text = std::fs::read_to_string(plan_path)
         .with_context(|| format!("cannot read {}", plan_path.display()))?;
-    let steps = match crate::validate::parse_plan(&text) {
-        Ok(s) => s,
+    let plan = match Plan::parse(&text) {
+        Ok(p) => p,
         Err(e) => {
             eprintln!("error: {}: {e}", plan_path.display());
             return Ok(Err(exit::INPUT_ERROR));
         }
     };
-    let v = crate::validate::validate(domain, problem, &steps);
+    let v = crate::validate::validate(domain, problem, &plan);
     if let Some(f) = v.failure {
         eprintln!(
             "the plan is not valid, so it is not executed: {}{}",
@@ -304,7 +305,7 @@ pub fn validated_plan(
         );
         return Ok(Err(exit::INVALID));
     }
-    Ok(Ok(text))
+    Ok(Ok(plan))
 }
 
 fn print_human(report: &TaskReport) {

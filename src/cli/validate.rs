@@ -2,7 +2,7 @@
 
 use crate::cli::exit;
 use crate::pddl::load::{load_files, LoadError};
-use crate::validate::{parse_plan, validate, ValidationReport};
+use crate::validate::{validate, Plan, ValidationReport};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -45,7 +45,7 @@ pub fn run(args: ValidateArgs) -> anyhow::Result<i32> {
             return Ok(exit::INPUT_ERROR);
         }
     };
-    let plan = match parse_plan(&text) {
+    let plan = match Plan::parse(&text) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("error: {}: {e}", args.plan.display());

@@ -25,7 +25,7 @@ use crate::pddl::patch::{self, FixSet};
 use crate::pddl::{parse_domain, parse_problem, Domain, Problem};
 use crate::planner::{self, PlanOptions, Status};
 use crate::search::{CancelToken, Limits, SearchConfig};
-use crate::validate::{self, PlanStep};
+use crate::validate::Plan;
 
 /// The offline provider.
 #[derive(Clone, Debug)]
@@ -77,14 +77,14 @@ impl Offline {
         Ok((domain, problem))
     }
 
-    fn plan(&self, ctx: &Value) -> Result<Vec<PlanStep>, LlmError> {
-        let steps: Vec<String> = ctx["plan"]
+    fn plan(&self, ctx: &Value) -> Result<Plan, LlmError> {
+        let lines: Vec<&str> = ctx["plan"]
             .as_array()
             .ok_or_else(|| bad("the request has no plan in its context"))?
             .iter()
-            .filter_map(|s| s.as_str().map(str::to_string))
+            .filter_map(|s| s.as_str())
             .collect();
-        validate::parse_plan(&steps.join("\n")).map_err(|e| bad(format!("plan: {e}")))
+        Plan::from_lines(&lines).map_err(|e| bad(format!("plan: {e}")))
     }
 
     fn review(&self, ctx: &Value) -> Result<Value, LlmError> {
@@ -121,7 +121,7 @@ impl Offline {
         }
         let fixes = FixSet::goals(goals);
         let (d2, p2) = patch::apply(&domain, &problem, &fixes).map_err(|e| bad(e.to_string()))?;
-        let mut plan = Vec::new();
+        let mut plan = Plan::default();
         for search in [SearchConfig::optimal(), SearchConfig::default()] {
             let options = PlanOptions {
                 search,
@@ -130,7 +130,7 @@ impl Offline {
             let r = planner::plan(&d2, &p2, &options, &self.cancel, &mut |_| {})
                 .map_err(|e| bad(e.to_string()))?;
             if r.status == Status::Solved {
-                plan = r.plan_strings();
+                plan = r.plan.clone();
                 break;
             }
         }

@@ -22,7 +22,7 @@ use crate::pddl::{
 };
 use crate::planner::{self, PlanOptions, PlanReport, Status};
 use crate::search::{CancelToken, SearchConfig};
-use crate::validate;
+use crate::validate::{self, Plan};
 
 /// A verified repair.
 #[derive(Clone, Debug)]
@@ -32,7 +32,7 @@ pub struct Repair {
     /// Names of actions the repair adds.
     pub missing_actions: Vec<String>,
     /// The validated plan on the patched task.
-    pub plan: Vec<String>,
+    pub plan: Plan,
     pub cost: Option<i64>,
 }
 
@@ -950,7 +950,7 @@ pub fn repair(
             fixes,
             rationale,
             missing_actions: c.missing_actions,
-            plan: report.plan_strings(),
+            plan: report.plan.clone(),
             cost: report.cost,
         });
     }
@@ -1025,7 +1025,7 @@ fn missing_facts_fallback(
         fixes,
         rationale,
         missing_actions: vec![],
-        plan: report.plan_strings(),
+        plan: report.plan.clone(),
         cost: report.cost,
     })
 }

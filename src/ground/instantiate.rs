@@ -27,6 +27,8 @@ struct ProtoCond {
 #[derive(Clone, Debug)]
 struct ProtoOp {
     name: String,
+    schema: u32,
+    args: Vec<u32>,
     pre: Vec<Lit>,
     add: Vec<AtomId>,
     del: Vec<AtomId>,
@@ -139,7 +141,7 @@ impl<'a> Instantiator<'a> {
                     Some(f) => self.residual(f, binding, &a.schema)?,
                 };
                 for extra in extras {
-                    if let Some(op) = self.instantiate(a, binding, &extra)? {
+                    if let Some(op) = self.instantiate(ai as u32, a, binding, &extra)? {
                         ops.push(op);
                     }
                 }
@@ -293,14 +295,16 @@ impl<'a> Instantiator<'a> {
 
     fn instantiate(
         &self,
+        schema: u32,
         a: &normalize::NormAction,
         binding: &[u32],
         extra_pre: &[Lit],
     ) -> Result<Option<ProtoOp>, GroundError> {
+        let args: Vec<u32> =
+            a.params.iter().map(|&v| binding.get(v as usize).copied().unwrap_or(UNBOUND)).collect();
         let mut name = String::from("(");
         name.push_str(&a.schema);
-        for &v in &a.params {
-            let o = binding.get(v as usize).copied().unwrap_or(UNBOUND);
+        for &o in &args {
             name.push(' ');
             name.push_str(self.n.objects.get(o as usize).map_or("?", |s| s.as_str()));
         }
@@ -322,6 +326,8 @@ impl<'a> Instantiator<'a> {
         let cost = self.cost(a, binding, &name)?;
         let mut op = ProtoOp {
             name,
+            schema,
+            args,
             pre,
             add: Vec::new(),
             del: Vec::new(),
@@ -589,6 +595,8 @@ impl<'a> Instantiator<'a> {
         for op in ops {
             let mut o = Operator {
                 name: op.name.clone(),
+                schema: op.schema,
+                args: op.args.clone(),
                 pre: op.pre.iter().map(|&l| fact(l)).collect(),
                 add: op.add.iter().map(|&a| pos_fact[a as usize]).collect(),
                 del: op.del.iter().map(|&a| pos_fact[a as usize]).collect(),
@@ -663,7 +671,15 @@ impl<'a> Instantiator<'a> {
             operators.push(o);
         }
         remove_dominated(&mut operators);
-        Ok(Task { facts, operators, init, goal, general_cost: self.general_cost })
+        Ok(Task {
+            facts,
+            operators,
+            init,
+            goal,
+            general_cost: self.general_cost,
+            schemas: self.n.actions.iter().map(|a| a.schema.clone()).collect(),
+            objects: self.n.objects.clone(),
+        })
     }
 }
 

@@ -3,19 +3,20 @@
 use std::io::{BufRead, Write};
 
 use super::events::{Approver, Branch, Decision, Feedback, PatchProposal};
+use crate::pddl::Plan;
 
 /// Accepts everything (`--approve all`, for scripts).
 #[derive(Clone, Debug, Default)]
 pub struct ApproveAll;
 
 impl Approver for ApproveAll {
-    fn feedback(&mut self, _: &Feedback, _: &[String], _: &[String]) -> Decision {
+    fn feedback(&mut self, _: &Feedback, _: &Plan, _: &Plan) -> Decision {
         Decision::Accept
     }
     fn patch(&mut self, _: &PatchProposal) -> Decision {
         Decision::Accept
     }
-    fn plan(&mut self, _: &[String], _: Branch) -> Decision {
+    fn plan(&mut self, _: &Plan, _: Branch) -> Decision {
         Decision::Accept
     }
     fn who(&self) -> String {
@@ -28,13 +29,13 @@ impl Approver for ApproveAll {
 pub struct ApproveNone;
 
 impl Approver for ApproveNone {
-    fn feedback(&mut self, _: &Feedback, _: &[String], _: &[String]) -> Decision {
+    fn feedback(&mut self, _: &Feedback, _: &Plan, _: &Plan) -> Decision {
         Decision::Reject
     }
     fn patch(&mut self, _: &PatchProposal) -> Decision {
         Decision::Reject
     }
-    fn plan(&mut self, _: &[String], _: Branch) -> Decision {
+    fn plan(&mut self, _: &Plan, _: Branch) -> Decision {
         Decision::Reject
     }
     fn who(&self) -> String {
@@ -69,7 +70,7 @@ impl<R: BufRead + Send, W: Write + Send> AskLines<R, W> {
 }
 
 impl<R: BufRead + Send, W: Write + Send> Approver for AskLines<R, W> {
-    fn feedback(&mut self, f: &Feedback, original: &[String], fixed: &[String]) -> Decision {
+    fn feedback(&mut self, f: &Feedback, original: &Plan, fixed: &Plan) -> Decision {
         let _ = writeln!(
             self.output,
             "\nfeedback {}: {}\n  why: {}\n  goal: {}{}\n  original plan ({} steps), fixed plan ({} steps):",
@@ -91,7 +92,7 @@ impl<R: BufRead + Send, W: Write + Send> Approver for AskLines<R, W> {
         let _ = writeln!(self.output, "\npatch {}: {}\n{}", p.id, p.rationale, p.diff);
         self.ask("accept this patch?")
     }
-    fn plan(&mut self, plan: &[String], branch: Branch) -> Decision {
+    fn plan(&mut self, plan: &Plan, branch: Branch) -> Decision {
         let _ = writeln!(self.output, "\nplan ({branch}, {} steps)", plan.len());
         self.ask("cache this plan?")
     }

@@ -6,7 +6,7 @@ use super::run::{HybridError, Input, Run, Verdict};
 use super::signature::domain_fingerprint;
 use crate::cache::{EntryKind, KnownFlaw, KnownPlan, PlanSource};
 use crate::pddl::patch;
-use crate::pddl::{Domain, Problem};
+use crate::pddl::{Domain, Plan, Problem};
 use crate::planner::Status;
 
 /// Looks the task up in the caches; `None` when neither cache answers it.
@@ -70,19 +70,19 @@ fn known_flaw(
 ) -> Result<Verdict, HybridError> {
     let fp2 = domain_fingerprint(d2);
     let proposal_diff = patch::diff((&input.domain, &input.problem), (d2, p2));
-    let mut plan: Option<(Vec<String>, i64)> = None;
+    let mut plan: Option<(Plan, i64)> = None;
     if let Some(entry) = plans.iter().find(|p| p.domain_fp == fp2) {
         if let Some(cost) = run.check_plan(d2, p2, &entry.plan) {
             plan = Some((entry.plan.clone(), cost));
         }
     }
     let mut cached = false;
-    let mut to_review: Option<(Vec<String>, i64)> = None;
+    let mut to_review: Option<(Plan, i64)> = None;
     if plan.is_none() {
         let options = run.options;
         let r = run.solve(d2, p2, &options.search, &options.limits, "known-flaw")?;
         if r.status == Status::Solved {
-            let p = r.plan_strings();
+            let p = r.plan.clone();
             let cost = r.cost.unwrap_or(0);
             if options.review_repaired {
                 to_review = Some((p.clone(), cost));

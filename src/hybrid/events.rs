@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::cache::EntryKind;
 use crate::llm::Mode;
+use crate::pddl::Plan;
 use crate::planner::Status;
 
 /// Cache tables travel in events by their table names (`known_plans`, `known_flaws`).
@@ -87,7 +88,7 @@ pub struct PatchProposal {
     /// True when the patched task was re-solved and its plan validated.
     pub resolves: bool,
     /// The validated plan on the patched task, when `resolves`.
-    pub plan: Vec<String>,
+    pub plan: Plan,
 }
 
 /// The operator's answer to a proposal.
@@ -107,11 +108,11 @@ pub enum Decision {
 /// replayer answers from the recording. Calls block the hybrid loop until answered.
 pub trait Approver: Send {
     /// One piece of review feedback, with the original plan and the fixed plan it leads to.
-    fn feedback(&mut self, feedback: &Feedback, original: &[String], fixed: &[String]) -> Decision;
+    fn feedback(&mut self, feedback: &Feedback, original: &Plan, fixed: &Plan) -> Decision;
     /// A domain patch that was type-checked and (if `resolves`) re-solved and validated.
     fn patch(&mut self, patch: &PatchProposal) -> Decision;
     /// A plan about to be cached (review found nothing): approve caching it.
-    fn plan(&mut self, plan: &[String], branch: Branch) -> Decision;
+    fn plan(&mut self, plan: &Plan, branch: Branch) -> Decision;
     /// The name recorded as `approved_by` (e.g. `operator:alice`, `cli:--approve=all`).
     fn who(&self) -> String;
 }
@@ -156,9 +157,9 @@ pub enum Event {
     /// An LLM reply was rejected (schema, names, validation) and maybe retried.
     LlmRejected { mode: Mode, reason: String },
     /// A plan went through the validator.
-    Validation { plan: Vec<String>, valid: bool, detail: String },
+    Validation { plan: Plan, valid: bool, detail: String },
     /// Review feedback produced.
-    FeedbackProposed { feedback: Feedback, fixed_plan: Vec<String> },
+    FeedbackProposed { feedback: Feedback, fixed_plan: Plan },
     /// A patch produced.
     PatchProposed { patch: PatchProposal },
     /// The approver answered.

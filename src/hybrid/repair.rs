@@ -54,7 +54,7 @@ pub(super) fn gap_analysis(
     let options = run.options;
     let r = run.solve(&d2, &p2, &options.search, &options.limits, "repair")?;
     let resolves = r.status == Status::Solved;
-    let plan = r.plan_strings();
+    let plan = r.plan.clone();
     let proposal = PatchProposal {
         id: "p1".into(),
         fixes: fixes.clone(),

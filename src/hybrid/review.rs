@@ -2,14 +2,14 @@
 //! plan for the feedback the operator accepts.
 
 use super::events::{Branch, Decision, Event, Feedback};
-use super::run::{context, steps_of, to_json, to_json_text, HybridError, Input, Run, Verdict};
+use super::run::{context, to_json, to_json_text, HybridError, Input, Run, Verdict};
 use super::signature::domain_fingerprint;
 use crate::cache::{KnownPlan, PlanSource, ReviewNote};
 use crate::llm::reply::{FixedPlanReply, ReviewReply};
 use crate::llm::Mode;
 use crate::pddl::patch::{self, Fix, FixSet};
 use crate::pddl::printer::{print_domain, print_problem};
-use crate::pddl::{Domain, Problem};
+use crate::pddl::{Domain, Plan, Problem};
 use crate::planner::Status;
 use crate::validate;
 
@@ -17,7 +17,7 @@ use crate::validate;
 pub(super) fn review(
     run: &mut Run,
     input: &Input,
-    original: Vec<String>,
+    original: Plan,
     original_cost: i64,
 ) -> Result<Verdict, HybridError> {
     let (domain, problem) = (&input.domain, &input.problem);
@@ -92,12 +92,12 @@ pub(super) fn review(
 fn ask_review(
     run: &mut Run,
     input: &Input,
-    original: &[String],
+    original: &Plan,
 ) -> Result<Result<(ReviewReply, String), super::run::Unanswered>, HybridError> {
     let (domain, problem) = (&input.domain, &input.problem);
     let mut ctx = context(domain, problem);
     ctx["plan"] = serde_json::json!(original);
-    let plan_text = original.join("\n");
+    let plan_text = original.text();
     let req = run.request(
         Mode::ReviewCommonsense,
         &[
@@ -145,13 +145,13 @@ fn decide(
     domain: &Domain,
     problem: &Problem,
     items: &[Feedback],
-    original: &[String],
-    fixed: &[String],
+    original: &Plan,
+    fixed: &Plan,
 ) -> (Vec<Feedback>, bool) {
     let mut accepted: Vec<Feedback> = Vec::new();
     let mut edited = false;
     for f in items {
-        run.emit(Event::FeedbackProposed { feedback: f.clone(), fixed_plan: fixed.to_vec() });
+        run.emit(Event::FeedbackProposed { feedback: f.clone(), fixed_plan: fixed.clone() });
         let decision = run.ctx.approver.feedback(f, original, fixed);
         let who = run.ctx.approver.who();
         run.emit(Event::Approval {
@@ -178,7 +178,7 @@ fn decide(
 /// Asks the approver whether the (reviewed, unchanged) plan may be cached, and caches it if so.
 fn approve_and_cache_plan(
     run: &mut Run,
-    plan: &[String],
+    plan: &Plan,
     cost: i64,
     review_sha: String,
 ) -> Result<bool, HybridError> {
@@ -201,7 +201,7 @@ pub(super) fn review_repaired(
     run: &mut Run,
     patched: &Input,
     v: &mut Verdict,
-    plan: Vec<String>,
+    plan: Plan,
     cost: i64,
 ) -> Result<(), HybridError> {
     let saved_fp = std::mem::replace(&mut run.fp, domain_fingerprint(&patched.domain));
@@ -236,24 +236,24 @@ fn feedback_fixes(items: &[Feedback]) -> FixSet {
 }
 
 /// Does the plan leave every feedback literal satisfied at the end?
-fn satisfies(domain: &Domain, problem: &Problem, plan: &[String], items: &[Feedback]) -> bool {
+fn satisfies(domain: &Domain, problem: &Problem, plan: &Plan, items: &[Feedback]) -> bool {
     let hard: Vec<Feedback> =
         items.iter().map(|f| Feedback { weight: None, ..f.clone() }).collect();
     match patch::apply(domain, problem, &feedback_fixes(&hard)) {
-        Ok((d, p)) => steps_of(plan).is_some_and(|s| validate::validate(&d, &p, &s).valid),
+        Ok((d, p)) => validate::validate(&d, &p, plan).valid,
         Err(_) => false,
     }
 }
 
 /// A validated fixed plan: steps, cost, where it came from, the prompt that produced it.
-type FixedPlan = (Vec<String>, i64, PlanSource, Option<String>);
+type FixedPlan = (Plan, i64, PlanSource, Option<String>);
 
 /// Produces a validated plan that satisfies the feedback: first the provider's fixed plan;
 /// when it does not validate, the feedback compiled into (soft) goals and solved.
 fn fixed_plan(
     run: &mut Run,
     input: &Input,
-    original: &[String],
+    original: &Plan,
     items: &[Feedback],
     ask_llm: bool,
 ) -> Result<Option<FixedPlan>, HybridError> {
@@ -270,12 +270,12 @@ fn fixed_plan(
 fn llm_fixed_plan(
     run: &mut Run,
     input: &Input,
-    original: &[String],
+    original: &Plan,
     items: &[Feedback],
 ) -> Result<Option<FixedPlan>, HybridError> {
     let (domain, problem) = (&input.domain, &input.problem);
     let fb_json = to_json_text("the feedback", items, true)?;
-    let plan_text = original.join("\n");
+    let plan_text = original.text();
     let mut ctx = context(domain, problem);
     ctx["plan"] = serde_json::json!(original);
     ctx["feedback"] = to_json("the feedback", items)?;
@@ -293,21 +293,22 @@ fn llm_fixed_plan(
     let (d, p) = (domain.clone(), problem.clone());
     let its = items.to_vec();
     let checked = run.ask(&req, move |r: &FixedPlanReply| {
-        let steps =
-            steps_of(&r.plan).ok_or("the plan does not parse as `(action arg ...)` steps")?;
-        let v = validate::validate(&d, &p, &steps);
+        let plan = r.plan().map_err(|_| "the plan does not parse as `(action arg ...)` steps")?;
+        let v = validate::validate(&d, &p, &plan);
         if let Some(f) = v.failure {
             return Err(format!("the fixed plan is invalid: {}", f.reason));
         }
-        if !satisfies(&d, &p, &r.plan, &its) {
+        if !satisfies(&d, &p, &plan, &its) {
             return Err("the fixed plan does not address the feedback".into());
         }
         Ok(())
     });
     let Ok(r) = checked else { return Ok(None) };
+    // The check above read the plan, so it parses.
+    let Ok(plan) = r.plan() else { return Ok(None) };
     Ok(run
-        .check_plan(domain, problem, &r.plan)
-        .map(|cost| (r.plan, cost, PlanSource::LlmFixed, Some(sha))))
+        .check_plan(domain, problem, &plan)
+        .map(|cost| (plan, cost, PlanSource::LlmFixed, Some(sha))))
 }
 
 /// The feedback compiled into goals and solved by the classical planner.
@@ -334,7 +335,7 @@ fn compiled_fixed_plan(
     if r.status != Status::Solved {
         return Ok(None);
     }
-    let plan = r.plan_strings();
+    let plan = r.plan.clone();
     // Valid for the original task too (goals were only added).
     match run.check_plan(domain, problem, &plan) {
         Some(cost) if satisfies(domain, problem, &plan, items) => {

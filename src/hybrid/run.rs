@@ -25,7 +25,7 @@ use crate::pddl::printer::{print_domain, print_problem};
 use crate::pddl::{Domain, Problem};
 use crate::planner::{self, PlanOptions, PlanReport, Status};
 use crate::search::{CancelToken, Limits, SearchConfig};
-use crate::validate::{self, PlanStep};
+use crate::validate::{self, Plan};
 
 /// The task to plan for.
 #[derive(Clone, Debug)]
@@ -114,13 +114,13 @@ pub struct Outcome {
     pub feedback: Vec<Feedback>,
     pub fixes: Vec<PatchProposal>,
     /// The final plan (validated when `validated`); empty when there is none.
-    pub plan: Vec<String>,
+    pub plan: Plan,
     pub cost: Option<i64>,
     pub validated: bool,
     pub llm_calls: u32,
     pub cache_hit: bool,
     /// The plan the classical solver found first, when it found one.
-    pub original_plan: Vec<String>,
+    pub original_plan: Plan,
     /// Why the task is unsolvable (JSON of the planner's explanation).
     pub explanation: Option<serde_json::Value>,
     /// True when an approved result was written to a cache.
@@ -181,8 +181,8 @@ pub(super) fn to_json_text<T: Serialize + ?Sized>(
 pub(super) struct Verdict {
     pub branch: Branch,
     /// The final validated plan and its cost.
-    pub plan: Option<(Vec<String>, i64)>,
-    pub original_plan: Vec<String>,
+    pub plan: Option<(Plan, i64)>,
+    pub original_plan: Plan,
     pub feedback: Vec<Feedback>,
     pub fixes: Vec<PatchProposal>,
     pub explanation: Option<serde_json::Value>,
@@ -198,7 +198,7 @@ impl Verdict {
         Verdict {
             branch,
             plan: None,
-            original_plan: Vec::new(),
+            original_plan: Plan::default(),
             feedback: Vec::new(),
             fixes: Vec::new(),
             explanation: None,
@@ -210,7 +210,7 @@ impl Verdict {
     }
 
     /// The verdict with a validated plan.
-    pub fn with_plan(mut self, plan: Vec<String>, cost: i64) -> Verdict {
+    pub fn with_plan(mut self, plan: Plan, cost: i64) -> Verdict {
         self.plan = Some((plan, cost));
         self
     }
@@ -232,12 +232,6 @@ pub(super) struct Run<'a, 'b> {
     exchanges: Vec<Exchange>,
     /// Why a cache write failed (the result is kept and shown, with one warning).
     cache_failure: Option<String>,
-}
-
-/// Parses a plan given as IPC lines.
-pub(super) fn steps_of(plan: &[String]) -> Option<Vec<PlanStep>> {
-    let text = plan.join("\n");
-    validate::parse_plan(&text).ok()
 }
 
 /// The model's view of a task: both files in canonical PDDL.
@@ -263,7 +257,7 @@ impl<'a, 'b> Run<'a, 'b> {
         self.emit(Event::Branch { branch: v.branch });
         let (plan, cost) = match v.plan {
             Some((plan, cost)) => (plan, Some(cost)),
-            None => (Vec::new(), None),
+            None => (Plan::default(), None),
         };
         Outcome {
             branch: v.branch,
@@ -331,7 +325,7 @@ impl<'a, 'b> Run<'a, 'b> {
         });
         if report.status == Status::Solved {
             self.emit(Event::Validation {
-                plan: report.plan_strings(),
+                plan: report.plan.clone(),
                 valid: true,
                 detail: format!("valid, cost {}", report.cost.unwrap_or(0)),
             });
@@ -339,22 +333,9 @@ impl<'a, 'b> Run<'a, 'b> {
         Ok(report)
     }
 
-    /// Validates a plan given as strings; emits the result.
-    pub fn check_plan(
-        &mut self,
-        domain: &Domain,
-        problem: &Problem,
-        plan: &[String],
-    ) -> Option<i64> {
-        let Some(steps) = steps_of(plan) else {
-            self.emit(Event::Validation {
-                plan: plan.to_vec(),
-                valid: false,
-                detail: "the plan does not parse as IPC steps".into(),
-            });
-            return None;
-        };
-        let v = validate::validate(domain, problem, &steps);
+    /// Validates a plan; emits the result.
+    pub fn check_plan(&mut self, domain: &Domain, problem: &Problem, plan: &Plan) -> Option<i64> {
+        let v = validate::validate(domain, problem, plan);
         let detail = match &v.failure {
             None => format!("valid, cost {}", v.metric),
             Some(f) => match f.step {
@@ -362,7 +343,7 @@ impl<'a, 'b> Run<'a, 'b> {
                 None => f.reason.clone(),
             },
         };
-        self.emit(Event::Validation { plan: plan.to_vec(), valid: v.valid, detail });
+        self.emit(Event::Validation { plan: plan.clone(), valid: v.valid, detail });
         v.valid.then_some(v.metric)
     }
 
@@ -442,11 +423,11 @@ impl<'a, 'b> Run<'a, 'b> {
 
     /// A known-plans row for this run's signature and domain, approved by nobody yet; callers
     /// override what differs with struct-update syntax.
-    pub fn known_plan(&self, plan: &[String], cost: i64, source: PlanSource) -> KnownPlan {
+    pub fn known_plan(&self, plan: &Plan, cost: i64, source: PlanSource) -> KnownPlan {
         KnownPlan {
             signature: self.sig.clone(),
             domain_fp: self.fp.clone(),
-            plan: plan.to_vec(),
+            plan: plan.clone(),
             cost,
             source,
             review_feedback: Vec::new(),
@@ -555,7 +536,7 @@ fn dispatch(run: &mut Run, input: &Input) -> Result<Verdict, HybridError> {
     match report.status {
         Status::Solved => {
             let cost = report.cost.unwrap_or(0);
-            review::review(run, input, report.plan_strings(), cost)
+            review::review(run, input, report.plan.clone(), cost)
         }
         Status::Unsolvable => repair::gap_analysis(run, input, report),
         Status::Exhausted | Status::Limit => subgoals::subgoals(run, input, report),

@@ -8,7 +8,7 @@ use super::run::{context, HybridError, Input, Run, Verdict};
 use crate::llm::reply::SubgoalsReply;
 use crate::llm::Mode;
 use crate::pddl::printer::{print_domain, print_problem};
-use crate::pddl::{Domain, Problem};
+use crate::pddl::{Domain, Plan, Problem};
 use crate::planner::{PlanReport, Status};
 
 pub(super) fn subgoals(
@@ -78,8 +78,8 @@ fn solve_in_stages(
     domain: &Domain,
     problem: &Problem,
     subgoals: &[String],
-) -> Result<Option<Vec<String>>, HybridError> {
-    let mut plan: Vec<String> = Vec::new();
+) -> Result<Option<Plan>, HybridError> {
+    let mut plan = Plan::default();
     let mut current = problem.clone();
     let mut stages: Vec<String> = subgoals.to_vec();
     stages.push(String::new()); // the original goal last
@@ -101,7 +101,7 @@ fn solve_in_stages(
         }
         let Some(v) = r.validation.as_ref() else { break };
         let next = crate::pddl::with_initial_state(&current, &v.final_state);
-        plan.extend(r.plan.iter().map(|s| s.to_string()));
+        plan.extend(r.plan);
         current = next;
     }
     Ok(Some(plan))

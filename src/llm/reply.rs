@@ -13,6 +13,7 @@ use serde_json::{json, Value};
 use super::Mode;
 pub use crate::pddl::patch::Feedback;
 use crate::pddl::patch::{FixSet, FIX_SCHEMA_VERSION};
+use crate::pddl::{Plan, PlanParseError};
 
 /// Why a reply text was not accepted.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -261,10 +262,9 @@ pub struct FixedPlanReply {
 }
 
 impl FixedPlanReply {
-    /// The plan in normalised IPC form (steps that do not normalise are skipped; `validate`
-    /// has already refused replies that have any).
-    pub fn steps(&self) -> Vec<String> {
-        self.plan.iter().filter_map(|s| normalize_step(s)).collect()
+    /// The plan, read from the reply's lines (where a reply's plan text becomes a [`Plan`]).
+    pub fn plan(&self) -> Result<Plan, PlanParseError> {
+        Plan::from_lines(&self.plan)
     }
 }
 

@@ -1,5 +1,6 @@
 //! PDDL front-end: s-expression reader with spans, parser to the AST, type checker,
-//! diagnostics rendering, canonical printer, and the soft-goal compilation.
+//! diagnostics rendering, canonical printer, the soft-goal compilation, and plans (`plan.rs`:
+//! [`Plan`], the one plan type every layer passes on, and the IPC plan-file reader and printer).
 
 pub mod ast;
 pub mod check;
@@ -8,6 +9,7 @@ pub mod input;
 pub mod load;
 pub mod parser;
 pub mod patch;
+pub mod plan;
 pub mod printer;
 pub mod sexpr;
 pub mod soft_goals;
@@ -25,6 +27,7 @@ pub use parser::{
     parse_condition, parse_domain, parse_effect, parse_literal, parse_preference_snippet,
     parse_problem, Literal,
 };
+pub use plan::{format_plan, parse_plan, Plan, PlanParseError, PlanStep};
 pub use printer::{print_domain, print_problem};
 pub use soft_goals::compile_soft_goals;
 pub use types::TypeHierarchy;

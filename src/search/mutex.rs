@@ -191,6 +191,8 @@ pub fn prune(task: &Task, budget: Duration) -> Option<Pruned> {
         init: task.init.clone(),
         goal: task.goal.clone(),
         general_cost: task.general_cost,
+        schemas: task.schemas.clone(),
+        objects: task.objects.clone(),
     };
     Some(Pruned { task: pruned, original, goal_unreachable })
 }

@@ -37,7 +37,7 @@ pub enum GoalRecord {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct OutcomeRecord {
     pub branch: Branch,
-    pub plan: Vec<String>,
+    pub plan: crate::pddl::Plan,
     pub cost: Option<i64>,
     pub validated: bool,
     pub llm_calls: u32,

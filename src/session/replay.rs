@@ -6,6 +6,7 @@ use std::collections::VecDeque;
 
 use crate::hybrid::{Approver, Branch, Decision, Event, Feedback, PatchProposal};
 use crate::llm::{Exchange, Mode};
+use crate::pddl::Plan;
 
 use super::reader::Session;
 use super::record::{item_kind, GoalRecord, OutcomeRecord, Record};
@@ -244,12 +245,7 @@ impl RecordedApprover {
 }
 
 impl Approver for RecordedApprover {
-    fn feedback(
-        &mut self,
-        feedback: &Feedback,
-        _original: &[String],
-        _fixed: &[String],
-    ) -> Decision {
+    fn feedback(&mut self, feedback: &Feedback, _original: &Plan, _fixed: &Plan) -> Decision {
         self.answer("feedback", format!("feedback {}", feedback.id))
     }
 
@@ -257,7 +253,7 @@ impl Approver for RecordedApprover {
         self.answer("patch", format!("patch {}", patch.id))
     }
 
-    fn plan(&mut self, plan: &[String], _branch: Branch) -> Decision {
+    fn plan(&mut self, plan: &Plan, _branch: Branch) -> Decision {
         self.answer("plan", format!("plan ({} steps)", plan.len()))
     }
 
@@ -277,8 +273,8 @@ pub fn compare_outcomes(recorded: &OutcomeRecord, replayed: &OutcomeRecord) -> O
             Some(i) => format!(
                 "plan step {}: recorded {}, replayed {}",
                 i + 1,
-                recorded.plan.get(i).map(String::as_str).unwrap_or(""),
-                replayed.plan.get(i).map(String::as_str).unwrap_or("")
+                recorded.plan.get(i).map(|s| s.to_string()).unwrap_or_default(),
+                replayed.plan.get(i).map(|s| s.to_string()).unwrap_or_default()
             ),
             None => format!(
                 "plan length: recorded {}, replayed {}",
@@ -443,9 +439,9 @@ pub type DecisionHook = dyn FnMut(u32, Asked, &Decision) + Send;
 /// An approval question, as the loop asked it.
 #[derive(Clone, Copy, Debug)]
 pub enum Asked<'x> {
-    Feedback { feedback: &'x Feedback, original: &'x [String], fixed: &'x [String] },
+    Feedback { feedback: &'x Feedback, original: &'x Plan, fixed: &'x Plan },
     Patch { patch: &'x PatchProposal },
-    Plan { plan: &'x [String], branch: Branch },
+    Plan { plan: &'x Plan, branch: Branch },
 }
 
 /// The recorded approver with a hook that sees each question and answer.
@@ -456,7 +452,7 @@ struct Observed<'x, 'h> {
 }
 
 impl Approver for Observed<'_, '_> {
-    fn feedback(&mut self, feedback: &Feedback, original: &[String], fixed: &[String]) -> Decision {
+    fn feedback(&mut self, feedback: &Feedback, original: &Plan, fixed: &Plan) -> Decision {
         let d = self.inner.feedback(feedback, original, fixed);
         (self.hook)(self.run, Asked::Feedback { feedback, original, fixed }, &d);
         d
@@ -466,7 +462,7 @@ impl Approver for Observed<'_, '_> {
         (self.hook)(self.run, Asked::Patch { patch }, &d);
         d
     }
-    fn plan(&mut self, plan: &[String], branch: Branch) -> Decision {
+    fn plan(&mut self, plan: &Plan, branch: Branch) -> Decision {
         let d = self.inner.plan(plan, branch);
         (self.hook)(self.run, Asked::Plan { plan, branch }, &d);
         d

@@ -15,7 +15,7 @@ use super::perception::{check_kernel, perceive, KernelCheck};
 use super::skills::{compile, Segment, SkillKind, SkillTable};
 use super::world::{SimWorld, DT};
 use super::SimError;
-use crate::validate::PlanStep;
+use crate::validate::{Plan, PlanStep};
 use serde::Serialize;
 use std::time::{Duration, Instant};
 
@@ -98,7 +98,7 @@ pub struct SimReport {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub enum SimEvent {
     /// The plan, in IPC form.
-    Started { steps: Vec<String> },
+    Started { steps: Plan },
     /// Joint state, about every 20 ms of sim time.
     Joints {
         sim_time: f64,
@@ -117,7 +117,7 @@ pub enum SimEvent {
     Finished(SimReport),
     /// A kernel failed before `before_step` and the planner planned again from the perceived
     /// state (`plan` empty: it found none).
-    Replanned { before_step: usize, missing: Vec<String>, plan: Vec<String> },
+    Replanned { before_step: usize, missing: Vec<String>, plan: Plan },
     /// The whole task ended (after any re-plans).
     TaskDone(Box<super::run::TaskReport>),
 }
@@ -361,9 +361,9 @@ pub fn execute(
     sink: &mut dyn FnMut(SimEvent),
 ) -> Result<SimReport, SimError> {
     if let Some(log) = log {
-        log.begin_attempt(world, &plan.iter().map(|s| s.to_string()).collect::<Vec<_>>())?;
+        log.begin_attempt(world, plan)?;
     }
-    sink(SimEvent::Started { steps: plan.iter().map(|s| s.to_string()).collect() });
+    sink(SimEvent::Started { steps: Plan::new(plan.to_vec()) });
     let names = world.joint_names();
     let mut ctx = Ctx {
         sink,

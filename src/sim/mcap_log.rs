@@ -35,6 +35,7 @@ use super::ros2::robot_model::{FrameTransform, RobotModel};
 use super::scene::PANDA_URDF;
 use super::world::SimWorld;
 use super::{Outcome, SimError, SimReport};
+use crate::validate::PlanStep;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::{BufWriter, Cursor, Seek, SeekFrom, Write};
@@ -346,14 +347,14 @@ impl RunRecorder {
 
     /// Starts an attempt (a plan about to run): a plan event `attempt` listing the steps.
     /// Returns the attempt's number (0 for the first).
-    pub fn begin_attempt(&self, world: &SimWorld, steps: &[String]) -> Result<u32, SimError> {
+    pub fn begin_attempt(&self, world: &SimWorld, steps: &[PlanStep]) -> Result<u32, SimError> {
         let mut g = self.lock()?;
         g.attempt = g.attempts_begun;
         g.attempts_begun += 1;
         let ev = PlanEvent {
             event: "attempt".into(),
             sim_time: world.time,
-            facts: steps.to_vec(),
+            facts: steps.iter().map(|s| s.to_string()).collect(),
             ..PlanEvent::default()
         };
         g.plan(&ev, -1)?;

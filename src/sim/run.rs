@@ -15,7 +15,7 @@ use super::skills::SkillTable;
 use super::world::SimWorld;
 use super::SimError;
 use crate::pddl::{Domain, Problem};
-use crate::validate::PlanStep;
+use crate::validate::{Plan, PlanStep};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -111,7 +111,7 @@ pub struct ReplanRecord {
     /// The failed kernel facts.
     pub mismatch: Vec<String>,
     /// The new, validated plan (empty when the planner found none).
-    pub plan: Vec<String>,
+    pub plan: Plan,
     /// The planner's status.
     pub status: String,
 }
@@ -129,7 +129,7 @@ pub struct TaskReport {
     pub steps: Vec<StepRecord>,
     pub replans: Vec<ReplanRecord>,
     /// The given plan.
-    pub plan: Vec<String>,
+    pub plan: Plan,
     /// What failed, in words (absent on completion).
     pub failure: Option<String>,
     /// The last kernel checked (the goal's on completion).
@@ -155,7 +155,7 @@ impl TaskReport {
             perceived: Vec::new(),
             steps: Vec::new(),
             replans: Vec::new(),
-            plan: plan.iter().map(|s| s.to_string()).collect(),
+            plan: Plan::new(plan.to_vec()),
             failure: Some(failure),
             last_check: KernelCheck::default(),
             sim_s: 0.0,
@@ -276,7 +276,7 @@ pub fn run_task(
             failed_plan: attempt,
             before_step: step,
             mismatch: missing.clone(),
-            plan: if solved { found.plan_strings() } else { Vec::new() },
+            plan: if solved { found.plan.clone() } else { Plan::default() },
             status: found.status.as_str().to_string(),
         };
         if let Some(l) = log {
@@ -286,7 +286,7 @@ pub fn run_task(
                 sim_time: world.time,
                 facts: report.final_facts.clone(),
                 missing: missing.clone(),
-                notes: record.plan.clone(),
+                notes: record.plan.lines(),
                 ..PlanEvent::default()
             })?;
         }
@@ -304,7 +304,7 @@ pub fn run_task(
             );
             break (RunOutcome::Mismatch, Some(why), report.last_check);
         }
-        steps_now = found.plan;
+        steps_now = found.plan.into_steps();
         current = next;
         attempt += 1;
     };
@@ -342,7 +342,7 @@ pub fn run_task(
         perceived: perceived.clone(),
         steps: records,
         replans,
-        plan: plan.iter().map(|s| s.to_string()).collect(),
+        plan: Plan::new(plan.to_vec()),
         failure,
         last_check,
         sim_s,
@@ -379,7 +379,7 @@ pub fn spawn_task(
     mut world: SimWorld,
     domain: Domain,
     problem: Problem,
-    plan: Vec<PlanStep>,
+    plan: Plan,
     skills: SkillTable,
     cfg: RunConfig,
     cancel: CancelToken,

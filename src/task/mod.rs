@@ -32,6 +32,10 @@ pub struct CondEffect {
 pub struct Operator {
     /// IPC plan form: `(move robot1 a b)`.
     pub name: String,
+    /// The step this operator is in a plan, as ids: its schema (into [`Task::schemas`]) and
+    /// its arguments (into [`Task::objects`]), so plans are built without reading names back.
+    pub schema: u32,
+    pub args: Vec<u32>,
     /// Facts that must hold (sorted, deduplicated).
     pub pre: Vec<FactId>,
     /// Unconditional adds and deletes (sorted, deduplicated).
@@ -63,6 +67,10 @@ pub struct Task {
     /// True when the problem has action costs (`:action-costs` or a metric); plans then print
     /// `(general cost)`, else `(unit cost)`.
     pub general_cost: bool,
+    /// Names of the schemas operators are instances of ([`Operator::schema`]).
+    pub schemas: Vec<String>,
+    /// Names of the objects operators take as arguments ([`Operator::args`]).
+    pub objects: Vec<String>,
 }
 
 impl Task {
@@ -112,6 +120,22 @@ impl Task {
             .map(|&o| &self.operators[o as usize])
             .filter(|o| !o.internal)
             .map(|o| o.name.clone())
+            .collect()
+    }
+
+    /// The non-internal operators of a plan as steps, in order: the schema's name and the
+    /// arguments' names (`?` for an id the tables do not have).
+    pub fn plan_steps(&self, plan: &[OpId]) -> Vec<(&str, Vec<&str>)> {
+        fn name(names: &[String], id: u32) -> &str {
+            names.get(id as usize).map_or("?", |s| s.as_str())
+        }
+        plan.iter()
+            .map(|&o| &self.operators[o as usize])
+            .filter(|o| !o.internal)
+            .map(|o| {
+                let args = o.args.iter().map(|&a| name(&self.objects, a)).collect();
+                (name(&self.schemas, o.schema), args)
+            })
             .collect()
     }
 

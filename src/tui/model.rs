@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use crate::hybrid::{Branch, Decision, Feedback, PatchProposal};
+use crate::pddl::Plan;
 
 use super::msg::Reply;
 
@@ -233,7 +234,7 @@ pub struct LlmCall {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RunSummary {
     pub branch: Option<Branch>,
-    pub plan: Vec<String>,
+    pub plan: Plan,
     pub cost: Option<i64>,
     pub validated: bool,
     pub llm_calls: u32,
@@ -272,9 +273,9 @@ pub struct RunState {
 /// What the operator is asked to approve.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ApprovalItem {
-    Feedback { feedback: Feedback, original: Vec<String>, fixed: Vec<String> },
+    Feedback { feedback: Feedback, original: Plan, fixed: Plan },
     Patch { patch: PatchProposal },
-    Plan { plan: Vec<String>, branch: Branch },
+    Plan { plan: Plan, branch: Branch },
 }
 
 impl ApprovalItem {

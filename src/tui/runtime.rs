@@ -18,7 +18,7 @@ use crate::hybrid::{
     Outcome, PatchProposal,
 };
 use crate::llm::Provider;
-use crate::pddl::load_files;
+use crate::pddl::{load_files, Plan};
 use crate::search::CancelToken;
 use crate::session::record::Record;
 use crate::session::{GoalRecord, OutcomeRecord, Recorder};
@@ -83,11 +83,11 @@ impl TuiApprover {
 }
 
 impl Approver for TuiApprover {
-    fn feedback(&mut self, feedback: &Feedback, original: &[String], fixed: &[String]) -> Decision {
+    fn feedback(&mut self, feedback: &Feedback, original: &Plan, fixed: &Plan) -> Decision {
         self.ask(ApprovalItem::Feedback {
             feedback: feedback.clone(),
-            original: original.to_vec(),
-            fixed: fixed.to_vec(),
+            original: original.clone(),
+            fixed: fixed.clone(),
         })
     }
 
@@ -95,8 +95,8 @@ impl Approver for TuiApprover {
         self.ask(ApprovalItem::Patch { patch: patch.clone() })
     }
 
-    fn plan(&mut self, plan: &[String], branch: Branch) -> Decision {
-        self.ask(ApprovalItem::Plan { plan: plan.to_vec(), branch })
+    fn plan(&mut self, plan: &Plan, branch: Branch) -> Decision {
+        self.ask(ApprovalItem::Plan { plan: plan.clone(), branch })
     }
 
     fn who(&self) -> String {
@@ -108,7 +108,7 @@ impl Approver for TuiApprover {
 pub fn cache_rows(export: &CacheExport) -> Vec<CacheRow> {
     let mut rows: Vec<CacheRow> = Vec::new();
     for p in &export.plans {
-        let mut detail: Vec<String> = p.plan.iter().map(|s| s.to_string()).collect();
+        let mut detail = p.plan.lines();
         detail.insert(0, format!("plan ({} steps, cost {}):", p.plan.len(), p.cost));
         if !p.review_feedback.is_empty() {
             detail.push(String::new());
@@ -454,7 +454,7 @@ fn parse_goal(
 fn save_run(
     dir: &str,
     scene: &SceneRef,
-    plan: &[String],
+    plan: &Plan,
     cost: i64,
     fixes: Option<&crate::pddl::patch::FixSet>,
 ) -> Result<Vec<String>, String> {
@@ -462,7 +462,7 @@ fn save_run(
     let dir = std::path::Path::new(dir);
     std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
     let mut files: Vec<(std::path::PathBuf, String)> = Vec::new();
-    let mut text = plan.join("\n");
+    let mut text = plan.text();
     text.push_str(&format!("\n; cost = {cost} ({})\n", scene.label));
     files.push((dir.join("plan.ipc"), text));
     if let Some(f) = fixes {
@@ -590,15 +590,14 @@ fn solve(
 
 /// Why the bundled simulator scene cannot execute `plan`: an action its skill table does not
 /// bind. `None` when every step has a skill.
-fn sim_unbound(domain: &str, plan: &[String]) -> Option<String> {
+fn sim_unbound(domain: &str, plan: &Plan) -> Option<String> {
     let skills = match crate::sim::SkillTable::cube_black_dot() {
         Ok(s) => s,
         Err(e) => return Some(format!("the simulator's skill table: {e}")),
     };
-    let missing = plan.iter().find_map(|step| {
-        let name = step.trim_start_matches('(').split_whitespace().next()?.to_string();
-        skills.skill(&name).is_none().then_some(name)
-    })?;
+    let missing = plan
+        .iter()
+        .find_map(|step| skills.skill(&step.action).is_none().then(|| step.action.clone()))?;
     Some(format!(
         "no simulator scene binds the {domain} domain (no skill for `{missing}`), so s is not offered"
     ))
@@ -609,13 +608,12 @@ fn sim_unbound(domain: &str, plan: &[String]) -> Option<String> {
 /// UI; writes one MCAP log.
 fn simulate(
     scene: &SceneRef,
-    plan: &[String],
+    plan: &Plan,
     cancel: crate::sim::CancelToken,
     tx: &UnboundedSender<Msg>,
 ) -> Result<(), String> {
     use super::msg::{JointSample, SimSample};
     use crate::sim::{spawn_task, Binding, RunConfig, SimEvent, SimWorld};
-    let steps = crate::validate::parse_plan(&plan.join("\n")).map_err(|e| e.to_string())?;
     let (domain, problem) =
         load_files(&scene.domain_path, &scene.problem_path).map_err(|e| e.to_string())?;
     let binding =
@@ -638,7 +636,7 @@ fn simulate(
     let cfg =
         RunConfig { realtime: true, recorder: Some(recorder.clone()), ..RunConfig::default() };
     let _ = tx.send(Msg::Sim(SimUpdate::Started { mcap_path: Some(mcap.display().to_string()) }));
-    let (handle, rx) = spawn_task(world, domain, problem, steps, skills, cfg, cancel);
+    let (handle, rx) = spawn_task(world, domain, problem, plan.clone(), skills, cfg, cancel);
     let mut progress: (Option<usize>, Option<String>, f64, Option<f64>) = (None, None, 0.0, None);
     for ev in rx {
         match ev {
@@ -902,12 +900,12 @@ pub fn run_replay(session: crate::session::Session, speed: f64) -> Result<(), Tu
                 let item = match asked {
                     Asked::Feedback { feedback, original, fixed } => ApprovalItem::Feedback {
                         feedback: feedback.clone(),
-                        original: original.to_vec(),
-                        fixed: fixed.to_vec(),
+                        original: original.clone(),
+                        fixed: fixed.clone(),
                     },
                     Asked::Patch { patch } => ApprovalItem::Patch { patch: patch.clone() },
                     Asked::Plan { plan, branch } => {
-                        ApprovalItem::Plan { plan: plan.to_vec(), branch }
+                        ApprovalItem::Plan { plan: plan.clone(), branch }
                     }
                 };
                 let (reply, _ignored) = Reply::channel();

@@ -5,6 +5,7 @@
 use crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 
 use crate::hybrid::{Decision, Event};
+use crate::pddl::Plan;
 
 use super::keys::{self, Action};
 use super::model::*;
@@ -34,12 +35,12 @@ pub enum Command {
     Save {
         dir: String,
         scene: SceneRef,
-        plan: Vec<String>,
+        plan: Plan,
         cost: i64,
         fixes: Option<crate::pddl::patch::FixSet>,
     },
     /// Execute the plan in the simulator.
-    StartSim { plan: Vec<String> },
+    StartSim { plan: Plan },
     /// Leave the program.
     Quit,
 }

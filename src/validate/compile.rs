@@ -2,9 +2,9 @@
 //! integers) and executes plan steps on states.
 
 use super::explain::{explain, Unsat};
-use super::plan::PlanStep;
 use super::world::{render_key, type_text, Atoms, ObjId, State, World};
 use super::Failure;
+use crate::pddl::PlanStep;
 use crate::pddl::{
     Atom, Condition, Domain, Effect, InitItem, Metric, NumericExpr, Problem, Term, TypedName,
 };

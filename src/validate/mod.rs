@@ -13,10 +13,9 @@
 
 mod compile;
 mod explain;
-pub mod plan;
 mod world;
 
-pub use plan::{format_plan, parse_plan, PlanParseError, PlanStep};
+pub use crate::pddl::plan::{format_plan, parse_plan, Plan, PlanParseError, PlanStep};
 
 use crate::pddl::{Domain, Problem};
 use compile::{CompiledTask, StepError};

@@ -6,6 +6,8 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, BorderType, Paragraph, Wrap};
 use ratatui::Frame;
 
+use crate::pddl::PlanStep;
+
 /// A bordered block with a title.
 pub fn block(title: impl Into<String>) -> Block<'static> {
     Block::bordered()
@@ -64,7 +66,11 @@ pub fn field(label: &str, value: impl Into<String>) -> Line<'static> {
 }
 
 /// Numbered plan steps; `highlight` marks one step, `added` marks inserted steps.
-pub fn plan_lines(plan: &[String], highlight: Option<usize>, added: &[bool]) -> Vec<Line<'static>> {
+pub fn plan_lines(
+    plan: &[PlanStep],
+    highlight: Option<usize>,
+    added: &[bool],
+) -> Vec<Line<'static>> {
     plan.iter()
         .enumerate()
         .map(|(i, step)| {
@@ -90,7 +96,7 @@ pub fn plan_lines(plan: &[String], highlight: Option<usize>, added: &[bool]) -> 
                     num,
                     style.fg(if highlight == Some(i) { Color::White } else { Color::DarkGray }),
                 ),
-                Span::styled(step.clone(), style),
+                Span::styled(step.to_string(), style),
             ])
         })
         .collect()

@@ -10,11 +10,12 @@ use similar::{capture_diff_slices, Algorithm, DiffTag};
 
 use super::common::{attention_block, block, dim, key_hint, plan_lines, scrolled, wrapped_height};
 use crate::hybrid::Decision;
+use crate::pddl::PlanStep;
 use crate::tui::model::{ApprovalItem, Model};
 use crate::tui::update::decision_word;
 
 /// Which steps of `fixed` are not in `original` (by a longest-common-subsequence diff).
-pub fn inserted_steps(original: &[String], fixed: &[String]) -> Vec<bool> {
+pub fn inserted_steps(original: &[PlanStep], fixed: &[PlanStep]) -> Vec<bool> {
     let mut added = vec![false; fixed.len()];
     for op in capture_diff_slices(Algorithm::Myers, original, fixed) {
         let (tag, _, new) = op.as_tag_tuple();

@@ -8,8 +8,9 @@
 
 use std::fmt;
 
-/// One step of a plan: an action name and its arguments, lower-cased.
-#[derive(Clone, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+/// One step of a plan: an action name and its arguments, lower-cased. Two steps are equal when
+/// their actions and arguments are (the line a step was read from does not count).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct PlanStep {
     /// The action's name, lower-cased.
     pub action: String,
@@ -33,6 +34,21 @@ impl PlanStep {
     }
 }
 
+impl PartialEq for PlanStep {
+    fn eq(&self, other: &PlanStep) -> bool {
+        self.action == other.action && self.args == other.args
+    }
+}
+
+impl Eq for PlanStep {}
+
+impl std::hash::Hash for PlanStep {
+    fn hash<H: std::hash::Hasher>(&self, h: &mut H) {
+        self.action.hash(h);
+        self.args.hash(h);
+    }
+}
+
 impl fmt::Display for PlanStep {
     /// `(action arg ...)`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -41,6 +57,117 @@ impl fmt::Display for PlanStep {
             write!(f, " {a}")?;
         }
         f.write_str(")")
+    }
+}
+
+/// A plan: its steps in order. The one plan type every layer passes on (planner reports, LLM
+/// fixed plans, cache rows, hybrid events, sessions, the simulator, the TUI). Text becomes a
+/// `Plan` once, where it enters (plan files, LLM replies, stored rows: [`Plan::parse`],
+/// [`Plan::from_lines`]), and is printed once where it leaves.
+///
+/// It serializes as the array of its steps in IPC form, `["(move r a b)", ...]`, so sessions,
+/// cache rows and JSON output read the same as plans of strings. Two plans are equal when their
+/// steps are (the lines they were read from do not count).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Plan {
+    steps: Vec<PlanStep>,
+}
+
+impl Plan {
+    pub fn new(steps: Vec<PlanStep>) -> Plan {
+        Plan { steps }
+    }
+
+    /// Reads an IPC plan (see [`parse_plan`]).
+    pub fn parse(text: &str) -> Result<Plan, PlanParseError> {
+        parse_plan(text).map(Plan::new)
+    }
+
+    /// Reads a plan given as lines of IPC steps (an LLM reply's or a stored row's array); the
+    /// lines are read as one plan file, so errors name the line of the array.
+    pub fn from_lines<S: AsRef<str>>(lines: &[S]) -> Result<Plan, PlanParseError> {
+        let text: Vec<&str> = lines.iter().map(|l| l.as_ref()).collect();
+        Plan::parse(&text.join("\n"))
+    }
+
+    pub fn steps(&self) -> &[PlanStep] {
+        &self.steps
+    }
+
+    pub fn steps_mut(&mut self) -> &mut Vec<PlanStep> {
+        &mut self.steps
+    }
+
+    pub fn into_steps(self) -> Vec<PlanStep> {
+        self.steps
+    }
+
+    /// The steps in IPC form, one string each.
+    pub fn lines(&self) -> Vec<String> {
+        self.steps.iter().map(|s| s.to_string()).collect()
+    }
+
+    /// The steps in IPC form, one per line (no trailing newline, no cost line).
+    pub fn text(&self) -> String {
+        self.lines().join("\n")
+    }
+
+    /// Appends `other`'s steps.
+    pub fn extend(&mut self, other: Plan) {
+        self.steps.extend(other.steps);
+    }
+}
+
+impl std::ops::Deref for Plan {
+    type Target = [PlanStep];
+    fn deref(&self) -> &[PlanStep] {
+        &self.steps
+    }
+}
+
+impl From<Vec<PlanStep>> for Plan {
+    fn from(steps: Vec<PlanStep>) -> Plan {
+        Plan::new(steps)
+    }
+}
+
+impl FromIterator<PlanStep> for Plan {
+    fn from_iter<I: IntoIterator<Item = PlanStep>>(iter: I) -> Plan {
+        Plan::new(iter.into_iter().collect())
+    }
+}
+
+impl<'a> IntoIterator for &'a Plan {
+    type Item = &'a PlanStep;
+    type IntoIter = std::slice::Iter<'a, PlanStep>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.steps.iter()
+    }
+}
+
+impl fmt::Display for Plan {
+    /// The steps in IPC form, one per line.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, s) in self.steps.iter().enumerate() {
+            if i > 0 {
+                f.write_str("\n")?;
+            }
+            write!(f, "{s}")?;
+        }
+        Ok(())
+    }
+}
+
+impl serde::Serialize for Plan {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(self.steps.iter().map(|step| step.to_string()))
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Plan {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Plan, D::Error> {
+        let lines = Vec::<String>::deserialize(d)?;
+        Plan::from_lines(&lines).map_err(|e| serde::de::Error::custom(format!("plan: {e}")))
     }
 }
 
@@ -310,7 +437,7 @@ mod tests {
                 line: 2
             }
         );
-        assert_eq!(steps[1].line, 4);
+        assert_eq!((steps[0].line, steps[1].line), (2, 4));
         assert_eq!(steps[1].to_string(), "(pick-up r1 cup a)");
     }
 
