@@ -12,9 +12,9 @@ use std::time::{Duration, Instant};
 use anyhow::Context as _;
 use clap::Args;
 
+use crate::commonsense::Offline;
 use crate::hybrid::approve::ApproveAll;
 use crate::hybrid::{self, Branch, Context, Event, Input, Options};
-use crate::llm::offline::Offline;
 use crate::pddl::patch::{self, Fix};
 use crate::pddl::printer::print_atom;
 use crate::pddl::{Domain, Effect, InitItem, Problem};
@@ -25,10 +25,10 @@ use crate::validate;
 #[derive(Args, Debug, Clone)]
 pub struct SeededArgs {
     /// The bundled domains folder.
-    #[arg(long, default_value = "domains")]
+    #[arg(long, default_value = super::BUNDLED_DOMAINS)]
     pub domains: PathBuf,
     /// The IPC suite (skipped when absent).
-    #[arg(long, default_value = "../shared/benchmarks/ipc")]
+    #[arg(long, default_value = super::IPC_SUITE)]
     pub suite: PathBuf,
     /// IPC domains to use (comma-separated); default: all STRIPS-like ones of the suite.
     #[arg(long)]
@@ -84,21 +84,19 @@ impl Flaw {
     }
 }
 
+/// The add effects not under `forall` or `when`: the ones a flaw may drop.
 fn top_adds(e: &Effect) -> Vec<crate::pddl::Atom> {
-    match e {
-        Effect::And(v) => v
-            .iter()
-            .filter_map(|x| if let Effect::Add(a) = x { Some(a.clone()) } else { None })
-            .collect(),
-        Effect::Add(a) => vec![a.clone()],
-        _ => Vec::new(),
-    }
+    e.literals().into_iter().filter(|l| l.positive && l.top_level).map(|l| l.atom.clone()).collect()
 }
 
+/// `e` without the add effect `atom` wherever [`top_adds`] finds it.
 fn remove_add(e: &Effect, atom: &crate::pddl::Atom) -> Effect {
     match e {
         Effect::And(v) => Effect::And(
-            v.iter().filter(|x| !matches!(x, Effect::Add(a) if a == atom)).cloned().collect(),
+            v.iter()
+                .filter(|x| !matches!(x, Effect::Add(a) if a == atom))
+                .map(|x| remove_add(x, atom))
+                .collect(),
         ),
         Effect::Add(a) if a == atom => Effect::And(Vec::new()),
         other => other.clone(),
@@ -248,7 +246,7 @@ fn sources(args: &SeededArgs) -> anyhow::Result<Vec<Source>> {
             .collect(),
         };
         let refs =
-            super::bench::read_reference(&args.suite.join("reference.tsv")).unwrap_or_default();
+            super::planner::read_reference(&args.suite.join("reference.tsv")).unwrap_or_default();
         for w in wanted {
             let Some(r) = refs.iter().find(|r| r.domain == w) else { continue };
             let dir = args.suite.join(&r.domain);
