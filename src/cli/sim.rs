@@ -44,6 +44,10 @@ pub struct SimArgs {
     /// Skill table (TOML) instead of the domain's bound one.
     #[arg(long)]
     pub skills: Option<PathBuf>,
+    /// Perturb the scene with this seed within the bounds its data states (base start, item
+    /// poses ±3 cm / ±15°, closed doors inside their detent); the same seed, the same run.
+    #[arg(long, value_name = "SEED")]
+    pub randomize: Option<u64>,
     /// Re-plans allowed after kernel mismatches.
     #[arg(long, default_value_t = 2)]
     pub max_replans: usize,
@@ -173,8 +177,15 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         }
         report.plan
     };
+    let scene = match args.randomize {
+        Some(seed) => scene.randomized(seed),
+        None => scene,
+    };
     let bench = if args.bench { Some(bench_stepping(&scene, 10.0)?) } else { None };
     let mut world = SimWorld::new(scene)?;
+    if world.scene.kitchen.is_some() {
+        world.binding = Binding::for_domain(domain.name.as_str())?;
+    }
     let cfg = RunConfig {
         max_replans: args.max_replans,
         replan_time_limit: args.replan_time_limit,
@@ -292,6 +303,10 @@ fn print_human(report: &TaskReport) {
     println!("perceived facts:");
     for f in &report.perceived {
         println!("  {f}");
+    }
+    if !report.fixtures.is_empty() {
+        let v: Vec<String> = report.fixtures.iter().map(|(k, v)| format!("{k} {v:.3}")).collect();
+        println!("fixtures (rad or m): {}", v.join(", "));
     }
     match report.goal_held {
         Some(true) => println!("goal: holds ({})", report.goal.join(" ")),

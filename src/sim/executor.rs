@@ -12,7 +12,7 @@
 
 use super::mcap_log::{McapLog, PlanEvent};
 use super::perception::{check_kernel, perceive, KernelCheck};
-use super::skills::{compile, Segment, SkillKind, SkillTable};
+use super::skills::{Segment, SkillKind, SkillTable};
 use super::world::{SimWorld, DT};
 use super::SimError;
 use crate::validate::PlanStep;
@@ -358,6 +358,55 @@ fn run_segment(
         }
         Segment::Dwell { duration } => ctx.hold(world, *duration)?,
         Segment::Look { cube, camera } => world.look(cube, camera),
+        Segment::Base { from, to, duration } => {
+            let n = ((duration / DT).round() as usize).max(1);
+            let dyaw = super::kitchen::angle_diff(to[2], from[2]);
+            for k in 1..=n {
+                let s = super::skills::min_jerk(k as f64 / n as f64);
+                world.set_base([
+                    from[0] + (to[0] - from[0]) * s,
+                    from[1] + (to[1] - from[1]) * s,
+                    from[2] + dyaw * s,
+                ]);
+                ctx.tick(world, k as f64 * DT)?;
+            }
+        }
+        Segment::GraspFixture { fixture } => {
+            if world.grasp_fixture(fixture) {
+                notes.push(format!("grasped the handle of {fixture} (both fingers in contact)"));
+            } else {
+                notes.push(format!(
+                    "grasp failed: the fingers do not both touch {fixture}'s handle"
+                ));
+            }
+        }
+        Segment::ReleaseFixture => {
+            world.release_fixture();
+        }
+        Segment::MountTool { item } => {
+            if !world.mount_tool(item) {
+                notes.push(format!("could not mount {item}"));
+            }
+        }
+        Segment::Uncap { item } => {
+            if !world.uncap(item) {
+                notes.push(format!("{item} has no cap"));
+            }
+        }
+        Segment::WaitAppliance { appliance, max } => {
+            let n = (max / DT).round() as usize;
+            for k in 0..n {
+                let running = world
+                    .kitchen
+                    .as_ref()
+                    .map(|s| s.cycles.contains_key(appliance))
+                    .unwrap_or(false);
+                if !running {
+                    break;
+                }
+                ctx.tick(world, k as f64 * DT)?;
+            }
+        }
     }
     Ok(())
 }
@@ -443,7 +492,13 @@ pub fn execute(
             outcome = Outcome::NoSkill { step: index, action: step.action.clone() };
             break;
         };
-        let compiled = match compile(kind, step, world, &skills.params) {
+        let compiled = match super::household::compile(
+            kind,
+            skills.entry(&step.action),
+            step,
+            world,
+            &skills.params,
+        ) {
             Ok(c) => c,
             Err(message) => {
                 outcome =

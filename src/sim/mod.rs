@@ -12,7 +12,9 @@
 
 pub mod binding;
 pub mod executor;
+pub mod household;
 pub mod kinematics;
+pub mod kitchen;
 pub mod mcap_log;
 pub mod monitor;
 pub mod perception;

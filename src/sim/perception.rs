@@ -26,6 +26,9 @@ const HOLD_RADIUS: f64 = 0.03;
 pub fn perceive(world: &SimWorld) -> Vec<String> {
     let spec = &world.scene.perception;
     let mut facts = BTreeSet::new();
+    if let Some(b) = &world.binding {
+        facts.extend(super::kitchen::perceive_kitchen(world, b));
+    }
     let held = world.attached.as_ref().map(|a| a.cube.clone());
     let tcp = world.tcp_pose().translation.vector;
     for cube in &world.scene.cubes {
@@ -82,6 +85,11 @@ pub fn knowable(world: &SimWorld, atom: &str) -> bool {
     let atom = normalise(atom);
     let pred = predicate_of(&atom);
     let spec = &world.scene.perception;
+    if let Some(b) = &world.binding {
+        if b.predicates().contains(&pred) {
+            return true;
+        }
+    }
     if !spec.predicates().contains(&pred) {
         return false;
     }

@@ -126,6 +126,8 @@ pub struct TaskReport {
     pub goal: Vec<String>,
     /// The final perceived facts.
     pub perceived: Vec<String>,
+    /// The final joint value of every fixture (rad or m), as perceived.
+    pub fixtures: std::collections::BTreeMap<String, f64>,
     pub steps: Vec<StepRecord>,
     pub replans: Vec<ReplanRecord>,
     /// The given plan.
@@ -153,6 +155,7 @@ impl TaskReport {
             goal_held: None,
             goal: goal_atoms(problem),
             perceived: Vec::new(),
+            fixtures: Default::default(),
             steps: Vec::new(),
             replans: Vec::new(),
             plan: plan.iter().map(|s| s.to_string()).collect(),
@@ -343,6 +346,16 @@ pub fn run_task(
         goal_held,
         goal,
         perceived: perceived.clone(),
+        fixtures: world
+            .kitchen
+            .as_ref()
+            .map(|k| {
+                k.fixtures
+                    .keys()
+                    .filter_map(|n| world.fixture_value(n).map(|v| (n.clone(), v)))
+                    .collect()
+            })
+            .unwrap_or_default(),
         steps: records,
         replans,
         plan: plan.iter().map(|s| s.to_string()).collect(),

@@ -13,7 +13,7 @@ pub const CUBE_TABLETOP_TOML: &str = include_str!("../../assets/scenes/cube-tabl
 pub const PANDA_URDF: &str = include_str!("../../assets/panda/panda.urdf");
 
 /// A fixed box: the table top.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct BoxSpec {
     pub center: [f64; 3],
     pub half_extents: [f64; 3],
@@ -76,7 +76,8 @@ pub fn face_key_normal(key: &str) -> Option<[f64; 3]> {
 }
 
 /// Which predicates perception emits, and its tolerances.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct PerceptionSpec {
     /// `(on-platform ?cube ?platform)`.
     pub on_platform: String,
@@ -119,10 +120,23 @@ pub struct Scene {
     pub start: [f64; 7],
     /// Finger start position (m, each).
     pub finger_start: f64,
+    #[serde(default)]
     pub table: BoxSpec,
+    #[serde(default)]
     pub platforms: Vec<PlatformSpec>,
+    #[serde(default)]
     pub cubes: Vec<CubeSpec>,
+    #[serde(default)]
     pub perception: PerceptionSpec,
+    /// The articulated kitchen: mobile base, furniture, fixtures, items (absent for tabletops).
+    #[serde(default)]
+    pub kitchen: Option<super::kitchen::KitchenSpec>,
+    /// Fixture start values (rad or m) other than 0, set by `--randomize`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub fixture_start: BTreeMap<String, f64>,
+    /// Item start yaws (rad), set by `--randomize`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub item_yaw: BTreeMap<String, f64>,
 }
 
 impl Scene {
@@ -146,6 +160,33 @@ impl Scene {
         Scene::from_toml(CUBE_TABLETOP_TOML)
     }
 
+    /// The scene perturbed by `seed` within the bounds its data states (`[kitchen.randomize]`,
+    /// for tabletops ±3 cm and ±15° on the cubes' slots is not applied: their slots are data):
+    /// the base start, the item positions and yaws, the closed fixtures' start values. The
+    /// same seed gives the same scene.
+    pub fn randomized(&self, seed: u64) -> Scene {
+        let mut s = self.clone();
+        let mut rng = fastrand::Rng::with_seed(seed);
+        let mut sym = |r: f64| (rng.f64() * 2.0 - 1.0) * r;
+        if let Some(k) = &mut s.kitchen {
+            let b = k.randomize.clone();
+            k.base.start[0] += sym(b.base_xy);
+            k.base.start[1] += sym(b.base_xy);
+            k.base.start[2] += sym(b.base_yaw);
+            for it in &mut k.items {
+                it.position[0] += sym(b.item_xy);
+                it.position[1] += sym(b.item_xy);
+                let yaw = sym(b.item_yaw);
+                s.item_yaw.insert(it.name.clone(), yaw);
+            }
+            for f in &k.fixtures {
+                let v = (sym(1.0) * 0.5 + 0.5) * b.fixture_closed;
+                s.fixture_start.insert(f.name.clone(), v.min(f.range[1]));
+            }
+        }
+        s
+    }
+
     /// A platform by name.
     pub fn platform(&self, name: &str) -> Option<&PlatformSpec> {
         self.platforms.iter().find(|p| p.name == name)
@@ -159,6 +200,9 @@ impl Scene {
     fn check(&self) -> Result<(), SimError> {
         let bad =
             |message: String| SimError::Data { what: format!("scene {}", self.name), message };
+        if let Some(k) = &self.kitchen {
+            k.check().map_err(bad)?;
+        }
         for c in &self.cubes {
             let Some(p) = self.platform(&c.platform) else {
                 return Err(bad(format!(

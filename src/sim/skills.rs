@@ -34,6 +34,72 @@ pub enum SkillKind {
     Inspect,
     /// No motion: a symbolic (knowledge) action; dwell and look.
     Perceive,
+    /// Drive the mobile base to the station of the step's last location argument.
+    Drive,
+    /// Grasp a fixture's handle and follow its joint to its open value.
+    Open,
+    /// Grasp a fixture's handle and follow its joint back to 0.
+    Close,
+    /// Push a button in and let it spring back.
+    Press,
+    /// Pick an item up from wherever it is (a surface, an appliance, a cupboard).
+    PickItem,
+    /// Put the held item on the surface of the step's location.
+    PlaceItem,
+    /// Put the held item into the volume of the step's container.
+    PutIn,
+    /// Clip a tool onto the hand's tool mount.
+    MountTool,
+    /// Lever the held bottle's cap off with the mounted opener.
+    OpenBottle,
+    /// Hold the held vessel under the tap's spout until it is full.
+    Fill,
+    /// Wait for an appliance's cycle to end (or `duration`).
+    Wait,
+}
+
+/// A skill-table entry: the skill, plus which part of the step's objects it works on
+/// (`door`, `knob`, `lever`, `button`) or which fixture (for actions that name none).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ActionEntry {
+    Kind(SkillKind),
+    Detailed {
+        skill: SkillKind,
+        #[serde(default)]
+        part: Option<String>,
+        #[serde(default)]
+        fixture: Option<String>,
+        #[serde(default)]
+        duration: Option<f64>,
+    },
+}
+
+impl ActionEntry {
+    pub fn kind(&self) -> SkillKind {
+        match self {
+            ActionEntry::Kind(k) => *k,
+            ActionEntry::Detailed { skill, .. } => *skill,
+        }
+    }
+    pub fn part(&self) -> Option<&str> {
+        match self {
+            ActionEntry::Detailed { part, .. } => part.as_deref(),
+            _ => None,
+        }
+    }
+    pub fn fixture(&self) -> Option<&str> {
+        match self {
+            ActionEntry::Detailed { fixture, .. } => fixture.as_deref(),
+            _ => None,
+        }
+    }
+    pub fn duration(&self) -> Option<f64> {
+        match self {
+            ActionEntry::Detailed { duration, .. } => *duration,
+            _ => None,
+        }
+    }
 }
 
 /// Tunable skill parameters.
@@ -55,7 +121,7 @@ pub struct SkillParams {
 /// Action name → skill, plus parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SkillTable {
-    pub actions: BTreeMap<String, SkillKind>,
+    pub actions: BTreeMap<String, ActionEntry>,
     pub params: SkillParams,
 }
 
@@ -80,7 +146,12 @@ impl SkillTable {
 
     /// The skill of an action, if the table has one.
     pub fn skill(&self, action: &str) -> Option<SkillKind> {
-        self.actions.get(&action.to_lowercase()).copied()
+        self.actions.get(&action.to_lowercase()).map(|e| e.kind())
+    }
+
+    /// The whole entry of an action.
+    pub fn entry(&self, action: &str) -> Option<&ActionEntry> {
+        self.actions.get(&action.to_lowercase())
     }
 }
 
@@ -101,6 +172,18 @@ pub enum Segment {
     Dwell { duration: f64 },
     /// The hand camera, at `camera` (world position), sees the sides of `cube` facing it.
     Look { cube: String, camera: Vector3<f64> },
+    /// Drive the base from `from` to `to` (`x, y, yaw`) in `duration` (min-jerk).
+    Base { from: [f64; 3], to: [f64; 3], duration: f64 },
+    /// Attach the hand to a fixture's handle if both fingers touch it.
+    GraspFixture { fixture: String },
+    /// Let go of the fixture.
+    ReleaseFixture,
+    /// Clip a tool item onto the hand's mount.
+    MountTool { item: String },
+    /// Take a bottle's cap off.
+    Uncap { item: String },
+    /// Dwell until an appliance's cycle ends, at most `max` seconds.
+    WaitAppliance { appliance: String, max: f64 },
 }
 
 impl Segment {
@@ -111,7 +194,15 @@ impl Segment {
             Segment::Gripper { duration, .. }
             | Segment::TurnHeld { duration, .. }
             | Segment::Dwell { duration } => *duration,
-            Segment::Attach { .. } | Segment::Release | Segment::Look { .. } => 0.0,
+            Segment::Base { duration, .. } => *duration,
+            Segment::WaitAppliance { max, .. } => *max,
+            Segment::Attach { .. }
+            | Segment::Release
+            | Segment::Look { .. }
+            | Segment::GraspFixture { .. }
+            | Segment::ReleaseFixture
+            | Segment::MountTool { .. }
+            | Segment::Uncap { .. } => 0.0,
         }
     }
 }
@@ -119,7 +210,7 @@ impl Segment {
 /// Sampling period of arm trajectories (s).
 pub const SAMPLE_DT: f64 = 0.01;
 
-fn min_jerk(s: f64) -> f64 {
+pub fn min_jerk(s: f64) -> f64 {
     let s = s.clamp(0.0, 1.0);
     s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
 }
@@ -145,7 +236,7 @@ pub fn joint_move(a: &JointVector, b: &JointVector, fraction: f64, label: &'stat
     Segment::Arm { samples, dt: SAMPLE_DT, label }
 }
 
-fn ik(target: &Isometry3<f64>, seed: &JointVector, what: &str) -> Result<JointVector, String> {
+pub fn ik(target: &Isometry3<f64>, seed: &JointVector, what: &str) -> Result<JointVector, String> {
     solve_ik(target, seed, &IkOptions::default()).map(|s| s.q).map_err(|e| format!("{what}: {e}"))
 }
 
@@ -359,6 +450,7 @@ pub fn compile(
                 out.notes.push(look_note(world, cube));
             }
         }
+        _ => return super::household::compile(kind, None, step, world, p),
     }
     Ok(out)
 }

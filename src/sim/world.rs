@@ -44,6 +44,10 @@ pub struct SimWorld {
     pub attached: Option<Attachment>,
     /// Sides the camera has seen, as `(cube, side)`.
     pub observed: std::collections::BTreeSet<(String, String)>,
+    /// The domain binding perception reads kitchen facts through.
+    pub binding: Option<super::binding::Binding>,
+    /// The kitchen's state (base, fixtures, appliances), for scenes with a `[kitchen]`.
+    pub kitchen: Option<super::kitchen::KitchenState>,
     /// Every fact perception has reported so far (for monotone predicates, see
     /// [`super::perception::check_kernel`]).
     pub history: std::collections::BTreeSet<String>,
@@ -94,7 +98,11 @@ impl SimWorld {
         // is the main lever on the real-time factor.
         physics.integration_parameters.num_solver_iterations = SOLVER_ITERATIONS;
 
-        let mut robot = Robot::load(&mut physics, urdf, mesh_dir, Pose::IDENTITY)?;
+        let base = match &scene.kitchen {
+            Some(k) => from_iso(&super::kitchen::base_iso(k.base.start, k.base.mount_height)),
+            None => Pose::IDENTITY,
+        };
+        let mut robot = Robot::load(&mut physics, urdf, mesh_dir, base)?;
         let mut start: Vec<f64> = scene.start.to_vec();
         start.extend([scene.finger_start, scene.finger_start]);
         robot.set_configuration(&mut physics, &start)?;
@@ -105,7 +113,9 @@ impl SimWorld {
                 .friction(0.8)
                 .build()
         };
-        physics.insert_collider(fixed_box(scene.table.center, scene.table.half_extents), None);
+        if scene.table.half_extents.iter().all(|h| *h > 0.0) {
+            physics.insert_collider(fixed_box(scene.table.center, scene.table.half_extents), None);
+        }
         for p in &scene.platforms {
             physics.insert_collider(fixed_box(p.center, p.half_extents), None);
         }
@@ -132,7 +142,58 @@ impl SimWorld {
                 CubeBody { name: c.name.clone(), body: handle, collider: ch, half },
             );
         }
+        let kitchen = match &scene.kitchen {
+            Some(k) => {
+                let mut state = super::kitchen::build(&mut physics, k, &scene.fixture_start);
+                state.root = robot.links.first().map(|l| l.body);
+                for it in &k.items {
+                    let half = it.height / 2.0;
+                    let p = it.position;
+                    let yaw = scene.item_yaw.get(&it.name).copied().unwrap_or(0.0);
+                    let body = RigidBodyBuilder::dynamic()
+                        .translation(v3([p[0], p[1], p[2] + half + 0.001]))
+                        .rotation(Vector::new(0.0, 0.0, yaw as f32))
+                        .can_sleep(true)
+                        .build();
+                    let handle = physics.insert_body(body);
+                    let collider = ColliderBuilder::cylinder(half as f32, it.radius as f32)
+                        .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
+                        .mass(it.mass as f32)
+                        .friction(1.0)
+                        .build();
+                    let ch = physics.insert_collider(collider, Some(handle));
+                    if it.cap {
+                        let cap = physics.insert_body(
+                            RigidBodyBuilder::dynamic()
+                                .translation(v3([p[0], p[1], p[2] + it.height + 0.006]))
+                                .build(),
+                        );
+                        physics.insert_collider(
+                            ColliderBuilder::cylinder(0.005, 0.014)
+                                .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
+                                .mass(0.002)
+                                .collision_groups(InteractionGroups::none())
+                                .build(),
+                            Some(cap),
+                        );
+                        let joint = FixedJointBuilder::new()
+                            .local_anchor1(v3([0.0, 0.0, half + 0.006]))
+                            .build();
+                        let jh = physics.insert_impulse_joint(handle, cap, joint);
+                        state.caps.insert(it.name.clone(), (cap, jh));
+                    }
+                    cubes.insert(
+                        it.name.clone(),
+                        CubeBody { name: it.name.clone(), body: handle, collider: ch, half },
+                    );
+                }
+                Some(state)
+            }
+            None => None,
+        };
         Ok(SimWorld {
+            binding: None,
+            kitchen,
             physics,
             robot,
             scene,
@@ -147,6 +208,15 @@ impl SimWorld {
 
     /// Advances one physics step (a held cube follows the hand).
     pub fn step(&mut self) {
+        if let Some(tool) = self.kitchen.as_ref().and_then(|k| k.tool.clone()) {
+            let hand = self.robot.hand_pose(&self.physics);
+            if let Some(b) = self.cubes.get(&tool).and_then(|c| self.physics.bodies.get_mut(c.body))
+            {
+                b.set_next_kinematic_position(
+                    hand * Pose::from_translation(Vector::new(0.06, 0.0, 0.02)),
+                );
+            }
+        }
         if let Some(att) = &self.attached {
             let hand = self.robot.hand_pose(&self.physics);
             if let Some(c) = self.cubes.get(&att.cube) {
@@ -155,9 +225,102 @@ impl SimWorld {
                 }
             }
         }
+        if let (Some(k), Some(spec)) = (&mut self.kitchen, &self.scene.kitchen) {
+            let items: BTreeMap<String, RigidBodyHandle> =
+                self.cubes.iter().map(|(n, c)| (n.clone(), c.body)).collect();
+            let tcp = (to_iso(&self.robot.hand_pose(&self.physics))
+                * Translation3::new(0.0, 0.0, super::kinematics::TCP_OFFSET))
+            .translation
+            .vector;
+            super::kitchen::step(&mut self.physics, spec, k, &items, &tcp, self.time, DT);
+        }
         self.physics.step();
         self.time += DT;
         self.steps += 1;
+    }
+
+    /// Moves the mobile base (and the arm on it) to `(x, y, yaw)`.
+    pub fn set_base(&mut self, pose: [f64; 3]) {
+        let (Some(k), Some(spec)) = (&mut self.kitchen, &self.scene.kitchen) else { return };
+        k.base = pose;
+        let iso = super::kitchen::base_iso(pose, spec.base.mount_height);
+        if let Some(b) = k.root.and_then(|r| self.physics.bodies.get_mut(r)) {
+            b.set_position(from_iso(&iso), true);
+        }
+    }
+
+    /// The arm mount's pose (identity on a tabletop).
+    pub fn base_pose(&self) -> Isometry3<f64> {
+        match (&self.kitchen, &self.scene.kitchen) {
+            (Some(k), Some(spec)) => super::kitchen::base_iso(k.base, spec.base.mount_height),
+            _ => Isometry3::identity(),
+        }
+    }
+
+    /// A fixture's joint value (rad or m).
+    pub fn fixture_value(&self, name: &str) -> Option<f64> {
+        let spec = self.scene.kitchen.as_ref()?.fixture(name)?;
+        let fb = self.kitchen.as_ref()?.fixtures.get(name)?;
+        Some(super::kitchen::fixture_value(&self.physics, spec, fb))
+    }
+
+    /// Whether both fingers touch a fixture's handle.
+    pub fn fingers_touch_handle(&self, fixture: &str) -> bool {
+        let Some(fb) = self.kitchen.as_ref().and_then(|k| k.fixtures.get(fixture)) else {
+            return false;
+        };
+        !self.robot.finger_colliders.is_empty()
+            && self.robot.finger_colliders.iter().all(|&f| {
+                self.physics
+                    .contact_pair(f, fb.handle_collider)
+                    .map(|p| p.has_any_active_contact())
+                    .unwrap_or(false)
+            })
+    }
+
+    /// Couples the hand to a fixture's handle if both fingers touch it (see
+    /// [`super::kitchen::step`]: the joint's motor then pulls the handle to the hand).
+    pub fn grasp_fixture(&mut self, fixture: &str) -> bool {
+        if !self.fingers_touch_handle(fixture) {
+            return false;
+        }
+        let Some(k) = &mut self.kitchen else { return false };
+        k.grasped = Some(fixture.to_string());
+        k.fixtures.values_mut().for_each(|f| f.in_detent = None);
+        true
+    }
+
+    /// Lets go of the grasped fixture.
+    pub fn release_fixture(&mut self) -> Option<String> {
+        let k = self.kitchen.as_mut()?;
+        k.fixtures.values_mut().for_each(|f| f.in_detent = None);
+        k.grasped.take()
+    }
+
+    /// Clips a tool item onto the hand's tool mount (it follows the hand, fingers free).
+    pub fn mount_tool(&mut self, item: &str) -> bool {
+        let hand = self.robot.hand_pose(&self.physics);
+        let Some(c) = self.cubes.get(item) else { return false };
+        let Some(k) = &mut self.kitchen else { return false };
+        let Some(b) = self.physics.bodies.get_mut(c.body) else { return false };
+        // On the back of the hand, 6 cm out along its x axis.
+        let mount = hand * Pose::from_translation(Vector::new(0.06, 0.0, 0.02));
+        b.set_body_type(RigidBodyType::KinematicPositionBased, true);
+        b.set_position(mount, true);
+        k.tool = Some(item.to_string());
+        true
+    }
+
+    /// Removes a bottle's cap (the opener levers it off): its fixed joint goes, it drops.
+    pub fn uncap(&mut self, item: &str) -> bool {
+        let Some(k) = &mut self.kitchen else { return false };
+        let Some((cap, jh)) = k.caps.remove(item) else { return false };
+        self.physics.remove_impulse_joint(jh);
+        if let Some(b) = self.physics.bodies.get_mut(cap) {
+            b.set_linvel(Vector::new(0.3, 0.0, 0.5), true);
+        }
+        k.loose_caps.insert(item.to_string(), cap);
+        true
     }
 
     /// World pose of a cube.

@@ -1,0 +1,436 @@
+//! Skills of the household domains in the kitchen scene: base drives with a reach check,
+//! opening and closing fixtures by their handles along the joint's path (differential IK at
+//! every 10 ms sample), pressing buttons, picking items from surfaces and out of appliances
+//! and placing them on surfaces and into appliances, the opener on the tool mount, filling at
+//! the tap, waiting for appliances. Tabletop skills are passed on to [`super::skills`].
+//!
+//! Arguments are resolved through the domain's binding: the last argument bound to a
+//! station is the drive's goal, the first bound to an item is the item, the first with the
+//! entry's part (`door` by default) is the fixture, the last bound to a surface or a volume
+//! is where a held item goes.
+
+use super::kinematics::{self, looking};
+use super::kitchen::{handle_grasp, vec3, JointKind, KitchenSpec};
+use super::skills::{
+    ik, joint_move, min_jerk, ActionEntry, Compiled, Segment, SkillKind, SkillParams, SAMPLE_DT,
+};
+use super::world::SimWorld;
+use crate::validate::PlanStep;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+/// How far in front of a handle or an item the hand waits before moving in (m).
+const STANDOFF: f64 = 0.10;
+
+/// Differential IK along a path: continue from the last configuration, no random restarts
+/// (a restart could jump to another arm configuration mid-path), millimetre tolerance.
+fn follow_ik(
+    target: &Isometry3<f64>,
+    seed: &kinematics::JointVector,
+    what: &str,
+) -> Result<kinematics::JointVector, String> {
+    let opts = kinematics::IkOptions {
+        pos_tol: 3e-3,
+        rot_tol: 3e-2,
+        max_iters: 300,
+        restarts: 0,
+        ..kinematics::IkOptions::default()
+    };
+    kinematics::solve_ik(target, seed, &opts).map(|s| s.q).map_err(|e| format!("{what}: {e}"))
+}
+
+/// A straight-line TCP move (min-jerk timed) solved by differential IK at every sample.
+fn line(
+    seed: &kinematics::JointVector,
+    to: &Isometry3<f64>,
+    speed: f64,
+    label: &'static str,
+) -> Result<(Segment, kinematics::JointVector), String> {
+    let from = kinematics::tcp_pose(seed);
+    let dist = (to.translation.vector - from.translation.vector).norm();
+    let t = (1.875 * dist / speed).max(0.3);
+    let n = (t / SAMPLE_DT).ceil() as usize;
+    let mut q = *seed;
+    let mut samples = vec![q];
+    for k in 1..=n {
+        let s = min_jerk(k as f64 / n as f64);
+        let p = from.translation.vector.lerp(&to.translation.vector, s);
+        let r = from.rotation.slerp(&to.rotation, s);
+        q = follow_ik(&Isometry3::from_parts(Translation3::from(p), r), &q, label)?;
+        samples.push(q);
+    }
+    Ok((Segment::Arm { samples, dt: SAMPLE_DT, label }, q))
+}
+
+/// Compiles a step (household or tabletop skill).
+pub fn compile(
+    kind: SkillKind,
+    entry: Option<&ActionEntry>,
+    step: &PlanStep,
+    world: &SimWorld,
+    p: &SkillParams,
+) -> Result<Compiled, String> {
+    if matches!(
+        kind,
+        SkillKind::Pick
+            | SkillKind::Place
+            | SkillKind::Rotate
+            | SkillKind::Inspect
+            | SkillKind::Perceive
+    ) {
+        return super::skills::compile(kind, step, world, p);
+    }
+    let spec = world.scene.kitchen.as_ref().ok_or("this skill needs a kitchen scene")?;
+    let b = world.binding.as_ref().ok_or("this skill needs the domain's scene binding")?;
+    let base = world.base_pose();
+    let q0 = world.robot.arm_target();
+    let carry = spec.base.carry;
+    let mut out = Compiled::default();
+    // World pose → arm IK in the mount frame.
+    let local = |pose: &Isometry3<f64>| base.inverse() * pose;
+    let item_of = || step.args.iter().find_map(|a| b.items.get(a).map(|i| (a.clone(), i.clone())));
+    match kind {
+        SkillKind::Drive => {
+            let (loc, station) = step
+                .args
+                .iter()
+                .rev()
+                .find_map(|a| {
+                    b.stations.get(a).and_then(|s| s.first()).map(|s| (a.clone(), s.clone()))
+                })
+                .ok_or_else(|| format!("no argument of {step} is a location with a station"))?;
+            let st = spec.station(&station).ok_or("unknown station")?;
+            let from = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
+            let d = ((st.pose[0] - from[0]).powi(2) + (st.pose[1] - from[1]).powi(2)).sqrt();
+            let yaw = super::kitchen::angle_diff(st.pose[2], from[2]).abs();
+            let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
+            out.segments.push(joint_move(&q0, &carry, p.joint_speed_fraction, "carry pose"));
+            out.segments.push(Segment::Base { from, to: st.pose, duration: t });
+            // The arm's reach from the station, checked now (before driving).
+            let at = super::kitchen::base_iso(st.pose, spec.base.mount_height);
+            for r in &st.reach {
+                let target = reach_target(spec, world, r, &st.pose)
+                    .ok_or_else(|| format!("station {station}: {r} has no position"))?;
+                ik(&(at.inverse() * target), &carry, &format!("reach {r} from {loc}"))?;
+            }
+            out.notes.push(format!(
+                "drive to {loc} ({:.2} m, {:.0}°); reach checked: {}",
+                d,
+                yaw.to_degrees(),
+                if st.reach.is_empty() { "-".to_string() } else { st.reach.join(", ") }
+            ));
+        }
+        SkillKind::Open | SkillKind::Close | SkillKind::Press => {
+            let fixture = match entry.and_then(|e| e.fixture()) {
+                Some(f) => f.to_string(),
+                None => {
+                    let role = entry.and_then(|e| e.part()).unwrap_or(match kind {
+                        SkillKind::Press => "button",
+                        _ => "door",
+                    });
+                    step.args
+                        .iter()
+                        .find_map(|a| b.part(a, role).map(str::to_string))
+                        .ok_or_else(|| format!("no argument of {step} has a {role}"))?
+                }
+            };
+            let f = spec.fixture(&fixture).ok_or_else(|| format!("no fixture {fixture}"))?;
+            let now = world.fixture_value(&fixture).unwrap_or(0.0);
+            let goal = match kind {
+                SkillKind::Open => f.open_value,
+                SkillKind::Close => 0.0,
+                _ => f.open_value,
+            };
+            let grasp = handle_grasp(f, now);
+            let approach = grasp.rotation * Vector3::z();
+            let pre = Isometry3::from_parts(
+                Translation3::from(grasp.translation.vector - approach * STANDOFF),
+                grasp.rotation,
+            );
+            // Seed the approach with a solution for the middle of the path, so the arm starts
+            // in a configuration branch that covers the whole path.
+            let turn = if super::kitchen::bar_handle(f) { 0.4 } else { 1.0 };
+            let mid = super::kitchen::follow_pose(f, now, (now + goal) / 2.0, turn);
+            let seed = ik(&local(&mid), &q0, "middle of the path").unwrap_or(q0);
+            let q_pre = ik(&local(&pre), &seed, "handle approach")?;
+            out.segments
+                .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
+            out.segments.push(joint_move(&q0, &q_pre, p.joint_speed_fraction, "to the handle"));
+            if kind == SkillKind::Press {
+                // Push the button in past its travel with closed fingers, then back off.
+                out.segments[0] = Segment::Gripper { position: 0.0, duration: p.gripper_time };
+                let pushed = Isometry3::from_parts(
+                    Translation3::from(
+                        grasp.translation.vector + approach * (f.open_value + 0.004),
+                    ),
+                    grasp.rotation,
+                );
+                let (push, q_push) = line(&q_pre, &local(&pushed), 0.05, "press")?;
+                out.segments.push(push);
+                out.segments.push(Segment::Dwell { duration: 0.3 });
+                let (back, q_back) = line(&q_push, &local(&pre), 0.1, "release")?;
+                out.segments.push(back);
+                out.segments.push(joint_move(
+                    &q_back,
+                    &carry,
+                    p.joint_speed_fraction,
+                    "carry pose",
+                ));
+                out.notes.push(format!("pressed {fixture}"));
+                return Ok(out);
+            }
+            let (inward, q_grasp) = line(&q_pre, &local(&grasp), 0.1, "onto the handle")?;
+            out.segments.push(inward);
+            out.segments.push(Segment::Gripper { position: 0.0, duration: p.gripper_time });
+            out.segments.push(Segment::GraspFixture { fixture: fixture.clone() });
+            // Follow the joint's path with IK at every sample.
+            let span = (goal - now).abs();
+            let speed = match f.joint {
+                JointKind::Revolute => 0.6,
+                JointKind::Prismatic => 0.15,
+            };
+            let t = (1.875 * span / speed).max(0.5);
+            let n = (t / SAMPLE_DT).ceil() as usize;
+            let mut q = q_grasp;
+            let mut samples = vec![q];
+            for k in 1..=n {
+                let v = now + (goal - now) * min_jerk(k as f64 / n as f64);
+                let pose = super::kitchen::follow_pose(f, now, v, turn);
+                q = follow_ik(&local(&pose), &q, &format!("follow {fixture} at {v:.2}"))?;
+                samples.push(q);
+            }
+            out.segments.push(Segment::Arm { samples, dt: SAMPLE_DT, label: "follow the joint" });
+            out.segments.push(Segment::Dwell { duration: 0.2 });
+            out.segments.push(Segment::ReleaseFixture);
+            out.segments
+                .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
+            let end = super::kitchen::follow_pose(f, now, goal, turn);
+            let out_dir = handle_grasp(f, goal).rotation * Vector3::z();
+            let back = Isometry3::from_parts(
+                Translation3::from(end.translation.vector - out_dir * STANDOFF),
+                end.rotation,
+            );
+            let (retreat, q_back) = line(&q, &local(&back), 0.1, "off the handle")?;
+            out.segments.push(retreat);
+            out.segments.push(joint_move(&q_back, &carry, p.joint_speed_fraction, "carry pose"));
+            out.notes.push(format!(
+                "{fixture}: {:.2} → {:.2} {}",
+                now,
+                goal,
+                if f.joint == JointKind::Revolute { "rad" } else { "m" }
+            ));
+        }
+        SkillKind::PickItem | SkillKind::MountTool => {
+            let (obj, item) =
+                item_of().ok_or_else(|| format!("no argument of {step} is an item"))?;
+            if world.attached.is_some() && kind == SkillKind::PickItem {
+                return Err("the fingers already hold something".into());
+            }
+            let it = spec.item(&item).ok_or("unknown item")?;
+            let c = world.cube_pose(&item).ok_or("item has no body")?.translation.vector;
+            let dir = facing(world);
+            let grip_z = c.z - it.height / 2.0 + (it.height * 0.5).min(0.06);
+            let at = Vector3::new(c.x, c.y, grip_z);
+            let rot = looking(&dir);
+            let grasp = Isometry3::from_parts(Translation3::from(at), rot);
+            let pre =
+                Isometry3::from_parts(Translation3::from(at - dir * (STANDOFF + it.radius)), rot);
+            let q_pre = ik(&local(&pre), &q0, "pre-grasp")?;
+            out.segments
+                .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
+            out.segments.push(joint_move(&q0, &q_pre, p.joint_speed_fraction, "pre-grasp"));
+            let (inward, q_g) = line(&q_pre, &local(&grasp), 0.1, "to the item")?;
+            out.segments.push(inward);
+            let lift_by = 0.03;
+            let lifted =
+                Isometry3::from_parts(Translation3::from(at + Vector3::z() * lift_by), rot);
+            let back = Isometry3::from_parts(
+                Translation3::from(at + Vector3::z() * lift_by - dir * (STANDOFF + 0.1)),
+                rot,
+            );
+            if kind == SkillKind::MountTool {
+                out.segments.push(Segment::Dwell { duration: 0.3 });
+                out.segments.push(Segment::MountTool { item: item.clone() });
+                let (retreat, q_b) = line(&q_g, &local(&back), 0.1, "back")?;
+                out.segments.push(retreat);
+                out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
+                out.notes.push(format!("{obj} clipped onto the tool mount"));
+                return Ok(out);
+            }
+            out.segments
+                .push(Segment::Gripper { position: p.finger_closed, duration: p.gripper_time });
+            out.segments.push(Segment::Attach { cube: item.clone() });
+            let (up, q_up) = line(&q_g, &local(&lifted), 0.05, "lift")?;
+            out.segments.push(up);
+            let (retreat, q_b) = line(&q_up, &local(&back), 0.1, "back out")?;
+            out.segments.push(retreat);
+            out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
+        }
+        SkillKind::PlaceItem | SkillKind::PutIn => {
+            let (obj, item) =
+                item_of().ok_or_else(|| format!("no argument of {step} is an item"))?;
+            let it = spec.item(&item).ok_or("unknown item")?;
+            let (floor, slots): (f64, Vec<[f64; 2]>) = if kind == SkillKind::PutIn {
+                let v = step
+                    .args
+                    .iter()
+                    .rev()
+                    .find_map(|a| b.part(a, "volume"))
+                    .and_then(|v| spec.volume(v))
+                    .ok_or_else(|| format!("no argument of {step} has a volume"))?;
+                (v.center[2] - v.half_extents[2], v.slots.clone())
+            } else {
+                let s = step
+                    .args
+                    .iter()
+                    .rev()
+                    .find_map(|a| b.surfaces.get(a))
+                    .and_then(|s| spec.surface(s))
+                    .ok_or_else(|| format!("no argument of {step} is a location with a surface"))?;
+                (s.height, s.slots.clone())
+            };
+            let slot = free_slot(world, &item, &slots).ok_or("no free place to put it")?;
+            let offset = world
+                .cube_pose(&item)
+                .filter(|_| world.attached.is_some())
+                .map(|cp| cp.translation.vector - world.tcp_pose().translation.vector)
+                .unwrap_or_else(Vector3::zeros);
+            let dir = facing(world);
+            let rot = looking(&dir);
+            let centre = Vector3::new(slot[0], slot[1], floor + it.height / 2.0 + 0.005);
+            let at = centre - offset;
+            let above = at + Vector3::z() * 0.03;
+            let pre = Isometry3::from_parts(Translation3::from(above - dir * 0.15), rot);
+            let q_pre = ik(&local(&pre), &q0, "approach")?;
+            out.segments.push(joint_move(&q0, &q_pre, p.joint_speed_fraction, "approach"));
+            let (inward, q_in) = line(
+                &q_pre,
+                &local(&Isometry3::from_parts(Translation3::from(above), rot)),
+                0.1,
+                "in",
+            )?;
+            out.segments.push(inward);
+            let (down, q_d) = line(
+                &q_in,
+                &local(&Isometry3::from_parts(Translation3::from(at), rot)),
+                0.05,
+                "down",
+            )?;
+            out.segments.push(down);
+            out.segments.push(Segment::Release);
+            out.segments
+                .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
+            let back = Isometry3::from_parts(Translation3::from(at - dir * (STANDOFF + 0.12)), rot);
+            let (retreat, q_b) = line(&q_d, &local(&back), 0.1, "back out")?;
+            out.segments.push(retreat);
+            out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
+            out.notes.push(format!("{obj} put at ({:.2}, {:.2})", slot[0], slot[1]));
+        }
+        SkillKind::OpenBottle => {
+            let (obj, item) =
+                item_of().ok_or_else(|| format!("no argument of {step} is an item"))?;
+            let tool = world.kitchen.as_ref().and_then(|k| k.tool.clone());
+            if tool.is_none() {
+                return Err("no opener on the tool mount".into());
+            }
+            if world.attached.as_ref().map(|a| a.cube.as_str()) != Some(item.as_str()) {
+                return Err(format!("{obj} is not in the fingers"));
+            }
+            // Tilt the wrist so the mounted opener's head meets the cap, lever, come back.
+            let mut tilted = carry;
+            tilted[6] = (carry[6] - 0.8).max(kinematics::Q_MIN[6]);
+            out.segments.push(joint_move(&q0, &tilted, p.joint_speed_fraction, "opener to cap"));
+            out.segments.push(Segment::Dwell { duration: 0.5 });
+            out.segments.push(Segment::Uncap { item: item.clone() });
+            out.segments.push(joint_move(&tilted, &carry, p.joint_speed_fraction, "carry pose"));
+            out.notes.push(format!("{obj}: cap levered off"));
+        }
+        SkillKind::Fill => {
+            let (obj, item) =
+                item_of().ok_or_else(|| format!("no argument of {step} is an item"))?;
+            let tap = step
+                .args
+                .iter()
+                .find_map(|a| b.part(a, "tap"))
+                .and_then(|t| spec.tap(t))
+                .ok_or_else(|| format!("no argument of {step} is a tap"))?;
+            let it = spec.item(&item).ok_or("unknown item")?;
+            if world.attached.as_ref().map(|a| a.cube.as_str()) != Some(item.as_str()) {
+                return Err(format!("{obj} is not in the fingers"));
+            }
+            let offset = world
+                .cube_pose(&item)
+                .map(|cp| cp.translation.vector - world.tcp_pose().translation.vector)
+                .unwrap_or_else(Vector3::zeros);
+            let spout = vec3(tap.spout);
+            let centre = Vector3::new(spout.x, spout.y, spout.z - 0.04 - it.height / 2.0);
+            let rot = world.tcp_pose().rotation;
+            let under = Isometry3::from_parts(Translation3::from(centre - offset), rot);
+            let q_u = ik(&local(&under), &q0, "under the spout")?;
+            out.segments.push(joint_move(&q0, &q_u, p.joint_speed_fraction, "under the spout"));
+            let need = it.capacity_l.unwrap_or(0.0) / tap.flow_lps.max(1e-6);
+            out.segments.push(Segment::Dwell { duration: need + 0.5 });
+            out.segments.push(joint_move(&q_u, &carry, p.joint_speed_fraction, "carry pose"));
+            out.notes.push(format!("{obj} under {} for {:.1} s", tap.name, need + 0.5));
+        }
+        SkillKind::Wait => {
+            let max = entry.and_then(|e| e.duration()).unwrap_or(30.0);
+            match step.args.iter().find_map(|a| b.part(a, "appliance")) {
+                Some(a) => {
+                    out.segments.push(Segment::WaitAppliance { appliance: a.to_string(), max })
+                }
+                None => out.segments.push(Segment::Dwell { duration: max }),
+            }
+        }
+        _ => return Err(format!("{kind:?} is not a household skill")),
+    }
+    Ok(out)
+}
+
+/// The horizontal direction the base faces.
+fn facing(world: &SimWorld) -> Vector3<f64> {
+    let yaw = world.kitchen.as_ref().map(|k| k.base[2]).unwrap_or(0.0);
+    Vector3::new(yaw.cos(), yaw.sin(), 0.0)
+}
+
+/// The first slot with no other item within 8 cm.
+fn free_slot(world: &SimWorld, item: &str, slots: &[[f64; 2]]) -> Option<[f64; 2]> {
+    slots.iter().copied().find(|s| {
+        world.cubes.keys().filter(|n| n.as_str() != item).all(|n| {
+            world
+                .cube_pose(n)
+                .map(|p| {
+                    let v = p.translation.vector;
+                    ((v.x - s[0]).powi(2) + (v.y - s[1]).powi(2)).sqrt() > 0.08
+                })
+                .unwrap_or(true)
+        })
+    })
+}
+
+/// A pre-grasp-like pose for a reach check.
+fn reach_target(
+    spec: &KitchenSpec,
+    world: &SimWorld,
+    name: &str,
+    station: &[f64; 3],
+) -> Option<Isometry3<f64>> {
+    let dir = Vector3::new(station[2].cos(), station[2].sin(), 0.0);
+    let rot: UnitQuaternion<f64> = looking(&dir);
+    if let Some(f) = spec.fixture(name) {
+        let g = handle_grasp(f, world.fixture_value(name).unwrap_or(0.0));
+        return Some(g);
+    }
+    let p = if let Some(it) = spec.item(name) {
+        let c = world.cube_pose(name)?.translation.vector;
+        Vector3::new(c.x, c.y, c.z - it.height / 2.0 + (it.height * 0.5).min(0.06))
+    } else if let Some(s) = spec.surface(name) {
+        let slot = s.slots.first()?;
+        Vector3::new(slot[0], slot[1], s.height + 0.06)
+    } else if let Some(v) = spec.volume(name) {
+        let slot = v.slots.first()?;
+        Vector3::new(slot[0], slot[1], v.center[2] - v.half_extents[2] + 0.05)
+    } else {
+        return None;
+    };
+    Some(Isometry3::from_parts(Translation3::from(p - dir * 0.05), rot))
+}
