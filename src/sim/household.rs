@@ -204,14 +204,23 @@ pub fn compile(
             out.segments
                 .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
             let end = super::kitchen::follow_pose(f, now, goal, turn);
-            let out_dir = handle_grasp(f, goal).rotation * Vector3::z();
+            // Back out along the hand's own approach axis, so the open fingers slide off the bar.
+            let out_dir = end.rotation * Vector3::z();
             let back = Isometry3::from_parts(
                 Translation3::from(end.translation.vector - out_dir * STANDOFF),
                 end.rotation,
             );
             let (retreat, q_back) = line(&q, &local(&back), 0.1, "off the handle")?;
             out.segments.push(retreat);
-            out.segments.push(joint_move(&q_back, &carry, p.joint_speed_fraction, "carry pose"));
+            // Then straight back toward the base, clear of the door's swing, before the arm
+            // folds to its carry pose.
+            let clear = Isometry3::from_parts(
+                Translation3::from(back.translation.vector - facing(world) * 0.25),
+                back.rotation,
+            );
+            let (away, q_clear) = line(&q_back, &local(&clear), 0.15, "clear of the fixture")?;
+            out.segments.push(away);
+            out.segments.push(joint_move(&q_clear, &carry, p.joint_speed_fraction, "carry pose"));
             out.notes.push(format!(
                 "{fixture}: {:.2} → {:.2} {}",
                 now,

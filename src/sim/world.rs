@@ -308,6 +308,12 @@ impl SimWorld {
         b.set_body_type(RigidBodyType::KinematicPositionBased, true);
         b.set_position(mount, true);
         k.tool = Some(item.to_string());
+        // On the mount it is part of the hand's outline, which (like the arm's links) does
+        // not collide with the scene.
+        let collider = c.collider;
+        if let Some(col) = self.physics.colliders.get_mut(collider) {
+            col.set_collision_groups(InteractionGroups::none());
+        }
         true
     }
 
