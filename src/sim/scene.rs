@@ -15,7 +15,7 @@ pub const CUBE_TABLETOP_TOML: &str = include_str!("../../assets/scenes/cube-tabl
 pub const PANDA_URDF: &str = include_str!("../../assets/panda/panda.urdf");
 
 /// A fixed box: the table top.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct BoxSpec {
     pub center: [f64; 3],
     pub half_extents: [f64; 3],
@@ -78,7 +78,8 @@ pub fn face_key_normal(key: &str) -> Option<[f64; 3]> {
 }
 
 /// Which predicates perception emits, and its tolerances.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct PerceptionSpec {
     /// `(on-platform ?cube ?platform)`.
     pub on_platform: String,
@@ -123,9 +124,13 @@ pub struct Scene {
     pub start: [f64; 7],
     /// Finger start position (m, each).
     pub finger_start: f64,
+    #[serde(default)]
     pub table: BoxSpec,
+    #[serde(default)]
     pub platforms: Vec<PlatformSpec>,
+    #[serde(default)]
     pub cubes: Vec<CubeSpec>,
+    #[serde(default)]
     pub perception: PerceptionSpec,
     /// Cameras (`[[cameras]]`); a scene without any gets [`default_cameras`].
     #[serde(default)]
@@ -133,6 +138,15 @@ pub struct Scene {
     /// Colours the renderer paints and the pixel reader segments by.
     #[serde(default)]
     pub appearance: Appearance,
+    /// The articulated kitchen: mobile base, furniture, fixtures, items (absent for tabletops).
+    #[serde(default)]
+    pub kitchen: Option<super::kitchen::KitchenSpec>,
+    /// Fixture start values (rad or m) other than 0, set by `--randomize`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub fixture_start: BTreeMap<String, f64>,
+    /// Item start yaws (rad), set by `--randomize`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub item_yaw: BTreeMap<String, f64>,
 }
 
 impl Scene {
@@ -185,6 +199,9 @@ impl Scene {
             |message: String| SimError::Data { what: format!("scene {}", self.name), message };
         for cam in &self.cameras {
             cam.check()?;
+        }
+        if let Some(k) = &self.kitchen {
+            k.check().map_err(bad)?;
         }
         for c in &self.cubes {
             let Some(p) = self.platform(&c.platform) else {
