@@ -15,7 +15,7 @@ use super::skills::SkillTable;
 use super::world::SimWorld;
 use super::SimError;
 use crate::pddl::{Domain, Problem};
-use crate::validate::PlanStep;
+use crate::validate::{Plan, PlanStep};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -111,7 +111,7 @@ pub struct ReplanRecord {
     /// The failed kernel facts.
     pub mismatch: Vec<String>,
     /// The new, validated plan (empty when the planner found none).
-    pub plan: Vec<String>,
+    pub plan: Plan,
     /// The planner's status.
     pub status: String,
 }
@@ -126,10 +126,12 @@ pub struct TaskReport {
     pub goal: Vec<String>,
     /// The final perceived facts.
     pub perceived: Vec<String>,
+    /// The final joint value of every fixture (rad or m), as perceived.
+    pub fixtures: std::collections::BTreeMap<String, f64>,
     pub steps: Vec<StepRecord>,
     pub replans: Vec<ReplanRecord>,
     /// The given plan.
-    pub plan: Vec<String>,
+    pub plan: Plan,
     /// What failed, in words (absent on completion).
     pub failure: Option<String>,
     /// The last kernel checked (the goal's on completion).
@@ -153,9 +155,10 @@ impl TaskReport {
             goal_held: None,
             goal: goal_atoms(problem),
             perceived: Vec::new(),
+            fixtures: Default::default(),
             steps: Vec::new(),
             replans: Vec::new(),
-            plan: plan.iter().map(|s| s.to_string()).collect(),
+            plan: Plan::new(plan.to_vec()),
             failure: Some(failure),
             last_check: KernelCheck::default(),
             sim_s: 0.0,
@@ -276,7 +279,7 @@ pub fn run_task(
             failed_plan: attempt,
             before_step: step,
             mismatch: missing.clone(),
-            plan: if solved { found.plan_strings() } else { Vec::new() },
+            plan: if solved { found.plan.clone() } else { Plan::default() },
             status: found.status.as_str().to_string(),
         };
         if let Some(l) = log {
@@ -286,7 +289,7 @@ pub fn run_task(
                 sim_time: world.time,
                 facts: report.final_facts.clone(),
                 missing: missing.clone(),
-                notes: record.plan.clone(),
+                notes: record.plan.lines(),
                 ..PlanEvent::default()
             })?;
         }
@@ -304,7 +307,7 @@ pub fn run_task(
             );
             break (RunOutcome::Mismatch, Some(why), report.last_check);
         }
-        steps_now = found.plan;
+        steps_now = found.plan.into_steps();
         current = next;
         attempt += 1;
     };
@@ -340,9 +343,19 @@ pub fn run_task(
         goal_held,
         goal,
         perceived: perceived.clone(),
+        fixtures: world
+            .kitchen
+            .as_ref()
+            .map(|k| {
+                k.fixtures
+                    .keys()
+                    .filter_map(|n| world.fixture_value(n).map(|v| (n.clone(), v)))
+                    .collect()
+            })
+            .unwrap_or_default(),
         steps: records,
         replans,
-        plan: plan.iter().map(|s| s.to_string()).collect(),
+        plan: Plan::new(plan.to_vec()),
         failure,
         last_check,
         sim_s,
@@ -379,7 +392,7 @@ pub fn spawn_task(
     mut world: SimWorld,
     domain: Domain,
     problem: Problem,
-    plan: Vec<PlanStep>,
+    plan: Plan,
     skills: SkillTable,
     cfg: RunConfig,
     cancel: CancelToken,
