@@ -1076,9 +1076,8 @@ fn pty_bare_cogent_leaves_the_checkout_clean() {
     p.wait_for("Review: commonsense feedback");
     p.send("a");
     p.wait_for("✓ validated");
-    // No simulator scene binds the beer domain: the Plan screen says so, and s is refused.
-    p.wait_for("no simulator scene binds the beer domain");
-    p.send("s");
+    // The kitchen binds the beer domain: the Plan screen offers the simulator (not run here).
+    p.wait_for("s executes the plan in the simulator");
     p.send("8");
     p.wait_for("Sim");
     p.send("4");
@@ -1587,4 +1586,36 @@ fn pty_camera_accept_all_goal_and_plan() {
         .plan
         .iter()
         .any(|s| s.to_string().contains("(place cube-a platform-b)")));
+}
+
+/// In the kitchen the canvas shows the furniture, the doors at their live angles (the fridge
+/// door swings as the sim reports it) and the mobile base with the arm's reach where it stands.
+#[test]
+fn sim_panel_kitchen_from_above() {
+    let binding = cogent::sim::Binding::for_domain("beer").expect("bindings").expect("beer bound");
+    let world = cogent::sim::SimWorld::new(binding.scene().expect("kitchen")).expect("world");
+    let layout = cogent::tui::topdown::TopDown::of_world(&world);
+    assert!(layout.furniture.iter().any(|f| f.name == "counter"), "{:?}", layout.furniture);
+    let door = layout.fixtures.iter().find(|f| f.name == "fridge-door").expect("fridge door");
+    let closed = door.corners();
+    let mut m = approved();
+    update(&mut m, key('s'));
+    update(&mut m, Msg::Sim(SimUpdate::Started { mcap_path: None }));
+    update(&mut m, Msg::Sim(SimUpdate::Layout(layout.clone())));
+    update(&mut m, Msg::Sim(SimUpdate::Sample(sim_sample(0.0))));
+    let base = [-1.2, 0.1, std::f64::consts::FRAC_PI_2];
+    update(
+        &mut m,
+        Msg::Sim(SimUpdate::Fixtures { base, values: vec![("fridge-door".into(), 1.1)] }),
+    );
+    let shown = m.sim.layout.as_ref().expect("layout");
+    assert_eq!(shown.base, base);
+    let open = shown.fixtures.iter().find(|f| f.name == "fridge-door").expect("door");
+    assert_eq!(open.value, 1.1);
+    let moved = open.corners().iter().zip(&closed).any(|(a, b)| (a[0] - b[0]).abs() > 0.1);
+    assert!(moved, "the open door's panel is drawn elsewhere than the closed one");
+    update(&mut m, key('8'));
+    let t = render(&m, 120, 40).backend().to_string();
+    assert!(t.contains(&format!("{} from above", layout.scene)), "{t}");
+    snap("sim_kitchen_120x40", &m, 120, 40);
 }

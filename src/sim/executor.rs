@@ -107,6 +107,9 @@ pub enum SimEvent {
         velocity: Vec<f64>,
         effort: Vec<f64>,
     },
+    /// Where the mobile base stands `(x, y, yaw)` and each fixture's joint value (rad or m),
+    /// with every `Joints` of a kitchen scene.
+    Fixtures { base: [f64; 3], values: Vec<(String, f64)> },
     /// The current action and its progress in `[0, 1]`.
     Progress { index: usize, step: String, progress: f64, sim_time: f64, real_time_factor: f64 },
     /// A kernel was checked before step `index` (`index == n`: the goal).
@@ -197,6 +200,14 @@ impl Ctx<'_> {
                     velocity: st.velocity,
                     effort: st.effort,
                 });
+                if let (Some(k), Some(spec)) = (&world.kitchen, &world.scene.kitchen) {
+                    let values = spec
+                        .fixtures
+                        .iter()
+                        .filter_map(|f| world.fixture_value(&f.name).map(|v| (f.name.clone(), v)))
+                        .collect();
+                    (self.sink)(SimEvent::Fixtures { base: k.base, values });
+                }
                 (self.sink)(SimEvent::Progress {
                     index: self.index,
                     step: self.step_text.clone(),

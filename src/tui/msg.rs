@@ -63,6 +63,11 @@ pub enum SimUpdate {
     },
     /// The scene from above, as the run starts.
     Layout(super::topdown::TopDown),
+    /// The mobile base `(x, y, yaw)` and the fixtures' joint values now (kitchen scenes).
+    Fixtures {
+        base: [f64; 3],
+        values: Vec<(String, f64)>,
+    },
     /// A kernel was checked before step `index`, or the goal's (`goal`) after the last step.
     Checked {
         index: usize,

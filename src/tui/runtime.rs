@@ -614,10 +614,20 @@ fn solve(
         .map_err(|e| e.to_string())
 }
 
-/// Why the bundled simulator scene cannot execute `plan`: an action its skill table does not
-/// bind. `None` when every step has a skill.
+/// Why the domain's bound simulator scene cannot execute `plan`: no scene binds the domain, or
+/// an action its skill table does not have. `None` when every step has a skill.
 fn sim_unbound(domain: &str, plan: &Plan) -> Option<String> {
-    let skills = match crate::sim::SkillTable::cube_black_dot() {
+    let binding = match crate::sim::Binding::for_domain(domain) {
+        Ok(Some(b)) => b,
+        Ok(None) => {
+            return Some(format!(
+                "no simulator scene binds the {domain} domain (bound: {}), so s is not offered",
+                crate::sim::Binding::domains().unwrap_or_default().join(", ")
+            ))
+        }
+        Err(e) => return Some(format!("the simulator's scene bindings: {e}")),
+    };
+    let skills = match binding.skills() {
         Ok(s) => s,
         Err(e) => return Some(format!("the simulator's skill table: {e}")),
     };
@@ -625,7 +635,8 @@ fn sim_unbound(domain: &str, plan: &Plan) -> Option<String> {
         .iter()
         .find_map(|step| skills.skill(&step.action).is_none().then(|| step.action.clone()))?;
     Some(format!(
-        "no simulator scene binds the {domain} domain (no skill for `{missing}`), so s is not offered"
+        "the {} scene has no skill for `{missing}` of the {domain} domain, so s is not offered",
+        binding.scene
     ))
 }
 
@@ -673,6 +684,9 @@ fn simulate(
     for ev in rx {
         match ev {
             SimEvent::Started { steps } => plan_len = steps.len(),
+            SimEvent::Fixtures { base, values } => {
+                let _ = tx.send(Msg::Sim(SimUpdate::Fixtures { base, values }));
+            }
             SimEvent::Checked { index, check } => {
                 let held = check.checked.iter().filter(|c| c.held).count();
                 let _ = tx.send(Msg::Sim(SimUpdate::Checked {

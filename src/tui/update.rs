@@ -935,6 +935,11 @@ fn on_sim(model: &mut Model, u: SimUpdate) {
             sim.real_time_factor = s.real_time_factor;
         }
         SimUpdate::Layout(l) => sim.layout = Some(l),
+        SimUpdate::Fixtures { base, values } => {
+            if let Some(l) = sim.layout.as_mut() {
+                l.update(base, &values);
+            }
+        }
         SimUpdate::Checked { index, goal, held, checked, missing } => {
             sim.check = Some(KernelView { index, goal, held, checked, missing });
         }

@@ -1,6 +1,7 @@
-//! The sim panel's top-down view on a ratatui canvas: the table, the platforms and the cubes
-//! where the run started, the robot's base with the reach of its arm, and the arm itself from
-//! the live joint states (forward kinematics), the hand marked.
+//! The sim panel's top-down view on a ratatui canvas: the table and the furniture, the
+//! platforms and the cubes where the run started, the doors and drawers at their live joint
+//! values (green when open), the robot's base with the reach of its arm, and the arm itself
+//! from the live joint states (forward kinematics), the hand marked.
 
 use ratatui::layout::Rect;
 use ratatui::style::{Color, Stylize};
@@ -17,10 +18,9 @@ fn rect(r: &Rect2, color: Color) -> Rectangle {
     Rectangle { x: r.x0, y: r.y0, width: r.x1 - r.x0, height: r.y1 - r.y0, color }
 }
 
-/// The canvas maps x (forward, away from the base) to the screen's up and y (the base's left)
-/// to the screen's left, as an operator facing the robot from its front sees the table.
+/// A plan view: world x to the right, world y up.
 fn to_screen(x: f64, y: f64) -> (f64, f64) {
-    (-y, x)
+    (x, y)
 }
 
 pub fn draw(layout: &TopDown, sim: &SimState, area: Rect, frame: &mut Frame) {
@@ -28,13 +28,13 @@ pub fn draw(layout: &TopDown, sim: &SimState, area: Rect, frame: &mut Frame) {
     // Keep metres square: a cell is about twice as tall as it is wide.
     let inner_w = f64::from(area.width.saturating_sub(2).max(1));
     let inner_h = f64::from(area.height.saturating_sub(2).max(1)) * 2.0;
-    let (sx0, sx1) = (-b.y1, -b.y0);
-    let (sy0, sy1) = (b.x0, b.x1);
+    let (sx0, sx1) = (b.x0, b.x1);
+    let (sy0, sy1) = (b.y0, b.y1);
     let scale = ((sx1 - sx0) / inner_w).max((sy1 - sy0) / inner_h);
     let (cx, cy) = ((sx0 + sx1) / 2.0, (sy0 + sy1) / 2.0);
     let (hw, hh) = (scale * inner_w / 2.0, scale * inner_h / 2.0);
     let joints: Vec<f64> = sim.joints.iter().map(|j| j.position).collect();
-    let arm = arm_outline(&joints);
+    let arm = arm_outline(&joints, layout.base);
     let held = sim.action.as_deref().unwrap_or("");
     let canvas = Canvas::default()
         .block(block(format!("{} from above", layout.scene)))
@@ -43,11 +43,34 @@ pub fn draw(layout: &TopDown, sim: &SimState, area: Rect, frame: &mut Frame) {
         .y_bounds([cy - hh, cy + hh])
         .paint(|ctx| {
             let flip = |r: &Rect2| {
-                let (a, b) = to_screen(r.x0, r.y1);
-                let (c, d) = to_screen(r.x1, r.y0);
+                let (a, b) = to_screen(r.x0, r.y0);
+                let (c, d) = to_screen(r.x1, r.y1);
                 Rect2 { x0: a.min(c), y0: b.min(d), x1: a.max(c), y1: b.max(d) }
             };
-            ctx.draw(&rect(&flip(&layout.table), Color::DarkGray));
+            if layout.furniture.is_empty() {
+                ctx.draw(&rect(&flip(&layout.table), Color::DarkGray));
+            }
+            for f in &layout.furniture {
+                ctx.draw(&rect(&flip(&f.rect), Color::DarkGray));
+            }
+            for f in &layout.fixtures {
+                let c = f.corners();
+                let open = f.open_value.abs() > 0.0 && (f.value / f.open_value) > 0.5;
+                let colour = if open { Color::Green } else { Color::Gray };
+                // The twelve edges of the panel box (corner index bits: x, y, z).
+                for i in 0..8usize {
+                    for bit in [1usize, 2, 4] {
+                        let j = i | bit;
+                        if j == i {
+                            continue;
+                        }
+                        let (Some(a), Some(b)) = (c.get(i), c.get(j)) else { continue };
+                        let (x1, y1) = to_screen(a[0], a[1]);
+                        let (x2, y2) = to_screen(b[0], b[1]);
+                        ctx.draw(&CLine { x1, y1, x2, y2, color: colour });
+                    }
+                }
+            }
             let (bx, by) = to_screen(layout.base[0], layout.base[1]);
             ctx.draw(&Circle { x: bx, y: by, radius: layout.reach, color: Color::Blue });
             ctx.draw(&Circle { x: bx, y: by, radius: 0.06, color: Color::White });
