@@ -1619,3 +1619,26 @@ fn sim_panel_kitchen_from_above() {
     assert!(t.contains(&format!("{} from above", layout.scene)), "{t}");
     snap("sim_kitchen_120x40", &m, 120, 40);
 }
+
+/// A scene the offline pixel reader cannot read (the kitchen) says so on the Camera screen,
+/// naming what can; nothing is proposed.
+#[test]
+fn camera_on_the_kitchen_offline_names_what_can_read_it() {
+    let mut m = Model::new(PathBuf::from("domains"), "offline");
+    let beer = cogent::tui::scenes::single_scene(
+        std::path::Path::new("domains/beer/domain.pddl"),
+        std::path::Path::new("domains/beer/problem.pddl"),
+    );
+    update(&mut m, Msg::Scenes(Ok(vec![beer])));
+    let cmds = update(&mut m, key('v'));
+    let [Command::Perceive { scene, seed }] = cmds.as_slice() else { panic!("{cmds:?}") };
+    let provider = cogent::commonsense::provider::Offline::new();
+    let r = cogent::tui::see::look(scene, *seed, &provider);
+    let e = r.as_ref().err().cloned().expect("the offline reader refuses the kitchen");
+    assert!(e.contains("kitchen") && e.contains("--llm"), "{e}");
+    update(&mut m, Msg::Seen(Box::new(r)));
+    assert!(m.perception.facts.is_empty());
+    let t = render(&m, 120, 40).backend().to_string();
+    assert!(t.contains("The camera could not be read."), "{t}");
+    assert!(update(&mut m, code(KeyCode::Enter)).is_empty(), "nothing to use");
+}

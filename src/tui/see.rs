@@ -35,13 +35,24 @@ pub fn look(scene: &SceneRef, seed: Option<u64>, provider: &dyn Provider) -> Res
             )
         })?;
     let sim_scene = binding.scene().map_err(|e| e.to_string())?;
-    let model = SceneModel::from_scene(&sim_scene).map_err(|e| e.to_string())?;
     let (_world, shot) = capture(&sim_scene, seed, CAMERA).map_err(|e| e.to_string())?;
     let predicates: Vec<String> =
         sim_scene.perception.predicates().iter().map(|s| s.to_string()).collect();
     let (mut facts, reader, read_ms) = if provider.name() == "offline" {
+        let offline_cannot = |why: String| {
+            format!(
+                "the offline pixel reader cannot read the {} scene ({why}); a vision-language \
+                 model can (--llm anthropic or openai)",
+                sim_scene.name
+            )
+        };
+        let model =
+            SceneModel::from_scene(&sim_scene).map_err(|e| offline_cannot(e.to_string()))?;
         let (seen, ms) =
             read_frame(&shot.frame, &shot.view, &model, None).map_err(|e| e.to_string())?;
+        if seen.facts.is_empty() && sim_scene.kitchen.is_some() {
+            return Err(offline_cannot("it reads cubes on platforms".into()));
+        }
         (seen.facts, "offline pixel reader".to_string(), ms)
     } else {
         let t0 = std::time::Instant::now();
