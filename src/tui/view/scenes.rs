@@ -126,7 +126,10 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         }
     }
     lines.push(Line::from(""));
-    lines.push(dim("Enter: choose and set the goal · r: run with the problem's goal"));
+    lines.push(dim(
+        "Enter: choose and set the goal · r: run with the problem's goal · v: look through the \
+         camera",
+    ));
     let b = if s.focus == SceneFocus::Detail {
         block(title).border_style(Style::default().fg(Color::Cyan))
     } else {
