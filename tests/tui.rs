@@ -1551,6 +1551,8 @@ fn pty_camera_accept_all_goal_and_plan() {
     p.send("v");
     p.wait_for("offline pixel reader");
     p.wait_for("? (on-platform cube-b platform-a)");
+    // No graphics protocol answers in the pseudo-terminal: the image is drawn in half-blocks.
+    p.wait_for("▀▀▀▀▀▀▀▀▀▀");
     p.send("A");
     p.wait_for("facts accepted; Enter uses them");
     p.send("\r");
