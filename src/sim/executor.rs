@@ -256,7 +256,11 @@ fn run_segment(
     notes: &mut Vec<String>,
 ) -> Result<(), Stop> {
     match seg {
-        Segment::Arm { samples, dt, .. } => {
+        Segment::Arm { samples, dt, .. } | Segment::Reach { samples, dt, .. } => {
+            let bases = match seg {
+                Segment::Reach { bases, .. } => Some(bases),
+                _ => None,
+            };
             let total = seg.duration();
             let n = (total / DT).round() as usize;
             for k in 0..n {
@@ -264,6 +268,14 @@ fn run_segment(
                 let i = ((t / dt) as usize).min(samples.len().saturating_sub(2));
                 let (Some(a), Some(b)) = (samples.get(i), samples.get(i + 1)) else { break };
                 let s = ((t - i as f64 * dt) / dt).clamp(0.0, 1.0);
+                if let Some((p, r)) = bases.and_then(|v| Some((v.get(i)?, v.get(i + 1)?))) {
+                    let yaw = super::kitchen::angle_diff(r[2], p[2]);
+                    world.set_base([
+                        p[0] + (r[0] - p[0]) * s,
+                        p[1] + (r[1] - p[1]) * s,
+                        p[2] + yaw * s,
+                    ]);
+                }
                 let mut q = [0.0; 7];
                 let mut qd = [0.0; 7];
                 for j in 0..7 {
@@ -274,6 +286,9 @@ fn run_segment(
                 ctx.tick(world, t)?;
             }
             if let Some(last) = samples.last() {
+                if let Some(end) = bases.and_then(|v| v.last()) {
+                    world.set_base(*end);
+                }
                 set_arm(world, last, &[0.0; 7]);
                 let mut waited = 0.0;
                 loop {
@@ -284,7 +299,7 @@ fn run_segment(
                     }
                     if waited >= SETTLE_MAX {
                         let label = match seg {
-                            Segment::Arm { label, .. } => *label,
+                            Segment::Arm { label, .. } | Segment::Reach { label, .. } => *label,
                             _ => "",
                         };
                         notes.push(format!(

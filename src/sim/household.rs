@@ -16,7 +16,7 @@ use super::skills::{
 };
 use super::world::SimWorld;
 use crate::validate::PlanStep;
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 
 /// How far in front of a handle or an item the hand waits before moving in (m).
 const STANDOFF: f64 = 0.10;
@@ -29,9 +29,9 @@ fn follow_ik(
     what: &str,
 ) -> Result<kinematics::JointVector, String> {
     let opts = kinematics::IkOptions {
-        pos_tol: 3e-3,
+        pos_tol: 4e-3,
         rot_tol: 3e-2,
-        max_iters: 300,
+        max_iters: 600,
         restarts: 0,
         ..kinematics::IkOptions::default()
     };
@@ -140,6 +140,11 @@ pub fn compile(
                 SkillKind::Close => 0.0,
                 _ => f.open_value,
             };
+            if kind == SkillKind::Close && now > f.detent {
+                if let Some(leaf) = super::kitchen::leaf(f, now) {
+                    return push_shut(&fixture, f, &leaf, now, world, spec, p);
+                }
+            }
             let grasp = handle_grasp(f, now);
             let approach = grasp.rotation * Vector3::z();
             let pre = Isometry3::from_parts(
@@ -204,16 +209,43 @@ pub fn compile(
             out.segments
                 .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
             let end = super::kitchen::follow_pose(f, now, goal, turn);
-            // Back out along the hand's own approach axis, so the open fingers slide off the bar.
             let out_dir = end.rotation * Vector3::z();
+            if let Some(leaf) = super::kitchen::leaf(f, goal) {
+                // A door opened wide leaves the hand on its far face. The base steps back and
+                // toward the hinge (the open fingers slide straight off the bar); from there
+                // the hand goes round the door's free edge to the side the arm folds to, the
+                // arm folds, and the base steps back onto its station.
+                let station = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
+                let aside = side_step(station, &leaf.hinge);
+                let base2 = super::kitchen::base_iso(aside, spec.base.mount_height);
+                let local2 = |pose: &Isometry3<f64>| base2.inverse() * pose;
+                out.segments.push(base_move(spec, station, aside));
+                let hand = base2 * kinematics::tcp_pose(&q);
+                let carry_at = base2 * kinematics::tcp_pose(&carry);
+                let (segs, q_r) = round_the_edge(
+                    &leaf,
+                    &q,
+                    &hand,
+                    &carry_at.translation.vector,
+                    hand.rotation,
+                    &local2,
+                )?;
+                out.segments.extend(segs);
+                out.segments.push(joint_move(&q_r, &carry, p.joint_speed_fraction, "carry pose"));
+                out.segments.push(base_move(spec, aside, station));
+                out.notes.push(format!(
+                    "{fixture}: {now:.2} → {goal:.2} rad; the hand went round the door's edge"
+                ));
+                return Ok(out);
+            }
+            // Back out along the hand's own approach axis, so the open fingers slide off the bar.
             let back = Isometry3::from_parts(
                 Translation3::from(end.translation.vector - out_dir * STANDOFF),
                 end.rotation,
             );
             let (retreat, q_back) = line(&q, &local(&back), 0.1, "off the handle")?;
             out.segments.push(retreat);
-            // Then straight back toward the base, clear of the door's swing, before the arm
-            // folds to its carry pose.
+            // Then straight back toward the base, clear of the fixture's travel.
             let clear = Isometry3::from_parts(
                 Translation3::from(back.translation.vector - facing(world) * 0.25),
                 back.rotation,
@@ -392,6 +424,207 @@ pub fn compile(
         }
         _ => return Err(format!("{kind:?} is not a household skill")),
     }
+    Ok(out)
+}
+
+/// How far the hand's centre line keeps from a door leaf's faces and its free edge while it
+/// goes round it (m): half the hand's 0.2 m width and a margin.
+const LEAF_CLEAR: f64 = 0.13;
+
+/// The waypoints (world) that take the hand from `from` to `to` round the free edge of a
+/// door `leaf` when `to` is on the leaf's other side: out beyond the edge on this side, then
+/// beyond the edge on the other side. Empty when both are on the same side, or the straight
+/// way already passes beyond the edge.
+fn edge_waypoints(
+    leaf: &super::kitchen::Leaf,
+    from: &Vector3<f64>,
+    to: &Vector3<f64>,
+) -> Vec<Vector3<f64>> {
+    let mid = leaf.face / 2.0;
+    let (s0, t0, w0) = leaf.coords(from);
+    let (s1, t1, _) = leaf.coords(to);
+    let edge = leaf.radius + LEAF_CLEAR;
+    let crossing = if (t0 - mid) * (t1 - mid) < 0.0 {
+        Some(s0 + (s1 - s0) * (mid - t0) / (t1 - t0))
+    } else {
+        None
+    };
+    match crossing {
+        Some(s) if s > -LEAF_CLEAR && s < edge => {}
+        _ => return Vec::new(),
+    }
+    // Off the far face keep at least the clearance. On the near side, leaving, go just clear
+    // of the leaf (the arm's reach is short close to the base); arriving, stay as far out as
+    // the goal is, so the last leg (a joint move) does not sweep back across the leaf.
+    let far = |t: f64| t.max(leaf.face + LEAF_CLEAR);
+    let a = leaf.point(edge.max(s0), if t0 > mid { far(t0) } else { -LEAF_CLEAR }, w0);
+    let b = leaf.point(edge, if t1 > mid { far(t1) } else { t1.min(-LEAF_CLEAR) }, w0);
+    vec![a, b]
+}
+
+/// Cartesian moves through [`edge_waypoints`] from the hand at `pose` (configuration `q`),
+/// turning the hand to `rot`.
+fn round_the_edge(
+    leaf: &super::kitchen::Leaf,
+    q: &kinematics::JointVector,
+    pose: &Isometry3<f64>,
+    to: &Vector3<f64>,
+    rot: UnitQuaternion<f64>,
+    local: &dyn Fn(&Isometry3<f64>) -> Isometry3<f64>,
+) -> Result<(Vec<Segment>, kinematics::JointVector), String> {
+    let mut segs = Vec::new();
+    let mut q = *q;
+    let points = edge_waypoints(leaf, &pose.translation.vector, to);
+    for (p, label) in points.into_iter().zip(["out past the door's edge", "round the door's edge"])
+    {
+        let target = Isometry3::from_parts(Translation3::from(p), rot);
+        let (seg, q_n) = line(&q, &local(&target), 0.15, label)?;
+        segs.push(seg);
+        q = q_n;
+    }
+    Ok((segs, q))
+}
+
+/// Where the base steps to make room beside a door: 0.25 m back from `station` and 0.2 m
+/// sideways toward the door's hinge.
+fn side_step(station: [f64; 3], hinge: &Vector3<f64>) -> [f64; 3] {
+    let (c, sn) = (station[2].cos(), station[2].sin());
+    let right = Vector3::new(sn, -c, 0.0);
+    let to_hinge = Vector3::new(hinge.x - station[0], hinge.y - station[1], 0.0);
+    let side = if to_hinge.dot(&right) >= 0.0 { 1.0 } else { -1.0 };
+    [
+        station[0] - 0.25 * c + 0.2 * side * right.x,
+        station[1] - 0.25 * sn + 0.2 * side * right.y,
+        station[2],
+    ]
+}
+
+/// A base move (min-jerk, at the base's speed).
+fn base_move(spec: &KitchenSpec, from: [f64; 3], to: [f64; 3]) -> Segment {
+    let d = ((to[0] - from[0]).powi(2) + (to[1] - from[1]).powi(2)).sqrt();
+    let yaw = super::kitchen::angle_diff(to[2], from[2]).abs();
+    let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
+    Segment::Base { from, to, duration: t }
+}
+
+/// Closes a hinged door by pushing its outer face with the side of the hand, whatever the
+/// fingers hold: the base steps aside, the hand goes round the free edge to the door's far
+/// face, sweeps the arc back to just inside the seal's detent (which pulls the door shut), backs
+/// off, folds, and the base steps back. The door moves only by the hand's contact.
+fn push_shut(
+    fixture: &str,
+    f: &super::kitchen::FixtureSpec,
+    leaf: &super::kitchen::Leaf,
+    now: f64,
+    world: &SimWorld,
+    spec: &KitchenSpec,
+    p: &SkillParams,
+) -> Result<Compiled, String> {
+    let mut out = Compiled::default();
+    let q0 = world.robot.arm_target();
+    let carry = spec.base.carry;
+    let station = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
+    let aside = side_step(station, &leaf.hinge);
+    let base2 = super::kitchen::base_iso(aside, spec.base.mount_height);
+    let local2 = |pose: &Isometry3<f64>| base2.inverse() * pose;
+    // Where the hand pushes: 60 % of the way to the free edge (clear of the handle bar), the
+    // side of the hand (half its 0.2 m width) on the face, at the handle's height.
+    let (_, _, w) = leaf.coords(&handle_grasp(f, now).translation.vector);
+    let r = leaf.radius * 0.6;
+    let contact = leaf.face + 0.1 - 0.004;
+    let axis = Unit::new_normalize(leaf.axis);
+    // The hand is symmetric under a half turn about its approach axis: either roll will do,
+    // whichever the arm reaches through the middle of the sweep.
+    let pose_with = |v: f64, t: f64, roll: f64| {
+        let turn = UnitQuaternion::from_axis_angle(&axis, v - now);
+        let (u, n) = (turn * leaf.u, turn * leaf.n);
+        let at = leaf.hinge + u * r + n * t + leaf.axis * w;
+        let rot = looking(&(-u)) * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
+        Isometry3::from_parts(Translation3::from(at), rot)
+    };
+    out.segments.push(joint_move(&q0, &carry, p.joint_speed_fraction, "carry pose"));
+    out.segments.push(base_move(spec, station, aside));
+    let carry_at = base2 * kinematics::tcp_pose(&carry);
+    // The arm's configuration branch is chosen for the middle of the sweep (base half way),
+    // and the way round the door's edge is solved backwards from it, so one branch covers
+    // the whole motion.
+    let half = [
+        (aside[0] + station[0]) / 2.0,
+        (aside[1] + station[1]) / 2.0,
+        aside[2] + super::kitchen::angle_diff(station[2], aside[2]) / 2.0,
+    ];
+    let at_half = super::kitchen::base_iso(half, spec.base.mount_height);
+    let (roll, q_mid) = [0.0, std::f64::consts::PI]
+        .into_iter()
+        .find_map(|roll| {
+            let mid = at_half.inverse() * pose_with(now / 2.0, contact, roll);
+            let opts = kinematics::IkOptions {
+                pos_tol: 2e-3,
+                rot_tol: 2e-2,
+                max_iters: 600,
+                restarts: 16,
+                ..kinematics::IkOptions::default()
+            };
+            kinematics::solve_ik(&mid, &carry, &opts).ok().map(|s| (roll, s.q))
+        })
+        .ok_or_else(|| format!("{fixture}: the middle of the push is out of reach"))?;
+    let pose_at = |v: f64, t: f64| pose_with(v, t, roll);
+    let start = pose_at(now, contact + 0.05);
+    let q_s = ik(&local2(&start), &q_mid, "to the door's far face")?;
+    let mut q_prev = carry;
+    for p_w in edge_waypoints(leaf, &carry_at.translation.vector, &start.translation.vector) {
+        let target = Isometry3::from_parts(Translation3::from(p_w), start.rotation);
+        let q_w = ik(&local2(&target), &q_s, "round the door's edge")?;
+        out.segments.push(joint_move(
+            &q_prev,
+            &q_w,
+            p.joint_speed_fraction,
+            "round the door's edge",
+        ));
+        q_prev = q_w;
+    }
+    out.segments.push(joint_move(&q_prev, &q_s, p.joint_speed_fraction, "to the door's far face"));
+    let (touch, mut q) = line(&q_s, &local2(&pose_at(now, contact)), 0.05, "onto the door")?;
+    out.segments.push(touch);
+    // The sweep to just inside the detent, whole-body: the base steps back onto its station
+    // as the door closes (the hand's reach toward the closed door is from there), with IK
+    // against the moving base at every sample.
+    let end = (f.detent * 0.4).max(0.0);
+    let span = now - end;
+    let t = (1.875 * span / 0.6).max(0.5);
+    let n = (t / SAMPLE_DT).ceil() as usize;
+    let mut samples = vec![q];
+    let mut bases = vec![aside];
+    for k in 1..=n {
+        let s = min_jerk(k as f64 / n as f64);
+        let v = now + (end - now) * s;
+        let b = [
+            aside[0] + (station[0] - aside[0]) * s,
+            aside[1] + (station[1] - aside[1]) * s,
+            aside[2] + super::kitchen::angle_diff(station[2], aside[2]) * s,
+        ];
+        let at = super::kitchen::base_iso(b, spec.base.mount_height);
+        q = follow_ik(
+            &(at.inverse() * pose_at(v, contact)),
+            &q,
+            &format!("push {fixture} at {v:.2}"),
+        )?;
+        samples.push(q);
+        bases.push(b);
+    }
+    out.segments.push(Segment::Reach {
+        bases,
+        samples,
+        dt: SAMPLE_DT,
+        label: "push the door shut",
+    });
+    out.segments.push(Segment::Dwell { duration: 0.3 });
+    let at = super::kitchen::base_iso(station, spec.base.mount_height);
+    let off = at.inverse() * pose_at(end, contact + 0.1);
+    let (off, q_off) = line(&q, &off, 0.1, "off the door")?;
+    out.segments.push(off);
+    out.segments.push(joint_move(&q_off, &carry, p.joint_speed_fraction, "carry pose"));
+    out.notes.push(format!("{fixture}: {now:.2} → {end:.2} rad pushed by the hand, then the seal"));
     Ok(out)
 }
 

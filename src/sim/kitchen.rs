@@ -509,6 +509,63 @@ pub fn follow_pose(spec: &FixtureSpec, start: f64, value: f64, turn: f64) -> Iso
     Isometry3::from_parts(at.translation, rot)
 }
 
+/// A hinged door leaf at one joint value, in the plane across its (vertical) hinge: the hinge
+/// point, the unit axis, `u` from the hinge toward the free edge, `n` outward (the handle's
+/// side), the radius of the free edge and the outer face's offset along `n`.
+#[derive(Clone, Copy, Debug)]
+pub struct Leaf {
+    pub hinge: Vector3<f64>,
+    pub axis: Vector3<f64>,
+    pub u: Vector3<f64>,
+    pub n: Vector3<f64>,
+    pub radius: f64,
+    pub face: f64,
+}
+
+impl Leaf {
+    /// `p` in the leaf's coordinates: (along `u`, along `n`, along the axis).
+    pub fn coords(&self, p: &Vector3<f64>) -> (f64, f64, f64) {
+        let r = p - self.hinge;
+        (r.dot(&self.u), r.dot(&self.n), r.dot(&self.axis))
+    }
+
+    /// The point at `(s, t)` of the leaf's plane coordinates, at height `w` along the axis.
+    pub fn point(&self, s: f64, t: f64, w: f64) -> Vector3<f64> {
+        self.hinge + self.u * s + self.n * t + self.axis * w
+    }
+}
+
+/// The leaf of a revolute fixture with a vertical hinge (a door), at joint value `value`;
+/// `None` for other fixtures (drawers, knobs, levers, bottom-hinged doors).
+pub fn leaf(spec: &FixtureSpec, value: f64) -> Option<Leaf> {
+    let axis = vec3(spec.axis);
+    if spec.joint != JointKind::Revolute || axis.z.abs() < 0.9 || !bar_handle(spec) {
+        return None;
+    }
+    let rot = UnitQuaternion::from_axis_angle(&Unit::new_normalize(axis), value);
+    let c = vec3(spec.panel_center);
+    let h = vec3(spec.panel_half);
+    let flat = |v: Vector3<f64>| v - axis * v.dot(&axis);
+    let u0 = flat(c);
+    if u0.norm() < 1e-6 {
+        return None;
+    }
+    let u0 = u0.normalize();
+    let n0 = flat(vec3(spec.approach)).normalize();
+    let mut radius: f64 = 0.0;
+    let mut face: f64 = 0.0;
+    for sx in [-1.0, 1.0] {
+        for sy in [-1.0, 1.0] {
+            for sz in [-1.0, 1.0] {
+                let corner = c + Vector3::new(sx * h.x, sy * h.y, sz * h.z);
+                radius = radius.max(flat(corner).norm());
+                face = face.max(corner.dot(&n0));
+            }
+        }
+    }
+    Some(Leaf { hinge: vec3(spec.origin), axis, u: rot * u0, n: rot * n0, radius, face })
+}
+
 /// Whether the fixture's handle is a bar away from its hinge (turns in the fingers).
 pub fn bar_handle(spec: &FixtureSpec) -> bool {
     let h = vec3(spec.handle);

@@ -172,6 +172,9 @@ pub enum Segment {
     Dwell { duration: f64 },
     /// The hand camera, at `camera` (world position), sees the sides of `cube` facing it.
     Look { cube: String, camera: Vector3<f64> },
+    /// Base and arm together (whole-body): at sample `k` the base stands at `bases[k]` and
+    /// the arm tracks `samples[k]`, both at `dt` spacing.
+    Reach { bases: Vec<[f64; 3]>, samples: Vec<JointVector>, dt: f64, label: &'static str },
     /// Drive the base from `from` to `to` (`x, y, yaw`) in `duration` (min-jerk).
     Base { from: [f64; 3], to: [f64; 3], duration: f64 },
     /// Attach the hand to a fixture's handle if both fingers touch it.
@@ -190,7 +193,9 @@ impl Segment {
     /// Nominal duration (s).
     pub fn duration(&self) -> f64 {
         match self {
-            Segment::Arm { samples, dt, .. } => samples.len().saturating_sub(1) as f64 * dt,
+            Segment::Arm { samples, dt, .. } | Segment::Reach { samples, dt, .. } => {
+                samples.len().saturating_sub(1) as f64 * dt
+            }
             Segment::Gripper { duration, .. }
             | Segment::TurnHeld { duration, .. }
             | Segment::Dwell { duration } => *duration,
