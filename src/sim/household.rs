@@ -509,8 +509,10 @@ fn base_move(spec: &KitchenSpec, from: [f64; 3], to: [f64; 3]) -> Segment {
 
 /// Closes a hinged door by pushing its outer face with the side of the hand, whatever the
 /// fingers hold: the base steps aside, the hand goes round the free edge to the door's far
-/// face, sweeps the arc back to just inside the seal's detent (which pulls the door shut), backs
-/// off, folds, and the base steps back. The door moves only by the hand's contact.
+/// face and sweeps the arc back to just inside the seal's detent (which pulls the door shut)
+/// while the base steps back onto its station; then it backs off and folds. The door moves
+/// only by the hand's contact. Where one arm branch does not cover the sweep, it is done in
+/// strokes, the hand set back on the face in between.
 fn push_shut(
     fixture: &str,
     f: &super::kitchen::FixtureSpec,
@@ -525,106 +527,157 @@ fn push_shut(
     let carry = spec.base.carry;
     let station = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
     let aside = side_step(station, &leaf.hinge);
-    let base2 = super::kitchen::base_iso(aside, spec.base.mount_height);
-    let local2 = |pose: &Isometry3<f64>| base2.inverse() * pose;
+    out.segments.push(joint_move(&q0, &carry, p.joint_speed_fraction, "carry pose"));
+    out.segments.push(base_move(spec, station, aside));
+    let iso = |b: [f64; 3]| super::kitchen::base_iso(b, spec.base.mount_height);
+    let end = (f.detent * 0.4).max(0.0);
+    // The base's progress from the side step back onto the station follows the door's.
+    let base_for = |v: f64| {
+        let s = ((now - v) / (now - end).max(1e-9)).clamp(0.0, 1.0);
+        [
+            aside[0] + (station[0] - aside[0]) * s,
+            aside[1] + (station[1] - aside[1]) * s,
+            aside[2] + super::kitchen::angle_diff(station[2], aside[2]) * s,
+        ]
+    };
     // Where the hand pushes: 60 % of the way to the free edge (clear of the handle bar), the
-    // side of the hand (half its 0.2 m width) on the face, at the handle's height.
+    // side of the hand (half its 0.2 m width) on the face, at the handle's height; the side
+    // stays parallel to the face. The hand is symmetric under a half turn about its approach
+    // axis, so either roll will do.
     let (_, _, w) = leaf.coords(&handle_grasp(f, now).translation.vector);
     let r = leaf.radius * 0.6;
     let contact = leaf.face + 0.1 - 0.004;
     let axis = Unit::new_normalize(leaf.axis);
-    // The hand is symmetric under a half turn about its approach axis: either roll will do,
-    // whichever the arm reaches through the middle of the sweep.
-    let pose_with = |v: f64, t: f64, roll: f64| {
+    let pose_at = |v: f64, t: f64, roll: f64| {
         let turn = UnitQuaternion::from_axis_angle(&axis, v - now);
         let (u, n) = (turn * leaf.u, turn * leaf.n);
         let at = leaf.hinge + u * r + n * t + leaf.axis * w;
         let rot = looking(&(-u)) * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
         Isometry3::from_parts(Translation3::from(at), rot)
     };
-    out.segments.push(joint_move(&q0, &carry, p.joint_speed_fraction, "carry pose"));
-    out.segments.push(base_move(spec, station, aside));
-    let carry_at = base2 * kinematics::tcp_pose(&carry);
-    // The arm's configuration branch is chosen for the middle of the sweep (base half way),
-    // and the way round the door's edge is solved backwards from it, so one branch covers
-    // the whole motion.
-    let half = [
-        (aside[0] + station[0]) / 2.0,
-        (aside[1] + station[1]) / 2.0,
-        aside[2] + super::kitchen::angle_diff(station[2], aside[2]) / 2.0,
-    ];
-    let at_half = super::kitchen::base_iso(half, spec.base.mount_height);
-    let (roll, q_mid) = [0.0, std::f64::consts::PI]
-        .into_iter()
-        .find_map(|roll| {
-            let mid = at_half.inverse() * pose_with(now / 2.0, contact, roll);
-            let opts = kinematics::IkOptions {
-                pos_tol: 2e-3,
-                rot_tol: 2e-2,
-                max_iters: 600,
-                restarts: 16,
-                ..kinematics::IkOptions::default()
-            };
-            kinematics::solve_ik(&mid, &carry, &opts).ok().map(|s| (roll, s.q))
-        })
-        .ok_or_else(|| format!("{fixture}: the middle of the push is out of reach"))?;
-    let pose_at = |v: f64, t: f64| pose_with(v, t, roll);
-    let start = pose_at(now, contact + 0.05);
-    let q_s = ik(&local2(&start), &q_mid, "to the door's far face")?;
-    let mut q_prev = carry;
-    for p_w in edge_waypoints(leaf, &carry_at.translation.vector, &start.translation.vector) {
-        let target = Isometry3::from_parts(Translation3::from(p_w), start.rotation);
-        let q_w = ik(&local2(&target), &q_s, "round the door's edge")?;
-        out.segments.push(joint_move(
-            &q_prev,
-            &q_w,
-            p.joint_speed_fraction,
-            "round the door's edge",
-        ));
-        q_prev = q_w;
+    // One stroke from `v0` to `v1`, whole-body, with IK against the moving base at every
+    // sample: the arm's branch is chosen for the stroke's middle and followed from there both
+    // ways, for the first roll and seed that cover it.
+    let stroke = |v0: f64, v1: f64| -> Result<(Vec<kinematics::JointVector>, f64), String> {
+        let t = (1.875 * (v0 - v1).abs() / 0.6).max(0.5);
+        let n = (t / SAMPLE_DT).ceil() as usize;
+        let v_k = |k: usize| v0 + (v1 - v0) * min_jerk(k as f64 / n as f64);
+        let k_mid = n / 2;
+        let mut last = String::new();
+        for roll in [0.0, std::f64::consts::PI] {
+            let target =
+                |k: usize| iso(base_for(v_k(k))).inverse() * pose_at(v_k(k), contact, roll);
+            for j1 in [0.0, -0.8, 0.8] {
+                let mut seed = carry;
+                seed[0] += j1;
+                let Ok(mid) = ik(&target(k_mid), &seed, "middle of the push") else { continue };
+                let mut samples = vec![mid; n + 1];
+                let order =
+                    (0..k_mid).rev().map(|k| (k, k + 1)).chain((k_mid + 1..=n).map(|k| (k, k - 1)));
+                let mut ok = true;
+                for (k, from) in order {
+                    match follow_ik(
+                        &target(k),
+                        &samples[from],
+                        &format!("push {fixture} at {:.2}", v_k(k)),
+                    ) {
+                        Ok(q) => samples[k] = q,
+                        Err(e) => {
+                            last = e;
+                            ok = false;
+                            break;
+                        }
+                    }
+                }
+                if ok {
+                    return Ok((samples, roll));
+                }
+            }
+        }
+        Err(last)
+    };
+    let mut parts = None;
+    let mut errors = Vec::new();
+    for count in 1..=4 {
+        let cuts: Vec<f64> =
+            (0..=count).map(|i| now + (end - now) * i as f64 / count as f64).collect();
+        match cuts
+            .windows(2)
+            .map(|c| stroke(c[0], c[1]).map(|s| (c[0], c[1], s)))
+            .collect::<Result<Vec<_>, _>>()
+        {
+            Ok(v) => {
+                parts = Some(v);
+                break;
+            }
+            Err(e) => errors.push(e),
+        }
     }
-    out.segments.push(joint_move(&q_prev, &q_s, p.joint_speed_fraction, "to the door's far face"));
-    let (touch, mut q) = line(&q_s, &local2(&pose_at(now, contact)), 0.05, "onto the door")?;
-    out.segments.push(touch);
-    // The sweep to just inside the detent, whole-body: the base steps back onto its station
-    // as the door closes (the hand's reach toward the closed door is from there), with IK
-    // against the moving base at every sample.
-    let end = (f.detent * 0.4).max(0.0);
-    let span = now - end;
-    let t = (1.875 * span / 0.6).max(0.5);
-    let n = (t / SAMPLE_DT).ceil() as usize;
-    let mut samples = vec![q];
-    let mut bases = vec![aside];
-    for k in 1..=n {
-        let s = min_jerk(k as f64 / n as f64);
-        let v = now + (end - now) * s;
-        let b = [
-            aside[0] + (station[0] - aside[0]) * s,
-            aside[1] + (station[1] - aside[1]) * s,
-            aside[2] + super::kitchen::angle_diff(station[2], aside[2]) * s,
-        ];
-        let at = super::kitchen::base_iso(b, spec.base.mount_height);
-        q = follow_ik(
-            &(at.inverse() * pose_at(v, contact)),
-            &q,
-            &format!("push {fixture} at {v:.2}"),
-        )?;
-        samples.push(q);
-        bases.push(b);
+    let parts =
+        parts.ok_or_else(|| format!("{fixture}: no reachable push ({})", errors.join("; ")))?;
+    let mut q = carry;
+    let mut roll_end = 0.0;
+    for (i, (v0, v1, (samples, roll))) in parts.iter().enumerate() {
+        let n = samples.len() - 1;
+        let bases: Vec<[f64; 3]> =
+            (0..=n).map(|k| base_for(v0 + (v1 - v0) * min_jerk(k as f64 / n as f64))).collect();
+        let b0 = iso(bases[0]);
+        let set_back = pose_at(*v0, contact + 0.05, *roll);
+        let q_back = ik(&(b0.inverse() * set_back), &samples[0], "to the door's far face")?;
+        if i == 0 {
+            let carry_at = b0 * kinematics::tcp_pose(&carry);
+            let mut q_prev = carry;
+            for p_w in
+                edge_waypoints(leaf, &carry_at.translation.vector, &set_back.translation.vector)
+            {
+                let target = Isometry3::from_parts(Translation3::from(p_w), set_back.rotation);
+                let q_w = ik(&(b0.inverse() * target), &q_back, "round the door's edge")?;
+                out.segments.push(joint_move(
+                    &q_prev,
+                    &q_w,
+                    p.joint_speed_fraction,
+                    "round the door's edge",
+                ));
+                q_prev = q_w;
+            }
+            out.segments.push(joint_move(
+                &q_prev,
+                &q_back,
+                p.joint_speed_fraction,
+                "to the door's far face",
+            ));
+        } else {
+            // Off the face (straight out along its normal), into the next stroke's branch,
+            // back onto the face.
+            let off = b0.inverse() * pose_at(*v0, contact + 0.08, roll_end);
+            let (away, q_off) = line(&q, &off, 0.05, "off the door")?;
+            out.segments.push(away);
+            out.segments.push(joint_move(
+                &q_off,
+                &q_back,
+                p.joint_speed_fraction,
+                "set the hand again",
+            ));
+        }
+        out.segments.push(joint_move(&q_back, &samples[0], 0.2, "onto the door"));
+        q = samples[n];
+        roll_end = *roll;
+        out.segments.push(Segment::Reach {
+            bases,
+            samples: samples.clone(),
+            dt: SAMPLE_DT,
+            label: "push the door shut",
+        });
     }
-    out.segments.push(Segment::Reach {
-        bases,
-        samples,
-        dt: SAMPLE_DT,
-        label: "push the door shut",
-    });
     out.segments.push(Segment::Dwell { duration: 0.3 });
-    let at = super::kitchen::base_iso(station, spec.base.mount_height);
-    let off = at.inverse() * pose_at(end, contact + 0.1);
+    let off = iso(station).inverse() * pose_at(end, contact + 0.1, roll_end);
     let (off, q_off) = line(&q, &off, 0.1, "off the door")?;
     out.segments.push(off);
     out.segments.push(joint_move(&q_off, &carry, p.joint_speed_fraction, "carry pose"));
-    out.notes.push(format!("{fixture}: {now:.2} → {end:.2} rad pushed by the hand, then the seal"));
+    out.notes.push(format!(
+        "{fixture}: {now:.2} → {end:.2} rad pushed by the side of the hand in {} stroke(s), then the seal",
+        parts.len()
+    ));
     Ok(out)
 }
 
