@@ -15,6 +15,7 @@
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 
+use super::agent::{AgentAnalysis, Why};
 use crate::ground::explain::Explanation;
 use crate::pddl::patch::{self, Fix, FixSet, ParamSpec};
 use crate::pddl::{
@@ -49,6 +50,9 @@ pub struct RepairOptions {
     pub max_init_atoms: usize,
     /// How candidates are ranked before verification.
     pub scoring: Scoring,
+    /// Types or objects that are the acting agent, replacing the structural analysis (see
+    /// [`super::agent`]): initial facts that hand an agent a grip or a load rank last.
+    pub agents: Vec<String>,
 }
 
 impl Default for RepairOptions {
@@ -59,6 +63,7 @@ impl Default for RepairOptions {
             max_repairs: 3,
             max_init_atoms: 400,
             scoring: Scoring::default(),
+            agents: Vec::new(),
         }
     }
 }
@@ -88,18 +93,24 @@ pub struct Scoring {
     pub unachieved_effect: u32,
     pub unachieved_action: u32,
     pub unachieved_init: u32,
-    /// Initial facts that complete the pattern of their type (every other hoist is
-    /// `available`; this one is not) come first in their band; those no pattern judges this
-    /// much later.
+    /// Initial facts that fill a hole in a uniform pattern (every other hoist is `available`;
+    /// this one is not) come before every other fix, this much apart per link.
+    pub hole_per_target: u32,
+    /// Initial facts that complete the pattern of their kind come first in their band; those
+    /// no pattern judges this much later.
     pub init_unjudged: u32,
     /// Initial facts against the pattern (a robot in a second place, a crate made a truck)
     /// come after every new action and effect of their link.
     pub init_breaks_pattern: u32,
-    /// Owner of a lost effect, within the effect band: an action that adds nothing at all (an
-    /// action that only deletes has lost its add effect)...
+    /// Owner of a lost effect: an action that adds nothing at all (an action that only deletes
+    /// has lost its add effect) ranks with the holes in uniform patterns, before every other
+    /// fix, this far after them...
     pub owner_adds_nothing: u32,
-    /// ...an action whose name shares a word with the predicate (the effect its name implies)...
+    /// ...the others within the effect band: an action whose name shares a word with the predicate (the effect its name implies)...
     pub owner_name_fits: u32,
+    /// ...an action that undoes one that needs the predicate and uses it up (drop undoes pick,
+    /// which takes the ball out of the room)...
+    pub owner_undoes_transfer: u32,
     /// ...an action that undoes one that deletes the predicate (a weaker hint: close-door undoes
     /// open-door, which stops the microwave)...
     pub owner_undoes_deleter: u32,
@@ -116,7 +127,7 @@ impl Default for Scoring {
         Scoring {
             per_target: 1000,
             conjures_goal: 5000,
-            static_init: 0,
+            static_init: 2,
             static_effect: 300,
             static_action: 500,
             reachable_init: 5,
@@ -125,10 +136,12 @@ impl Default for Scoring {
             unachieved_effect: 0,
             unachieved_action: 100,
             unachieved_init: 600,
+            hole_per_target: 1,
             init_unjudged: 1,
             init_breaks_pattern: 700,
-            owner_adds_nothing: 10,
+            owner_adds_nothing: 0,
             owner_name_fits: 30,
+            owner_undoes_transfer: 40,
             owner_undoes_deleter: 150,
             owner_params_fit: 200,
             mirrored_sibling: 20,
@@ -369,14 +382,18 @@ fn mirror_candidates(domain: &Domain, decl: &PredicateDecl, rank: u32) -> Vec<Ca
 /// argument against the initial state.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum InitFit {
-    /// Its object lacks the fact that other objects of its type have (every other hoist is
-    /// `available`).
+    /// A hole in a uniform pattern: every other object of its kind has such a fact, and at
+    /// least two do (every other hoist is `available`; this one is not).
+    FillsHole,
+    /// Its object lacks the fact that other objects of its kind have.
     Completes,
     /// No pattern to judge by: the predicate has no initial facts, or no arguments.
     Unknown,
-    /// Against the pattern: objects of its type never have such a fact while others do (a crate
-    /// made a `truck`), or its object already has the one such fact every object has at most
-    /// (a robot in a second place).
+    /// Against the pattern: objects of its kind never have such a fact while others do (a crate
+    /// made a `truck`), its object already has the one such fact every object has at most
+    /// (a robot in a second place), the domain's mutexes forbid it beside the initial state (a
+    /// held glass beside an empty hand), or it hands the acting agent a state other than the
+    /// place it lacks (the robot starts out holding the tool).
     Breaks,
 }
 
@@ -403,7 +420,11 @@ fn contradicts_init(domain: &Domain, problem: &Problem, atom: &str) -> bool {
                 .map(|(t, a)| (t.name().as_str(), *a))
                 .collect();
             for del in lits.iter().filter(|l| !l.positive && l.top_level) {
-                if !pre.iter().any(|(pos, q)| *pos && q == del.atom) {
+                // The same literal, wherever it is written (atoms carry their source span).
+                let required = pre.iter().any(|(pos, q)| {
+                    *pos && q.predicate == del.atom.predicate && q.args == del.atom.args
+                });
+                if !required {
                     continue;
                 }
                 let ground: Option<Vec<&str>> =
@@ -424,19 +445,41 @@ fn contradicts_init(domain: &Domain, problem: &Problem, atom: &str) -> bool {
     false
 }
 
-fn init_fit(domain: &Domain, problem: &Problem, atom: &str) -> InitFit {
+/// Does `atom` hand an agent (see [`AgentAnalysis`]) a state other than the place it lacks? An
+/// agent's grip and load come from its own actions, not from a changed start; its position is
+/// given in the initial state, so an agent that has none lacks exactly that fact.
+fn gives_agent_state(agents: &AgentAnalysis, problem: &Problem, atom: &str) -> bool {
+    if !agents.owns(atom) {
+        return false;
+    }
     let parts: Vec<&str> =
         atom.trim_start_matches('(').trim_end_matches(')').split_whitespace().collect();
-    let (Some(pred), Some(first)) = (parts.first(), parts.get(1)) else {
-        return if contradicts_init(domain, problem, atom) {
-            InitFit::Breaks
-        } else {
-            InitFit::Unknown
-        };
+    let Some((pred, args)) = parts.split_first() else { return false };
+    let has_fact = |who: Option<&str>| {
+        problem.init_atoms().any(|a| {
+            a.predicate.as_str() == *pred
+                && who.is_none_or(|w| a.args.iter().any(|t| t.name().as_str() == w))
+        })
     };
-    if contradicts_init(domain, problem, atom) {
+    if agents.positions.contains_key(*pred) {
+        return has_fact(None);
+    }
+    let lost_place = args.iter().any(|a| {
+        matches!(agents.agents.get(*a), Some(Why::MovesItself { predicate, .. }) if predicate == pred)
+            && !has_fact(Some(a))
+    });
+    !lost_place
+}
+
+fn init_fit(domain: &Domain, problem: &Problem, agents: &AgentAnalysis, atom: &str) -> InitFit {
+    let parts: Vec<&str> =
+        atom.trim_start_matches('(').trim_end_matches(')').split_whitespace().collect();
+    if contradicts_init(domain, problem, atom) || gives_agent_state(agents, problem, atom) {
         return InitFit::Breaks;
     }
+    let (Some(pred), Some(first)) = (parts.first(), parts.get(1)) else {
+        return InitFit::Unknown;
+    };
     // An object's kind: its declared types and the static one-argument facts it has (untyped
     // domains say `(truck t1)`), the predicate itself left out.
     let changed: BTreeSet<String> = domain
@@ -477,8 +520,21 @@ fn init_fit(domain: &Domain, problem: &Problem, atom: &str) -> InitFit {
         return if functional && parts.len() > 2 { InitFit::Breaks } else { InitFit::Unknown };
     }
     let k = kind(first);
-    if firsts.iter().any(|o| kind(o) == k) {
+    let kin: Vec<&str> = problem
+        .objects
+        .iter()
+        .chain(domain.constants.iter())
+        .map(|x| x.name.as_str())
+        .filter(|o| o != first && kind(o) == k)
+        .collect();
+    let with: Vec<&&str> = kin.iter().filter(|o| firsts.contains(o)).collect();
+    if with.len() >= 2 && with.len() == kin.len() {
+        InitFit::FillsHole
+    } else if !with.is_empty() {
         InitFit::Completes
+    } else if kin.is_empty() {
+        // The only object of its kind: nothing says what its kind has.
+        InitFit::Unknown
     } else {
         InitFit::Breaks
     }
@@ -644,7 +700,8 @@ fn effect_literals(e: &Effect, positive: bool) -> Vec<crate::pddl::Atom> {
     e.literals().into_iter().filter(|l| l.positive == positive).map(|l| l.atom.clone()).collect()
 }
 
-/// All injective assignments of the predicate's arguments to fitting parameters (bounded).
+/// All injective assignments of the predicate's arguments to fitting terms (bounded): the
+/// action's parameters first, then the constants it mentions.
 fn mappings(
     domain: &Domain,
     decl: &PredicateDecl,
@@ -677,20 +734,31 @@ fn mappings(
 /// arguments gets `(pred ...)` as an effect. What makes an action the likely owner of a lost
 /// effect: it adds nothing at all (an action that only deletes), its name shares a word with the
 /// predicate, or it undoes an action that deletes the predicate (the inverse of pick is drop).
+/// `(broken, band)`: where the candidates of an owner that adds nothing start, and where the
+/// others' band starts.
 fn add_effect_candidates(
     domain: &Domain,
     decl: &PredicateDecl,
-    base: u32,
+    (broken, band): (u32, u32),
     scoring: &Scoring,
 ) -> Vec<Candidate> {
     let pred = decl.name.as_str();
     let ptoks = tokens(pred);
-    // Predicates added by actions that delete `pred` (their inverse deletes those).
+    // Predicates added by actions that delete `pred` (their inverse deletes those), and those
+    // added by actions that need `pred` and use it up: a transfer (picking up needs the ball in
+    // the room and takes it out), whose inverse puts it back (drop).
     let mut inverse_marks: BTreeSet<String> = BTreeSet::new();
+    let mut transfer_marks: BTreeSet<String> = BTreeSet::new();
     for b in &domain.actions {
         if effect_literals(&b.effect, false).iter().any(|a| a.predicate.as_str() == pred) {
-            inverse_marks
-                .extend(effect_literals(&b.effect, true).iter().map(|a| a.predicate.text.clone()));
+            let adds = effect_literals(&b.effect, true);
+            inverse_marks.extend(adds.iter().map(|a| a.predicate.text.clone()));
+            let needs = pre_literals(&b.precondition)
+                .iter()
+                .any(|(pos, a)| *pos && a.predicate.as_str() == pred);
+            if needs {
+                transfer_marks.extend(adds.iter().map(|a| a.predicate.text.clone()));
+            }
         }
     }
     let lack = if adders(domain, pred).is_empty() {
@@ -713,24 +781,43 @@ fn add_effect_candidates(
         let no_adds = adds.is_empty();
         let overlap = !tokens(a.name.as_str()).is_disjoint(&ptoks);
         let inverse = dels.iter().any(|d| inverse_marks.contains(d.predicate.as_str()));
+        let transfer = dels.iter().any(|d| transfer_marks.contains(d.predicate.as_str()));
         let positive_pre: Vec<String> = pre_literals(&a.precondition)
             .iter()
             .filter(|(pos, _)| *pos)
             .map(|(_, x)| literal_text(true, x))
             .collect();
-        // An action that adds nothing, or whose name fits, beats a new action; one that merely
-        // undoes a deleter is a weaker hint (close-door undoes open-door, which stops the
-        // microwave) and comes after it.
+        // An action that adds nothing has lost its effect: that comes before any other fix of
+        // the link. One whose name fits, or that undoes a transfer, beats a new action; one
+        // that merely undoes a deleter is a weaker hint (close-door undoes open-door, which
+        // stops the microwave) and comes after it.
+        let rank_of = |bonus: u32| if no_adds { broken + bonus } else { band + bonus };
         let bonus = if no_adds {
             scoring.owner_adds_nothing
         } else if overlap {
             scoring.owner_name_fits
+        } else if transfer {
+            scoring.owner_undoes_transfer
         } else if inverse {
             scoring.owner_undoes_deleter
         } else {
             scoring.owner_params_fit
         };
-        for args in mappings(domain, decl, &a.params, 12) {
+        // The action's own terms: its parameters, then the constants it mentions.
+        let mut terms = a.params.clone();
+        let mut mentioned: Vec<&crate::pddl::Atom> =
+            a.effect.literals().iter().map(|l| l.atom).collect();
+        let pre_lits = a.precondition.literals();
+        mentioned.extend(pre_lits.iter().map(|l| l.atom));
+        for c in &domain.constants {
+            let used = mentioned
+                .iter()
+                .any(|m| m.args.iter().any(|t| matches!(t, Term::Const(n) if *n == c.name)));
+            if used && !terms.iter().any(|t| t.name == c.name) {
+                terms.push(c.clone());
+            }
+        }
+        for (k, args) in mappings(domain, decl, &terms, 12).into_iter().enumerate() {
             let literal = if args.is_empty() {
                 format!("({pred})")
             } else {
@@ -739,17 +826,22 @@ fn add_effect_candidates(
             if positive_pre.contains(&literal) {
                 continue; // adding what the action requires changes nothing
             }
+            if dels.iter().any(|d| literal_text(true, d) == literal) {
+                continue; // adding what it deletes undoes the action
+            }
             let why = if no_adds {
                 "it adds nothing at all"
             } else if overlap {
                 "its name fits"
+            } else if transfer {
+                "it undoes an action that uses it up"
             } else if inverse {
                 "it undoes an action that deletes it"
             } else {
                 "its parameters fit"
             };
             out.push(Candidate {
-                rank: base + bonus + out.len() as u32 % 10,
+                rank: rank_of(bonus) + (if no_adds { k as u32 } else { out.len() as u32 % 10 }),
                 fixes: vec![Fix::AddEffect { action: a.name.text.clone(), literal: literal.clone() }],
                 rationale: format!("{lack} `{}` is the likely owner of the lost effect ({why}); added the effect {literal}.", a.name),
                 missing_actions: vec![],
@@ -832,18 +924,32 @@ pub fn repair(
     };
     let mut candidates: Vec<Candidate> = Vec::new();
     let goal_preds: BTreeSet<String> = goal_atoms.iter().filter_map(|a| predicate_of(a)).collect();
+    let agents = AgentAnalysis::of(domain, problem, &options.agents);
+    let changed = |pred: &str| {
+        domain
+            .actions
+            .iter()
+            .any(|a| a.effect.literals().iter().any(|l| l.atom.predicate.as_str() == pred))
+    };
     for (i, decl) in targets.iter().enumerate() {
         let pred = decl.name.as_str();
         // Repairs that make a goal predicate true directly come after those that mend the
-        // chain leading to it (an action that conjures the goal explains nothing).
+        // chain leading to it (an action that conjures the goal explains nothing), when another
+        // link of the chain can be mended: anything but the types of an untyped domain (static
+        // one-argument predicates), which are no link.
+        let other_link = targets
+            .iter()
+            .any(|d| d.name.as_str() != pred && (changed(d.name.as_str()) || d.params.len() > 1));
         let penalty =
-            if goal_preds.contains(pred) && targets.len() > 1 { scoring.conjures_goal } else { 0 };
+            if goal_preds.contains(pred) && other_link { scoring.conjures_goal } else { 0 };
         let base = (i as u32) * scoring.per_target + penalty;
         let no_adder = adders(domain, pred).is_empty();
         let no_deleter = !domain.actions.iter().any(|a| {
             effect_literals(&a.effect, false).iter().any(|x| x.predicate.as_str() == pred)
         });
-        let is_static = no_adder && no_deleter && init_preds.contains(pred);
+        // No action changes it: only the initial state can hold it, whether or not any of its
+        // facts are left there (a lone satellite that lost its `(satellite s)`).
+        let is_static = no_adder && no_deleter;
         let atoms = ground_atoms(domain, problem, decl, options.max_init_atoms);
         // Initial facts: never a goal atom (that would assume the goal), only atoms that are
         // unreachable now.
@@ -868,13 +974,20 @@ pub fn repair(
             base + effect_base + scoring.mirrored_sibling,
         ));
         candidates.extend(new_action_candidates(domain, decl, base + action_rank));
-        candidates.extend(add_effect_candidates(domain, decl, base + effect_base, scoring));
+        candidates.extend(add_effect_candidates(
+            domain,
+            decl,
+            (i as u32 * scoring.hole_per_target, base + effect_base),
+            scoring,
+        ));
         // Initial facts that complete their type's pattern first, then those no pattern
         // judges, and those against the pattern only after new actions and effects.
-        let fits: Vec<InitFit> = missing.iter().map(|a| init_fit(domain, problem, a)).collect();
+        let fits: Vec<InitFit> =
+            missing.iter().map(|a| init_fit(domain, problem, &agents, a)).collect();
         let upto = |worst: InitFit| -> Vec<String> {
             let allowed = |f: InitFit| match worst {
-                InitFit::Completes => f == InitFit::Completes,
+                InitFit::FillsHole => f == InitFit::FillsHole,
+                InitFit::Completes => matches!(f, InitFit::FillsHole | InitFit::Completes),
                 InitFit::Unknown => f != InitFit::Breaks,
                 InitFit::Breaks => true,
             };
@@ -887,6 +1000,11 @@ pub fn repair(
         };
         let mut offered: Vec<usize> = Vec::new();
         for (worst, offset, why) in [
+            (
+                InitFit::FillsHole,
+                0,
+                ": the one object of its kind without the fact all the others have",
+            ),
             (InitFit::Completes, 0, ": objects that lack the facts others of their type have"),
             (InitFit::Unknown, scoring.init_unjudged, ""),
             (
@@ -900,8 +1018,13 @@ pub fn repair(
                 continue;
             }
             offered.push(atoms.len());
-            let rank =
-                if worst == InitFit::Breaks { base + offset } else { base + init_rank + offset };
+            // A hole in a uniform pattern is the clearest sign of a lost fact: it comes before
+            // every other fix, in the order of the links.
+            let rank = match worst {
+                InitFit::FillsHole => i as u32 * scoring.hole_per_target,
+                InitFit::Breaks => base + offset,
+                _ => base + init_rank + offset,
+            };
             candidates.push(Candidate {
                 rank,
                 fixes: atoms.into_iter().map(|atom| Fix::AddInitFact { atom }).collect(),
@@ -1094,6 +1217,23 @@ fn target_predicates<'a>(
             ordered.push(p);
         }
     };
+    // An action that adds nothing has lost its add effect, most likely of what it uses up (a
+    // drive that only leaves its place): those predicates first, when some action needs them.
+    for a in domain.actions.iter().filter(|a| !a.internal) {
+        if !effect_literals(&a.effect, true).is_empty() {
+            continue;
+        }
+        for d in effect_literals(&a.effect, false) {
+            let needed = domain.actions.iter().any(|b| {
+                pre_literals(&b.precondition)
+                    .iter()
+                    .any(|(pos, q)| *pos && q.predicate == d.predicate)
+            });
+            if needed {
+                push(d.predicate.text.to_lowercase());
+            }
+        }
+    }
     for r in &explanation.root_causes {
         push(r.to_lowercase());
     }
@@ -1162,4 +1302,65 @@ fn lopsided_predicates(domain: &Domain) -> Vec<String> {
         .collect();
     out.sort_by(|a, b| b.0.cmp(&a.0).then_with(|| a.1.cmp(&b.1)));
     out.into_iter().map(|(_, p)| p).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn task(domain: &str, problem: &str) -> (Domain, Problem) {
+        let d = crate::pddl::parse_domain(domain).expect("domain parses");
+        let p = crate::pddl::parse_problem(problem).expect("problem parses");
+        (d, p)
+    }
+
+    const HAND: &str = "(define (domain hand) (:requirements :strips :typing)
+      (:types bot item place hoist)
+      (:predicates (at ?b - bot ?p - place) (on ?i - item ?p - place) (holding ?b - bot ?i - item)
+                   (empty ?b - bot) (available ?h - hoist))
+      (:action go :parameters (?b - bot ?from ?to - place)
+        :precondition (at ?b ?from) :effect (and (at ?b ?to) (not (at ?b ?from))))
+      (:action pick :parameters (?b - bot ?i - item ?p - place ?h - hoist)
+        :precondition (and (at ?b ?p) (on ?i ?p) (empty ?b) (available ?h))
+        :effect (and (holding ?b ?i) (not (on ?i ?p)) (not (empty ?b))))
+      (:action drop :parameters (?b - bot ?i - item ?p - place)
+        :precondition (and (at ?b ?p) (holding ?b ?i))
+        :effect (and (on ?i ?p) (empty ?b) (not (holding ?b ?i)))))";
+    const HAND_P: &str = "(define (problem p) (:domain hand)
+      (:objects r - bot cup - item a b - place h0 h1 h2 - hoist)
+      (:init (at r a) (empty r) (on cup a) (available h1) (available h2))
+      (:goal (on cup b)))";
+
+    #[test]
+    fn initial_facts_are_judged_by_the_mutexes_the_agent_and_the_pattern() {
+        let (d, p) = task(HAND, HAND_P);
+        let agents = AgentAnalysis::of(&d, &p, &[]);
+        // The mutex is found although the precondition and the delete are written apart.
+        assert!(contradicts_init(&d, &p, "(holding r cup)"));
+        assert_eq!(init_fit(&d, &p, &agents, "(holding r cup)"), InitFit::Breaks);
+        // The one hoist without what both others have.
+        assert_eq!(init_fit(&d, &p, &agents, "(available h0)"), InitFit::FillsHole);
+        // The agent's lost place is its to have; a second place is not.
+        let mut lost = p.clone();
+        lost.init.retain(
+            |i| !matches!(i, crate::pddl::InitItem::Atom(a) if a.predicate.as_str() == "at"),
+        );
+        assert!(!gives_agent_state(&agents, &lost, "(at r b)"));
+        assert!(gives_agent_state(&agents, &p, "(at r b)"));
+    }
+
+    #[test]
+    fn an_action_that_adds_nothing_gets_its_lost_effect_back_first() {
+        let d = HAND.replace("(and (at ?b ?to) (not (at ?b ?from)))", "(not (at ?b ?from))");
+        let (d, p) = task(&d, HAND_P);
+        let explanation = crate::ground::explain::explain(&d, &p);
+        let repairs = repair(&d, &p, &explanation, &RepairOptions::default(), &CancelToken::new());
+        let first = repairs.first().expect("a repair");
+        assert_eq!(
+            first.fixes.fixes,
+            vec![Fix::AddEffect { action: "go".into(), literal: "(at ?b ?to)".into() }],
+            "{}",
+            first.rationale
+        );
+    }
 }
