@@ -454,6 +454,33 @@ fn a_hung_server_shows_a_live_wait_on_stderr() {
     assert!(!err.contains("panicked"), "{err}");
 }
 
+/// `cogent solve` reads the agent override from `config.toml`'s `[commonsense]` table: naming
+/// the rooms the agent leaves the pantry's light alone; a bad entry is an input error naming the
+/// file.
+#[test]
+fn solve_reads_the_agent_override_from_the_config_file() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let cfg = home.path().join("config.toml");
+    let solve = |cfg: &Path| {
+        run(cogent(home.path())
+            .args(["solve", "domains/families/house/domain.pddl"])
+            .args(["domains/families/house/problem-pantry-light.pddl"])
+            .args(["--approve", "all", "--json", "--no-cache"])
+            .env("COGENT_CONFIG", cfg))
+    };
+    std::fs::write(&cfg, "[commonsense]\nagents = [\"room\"]\n").expect("write");
+    let out = solve(&cfg);
+    let so = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{so}{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_str(&so).expect("one JSON object");
+    assert_eq!(v["branch"], "reviewed-ok", "{so}");
+    std::fs::write(&cfg, "[commonsense]\nagents = \"room\"\n").expect("write");
+    let out = solve(&cfg);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("config.toml") && err.contains("[commonsense]"), "{err}");
+}
+
 /// The gap analysis's provider fails (nothing listens at the base URL): the run says so in a
 /// warning and exits 15, which scripts can tell from a proof (10).
 #[test]

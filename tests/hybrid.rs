@@ -455,6 +455,28 @@ fn the_agent_comment_overrides_the_analysis() {
     assert!(!analysis.owns("(carrying robot1 honey)"));
 }
 
+/// The `agents` entry of `config.toml`'s `[commonsense]` table overrides the analysis as the
+/// comment does, for every task that has such a type or object; a name the task lacks leaves
+/// the structural analysis in charge.
+#[test]
+fn the_config_entry_overrides_the_analysis() {
+    use cogent::commonsense::config::CommonsenseConfig;
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("config.toml");
+    let house = family("house", "problem-pantry-light.pddl");
+    std::fs::write(&path, "provider = \"offline\"\n[commonsense]\nagents = [\"room\"]\n").unwrap();
+    let cfg = CommonsenseConfig::load(Some(&path)).expect("loads");
+    let offline = Offline::configured(cogent::search::CancelToken::new(), &cfg);
+    let (out, _) = run(&house, &offline, None, &mut ApproveAll);
+    assert_eq!(out.branch, Branch::ReviewedOk, "{:?}", out.feedback);
+    std::fs::write(&path, "[commonsense]\nagents = [\"porter\"]\n").unwrap();
+    let cfg = CommonsenseConfig::load(Some(&path)).expect("loads");
+    let offline = Offline::configured(cogent::search::CancelToken::new(), &cfg);
+    let (out, _) = run(&house, &offline, None, &mut ApproveAll);
+    assert_eq!(out.branch, Branch::ReviewedFixed, "{:?}", out.feedback);
+    assert_eq!(out.feedback[0].literal, "(not (light-on pantry))");
+}
+
 /// A deleted `close-container` is repaired with its sibling's mirror: the same parameters,
 /// `open-container`'s preconditions turned over, its effects undone, and named after it.
 #[test]

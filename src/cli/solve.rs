@@ -80,7 +80,11 @@ pub fn make_provider(
         None => config.provider.clone(),
     };
     let provider: Box<dyn Provider> = match &kind {
-        ProviderKind::Offline => Box::new(crate::commonsense::Offline::with_cancel(cancel.clone())),
+        ProviderKind::Offline => {
+            let cs = crate::commonsense::config::CommonsenseConfig::load_default()
+                .context("reading the [commonsense] configuration")?;
+            Box::new(crate::commonsense::Offline::configured(cancel.clone(), &cs))
+        }
         ProviderKind::Replay(path) => {
             anyhow::bail!("replay:{} needs the session reader", path.display())
         }

@@ -67,12 +67,16 @@ pub fn provider(llm: &str) -> anyhow::Result<(ProviderFactory, String)> {
     let kind: ProviderKind = llm.parse().map_err(anyhow::Error::msg)?;
     let cfg = LlmConfig::load().context("reading the LLM configuration")?;
     Ok(match &kind {
-        ProviderKind::Offline => (
-            Arc::new(|cancel: &CancelToken| {
-                Arc::new(Offline::with_cancel(cancel.clone())) as Arc<dyn Provider>
-            }),
-            "offline".into(),
-        ),
+        ProviderKind::Offline => {
+            let cs = crate::commonsense::config::CommonsenseConfig::load_default()
+                .context("reading the [commonsense] configuration")?;
+            (
+                Arc::new(move |cancel: &CancelToken| {
+                    Arc::new(Offline::configured(cancel.clone(), &cs)) as Arc<dyn Provider>
+                }),
+                "offline".into(),
+            )
+        }
         ProviderKind::Replay(file) => {
             let s = crate::session::read_session(file)?;
             let p: Arc<dyn Provider> = Arc::new(crate::session::replay::replay_provider(&s)?);

@@ -15,8 +15,10 @@
 //!
 //! A fact is the agent's when an agent is one of its arguments or its predicate is an implicit
 //! agent's position. The domain can say who the agent is instead: a `;; cogent: agent NAME`
-//! comment (a type or an object; several names allowed), or [`super::review::ReviewOptions`]'s
-//! `agents`. A declaration replaces the structural analysis.
+//! comment (a type or an object; several names allowed), the `agents` entry of `config.toml`'s
+//! `[commonsense]` table (see [`super::config`]), or [`super::review::ReviewOptions`]'s `agents`.
+//! A declaration that names a type or object of the task replaces the structural analysis; one
+//! that names nothing in it leaves the analysis in charge.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
@@ -102,7 +104,7 @@ fn moves(atoms: &[(bool, Atom)]) -> Vec<Move<'_>> {
 
 impl AgentAnalysis {
     /// The agents of `problem` over `domain`: the declared ones when the domain (or `declared`)
-    /// names any, else those its structure shows.
+    /// names any that the task has, else those its structure shows.
     pub fn of(domain: &Domain, problem: &Problem, declared: &[String]) -> AgentAnalysis {
         let types = TypeHierarchy::new(domain);
         let objects: Vec<_> = problem.objects.iter().chain(domain.constants.iter()).collect();
@@ -120,7 +122,11 @@ impl AgentAnalysis {
                     }
                 }
             }
-            return out;
+            // Names that fit nothing in this task (a configured `robot` in a domain of
+            // porters) leave the structural analysis in charge.
+            if !out.agents.is_empty() {
+                return out;
+            }
         }
         let actions: Vec<&ActionSchema> = domain.actions.iter().filter(|a| !a.internal).collect();
         // Movers and places.
@@ -279,6 +285,17 @@ mod tests {
         // The comment survives canonical printing.
         let printed = crate::pddl::print_domain(&crate::pddl::parse_domain(&d).unwrap());
         assert!(printed.starts_with(";; cogent: agent thing\n"), "{printed}");
+    }
+
+    #[test]
+    fn a_declared_name_the_task_lacks_leaves_the_analysis_in_charge() {
+        let d = crate::pddl::parse_domain(ROOMS).expect("domain parses");
+        let p = crate::pddl::parse_problem(ROOMS_P).expect("problem parses");
+        let a = AgentAnalysis::of(&d, &p, &["porter".to_string()]);
+        assert_eq!(a.agents.keys().collect::<Vec<_>>(), vec!["unit7"]);
+        assert!(matches!(a.agents["unit7"], Why::MovesItself { .. }));
+        let a = AgentAnalysis::of(&d, &p, &["porter".to_string(), "jar".to_string()]);
+        assert_eq!(a.agents.keys().collect::<Vec<_>>(), vec!["jar"]);
     }
 
     #[test]

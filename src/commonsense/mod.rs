@@ -4,6 +4,7 @@
 //! - [`review`]: side-effect review (facts a plan changed that the goal does not need changed
 //!   and that can be restored, proposed as soft goals);
 //! - [`agent`]: which facts are the acting agent's own state, read from the domain's structure;
+//! - [`config`]: the `[commonsense]` table of `config.toml` (the agent override);
 //! - [`repair`]: verified repair of an unsolvable domain (the smallest fix set that makes the
 //!   task solvable, re-solved and validated);
 //! - [`goal`]: the goal parser (lexical matching against reachable ground atoms);
@@ -13,6 +14,7 @@
 //! It sits above `llm` (it implements `llm`'s `Provider` trait) and below `cache` and `hybrid`.
 
 pub mod agent;
+pub mod config;
 pub mod goal;
 pub mod provider;
 pub mod repair;

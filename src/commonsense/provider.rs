@@ -19,6 +19,7 @@ use std::time::Duration;
 
 use serde_json::{json, Value};
 
+use super::config::CommonsenseConfig;
 use super::{goal, repair, review, subgoals};
 use crate::llm::{LlmError, LlmRequest, LlmResponse, Mode, Provider};
 use crate::pddl::patch::{self, FixSet};
@@ -63,6 +64,15 @@ impl Offline {
     /// A provider whose long computations stop when `cancel` fires.
     pub fn with_cancel(cancel: CancelToken) -> Self {
         Offline { cancel, ..Offline::default() }
+    }
+
+    /// [`Offline::with_cancel`] with the `[commonsense]` settings of `config.toml` applied: the
+    /// agents it names replace the structural analysis in review and repair.
+    pub fn configured(cancel: CancelToken, config: &CommonsenseConfig) -> Self {
+        let mut o = Offline::with_cancel(cancel);
+        o.review.agents = config.agents.clone();
+        o.repair.agents = config.agents.clone();
+        o
     }
 
     fn task(&self, ctx: &Value) -> Result<(Domain, Problem), LlmError> {

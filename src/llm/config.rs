@@ -132,6 +132,9 @@ struct FileConfig {
     /// The `[cache]` table belongs to the cache (`cache::config`); it is not read here.
     #[serde(default, rename = "cache")]
     _cache: Option<toml::Value>,
+    /// The `[commonsense]` table belongs to the reasoner (`commonsense::config`).
+    #[serde(default, rename = "commonsense")]
+    _commonsense: Option<toml::Value>,
 }
 
 #[derive(Debug, Default, Deserialize)]
