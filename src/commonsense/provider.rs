@@ -19,13 +19,14 @@ use std::time::Duration;
 
 use serde_json::{json, Value};
 
+use super::config::CommonsenseConfig;
 use super::{goal, repair, review, subgoals};
 use crate::llm::{LlmError, LlmRequest, LlmResponse, Mode, Provider};
 use crate::pddl::patch::{self, FixSet};
 use crate::pddl::{parse_domain, parse_problem, Domain, Problem};
 use crate::planner::{self, PlanOptions, Status};
 use crate::search::{CancelToken, Limits, SearchConfig};
-use crate::validate::{self, PlanStep};
+use crate::validate::Plan;
 
 /// The offline provider.
 #[derive(Clone, Debug)]
@@ -65,6 +66,15 @@ impl Offline {
         Offline { cancel, ..Offline::default() }
     }
 
+    /// [`Offline::with_cancel`] with the `[commonsense]` settings of `config.toml` applied: the
+    /// agents it names replace the structural analysis in review and repair.
+    pub fn configured(cancel: CancelToken, config: &CommonsenseConfig) -> Self {
+        let mut o = Offline::with_cancel(cancel);
+        o.review.agents = config.agents.clone();
+        o.repair.agents = config.agents.clone();
+        o
+    }
+
     fn task(&self, ctx: &Value) -> Result<(Domain, Problem), LlmError> {
         let d = ctx["domain"]
             .as_str()
@@ -77,14 +87,14 @@ impl Offline {
         Ok((domain, problem))
     }
 
-    fn plan(&self, ctx: &Value) -> Result<Vec<PlanStep>, LlmError> {
-        let steps: Vec<String> = ctx["plan"]
+    fn plan(&self, ctx: &Value) -> Result<Plan, LlmError> {
+        let lines: Vec<&str> = ctx["plan"]
             .as_array()
             .ok_or_else(|| bad("the request has no plan in its context"))?
             .iter()
-            .filter_map(|s| s.as_str().map(str::to_string))
+            .filter_map(|s| s.as_str())
             .collect();
-        validate::parse_plan(&steps.join("\n")).map_err(|e| bad(format!("plan: {e}")))
+        Plan::from_lines(&lines).map_err(|e| bad(format!("plan: {e}")))
     }
 
     fn review(&self, ctx: &Value) -> Result<Value, LlmError> {
@@ -121,7 +131,7 @@ impl Offline {
         }
         let fixes = FixSet::goals(goals);
         let (d2, p2) = patch::apply(&domain, &problem, &fixes).map_err(|e| bad(e.to_string()))?;
-        let mut plan = Vec::new();
+        let mut plan = Plan::default();
         for search in [SearchConfig::optimal(), SearchConfig::default()] {
             let options = PlanOptions {
                 search,
@@ -130,7 +140,7 @@ impl Offline {
             let r = planner::plan(&d2, &p2, &options, &self.cancel, &mut |_| {})
                 .map_err(|e| bad(e.to_string()))?;
             if r.status == Status::Solved {
-                plan = r.plan_strings();
+                plan = r.plan.clone();
                 break;
             }
         }
