@@ -144,6 +144,17 @@ fn in_memory_cache_works_and_every_source_round_trips() {
     }
     assert_eq!(c.list().expect("list").len(), 4);
     assert!(c.path().is_none());
+    // The stored names are a contract (rows written by earlier builds read back).
+    let names: Vec<&str> =
+        [PlanSource::Solver, PlanSource::LlmFixed, PlanSource::Compiled, PlanSource::Repaired]
+            .iter()
+            .map(|s| s.as_str())
+            .collect();
+    assert_eq!(names, ["solver", "llm-fixed", "compiled", "repaired"]);
+    assert_eq!(
+        serde_json::to_value(PlanSource::LlmFixed).ok(),
+        Some(serde_json::json!("llm-fixed"))
+    );
 }
 
 #[test]

@@ -692,7 +692,7 @@ fn unsolvable_tasks_are_proved_unsolvable_by_complete_methods() {
             Algorithm::Bfs,
             Algorithm::IdaStar,
         ] {
-            for h in HeuristicKind::ALL {
+            for &h in HeuristicKind::ALL {
                 let r = run(&task, &config(alg, h));
                 assert_eq!(r.outcome, Outcome::ProvedUnsolvable, "{name}: {alg} {h}");
             }
@@ -747,8 +747,8 @@ fn zero_cost_cycles_do_not_break_searches() {
     b.init(&["a"]);
     b.goal(&["done"]);
     let task = b.build(true);
-    for alg in Algorithm::ALL {
-        for h in HeuristicKind::ALL {
+    for &alg in Algorithm::ALL {
+        for &h in HeuristicKind::ALL {
             let cost = solved_cost(&task, &config(alg, h), "zero-cost")
                 .unwrap_or_else(|| panic!("{alg} {h}: no plan"));
             if config(alg, h).is_optimal() {
@@ -811,10 +811,10 @@ fn cancel_from_another_thread_stops_quickly_and_progress_is_reported() {
 
 #[test]
 fn names_round_trip_and_configs_classify() {
-    for a in Algorithm::ALL {
+    for &a in Algorithm::ALL {
         assert_eq!(a.to_string().parse::<Algorithm>(), Ok(a));
     }
-    for h in HeuristicKind::ALL {
+    for &h in HeuristicKind::ALL {
         assert_eq!(h.to_string().parse::<HeuristicKind>(), Ok(h));
     }
     assert!("dfs".parse::<Algorithm>().is_err());
@@ -822,6 +822,20 @@ fn names_round_trip_and_configs_classify() {
     assert!(SearchConfig::optimal().is_optimal());
     assert!(!SearchConfig::default().is_optimal());
     assert_eq!("lazy-gbfs".parse::<Algorithm>(), Ok(Algorithm::LazyGbfs));
+    // The names are a contract (CLI values, --json, benchmark tables): the same for the CLI,
+    // Display and serde, in CLI order.
+    let names: Vec<&str> = Algorithm::ALL.iter().map(|a| a.name()).collect();
+    assert_eq!(names, ["astar", "wastar", "gbfs", "lazy-gbfs", "bfs", "idastar", "ehc"]);
+    let names: Vec<&str> = HeuristicKind::ALL.iter().map(|h| h.name()).collect();
+    assert_eq!(names, ["blind", "goalcount", "hmax", "hadd", "ff", "lmcut"]);
+    for &a in Algorithm::ALL {
+        assert_eq!(serde_json::to_value(a).ok(), Some(serde_json::json!(a.name())));
+    }
+    for &h in HeuristicKind::ALL {
+        assert_eq!(serde_json::to_value(h).ok(), Some(serde_json::json!(h.to_string())));
+    }
+    let e = "dfs".parse::<Algorithm>().unwrap_err().to_string();
+    assert!(e.contains("astar|wastar|gbfs|lazy-gbfs|bfs|idastar|ehc"), "{e}");
 }
 
 // ---------------------------------------------------------------------------------------

@@ -50,9 +50,22 @@ pub use sync::{sync, SyncReport};
 /// The schema version this build writes (the number of migrations, the same on both backends).
 pub const SCHEMA_VERSION: u32 = 2;
 
-/// Where a plan came from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+/// Where a plan came from (stored, serialized and shown by its kebab-case name).
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Hash,
+    Serialize,
+    Deserialize,
+    strum::Display,
+    strum::EnumString,
+    strum::IntoStaticStr,
+)]
 #[serde(rename_all = "kebab-case")]
+#[strum(serialize_all = "kebab-case")]
 pub enum PlanSource {
     /// The classical planner's plan, reviewed OK.
     Solver,
@@ -67,18 +80,11 @@ pub enum PlanSource {
 impl PlanSource {
     /// The stored name.
     pub fn as_str(self) -> &'static str {
-        match self {
-            PlanSource::Solver => "solver",
-            PlanSource::LlmFixed => "llm-fixed",
-            PlanSource::Compiled => "compiled",
-            PlanSource::Repaired => "repaired",
-        }
+        self.into()
     }
 
     pub(crate) fn parse(s: &str) -> Option<PlanSource> {
-        [PlanSource::Solver, PlanSource::LlmFixed, PlanSource::Compiled, PlanSource::Repaired]
-            .into_iter()
-            .find(|p| p.as_str() == s)
+        s.parse().ok()
     }
 }
 

@@ -18,7 +18,6 @@ pub mod preferred;
 pub mod registry;
 pub mod successor;
 
-use std::fmt;
 use std::str::FromStr;
 use std::time::{Duration, Instant};
 
@@ -33,67 +32,54 @@ pub const H2_BUDGET: Duration = Duration::from_secs(1);
 /// How often (at most) the progress callback is called during a search.
 pub const PROGRESS_INTERVAL: Duration = Duration::from_millis(50);
 
-/// A search algorithm.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+/// A search algorithm. Its name (`astar`, `lazy-gbfs`, ...) is the CLI's, serde's and
+/// `Display`'s.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Hash,
+    Serialize,
+    strum::Display,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+)]
+#[serde(rename_all = "lowercase")]
+#[strum(serialize_all = "lowercase")]
 pub enum Algorithm {
     /// A*: order by g + h, ties on lower h; reopens closed nodes.
-    #[serde(rename = "astar")]
     Astar,
     /// Weighted A*: order by g + W·h, ties on lower h; reopens closed nodes.
-    #[serde(rename = "wastar")]
     WAstar,
     /// Eager greedy best-first search: order by h.
-    #[serde(rename = "gbfs")]
     Gbfs,
     /// Lazy greedy best-first search (deferred evaluation).
     #[serde(rename = "lazy-gbfs")]
+    #[strum(serialize = "lazy-gbfs")]
     LazyGbfs,
     /// Breadth-first search (blind; optimal for unit costs).
-    #[serde(rename = "bfs")]
     Bfs,
     /// Iterative-deepening A*.
-    #[serde(rename = "idastar")]
     IdaStar,
     /// Enforced hill-climbing with helpful actions.
-    #[serde(rename = "ehc")]
     Ehc,
 }
 
 impl Algorithm {
     /// Every algorithm, in CLI order.
-    pub const ALL: [Algorithm; 7] = [
-        Algorithm::Astar,
-        Algorithm::WAstar,
-        Algorithm::Gbfs,
-        Algorithm::LazyGbfs,
-        Algorithm::Bfs,
-        Algorithm::IdaStar,
-        Algorithm::Ehc,
-    ];
+    pub const ALL: &'static [Algorithm] = <Algorithm as strum::VariantArray>::VARIANTS;
 
     /// The CLI name (`astar`, `lazy-gbfs`, ...).
     pub fn name(self) -> &'static str {
-        match self {
-            Algorithm::Astar => "astar",
-            Algorithm::WAstar => "wastar",
-            Algorithm::Gbfs => "gbfs",
-            Algorithm::LazyGbfs => "lazy-gbfs",
-            Algorithm::Bfs => "bfs",
-            Algorithm::IdaStar => "idastar",
-            Algorithm::Ehc => "ehc",
-        }
+        self.into()
     }
 
     /// True for methods that explore the whole (non-dead-end) reachable space before giving
     /// up, so that an empty frontier proves unsolvability.
     pub fn is_complete(self) -> bool {
         !matches!(self, Algorithm::Ehc)
-    }
-}
-
-impl fmt::Display for Algorithm {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
     }
 }
 
@@ -106,73 +92,66 @@ pub enum ParseConfigError {
     UnknownHeuristic { value: String, expected: String },
 }
 
+/// Names joined as the error messages list them (`astar|wastar|...`).
+fn names<'a>(names: impl Iterator<Item = &'a str>) -> String {
+    names.collect::<Vec<_>>().join("|")
+}
+
 impl FromStr for Algorithm {
     type Err = ParseConfigError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         Algorithm::ALL.iter().copied().find(|a| a.name() == s).ok_or_else(|| {
             ParseConfigError::UnknownAlgorithm {
                 value: s.to_string(),
-                expected: Algorithm::ALL.map(Algorithm::name).join("|"),
+                expected: names(Algorithm::ALL.iter().map(|a| a.name())),
             }
         })
     }
 }
 
-/// A heuristic function.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+/// A heuristic function. Its name (`blind`, `lmcut`, ...) is the CLI's, serde's and
+/// `Display`'s.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Hash,
+    Serialize,
+    strum::Display,
+    strum::IntoStaticStr,
+    strum::VariantArray,
+)]
+#[serde(rename_all = "lowercase")]
+#[strum(serialize_all = "lowercase")]
 pub enum HeuristicKind {
     /// 0 in goal states, the cheapest operator cost elsewhere (admissible).
-    #[serde(rename = "blind")]
     Blind,
     /// Number of unsatisfied goal facts (not admissible).
-    #[serde(rename = "goalcount")]
     GoalCount,
     /// h_max (admissible).
-    #[serde(rename = "hmax")]
     HMax,
     /// h_add (not admissible).
-    #[serde(rename = "hadd")]
     HAdd,
     /// h_FF: cost of a relaxed plan from h_add best supporters, with preferred operators.
-    #[serde(rename = "ff")]
     Ff,
     /// LM-cut (admissible, also with conditional effects).
-    #[serde(rename = "lmcut")]
     LmCut,
 }
 
 impl HeuristicKind {
     /// Every heuristic, in CLI order.
-    pub const ALL: [HeuristicKind; 6] = [
-        HeuristicKind::Blind,
-        HeuristicKind::GoalCount,
-        HeuristicKind::HMax,
-        HeuristicKind::HAdd,
-        HeuristicKind::Ff,
-        HeuristicKind::LmCut,
-    ];
+    pub const ALL: &'static [HeuristicKind] = <HeuristicKind as strum::VariantArray>::VARIANTS;
 
     /// The CLI name (`blind`, `lmcut`, ...).
     pub fn name(self) -> &'static str {
-        match self {
-            HeuristicKind::Blind => "blind",
-            HeuristicKind::GoalCount => "goalcount",
-            HeuristicKind::HMax => "hmax",
-            HeuristicKind::HAdd => "hadd",
-            HeuristicKind::Ff => "ff",
-            HeuristicKind::LmCut => "lmcut",
-        }
+        self.into()
     }
 
     /// True when the heuristic never overestimates the optimal cost.
     pub fn is_admissible(self) -> bool {
         matches!(self, HeuristicKind::Blind | HeuristicKind::HMax | HeuristicKind::LmCut)
-    }
-}
-
-impl fmt::Display for HeuristicKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
     }
 }
 
@@ -182,7 +161,7 @@ impl FromStr for HeuristicKind {
         HeuristicKind::ALL.iter().copied().find(|h| h.name() == s).ok_or_else(|| {
             ParseConfigError::UnknownHeuristic {
                 value: s.to_string(),
-                expected: HeuristicKind::ALL.map(HeuristicKind::name).join("|"),
+                expected: names(HeuristicKind::ALL.iter().map(|h| h.name())),
             }
         })
     }
