@@ -524,34 +524,7 @@ impl Cache {
         }
         let mut p = p.clone();
         p.provenance = p.provenance.or(&self.identity);
-        let row = rows::PlanRow::encode(&p)?;
-        let mut store = self.store();
-        if store.insert_plan(&row)? {
-            return Ok(Written::Inserted);
-        }
-        let Some(first) = store.plans(&p.signature, Some(&p.domain_fp))?.into_iter().next() else {
-            // Deleted between the insert and the read: the key is free again.
-            return Ok(if store.insert_plan(&row)? {
-                Written::Inserted
-            } else {
-                Written::NotCached
-            });
-        };
-        if first == row {
-            return Ok(Written::AlreadyStored);
-        }
-        let same = first.plan == row.plan;
-        store.confirm(&confirmation(
-            EntryKind::Plan,
-            &p.signature,
-            &p.domain_fp,
-            &p.approved_by,
-            &p.approved_at,
-            &p.provenance,
-            &p.model,
-            same,
-        ))?;
-        Ok(Written::Confirmed { same })
+        self.put_row(&rows::PlanRow::encode(&p)?)
     }
 
     /// Stores an approved fix set unless its key is stored (then: a confirmation).
@@ -562,33 +535,20 @@ impl Cache {
         }
         let mut f = f.clone();
         f.provenance = f.provenance.or(&self.identity);
-        let row = rows::FlawRow::encode(&f)?;
+        self.put_row(&rows::FlawRow::encode(&f)?)
+    }
+
+    /// Stores an encoded row, or records it as a confirmation of the row its key holds.
+    fn put_row<R: sync::Approved>(&self, row: &R) -> Result<Written, CacheError> {
         let mut store = self.store();
-        if store.insert_flaw(&row)? {
-            return Ok(Written::Inserted);
-        }
-        let Some(first) = store.flaws(&f.signature, Some(&f.domain_fp))?.into_iter().next() else {
-            return Ok(if store.insert_flaw(&row)? {
-                Written::Inserted
-            } else {
-                Written::NotCached
-            });
-        };
-        if first == row {
-            return Ok(Written::AlreadyStored);
-        }
-        let same = first.fixes == row.fixes;
-        store.confirm(&confirmation(
-            EntryKind::Flaw,
-            &f.signature,
-            &f.domain_fp,
-            &f.approved_by,
-            &f.approved_at,
-            &f.provenance,
-            &f.model,
-            same,
-        ))?;
-        Ok(Written::Confirmed { same })
+        Ok(match sync::meet(&mut **store, row)? {
+            sync::Met::Inserted => Written::Inserted,
+            // Deleted between the insert and the read: the key is free again.
+            sync::Met::Gone if row.insert(&mut **store)? => Written::Inserted,
+            sync::Met::Gone => Written::NotCached,
+            sync::Met::Same => Written::AlreadyStored,
+            sync::Met::Confirmed { same, .. } => Written::Confirmed { same },
+        })
     }
 
     /// For the hybrid loop: the plans of a signature, or none with a warning when the store
@@ -742,31 +702,6 @@ impl Cache {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn confirmation(
-    kind: EntryKind,
-    signature: &str,
-    domain_fp: &str,
-    approved_by: &str,
-    approved_at: &str,
-    p: &Provenance,
-    model: &Option<String>,
-    same: bool,
-) -> Confirmation {
-    Confirmation {
-        kind,
-        signature: signature.to_string(),
-        domain_fp: domain_fp.to_string(),
-        operator: p.operator.clone(),
-        host: p.host.clone(),
-        robot: p.robot.clone(),
-        approved_by: approved_by.to_string(),
-        approved_at: approved_at.to_string(),
-        provider: p.provider.clone(),
-        model: model.clone(),
-        same,
-    }
-}
-
 fn check_key(sig: &str, fp: &str, by: &str, at: &str) -> Result<(), CacheError> {
     if sig.trim().is_empty() {
         return Err(CacheError::MissingField { field: "signature" });

@@ -19,7 +19,7 @@ use backon::{BlockingRetryable, ExponentialBuilder};
 use postgres::{Client, NoTls, Statement};
 
 use super::location::{PgUrl, SslMode};
-use super::rows::{FlawRow, PlanRow, CONFIRM_COLS, FLAW_COLS, PLAN_COLS};
+use super::rows::{Columns, FlawRow, PlanRow, CONFIRM_COLS, FLAW_COLS, PLAN_COLS};
 use super::sqlite::{kind_name, with_kind};
 use super::{CacheError, Confirmation, EntryKind, Store, SCHEMA_VERSION};
 
@@ -307,40 +307,53 @@ fn prepared(
     Ok(s)
 }
 
-fn plan_row(r: &postgres::Row) -> PlanRow {
-    PlanRow {
-        signature: r.get(0),
-        domain_fp: r.get(1),
-        plan: r.get(2),
-        cost: r.get(3),
-        source: r.get(4),
-        review_feedback: r.get(5),
-        model: r.get(6),
-        prompt_sha: r.get(7),
-        approved_by: r.get(8),
-        approved_at: r.get(9),
-        operator: r.get(10),
-        host: r.get(11),
-        robot: r.get(12),
-        provider: r.get(13),
+impl Columns for postgres::Row {
+    type Error = postgres::Error;
+    fn text(&self, i: usize) -> Result<String, postgres::Error> {
+        self.try_get(i)
+    }
+    fn maybe_text(&self, i: usize) -> Result<Option<String>, postgres::Error> {
+        self.try_get(i)
+    }
+    fn int(&self, i: usize) -> Result<i64, postgres::Error> {
+        self.try_get(i)
     }
 }
 
-fn flaw_row(r: &postgres::Row) -> FlawRow {
-    FlawRow {
-        signature: r.get(0),
-        domain_fp: r.get(1),
-        fixes: r.get(2),
-        rationale: r.get(3),
-        model: r.get(4),
-        prompt_sha: r.get(5),
-        approved_by: r.get(6),
-        approved_at: r.get(7),
-        operator: r.get(8),
-        host: r.get(9),
-        robot: r.get(10),
-        provider: r.get(11),
-    }
+/// The rows of `table` (its columns `cols`) for a signature, under one domain fingerprint or,
+/// without one, all of them ordered by fingerprint; each read by `read`.
+fn by_signature<T>(
+    c: &mut Client,
+    st: &mut HashMap<String, Statement>,
+    (table, cols): (&str, &str),
+    signature: &str,
+    domain_fp: Option<&str>,
+    read: fn(&postgres::Row) -> Result<T, postgres::Error>,
+) -> Result<Vec<T>, postgres::Error> {
+    let rows = match domain_fp {
+        Some(fp) => {
+            let sql = format!("SELECT {cols} FROM {table} WHERE signature = $1 AND domain_fp = $2");
+            let s = prepared(c, st, &sql)?;
+            c.query(&s, &[&signature, &fp])?
+        }
+        None => {
+            let sql = format!("SELECT {cols} FROM {table} WHERE signature = $1 ORDER BY domain_fp");
+            let s = prepared(c, st, &sql)?;
+            c.query(&s, &[&signature])?
+        }
+    };
+    rows.iter().map(read).collect()
+}
+
+/// Every row of `table` (its columns `cols`), ordered by signature and fingerprint.
+fn all<T>(
+    c: &mut Client,
+    (table, cols): (&str, &str),
+    read: fn(&postgres::Row) -> Result<T, postgres::Error>,
+) -> Result<Vec<T>, postgres::Error> {
+    let rows =
+        c.query(&format!("SELECT {cols} FROM {table} ORDER BY signature, domain_fp"), &[])?;
+    rows.iter().map(read).collect()
 }
 
 impl Store for PgStore {
@@ -358,21 +371,7 @@ impl Store for PgStore {
         domain_fp: Option<&str>,
     ) -> Result<Vec<PlanRow>, CacheError> {
         self.run("reading plans", |c, st| {
-            let rows = match domain_fp {
-                Some(fp) => {
-                    let s = prepared(c, st, &format!(
-                        "SELECT {PLAN_COLS} FROM known_plans WHERE signature = $1 AND domain_fp = $2"
-                    ))?;
-                    c.query(&s, &[&signature, &fp])?
-                }
-                None => {
-                    let s = prepared(c, st, &format!(
-                        "SELECT {PLAN_COLS} FROM known_plans WHERE signature = $1 ORDER BY domain_fp"
-                    ))?;
-                    c.query(&s, &[&signature])?
-                }
-            };
-            Ok(rows.iter().map(plan_row).collect())
+            by_signature(c, st, ("known_plans", PLAN_COLS), signature, domain_fp, PlanRow::read)
         })
     }
 
@@ -382,42 +381,16 @@ impl Store for PgStore {
         domain_fp: Option<&str>,
     ) -> Result<Vec<FlawRow>, CacheError> {
         self.run("reading flaws", |c, st| {
-            let rows = match domain_fp {
-                Some(fp) => {
-                    let s = prepared(c, st, &format!(
-                        "SELECT {FLAW_COLS} FROM known_flaws WHERE signature = $1 AND domain_fp = $2"
-                    ))?;
-                    c.query(&s, &[&signature, &fp])?
-                }
-                None => {
-                    let s = prepared(c, st, &format!(
-                        "SELECT {FLAW_COLS} FROM known_flaws WHERE signature = $1 ORDER BY domain_fp"
-                    ))?;
-                    c.query(&s, &[&signature])?
-                }
-            };
-            Ok(rows.iter().map(flaw_row).collect())
+            by_signature(c, st, ("known_flaws", FLAW_COLS), signature, domain_fp, FlawRow::read)
         })
     }
 
     fn all_plans(&mut self) -> Result<Vec<PlanRow>, CacheError> {
-        self.run("reading plans", |c, _| {
-            let rows = c.query(
-                &format!("SELECT {PLAN_COLS} FROM known_plans ORDER BY signature, domain_fp"),
-                &[],
-            )?;
-            Ok(rows.iter().map(plan_row).collect())
-        })
+        self.run("reading plans", |c, _| all(c, ("known_plans", PLAN_COLS), PlanRow::read))
     }
 
     fn all_flaws(&mut self) -> Result<Vec<FlawRow>, CacheError> {
-        self.run("reading flaws", |c, _| {
-            let rows = c.query(
-                &format!("SELECT {FLAW_COLS} FROM known_flaws ORDER BY signature, domain_fp"),
-                &[],
-            )?;
-            Ok(rows.iter().map(flaw_row).collect())
-        })
+        self.run("reading flaws", |c, _| all(c, ("known_flaws", FLAW_COLS), FlawRow::read))
     }
 
     fn insert_plan(&mut self, r: &PlanRow) -> Result<bool, CacheError> {

@@ -75,6 +75,57 @@ pub const FLAW_COLS: &str = "signature, domain_fp, fixes, rationale, model, prom
 pub const CONFIRM_COLS: &str =
     "kind, signature, domain_fp, operator, host, robot, approved_by, approved_at, provider, model, same";
 
+/// A result row of `SELECT {PLAN_COLS}` or `SELECT {FLAW_COLS}`, read by column index: each
+/// backend implements it for its own row type, so the column order is written once, here.
+pub trait Columns {
+    type Error;
+    fn text(&self, i: usize) -> Result<String, Self::Error>;
+    fn maybe_text(&self, i: usize) -> Result<Option<String>, Self::Error>;
+    fn int(&self, i: usize) -> Result<i64, Self::Error>;
+}
+
+impl PlanRow {
+    /// The row of a `SELECT {PLAN_COLS}` result.
+    pub fn read<C: Columns>(r: &C) -> Result<PlanRow, C::Error> {
+        Ok(PlanRow {
+            signature: r.text(0)?,
+            domain_fp: r.text(1)?,
+            plan: r.text(2)?,
+            cost: r.int(3)?,
+            source: r.text(4)?,
+            review_feedback: r.text(5)?,
+            model: r.maybe_text(6)?,
+            prompt_sha: r.maybe_text(7)?,
+            approved_by: r.text(8)?,
+            approved_at: r.text(9)?,
+            operator: r.text(10)?,
+            host: r.text(11)?,
+            robot: r.text(12)?,
+            provider: r.text(13)?,
+        })
+    }
+}
+
+impl FlawRow {
+    /// The row of a `SELECT {FLAW_COLS}` result.
+    pub fn read<C: Columns>(r: &C) -> Result<FlawRow, C::Error> {
+        Ok(FlawRow {
+            signature: r.text(0)?,
+            domain_fp: r.text(1)?,
+            fixes: r.text(2)?,
+            rationale: r.text(3)?,
+            model: r.maybe_text(4)?,
+            prompt_sha: r.maybe_text(5)?,
+            approved_by: r.text(6)?,
+            approved_at: r.text(7)?,
+            operator: r.text(8)?,
+            host: r.text(9)?,
+            robot: r.text(10)?,
+            provider: r.text(11)?,
+        })
+    }
+}
+
 fn opt(s: String) -> Option<String> {
     Some(s).filter(|s| !s.is_empty())
 }

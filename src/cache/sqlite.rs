@@ -10,7 +10,7 @@ use std::time::Duration;
 use rusqlite::{params, Connection, OpenFlags};
 use rusqlite_migration::{Migrations, M};
 
-use super::rows::{FlawRow, PlanRow, CONFIRM_COLS, FLAW_COLS, PLAN_COLS};
+use super::rows::{Columns, FlawRow, PlanRow, CONFIRM_COLS, FLAW_COLS, PLAN_COLS};
 use super::{CacheError, Confirmation, EntryKind, Store, SCHEMA_VERSION};
 
 /// The migrations, in order; the schema version is their count.
@@ -163,38 +163,30 @@ impl SqliteStore {
         writable(path) == Some(std::io::ErrorKind::PermissionDenied) || dir_denied
     }
 
+    /// The rows `select` returns, each read by `read`.
+    fn query<T>(
+        &self,
+        what: &'static str,
+        select: &str,
+        args: &[&dyn rusqlite::ToSql],
+        read: impl Fn(&rusqlite::Row<'_>) -> rusqlite::Result<T>,
+    ) -> Result<Vec<T>, CacheError> {
+        let mut stmt = self.conn.prepare_cached(select).map_err(sql(what))?;
+        let rows = stmt
+            .query_map(args, |r| read(r))
+            .map_err(sql(what))?
+            .collect::<Result<_, _>>()
+            .map_err(sql(what));
+        rows
+    }
+
     fn query_plans(
         &self,
         tail: &str,
         args: &[&dyn rusqlite::ToSql],
     ) -> Result<Vec<PlanRow>, CacheError> {
-        let mut stmt = self
-            .conn
-            .prepare_cached(&format!("SELECT {PLAN_COLS} FROM known_plans {tail}"))
-            .map_err(sql("reading plans"))?;
-        let rows = stmt
-            .query_map(args, |r| {
-                Ok(PlanRow {
-                    signature: r.get(0)?,
-                    domain_fp: r.get(1)?,
-                    plan: r.get(2)?,
-                    cost: r.get(3)?,
-                    source: r.get(4)?,
-                    review_feedback: r.get(5)?,
-                    model: r.get(6)?,
-                    prompt_sha: r.get(7)?,
-                    approved_by: r.get(8)?,
-                    approved_at: r.get(9)?,
-                    operator: r.get(10)?,
-                    host: r.get(11)?,
-                    robot: r.get(12)?,
-                    provider: r.get(13)?,
-                })
-            })
-            .map_err(sql("reading plans"))?
-            .collect::<Result<_, _>>()
-            .map_err(sql("reading plans"));
-        rows
+        let select = format!("SELECT {PLAN_COLS} FROM known_plans {tail}");
+        self.query("reading plans", &select, args, |r| PlanRow::read(r))
     }
 
     fn query_flaws(
@@ -202,31 +194,8 @@ impl SqliteStore {
         tail: &str,
         args: &[&dyn rusqlite::ToSql],
     ) -> Result<Vec<FlawRow>, CacheError> {
-        let mut stmt = self
-            .conn
-            .prepare_cached(&format!("SELECT {FLAW_COLS} FROM known_flaws {tail}"))
-            .map_err(sql("reading flaws"))?;
-        let rows = stmt
-            .query_map(args, |r| {
-                Ok(FlawRow {
-                    signature: r.get(0)?,
-                    domain_fp: r.get(1)?,
-                    fixes: r.get(2)?,
-                    rationale: r.get(3)?,
-                    model: r.get(4)?,
-                    prompt_sha: r.get(5)?,
-                    approved_by: r.get(6)?,
-                    approved_at: r.get(7)?,
-                    operator: r.get(8)?,
-                    host: r.get(9)?,
-                    robot: r.get(10)?,
-                    provider: r.get(11)?,
-                })
-            })
-            .map_err(sql("reading flaws"))?
-            .collect::<Result<_, _>>()
-            .map_err(sql("reading flaws"));
-        rows
+        let select = format!("SELECT {FLAW_COLS} FROM known_flaws {tail}");
+        self.query("reading flaws", &select, args, |r| FlawRow::read(r))
     }
 }
 
@@ -503,6 +472,19 @@ fn check_header(conn: &Connection, path: &Path) -> Result<(), CacheError> {
         });
     }
     Ok(())
+}
+
+impl Columns for rusqlite::Row<'_> {
+    type Error = rusqlite::Error;
+    fn text(&self, i: usize) -> rusqlite::Result<String> {
+        self.get(i)
+    }
+    fn maybe_text(&self, i: usize) -> rusqlite::Result<Option<String>> {
+        self.get(i)
+    }
+    fn int(&self, i: usize) -> rusqlite::Result<i64> {
+        self.get(i)
+    }
 }
 
 #[cfg(test)]

@@ -49,7 +49,7 @@ pub struct SyncReport {
     pub conflicts: Vec<SyncConflict>,
 }
 
-struct Incoming<'a> {
+pub(super) struct Incoming<'a> {
     kind: EntryKind,
     signature: &'a str,
     domain_fp: &'a str,
@@ -103,7 +103,7 @@ pub fn sync(from: &Cache, to: &Cache) -> Result<SyncReport, CacheError> {
 }
 
 /// A row `sync` copies: a known plan or a known flaw, with its approval.
-trait Approved: PartialEq + Sized {
+pub(super) trait Approved: PartialEq + Sized {
     const KIND: EntryKind;
     /// Inserts the row if its key is new; `true` when inserted.
     fn insert(&self, store: &mut dyn Store) -> Result<bool, CacheError>;
@@ -156,34 +156,54 @@ fn merge<R: Approved>(
     counts: &mut SyncCounts,
     conflicts: &mut Vec<SyncConflict>,
 ) -> Result<(), CacheError> {
-    if row.insert(store)? {
-        counts.added += 1;
-        return Ok(());
-    }
-    let Some(kept) = row.kept(store)? else { return Ok(()) };
-    if kept == *row {
-        counts.skipped += 1;
-        return Ok(());
-    }
-    let same = kept.content() == row.content();
-    let incoming = row.incoming();
-    store.confirm(&confirmation(&incoming, same))?;
-    if same {
-        counts.skipped += 1;
-    } else {
-        counts.conflicts += 1;
-        let kept = kept.incoming();
-        conflicts.push(SyncConflict {
-            kind: R::KIND,
-            signature: incoming.signature.to_string(),
-            domain_fp: incoming.domain_fp.to_string(),
-            kept_approved_by: kept.approved_by.to_string(),
-            kept_approved_at: kept.approved_at.to_string(),
-            kept_operator: kept.operator.to_string(),
-            incoming_approved_by: incoming.approved_by.to_string(),
-            incoming_approved_at: incoming.approved_at.to_string(),
-            incoming_operator: incoming.operator.to_string(),
-        });
+    match meet(store, row)? {
+        Met::Inserted => counts.added += 1,
+        Met::Gone => {}
+        Met::Same | Met::Confirmed { same: true, .. } => counts.skipped += 1,
+        Met::Confirmed { kept, same: false } => {
+            counts.conflicts += 1;
+            let incoming = row.incoming();
+            let kept = kept.incoming();
+            conflicts.push(SyncConflict {
+                kind: R::KIND,
+                signature: incoming.signature.to_string(),
+                domain_fp: incoming.domain_fp.to_string(),
+                kept_approved_by: kept.approved_by.to_string(),
+                kept_approved_at: kept.approved_at.to_string(),
+                kept_operator: kept.operator.to_string(),
+                incoming_approved_by: incoming.approved_by.to_string(),
+                incoming_approved_at: incoming.approved_at.to_string(),
+                incoming_operator: incoming.operator.to_string(),
+            });
+        }
     }
     Ok(())
+}
+
+/// How an approved row met the store.
+pub(super) enum Met<R> {
+    /// Its key was new: the row is stored.
+    Inserted,
+    /// Its key was taken, but the row holding it is gone (deleted in between).
+    Gone,
+    /// The store holds this very row.
+    Same,
+    /// The store holds another approval of the key (`kept`, the first one wins); this one is
+    /// recorded as a confirmation, `same` when it approved the same plan or fixes.
+    Confirmed { kept: R, same: bool },
+}
+
+/// Offers `row` to the store: inserted when its key is new, else recorded as a confirmation of
+/// the row already kept (the one path both `Cache::put_*` and [`sync`] take).
+pub(super) fn meet<R: Approved>(store: &mut dyn Store, row: &R) -> Result<Met<R>, CacheError> {
+    if row.insert(store)? {
+        return Ok(Met::Inserted);
+    }
+    let Some(kept) = row.kept(store)? else { return Ok(Met::Gone) };
+    if kept == *row {
+        return Ok(Met::Same);
+    }
+    let same = kept.content() == row.content();
+    store.confirm(&confirmation(&row.incoming(), same))?;
+    Ok(Met::Confirmed { kept, same })
 }
