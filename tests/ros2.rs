@@ -6,7 +6,9 @@
 //! The Python readers come from the virtualenv `.ci/run` makes (`COGENT_PYTHON`); without
 //! it these tests skip loudly, and under `CI=true` they fail.
 
-use cogent::sim::mcap_log::{read_run_log, RunEnd, RunRecorder};
+use cogent::sim::mcap_log::{
+    camera_image_topic, camera_info_topic, read_run_log, LogOptions, RunEnd, RunRecorder,
+};
 use cogent::sim::{
     execute, CancelToken, Outcome, Perturbation, RunOptions, Scene, SimWorld, SkillTable,
 };
@@ -92,7 +94,9 @@ fn failed_run_with_a_replan(path: &Path) -> String {
     let mut world = SimWorld::new(Scene::cube_tabletop().unwrap_or_else(|e| panic!("{e}")))
         .unwrap_or_else(|e| panic!("{e}"));
     let skills = SkillTable::cube_black_dot().unwrap_or_else(|e| panic!("{e}"));
-    let rec = RunRecorder::create(path, &world).unwrap_or_else(|e| panic!("{e}"));
+    // Cameras at 1 Hz: rendering is the costly part of a recording in a debug build.
+    let rec = RunRecorder::create_with(path, &world, LogOptions { camera_hz: 1.0 })
+        .unwrap_or_else(|e| panic!("{e}"));
     let f = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let first = RunOptions {
         kernels: vec![vec![], f(&["(holding cube-a)", "(on-platform cube-b platform-a)"])],
@@ -147,7 +151,8 @@ fn rosbags_and_mcap_ros2_read_every_log_whole() {
     let completed = s(&runs.join(&names[0]));
     // A bag directory, as `ros2 bag record -s mcap -o DIR`.
     let bag = dir.path().join("bag");
-    let (code, out, err) = cogent(&["sim", &domain, &problem, &plan, "--bag", &s(&bag)]);
+    let (code, out, err) =
+        cogent(&["sim", &domain, &problem, &plan, "--bag", &s(&bag), "--camera-rate", "1"]);
     assert_eq!(code, 0, "{out}{err}");
     assert_eq!(files_in(&bag), vec!["bag_0.mcap".to_string(), "metadata.yaml".to_string()]);
     let (code, _, err) = cogent(&["sim", &domain, &problem, &plan, "--bag", &s(&bag)]);
@@ -184,11 +189,39 @@ fn rosbags_and_mcap_ros2_read_every_log_whole() {
             assert!(n >= 1, "{path}: no {} messages", t.name);
         }
         assert_eq!(r["urdf_links"].as_u64(), Some(11), "{path}");
+        // The cameras: PNGs of the intrinsics' size, a camera info with each, frames on the
+        // tf tree (the hand camera under the hand).
+        let scene = Scene::cube_tabletop().unwrap_or_else(|e| panic!("{e}"));
+        for spec in scene.cameras() {
+            let c = &r["cameras"][&spec.name];
+            for topic in [camera_image_topic(&spec.name), camera_info_topic(&spec.name)] {
+                assert!(r["counts"][&topic].as_u64() >= Some(2), "{path}: {topic}: {c}");
+            }
+            assert_eq!(c["width"].as_u64(), Some(spec.width as u64), "{path}: {c}");
+            assert_eq!(c["height"].as_u64(), Some(spec.height as u64), "{path}: {c}");
+            let frame = format!("camera_{}_optical", spec.name);
+            assert_eq!(c["frame"].as_str(), Some(frame.as_str()), "{path}: {c}");
+            let chain: Vec<&str> = c["chain"]
+                .as_array()
+                .map(|a| a.iter().filter_map(Value::as_str).collect())
+                .unwrap_or_default();
+            assert_eq!(chain.last(), Some(&"world"), "{path}: {c}");
+            let under_hand = chain.contains(&"panda_hand");
+            assert_eq!(under_hand, spec.name == "hand", "{path}: {chain:?}");
+            // A rendered table, not a blank image (a uniform 640x480 PNG is about 1 kB).
+            assert!(c["min_png_bytes"].as_u64() > Some(5000), "{path}: {c}");
+            let period = c["period_s"].as_f64().unwrap_or(0.0);
+            let want = if *path == completed { 0.2 } else { 1.0 };
+            assert!((period - want).abs() < 0.3 * want, "{path}: camera period {period} s");
+        }
     }
     assert_eq!(report[&failed]["attempts"].as_u64(), Some(2));
     // 100 Hz joint states over the cube plan's sim time.
     let js = report[&completed]["counts"]["/joint_states"].as_u64().unwrap_or(0) as f64;
     assert!(sim_s > 10.0 && (js - sim_s * 100.0).abs() < 10.0, "{js} joint states for {sim_s} s");
+    // 5 Hz of sim time, plus the frame at the end.
+    let images = report[&completed]["cameras"]["overview"]["images"].as_f64().unwrap_or(0.0);
+    assert!((images - sim_s * 5.0).abs() <= 2.0, "{images} images for {sim_s} s");
 }
 
 #[test]
@@ -244,7 +277,8 @@ fn the_exported_node_waits_for_the_controller_and_keeps_the_recorded_times() {
     assert_eq!(files_in(dir.path()), vec!["canonical.plan".to_string(), "replay.py".to_string()]);
     // The same run recorded to compare the node's goals with.
     let mcap = dir.path().join("run.mcap");
-    let (code, out, err) = cogent(&["sim", &domain, &problem, &s(&plan), "--mcap", &s(&mcap)]);
+    let (code, out, err) =
+        cogent(&["sim", &domain, &problem, &s(&plan), "--mcap", &s(&mcap), "--camera-rate", "0"]);
     assert_eq!(code, 0, "{out}{err}");
     let log = read_run_log(&std::fs::read(&mcap).unwrap_or_else(|e| panic!("{e}")))
         .unwrap_or_else(|e| panic!("{e}"));

@@ -3,7 +3,7 @@
 //! and the ROS 2 export.
 
 use cogent::sim::kinematics::{self, hand_pose, link_frames, JointVector};
-use cogent::sim::mcap_log::{read_run_log, RunEnd, RunRecorder};
+use cogent::sim::mcap_log::{read_run_log, LogOptions, RunEnd, RunRecorder};
 use cogent::sim::world::to_iso;
 use cogent::sim::{
     run_plan, run_task, spawn_task, CancelToken, Outcome, Perturbation, RunConfig, RunOptions,
@@ -147,7 +147,8 @@ fn cube_task_runs_on_its_kernels_and_logs_mcap() {
         kernels[6].contains(&"(on-platform cube-a platform-b)".to_string())
             && kernels[6].contains(&"(cube-side-up cube-a side-green)".to_string())
     );
-    let recorder = RunRecorder::create(&path, &w).unwrap_or_else(|e| panic!("{e}"));
+    let recorder = RunRecorder::create_with(&path, &w, LogOptions::without_cameras())
+        .unwrap_or_else(|e| panic!("{e}"));
     let cfg = RunConfig { recorder: Some(recorder.clone()), ..RunConfig::default() };
     let report = run_task(
         &mut w,

@@ -11,7 +11,7 @@ use crate::cli::exit;
 use crate::cli::sim::{load_scene_and_skills, validated_plan};
 use crate::cli::sim_log::is_an_input;
 use crate::pddl::load::load_files;
-use crate::sim::mcap_log::{read_run_log, RunEnd, RunRecorder};
+use crate::sim::mcap_log::{read_run_log, LogOptions, RunEnd, RunRecorder};
 use crate::sim::ros2_export::rclpy_script;
 use crate::sim::{run_task, CancelToken, RunConfig, SimWorld};
 use anyhow::Context;
@@ -170,7 +170,8 @@ fn simulate(
         return Ok(Err(exit::NO_SCENE));
     };
     let mut world = SimWorld::new(scene)?;
-    let recorder = RunRecorder::in_memory(&world)?;
+    // The node needs the trajectory, not the pictures: no camera frames are rendered.
+    let recorder = RunRecorder::in_memory_with(&world, LogOptions::without_cameras())?;
     let cfg = RunConfig { recorder: Some(recorder.clone()), ..RunConfig::default() };
     let report = run_task(
         &mut world,

@@ -8,7 +8,7 @@
 
 use crate::cli::exit;
 use crate::pddl::load::load_files;
-use crate::sim::mcap_log::RunEnd;
+use crate::sim::mcap_log::{LogOptions, RunEnd};
 use crate::sim::world::DT;
 use crate::sim::{
     run_task, Binding, CancelToken, RunConfig, RunOutcome, Scene, SimWorld, SkillTable, TaskReport,
@@ -57,6 +57,9 @@ pub struct SimArgs {
     /// Time limit of each re-planning search (s).
     #[arg(long, default_value_t = 30.0)]
     pub replan_time_limit: f64,
+    /// Camera frames per second of sim time in the log (`/camera/NAME/...`; 0: none).
+    #[arg(long, default_value_t = crate::sim::mcap_log::CAMERA_HZ)]
+    pub camera_rate: f64,
 }
 
 /// The scene and skill table for `domain`: the files given, or the domain's bundled binding.
@@ -191,6 +194,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         &problem.name.to_string(),
         &inputs,
         &world,
+        LogOptions { camera_hz: args.camera_rate },
     ) {
         Ok(r) => r,
         Err(e) => {

@@ -2,7 +2,7 @@
 //! DIR` (`DIR/<timestamp>-<slug>.mcap`), or `--bag DIR` (a rosbag2 directory), never on top
 //! of one of the command's inputs.
 
-use crate::sim::mcap_log::RunRecorder;
+use crate::sim::mcap_log::{LogOptions, RunRecorder};
 use crate::sim::SimWorld;
 use std::path::{Path, PathBuf};
 
@@ -58,13 +58,15 @@ pub fn open_recorder(
     slug: &str,
     inputs: &[&Path],
     world: &SimWorld,
+    opts: LogOptions,
 ) -> anyhow::Result<Option<RunRecorder>> {
     if let Some(dir) = bag {
         if is_an_input(dir, inputs) {
             anyhow::bail!("--bag {} is one of the inputs", dir.display());
         }
         return Ok(Some(
-            RunRecorder::create_bag(dir, world).map_err(|e| anyhow::anyhow!("--bag: {e}"))?,
+            RunRecorder::create_bag_with(dir, world, opts)
+                .map_err(|e| anyhow::anyhow!("--bag: {e}"))?,
         ));
     }
     let Some(arg) = mcap else { return Ok(None) };
@@ -72,7 +74,9 @@ pub fn open_recorder(
     if is_an_input(&path, inputs) {
         anyhow::bail!("--mcap {} is one of the inputs; it would be overwritten", path.display());
     }
-    Ok(Some(RunRecorder::create(&path, world).map_err(|e| anyhow::anyhow!("--mcap: {e}"))?))
+    Ok(Some(
+        RunRecorder::create_with(&path, world, opts).map_err(|e| anyhow::anyhow!("--mcap: {e}"))?,
+    ))
 }
 
 #[cfg(test)]

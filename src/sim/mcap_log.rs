@@ -14,6 +14,15 @@
 //! | `/cogent/gripper_command` | `cogent_msgs/msg/GripperCommand` | reliable, volatile |
 //! | `/cogent/plan` | `cogent_msgs/msg/PlanEvent` | reliable, volatile |
 //! | `/cogent/scene` | `visualization_msgs/msg/MarkerArray`, 1 Hz | reliable, volatile |
+//! | `/camera/NAME/image/compressed` | `sensor_msgs/msg/CompressedImage` (PNG), 5 Hz ([`LogOptions`]) | reliable, volatile |
+//! | `/camera/NAME/camera_info` | `sensor_msgs/msg/CameraInfo`, with each image | reliable, volatile |
+//!
+//! One pair of camera topics per camera of the scene (`overview`, `hand` in the bundled
+//! scenes). Frames are rendered only while recording, at [`CAMERA_HZ`] of sim time by default
+//! (at the first `/tf` sample due, so at most 50 ms late), and once more when the run ends.
+//! Each camera has `camera_NAME_link` (x forward, z up) and under it
+//! `camera_NAME_optical` (x right, y down, z forward: the images' `frame_id`), both in
+//! `/tf_static`: a world camera under `world`, the hand camera under `panda_hand`.
 //!
 //! Time: the epoch is the wall clock when the recording starts; every stamp, log time and
 //! publish time is that epoch plus the sim time elapsed since then (what a `use_sim_time`
@@ -24,12 +33,13 @@
 //! `replan` event between attempts and closes it with [`RunRecorder::finish`], which writes
 //! the run's outcome (`completed` or `failed`) as the last plan event.
 
+use super::camera::{png_bytes, CameraSpec, Mount};
 use super::robot::JointState;
 use super::ros2::markers::{marker_array, world_shapes};
 use super::ros2::msgs::{
-    decode_cdr, encode_cdr, schema, ClockMsg, GripperCommandMsg, GripperStateMsg, HeaderMsg,
-    JointStateMsg, PlanEventMsg, StringMsg, TfMessageMsg, TimeMsg, TransformMsg,
-    TransformStampedMsg,
+    decode_cdr, encode_cdr, schema, CameraInfoMsg, ClockMsg, CompressedImageMsg, GripperCommandMsg,
+    GripperStateMsg, HeaderMsg, JointStateMsg, PlanEventMsg, RegionOfInterestMsg, StringMsg,
+    TfMessageMsg, TimeMsg, TransformMsg, TransformStampedMsg,
 };
 use super::ros2::robot_model::{FrameTransform, RobotModel};
 use super::scene::PANDA_URDF;
@@ -83,6 +93,110 @@ pub const TOPICS: &[Topic] = &[
         transient_local: false,
     },
 ];
+
+/// The image topic of camera `name`.
+pub fn camera_image_topic(name: &str) -> String {
+    format!("/camera/{name}/image/compressed")
+}
+
+/// The camera-info topic of camera `name`.
+pub fn camera_info_topic(name: &str) -> String {
+    format!("/camera/{name}/camera_info")
+}
+
+/// The optical frame of camera `name` (the images' `frame_id`).
+pub fn camera_optical_frame(name: &str) -> String {
+    format!("camera_{name}_optical")
+}
+
+/// The body frame of camera `name` (x forward, y left, z up).
+pub fn camera_link_frame(name: &str) -> String {
+    format!("camera_{name}_link")
+}
+
+/// A channel of one recording: the fixed [`TOPICS`] and two per camera of the scene.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Channel {
+    pub name: String,
+    pub ros_type: &'static str,
+    pub transient_local: bool,
+}
+
+/// Every channel a recording of `cameras` writes, in registration order.
+pub fn channels(cameras: &[CameraSpec]) -> Vec<Channel> {
+    let mut out: Vec<Channel> = TOPICS
+        .iter()
+        .map(|t| Channel {
+            name: t.name.to_string(),
+            ros_type: t.ros_type,
+            transient_local: t.transient_local,
+        })
+        .collect();
+    for c in cameras {
+        out.push(Channel {
+            name: camera_image_topic(&c.name),
+            ros_type: "sensor_msgs/msg/CompressedImage",
+            transient_local: false,
+        });
+        out.push(Channel {
+            name: camera_info_topic(&c.name),
+            ros_type: "sensor_msgs/msg/CameraInfo",
+            transient_local: false,
+        });
+    }
+    out
+}
+
+/// The pose of the optical frame in the camera's body frame (REP 103: optical z is body x,
+/// optical x is body −y, optical y is body −z).
+fn optical_in_link() -> nalgebra::Isometry3<f64> {
+    use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
+    let m = Matrix3::new(0.0, 0.0, 1.0, -1.0, 0.0, 0.0, 0.0, -1.0, 0.0);
+    nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::identity(),
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m)),
+    )
+}
+
+/// The static frames of a camera: mount → `camera_NAME_link` → `camera_NAME_optical`.
+pub fn camera_frames(spec: &CameraSpec) -> Result<Vec<FrameTransform>, SimError> {
+    let optical = spec.pose_in_mount()?;
+    let parent = match spec.mount {
+        Mount::World => super::ros2::robot_model::WORLD_FRAME.to_string(),
+        Mount::Hand => "panda_hand".to_string(),
+    };
+    Ok(vec![
+        FrameTransform {
+            parent,
+            child: camera_link_frame(&spec.name),
+            transform: optical * optical_in_link().inverse(),
+        },
+        FrameTransform {
+            parent: camera_link_frame(&spec.name),
+            child: camera_optical_frame(&spec.name),
+            transform: optical_in_link(),
+        },
+    ])
+}
+
+/// `sensor_msgs/CameraInfo` of a camera: no distortion (`plumb_bob` with zeros), K from the
+/// intrinsics, R identity, P = [K | 0].
+pub fn camera_info(spec: &CameraSpec, header: HeaderMsg) -> CameraInfoMsg {
+    let (fx, fy, cx, cy) = (spec.fx, spec.fy, spec.cx, spec.cy);
+    CameraInfoMsg {
+        header,
+        height: spec.height,
+        width: spec.width,
+        distortion_model: "plumb_bob".into(),
+        d: vec![0.0; 5],
+        k: [fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0],
+        r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        p: [fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0],
+        binning_x: 0,
+        binning_y: 0,
+        roi: RegionOfInterestMsg::default(),
+    }
+}
 
 /// A plan event, as the executor reports it and the reader hands it back.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -157,6 +271,10 @@ pub struct RecordingStats {
     /// First and last log time (ns since the Unix epoch).
     pub start_ns: u64,
     pub end_ns: u64,
+    /// Camera frames rendered for the log (every camera counted) and the wall time they took
+    /// (rendering and PNG encoding, ms).
+    pub camera_frames: u64,
+    pub camera_ms: f64,
 }
 
 /// A finished recording.
@@ -176,7 +294,13 @@ pub struct Recording {
 struct Inner {
     writer: Option<mcap::Writer<Sink>>,
     target: Target,
-    channels: BTreeMap<&'static str, u16>,
+    channels: BTreeMap<String, u16>,
+    /// Every channel, in registration order (for `metadata.yaml`).
+    channel_list: Vec<Channel>,
+    cameras: Vec<CameraSpec>,
+    /// Camera period (s of sim time).
+    camera_period: f64,
+    next_camera: f64,
     model: RobotModel,
     seq: u32,
     /// Wall clock at the start (ns since the Unix epoch).
@@ -209,6 +333,42 @@ impl std::fmt::Debug for RunRecorder {
 /// Period of `/cogent/scene` (s of sim time).
 const SCENE_PERIOD: f64 = 1.0;
 
+/// Default rate of the camera topics (per s of sim time).
+pub const CAMERA_HZ: f64 = 5.0;
+
+/// What a recording carries beyond the fixed [`TOPICS`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LogOptions {
+    /// Camera frames per second of sim time, every camera of the scene (0: no camera topics).
+    pub camera_hz: f64,
+}
+
+impl Default for LogOptions {
+    fn default() -> Self {
+        LogOptions { camera_hz: CAMERA_HZ }
+    }
+}
+
+impl LogOptions {
+    /// A recording without camera topics (nothing rendered).
+    pub fn without_cameras() -> Self {
+        LogOptions { camera_hz: 0.0 }
+    }
+
+    /// Checks the rate: finite, 0 or between 0.1 and 100 Hz.
+    pub fn check(&self) -> Result<(), SimError> {
+        let hz = self.camera_hz;
+        if hz == 0.0 || (hz.is_finite() && (0.1..=100.0).contains(&hz)) {
+            Ok(())
+        } else {
+            Err(SimError::Data {
+                what: "camera rate".into(),
+                message: format!("{hz} Hz is not 0 (off) or between 0.1 and 100"),
+            })
+        }
+    }
+}
+
 fn io_err(path: &Path, source: std::io::Error) -> SimError {
     SimError::Io { path: path.to_path_buf(), source }
 }
@@ -230,8 +390,19 @@ fn poisoned() -> SimError {
 }
 
 impl RunRecorder {
-    /// Opens `path` (written as a temporary file beside it, renamed by `finish`).
+    /// Opens `path` (written as a temporary file beside it, renamed by `finish`), with the
+    /// camera topics at [`CAMERA_HZ`].
     pub fn create(path: &Path, world: &SimWorld) -> Result<RunRecorder, SimError> {
+        Self::create_with(path, world, LogOptions::default())
+    }
+
+    /// [`RunRecorder::create`] with options.
+    pub fn create_with(
+        path: &Path,
+        world: &SimWorld,
+        opts: LogOptions,
+    ) -> Result<RunRecorder, SimError> {
+        opts.check()?;
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
             _ => PathBuf::from("."),
@@ -241,12 +412,23 @@ impl RunRecorder {
             Sink::File(BufWriter::new(tmp)),
             Target::File { path: path.to_path_buf() },
             world,
+            opts,
         )
     }
 
     /// Creates the rosbag2 directory `dir` (which must not exist, as with `ros2 bag record
     /// -o`) holding `<name>_0.mcap`; `finish` adds `metadata.yaml`.
     pub fn create_bag(dir: &Path, world: &SimWorld) -> Result<RunRecorder, SimError> {
+        Self::create_bag_with(dir, world, LogOptions::default())
+    }
+
+    /// [`RunRecorder::create_bag`] with options.
+    pub fn create_bag_with(
+        dir: &Path,
+        world: &SimWorld,
+        opts: LogOptions,
+    ) -> Result<RunRecorder, SimError> {
+        opts.check()?;
         if dir.exists() {
             return Err(SimError::Data {
                 what: format!("bag directory {}", dir.display()),
@@ -261,21 +443,35 @@ impl RunRecorder {
             Sink::File(BufWriter::new(tmp)),
             Target::Bag { dir: dir.to_path_buf(), file },
             world,
+            opts,
         )
     }
 
     /// A recording kept in memory.
     pub fn in_memory(world: &SimWorld) -> Result<RunRecorder, SimError> {
-        Self::open(Sink::Memory(Cursor::new(Vec::new())), Target::Memory, world)
+        Self::in_memory_with(world, LogOptions::default())
     }
 
-    fn open(sink: Sink, target: Target, world: &SimWorld) -> Result<RunRecorder, SimError> {
+    /// [`RunRecorder::in_memory`] with options.
+    pub fn in_memory_with(world: &SimWorld, opts: LogOptions) -> Result<RunRecorder, SimError> {
+        opts.check()?;
+        Self::open(Sink::Memory(Cursor::new(Vec::new())), Target::Memory, world, opts)
+    }
+
+    fn open(
+        sink: Sink,
+        target: Target,
+        world: &SimWorld,
+        opts: LogOptions,
+    ) -> Result<RunRecorder, SimError> {
         let model = RobotModel::from_urdf(PANDA_URDF)?;
         let mut writer =
             mcap::WriteOptions::new().profile("ros2").library("cogent").create(sink)?;
         let mut schemas: BTreeMap<&str, u16> = BTreeMap::new();
         let mut channels = BTreeMap::new();
-        for t in TOPICS {
+        let cameras = if opts.camera_hz > 0.0 { world.scene.cameras() } else { Vec::new() };
+        let channel_list = self::channels(&cameras);
+        for t in &channel_list {
             let sid = match schemas.get(t.ros_type) {
                 Some(id) => *id,
                 None => {
@@ -291,7 +487,7 @@ impl RunRecorder {
                 "offered_qos_profiles".to_string(),
                 offered_qos_profiles(t.transient_local),
             )]);
-            channels.insert(t.name, writer.add_channel(sid, t.name, "cdr", &meta)?);
+            channels.insert(t.name.clone(), writer.add_channel(sid, &t.name, "cdr", &meta)?);
         }
         let epoch_ns = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -310,6 +506,10 @@ impl RunRecorder {
                 writer: Some(writer),
                 target,
                 channels,
+                channel_list,
+                cameras,
+                camera_period: if opts.camera_hz > 0.0 { 1.0 / opts.camera_hz } else { 0.0 },
+                next_camera: f64::NEG_INFINITY,
                 model,
                 seq: 0,
                 epoch_ns,
@@ -334,8 +534,13 @@ impl RunRecorder {
                 .find(|(n, _)| *n == g.model.root)
                 .map(|(_, p)| p)
                 .unwrap_or_else(nalgebra::Isometry3::identity);
-            let st = tf_message(&g.model.static_transforms(&root_pose), stamp);
+            let mut frames = g.model.static_transforms(&root_pose);
+            for c in &g.cameras {
+                frames.extend(camera_frames(c)?);
+            }
+            let st = tf_message(&frames, stamp);
             g.put("/tf_static", stamp, &st)?;
+            g.cameras(world)?;
         }
         Ok(rec)
     }
@@ -396,7 +601,8 @@ impl RunRecorder {
         let stamp = g.stamp(world.time);
         let msg = tf_message(&g.model.dynamic_transforms(&world.frames()), stamp);
         g.put("/tf", stamp, &msg)?;
-        g.scene(world)
+        g.scene(world)?;
+        g.cameras(world)
     }
 
     /// Logs a gripper command: to `width` (m, between the pads) in `duration` (s).
@@ -450,6 +656,8 @@ impl RunRecorder {
         };
         g.plan(&ev, -1)?;
         g.scene(world)?;
+        g.next_camera = f64::NEG_INFINITY;
+        g.cameras(world)?;
         g.finished = Some(outcome.into());
         let mut writer = g.writer.take().ok_or_else(|| SimError::Mcap("finished twice".into()))?;
         writer.finish()?;
@@ -463,7 +671,7 @@ impl RunRecorder {
             }
             (Sink::File(f), Target::Bag { dir, file }) => {
                 persist(f, file)?;
-                let yaml = bag_metadata(file, &stats);
+                let yaml = bag_metadata(file, &stats, &g.channel_list);
                 let meta = dir.join("metadata.yaml");
                 std::fs::write(&meta, yaml).map_err(|e| io_err(&meta, e))?;
                 (Some(file.clone()), Some(dir.clone()), None)
@@ -552,12 +760,7 @@ impl Inner {
         TimeMsg::from_nanos(self.epoch_ns + dt)
     }
 
-    fn put<T: Serialize>(
-        &mut self,
-        topic: &'static str,
-        stamp: TimeMsg,
-        msg: &T,
-    ) -> Result<(), SimError> {
+    fn put<T: Serialize>(&mut self, topic: &str, stamp: TimeMsg, msg: &T) -> Result<(), SimError> {
         let data = encode_cdr(msg)?;
         let channel = *self
             .channels
@@ -602,6 +805,29 @@ impl Inner {
         self.put("/cogent/plan", stamp, &msg)
     }
 
+    /// Renders every camera when its period is up: a PNG on the image topic and the
+    /// camera info, both stamped with the frame's sim time.
+    fn cameras(&mut self, world: &SimWorld) -> Result<(), SimError> {
+        if world.time < self.next_camera || self.cameras.is_empty() {
+            return Ok(());
+        }
+        self.next_camera = world.time + self.camera_period - 1e-9;
+        let stamp = self.stamp(world.time);
+        for spec in self.cameras.clone() {
+            let t0 = std::time::Instant::now();
+            let (frame, _) = super::render::render(world, &spec)?;
+            let png = png_bytes(&frame.rgb)?;
+            self.stats.camera_ms += t0.elapsed().as_secs_f64() * 1e3;
+            self.stats.camera_frames += 1;
+            let header = HeaderMsg { stamp, frame_id: camera_optical_frame(&spec.name) };
+            let img =
+                CompressedImageMsg { header: header.clone(), format: "png".into(), data: png };
+            self.put(&camera_image_topic(&spec.name), stamp, &img)?;
+            self.put(&camera_info_topic(&spec.name), stamp, &camera_info(&spec, header))?;
+        }
+        Ok(())
+    }
+
     fn scene(&mut self, world: &SimWorld) -> Result<(), SimError> {
         if world.time < self.next_scene {
             return Ok(());
@@ -615,7 +841,7 @@ impl Inner {
 
 /// `metadata.yaml` of a one-file rosbag2 (version 5, MCAP storage), as `ros2 bag record -s
 /// mcap` writes it.
-fn bag_metadata(file: &Path, stats: &RecordingStats) -> String {
+fn bag_metadata(file: &Path, stats: &RecordingStats, channels: &[Channel]) -> String {
     let name = file.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
     let duration = stats.end_ns.saturating_sub(stats.start_ns);
     let total: u64 = stats.counts.values().sum();
@@ -625,11 +851,11 @@ fn bag_metadata(file: &Path, stats: &RecordingStats) -> String {
     y.push_str(&format!("  duration:\n    nanoseconds: {duration}\n"));
     y.push_str(&format!("  starting_time:\n    nanoseconds_since_epoch: {}\n", stats.start_ns));
     y.push_str(&format!("  message_count: {total}\n  topics_with_message_count:\n"));
-    for t in TOPICS {
-        let n = stats.counts.get(t.name).copied().unwrap_or(0);
+    for t in channels {
+        let n = stats.counts.get(&t.name).copied().unwrap_or(0);
         y.push_str(&format!(
             "    - topic_metadata:\n        name: {}\n        type: {}\n        serialization_format: cdr\n        offered_qos_profiles: {}\n      message_count: {n}\n",
-            q(t.name),
+            q(&t.name),
             q(t.ros_type),
             q(&offered_qos_profiles(t.transient_local))
         ));
@@ -759,6 +985,71 @@ pub fn read_run_log(bytes: &[u8]) -> Result<RunLog, SimError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cameras_are_recorded_at_their_rate_with_static_optical_frames() {
+        let Ok(scene) = crate::sim::Scene::cube_tabletop() else { panic!("scene") };
+        let Ok(mut world) = SimWorld::new(scene) else { panic!("world") };
+        let Ok(rec) = RunRecorder::in_memory_with(&world, LogOptions { camera_hz: 2.0 }) else {
+            panic!("recorder")
+        };
+        // 1.2 s of sim time with /tf at 20 Hz: frames at 0, 0.5 and 1.0 s, then one at the end.
+        for i in 0..1200 {
+            world.step();
+            if i % 50 == 49 {
+                if let Err(e) = rec.tf(&world) {
+                    panic!("{e}");
+                }
+            }
+        }
+        let end = RunEnd { completed: true, ..RunEnd::default() };
+        let r = match rec.finish(&world, &end) {
+            Ok(r) => r,
+            Err(e) => panic!("{e}"),
+        };
+        let counts = &r.stats.counts;
+        assert_eq!(counts.get("/camera/overview/image/compressed"), Some(&4), "{counts:?}");
+        assert_eq!(counts.get("/camera/hand/camera_info"), Some(&4), "{counts:?}");
+        assert_eq!(r.stats.camera_frames, 8);
+        let Some(bytes) = r.bytes else { panic!("no bytes") };
+        let mut images = 0;
+        let mut statics = Vec::new();
+        for msg in mcap::MessageStream::new(&bytes).into_iter().flatten().flatten() {
+            match msg.channel.topic.as_str() {
+                "/camera/hand/image/compressed" => {
+                    let Ok(m) = decode_cdr::<CompressedImageMsg>(&msg.data) else { panic!() };
+                    let Ok(img) = image::load_from_memory(&m.data) else { panic!("not a PNG") };
+                    assert_eq!((img.width(), img.height(), m.format.as_str()), (640, 480, "png"));
+                    assert_eq!(m.header.frame_id, "camera_hand_optical");
+                    images += 1;
+                }
+                "/tf_static" => {
+                    let Ok(m) = decode_cdr::<TfMessageMsg>(&msg.data) else { panic!() };
+                    statics = m.transforms;
+                }
+                _ => {}
+            }
+        }
+        assert_eq!(images, 4);
+        let parent = |child: &str| {
+            statics.iter().find(|t| t.child_frame_id == child).map(|t| t.header.frame_id.clone())
+        };
+        assert_eq!(parent("camera_hand_link").as_deref(), Some("panda_hand"));
+        assert_eq!(parent("camera_overview_link").as_deref(), Some("world"));
+        assert_eq!(parent("camera_overview_optical").as_deref(), Some("camera_overview_link"));
+        // Link then optical composes to the scene's optical pose.
+        let Some(spec) = world.scene.camera("overview") else { panic!("no overview") };
+        let Ok(frames) = camera_frames(&spec) else { panic!("frames") };
+        let Ok(want) = spec.pose_in_mount() else { panic!("pose") };
+        let got = frames[0].transform * frames[1].transform;
+        assert!((got.translation.vector - want.translation.vector).norm() < 1e-12);
+        assert!(got.rotation.angle_to(&want.rotation) < 1e-9);
+        // The optical z axis is the link's x axis.
+        let z = frames[1].transform.rotation * nalgebra::Vector3::z();
+        assert!((z - nalgebra::Vector3::x()).norm() < 1e-12);
+        assert!(LogOptions { camera_hz: -1.0 }.check().is_err());
+        assert!(LogOptions { camera_hz: f64::NAN }.check().is_err());
+    }
 
     #[test]
     fn qos_profiles_mark_latched_topics_transient_local() {

@@ -240,6 +240,9 @@ impl Raster {
         light: &Vector3<f32>,
     ) {
         let cam = to_cam * iso;
+        // The camera's optical centre in the box's frame: outside, back faces can be culled.
+        let eye = cam.inverse_transform_point(&Point3::origin());
+        let outside = (0..3).any(|i| eye[i].abs() > h[i]);
         for axis in 0..3 {
             for sign in [1.0f64, -1.0] {
                 let (b, c) = ((axis + 1) % 3, (axis + 2) % 3);
@@ -267,6 +270,13 @@ impl Raster {
                 };
                 let quad =
                     [corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)];
+                // A face turned away from a camera outside the box is hidden by the box's
+                // front faces: skip it (the same image but for a few silhouette pixels, about half the filling).
+                let cn = cam.rotation * n;
+                let centre = cam * Point3::from(n.component_mul(&Vector3::from(h)));
+                if outside && centre.coords.dot(&cn) >= 0.0 {
+                    continue;
+                }
                 let wn = iso.rotation * n;
                 let shade = shade_of(&Vector3::new(wn.x as f32, wn.y as f32, wn.z as f32), light);
                 self.triangle([quad[0], quad[1], quad[2]], mat, shade);

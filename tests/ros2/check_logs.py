@@ -6,7 +6,9 @@ attempts the run must show). Prints {path: {topic: messages}} as JSON; exits 1 o
 failed check, naming it."""
 
 import json
+import struct
 import sys
+import zlib
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -31,9 +33,65 @@ def stamp_ns(msg):
     return header.stamp.sec * 10**9 + header.stamp.nanosec
 
 
+def png_size(path, topic, data):
+    """Width and height of a PNG, from its IHDR, after inflating every IDAT (stdlib zlib) and
+    checking the scanlines fill the image (8-bit RGB or RGBA, no interlace)."""
+    data = bytes(data)
+    if data[:8] != b'\x89PNG\r\n\x1a\n':
+        fail(path, f'{topic}: not a PNG')
+    pos, width, height, idat, channels = 8, None, None, b'', None
+    while pos + 8 <= len(data):
+        length, kind = struct.unpack('>I4s', data[pos:pos + 8])
+        body = data[pos + 8:pos + 8 + length]
+        crc = struct.unpack('>I', data[pos + 8 + length:pos + 12 + length])[0]
+        if zlib.crc32(kind + body) != crc:
+            fail(path, f'{topic}: PNG chunk {kind!r} has a bad CRC')
+        if kind == b'IHDR':
+            width, height, depth, colour, _, _, interlace = struct.unpack('>IIBBBBB', body)
+            channels = {2: 3, 6: 4}.get(colour)
+            if depth != 8 or channels is None or interlace != 0:
+                fail(path, f'{topic}: PNG depth {depth} colour type {colour} interlace {interlace}')
+        elif kind == b'IDAT':
+            idat += body
+        elif kind == b'IEND':
+            break
+        pos += 12 + length
+    if width is None:
+        fail(path, f'{topic}: PNG without IHDR')
+    raw = zlib.decompress(idat)
+    if len(raw) != height * (1 + width * channels):
+        fail(path, f'{topic}: PNG pixels are {len(raw)} bytes, not {height}x{width}x{channels}')
+    return width, height
+
+
+def check_camera(path, topic, decoded, infos, cameras):
+    """Checks a camera info (K, P, the principal point) or an image (PNG of its size) and
+    tallies the images per camera."""
+    name = topic.split('/')[2]
+    if topic.endswith('/camera_info'):
+        k, p = list(decoded.k), list(decoded.p)
+        if len(k) != 9 or len(p) != 12 or k[8] != 1.0 or k[0] <= 0 or k[4] <= 0:
+            fail(path, f'{topic}: K {k}')
+        if p[:3] != k[:3] or p[4:7] != k[3:6] or p[8:11] != k[6:9]:
+            fail(path, f'{topic}: P {p} is not [K | 0] for K {k}')
+        if not (0 <= k[2] < decoded.width and 0 <= k[5] < decoded.height):
+            fail(path, f'{topic}: principal point outside {decoded.width}x{decoded.height}')
+        infos[name] = decoded
+        return
+    if decoded.format != 'png':
+        fail(path, f'{topic}: format {decoded.format!r}')
+    w, h = png_size(path, topic, decoded.data)
+    cam = cameras.setdefault(name, {'frame': decoded.header.frame_id, 'images': 0,
+                                    'width': w, 'height': h, 'stamps': []})
+    cam['images'] += 1
+    cam['stamps'].append(decoded.header.stamp.sec * 10**9 + decoded.header.stamp.nanosec)
+    cam['min_png_bytes'] = min(cam.get('min_png_bytes', len(decoded.data)), len(decoded.data))
+
+
 def read_with_mcap(path, file):
     """Profile, encodings, QoS, stamps; every message decoded by mcap-ros2-support."""
     counts, frames, urdf, plan, marker_frames = {}, [], None, [], set()
+    cameras, infos, pending = {}, {}, {}
     with open(file, 'rb') as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         if reader.get_header().profile != 'ros2':
@@ -78,19 +136,46 @@ def read_with_mcap(path, file):
                 if st < last_stamp.get(topic, 0):
                     fail(path, f'{topic}: stamps go back')
                 last_stamp[topic] = st
+            if topic.startswith('/camera/'):
+                name = topic.split('/')[2]
+                key = (name, decoded.header.stamp.sec, decoded.header.stamp.nanosec)
+                kind = 'image' if topic.endswith('/image/compressed') else 'info'
+                pending.setdefault(key, {})[kind] = (topic, decoded)
             if topic == '/robot_description':
                 urdf = decoded.data
             if topic == '/cogent/plan':
                 plan.append((decoded.attempt, decoded.phase, decoded.outcome))
-    return counts, frames, urdf, plan, marker_frames
+    for key in sorted(pending):
+        pair = pending[key]
+        if set(pair) != {'image', 'info'}:
+            fail(path, f'camera {key[0]} at {key[1]}.{key[2]:09}: only {sorted(pair)}')
+        (itopic, img), (ctopic, info) = pair['image'], pair['info']
+        if img.header.frame_id != info.header.frame_id:
+            fail(path, f'{itopic}: frame {img.header.frame_id!r}, camera info '
+                       f'{info.header.frame_id!r}')
+        check_camera(path, ctopic, info, infos, cameras)
+        check_camera(path, itopic, img, infos, cameras)
+        cam = cameras[key[0]]
+        if (cam['width'], cam['height']) != (info.width, info.height):
+            fail(path, f'{itopic}: the PNG is {cam["width"]}x{cam["height"]}, '
+                       f'the camera {info.width}x{info.height}')
+    for cam in cameras.values():
+        st = cam.pop('stamps')
+        cam['period_s'] = (st[-1] - st[0]) / 1e9 / max(1, len(st) - 1)
+    return counts, frames, urdf, plan, marker_frames, cameras
 
 
 def read_with_rosbags(path):
     counts = {}
     with AnyReader([Path(path)]) as reader:
         for conn, _t, raw in reader.messages():
-            reader.deserialize(raw, conn.msgtype)
+            msg = reader.deserialize(raw, conn.msgtype)
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
+            if conn.msgtype == 'sensor_msgs/msg/CompressedImage':
+                png_size(path, conn.topic, msg.data)
+            if conn.msgtype == 'sensor_msgs/msg/CameraInfo' and \
+                    (len(msg.k) != 9 or len(msg.p) != 12 or msg.width == 0):
+                fail(path, f'rosbags reads {conn.topic} as K {msg.k} P {msg.p}')
         for conn in reader.connections:
             qos = conn.ext.offered_qos_profiles
             if not qos:
@@ -141,7 +226,16 @@ def main():
             if len(mcaps) != 1:
                 fail(path, f'{len(mcaps)} .mcap files in the bag')
             file = mcaps[0]
-        counts, frames, urdf, plan, marker_frames = read_with_mcap(path, file)
+        counts, frames, urdf, plan, marker_frames, cameras = read_with_mcap(path, file)
+        parents = {c: p for _, p, c in frames}
+        for name, cam in cameras.items():
+            chain, f = [cam['frame']], cam['frame']
+            while f in parents and len(chain) < 32:
+                f = parents[f]
+                chain.append(f)
+            if chain[-1] != 'world':
+                fail(path, f'camera {name}: frame {cam["frame"]} does not reach world ({chain})')
+            cam['chain'] = chain
         known = {'world'} | {c for _, _, c in frames}
         if not marker_frames or marker_frames - known:
             fail(path, f'scene markers in frames not on /tf: {sorted(marker_frames - known)}')
@@ -160,7 +254,7 @@ def main():
         if attempts and n_attempts < int(attempts):
             fail(path, f'{n_attempts} attempts, want at least {attempts}')
         report[path] = {'counts': counts, 'urdf_links': links, 'attempts': n_attempts,
-                        'outcome': plan[-1][2]}
+                        'outcome': plan[-1][2], 'cameras': cameras}
     print(json.dumps(report, indent=1, sort_keys=True))
 
 

@@ -66,6 +66,16 @@ const DEFS: &[Def] = &[
         deps: &["std_msgs/Header"],
     },
     Def {
+        name: "sensor_msgs/RegionOfInterest",
+        text: "uint32 x_offset\nuint32 y_offset\nuint32 height\nuint32 width\nbool do_rectify\n",
+        deps: &[],
+    },
+    Def {
+        name: "sensor_msgs/CameraInfo",
+        text: "std_msgs/Header header\nuint32 height\nuint32 width\nstring distortion_model\nfloat64[] d\nfloat64[9] k\nfloat64[9] r\nfloat64[12] p\nuint32 binning_x\nuint32 binning_y\nsensor_msgs/RegionOfInterest roi\n",
+        deps: &["std_msgs/Header", "sensor_msgs/RegionOfInterest"],
+    },
+    Def {
         name: "rosgraph_msgs/Clock",
         text: "builtin_interfaces/Time clock\n",
         deps: &["builtin_interfaces/Time"],
@@ -274,6 +284,32 @@ pub struct CompressedImageMsg {
     pub data: Vec<u8>,
 }
 
+/// `sensor_msgs/msg/RegionOfInterest`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RegionOfInterestMsg {
+    pub x_offset: u32,
+    pub y_offset: u32,
+    pub height: u32,
+    pub width: u32,
+    pub do_rectify: bool,
+}
+
+/// `sensor_msgs/msg/CameraInfo` (fixed-size `k`, `r`, `p` are CDR arrays without a length).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CameraInfoMsg {
+    pub header: HeaderMsg,
+    pub height: u32,
+    pub width: u32,
+    pub distortion_model: String,
+    pub d: Vec<f64>,
+    pub k: [f64; 9],
+    pub r: [f64; 9],
+    pub p: [f64; 12],
+    pub binning_x: u32,
+    pub binning_y: u32,
+    pub roi: RegionOfInterestMsg,
+}
+
 /// `visualization_msgs/msg/UVCoordinate`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct UvCoordinateMsg {
@@ -415,5 +451,33 @@ mod tests {
             Err(e) => panic!("{e}"),
         };
         assert_eq!(back, msg);
+    }
+
+    #[test]
+    fn camera_info_fixed_arrays_carry_no_length() {
+        let msg = CameraInfoMsg {
+            height: 480,
+            width: 640,
+            distortion_model: "plumb_bob".into(),
+            d: vec![0.0; 5],
+            k: [1.0; 9],
+            r: [2.0; 9],
+            p: [3.0; 12],
+            ..CameraInfoMsg::default()
+        };
+        let bytes = match encode_cdr(&msg) {
+            Ok(b) => b,
+            Err(e) => panic!("{e}"),
+        };
+        // header (stamp 8 + empty frame id 5, padded to 16), sizes 8, model 4 + 10 (+2 pad),
+        // d 4 + 4 pad + 40, k/r 72 each, p 96, binning 8, roi 17.
+        assert_eq!(bytes.len() - 4, 16 + 8 + 16 + 48 + 72 + 72 + 96 + 8 + 17);
+        let back: CameraInfoMsg = match decode_cdr(&bytes) {
+            Ok(m) => m,
+            Err(e) => panic!("{e}"),
+        };
+        assert_eq!(back, msg);
+        let Some(s) = schema("sensor_msgs/msg/CameraInfo") else { panic!("no schema") };
+        assert!(s.contains("float64[12] p\n") && s.contains("MSG: sensor_msgs/RegionOfInterest\n"));
     }
 }
