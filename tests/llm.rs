@@ -1811,6 +1811,93 @@ mod through_the_loop {
         Mode::ALL.iter().copied().find(|m| m.schema() == schema)
     }
 
+    /// `run-scene --llm openai` against the local server: the image and the goal go to the
+    /// model, the plan is reviewed by it, and nothing enters the cache until it is approved.
+    #[test]
+    fn run_scene_with_a_vision_model_caches_nothing_before_approval() {
+        let wire = Wire::OpenAi;
+        let seen = json!({"facts": [
+            "(on-platform cube-a platform-a)", "(on-platform cube-b platform-a)",
+            "(cube-side-up cube-a side-red)", "(cube-side-up cube-b side-red)"]});
+        // Each run looks twice: at the start (the cube on its platform) and after executing
+        // (the cube in the hand).
+        let held = json!({"facts": [
+            "(holding cube-a)", "(on-platform cube-b platform-a)", "(cube-side-up cube-b side-red)"]});
+        let server = Server::route(move |reqs| match reqs.last().and_then(mode_of) {
+            Some(Mode::PerceiveScene) => {
+                let looks = reqs.iter().filter(|r| mode_of(r) == Some(Mode::PerceiveScene)).count();
+                envelope(wire, if looks % 2 == 1 { &seen } else { &held })
+            }
+            Some(Mode::ParseGoal) => envelope(wire, &json!({"atoms": ["(holding cube-a)"]})),
+            _ => envelope(wire, &json!({"is_good": true, "feedback": []})),
+        });
+        let dir = tempfile::tempdir().expect("tempdir");
+        let config = dir.path().join("config.toml");
+        std::fs::write(&config, "").expect("config");
+        let cache = dir.path().join("cache.sqlite");
+        let run = |approve: &str| {
+            let out = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"))
+                .args(["run-scene", "domains/cube-tabletop/domain.pddl", "--scene"])
+                .args(["cube-tabletop", "--goal", "pick up cube-a", "--llm", "openai"])
+                .args(["--approve", approve, "--json", "--cache"])
+                .arg(&cache)
+                .current_dir(env!("CARGO_MANIFEST_DIR"))
+                .env("COGENT_CONFIG", &config)
+                .env("OPENAI_BASE_URL", format!("{}/v1", server.base))
+                .env("OPENAI_API_KEY", KEY)
+                .env_remove("COGENT_CACHE")
+                .output()
+                .expect("run cogent");
+            let text = String::from_utf8_lossy(&out.stdout).to_string();
+            let err = String::from_utf8_lossy(&out.stderr).to_string();
+            let v: Value =
+                serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}: {text}{err}"));
+            (out.status.code(), v, err)
+        };
+        let rows = || {
+            let c = Cache::open(&cache).expect("open cache");
+            let e = c.export().expect("export");
+            (e.plans.len(), e.flaws.len())
+        };
+        let (code, r, err) = run("none");
+        assert_eq!(code, Some(0), "{r}\n{err}");
+        let perceive =
+            r["stages"].as_array().and_then(|a| a.iter().find(|s| s["stage"] == "perceive"));
+        assert_eq!(perceive.map(|p| p["reader"].clone()), Some(json!("vlm")), "{r}");
+        assert_eq!(r["goal"], json!(["(holding cube-a)"]));
+        assert_eq!(r["plan"], json!(["(pick-up cube-a platform-a)"]));
+        assert_eq!(r["cached"], false, "{r}");
+        assert_eq!(rows(), (0, 0), "nothing is cached without approval");
+        // The model saw the rendered image (capped at 512 px) and named no key anywhere.
+        let reqs = server.requests();
+        let modes: Vec<Option<Mode>> = reqs.iter().map(mode_of).collect();
+        assert_eq!(modes.first(), Some(&Some(Mode::PerceiveScene)), "{modes:?}");
+        assert!(
+            modes.contains(&Some(Mode::ParseGoal))
+                && modes.contains(&Some(Mode::ReviewCommonsense))
+        );
+        let url =
+            reqs[0].body["messages"][1]["content"][1]["image_url"]["url"].as_str().expect("url");
+        let b64 = url.strip_prefix("data:image/png;base64,").expect("a PNG data URL");
+        assert_eq!(decode_png_b64(b64), (cogent::vision::vlm::MAX_IMAGE_SIDE, 384));
+        assert!(!r.to_string().contains(KEY) && !err.contains(KEY));
+        // Approved: the same scene's plan is cached, and the third look is a cache hit.
+        let (code, r, err) = run("all");
+        assert_eq!(code, Some(0), "{r}\n{err}");
+        assert_eq!((r["cache"].as_str(), r["cached"].as_bool()), (Some("miss"), Some(true)));
+        assert_eq!(rows(), (1, 0));
+        let before = server.requests().len();
+        let (code, again, err) = run("all");
+        assert_eq!(code, Some(0), "{again}\n{err}");
+        assert_eq!(
+            (again["cache"].as_str(), again["signature"].clone()),
+            (Some("hit"), r["signature"].clone())
+        );
+        // A cache hit asks the model only to look (and at the end) and to parse the goal.
+        let modes: Vec<Option<Mode>> = server.requests()[before..].iter().map(mode_of).collect();
+        assert!(!modes.contains(&Some(Mode::ReviewCommonsense)), "{modes:?}");
+    }
+
     fn run(input: &Input, p: &dyn Provider, cache: &Cache) -> (Outcome, Vec<Event>) {
         run_with(input, p, cache, &Options::default())
     }

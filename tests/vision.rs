@@ -137,3 +137,157 @@ fn cli_perceive_writes_the_image_and_reports_facts_truth_and_difference() {
     assert!(err.contains("refusing to overwrite"), "{err}");
     assert_eq!(std::fs::read(PROBLEM).unwrap_or_default(), before);
 }
+
+// ---------------------------------------------------------------------------------------------
+// `cogent run-scene`: from the image to the robot.
+
+const CUBE_DOMAIN: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/cube-tabletop/domain.pddl");
+
+fn run_scene(extra: &[&str]) -> (i32, serde_json::Value, String) {
+    let mut args = vec!["run-scene", CUBE_DOMAIN, "--scene", "cube-tabletop"];
+    args.extend_from_slice(extra);
+    args.push("--json");
+    let (code, out, err) = cogent(&args);
+    let v = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}\n{err}"));
+    (code, v, err)
+}
+
+fn stage<'a>(report: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    report["stages"]
+        .as_array()
+        .and_then(|a| a.iter().find(|s| s["stage"] == name))
+        .unwrap_or_else(|| panic!("no stage {name}: {report}"))
+}
+
+#[test]
+fn run_scene_goes_from_the_image_to_the_goal_and_the_second_look_is_a_cache_hit() {
+    let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let cache = dir.path().join("cache.sqlite");
+    let mcap = dir.path().join("run.mcap");
+    let node = dir.path().join("node.py");
+    let p = |p: &std::path::Path| p.display().to_string();
+    let common = ["--goal", "put cube-a on platform-b", "--randomize", "7", "--cache"];
+    let mut first = common.to_vec();
+    let (c, m, n) = (p(&cache), p(&mcap), p(&node));
+    // Cameras at 1 Hz in the log: rendering is what a debug build is slow at.
+    first.extend([c.as_str(), "--mcap", m.as_str(), "--camera-rate", "1", "--ros2", n.as_str()]);
+    let (code, r, err) = run_scene(&first);
+    assert_eq!(code, 0, "{r}\n{err}");
+    let names: Vec<&str> = r["stages"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|s| s["stage"].as_str()).collect())
+        .unwrap_or_default();
+    assert_eq!(
+        names,
+        [
+            "render",
+            "perceive",
+            "approve-perception",
+            "parse-goal",
+            "plan",
+            "execute",
+            "final-perceive",
+            "mcap",
+            "export-ros2"
+        ]
+    );
+    for s in r["stages"].as_array().into_iter().flatten() {
+        assert!(s["ms"].as_f64().is_some_and(|ms| ms >= 0.0), "{s}");
+        assert!(s["outcome"].is_string(), "{s}");
+    }
+    assert_eq!(stage(&r, "perceive")["reader"], "pixels");
+    assert_eq!(stage(&r, "execute")["outcome"], "completed");
+    assert_eq!(stage(&r, "final-perceive")["goal_held"], true);
+    assert_eq!(r["goal"], serde_json::json!(["(correct-cube-on-platform cube-a platform-b)"]));
+    assert_eq!((r["cache"].as_str(), r["cached"].as_bool()), (Some("miss"), Some(true)));
+    // The cube was seen where the seed put it, and seen moved at the end.
+    let facts = stage(&r, "perceive")["facts"].to_string();
+    let last = stage(&r, "final-perceive")["facts"].to_string();
+    assert!(last.contains("(on-platform cube-a platform-b)"), "{last}");
+    assert!(!facts.contains("(on-platform cube-a platform-b)"), "{facts}");
+    // The log carries the camera; the node is written.
+    let bytes = std::fs::read(&mcap).unwrap_or_else(|e| panic!("{e}"));
+    let images = mcap::MessageStream::new(&bytes)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .filter_map(Result::ok)
+        .filter(|m| m.channel.topic == "/camera/overview/image/compressed")
+        .count();
+    let sim_s = stage(&r, "execute")["sim_s"].as_f64().unwrap_or(0.0);
+    assert!((images as f64 - sim_s).abs() <= 2.0, "{images} images in {sim_s} s");
+    let py = std::fs::read_to_string(&node).unwrap_or_else(|e| panic!("{e}"));
+    assert!(py.contains("FollowJointTrajectory"));
+
+    // The same scene seen again: the same facts, the same signature, the cached plan.
+    let mut second = common.to_vec();
+    second.push(c.as_str());
+    let (code, again, err) = run_scene(&second);
+    assert_eq!(code, 0, "{again}\n{err}");
+    assert_eq!(stage(&again, "perceive")["facts"], stage(&r, "perceive")["facts"]);
+    assert_eq!(again["signature"], r["signature"]);
+    assert_eq!(
+        (again["branch"].as_str(), again["cache"].as_str()),
+        (Some("cached-plan"), Some("hit"))
+    );
+    assert_eq!(again["plan"], r["plan"]);
+}
+
+#[test]
+fn run_scene_refuses_bad_input_with_a_clear_error() {
+    let cube = |extra: &[&str]| {
+        let mut a = vec!["run-scene", CUBE_DOMAIN];
+        a.extend_from_slice(extra);
+        cogent(&a)
+    };
+    let goal = ["--goal", "put cube-a on platform-b"];
+    let (code, _, err) = cube(&[&["--scene", "moon-base"][..], &goal].concat());
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("moon-base") && err.contains("cube-tabletop"), "{err}");
+    for seed in ["abc", "-1", "1.5", "99999999999999999999999"] {
+        let flag = format!("--randomize={seed}");
+        let (code, _, err) = cube(&[&["--scene", "cube-tabletop", &flag][..], &goal].concat());
+        assert_eq!(code, 2, "--randomize {seed}: {err}");
+        assert!(err.contains("--randomize"), "{err}");
+    }
+    let (code, _, err) = cube(&["--scene", "cube-tabletop"]);
+    assert_eq!(code, 2, "no --goal: {err}");
+    let (code, _, err) = cogent(&[
+        "run-scene",
+        "/nonexistent/domain.pddl",
+        "--scene",
+        "cube-tabletop",
+        "--goal",
+        "x",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("/nonexistent"), "{err}");
+    let microwave = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/microwave/domain.pddl");
+    let (code, _, err) =
+        cogent(&["run-scene", microwave, "--scene", "cube-tabletop", "--goal", "heat the soup"]);
+    assert_eq!(code, 13, "a domain without a scene binding: {err}");
+    assert!(err.contains("no scene binding"), "{err}");
+    let beer = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/beer/domain.pddl");
+    let (code, _, err) =
+        cogent(&["run-scene", beer, "--scene", "cube-tabletop", "--goal", "get the beer"]);
+    assert_eq!(code, 2, "another domain's scene: {err}");
+    assert!(err.contains("runs in scene kitchen"), "{err}");
+    // The kitchen has a binding for beer, but its cameras read nothing of the beer domain.
+    let (code, _, err) =
+        cogent(&["run-scene", beer, "--scene", "kitchen", "--goal", "get the beer"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("nothing can be perceived"), "{err}");
+    let kitchen = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/kitchen.toml");
+    let beer_problem = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/beer/problem.pddl");
+    let (code, _, err) = cogent(&["perceive", beer, beer_problem, "--scene", kitchen]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("nothing can be perceived"), "{err}");
+    // `ask` needs a terminal; the test's stdin is not one.
+    let (code, _, err) =
+        cube(&[&["--scene", "cube-tabletop", "--approve", "ask"][..], &goal].concat());
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("terminal"), "{err}");
+    // An output that is an input is refused before anything runs.
+    let (code, _, err) =
+        cube(&[&["--scene", "cube-tabletop", "--mcap", CUBE_DOMAIN][..], &goal].concat());
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("one of the inputs"), "{err}");
+}

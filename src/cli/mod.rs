@@ -12,6 +12,7 @@ pub mod output;
 pub mod perceive;
 pub mod plan;
 pub mod replay;
+pub mod run_scene;
 pub mod sim;
 pub mod sim_log;
 pub mod solve;
@@ -77,6 +78,9 @@ pub enum Command {
     ExportRos2(export_ros2::ExportRos2Args),
     /// Render the scene's camera, read the facts from the pixels, compare with the physics truth.
     Perceive(perceive::PerceiveArgs),
+    /// From a camera image to the robot: perceive, approve, parse the goal, plan, execute, export.
+    #[command(name = "run-scene")]
+    RunScene(run_scene::RunSceneArgs),
     /// Benchmarks: planner vs Fast Downward, cache vs solver, seeded flaws.
     Bench(bench::BenchArgs),
     /// The operator TUI (also what `cogent` with no arguments opens).
@@ -144,6 +148,7 @@ fn dispatch(cli: Cli) -> i32 {
         Some(Command::ExportRos2(a)) => report(export_ros2::run(a)),
         Some(Command::Bench(a)) => report(bench::run(a)),
         Some(Command::Perceive(a)) => report(perceive::run(a)),
+        Some(Command::RunScene(a)) => report(run_scene::run(a)),
     }
 }
 

@@ -55,6 +55,32 @@ pub fn load_scene(path: Option<&Path>) -> anyhow::Result<Scene> {
     })
 }
 
+/// The scene's perceivable predicates that `domain` has; an error when there is none (the
+/// camera would read nothing the domain can use, so a "perceived" state would be made up).
+pub fn readable_predicates(
+    domain: &crate::pddl::Domain,
+    scene: &Scene,
+) -> anyhow::Result<Vec<String>> {
+    let seen = scene.perception.predicates();
+    let out: Vec<String> = domain
+        .predicates
+        .iter()
+        .map(|p| p.name.as_str().to_lowercase())
+        .filter(|p| seen.iter().any(|s| s.eq_ignore_ascii_case(p)))
+        .collect();
+    if out.is_empty() {
+        bail!(
+            "scene {}: its cameras read {} and domain {} has none of them, so nothing can be \
+             perceived for it (the pixel reader reads cubes and platforms; fixtures, doors and \
+             household items are not read from images yet)",
+            scene.name,
+            if seen.is_empty() { "no predicate".to_string() } else { seen.join(", ") },
+            domain.name
+        );
+    }
+    Ok(out)
+}
+
 /// Writes `bytes` to `out` through a temporary file in the same folder, refusing to replace
 /// any of `inputs`.
 pub fn write_atomically(out: &Path, bytes: &[u8], inputs: &[&Path]) -> anyhow::Result<()> {
@@ -86,6 +112,10 @@ pub fn run(args: PerceiveArgs) -> anyhow::Result<i32> {
         }
     };
     let scene = load_scene(args.scene.as_deref())?;
+    if let Err(e) = readable_predicates(&domain, &scene) {
+        eprintln!("error: {e}");
+        return Ok(exit::INPUT_ERROR);
+    }
     let model = SceneModel::from_scene(&scene)?;
     let (_world, shot) = capture(&scene, args.randomize, &args.camera)?;
     let noise = args.camera_noise.then(|| (CameraNoise::default(), args.randomize.unwrap_or(0)));
