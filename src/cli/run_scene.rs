@@ -103,7 +103,7 @@ pub struct RunSceneArgs {
     pub time_limit: f64,
 }
 
-/// One stage's report.
+/// The stages' reports so far (printed as they come unless `--json`).
 struct Stages {
     list: Vec<Value>,
     json: bool,
