@@ -2,7 +2,7 @@
 
 use crate::support::*;
 
-fn decode_png_b64(b64: &str) -> (u32, u32) {
+pub(crate) fn decode_png_b64(b64: &str) -> (u32, u32) {
     use base64::Engine;
     let bytes = base64::engine::general_purpose::STANDARD.decode(b64).expect("base64");
     let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png).expect("a PNG");
