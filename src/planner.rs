@@ -281,8 +281,15 @@ pub fn describe(config: &SearchConfig) -> String {
     if config.algorithm == search::Algorithm::WAstar {
         s.push_str(&format!(", w={}", config.weight));
     }
+    if let Some(h) = config.alternate {
+        s.push_str(&format!(", {h}"));
+    }
     if config.preferred_operators {
         s.push_str(", preferred");
+    }
+    let costs = config.heuristic_costs();
+    if costs != search::CostType::Normal {
+        s.push_str(&format!(", {costs}"));
     }
     s.push(')');
     s

@@ -9,7 +9,7 @@ use cogent::search::heuristic;
 use cogent::search::heuristic::lmcut::LandmarkCut;
 use cogent::search::mutex::{prune, H2};
 use cogent::search::{
-    search, Algorithm, CancelToken, HeuristicKind, LimitKind, Limits, Outcome, Progress,
+    search, Algorithm, CancelToken, CostType, HeuristicKind, LimitKind, Limits, Outcome, Progress,
     SearchConfig, SearchResult,
 };
 use cogent::task::{CondEffect, FactId, OpId, Operator, Task};
@@ -393,7 +393,13 @@ impl Rng {
 // Helpers
 
 fn config(algorithm: Algorithm, heuristic: HeuristicKind) -> SearchConfig {
-    SearchConfig { algorithm, heuristic, weight: 2, preferred_operators: true }
+    SearchConfig {
+        algorithm,
+        heuristic,
+        weight: 2,
+        preferred_operators: true,
+        ..Default::default()
+    }
 }
 
 fn run(task: &Task, config: &SearchConfig) -> SearchResult {
@@ -516,6 +522,7 @@ fn satisficing_engines_find_valid_plans() {
                         heuristic: h,
                         weight: 3,
                         preferred_operators: pref,
+                        ..Default::default()
                     };
                     let what = format!("{name} {alg} {h} pref={pref}");
                     let cost = solved_cost(&task, &cfg, &what);
@@ -934,6 +941,7 @@ fn ipc_suite() {
         heuristic: h.parse().expect("heuristic"),
         weight: 5,
         preferred_operators: std::env::var("COGENT_IPC_NOPREF").is_err(),
+        ..Default::default()
     };
     let limit: u64 =
         std::env::var("COGENT_IPC_LIMIT").ok().and_then(|s| s.parse().ok()).unwrap_or(30);
@@ -1046,4 +1054,108 @@ fn anytime_improves_to_the_optimum_and_proves_it() {
         improved_somewhere |= seen.len() > 1;
     }
     assert!(improved_somewhere, "some first plan was improved on");
+}
+
+// ---------------------------------------------------------------------------------------
+// Cost types and landmark counting
+
+/// A chain of `n` zero-cost steps and a last step of cost 1, beside `k` zero-cost switches
+/// that change nothing that matters: with the real costs h_FF is 1 on the whole chain (a
+/// plateau of 2^k·n states); with cost-type plus-one it counts the steps left.
+fn zero_cost_plateau(n: usize, k: usize) -> Task {
+    let mut b = Builder::default();
+    for i in 0..n {
+        b.op(
+            &format!("step {i}"),
+            &[&format!("c{i}")],
+            &[&format!("c{}", i + 1)],
+            &[&format!("c{i}")],
+            0,
+        );
+    }
+    b.op("finish", &[&format!("c{n}")], &["done"], &[], 1);
+    for j in 0..k {
+        b.op(
+            &format!("on {j}"),
+            &[&format!("off{j}")],
+            &[&format!("on{j}")],
+            &[&format!("off{j}")],
+            0,
+        );
+        b.op(
+            &format!("off {j}"),
+            &[&format!("on{j}")],
+            &[&format!("off{j}")],
+            &[&format!("on{j}")],
+            0,
+        );
+    }
+    let init: Vec<String> =
+        std::iter::once("c0".to_string()).chain((0..k).map(|j| format!("off{j}"))).collect();
+    b.init(&init.iter().map(String::as_str).collect::<Vec<_>>());
+    b.goal(&["done"]);
+    b.build(true)
+}
+
+#[test]
+fn cost_type_plus_one_removes_the_zero_cost_plateau() {
+    let task = zero_cost_plateau(12, 8);
+    let run_with = |cost_type| {
+        // Without preferred operators, so the heuristic alone has to guide the search.
+        let cfg = SearchConfig { cost_type, preferred_operators: false, ..SearchConfig::default() };
+        let r = run(&task, &cfg);
+        let Outcome::Solved { plan, cost } = &r.outcome else {
+            panic!("{cost_type}: {:?}", r.outcome)
+        };
+        check_plan(&task, plan, *cost, "plateau");
+        assert_eq!(*cost, 1);
+        r.stats.expanded
+    };
+    let normal = run_with(CostType::Normal);
+    let plus_one = run_with(CostType::PlusOne);
+    eprintln!("expansions: normal {normal}, plus-one {plus_one}");
+    assert!(plus_one <= 14, "plus-one walks the chain: {plus_one} expansions");
+    assert!(normal > 2 * plus_one, "the real costs leave a plateau: {normal} vs {plus_one}");
+    assert_eq!(SearchConfig::default().cost_type, CostType::PlusOne, "the default");
+    // The optimal engines keep the real costs whatever the cost type.
+    let astar = SearchConfig { cost_type: CostType::PlusOne, ..SearchConfig::optimal() };
+    assert_eq!(astar.heuristic_costs(), CostType::Normal);
+    assert!(astar.is_optimal());
+}
+
+#[test]
+fn landmark_alternation_finds_valid_plans_and_proves_unsolvability() {
+    let lama = |cost_type| SearchConfig {
+        alternate: Some(HeuristicKind::LmCount),
+        cost_type,
+        ..SearchConfig::default()
+    };
+    for (name, task, _) in named_tasks() {
+        let opt = optimal_cost(&task).expect("named tasks are solvable");
+        for ct in CostType::ALL {
+            let what = format!("{name} ff+lmcount {ct}");
+            let cost =
+                solved_cost(&task, &lama(ct), &what).unwrap_or_else(|| panic!("{what}: no plan"));
+            assert!(cost >= opt, "{what}: cost {cost} below optimal {opt}");
+        }
+        let alone = SearchConfig { heuristic: HeuristicKind::LmCount, ..SearchConfig::default() };
+        assert!(solved_cost(&task, &alone, name).is_some(), "{name}: lmcount alone");
+    }
+    let (mut solved, mut unsolvable) = (0, 0);
+    for seed in 0..120u64 {
+        let task = random_task(seed, seed % 2 == 0, seed % 3 != 0);
+        let what = format!("random {seed}");
+        match (optimal_cost(&task), run(&task, &lama(CostType::PlusOne)).outcome) {
+            (Some(opt), Outcome::Solved { plan, cost }) => {
+                assert!(check_plan(&task, &plan, cost, &what) >= opt);
+                solved += 1;
+            }
+            (None, Outcome::ProvedUnsolvable) => unsolvable += 1,
+            (opt, got) => panic!("{what}: optimal {opt:?}, search {got:?}"),
+        }
+    }
+    assert!(
+        solved > 20 && unsolvable > 5,
+        "both kinds checked: {solved} solved, {unsolvable} unsolvable"
+    );
 }

@@ -13,7 +13,34 @@ use anyhow::Context as _;
 use clap::Args;
 
 use crate::planner::{self, PlanOptions, Status};
-use crate::search::{CancelToken, SearchConfig};
+use crate::search::{CancelToken, CostType, HeuristicKind, SearchConfig};
+
+/// One satisficing variant of `--sat`: its name and configuration.
+fn sat_variant(spec: &str) -> anyhow::Result<(String, SearchConfig)> {
+    let mut config = SearchConfig::default();
+    if spec != "default" {
+        let (costs, second) = match spec.split_once('+') {
+            Some((c, h)) => (c, Some(h)),
+            None => (spec, None),
+        };
+        config.cost_type = costs.parse::<CostType>()?;
+        config.alternate = match second {
+            None | Some("none") => None,
+            Some(h) => Some(h.parse::<HeuristicKind>()?),
+        };
+    }
+    Ok((spec.to_string(), config))
+}
+
+/// The value at quantile `q` (0..=1) of `v` (nearest rank).
+fn quantile(mut v: Vec<f64>, q: f64) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let i = ((v.len() as f64 * q).ceil() as usize).clamp(1, v.len()) - 1;
+    Some(v[i])
+}
 
 #[derive(Args, Debug, Clone)]
 pub struct PlannerBench {
@@ -45,6 +72,12 @@ pub struct PlannerBench {
     /// Which of our configurations: opt, sat or both.
     #[arg(long, default_value = "both")]
     pub configs: String,
+    /// Our satisficing variants to run (comma-separated), each `COST-TYPE` or
+    /// `COST-TYPE+HEURISTIC` (the second heuristic alternated with h_FF), e.g.
+    /// `normal,plusone,plusone+lmcount`; `default` is the default configuration. The first
+    /// fills the `our_sat` columns; every variant gets a summary line.
+    #[arg(long, default_value = "default")]
+    pub sat: String,
     /// Write the table (tab-separated) to this file.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -96,6 +129,8 @@ struct Run {
     search_s: Option<f64>,
     /// Wall time of the whole run (process for external planners).
     wall_s: f64,
+    /// Our plan failed the validator (a bug; the run counts as unsolved).
+    invalid: bool,
 }
 
 fn ours(domain: &Path, problem: &Path, search: SearchConfig, limit: f64) -> Run {
@@ -109,8 +144,13 @@ fn ours(domain: &Path, problem: &Path, search: SearchConfig, limit: f64) -> Run 
             expanded: Some(r.expanded),
             search_s: Some(r.search_ms / 1000.0),
             wall_s: start.elapsed().as_secs_f64(),
+            ..Run::default()
         },
-        Err(_) => Run { wall_s: start.elapsed().as_secs_f64(), ..Run::default() },
+        Err(e) => Run {
+            wall_s: start.elapsed().as_secs_f64(),
+            invalid: matches!(e, planner::PlannerError::InvalidPlan(_)),
+            ..Run::default()
+        },
     }
 }
 
@@ -152,6 +192,7 @@ fn fast_downward(fd: &Path, domain: &Path, problem: &Path, optimal: bool, limit:
         expanded: grab(&text, "Expanded ", &[' ']),
         search_s: grab(&text, "Search time: ", &['s', ' ']),
         wall_s,
+        ..Run::default()
     }
 }
 
@@ -161,29 +202,51 @@ fn absolute(p: &Path) -> PathBuf {
 
 fn ferroplan(ff: &Path, domain: &Path, problem: &Path, limit: f64) -> Run {
     let start = Instant::now();
-    let child = Command::new(ff).arg("-o").arg(domain).arg("-f").arg(problem).output();
-    let wall_s = start.elapsed().as_secs_f64();
-    match child {
-        Ok(o) => {
-            let text = String::from_utf8_lossy(&o.stdout);
-            // Classic FF output: `step    0: ACTION ARGS`, then `        1: ...`.
-            let steps = text
-                .lines()
-                .filter(|l| {
-                    let t = l.trim_start().trim_start_matches("step").trim_start();
-                    t.split_once(':').is_some_and(|(n, _)| {
-                        !n.is_empty() && n.chars().all(|c| c.is_ascii_digit())
-                    })
-                })
-                .count();
-            Run {
-                solved: o.status.success() && steps > 0 && wall_s <= limit,
-                cost: Some(steps as i64),
-                wall_s,
-                ..Run::default()
+    let Ok(mut out) = tempfile::tempfile() else { return Run::default() };
+    let Ok(stdout) = out.try_clone() else { return Run::default() };
+    let child = Command::new(ff)
+        .arg("-o")
+        .arg(domain)
+        .arg("-f")
+        .arg(problem)
+        .stdout(stdout)
+        .stderr(std::process::Stdio::null())
+        .spawn();
+    let Ok(mut child) = child else { return Run { wall_s: 0.0, ..Run::default() } };
+    // Killed at the limit (it has no time limit of its own).
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(st)) => break Some(st),
+            Ok(None) if start.elapsed().as_secs_f64() > limit => {
+                let _ = child.kill();
+                let _ = child.wait();
+                break None;
             }
+            Ok(None) => std::thread::sleep(std::time::Duration::from_millis(5)),
+            Err(_) => break None,
         }
-        Err(_) => Run { wall_s, ..Run::default() },
+    };
+    let wall_s = start.elapsed().as_secs_f64();
+    let Some(status) = status else { return Run { wall_s, ..Run::default() } };
+    let mut text = String::new();
+    use std::io::{Read as _, Seek as _};
+    if out.rewind().is_err() || out.read_to_string(&mut text).is_err() {
+        return Run { wall_s, ..Run::default() };
+    }
+    // Classic FF output: `step    0: ACTION ARGS`, then `        1: ...`.
+    let steps = text
+        .lines()
+        .filter(|l| {
+            let t = l.trim_start().trim_start_matches("step").trim_start();
+            t.split_once(':')
+                .is_some_and(|(n, _)| !n.is_empty() && n.chars().all(|c| c.is_ascii_digit()))
+        })
+        .count();
+    Run {
+        solved: status.success() && steps > 0 && wall_s <= limit,
+        cost: Some(steps as i64),
+        wall_s,
+        ..Run::default()
     }
 }
 
@@ -258,6 +321,12 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
             }
         }
     }
+    let variants: Vec<(String, SearchConfig)> =
+        b.sat.split(',').map(|v| sat_variant(v.trim())).collect::<anyhow::Result<_>>()?;
+    anyhow::ensure!(!variants.is_empty(), "--sat names no variant");
+    // Per variant: solved, invalid plans, cost ratios to lama-first, wall-time ratios to ff.
+    let mut per_variant: Vec<(usize, usize, Vec<f64>, Vec<f64>)> =
+        vec![(0, 0, Vec::new(), Vec::new()); variants.len()];
     let want_opt = b.configs == "both" || b.configs == "opt";
     let want_sat = b.configs == "both" || b.configs == "sat";
     let mut table = String::from(
@@ -274,11 +343,12 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
         } else {
             Run::default()
         };
-        let s = if want_sat {
-            ours(dfile, pfile, SearchConfig::default(), b.limit)
+        let runs: Vec<Run> = if want_sat {
+            variants.iter().map(|(_, c)| ours(dfile, pfile, c.clone(), b.limit)).collect()
         } else {
-            Run::default()
+            Vec::new()
         };
+        let s = runs.first().cloned().unwrap_or_default();
         let fo = match (&b.fd, want_opt) {
             (Some(fd), true) => fast_downward(&absolute(fd), dfile, pfile, true, b.limit),
             _ => Run::default(),
@@ -291,6 +361,24 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
             Some(ff) => ferroplan(ff, dfile, pfile, b.limit),
             None => Run::default(),
         };
+        for (run, acc) in runs.iter().zip(per_variant.iter_mut()) {
+            acc.0 += usize::from(run.solved);
+            acc.1 += usize::from(run.invalid);
+            if let (true, true, Some(c), Some(l)) = (run.solved, fl.solved, run.cost, fl.cost) {
+                acc.2.push(if l == 0 {
+                    if c == 0 {
+                        1.0
+                    } else {
+                        f64::INFINITY
+                    }
+                } else {
+                    c as f64 / l as f64
+                });
+            }
+            if run.solved && ff.solved {
+                acc.3.push(run.wall_s.max(1e-3) / ff.wall_s.max(1e-3));
+            }
+        }
         cov_opt += usize::from(o.solved);
         cov_fd_opt += usize::from(fo.solved);
         cov_sat += usize::from(s.solved);
@@ -332,10 +420,17 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
             if ff.solved { cell(ff.cost) } else { "-".into() },
             ff.wall_s,
         );
+        let sat_cells: Vec<String> =
+            runs.iter().map(|r| if r.solved { cell(r.cost) } else { "-".into() }).collect();
         eprintln!(
-            " opt {} sat {}{}",
+            " opt {} sat {}{}{}",
             if o.solved { cell(o.cost) } else { "-".into() },
-            if s.solved { cell(s.cost) } else { "-".into() },
+            sat_cells.join("/"),
+            if ff_path.is_some() {
+                format!(" | ff {}", if ff.solved { cell(ff.cost) } else { "-".into() })
+            } else {
+                String::new()
+            },
             if b.fd.is_some() {
                 format!(
                     " | fd {} lama {}",
@@ -383,6 +478,22 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
     }
     if ff_path.is_some() {
         let _ = writeln!(summary, "ferroplan ff coverage: {cov_ff}");
+    }
+    if want_sat {
+        for ((name, _), (solved, invalid, costs, times)) in variants.iter().zip(&per_variant) {
+            let f = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.3}"));
+            let _ = writeln!(
+                summary,
+                "sat {name}: solved {solved}, invalid plans {invalid}; cost / lama-first (n={}): \
+                 median {}, p90 {}, over 1.2x {}; wall time / ff (n={}): median {}",
+                costs.len(),
+                f(median(costs.clone())),
+                f(quantile(costs.clone(), 0.9)),
+                costs.iter().filter(|&&r| r > 1.2).count(),
+                times.len(),
+                f(median(times.clone())),
+            );
+        }
     }
     if let Some(out) = &b.out {
         std::fs::write(out, &table).with_context(|| format!("writing {}", out.display()))?;

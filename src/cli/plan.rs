@@ -11,7 +11,7 @@ use serde_json::json;
 use super::{budget, exit};
 use crate::ground::GroundError;
 use crate::planner::{self, Phase, PlanOptions, PlannerError, Status};
-use crate::search::{Algorithm, CancelToken, HeuristicKind, SearchConfig};
+use crate::search::{Algorithm, CancelToken, CostType, HeuristicKind, SearchConfig};
 
 #[derive(Args, Debug, Clone)]
 #[command(after_help = "Exit codes: 0 solved; 10 proved unsolvable; 11 exhausted (an incomplete \
@@ -31,6 +31,14 @@ pub struct PlanArgs {
     /// Weight for weighted A*.
     #[arg(long)]
     pub weight: Option<u32>,
+    /// Operator costs the heuristics see: normal, one, plusone (default plusone; A*, IDA* and
+    /// bfs always use the real costs).
+    #[arg(long)]
+    pub cost_type: Option<CostType>,
+    /// A second heuristic for lazy GBFS, with its own open lists alternated with the first
+    /// (e.g. lmcount), or none.
+    #[arg(long, value_name = "HEURISTIC|none")]
+    pub alternate: Option<String>,
     /// Time limit for the whole run (parsing, grounding, search, validation), in seconds
     /// (positive, at most one week).
     #[arg(long, value_name = "SECONDS", value_parser = super::output::seconds)]
@@ -78,6 +86,23 @@ impl PlanArgs {
         if let Some(w) = self.weight {
             anyhow::ensure!(w >= 1, "--weight must be at least 1");
             config.weight = w;
+        }
+        if let Some(c) = self.cost_type {
+            config.cost_type = c;
+        }
+        if self.search.is_some_and(|a| a != Algorithm::LazyGbfs) {
+            config.alternate = None;
+        }
+        match self.alternate.as_deref() {
+            None => {}
+            Some("none") => config.alternate = None,
+            Some(h) => {
+                anyhow::ensure!(
+                    config.algorithm == Algorithm::LazyGbfs,
+                    "--alternate needs lazy-gbfs (the default search)"
+                );
+                config.alternate = Some(h.parse()?);
+            }
         }
         let mut options = PlanOptions { search: config, ..Default::default() };
         if let Some(t) = self.time_limit {

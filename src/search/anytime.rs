@@ -13,8 +13,8 @@ use crate::task::{OpId, Task};
 use super::best_first::{BestFirst, Ordering};
 use super::heuristic;
 use super::{
-    drive, make_engine, mutex, CancelToken, HeuristicKind, Limits, Outcome, Progress, SearchConfig,
-    SearchResult, H2_BUDGET,
+    drive, make_engine, mutex, CancelToken, CostType, HeuristicKind, Limits, Outcome, Progress,
+    SearchConfig, SearchResult, H2_BUDGET,
 };
 
 /// The weights of the restarts after the first plan.
@@ -42,15 +42,6 @@ pub struct AnytimeResult {
     pub improvements: Vec<Improvement>,
     /// True when a restart proved the best plan optimal.
     pub proved_optimal: bool,
-}
-
-/// The task with every operator one cost unit dearer (for the heuristic only).
-fn plus_one(task: &Task) -> Task {
-    let mut t = task.clone();
-    for o in &mut t.operators {
-        o.cost = o.cost.saturating_add(1);
-    }
-    t
 }
 
 /// Runs the first search with `first`, then the weighted-A* restarts, within `limits`;
@@ -88,7 +79,8 @@ pub fn anytime(
     };
     on_improvement(&found);
     improvements.push(found);
-    let costed = plus_one(t);
+    let costed = CostType::PlusOne.adapt_task(t);
+    let costed = costed.as_ref().unwrap_or(t);
     let mut proved_optimal = best.1 == 0;
     for w in WEIGHTS {
         if proved_optimal || cancel.is_cancelled() {
@@ -97,7 +89,7 @@ pub fn anytime(
         if limits.time.is_some_and(|l| start.elapsed() >= l) {
             break;
         }
-        let h = heuristic::make(HeuristicKind::Ff, &costed);
+        let h = heuristic::make(HeuristicKind::Ff, costed);
         let order = if w == 1 { Ordering::Astar } else { Ordering::Weighted(w) };
         let mut engine = BestFirst::new(t, h, order, false).with_bound(best.1);
         let r = drive(&mut engine, limits, cancel, &mut |_| {}, start);

@@ -10,7 +10,7 @@
 use crate::task::{OpId, State, Task};
 
 use super::heuristic::Heuristic;
-use super::preferred::{DualQueue, PreferredMarks};
+use super::preferred::{Alternation, PreferredMarks};
 use super::registry::{StateId, StateRegistry};
 use super::successor::{apply_into, SuccessorGenerator};
 use super::{holds, solved, trace_plan, Counters, Engine, Outcome};
@@ -84,7 +84,7 @@ pub struct BestFirst<'a> {
     order: Ordering,
     reopen: bool,
     pathmax: bool,
-    open: DualQueue<Entry>,
+    open: Alternation<Entry>,
     seq: u64,
     started: bool,
     counters: Counters,
@@ -110,7 +110,7 @@ impl<'a> BestFirst<'a> {
             order,
             reopen: order != Ordering::Greedy,
             pathmax: order != Ordering::Greedy && admissible,
-            open: DualQueue::new(preferred && order == Ordering::Greedy),
+            open: Alternation::new(1, preferred && order == Ordering::Greedy),
             seq: 0,
             started: false,
             counters: Counters::default(),
@@ -133,7 +133,7 @@ impl<'a> BestFirst<'a> {
         let n = self.nodes[id as usize];
         let (k, tie) = self.order.key(n.g, n.h);
         self.seq += 1;
-        self.open.push(Entry { key: k, tie, seq: self.seq, g: n.g, state: id }, preferred);
+        self.open.push(0, Entry { key: k, tie, seq: self.seq, g: n.g, state: id }, preferred);
     }
 
     fn pop(&mut self) -> Option<StateId> {
@@ -146,16 +146,17 @@ impl<'a> BestFirst<'a> {
         }
     }
 
-    fn evaluate(&mut self, words: &[u64]) -> Option<u64> {
+    /// Evaluates the state `id` (packed as `words`), reached from `parent`.
+    fn evaluate(&mut self, parent: Option<StateId>, id: StateId, words: &[u64]) -> Option<u64> {
         self.counters.evaluated += 1;
-        self.h.evaluate(&State::from_words(words.to_vec()))
+        self.h.evaluate_reached(parent, id, &State::from_words(words.to_vec()))
     }
 
     fn start(&mut self) -> Option<Outcome> {
         self.started = true;
         let init = self.task.initial_state();
         let (id, _) = self.reg.insert(init.words());
-        let h = self.evaluate(init.words());
+        let h = self.evaluate(None, id, init.words());
         self.nodes.push(Node {
             g: 0,
             h: h.unwrap_or(0),
@@ -224,7 +225,7 @@ impl Engine for BestFirst<'_> {
             let preferred = self.marks.is_preferred(op);
             if is_new {
                 self.nodes.push(Node { g, h: 0, parent: id, op, status: Status::New });
-                match self.evaluate(&next) {
+                match self.evaluate(Some(id), sid, &next) {
                     None => self.nodes[sid as usize].status = Status::DeadEnd,
                     Some(h) => {
                         // Pathmax: h(s) ≤ h*(s) ≤ c + h*(s'), so h(s) - c bounds h*(s') too;

@@ -1,13 +1,15 @@
 //! Lazy greedy best-first search (deferred evaluation): open entries are (parent, operator)
 //! pairs keyed by the parent's h; a successor is generated and evaluated only when its entry
-//! is popped. With preferred operators, entries for preferred operators also go to a second
-//! open list, alternated with the first and boosted by 1000 pops on each improvement of the
-//! best h (LAMA-first style). States are never reopened.
+//! is popped. With preferred operators, entries for preferred operators also go to a
+//! preferred open list, alternated with the main one and boosted by 1000 pops on each
+//! improvement of a best h. With a second heuristic (LAMA: h_FF and landmark counting), each
+//! heuristic has its own main and preferred lists keyed by its own value, all alternated;
+//! preferred operators come from the first heuristic. States are never reopened.
 
 use crate::task::{OpId, State, Task};
 
 use super::heuristic::Heuristic;
-use super::preferred::{DualQueue, PreferredMarks};
+use super::preferred::{Alternation, PreferredMarks};
 use super::registry::{StateId, StateRegistry};
 use super::successor::{apply_into, SuccessorGenerator};
 use super::{holds, solved, trace_plan, Counters, Engine, Outcome};
@@ -26,12 +28,16 @@ enum Visit {
 /// Lazy GBFS.
 pub struct LazyGbfs<'a> {
     task: &'a Task,
-    h: Box<dyn Heuristic>,
+    /// The heuristics: the first gives the preferred operators.
+    hs: Vec<Box<dyn Heuristic>>,
+    /// The best value seen per heuristic (progress on any one boosts the preferred lists).
+    best: Vec<Option<u64>>,
+    values: Vec<u64>,
     succ: SuccessorGenerator,
     reg: StateRegistry,
     /// (g, parent, operator) per registered state.
     nodes: Vec<(u64, StateId, OpId)>,
-    open: DualQueue<Entry>,
+    open: Alternation<Entry>,
     seq: u64,
     started: bool,
     counters: Counters,
@@ -42,15 +48,19 @@ pub struct LazyGbfs<'a> {
 }
 
 impl<'a> LazyGbfs<'a> {
-    pub fn new(task: &'a Task, h: Box<dyn Heuristic>, preferred: bool) -> Self {
+    /// `hs`: one or more heuristics (at least one), the first giving preferred operators.
+    pub fn new(task: &'a Task, hs: Vec<Box<dyn Heuristic>>, preferred: bool) -> Self {
         let words = task.initial_state().words().len();
+        let n = hs.len();
         LazyGbfs {
             task,
-            h,
+            hs,
+            best: vec![None; n],
+            values: vec![0; n],
             succ: SuccessorGenerator::new(task),
             reg: StateRegistry::new(words),
             nodes: Vec::new(),
-            open: DualQueue::new(preferred),
+            open: Alternation::new(n, preferred),
             seq: 0,
             started: false,
             counters: Counters::default(),
@@ -68,21 +78,33 @@ impl<'a> LazyGbfs<'a> {
         })
     }
 
-    /// Evaluates the registered state `id` (packed as `words`) and expands it.
-    fn visit(&mut self, id: StateId, words: &[u64]) -> Visit {
+    /// Evaluates the registered state `id` (packed as `words`, reached from `parent`) and
+    /// expands it.
+    fn visit(&mut self, parent: Option<StateId>, id: StateId, words: &[u64]) -> Visit {
         self.counters.evaluated += 1;
-        let Some(h) = self.h.evaluate(&State::from_words(words.to_vec())) else {
-            return Visit::DeadEnd;
-        };
+        let state = State::from_words(words.to_vec());
+        for i in 0..self.hs.len() {
+            let Some(h) = self.hs[i].evaluate_reached(parent, id, &state) else {
+                return Visit::DeadEnd;
+            };
+            self.values[i] = h;
+        }
         if holds(words, &self.task.goal) {
             return Visit::Solved(solved(self.task, self.plan_to(id)));
         }
-        if self.counters.note_h(h) {
+        let mut progress = self.counters.note_h(self.values[0]);
+        for (best, &h) in self.best.iter_mut().zip(&self.values) {
+            if best.is_none_or(|b| h < b) {
+                *best = Some(h);
+                progress = true;
+            }
+        }
+        if progress {
             self.open.on_progress();
         }
         self.counters.expanded += 1;
         if self.open.enabled() {
-            self.marks.mark(self.h.preferred_operators());
+            self.marks.mark(self.hs[0].preferred_operators());
         }
         let mut ops = std::mem::take(&mut self.ops);
         self.succ.applicable(words, &mut ops);
@@ -90,7 +112,9 @@ impl<'a> LazyGbfs<'a> {
             self.seq += 1;
             self.counters.generated += 1;
             let preferred = self.marks.is_preferred(op);
-            self.open.push((h, self.seq, id, op), preferred);
+            for (i, &h) in self.values.iter().enumerate() {
+                self.open.push(i, (h, self.seq, id, op), preferred);
+            }
         }
         self.ops = ops;
         Visit::Expanded
@@ -108,7 +132,7 @@ impl Engine for LazyGbfs<'_> {
             let init = self.task.initial_state();
             let (id, _) = self.reg.insert(init.words());
             self.nodes.push((0, ROOT, 0));
-            return match self.visit(id, init.words()) {
+            return match self.visit(None, id, init.words()) {
                 Visit::DeadEnd => Some(Outcome::ProvedUnsolvable),
                 Visit::Expanded => None,
                 Visit::Solved(o) => Some(o),
@@ -127,7 +151,7 @@ impl Engine for LazyGbfs<'_> {
             let g =
                 self.nodes[parent as usize].0.saturating_add(self.task.operators[op as usize].cost);
             self.nodes.push((g, parent, op));
-            match self.visit(id, &next) {
+            match self.visit(Some(parent), id, &next) {
                 Visit::Solved(o) => Some(o),
                 Visit::DeadEnd | Visit::Expanded => None,
             }

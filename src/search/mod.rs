@@ -104,6 +104,8 @@ pub enum ParseConfigError {
     UnknownAlgorithm { value: String, expected: String },
     #[error("unknown heuristic `{value}` (expected one of: {expected})")]
     UnknownHeuristic { value: String, expected: String },
+    #[error("unknown cost type `{value}` (expected one of: {expected})")]
+    UnknownCostType { value: String, expected: String },
 }
 
 impl FromStr for Algorithm {
@@ -139,17 +141,22 @@ pub enum HeuristicKind {
     /// LM-cut (admissible, also with conditional effects).
     #[serde(rename = "lmcut")]
     LmCut,
+    /// Landmark counting (not admissible): the cost of the RHW landmarks not yet accepted
+    /// along the path, or accepted but needed again; path-dependent.
+    #[serde(rename = "lmcount")]
+    LmCount,
 }
 
 impl HeuristicKind {
     /// Every heuristic, in CLI order.
-    pub const ALL: [HeuristicKind; 6] = [
+    pub const ALL: [HeuristicKind; 7] = [
         HeuristicKind::Blind,
         HeuristicKind::GoalCount,
         HeuristicKind::HMax,
         HeuristicKind::HAdd,
         HeuristicKind::Ff,
         HeuristicKind::LmCut,
+        HeuristicKind::LmCount,
     ];
 
     /// The CLI name (`blind`, `lmcut`, ...).
@@ -161,6 +168,7 @@ impl HeuristicKind {
             HeuristicKind::HAdd => "hadd",
             HeuristicKind::Ff => "ff",
             HeuristicKind::LmCut => "lmcut",
+            HeuristicKind::LmCount => "lmcount",
         }
     }
 
@@ -188,6 +196,75 @@ impl FromStr for HeuristicKind {
     }
 }
 
+/// Which operator costs the heuristics see (Fast Downward's `cost_type`); the search and the
+/// plan's cost always use the real costs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub enum CostType {
+    /// The operators' own costs.
+    #[serde(rename = "normal")]
+    Normal,
+    /// Every operator costs 1 (plan length).
+    #[serde(rename = "one")]
+    One,
+    /// Every operator costs one more than its own cost, so zero-cost operators do not make
+    /// plateaus while costs still count.
+    #[serde(rename = "plusone")]
+    PlusOne,
+}
+
+impl CostType {
+    /// Every cost type, in CLI order.
+    pub const ALL: [CostType; 3] = [CostType::Normal, CostType::One, CostType::PlusOne];
+
+    /// The CLI name (`normal`, `one`, `plusone`).
+    pub fn name(self) -> &'static str {
+        match self {
+            CostType::Normal => "normal",
+            CostType::One => "one",
+            CostType::PlusOne => "plusone",
+        }
+    }
+
+    /// The cost the heuristics see for an operator of cost `cost`.
+    pub fn adapt(self, cost: u64) -> u64 {
+        match self {
+            CostType::Normal => cost,
+            CostType::One => 1,
+            CostType::PlusOne => cost.saturating_add(1),
+        }
+    }
+
+    /// `task` with its operator costs adapted; `None` for [`CostType::Normal`] (use `task`).
+    pub fn adapt_task(self, task: &Task) -> Option<Task> {
+        if self == CostType::Normal {
+            return None;
+        }
+        let mut t = task.clone();
+        for o in &mut t.operators {
+            o.cost = self.adapt(o.cost);
+        }
+        Some(t)
+    }
+}
+
+impl fmt::Display for CostType {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for CostType {
+    type Err = ParseConfigError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        CostType::ALL.iter().copied().find(|c| c.name() == s).ok_or_else(|| {
+            ParseConfigError::UnknownCostType {
+                value: s.to_string(),
+                expected: CostType::ALL.map(CostType::name).join("|"),
+            }
+        })
+    }
+}
+
 /// What to run.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
 pub struct SearchConfig {
@@ -198,16 +275,27 @@ pub struct SearchConfig {
     /// Use the heuristic's preferred operators (GBFS, lazy GBFS: alternation with a boosted
     /// preferred open list; EHC: helpful actions first).
     pub preferred_operators: bool,
+    /// The operator costs the heuristics see; A*, IDA* and breadth-first search (and weighted
+    /// A* with W ≤ 1) always use the real costs, which their optimality needs (see
+    /// [`SearchConfig::heuristic_costs`]).
+    pub cost_type: CostType,
+    /// A second heuristic for the greedy searches (GBFS, lazy GBFS), with its own open lists
+    /// alternated with the first heuristic's (LAMA: h_FF with landmark counting). Preferred
+    /// operators come from the first heuristic.
+    pub alternate: Option<HeuristicKind>,
 }
 
 impl Default for SearchConfig {
-    /// Satisficing: lazy GBFS with h_FF and preferred operators (LAMA-first style).
+    /// Satisficing: lazy GBFS with h_FF and preferred operators (LAMA-first style), the
+    /// heuristic under cost-type plus-one.
     fn default() -> Self {
         SearchConfig {
             algorithm: Algorithm::LazyGbfs,
             heuristic: HeuristicKind::Ff,
             weight: 5,
             preferred_operators: true,
+            cost_type: CostType::PlusOne,
+            alternate: None,
         }
     }
 }
@@ -220,6 +308,8 @@ impl SearchConfig {
             heuristic: HeuristicKind::LmCut,
             weight: 1,
             preferred_operators: false,
+            cost_type: CostType::Normal,
+            alternate: None,
         }
     }
 
@@ -232,6 +322,16 @@ impl SearchConfig {
             _ => false,
         };
         engine_ok && self.heuristic.is_admissible()
+    }
+
+    /// The cost type the heuristics actually use: [`CostType::Normal`] for the optimal
+    /// engines, `cost_type` for the others.
+    pub fn heuristic_costs(&self) -> CostType {
+        match self.algorithm {
+            Algorithm::Astar | Algorithm::IdaStar | Algorithm::Bfs => CostType::Normal,
+            Algorithm::WAstar if self.weight <= 1 => CostType::Normal,
+            _ => self.cost_type,
+        }
     }
 }
 
@@ -330,7 +430,9 @@ pub trait Engine {
 
 /// Builds the engine for `config` (heuristic construction included).
 pub fn make_engine<'a>(task: &'a Task, config: &SearchConfig) -> Box<dyn Engine + 'a> {
-    let h = heuristic::make(config.heuristic, task);
+    let costed = config.heuristic_costs().adapt_task(task);
+    let h_task = costed.as_ref().unwrap_or(task);
+    let h = heuristic::make(config.heuristic, h_task);
     let pref = config.preferred_operators;
     match config.algorithm {
         Algorithm::Astar => {
@@ -345,7 +447,13 @@ pub fn make_engine<'a>(task: &'a Task, config: &SearchConfig) -> Box<dyn Engine 
         Algorithm::Gbfs => {
             Box::new(best_first::BestFirst::new(task, h, best_first::Ordering::Greedy, pref))
         }
-        Algorithm::LazyGbfs => Box::new(lazy::LazyGbfs::new(task, h, pref)),
+        Algorithm::LazyGbfs => {
+            let mut hs = vec![h];
+            if let Some(kind) = config.alternate {
+                hs.push(heuristic::make(kind, h_task));
+            }
+            Box::new(lazy::LazyGbfs::new(task, hs, pref))
+        }
         Algorithm::Bfs => Box::new(bfs::BreadthFirst::new(task)),
         Algorithm::IdaStar => Box::new(idastar::IdaStar::new(task, h)),
         Algorithm::Ehc => Box::new(ehc::Ehc::new(task, h, pref)),

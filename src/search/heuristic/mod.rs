@@ -3,6 +3,8 @@
 pub mod blind;
 pub mod ff;
 pub mod goal_count;
+pub mod landmarks;
+pub mod lmcount;
 pub mod lmcut;
 pub mod queue;
 pub mod relaxation;
@@ -17,6 +19,14 @@ pub trait Heuristic {
     /// it exists). Dead ends reported by every heuristic here are relaxed-reachability dead
     /// ends, hence safe: pruning them keeps a search complete.
     fn evaluate(&mut self, state: &State) -> Option<u64>;
+    /// The value of `state` (the search's state `id`) reached from the state `parent` (`None`
+    /// for the initial state). Path-dependent heuristics (landmark counting) keep what they
+    /// need per id; the others ignore the path. A search calls it at most once per `id`, after
+    /// the parent's own call.
+    fn evaluate_reached(&mut self, parent: Option<u32>, id: u32, state: &State) -> Option<u64> {
+        let _ = (parent, id);
+        self.evaluate(state)
+    }
     /// Operators worth trying first in the last evaluated state (applicable there).
     fn preferred_operators(&self) -> &[OpId] {
         &[]
@@ -38,5 +48,6 @@ pub fn make(kind: HeuristicKind, task: &Task) -> Box<dyn Heuristic> {
         }
         HeuristicKind::Ff => Box::new(ff::Ff::new(task)),
         HeuristicKind::LmCut => Box::new(lmcut::LmCut::new(task)),
+        HeuristicKind::LmCount => Box::new(lmcount::LmCount::new(task)),
     }
 }

@@ -1,0 +1,441 @@
+//! Landmarks (facts, or small disjunctions of facts, that are true at some point of every
+//! plan) with orderings, found by back-chaining from the goal as Richter, Helmert and Westphal
+//! (RHW, 2008) do on the delete relaxation.
+//!
+//! A goal fact is a landmark. For a landmark `L` false in the initial state, the relaxed
+//! exploration from the initial state with every relaxed operator that adds a fact of `L` left
+//! out gives the operators that can first achieve `L` (their preconditions are reachable
+//! before `L`). A fact in the precondition of every first achiever is a landmark, ordered
+//! greedy-necessarily before `L`; when every first achiever needs some fact of one predicate
+//! (the name's first word) but not the same one, the set of those facts (at most
+//! [`MAX_DISJUNCTION`]) is a disjunctive landmark ordered the same way. Reasonable orderings
+//! between goal facts (`g` before `g'` when every achiever of `g` deletes `g'`) are added
+//! when they make no cycle. A conditional effect counts as an achiever with the operator's
+//! precondition plus its condition.
+
+use std::collections::HashMap;
+use std::time::{Duration, Instant};
+
+use crate::task::{FactId, Task};
+
+use super::relaxation::RelaxedTask;
+
+/// Most facts in a disjunctive landmark.
+pub const MAX_DISJUNCTION: usize = 4;
+
+/// Most landmarks generated (the back-chaining stops there; every landmark found is valid).
+pub const MAX_LANDMARKS: usize = 5000;
+
+/// One landmark: a fact, or a disjunction of facts (one of them must become true).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Landmark {
+    /// Sorted; more than one for a disjunctive landmark.
+    pub facts: Vec<FactId>,
+    /// True for a goal fact (needed again whenever it is false).
+    pub is_goal: bool,
+    /// The cheapest achiever's cost (in the task given to [`LandmarkGraph::new`]); `u64::MAX`
+    /// when nothing achieves it (then it must hold initially).
+    pub cost: u64,
+    /// True when some fact of it holds in the initial state.
+    pub initially_true: bool,
+}
+
+/// The landmarks of a task and their orderings.
+#[derive(Clone, Debug, Default)]
+pub struct LandmarkGraph {
+    pub landmarks: Vec<Landmark>,
+    /// Per landmark, the landmarks greedy-necessarily ordered before it: each must be true
+    /// the moment it first becomes true.
+    pub gn_parents: Vec<Vec<u32>>,
+    /// The reverse of `gn_parents`.
+    pub gn_children: Vec<Vec<u32>>,
+    /// Per landmark, the landmarks reasonably ordered before it: reaching it before them
+    /// means reaching it again after.
+    pub reasonable_parents: Vec<Vec<u32>>,
+}
+
+/// The relaxed exploration with some relaxed operators left out.
+struct Reach {
+    reached: Vec<bool>,
+    unsat: Vec<u32>,
+    stack: Vec<FactId>,
+}
+
+impl Reach {
+    fn new(rt: &RelaxedTask) -> Self {
+        Reach {
+            reached: vec![false; rt.num_facts],
+            unsat: vec![0; rt.num_ops()],
+            stack: Vec::new(),
+        }
+    }
+
+    /// Marks every fact reachable from `init` without the relaxed operators `excluded`.
+    fn run(&mut self, rt: &RelaxedTask, init: &[FactId], excluded: &dyn Fn(u32) -> bool) {
+        self.reached.fill(false);
+        for o in 0..rt.num_ops() {
+            self.unsat[o] = rt.pre(o as u32).len() as u32;
+        }
+        self.stack.clear();
+        for &f in init {
+            if !self.reached[f as usize] {
+                self.reached[f as usize] = true;
+                self.stack.push(f);
+            }
+        }
+        let fire = |o: u32, reached: &mut Vec<bool>, stack: &mut Vec<FactId>| {
+            if excluded(o) {
+                return;
+            }
+            for &e in rt.eff(o) {
+                if !reached[e as usize] {
+                    reached[e as usize] = true;
+                    stack.push(e);
+                }
+            }
+        };
+        for &o in &rt.no_pre {
+            fire(o, &mut self.reached, &mut self.stack);
+        }
+        while let Some(f) = self.stack.pop() {
+            for &o in rt.pre_of(f) {
+                let u = &mut self.unsat[o as usize];
+                *u -= 1;
+                if *u == 0 {
+                    fire(o, &mut self.reached, &mut self.stack);
+                }
+            }
+        }
+    }
+}
+
+/// The predicate of a fact's display name: `(at truck a)` → `at`; `(not (p a))` → `not p`.
+fn predicate(name: &str) -> String {
+    let t = name.trim_start_matches('(');
+    if let Some(rest) = t.strip_prefix("not ") {
+        let inner = rest.trim_start().trim_start_matches('(');
+        let p = inner.split([' ', ')']).next().unwrap_or("");
+        return format!("not {p}");
+    }
+    t.split([' ', ')']).next().unwrap_or("").to_string()
+}
+
+/// The graph being built, with its indexes.
+struct Builder {
+    g: LandmarkGraph,
+    index: HashMap<Vec<FactId>, u32>,
+    /// The simple landmark of each fact (`u32::MAX` for none).
+    simple: Vec<u32>,
+    /// Landmarks to back-chain from, in the order found.
+    queue: Vec<u32>,
+    init_true: Vec<bool>,
+}
+
+impl Builder {
+    /// The landmark `facts` (sorted), added when new (and queued when false initially).
+    fn add(&mut self, facts: Vec<FactId>, cost: u64) -> u32 {
+        if let Some(&i) = self.index.get(&facts) {
+            return i;
+        }
+        let i = self.g.landmarks.len() as u32;
+        let initially_true = facts.iter().any(|&f| self.init_true[f as usize]);
+        self.g.landmarks.push(Landmark {
+            facts: facts.clone(),
+            is_goal: false,
+            cost,
+            initially_true,
+        });
+        self.g.gn_parents.push(Vec::new());
+        self.g.gn_children.push(Vec::new());
+        self.g.reasonable_parents.push(Vec::new());
+        if facts.len() == 1 {
+            self.simple[facts[0] as usize] = i;
+        }
+        self.index.insert(facts, i);
+        if !initially_true {
+            self.queue.push(i);
+        }
+        i
+    }
+}
+
+impl LandmarkGraph {
+    /// The landmarks of `task` (costs from its operators), back-chaining for at most `budget`.
+    pub fn new(task: &Task, budget: Duration) -> Self {
+        let start = Instant::now();
+        let rt = RelaxedTask::new(task);
+        let nf = rt.num_facts;
+        // fact -> relaxed operators adding it
+        let mut achievers: Vec<Vec<u32>> = vec![Vec::new(); nf];
+        for o in 0..rt.num_ops() as u32 {
+            for &e in rt.eff(o) {
+                achievers[e as usize].push(o);
+            }
+        }
+        let mut init_true = vec![false; nf];
+        for &f in &task.init {
+            init_true[f as usize] = true;
+        }
+        let pred: Vec<String> = task.facts.iter().map(|n| predicate(n)).collect();
+        let cost_of = |facts: &[FactId]| {
+            facts
+                .iter()
+                .flat_map(|&f| achievers[f as usize].iter().map(|&o| rt.cost[o as usize]))
+                .min()
+                .unwrap_or(u64::MAX)
+        };
+        let mut b = Builder {
+            g: LandmarkGraph::default(),
+            index: HashMap::new(),
+            simple: vec![u32::MAX; nf],
+            queue: Vec::new(),
+            init_true,
+        };
+        for &f in &rt.goal {
+            let i = b.add(vec![f], cost_of(&[f]));
+            b.g.landmarks[i as usize].is_goal = true;
+        }
+        let mut reach = Reach::new(&rt);
+        let mut in_lm = vec![false; nf];
+        let mut count = vec![0u32; nf];
+        let mut head = 0;
+        while head < b.queue.len() {
+            if start.elapsed() >= budget || b.g.landmarks.len() >= MAX_LANDMARKS {
+                break;
+            }
+            let lm = b.queue[head];
+            head += 1;
+            let facts = b.g.landmarks[lm as usize].facts.clone();
+            for &f in &facts {
+                in_lm[f as usize] = true;
+            }
+            reach.run(&rt, &task.init, &|o| rt.eff(o).iter().any(|&e| in_lm[e as usize]));
+            let first: Vec<u32> = facts
+                .iter()
+                .flat_map(|&f| achievers[f as usize].iter().copied())
+                .filter(|&o| rt.pre(o).iter().all(|&p| reach.reached[p as usize]))
+                .collect::<std::collections::BTreeSet<u32>>()
+                .into_iter()
+                .collect();
+            for &f in &facts {
+                in_lm[f as usize] = false;
+            }
+            if first.is_empty() {
+                continue;
+            }
+            // Shared preconditions: counted over the first achievers.
+            let mut touched: Vec<FactId> = Vec::new();
+            for &o in &first {
+                for &p in rt.pre(o) {
+                    if count[p as usize] == 0 {
+                        touched.push(p);
+                    }
+                    count[p as usize] += 1;
+                }
+            }
+            let n = first.len() as u32;
+            let mut shared: Vec<FactId> =
+                touched.iter().copied().filter(|&p| count[p as usize] == n).collect();
+            shared.sort_unstable();
+            for &p in &touched {
+                count[p as usize] = 0;
+            }
+            for p in shared.iter().copied().filter(|p| !facts.contains(p)) {
+                let i = b.add(vec![p], cost_of(&[p]));
+                b.g.order(i, lm, true);
+            }
+            // Disjunctive preconditions, grouped by predicate.
+            let mut groups: HashMap<&str, (u32, Vec<FactId>)> = HashMap::new();
+            for &o in &first {
+                let mut seen: Vec<&str> = Vec::new();
+                for &p in rt.pre(o) {
+                    if shared.binary_search(&p).is_ok() {
+                        continue;
+                    }
+                    let name = pred[p as usize].as_str();
+                    let e = groups.entry(name).or_insert((0, Vec::new()));
+                    if !seen.contains(&name) {
+                        seen.push(name);
+                        e.0 += 1;
+                    }
+                    e.1.push(p);
+                }
+            }
+            let mut disjunctions: Vec<Vec<FactId>> = groups
+                .into_values()
+                .filter(|(k, _)| *k == n)
+                .map(|(_, mut fs)| {
+                    fs.sort_unstable();
+                    fs.dedup();
+                    fs
+                })
+                .filter(|fs| {
+                    fs.len() > 1
+                        && fs.len() <= MAX_DISJUNCTION
+                        && fs.iter().all(|&f| b.simple[f as usize] == u32::MAX)
+                })
+                .collect();
+            disjunctions.sort();
+            for d in disjunctions {
+                let c = cost_of(&d);
+                let i = b.add(d, c);
+                b.g.order(i, lm, true);
+            }
+        }
+        b.g.goal_orderings(task, &rt, &achievers);
+        b.g
+    }
+
+    /// Adds the ordering `before` → `after` (greedy-necessary when `gn`, else reasonable).
+    fn order(&mut self, before: u32, after: u32, gn: bool) {
+        let (a, b) = (after as usize, before as usize);
+        if before == after
+            || self.gn_parents[a].contains(&before)
+            || self.reasonable_parents[a].contains(&before)
+        {
+            return;
+        }
+        if gn {
+            self.gn_parents[a].push(before);
+            self.gn_children[b].push(after);
+        } else {
+            self.reasonable_parents[a].push(before);
+        }
+    }
+
+    /// True when `to` can be reached from `from` along parent → child orderings.
+    fn ordered_before(&self, from: u32, to: u32) -> bool {
+        let mut children: Vec<Vec<u32>> = vec![Vec::new(); self.landmarks.len()];
+        for (c, ps) in self.gn_parents.iter().zip(&self.reasonable_parents).enumerate() {
+            for &p in ps.0.iter().chain(ps.1) {
+                children[p as usize].push(c as u32);
+            }
+        }
+        let mut seen = vec![false; self.landmarks.len()];
+        let mut stack = vec![from];
+        while let Some(x) = stack.pop() {
+            if x == to {
+                return true;
+            }
+            if !std::mem::replace(&mut seen[x as usize], true) {
+                stack.extend(children[x as usize].iter().copied());
+            }
+        }
+        false
+    }
+
+    /// Reasonable orderings between goal facts: `g` before `g'` when every achiever of `g`
+    /// deletes `g'` (reaching `g'` first would be undone), unless that closes a cycle.
+    fn goal_orderings(&mut self, task: &Task, rt: &RelaxedTask, achievers: &[Vec<u32>]) {
+        let goals: Vec<(u32, FactId)> = (0..self.landmarks.len() as u32)
+            .filter(|&i| self.landmarks[i as usize].is_goal)
+            .map(|i| (i, self.landmarks[i as usize].facts[0]))
+            .collect();
+        if goals.len() > 200 {
+            return;
+        }
+        let deletes = |o: u32, f: FactId| {
+            let op = &task.operators[rt.op_of[o as usize] as usize];
+            op.del.binary_search(&f).is_ok() && op.add.binary_search(&f).is_err()
+        };
+        let mut found = Vec::new();
+        for &(gi, g) in &goals {
+            let ach = &achievers[g as usize];
+            if ach.is_empty() {
+                continue;
+            }
+            for &(hi, h) in &goals {
+                if gi != hi && ach.iter().all(|&o| deletes(o, h)) {
+                    found.push((gi, hi));
+                }
+            }
+        }
+        for (a, b) in found {
+            if !self.ordered_before(b, a) {
+                self.order(a, b, false);
+            }
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.landmarks.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.landmarks.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::task::Operator;
+
+    fn op(name: &str, pre: &[FactId], add: &[FactId], del: &[FactId]) -> Operator {
+        Operator {
+            name: name.into(),
+            pre: pre.to_vec(),
+            add: add.to_vec(),
+            del: del.to_vec(),
+            cond_effects: Vec::new(),
+            cost: 1,
+            internal: false,
+        }
+    }
+
+    /// A key opens a door to the goal room; the key lies in room a or b (two ways to get it).
+    fn door_task() -> Task {
+        let facts = ["(at a)", "(at b)", "(at c)", "(key)", "(open)", "(at goal)"];
+        Task {
+            facts: facts.iter().map(|s| s.to_string()).collect(),
+            operators: vec![
+                op("(go a b)", &[0], &[1], &[0]),
+                op("(go a c)", &[0], &[2], &[0]),
+                op("(take-key b)", &[1], &[3], &[]),
+                op("(take-key c)", &[2], &[3], &[]),
+                op("(unlock b)", &[1, 3], &[4], &[]),
+                op("(unlock c)", &[2, 3], &[4], &[]),
+                op("(enter b)", &[1, 4], &[5], &[1]),
+                op("(enter c)", &[2, 4], &[5], &[2]),
+            ],
+            init: vec![0],
+            goal: vec![5],
+            general_cost: false,
+        }
+    }
+
+    #[test]
+    fn back_chaining_finds_shared_and_disjunctive_landmarks() {
+        let g = LandmarkGraph::new(&door_task(), Duration::from_secs(5));
+        let find =
+            |facts: &[FactId]| g.landmarks.iter().position(|l| l.facts == facts).map(|i| i as u32);
+        let goal = find(&[5]).expect("the goal is a landmark");
+        let open = find(&[4]).expect("(open) is needed by both ways in");
+        let key = find(&[3]).expect("(key) is needed by both unlocks");
+        let room = find(&[1, 2]).expect("at b or at c: a disjunctive landmark");
+        assert!(g.landmarks[goal as usize].is_goal);
+        assert!(g.gn_parents[goal as usize].contains(&open));
+        assert!(g.gn_parents[open as usize].contains(&key));
+        assert!(g.gn_children[key as usize].contains(&open));
+        assert!(g.gn_parents[goal as usize].contains(&room));
+        assert_eq!(g.landmarks[key as usize].cost, 1);
+        assert!(find(&[1]).is_none() && find(&[2]).is_none(), "neither room alone is one");
+    }
+
+    #[test]
+    fn goal_orderings_follow_deletes() {
+        // Achieving g0 always deletes g1: g0 must come first.
+        let facts = ["(g0)", "(g1)", "(s)"];
+        let task = Task {
+            facts: facts.iter().map(|s| s.to_string()).collect(),
+            operators: vec![op("(a)", &[2], &[0], &[1]), op("(b)", &[2], &[1], &[])],
+            init: vec![2],
+            goal: vec![0, 1],
+            general_cost: false,
+        };
+        let g = LandmarkGraph::new(&task, Duration::from_secs(5));
+        assert_eq!(g.len(), 2);
+        assert_eq!(g.reasonable_parents[1], vec![0], "g0 is reasonably ordered before g1");
+        assert!(g.reasonable_parents[0].is_empty() && g.gn_children[0].is_empty());
+    }
+}
