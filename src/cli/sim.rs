@@ -8,6 +8,7 @@
 
 use crate::cli::exit;
 use crate::pddl::load::load_files;
+use crate::pddl::Plan;
 use crate::sim::mcap_log::RunEnd;
 use crate::sim::world::DT;
 use crate::sim::{
@@ -51,6 +52,10 @@ pub struct SimArgs {
     /// Skill table (TOML) instead of the domain's bound one.
     #[arg(long)]
     pub skills: Option<PathBuf>,
+    /// Perturb the scene with this seed within the bounds its data states (base start, item
+    /// poses ±3 cm / ±15°, closed doors inside their detent); the same seed, the same run.
+    #[arg(long, value_name = "SEED")]
+    pub randomize: Option<u64>,
     /// Re-plans allowed after kernel mismatches.
     #[arg(long, default_value_t = 2)]
     pub max_replans: usize,
@@ -137,15 +142,15 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
                     return Ok(exit::INPUT_ERROR);
                 }
             };
-            match crate::validate::parse_plan(&text) {
-                Ok(s) => s,
+            match Plan::parse(&text) {
+                Ok(p) => p,
                 Err(e) => {
                     eprintln!("error: {}: {e}", plan_path.display());
                     return Ok(exit::INPUT_ERROR);
                 }
             }
         }
-        None => Vec::new(),
+        None => Plan::default(),
     };
     let Some((scene, skills)) =
         load_scene_and_skills(domain.name.as_str(), args.scene.as_deref(), args.skills.as_deref())?
@@ -180,8 +185,15 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         }
         report.plan
     };
+    let scene = match args.randomize {
+        Some(seed) => crate::sim::randomize::perturb_scene(&scene, seed),
+        None => scene,
+    };
     let bench = if args.bench { Some(bench_stepping(&scene, 10.0)?) } else { None };
     let mut world = SimWorld::new(scene)?;
+    if world.scene.kitchen.is_some() {
+        world.binding = Binding::for_domain(domain.name.as_str())?;
+    }
     let mut inputs: Vec<&Path> = vec![&args.domain, &args.problem];
     inputs
         .extend([&args.plan, &args.scene, &args.skills].into_iter().flatten().map(|p| p.as_path()));
@@ -284,18 +296,18 @@ pub fn validated_plan(
     domain: &crate::pddl::Domain,
     problem: &crate::pddl::Problem,
     plan_path: &Path,
-) -> anyhow::Result<Result<String, i32>> {
+) -> anyhow::Result<Result<Plan, i32>> {
     use anyhow::Context;
     let text = std::fs::read_to_string(plan_path)
         .with_context(|| format!("cannot read {}", plan_path.display()))?;
-    let steps = match crate::validate::parse_plan(&text) {
-        Ok(s) => s,
+    let plan = match Plan::parse(&text) {
+        Ok(p) => p,
         Err(e) => {
             eprintln!("error: {}: {e}", plan_path.display());
             return Ok(Err(exit::INPUT_ERROR));
         }
     };
-    let v = crate::validate::validate(domain, problem, &steps);
+    let v = crate::validate::validate(domain, problem, &plan);
     if let Some(f) = v.failure {
         eprintln!(
             "the plan is not valid, so it is not executed: {}{}",
@@ -304,7 +316,7 @@ pub fn validated_plan(
         );
         return Ok(Err(exit::INVALID));
     }
-    Ok(Ok(text))
+    Ok(Ok(plan))
 }
 
 fn print_human(report: &TaskReport) {
@@ -354,6 +366,10 @@ fn print_human(report: &TaskReport) {
     println!("perceived facts:");
     for f in &report.perceived {
         println!("  {f}");
+    }
+    if !report.fixtures.is_empty() {
+        let v: Vec<String> = report.fixtures.iter().map(|(k, v)| format!("{k} {v:.3}")).collect();
+        println!("fixtures (rad or m): {}", v.join(", "));
     }
     match report.goal_held {
         Some(true) => println!("goal: holds ({})", report.goal.join(" ")),
