@@ -374,6 +374,8 @@ mod tests {
     fn op(name: &str, pre: &[FactId], add: &[FactId], del: &[FactId]) -> Operator {
         Operator {
             name: name.into(),
+            schema: 0,
+            args: Vec::new(),
             pre: pre.to_vec(),
             add: add.to_vec(),
             del: del.to_vec(),
@@ -401,6 +403,7 @@ mod tests {
             init: vec![0],
             goal: vec![5],
             general_cost: false,
+            ..Task::default()
         }
     }
 
@@ -432,10 +435,13 @@ mod tests {
             init: vec![2],
             goal: vec![0, 1],
             general_cost: false,
+            ..Task::default()
         };
         let g = LandmarkGraph::new(&task, Duration::from_secs(5));
-        assert_eq!(g.len(), 2);
+        let facts: Vec<&[FactId]> = g.landmarks.iter().map(|l| l.facts.as_slice()).collect();
+        assert_eq!(facts, [&[0][..], &[1], &[2]], "the goals and their shared precondition");
         assert_eq!(g.reasonable_parents[1], vec![0], "g0 is reasonably ordered before g1");
         assert!(g.reasonable_parents[0].is_empty() && g.gn_children[0].is_empty());
+        assert!(g.landmarks[2].initially_true && g.gn_children[2].len() == 2);
     }
 }

@@ -131,6 +131,8 @@ mod tests {
     fn op(name: &str, pre: &[u32], add: &[u32], del: &[u32]) -> Operator {
         Operator {
             name: name.into(),
+            schema: 0,
+            args: Vec::new(),
             pre: pre.to_vec(),
             add: add.to_vec(),
             del: del.to_vec(),
@@ -154,6 +156,7 @@ mod tests {
             init: vec![0, 4],
             goal: vec![3],
             general_cost: false,
+            ..Task::default()
         };
         let mut h = LmCount::new(&task);
         let names: Vec<Vec<u32>> = h.graph().landmarks.iter().map(|l| l.facts.clone()).collect();
@@ -170,6 +173,7 @@ mod tests {
         // Holding is false again but only ordered before delivered, which is now accepted.
         assert_eq!(h.evaluate_reached(Some(2), 3, &s3), Some(0));
         // Without the path, the landmarks true in s2 are all that count as accepted.
-        assert_eq!(h.evaluate(&s2), Some(1 + 1 + 1), "delivered, plus free and at-start");
+        // (delivered and free; at-start has no achiever, so it costs nothing).
+        assert_eq!(h.evaluate(&s2), Some(1 + 1), "delivered and free");
     }
 }
