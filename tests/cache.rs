@@ -555,9 +555,12 @@ fn pg_admin() -> Option<String> {
                 }
                 // SAFETY: registers a plain function run at process exit.
                 unsafe { libc::atexit(stop) };
-                String::from_utf8_lossy(&o.stdout)
+                let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+                let tls = stdout
                     .lines()
-                    .find_map(|l| l.strip_prefix("COGENT_TEST_PG=").map(str::to_string))
+                    .find_map(|l| l.strip_prefix("COGENT_TEST_PG_TLS=").map(str::to_string));
+                TLS_URL.set(tls).ok();
+                stdout.lines().find_map(|l| l.strip_prefix("COGENT_TEST_PG=").map(str::to_string))
             }
             other => {
                 let why = match other {
@@ -579,6 +582,26 @@ fn pg_admin() -> Option<String> {
 }
 
 static CLUSTER_DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+/// The TLS URL of the cluster this binary started (`COGENT_TEST_PG_TLS` of the script).
+static TLS_URL: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+
+/// The test server's TLS URL (`sslmode=require` with the cluster's CA as `sslrootcert`):
+/// `COGENT_TEST_PG_TLS`, else the one of the cluster started here. `None` (a loud skip, a
+/// failure under `CI=true`) when the server has no TLS (no openssl where it was started).
+fn pg_tls() -> Option<String> {
+    pg_admin()?;
+    let url = std::env::var("COGENT_TEST_PG_TLS")
+        .ok()
+        .filter(|u| !u.is_empty())
+        .or_else(|| TLS_URL.get().cloned().flatten());
+    if url.is_none() {
+        let msg = "no TLS URL for the test server (COGENT_TEST_PG_TLS unset; \
+                   scripts/pg-test-cluster enables TLS only where openssl is found)";
+        assert!(std::env::var("CI").as_deref() != Ok("true"), "{msg}");
+        eprintln!("SKIPPED (TLS): {msg}");
+    }
+    url
+}
 
 fn pg_client(url: &str) -> postgres::Client {
     postgres::Client::connect(url, postgres::NoTls).expect("connect to the test server")
@@ -889,6 +912,108 @@ fn sync_both_ways_is_idempotent_and_keeps_provenance() {
     assert_eq!(b.get_flaw(&sig(70), "fp").expect("flaw").expect("flaw").provenance.operator, "bob");
 }
 
+/// A PostgreSQL cache over TLS (`sslmode=require`, the server's certificate checked against
+/// `sslrootcert`): rows round-trip and the server sees an encrypted connection. Without the
+/// CA the certificate is refused, with an error that names the URL (not its password) and why.
+#[test]
+fn postgres_over_tls_verifies_the_server_certificate() {
+    let (Some(admin), Some(tls)) = (pg_admin(), pg_tls()) else { return };
+    let db = fresh_pg_db(&admin);
+    let name = url::Url::parse(&db).expect("url").path().trim_start_matches('/').to_string();
+    let mut url = url::Url::parse(&tls).expect("tls url");
+    url.set_path(&format!("/{name}"));
+    let c = Cache::open(url.as_str()).expect("open over TLS");
+    let s = sig(95);
+    c.put_plan(&plan(&s, "fp")).expect("put over TLS");
+    assert_eq!(c.get_plan(&s, "fp").expect("get").map(|p| p.plan.len()), Some(4));
+    let encrypted: i64 = pg_client(&admin)
+        .query_one(
+            "SELECT count(*) FROM pg_stat_ssl JOIN pg_stat_activity USING (pid) \
+             WHERE ssl AND datname = $1",
+            &[&name],
+        )
+        .expect("pg_stat_ssl")
+        .get(0);
+    assert!(encrypted >= 1, "the cache's connection is not encrypted");
+    drop(c);
+    // The system roots do not know the test CA: refused, and said why.
+    let mut untrusted = url.clone();
+    let kept: Vec<(String, String)> = url
+        .query_pairs()
+        .filter(|(k, _)| k != "sslrootcert")
+        .map(|(k, v)| (k.into(), v.into()))
+        .collect();
+    untrusted.query_pairs_mut().clear().extend_pairs(kept);
+    let (code, out, err) = cogent(&["cache", "list", "--cache", untrusted.as_str()]);
+    assert_eq!(code, 2, "{out}{err}");
+    assert!(err.contains("invalid peer certificate"), "{err}");
+    assert!(err.contains("127.0.0.1") && !err.contains("cogent-test"), "{err}");
+}
+
+/// `cache sync` copies the confirmations (later approvals of a stored key) with their
+/// provenance, restates `same` against the row the target kept, and adds nothing the second
+/// time or on the way back.
+#[test]
+fn sync_copies_confirmations_idempotently() {
+    each_backend(|target| {
+        let source = sqlite_backend();
+        let s = sig(80);
+        {
+            let c = source.open();
+            c.put_plan(&plan(&s, "fp")).expect("first approval");
+            let mut carol = plan(&s, "fp");
+            carol.provenance.operator = "carol".into();
+            carol.approved_at = "2030-01-01T00:00:00.000Z".into();
+            assert_eq!(c.put_plan(&carol).expect("carol"), Written::Confirmed { same: true });
+            let mut dave = plan(&s, "fp");
+            dave.plan.pop();
+            dave.provenance.operator = "dave".into();
+            dave.approved_at = "2030-01-02T00:00:00.000Z".into();
+            assert_eq!(c.put_plan(&dave).expect("dave"), Written::Confirmed { same: false });
+        }
+        let sync = |from: &Backend, to: &Backend| -> serde_json::Value {
+            let (code, out, err) = cogent(&[
+                "cache",
+                "sync",
+                "--from",
+                &from.location(),
+                "--to",
+                &to.location(),
+                "--json",
+            ]);
+            assert_eq!(code, 0, "{}: {err}", target.name());
+            serde_json::from_str(&out).expect("sync --json")
+        };
+        let first = sync(&source, target);
+        assert_eq!(first["plans"]["added"], 1, "{}: {first}", target.name());
+        assert_eq!(first["confirmations"]["added"], 2, "{}: {first}", target.name());
+        let shown = target.open().show(&s).expect("show").confirmations;
+        let by: Vec<(&str, bool)> = shown.iter().map(|c| (c.operator.as_str(), c.same)).collect();
+        assert_eq!(by, vec![("carol", true), ("dave", false)], "{}", target.name());
+        assert_eq!(shown[0].host, "cell-1", "provenance kept");
+        let again = sync(&source, target);
+        assert_eq!(again["confirmations"]["added"], 0, "{}: {again}", target.name());
+        assert_eq!(again["confirmations"]["skipped"], 2, "{}: {again}", target.name());
+        let back = sync(target, &source);
+        assert_eq!(back["confirmations"]["added"], 0, "{}: {back}", target.name());
+        assert_eq!(source.open().show(&s).expect("show").confirmations.len(), 2);
+
+        // A target that kept another plan for the key: carol approved the source's plan, which
+        // is not the one kept there, so she is recorded as not the same.
+        let other = sqlite_backend();
+        let mut erin = plan(&s, "fp");
+        erin.plan.truncate(2);
+        erin.provenance.operator = "erin".into();
+        other.open().put_plan(&erin).expect("erin");
+        let r = sync(&source, &other);
+        assert_eq!(r["plans"]["conflicts"], 1, "{r}");
+        let kept = other.open().show(&s).expect("show").confirmations;
+        let by: Vec<(&str, bool)> = kept.iter().map(|c| (c.operator.as_str(), c.same)).collect();
+        assert!(by.contains(&("alice", false)) && by.contains(&("carol", false)), "{by:?}");
+        assert!(by.contains(&("dave", false)), "{by:?}");
+    });
+}
+
 // ---------------------------------------------------------------------------------------------
 // PostgreSQL only.
 
@@ -1156,6 +1281,58 @@ fn the_least_rights_role_can_use_a_migrated_cache_but_not_change_its_schema() {
     // Deleting is not granted: the error says so.
     let err = c.delete(&sig(90)).expect_err("no delete right");
     assert!(err.to_string().contains("permission denied"), "{err}");
+}
+
+/// A cache in a folder this user cannot write (SQLite keeps its write-ahead log beside the
+/// file, so it can be neither created nor read there) is refused at open with an error that
+/// names the file and the folder; `--cache-optional` runs without it, with a warning.
+#[test]
+fn read_only_cache_folder_is_a_clear_error_or_optional() {
+    use std::os::unix::fs::PermissionsExt;
+    use std::os::unix::process::CommandExt;
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o777)).expect("chmod");
+    let ro = dir.path().join("ro");
+    std::fs::create_dir(&ro).expect("mkdir");
+    // One cache made while the folder was writable, one never made.
+    Cache::open(ro.join("old.sqlite")).expect("create");
+    std::fs::set_permissions(ro.join("old.sqlite"), std::fs::Permissions::from_mode(0o666))
+        .expect("chmod");
+    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).expect("chmod");
+    let d = format!("{}/domains/beer", env!("CARGO_MANIFEST_DIR"));
+    let solve = |cache: &Path, optional: bool| {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_cogent"));
+        cmd.args(["solve", &format!("{d}/domain.pddl"), &format!("{d}/problem.pddl")])
+            .args(["--approve", "all", "--cache"])
+            .arg(cache);
+        if optional {
+            cmd.arg("--cache-optional");
+        }
+        // root writes anywhere: run as nobody then.
+        if unsafe { libc::geteuid() } == 0 {
+            cmd.uid(65534).gid(65534);
+        }
+        cmd.output().expect("run")
+    };
+    for name in ["new.sqlite", "old.sqlite"] {
+        let path = ro.join(name);
+        let out = solve(&path, false);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(&path.display().to_string()), "{name}: {err}");
+        assert!(
+            err.contains(&format!("its folder {} is not writable", ro.display())),
+            "{name}: {err}"
+        );
+        assert!(err.contains("--cache-optional"), "{name}: {err}");
+        let out = solve(&path, true);
+        let (so, se) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+        assert_eq!(out.status.code(), Some(0), "{name}: {so}{se}");
+        assert!(so.contains("(move robot"), "{name}: {so}");
+        assert!(se.contains("warning: running without the cache"), "{name}: {se}");
+    }
+    assert!(!ro.join("new.sqlite").exists());
+    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).expect("chmod");
 }
 
 #[test]

@@ -273,6 +273,14 @@ pub enum CacheError {
         #[source]
         source: rusqlite::Error,
     },
+    /// The cache's folder is not writable for this user: SQLite keeps the write-ahead log and
+    /// its index beside the file, so the cache can be neither created nor read there.
+    #[error(
+        "{path}: cannot open the cache: permission denied: its folder {dir} is not writable for \
+         this user (SQLite keeps the cache's write-ahead log beside it); use a folder this user \
+         can write, or --cache-optional to run without the cache"
+    )]
+    ReadOnlyFolder { path: PathBuf, dir: PathBuf },
     #[error("{path}: cannot create the cache folder: {source}")]
     CreateDir {
         path: PathBuf,
@@ -371,10 +379,12 @@ pub trait Store: Send {
     fn insert_plan(&mut self, row: &rows::PlanRow) -> Result<bool, CacheError>;
     /// Inserts the row unless its key is stored; true when inserted.
     fn insert_flaw(&mut self, row: &rows::FlawRow) -> Result<bool, CacheError>;
-    /// Records a later approval (idempotent on the whole record).
-    fn confirm(&mut self, c: &Confirmation) -> Result<(), CacheError>;
+    /// Records a later approval (idempotent on the whole record); true when it was new.
+    fn confirm(&mut self, c: &Confirmation) -> Result<bool, CacheError>;
     /// The confirmations of a signature.
     fn confirmations(&mut self, signature: &str) -> Result<Vec<Confirmation>, CacheError>;
+    /// Every confirmation, ordered by signature and time.
+    fn all_confirmations(&mut self) -> Result<Vec<Confirmation>, CacheError>;
     /// Signatures equal to `q` or starting with it (when `q` has at least 4 characters).
     fn signatures_like(&mut self, q: &str) -> Result<Vec<String>, CacheError>;
     /// Deletes every row of a signature; how many rows went.

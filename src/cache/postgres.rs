@@ -89,7 +89,18 @@ fn classify(location: &str, what: &'static str, e: &postgres::Error) -> CacheErr
         None => unavailable(if e.is_closed() {
             "the connection to the server was lost".to_string()
         } else {
-            format!("cannot reach the server: {e}")
+            // The cause (a refused connection, a certificate the roots do not trust) is in the
+            // error's sources; the password is in none of them.
+            let mut text = format!("cannot reach the server: {e}");
+            let mut source = std::error::Error::source(e);
+            while let Some(cause) = source {
+                let c = cause.to_string();
+                if !text.contains(&c) {
+                    text.push_str(&format!(": {c}"));
+                }
+                source = cause.source();
+            }
+            text
         }),
         Some(db) => {
             let code = db.code().code();
@@ -292,6 +303,46 @@ impl PgStore {
             Ok(u32::try_from(v).unwrap_or(0))
         })
     }
+
+    /// The confirmations of one signature, or (`None`) all of them.
+    fn query_confirmations(
+        &mut self,
+        signature: Option<&str>,
+    ) -> Result<Vec<Confirmation>, CacheError> {
+        let raw: Vec<(String, Confirmation)> = self.run("reading confirmations", |c, _| {
+            let rows = c.query(
+                &format!(
+                    "SELECT {CONFIRM_COLS} FROM confirmations \
+                     WHERE ($1::text IS NULL OR signature = $1) ORDER BY signature, approved_at"
+                ),
+                &[&signature],
+            )?;
+            Ok(rows
+                .iter()
+                .map(|r| {
+                    let robot: String = r.get(5);
+                    let provider: String = r.get(8);
+                    (
+                        r.get::<_, String>(0),
+                        Confirmation {
+                            kind: EntryKind::Plan,
+                            signature: r.get(1),
+                            domain_fp: r.get(2),
+                            operator: r.get(3),
+                            host: r.get(4),
+                            robot: Some(robot).filter(|s| !s.is_empty()),
+                            approved_by: r.get(6),
+                            approved_at: r.get(7),
+                            provider: Some(provider).filter(|s| !s.is_empty()),
+                            model: r.get(9),
+                            same: r.get(10),
+                        },
+                    )
+                })
+                .collect())
+        })?;
+        raw.into_iter().map(|(k, c)| with_kind(k, c)).collect()
+    }
 }
 
 fn prepared(
@@ -486,7 +537,7 @@ impl Store for PgStore {
         })
     }
 
-    fn confirm(&mut self, k: &Confirmation) -> Result<(), CacheError> {
+    fn confirm(&mut self, k: &Confirmation) -> Result<bool, CacheError> {
         let robot = k.robot.clone().unwrap_or_default();
         let provider = k.provider.clone().unwrap_or_default();
         self.run("recording a confirmation", |c, st| {
@@ -498,7 +549,7 @@ impl Store for PgStore {
                  ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11) ON CONFLICT DO NOTHING"
                 ),
             )?;
-            c.execute(
+            let n = c.execute(
                 &s,
                 &[
                     &kind_name(k.kind),
@@ -514,41 +565,16 @@ impl Store for PgStore {
                     &k.same,
                 ],
             )?;
-            Ok(())
+            Ok(n > 0)
         })
     }
 
     fn confirmations(&mut self, signature: &str) -> Result<Vec<Confirmation>, CacheError> {
-        let raw: Vec<(String, Confirmation)> = self.run("reading confirmations", |c, _| {
-            let rows = c.query(
-                &format!("SELECT {CONFIRM_COLS} FROM confirmations WHERE signature = $1 ORDER BY approved_at"),
-                &[&signature],
-            )?;
-            Ok(rows
-                .iter()
-                .map(|r| {
-                    let robot: String = r.get(5);
-                    let provider: String = r.get(8);
-                    (
-                        r.get::<_, String>(0),
-                        Confirmation {
-                            kind: EntryKind::Plan,
-                            signature: r.get(1),
-                            domain_fp: r.get(2),
-                            operator: r.get(3),
-                            host: r.get(4),
-                            robot: Some(robot).filter(|s| !s.is_empty()),
-                            approved_by: r.get(6),
-                            approved_at: r.get(7),
-                            provider: Some(provider).filter(|s| !s.is_empty()),
-                            model: r.get(9),
-                            same: r.get(10),
-                        },
-                    )
-                })
-                .collect())
-        })?;
-        raw.into_iter().map(|(k, c)| with_kind(k, c)).collect()
+        self.query_confirmations(Some(signature))
+    }
+
+    fn all_confirmations(&mut self) -> Result<Vec<Confirmation>, CacheError> {
+        self.query_confirmations(None)
     }
 
     fn signatures_like(&mut self, q: &str) -> Result<Vec<String>, CacheError> {

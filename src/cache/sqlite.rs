@@ -19,6 +19,21 @@ const MIGRATION_LIST: &[M<'static>] = &[
     M::up(include_str!("migrations/0002_provenance.sql")),
 ];
 
+/// Whether this user cannot create files in the folder of `path`.
+fn folder_read_only(path: &Path) -> bool {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    matches!(
+        tempfile::tempfile_in(dir),
+        Err(e) if matches!(
+            e.kind(),
+            std::io::ErrorKind::PermissionDenied | std::io::ErrorKind::ReadOnlyFilesystem
+        )
+    )
+}
+
 /// SQLite `application_id` of a Cogent cache (`'COGN'`).
 pub const APPLICATION_ID: i64 = 0x434F_474E;
 
@@ -53,9 +68,18 @@ impl SqliteStore {
             | OpenFlags::SQLITE_OPEN_CREATE
             | OpenFlags::SQLITE_OPEN_NO_MUTEX
             | OpenFlags::SQLITE_OPEN_URI;
-        let conn = Connection::open_with_flags(&path, flags)
-            .map_err(|source| CacheError::Open { path: path.clone(), source })?;
-        Self::init(conn, Some(path))
+        let opened = Connection::open_with_flags(&path, flags)
+            .map_err(|source| CacheError::Open { path: path.clone(), source })
+            .and_then(|conn| Self::init(conn, Some(path.clone())));
+        match opened {
+            Err(CacheError::Open { .. } | CacheError::Migrate { .. })
+                if folder_read_only(&path) =>
+            {
+                let dir = path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf);
+                Err(CacheError::ReadOnlyFolder { path, dir })
+            }
+            other => other,
+        }
     }
 
     /// A private in-memory cache.
@@ -114,6 +138,45 @@ impl SqliteStore {
             }
         }
         Ok(SqliteStore { conn, path })
+    }
+
+    /// The confirmations of one signature, or (`None`) all of them.
+    fn query_confirmations(
+        &mut self,
+        signature: Option<&str>,
+    ) -> Result<Vec<Confirmation>, CacheError> {
+        let mut stmt = self
+            .conn
+            .prepare_cached(&format!(
+                "SELECT {CONFIRM_COLS} FROM confirmations WHERE (?1 IS NULL OR signature = ?1) \
+                 ORDER BY signature, approved_at"
+            ))
+            .map_err(sql("reading confirmations"))?;
+        let raw: Vec<(String, Confirmation)> = stmt
+            .query_map(params![signature], |r| {
+                let robot: String = r.get(5)?;
+                let provider: String = r.get(8)?;
+                Ok((
+                    r.get::<_, String>(0)?,
+                    Confirmation {
+                        kind: EntryKind::Plan,
+                        signature: r.get(1)?,
+                        domain_fp: r.get(2)?,
+                        operator: r.get(3)?,
+                        host: r.get(4)?,
+                        robot: Some(robot).filter(|s| !s.is_empty()),
+                        approved_by: r.get(6)?,
+                        approved_at: r.get(7)?,
+                        provider: Some(provider).filter(|s| !s.is_empty()),
+                        model: r.get(9)?,
+                        same: r.get(10)?,
+                    },
+                ))
+            })
+            .map_err(sql("reading confirmations"))?
+            .collect::<Result<_, _>>()
+            .map_err(sql("reading confirmations"))?;
+        raw.into_iter().map(|(k, c)| with_kind(k, c)).collect()
     }
 
     fn describe_path(&self) -> String {
@@ -341,8 +404,9 @@ impl Store for SqliteStore {
         Ok(n == 1)
     }
 
-    fn confirm(&mut self, c: &Confirmation) -> Result<(), CacheError> {
-        self.conn
+    fn confirm(&mut self, c: &Confirmation) -> Result<bool, CacheError> {
+        let n = self
+            .conn
             .prepare_cached(&format!(
                 "INSERT INTO confirmations ({CONFIRM_COLS}) VALUES \
                  (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11) ON CONFLICT DO NOTHING"
@@ -362,41 +426,15 @@ impl Store for SqliteStore {
                 c.same
             ])
             .map_err(self.write_err("recording a confirmation"))?;
-        Ok(())
+        Ok(n > 0)
     }
 
     fn confirmations(&mut self, signature: &str) -> Result<Vec<Confirmation>, CacheError> {
-        let mut stmt = self
-            .conn
-            .prepare_cached(&format!(
-                "SELECT {CONFIRM_COLS} FROM confirmations WHERE signature = ?1 ORDER BY approved_at"
-            ))
-            .map_err(sql("reading confirmations"))?;
-        let raw: Vec<(String, Confirmation)> = stmt
-            .query_map(params![signature], |r| {
-                let robot: String = r.get(5)?;
-                let provider: String = r.get(8)?;
-                Ok((
-                    r.get::<_, String>(0)?,
-                    Confirmation {
-                        kind: EntryKind::Plan,
-                        signature: r.get(1)?,
-                        domain_fp: r.get(2)?,
-                        operator: r.get(3)?,
-                        host: r.get(4)?,
-                        robot: Some(robot).filter(|s| !s.is_empty()),
-                        approved_by: r.get(6)?,
-                        approved_at: r.get(7)?,
-                        provider: Some(provider).filter(|s| !s.is_empty()),
-                        model: r.get(9)?,
-                        same: r.get(10)?,
-                    },
-                ))
-            })
-            .map_err(sql("reading confirmations"))?
-            .collect::<Result<_, _>>()
-            .map_err(sql("reading confirmations"))?;
-        raw.into_iter().map(|(k, c)| with_kind(k, c)).collect()
+        self.query_confirmations(Some(signature))
+    }
+
+    fn all_confirmations(&mut self) -> Result<Vec<Confirmation>, CacheError> {
+        self.query_confirmations(None)
     }
 
     fn signatures_like(&mut self, q: &str) -> Result<Vec<String>, CacheError> {

@@ -6,6 +6,12 @@
 //! target's row (the first approval wins, as for any write) and the incoming approval is
 //! recorded there as a confirmation: `same` when it approved the same plan or fixes (counted as
 //! skipped), a conflict when it approved different ones. Running it again adds nothing.
+//!
+//! The source's confirmations (the later approvals it recorded for its rows) are copied too,
+//! keeping their provenance; one the target holds already, or that is the approval of the row
+//! the target kept, is skipped. Its `same` is restated against the target's row: a confirmation
+//! of the same plan as the source's row is "the same" in the target only when the target kept
+//! that plan too.
 
 use serde::Serialize;
 
@@ -43,6 +49,8 @@ pub struct SyncReport {
     pub to: String,
     pub plans: SyncCounts,
     pub flaws: SyncCounts,
+    /// Confirmations copied (`added`) or already there (`skipped`); never conflicts.
+    pub confirmations: SyncCounts,
     pub added: usize,
     pub skipped: usize,
     pub conflict_count: usize,
@@ -96,10 +104,63 @@ pub fn sync(from: &Cache, to: &Cache) -> Result<SyncReport, CacheError> {
     for row in &flaws {
         merge(store, row, &mut report.flaws, &mut report.conflicts)?;
     }
+    for c in from.store().all_confirmations()? {
+        let source = match c.kind {
+            EntryKind::Plan => approval_of(&plans, &c),
+            EntryKind::Flaw => approval_of(&flaws, &c),
+        };
+        let kept = match c.kind {
+            EntryKind::Plan => stored_approval::<PlanRow>(store, &c)?,
+            EntryKind::Flaw => stored_approval::<FlawRow>(store, &c)?,
+        };
+        let Some((kept_content, kept_approval)) = kept else { continue };
+        if kept_approval == approval_key(&c) {
+            // The target's row is this very approval.
+            report.confirmations.skipped += 1;
+            continue;
+        }
+        let same = c.same && source.is_some_and(|content| content == kept_content);
+        if store.confirm(&Confirmation { same, ..c })? {
+            report.confirmations.added += 1;
+        } else {
+            report.confirmations.skipped += 1;
+        }
+    }
     report.added = report.plans.added + report.flaws.added;
     report.skipped = report.plans.skipped + report.flaws.skipped;
     report.conflict_count = report.plans.conflicts + report.flaws.conflicts;
     Ok(report)
+}
+
+/// Who approved, where and when: what tells two approvals of one key apart.
+type ApprovalKey = (String, String, String, String);
+
+fn approval_key(c: &Confirmation) -> ApprovalKey {
+    (c.approved_by.clone(), c.approved_at.clone(), c.operator.clone(), c.host.clone())
+}
+
+fn row_approval<R: Approved>(r: &R) -> ApprovalKey {
+    let i = r.incoming();
+    (i.approved_by.into(), i.approved_at.into(), i.operator.into(), i.host.into())
+}
+
+/// The content of the source row a confirmation confirms.
+fn approval_of<'r, R: Approved>(rows: &'r [R], c: &Confirmation) -> Option<&'r str> {
+    rows.iter()
+        .find(|r| {
+            let i = r.incoming();
+            i.signature == c.signature && i.domain_fp == c.domain_fp
+        })
+        .map(R::content)
+}
+
+/// The target's row for a confirmation's key: its content and its approval.
+fn stored_approval<R: Approved>(
+    store: &mut dyn Store,
+    c: &Confirmation,
+) -> Result<Option<(String, ApprovalKey)>, CacheError> {
+    Ok(R::lookup(store, &c.signature, &c.domain_fp)?
+        .map(|r| (r.content().to_string(), row_approval(&r))))
 }
 
 /// A row `sync` copies: a known plan or a known flaw, with its approval.
@@ -108,7 +169,16 @@ trait Approved: PartialEq + Sized {
     /// Inserts the row if its key is new; `true` when inserted.
     fn insert(&self, store: &mut dyn Store) -> Result<bool, CacheError>;
     /// The row the store holds for the same key, if any.
-    fn kept(&self, store: &mut dyn Store) -> Result<Option<Self>, CacheError>;
+    fn kept(&self, store: &mut dyn Store) -> Result<Option<Self>, CacheError> {
+        let i = self.incoming();
+        Self::lookup(store, i.signature, i.domain_fp)
+    }
+    /// The row the store holds for a key, if any.
+    fn lookup(
+        store: &mut dyn Store,
+        signature: &str,
+        domain_fp: &str,
+    ) -> Result<Option<Self>, CacheError>;
     /// What was approved: the plan or the fixes.
     fn content(&self) -> &str;
     fn incoming(&self) -> Incoming<'_>;
@@ -121,8 +191,12 @@ macro_rules! approved {
             fn insert(&self, store: &mut dyn Store) -> Result<bool, CacheError> {
                 store.$insert(self)
             }
-            fn kept(&self, store: &mut dyn Store) -> Result<Option<Self>, CacheError> {
-                Ok(store.$lookup(&self.signature, Some(&self.domain_fp))?.into_iter().next())
+            fn lookup(
+                store: &mut dyn Store,
+                signature: &str,
+                domain_fp: &str,
+            ) -> Result<Option<Self>, CacheError> {
+                Ok(store.$lookup(signature, Some(domain_fp))?.into_iter().next())
             }
             fn content(&self) -> &str {
                 &self.$content

@@ -257,6 +257,11 @@ pub fn run(args: CacheArgs) -> anyhow::Result<i32> {
                 "flaws: {} added, {} skipped, {} conflicts",
                 report.flaws.added, report.flaws.skipped, report.flaws.conflicts
             )?;
+            writeln!(
+                out,
+                "confirmations: {} added, {} skipped",
+                report.confirmations.added, report.confirmations.skipped
+            )?;
             for c in &report.conflicts {
                 writeln!(
                     out,
