@@ -2,6 +2,7 @@
 //! States are reached by feeding messages through `update` (the same path the runtime takes),
 //! never by a fake planner. Snapshots live in the top-level `snapshots/` folder.
 
+use std::ffi::OsStr;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -853,6 +854,18 @@ impl Pty {
         }
     }
 
+    /// The literal on the Review screen's `Fix` line.
+    fn fix_literal(&self) -> String {
+        let text = self.screen.text();
+        let line = text.lines().find(|l| l.contains("Fix  (")).unwrap_or_default();
+        let from = line.find("Fix  (").map_or(0, |i| i + 5);
+        let rest = line.get(from..).unwrap_or_default();
+        let end = rest.find("  (").unwrap_or(rest.len());
+        let literal = rest.get(..end).unwrap_or_default().trim().to_string();
+        assert!(literal.starts_with('(') && literal.ends_with(')'), "no Fix line: {text}");
+        literal
+    }
+
     fn wait_exit(&mut self) -> expectrl::process::unix::WaitStatus {
         self.session.get_process_mut().wait().expect("wait")
     }
@@ -1312,4 +1325,166 @@ fn unsolvable_explanation_is_text_with_json_on_j() {
     update(&mut m, key('J'));
     let t = render(&m, 120, 40).backend().to_string();
     assert!(t.contains("\"blocked_actions\""), "{t}");
+}
+
+/// The TUI in a pseudo-terminal of `w`×`h` with the given arguments after `tui --domains
+/// domains --llm offline`.
+fn spawn_tui_args(args: &[&std::ffi::OsStr], w: u16, h: u16) -> Pty {
+    use expectrl::Session;
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"));
+    cmd.args(["tui", "--domains", "domains", "--llm", "offline"])
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("TERM", "xterm-256color");
+    let mut session = Session::spawn(cmd).expect("spawn in a pty");
+    session.get_process_mut().set_window_size(w, h).expect("window size");
+    Pty { session, screen: VtScreen::new(w as usize, h as usize) }
+}
+
+/// The kitchen's review has four items: the screen counts them ("2 of 4"), the fixed-plan
+/// preview is planned again after a rejection (23 steps for all four, 22 without the first,
+/// the final plan's length), and an edited literal that does not type-check is refused on the
+/// edit field with the item still pending.
+#[test]
+fn pty_kitchen_review_counts_replans_and_refuses_a_bad_edit() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cache = dir.path().join("cache.sqlite");
+    let sessions = dir.path().join("sessions");
+    let mut p = spawn_tui_args(
+        &[OsStr::new("--cache"), cache.as_os_str(), OsStr::new("--sessions"), sessions.as_os_str()],
+        120,
+        40,
+    );
+    p.wait_for("Domains (9)");
+    // beer, cube-black-dot, cube-black-dot-large, cube-tabletop, glass-of-water, kitchen.
+    for _ in 0..5 {
+        p.send("\x1b[B");
+    }
+    p.wait_for("▶ kitchen");
+    p.send("r");
+    p.wait_for("Review: commonsense feedback 1 of 4");
+    p.wait_for("Fixed plan (23 steps");
+    let rejected = p.fix_literal();
+    p.send("x");
+    p.wait_for("Review: commonsense feedback 2 of 4");
+    p.wait_for("Fixed plan (22 steps");
+    let second = p.fix_literal();
+    assert_ne!(rejected, second);
+    // Edit the literal into one that names no object of the task.
+    p.send("e");
+    p.wait_for("Edit ");
+    p.send("\x15");
+    p.send("(tap-closed moon)");
+    p.wait_for("(tap-closed moon)");
+    p.send("\r");
+    p.wait_for("✗ feedback literal (tap-closed moon)");
+    p.wait_for("Review: commonsense feedback 2 of 4");
+    assert!(!p.screen.text().contains("found nothing to fix"), "{}", p.screen.text());
+    // The item is still open: fix the edit back to the proposed literal and accept it.
+    p.send("\x15");
+    p.send(&second);
+    p.send("\r");
+    p.wait_for("Review: commonsense feedback 3 of 4");
+    p.send("A");
+    p.wait_for("Plan (22 steps)");
+    p.wait_for("✓ validated");
+    p.send("q");
+    let status = p.wait_exit();
+    assert!(matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 0)), "{status:?}");
+    // The refused edit and its second answer are recorded, and the session replays.
+    let files: Vec<_> =
+        std::fs::read_dir(&sessions).expect("sessions").flatten().map(|e| e.path()).collect();
+    assert_eq!(files.len(), 1);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"))
+        .arg("replay")
+        .arg(&files[0])
+        .output()
+        .expect("replay");
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{so}{}", String::from_utf8_lossy(&out.stderr));
+    let c = cogent::cache::Cache::open(&cache).expect("cache");
+    let plans = c.export().expect("export").plans;
+    assert_eq!(plans.len(), 1);
+    assert_eq!(plans[0].plan.len(), 22, "the final plan is the last preview");
+    let literals: Vec<&str> = plans[0].review_feedback.iter().map(|f| f.literal.as_str()).collect();
+    assert_eq!(literals.len(), 3, "{literals:?}");
+    assert!(literals.contains(&second.as_str()), "{literals:?}");
+    assert!(!literals.contains(&rejected.as_str()), "{literals:?}");
+    assert!(!literals.contains(&"(tap-closed moon)"), "{literals:?}");
+}
+
+/// At 80×24 the scene picker shows whole names: `cube-black-dot` and `cube-black-dot-large`
+/// can be told apart, and so can the beer problems.
+#[test]
+fn pty_80x24_scene_names_are_whole() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cache = dir.path().join("cache.sqlite");
+    let mut p = spawn_tui_args(
+        &[OsStr::new("--cache"), cache.as_os_str(), OsStr::new("--no-record")],
+        80,
+        24,
+    );
+    p.wait_for("Domains (9)");
+    p.wait_for("cube-black-dot-large");
+    p.wait_for("problem-fridge-closed");
+    let screen = p.screen.text();
+    let lines_with = |needle: &str| screen.lines().filter(|l| l.contains(needle)).count();
+    assert_eq!(lines_with("cube-black-dot"), 2, "{screen}");
+    assert!(screen.contains("problem-soft-goal"), "{screen}");
+    p.send("q");
+    p.wait_exit();
+    // A name wider than a third of the screen keeps its start and its end.
+    assert_eq!(cogent::tui::view::middle_ellipsis("cube-black-dot-large", 12), "cube-b…large");
+}
+
+/// `--cache-optional` in the TUI: a cache that cannot be opened is a warning, the TUI runs
+/// without it and says so (status bar, Cache screen); without the flag the TUI does not start,
+/// and the error names the path.
+#[test]
+fn pty_cache_optional_runs_without_the_cache_and_says_so() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("file");
+    std::fs::write(&file, "x").expect("write");
+    // A path through a file: no user can create it.
+    let cache = file.join("cache.sqlite");
+    let sessions = dir.path().join("sessions");
+    let mut p = spawn_tui_args(
+        &[OsStr::new("--cache"), cache.as_os_str(), OsStr::new("--sessions"), sessions.as_os_str()],
+        120,
+        40,
+    );
+    p.wait_for(&format!("error: cannot create the cache folder {}", file.display()));
+    let status = p.wait_exit();
+    assert!(matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 2)), "{status:?}");
+    assert!(!sessions.exists(), "nothing recorded when the TUI did not start");
+
+    let mut p = spawn_tui_args(
+        &[
+            OsStr::new("--cache"),
+            cache.as_os_str(),
+            OsStr::new("--cache-optional"),
+            OsStr::new("--sessions"),
+            sessions.as_os_str(),
+        ],
+        120,
+        40,
+    );
+    p.wait_for("Domains (9)");
+    p.wait_for("⚠ no cache");
+    p.send("7");
+    p.wait_for("Running without the cache.");
+    p.wait_for("approvals are not cached");
+    // A run goes through without the cache: beer with its own goal, the review accepted.
+    p.send("1");
+    p.send("\r");
+    p.send("\r");
+    p.wait_for("Goal in plain words");
+    p.send("r");
+    p.wait_for("Review: commonsense feedback");
+    p.send("a");
+    p.wait_for("✓ validated");
+    p.send("q");
+    let status = p.wait_exit();
+    assert!(matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 0)), "{status:?}");
+    assert!(!file.join("cache.sqlite").exists());
 }

@@ -1,7 +1,12 @@
-//! `cogent tui [DOMAIN PROBLEM] [--domains DIR] [--llm ...] [--cache PATH] [--no-record]
-//! [--sessions DIR]`, and `cogent` with the same flags: the operator TUI on the bundled
-//! `domains/` with the offline provider. Sessions are recorded in the user's data directory
-//! (`cogent/sessions/`), never in the working directory.
+//! `cogent tui [DOMAIN PROBLEM] [--domains DIR] [--llm ...] [--cache PATH] [--cache-optional]
+//! [--no-record] [--sessions DIR]`, and `cogent` with the same flags: the operator TUI on the
+//! bundled `domains/` with the offline provider. Sessions are recorded in the user's data
+//! directory (`cogent/sessions/`), never in the working directory.
+//!
+//! The cache is opened once before the screen starts: a cache that cannot be opened (server
+//! down, a folder this user cannot write) is an error naming the location (exit 2), or, with
+//! `--cache-optional` (or `optional = true` in config.toml's `[cache]`), a warning on stderr and
+//! a TUI that runs without the cache and says so in its status bar, Cache screen and Log.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -36,6 +41,9 @@ pub struct TuiArgs {
     /// Run without a cache.
     #[arg(long, conflicts_with = "cache")]
     pub no_cache: bool,
+    /// When the cache cannot be opened, warn and run without it instead of failing.
+    #[arg(long)]
+    pub cache_optional: bool,
     /// Do not record this session.
     #[arg(long)]
     pub no_record: bool,
@@ -106,23 +114,27 @@ for scripts use `cogent solve DOMAIN PROBLEM` (see `cogent solve --help`)"
         (Some(d), Some(p)) => Some(vec![crate::tui::scenes::single_scene(d, p)]),
         _ => None,
     };
+    let mut cache_warning = None;
+    let mut cache_optional = args.cache_optional;
     let cache_path = if args.no_cache {
         None
     } else {
         let cfg = crate::cache::config::CacheConfig::load(
             crate::cache::config::default_file().as_deref(),
         )?;
+        cache_optional |= cfg.optional;
         match super::cache::resolve_location(args.cache.as_ref(), &cfg) {
-            Some(loc) => {
-                // A postgres:// location is opened by each run; a file's folder is made now.
-                if let crate::cache::Location::Sqlite(p) = crate::cache::Location::parse(&loc)? {
-                    if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-                        std::fs::create_dir_all(dir)
-                            .with_context(|| format!("creating {}", dir.display()))?;
-                    }
+            // Opened (and, for a file, created with its folder) once now, so an unreachable
+            // or unwritable cache is reported before the screen starts.
+            Some(loc) => match super::cache::open_location(&loc) {
+                Ok(_) => Some(PathBuf::from(loc)),
+                Err(e) if cache_optional => {
+                    eprintln!("warning: running without the cache: {e:#}");
+                    cache_warning = Some(format!("running without the cache: {e:#}"));
+                    None
                 }
-                Some(PathBuf::from(loc))
-            }
+                Err(e) => return Err(e),
+            },
             None => None,
         }
     };
@@ -155,6 +167,8 @@ for scripts use `cogent solve DOMAIN PROBLEM` (see `cogent solve --help`)"
         provider,
         provider_name,
         cache_path,
+        cache_optional,
+        cache_warning,
         recorder,
         tick: Duration::from_millis(100),
     })?;

@@ -114,6 +114,20 @@ pub trait Approver: Send {
     fn plan(&mut self, plan: &[String], branch: Branch) -> Decision;
     /// The name recorded as `approved_by` (e.g. `operator:alice`, `cli:--approve=all`).
     fn who(&self) -> String;
+    /// The review's items, before they are put one by one (a screen can say "2 of 4").
+    fn review_items(&mut self, _items: &[Feedback]) {}
+    /// The edit of `feedback` to `literal` does not type-check (`error` says why): ask again.
+    /// `None` (the default, for approvers that never edit) drops the item.
+    fn edit_refused(
+        &mut self,
+        _feedback: &Feedback,
+        _original: &[String],
+        _fixed: &[String],
+        _literal: &str,
+        _error: &str,
+    ) -> Option<Decision> {
+        None
+    }
 }
 
 /// What the loop reports as it goes.

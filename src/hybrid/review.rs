@@ -50,7 +50,7 @@ pub(super) fn review(
         run.log("no valid plan satisfies the feedback; keeping the original plan");
         return Ok(unchanged(items));
     };
-    let (accepted, edited) = decide(run, domain, problem, &items, &original, &fixed);
+    let (accepted, edited, preview) = decide(run, input, &items, &original, &fixed)?;
     if accepted.is_empty() {
         run.log("all feedback rejected; the original plan stands");
         let mut v = unchanged(items);
@@ -60,6 +60,11 @@ pub(super) fn review(
     // A subset or an edit needs a plan of its own (from the planner: no second LLM call).
     let final_plan = if accepted.len() == items.len() && !edited {
         run.check_plan(domain, problem, &fixed).map(|c| (fixed.clone(), c, fixed_source))
+    } else if let Some((plan, _, source, _)) =
+        preview.filter(|(set, _)| *set == accepted).map(|x| x.1)
+    {
+        // The last preview was planned for exactly the accepted items.
+        run.check_plan(domain, problem, &plan).map(|c| (plan, c, source))
     } else {
         fixed_plan(run, input, &original, &accepted, false)?.map(|(p, c, s, _)| (p, c, s))
     };
@@ -139,40 +144,84 @@ fn fresh_feedback(run: &mut Run, reply: &ReviewReply) -> Vec<Feedback> {
     items
 }
 
-/// Puts each item to the approver; the accepted items, and whether any was edited.
+/// What the operator decided: the accepted items, whether any was edited, and the last
+/// re-planned preview with the items it was planned for.
+type Decided = (Vec<Feedback>, bool, Option<(Vec<Feedback>, FixedPlan)>);
+
+/// Puts each item to the approver, with the fixed plan for what is still wanted; the accepted
+/// items, whether any was edited, and the last re-planned preview with the items it was for.
+///
+/// The first preview is the fixed plan for every item. After a rejection or an edit, when items
+/// are still to be asked, the preview is planned again (by the planner, no LLM call) for the
+/// items accepted so far and those still to come, so the operator always sees the plan the
+/// remaining answers lead to.
 fn decide(
     run: &mut Run,
-    domain: &Domain,
-    problem: &Problem,
+    input: &Input,
     items: &[Feedback],
     original: &[String],
     fixed: &[String],
-) -> (Vec<Feedback>, bool) {
+) -> Result<Decided, HybridError> {
+    let (domain, problem) = (&input.domain, &input.problem);
     let mut accepted: Vec<Feedback> = Vec::new();
     let mut edited = false;
-    for f in items {
-        run.emit(Event::FeedbackProposed { feedback: f.clone(), fixed_plan: fixed.to_vec() });
-        let decision = run.ctx.approver.feedback(f, original, fixed);
-        let who = run.ctx.approver.who();
-        run.emit(Event::Approval {
-            item: format!("feedback {}", f.id),
-            decision: decision.clone(),
-            by: who,
-        });
-        match decision {
-            Decision::Accept => accepted.push(f.clone()),
-            Decision::Reject => run.ctx.memory.reject(&run.sig, &f.literal),
-            Decision::Edit { literal, weight } => {
-                if let Err(e) = feedback_literal_ok(domain, problem, &literal) {
-                    run.log(format!("edited feedback rejected: {e}"));
-                    continue;
+    let mut shown: Vec<String> = fixed.to_vec();
+    let mut preview: Option<(Vec<Feedback>, FixedPlan)> = None;
+    run.ctx.approver.review_items(items);
+    for (i, f) in items.iter().enumerate() {
+        run.emit(Event::FeedbackProposed { feedback: f.clone(), fixed_plan: shown.clone() });
+        let mut decision = run.ctx.approver.feedback(f, original, &shown);
+        let mut changed = false;
+        loop {
+            let who = run.ctx.approver.who();
+            run.emit(Event::Approval {
+                item: format!("feedback {}", f.id),
+                decision: decision.clone(),
+                by: who,
+            });
+            match decision {
+                Decision::Accept => accepted.push(f.clone()),
+                Decision::Reject => {
+                    run.ctx.memory.reject(&run.sig, &f.literal);
+                    changed = true;
                 }
-                edited = true;
-                accepted.push(Feedback { literal, weight, ..f.clone() });
+                Decision::Edit { literal, weight } => {
+                    if let Err(e) = feedback_literal_ok(domain, problem, &literal) {
+                        run.log(format!("edited feedback rejected: {e}"));
+                        // The item stays open: the approver is asked again, with the error.
+                        match run.ctx.approver.edit_refused(f, original, &shown, &literal, &e) {
+                            Some(again) => {
+                                decision = again;
+                                continue;
+                            }
+                            None => {
+                                changed = true;
+                                break;
+                            }
+                        }
+                    }
+                    edited = true;
+                    changed = true;
+                    accepted.push(Feedback { literal, weight, ..f.clone() });
+                }
+            }
+            break;
+        }
+        let rest = items.get(i + 1..).unwrap_or_default();
+        if changed && !rest.is_empty() {
+            let wanted: Vec<Feedback> = accepted.iter().chain(rest).cloned().collect();
+            match compiled_fixed_plan(run, input, &wanted)? {
+                Some(p) => {
+                    shown = p.0.clone();
+                    preview = Some((wanted, p));
+                }
+                None => {
+                    run.log("no valid plan satisfies the remaining feedback; the preview stays")
+                }
             }
         }
     }
-    (accepted, edited)
+    Ok((accepted, edited, preview))
 }
 
 /// Asks the approver whether the (reviewed, unchanged) plan may be cached, and caches it if so.

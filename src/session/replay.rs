@@ -264,6 +264,18 @@ impl Approver for RecordedApprover {
     fn who(&self) -> String {
         "replay".into()
     }
+
+    fn edit_refused(
+        &mut self,
+        feedback: &Feedback,
+        _original: &[String],
+        _fixed: &[String],
+        _literal: &str,
+        _error: &str,
+    ) -> Option<Decision> {
+        // The operator answered the same item again: that answer is the next recorded one.
+        Some(self.answer("feedback", format!("feedback {} (after a refused edit)", feedback.id)))
+    }
 }
 
 /// The first difference between a recorded and a replayed outcome, named field by field.
@@ -473,6 +485,18 @@ impl Approver for Observed<'_, '_> {
     }
     fn who(&self) -> String {
         self.inner.who()
+    }
+    fn edit_refused(
+        &mut self,
+        feedback: &Feedback,
+        original: &[String],
+        fixed: &[String],
+        literal: &str,
+        error: &str,
+    ) -> Option<Decision> {
+        let d = self.inner.edit_refused(feedback, original, fixed, literal, error)?;
+        (self.hook)(self.run, Asked::Feedback { feedback, original, fixed }, &d);
+        Some(d)
     }
 }
 

@@ -267,6 +267,8 @@ pub struct RunState {
     /// Cache lookups: (table, hit).
     pub lookups: Vec<(String, bool)>,
     pub cache_writes: Vec<(String, String)>,
+    /// The ids of the current review's items, in the order they are asked.
+    pub review_ids: Vec<String>,
 }
 
 /// What the operator is asked to approve.
@@ -296,6 +298,8 @@ pub struct Pending {
     pub reply: Option<Reply>,
     /// Editing the literal (feedback only): the buffer and cursor.
     pub edit: Option<TextBuffer>,
+    /// Why the last edited literal was refused (it does not type-check against the task).
+    pub edit_error: Option<String>,
 }
 
 /// A small single-line text buffer with a char cursor.
@@ -406,6 +410,8 @@ pub struct CacheState {
     pub confirm_delete: Option<usize>,
     pub error: Option<String>,
     pub loaded: bool,
+    /// Why runs go without the cache (it could not be opened and the cache is optional).
+    pub warning: Option<String>,
 }
 
 /// One joint of the arm as the sim panel shows it.

@@ -77,12 +77,19 @@ pub enum Msg {
     Scenes(Result<Vec<DomainEntry>, String>),
     /// A hybrid-loop event.
     Hybrid(Event),
+    /// The cache could not be opened and the TUI runs without it (`--cache-optional`): why.
+    CacheUnavailable(String),
     /// PARSE_GOAL answered for `text`.
     GoalParsed { text: String, result: Result<Vec<String>, String> },
     /// Parsed atoms of `text` that already hold in the problem's initial state.
     GoalAlreadyHolds { text: String, atoms: Vec<String> },
     /// The hybrid loop asks the operator.
     Approval { item: ApprovalItem, reply: Reply },
+    /// The ids of the review's items, before they are asked one by one.
+    ReviewItems(Vec<String>),
+    /// The operator's edited literal does not type-check: the item is asked again, with the
+    /// edit field open on `literal` and `error` shown under it.
+    EditRefused { item: ApprovalItem, literal: String, error: String, reply: Reply },
     /// A run started that the operator did not start here (a replay).
     RunStarted { scene: SceneRef },
     /// A replay answered the pending approval with the recorded decision.

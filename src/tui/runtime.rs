@@ -52,6 +52,10 @@ pub struct TuiConfig {
     pub provider_name: String,
     /// The cache file; `None` runs without a cache.
     pub cache_path: Option<PathBuf>,
+    /// A run whose cache cannot be opened runs without it (with a warning) instead of failing.
+    pub cache_optional: bool,
+    /// Why the TUI runs without the cache it was asked for (shown until it quits).
+    pub cache_warning: Option<String>,
     /// Where the session is recorded; `None` records nothing.
     pub recorder: Option<Recorder>,
     /// Ticks per second (the spinner; input is handled as it arrives).
@@ -101,6 +105,32 @@ impl Approver for TuiApprover {
 
     fn who(&self) -> String {
         self.who.clone()
+    }
+
+    fn review_items(&mut self, items: &[Feedback]) {
+        let _ = self.tx.send(Msg::ReviewItems(items.iter().map(|f| f.id.clone()).collect()));
+    }
+
+    fn edit_refused(
+        &mut self,
+        feedback: &Feedback,
+        original: &[String],
+        fixed: &[String],
+        literal: &str,
+        error: &str,
+    ) -> Option<Decision> {
+        let (reply, rx) = Reply::channel();
+        let item = ApprovalItem::Feedback {
+            feedback: feedback.clone(),
+            original: original.to_vec(),
+            fixed: fixed.to_vec(),
+        };
+        let msg =
+            Msg::EditRefused { item, literal: literal.to_string(), error: error.into(), reply };
+        if self.tx.send(msg).is_err() {
+            return Some(Decision::Reject);
+        }
+        Some(rx.recv().unwrap_or(Decision::Reject))
     }
 }
 
@@ -196,6 +226,7 @@ struct Executor {
     /// What the operator rejected, remembered across runs of this session.
     memory: Arc<std::sync::Mutex<Memory>>,
     cache_path: Option<PathBuf>,
+    cache_optional: bool,
     domains: PathBuf,
     catalogue: Option<Vec<DomainEntry>>,
     recorder: Option<Recorder>,
@@ -408,9 +439,15 @@ impl Executor {
         let tx = self.tx.clone();
         let provider = (self.provider)(&cancel);
         let cache_path = self.cache_path.clone();
+        let cache_optional = self.cache_optional;
         let memory = self.memory.clone();
         tokio::task::spawn_blocking(move || {
-            let job = SolveJob { cache_path: cache_path.as_deref(), scene: &scene, goal: &goal };
+            let job = SolveJob {
+                cache_path: cache_path.as_deref(),
+                cache_optional,
+                scene: &scene,
+                goal: &goal,
+            };
             let result = solve(provider.as_ref(), job, &tx, cancel, &memory);
             let _ = tx.send(Msg::SolveFinished(result));
         });
@@ -531,6 +568,8 @@ pub fn summary(out: Outcome) -> RunSummary {
 /// What one solve works on.
 struct SolveJob<'a> {
     cache_path: Option<&'a std::path::Path>,
+    /// A cache that cannot be opened is a warning, and the run goes on without it.
+    cache_optional: bool,
     scene: &'a SceneRef,
     goal: &'a GoalChoice,
 }
@@ -548,8 +587,13 @@ fn solve(
     if let GoalChoice::Atoms { atoms, .. } = job.goal {
         problem.goal = goal_condition(atoms)?;
     }
-    let cache = match job.cache_path {
-        Some(p) => Some(Cache::open(p).map_err(|e| e.to_string())?),
+    let cache = match job.cache_path.map(Cache::open) {
+        Some(Ok(c)) => Some(c),
+        Some(Err(e)) if job.cache_optional => {
+            let _ = tx.send(Msg::CacheUnavailable(format!("running without the cache: {e}")));
+            None
+        }
+        Some(Err(e)) => return Err(e.to_string()),
         None => None,
     };
     if let Some(c) = &cache {
@@ -782,6 +826,9 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
             .map_or_else(|e| e.to_string(), |l| l.to_string())
     });
     model.session_path = config.recorder.as_ref().map(|r| r.path().display().to_string());
+    if let Some(w) = config.cache_warning {
+        update(&mut model, Msg::CacheUnavailable(w));
+    }
     model.save_root = directories::ProjectDirs::from("", "", "cogent")
         .map(|d| d.data_dir().join("saved").display().to_string())
         .unwrap_or_else(|| "cogent-saved".into());
@@ -790,6 +837,7 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
         provider: config.provider,
         memory: Default::default(),
         cache_path: config.cache_path,
+        cache_optional: config.cache_optional,
         domains: config.domains,
         catalogue: config.catalogue,
         recorder: config.recorder,
@@ -853,6 +901,7 @@ pub fn run_replay(session: crate::session::Session, speed: f64) -> Result<(), Tu
         }),
         memory: Default::default(),
         cache_path: None,
+        cache_optional: false,
         domains: PathBuf::new(),
         catalogue: Some(vec![]),
         recorder: None,

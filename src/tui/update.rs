@@ -64,6 +64,12 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
             model.scenes.error = Some(e);
         }
         Msg::Hybrid(event) => on_event(model, event, &mut cmds),
+        Msg::CacheUnavailable(why) => {
+            if model.cache.warning.as_deref() != Some(why.as_str()) {
+                model.log(Level::Warn, why.clone());
+            }
+            model.cache.warning = Some(why);
+        }
         Msg::CacheRead { .. } => {}
         Msg::GoalParsed { text, result } => {
             model.waiting = None;
@@ -121,7 +127,33 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
             model.scroll.review = 0;
             model.scroll.patch = 0;
             model.log(Level::Info, format!("approval requested: {}", item.describe()));
-            model.pending = Some(Pending { item, reply: Some(reply), edit: None });
+            model.pending =
+                Some(Pending { item, reply: Some(reply), edit: None, edit_error: None });
+            if model.run.status == RunStatus::Solving {
+                model.run.status = RunStatus::AwaitingApproval;
+            }
+        }
+        Msg::ReviewItems(ids) => model.run.review_ids = ids,
+        Msg::EditRefused { item, literal, error, reply } => {
+            // The edit did not take: it leaves the history, and the item is pending again.
+            if let (Some(last), ApprovalItem::Feedback { feedback, .. }) =
+                (model.decided.last(), &item)
+            {
+                if matches!(&last.item, ApprovalItem::Feedback { feedback: f, .. } if f.id == feedback.id)
+                    && matches!(last.decision, Decision::Edit { .. })
+                {
+                    model.decided.pop();
+                }
+            }
+            model.log(Level::Warn, format!("{}: the edit was refused: {error}", item.describe()));
+            model.flash = Some("the edited literal does not type-check; fix it or Esc".into());
+            model.screen = Screen::Review;
+            model.pending = Some(Pending {
+                item,
+                reply: Some(reply),
+                edit: Some(TextBuffer::new(&literal)),
+                edit_error: Some(error),
+            });
             if model.run.status == RunStatus::Solving {
                 model.run.status = RunStatus::AwaitingApproval;
             }

@@ -16,6 +16,20 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         Some(p) => format!("Cache — {p}"),
         None => "Cache (disabled)".to_string(),
     };
+    if let Some(w) = &c.warning {
+        frame.render_widget(
+            Paragraph::new(vec![
+                Line::from("Running without the cache.".red().bold()),
+                Line::from(w.clone()),
+                Line::from(""),
+                dim("Runs are not looked up in the cache, and approvals are not cached."),
+            ])
+            .wrap(Wrap { trim: false })
+            .block(attention_block(title)),
+            area,
+        );
+        return;
+    }
     if let Some(e) = &c.error {
         frame.render_widget(
             Paragraph::new(vec![

@@ -21,6 +21,8 @@ mod scenes;
 mod sim;
 mod solve;
 
+pub use scenes::middle_ellipsis;
+
 /// The smallest terminal the layout is designed for.
 pub const MIN_WIDTH: u16 = 80;
 pub const MIN_HEIGHT: u16 = 24;
@@ -144,6 +146,10 @@ fn draw_status(model: &Model, area: Rect, frame: &mut Frame) {
     }
     spans.push(sep());
     spans.push(status_word(model));
+    if model.cache.warning.is_some() {
+        spans.push(sep());
+        spans.push("⚠ no cache".fg(Color::Red).bold());
+    }
     if let Some(b) = &model.save_to {
         spans.push(sep());
         spans.push(Span::raw(format!("write to: {}▏", b.text)).fg(Color::Yellow));

@@ -32,11 +32,11 @@ pub fn inserted_steps(original: &[String], fixed: &[String]) -> Vec<bool> {
 pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
     let pending = model.pending.as_ref().and_then(|p| match &p.item {
         ApprovalItem::Feedback { feedback, original, fixed } => {
-            Some((feedback, original, fixed, p.edit.as_ref()))
+            Some((feedback, original, fixed, p.edit.as_ref(), p.edit_error.as_ref()))
         }
         _ => None,
     });
-    let Some((fb, original, fixed, edit)) = pending else {
+    let Some((fb, original, fixed, edit, p_error)) = pending else {
         draw_history(model, area, frame);
         return;
     };
@@ -61,12 +61,31 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
             Span::raw("Edit ").fg(Color::Yellow).bold(),
             Span::raw(buf.text.clone()).fg(Color::Yellow),
         ]));
+        if let Some(e) = p_error {
+            lines.push(Line::from(vec![
+                Span::raw("     ✗ ").fg(Color::Red).bold(),
+                Span::raw(e.clone()).fg(Color::Red),
+            ]));
+        }
         lines.push(dim("Enter accepts the edited literal · Esc stops editing"));
+    } else if let Some(e) = p_error {
+        lines.push(Line::from(vec![
+            Span::raw("Edit refused: ").fg(Color::Red).bold(),
+            Span::raw(e.clone()).fg(Color::Red),
+        ]));
     }
     let head_h = (wrapped_height(&lines, area.width.saturating_sub(2)) + 2).min(area.height / 2);
     let [head, plans] =
         Layout::vertical([Constraint::Length(head_h), Constraint::Min(4)]).areas(area);
-    let b = attention_block("Review: commonsense feedback").title_bottom(key_hint(&[
+    // "2 of 4": where this item is among the review's items.
+    let ids = &model.run.review_ids;
+    let title = match ids.iter().position(|id| *id == fb.id) {
+        Some(i) if ids.len() > 1 => {
+            format!("Review: commonsense feedback {} of {}", i + 1, ids.len())
+        }
+        _ => "Review: commonsense feedback".to_string(),
+    };
+    let b = attention_block(title).title_bottom(key_hint(&[
         ("a", "accept"),
         ("x", "reject"),
         ("e", "edit the literal"),

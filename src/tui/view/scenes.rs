@@ -34,12 +34,37 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         frame.render_widget(p, area);
         return;
     }
+    // The lists are as wide as their longest name (so `cube-black-dot` and
+    // `cube-black-dot-large` differ at 80 columns), each at most a third of the screen; a name
+    // that still does not fit loses its middle, never its end.
+    let widest = |names: &mut dyn Iterator<Item = usize>| names.max().unwrap_or(0) as u16 + 4;
+    let cap = area.width / 3;
+    // Titles count too: "Domains (9)" and "Problems (12)" stay whole.
+    let titles = |what: &str, n: usize| format!("{what} ({n})").chars().count();
+    let most_problems = s.domains.iter().map(|d| d.problems.len()).max().unwrap_or(0);
+    let left_w = widest(
+        &mut s
+            .domains
+            .iter()
+            .map(|d| d.name.chars().count())
+            .chain([titles("Domains", s.domains.len())]),
+    )
+    .clamp(12, cap);
+    let mid_w = widest(
+        &mut s
+            .domains
+            .iter()
+            .flat_map(|d| d.problems.iter().map(|p| p.name.chars().count()))
+            .chain([titles("Problems", most_problems)]),
+    )
+    .clamp(12, cap);
     let [left, mid, right] = Layout::horizontal([
-        Constraint::Percentage(22),
-        Constraint::Percentage(22),
-        Constraint::Percentage(56),
+        Constraint::Length(left_w),
+        Constraint::Length(mid_w),
+        Constraint::Min(20),
     ])
     .areas(area);
+    let fit = |name: &str, w: u16| middle_ellipsis(name, w.saturating_sub(4) as usize);
 
     let focus_style = |f: SceneFocus| {
         if s.focus == f {
@@ -48,7 +73,8 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
             Style::default().add_modifier(Modifier::REVERSED)
         }
     };
-    let domains: Vec<ListItem> = s.domains.iter().map(|d| ListItem::new(d.name.clone())).collect();
+    let domains: Vec<ListItem> =
+        s.domains.iter().map(|d| ListItem::new(fit(&d.name, left_w))).collect();
     let mut st = ListState::default().with_selected(Some(s.selected_domain));
     frame.render_stateful_widget(
         List::new(domains)
@@ -65,7 +91,7 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
             d.problems
                 .iter()
                 .map(|p| {
-                    let mut item = ListItem::new(p.name.clone());
+                    let mut item = ListItem::new(fit(&p.name, mid_w));
                     if p.detail.is_err() {
                         item = item.style(Style::default().fg(Color::Red));
                     }
@@ -133,4 +159,17 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         block(title)
     };
     scrolled(frame, right, b, lines, s.detail_scroll);
+}
+
+/// `name` in at most `width` chars: whole when it fits, else its start and end around `…`.
+pub fn middle_ellipsis(name: &str, width: usize) -> String {
+    let n = name.chars().count();
+    if n <= width || width < 3 {
+        return name.to_string();
+    }
+    let tail = (width - 1) / 2;
+    let head = width - 1 - tail;
+    let start: String = name.chars().take(head).collect();
+    let end: String = name.chars().skip(n - tail).collect();
+    format!("{start}…{end}")
 }
