@@ -1,8 +1,13 @@
-//! Deterministic scene perturbation: each cube is put on a platform at a random place inside
-//! it, with a random named side up and a random yaw, at rest. The same seed gives the same
-//! scene on every machine (ChaCha8).
+//! Deterministic scene perturbation, one seeded generator (ChaCha8) for every scene, so the
+//! same seed gives the same scene on every machine:
+//! - [`perturb_scene`] (`cogent sim --randomize SEED`): small perturbations within the bounds
+//!   the scene's data states (`[kitchen.randomize]`): the base start, the item positions and
+//!   yaws, the closed fixtures' start values inside their detent. The task stays the same.
+//! - [`randomize`] (`cogent perceive --randomize SEED`): each cube is put on a platform at a
+//!   random place inside it, with a random named side up and a random yaw, at rest: a new
+//!   world for perception to read.
 
-use super::scene::face_key_normal;
+use super::scene::{face_key_normal, Scene};
 use super::world::{from_iso, SimWorld};
 use super::SimError;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -15,6 +20,33 @@ pub const MAX_YAW_DEG: f64 = 40.0;
 pub const MIN_GAP: f64 = 0.03;
 /// Distance a cube keeps from a platform's edge (m).
 pub const EDGE_MARGIN: f64 = 0.008;
+
+/// `scene` perturbed by `seed` within the bounds its data states (`[kitchen.randomize]`): the
+/// base start (±`base_xy`, ±`base_yaw`), each item's position and yaw (±`item_xy`,
+/// ±`item_yaw`), each fixture's start value in `[0, fixture_closed]` (closed, inside its
+/// detent). A scene without a kitchen is returned unchanged: a tabletop's cube slots are data.
+pub fn perturb_scene(scene: &Scene, seed: u64) -> Scene {
+    let mut s = scene.clone();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut sym = |r: f64| if r > 0.0 { rng.gen_range(-r..=r) } else { 0.0 };
+    if let Some(k) = &mut s.kitchen {
+        let b = k.randomize.clone();
+        k.base.start[0] += sym(b.base_xy);
+        k.base.start[1] += sym(b.base_xy);
+        k.base.start[2] += sym(b.base_yaw);
+        for it in &mut k.items {
+            it.position[0] += sym(b.item_xy);
+            it.position[1] += sym(b.item_xy);
+            let yaw = sym(b.item_yaw);
+            s.item_yaw.insert(it.name.clone(), yaw);
+        }
+        for f in &k.fixtures {
+            let v = (sym(1.0) * 0.5 + 0.5) * b.fixture_closed;
+            s.fixture_start.insert(f.name.clone(), v.clamp(0.0, f.range[1]));
+        }
+    }
+    s
+}
 
 /// Where [`randomize`] put a cube.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
