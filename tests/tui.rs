@@ -92,6 +92,7 @@ fn catalogue() -> Vec<DomainEntry> {
             "(hand-empty robot)",
         ]),
         goal: "(and (holding robot beer) (beer-open beer))".into(),
+        signature: "9f2c4e1a77b0d3e5aa01ffee".into(),
     };
     vec![
         DomainEntry {
@@ -299,22 +300,26 @@ fn cache_rows() -> Vec<CacheRow> {
             table: "known_plans".into(),
             signature: "9f2c4e1a77b0d3e5aa01ffee".into(),
             domain_fp: "3b9d0c".into(),
-            source: "llm-fixed".into(),
+            source: "fixed plan from offline (symbolic-1)".into(),
             model: "offline".into(),
             approved_by: "operator:tui".into(),
             approved_at: "2026-12-13T06:40:00Z".into(),
-            summary: "7 steps".into(),
+            proposed_by: "offline (symbolic-1)".into(),
+            age: "5 min ago".into(),
+            summary: "7 steps, fixed plan from offline (symbolic-1)".into(),
             detail: beer_fixed(),
         },
         CacheRow {
             table: "known_flaws".into(),
             signature: "51aa0e9c3d2b7f10c0de".into(),
             domain_fp: "77ac01".into(),
-            source: "gap-analysis".into(),
+            source: "domain repair from offline (symbolic-1)".into(),
             model: "offline".into(),
             approved_by: "operator:tui".into(),
             approved_at: "2026-12-13T06:45:00Z".into(),
-            summary: "1 fix: add turn-on-microwave".into(),
+            proposed_by: "offline (symbolic-1)".into(),
+            age: "2 d ago".into(),
+            summary: "1 fix from offline (symbolic-1)".into(),
             detail: s(&[
                 "rationale: nothing achieves (microwave-on ?m)",
                 "{\"kind\":\"add-action\",\"name\":\"turn-on-microwave\"}",
@@ -514,6 +519,12 @@ fn cache_browser() {
     snap("cache_empty_80x24", &m, 80, 24);
     update(&mut m, Msg::Cache(Ok(cache_rows())));
     snap("cache_browser_80x24", &m, 80, 24);
+    // The entry is named by its scene and goal, its age and who proposed it.
+    let t = render(&m, 120, 40).backend().to_string();
+    assert!(t.contains("kitchen/beer"), "{t}");
+    assert!(t.contains("(and (holding robot beer) (beer-open beer))"), "{t}");
+    assert!(t.contains("5 min ago"), "{t}");
+    assert!(t.contains("proposed by offline (symbolic-1)"), "{t}");
     update(&mut m, code(KeyCode::Down));
     update(&mut m, code(KeyCode::Enter));
     snap("cache_inspect_flaw_120x40", &m, 120, 40);
@@ -918,8 +929,13 @@ fn pty_beer_review_accept_then_cache_hit() {
     p.send("a");
     p.wait_for("reviewed-fixed");
     p.wait_for("✓ validated");
+    // The cache browser names the entry's scene, its typed goal, its age and its proposer.
     p.send("7");
-    p.wait_for("llm-fixed");
+    p.wait_for("plan beer/problem just now");
+    p.wait_for(&format!("{:<12}(bottle-open beer-bottle)", "goal"));
+    p.wait_for("fixed plan from offline (symbolic-1)");
+    p.wait_for("(fridge-closed)");
+    assert!(!p.screen.text().contains("llm-fixed") && !p.screen.text().contains("{\""));
     p.send("q");
     let status = p.wait_exit();
     assert!(matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 0)), "{status:?}");
@@ -1487,4 +1503,70 @@ fn pty_cache_optional_runs_without_the_cache_and_says_so() {
     let status = p.wait_exit();
     assert!(matches!(status, expectrl::process::unix::WaitStatus::Exited(_, 0)), "{status:?}");
     assert!(!file.join("cache.sqlite").exists());
+}
+
+/// The browser's rows from a real export: feedback and fixes as text (no JSON), the proposer
+/// named by provider and model, and the age against the time the rows were read.
+#[test]
+fn cache_rows_read_as_text_with_age_and_proposer() {
+    use cogent::cache::{KnownFlaw, KnownPlan, PlanSource, Provenance, ReviewNote};
+    let now = chrono::DateTime::parse_from_rfc3339("2026-12-13T07:00:00Z")
+        .expect("time")
+        .with_timezone(&chrono::Utc);
+    let export = cogent::cache::CacheExport {
+        schema_version: cogent::cache::SCHEMA_VERSION,
+        plans: vec![KnownPlan {
+            signature: "ab".repeat(32),
+            domain_fp: "fp".into(),
+            plan: beer_fixed(),
+            cost: 7,
+            source: PlanSource::LlmFixed,
+            review_feedback: vec![ReviewNote {
+                issue: "the fridge is left open".into(),
+                literal: "(fridge-closed)".into(),
+                reason: "food spoils".into(),
+                weight: None,
+            }],
+            model: Some("symbolic-1".into()),
+            prompt_sha: None,
+            approved_by: "operator:tui".into(),
+            approved_at: "2026-12-13T06:55:00Z".into(),
+            provenance: Provenance::proposed_by("offline"),
+        }],
+        flaws: vec![KnownFlaw {
+            signature: "cd".repeat(32),
+            domain_fp: "fp".into(),
+            fixes: microwave_patch().fixes,
+            rationale: "nothing turns the microwave on".into(),
+            model: Some("claude-x".into()),
+            prompt_sha: None,
+            approved_by: "operator:tui".into(),
+            approved_at: "2026-12-11T07:00:00Z".into(),
+            provenance: Provenance::proposed_by("anthropic"),
+        }],
+    };
+    let rows = cogent::tui::runtime::cache_rows(&export, now);
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0].age, "5 min ago");
+    assert_eq!(rows[0].proposed_by, "offline (symbolic-1)");
+    assert_eq!(
+        rows[0].summary,
+        format!("{} steps, fixed plan from offline (symbolic-1)", beer_fixed().len())
+    );
+    assert!(
+        rows[0].detail.iter().any(|l| l == "  (fridge-closed): the fridge is left open"),
+        "{:?}",
+        rows[0].detail
+    );
+    assert!(rows[0].detail.iter().any(|l| l == "    why: food spoils"), "{:?}", rows[0].detail);
+    assert_eq!(rows[1].age, "2 d ago");
+    assert_eq!(rows[1].proposed_by, "anthropic (claude-x)");
+    assert!(
+        rows[1].detail.iter().any(|l| l.contains("add action `turn-on-microwave`")),
+        "{:?}",
+        rows[1].detail
+    );
+    for r in &rows {
+        assert!(r.detail.iter().all(|l| !l.contains('{')), "no JSON: {:?}", r.detail);
+    }
 }

@@ -86,6 +86,8 @@ pub struct SceneDetail {
     pub init: Vec<String>,
     /// The problem's own goal, as PDDL.
     pub goal: String,
+    /// The problem's signature (the cache key of a run with its own goal).
+    pub signature: String,
 }
 
 /// A domain directory with its problems.
@@ -120,6 +122,18 @@ pub struct ScenesState {
 }
 
 impl ScenesState {
+    /// The scene (`domain/problem`) and goal whose problem has `signature`.
+    pub fn by_signature(&self, signature: &str) -> Option<(String, String)> {
+        self.domains.iter().find_map(|d| {
+            d.problems.iter().find_map(|p| match &p.detail {
+                Ok(det) if det.signature == signature => {
+                    Some((format!("{}/{}", d.name, p.name), det.goal.clone()))
+                }
+                _ => None,
+            })
+        })
+    }
+
     /// The highlighted domain.
     pub fn domain(&self) -> Option<&DomainEntry> {
         self.domains.get(self.selected_domain)
@@ -390,6 +404,10 @@ pub struct CacheRow {
     pub model: String,
     pub approved_by: String,
     pub approved_at: String,
+    /// Who proposed it: `offline (symbolic-1)`, `anthropic (claude-…)`, or `planner`.
+    pub proposed_by: String,
+    /// How long ago it was approved (`5 min ago`), as of when the rows were read.
+    pub age: String,
     /// One line: the plan length or the fix count.
     pub summary: String,
     /// Everything else, one line each (plan steps, fixes JSON, rationale, feedback).
@@ -412,6 +430,9 @@ pub struct CacheState {
     pub loaded: bool,
     /// Why runs go without the cache (it could not be opened and the cache is optional).
     pub warning: Option<String>,
+    /// Typed goals of this session's runs: (signature, scene label, goal), so their entries
+    /// can be named (the problem's own goals are found through the catalogue).
+    pub known_goals: Vec<(String, String, String)>,
 }
 
 /// One joint of the arm as the sim panel shows it.

@@ -134,17 +134,60 @@ impl Approver for TuiApprover {
     }
 }
 
-/// Cache rows for the browser, newest approval first.
-pub fn cache_rows(export: &CacheExport) -> Vec<CacheRow> {
+/// How long before `now` an RFC 3339 time was: `just now`, `5 min ago`, `3 h ago`, `2 d ago`.
+pub fn age(at: &str, now: chrono::DateTime<chrono::Utc>) -> String {
+    let Ok(t) = chrono::DateTime::parse_from_rfc3339(at) else {
+        return "at an unreadable time".into();
+    };
+    let secs = (now - t.with_timezone(&chrono::Utc)).num_seconds();
+    match secs {
+        s if s < 0 => "in the future (clock skew)".into(),
+        s if s < 60 => "just now".into(),
+        s if s < 3600 => format!("{} min ago", s / 60),
+        s if s < 86_400 => format!("{} h ago", s / 3600),
+        s => format!("{} d ago", s / 86_400),
+    }
+}
+
+/// Who proposed an entry: the provider and its model (`offline (symbolic-1)`), as recorded.
+fn proposer(provider: Option<&str>, model: Option<&str>) -> String {
+    match (provider.filter(|p| !p.is_empty()), model.filter(|m| !m.is_empty())) {
+        // Models are recorded as `provider:model` or as the model alone.
+        (Some(p), Some(m)) => format!("{p} ({})", m.strip_prefix(&format!("{p}:")).unwrap_or(m)),
+        (Some(p), None) => p.to_string(),
+        (None, Some(m)) => m.to_string(),
+        (None, None) => "an unrecorded provider".into(),
+    }
+}
+
+/// Cache rows for the browser, newest approval first; ages as of `now`.
+pub fn cache_rows(export: &CacheExport, now: chrono::DateTime<chrono::Utc>) -> Vec<CacheRow> {
+    use crate::cache::PlanSource;
     let mut rows: Vec<CacheRow> = Vec::new();
     for p in &export.plans {
-        let mut detail: Vec<String> = p.plan.iter().map(|s| s.to_string()).collect();
-        detail.insert(0, format!("plan ({} steps, cost {}):", p.plan.len(), p.cost));
+        let by = proposer(p.provenance.provider.as_deref(), p.model.as_deref());
+        let (proposed_by, how) = match p.source {
+            PlanSource::Solver => ("the planner".to_string(), format!("planned, reviewed by {by}")),
+            PlanSource::LlmFixed => (by.clone(), format!("fixed plan from {by}")),
+            PlanSource::Compiled => {
+                ("the planner".to_string(), format!("planned for {by}'s feedback"))
+            }
+            PlanSource::Repaired => {
+                ("the planner".to_string(), format!("planned on {by}'s repair"))
+            }
+        };
+        let mut detail: Vec<String> =
+            vec![format!("plan ({} steps, cost {}):", p.plan.len(), p.cost)];
+        detail.extend(p.plan.iter().enumerate().map(|(i, s)| format!("{:>3}. {s}", i + 1)));
         if !p.review_feedback.is_empty() {
             detail.push(String::new());
-            detail.push("review feedback:".into());
+            detail.push("review feedback it answers:".into());
             for f in &p.review_feedback {
-                detail.push(serde_json::to_string(f).unwrap_or_default());
+                let weight = f.weight.map(|w| format!(" (soft, weight {w})")).unwrap_or_default();
+                detail.push(format!("  {}{weight}: {}", f.literal, f.issue));
+                if !f.reason.is_empty() {
+                    detail.push(format!("    why: {}", f.reason));
+                }
             }
         }
         if let Some(sha) = &p.prompt_sha {
@@ -154,31 +197,36 @@ pub fn cache_rows(export: &CacheExport) -> Vec<CacheRow> {
             table: "known_plans".into(),
             signature: p.signature.clone(),
             domain_fp: p.domain_fp.clone(),
-            source: p.source.as_str().into(),
+            source: how.clone(),
             model: p.model.clone().unwrap_or_else(|| "–".into()),
             approved_by: p.approved_by.clone(),
             approved_at: p.approved_at.clone(),
-            summary: format!("{} steps, {}", p.plan.len(), p.source.as_str()),
+            proposed_by,
+            age: age(&p.approved_at, now),
+            summary: format!("{} steps, {how}", p.plan.len()),
             detail,
         });
     }
     for f in &export.flaws {
+        let by = proposer(f.provenance.provider.as_deref(), f.model.as_deref());
         let mut detail =
             vec![format!("rationale: {}", f.rationale), String::new(), "fixes:".into()];
-        let json = serde_json::to_string_pretty(&f.fixes).unwrap_or_default();
-        detail.extend(json.lines().map(str::to_string));
+        detail.extend(f.fixes.fixes.iter().map(|x| format!("  {}", x.summary())));
         if let Some(sha) = &f.prompt_sha {
             detail.push(format!("prompt sha: {sha}"));
         }
+        let n = f.fixes.fixes.len();
         rows.push(CacheRow {
             table: "known_flaws".into(),
             signature: f.signature.clone(),
             domain_fp: f.domain_fp.clone(),
-            source: "gap-analysis".into(),
+            source: format!("domain repair from {by}"),
             model: f.model.clone().unwrap_or_else(|| "–".into()),
             approved_by: f.approved_by.clone(),
             approved_at: f.approved_at.clone(),
-            summary: format!("{} fix(es)", f.fixes.fixes.len()),
+            proposed_by: by.clone(),
+            age: age(&f.approved_at, now),
+            summary: format!("{n} {} from {by}", if n == 1 { "fix" } else { "fixes" }),
             detail,
         });
     }
@@ -329,7 +377,7 @@ impl Executor {
                 tokio::task::spawn_blocking(move || {
                     let r = Cache::open(&path)
                         .and_then(|c| c.export())
-                        .map(|e| cache_rows(&e))
+                        .map(|e| cache_rows(&e, chrono::Utc::now()))
                         .map_err(|e| e.to_string());
                     let _ = tx.send(Msg::Cache(r));
                 });

@@ -31,6 +31,7 @@ pub fn scene_detail(domain: &Path, problem: &Path) -> Result<SceneDetail, String
         objects: p.objects.iter().chain(d.constants.iter()).map(typed).collect(),
         init: p.init_atoms().map(print_atom).collect(),
         goal,
+        signature: crate::hybrid::signature::problem_signature(&p),
     })
 }
 

@@ -802,6 +802,15 @@ fn on_event(model: &mut Model, event: Event, cmds: &mut Vec<Command>) {
     let line: Option<(Level, String)> = match event {
         Event::Signature { signature, .. } => {
             let l = format!("signature {}", short(&signature));
+            // A typed goal's entries are named after the run that made them.
+            if let (Some(scene), Some(GoalChoice::Atoms { atoms, .. })) =
+                (run.scene.as_ref(), model.goal.confirmed.as_ref())
+            {
+                let known = (signature.clone(), scene.label.clone(), atoms.join(" "));
+                if !model.cache.known_goals.contains(&known) {
+                    model.cache.known_goals.push(known);
+                }
+            }
             run.signature = Some(signature);
             Some((Level::Info, l))
         }

@@ -65,10 +65,11 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         .map(|r| {
             let kind = if r.table.contains("flaw") { "flaw" } else { "plan" };
             let colour = if kind == "flaw" { Color::Magenta } else { Color::Green };
+            let (scene, _) = scene_of(model, &r.signature);
             ListItem::new(Line::from(vec![
                 Span::raw(format!("{kind:<5}")).fg(colour),
-                Span::raw(format!("{} ", short(&r.signature))),
-                Span::raw(r.summary.clone()).fg(Color::Gray),
+                Span::raw(format!("{scene} ")),
+                Span::raw(format!("{} · {}", r.age, r.summary)).fg(Color::Gray),
             ]))
         })
         .collect();
@@ -84,14 +85,16 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         &mut st,
     );
     if let Some(r) = c.rows.get(c.selected) {
+        let (scene, goal) = scene_of(model, &r.signature);
         let mut lines = vec![
+            field("scene", scene),
+            field("goal", goal),
+            field("approved", format!("{} by {} ({})", r.age, r.approved_by, r.approved_at)),
+            field("proposed by", r.proposed_by.clone()),
+            field("source", r.source.clone()),
             field("table", r.table.clone()),
             field("signature", r.signature.clone()),
             field("domain fp", r.domain_fp.clone()),
-            field("source", r.source.clone()),
-            field("model", r.model.clone()),
-            field("approved by", r.approved_by.clone()),
-            field("approved at", r.approved_at.clone()),
             Line::from(""),
         ];
         lines.extend(r.detail.iter().map(|l| Line::from(l.clone())));
@@ -119,4 +122,19 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
             area,
         );
     }
+}
+
+/// The scene and goal an entry's signature belongs to: a problem of the catalogue (its own
+/// goal), or a goal typed in this session; else said to be unknown here.
+fn scene_of(model: &Model, signature: &str) -> (String, String) {
+    if let Some(found) = model.scenes.by_signature(signature) {
+        return found;
+    }
+    if let Some((_, scene, goal)) = model.cache.known_goals.iter().find(|(s, ..)| s == signature) {
+        return (scene.clone(), goal.clone());
+    }
+    (
+        format!("sig {}", short(signature)),
+        "not a scene of this catalogue (a goal typed in another session or elsewhere)".into(),
+    )
 }
