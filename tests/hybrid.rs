@@ -548,3 +548,41 @@ fn solver_statuses_have_one_name_for_display_parse_and_json() {
     assert_eq!(Status::Limit.as_str(), "limit");
     assert!("LIMIT".parse::<Status>().is_err());
 }
+
+/// PARSE_GOAL with readings to avoid: the offline parser gives its next reading, never one it
+/// was told to pass over, and a reply that only repeats an avoided reading is refused.
+#[test]
+fn parse_goal_avoiding_gives_the_next_reading() {
+    let (domain, problem) = cogent::pddl::load_files(
+        Path::new("domains/beer/domain.pddl"),
+        Path::new("domains/beer/problem.pddl"),
+    )
+    .expect("bundled beer");
+    let provider = Offline::default();
+    let mut approver = ApproveNone;
+    let mut sink = |_: &Event| {};
+    let mut ctx = Context {
+        provider: &provider,
+        cache: None,
+        approver: &mut approver,
+        events: &mut sink,
+        cancel: CancelToken::new(),
+        memory: hybrid::Memory::default(),
+    };
+    let text = "bring me a beer";
+    let first = hybrid::goal::parse_goal(&domain, &problem, text, 3, &mut ctx).expect("parsed");
+    assert_eq!(first.atoms, vec!["(holding robot beer-bottle)"], "not what already holds");
+    let next =
+        hybrid::goal::parse_goal_avoiding(&domain, &problem, text, &first.atoms, 3, &mut ctx)
+            .expect("a next reading");
+    assert_eq!(next.atoms, vec!["(in-fridge beer-bottle)"]);
+    let none = hybrid::goal::parse_goal_avoiding(
+        &domain,
+        &problem,
+        text,
+        &[first.atoms[0].clone(), next.atoms[0].clone()],
+        3,
+        &mut ctx,
+    );
+    assert!(none.is_err(), "no third reading: {:?}", none.map(|g| g.atoms));
+}

@@ -1570,3 +1570,68 @@ fn cache_rows_read_as_text_with_age_and_proposer() {
         assert!(r.detail.iter().all(|l| !l.contains('{')), "no JSON: {:?}", r.detail);
     }
 }
+
+/// "bring me a beer" no longer parses to what already holds (the bottle in the fridge): the
+/// offline parser prefers a reading that changes something. A text whose best reading holds is
+/// said to, the parser's next reading is offered, and Ctrl-N takes it.
+#[test]
+fn pty_goals_that_already_hold_are_said_and_the_next_reading_offered() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cache = dir.path().join("cache.sqlite");
+    let mut p = spawn_tui_args(
+        &[OsStr::new("--cache"), cache.as_os_str(), OsStr::new("--no-record")],
+        120,
+        40,
+    );
+    p.wait_for("Domains (9)");
+    p.send("\r");
+    p.send("\r");
+    p.wait_for("Goal in plain words");
+    p.send("bring me a beer");
+    p.send("\r");
+    p.wait_for("(holding robot beer-bottle)");
+    assert!(!p.screen.text().contains("already holds"), "{}", p.screen.text());
+    // Edit the text: a reading that holds already, and no other.
+    p.send("\x15");
+    p.send("keep the beer in the fridge");
+    p.send("\r");
+    p.wait_for("(in-fridge beer-bottle)");
+    p.wait_for("This goal already holds in the initial state");
+    p.wait_for("The parser's next reading: (fridge-open)");
+    p.send("\x0e");
+    p.wait_for("the next reading; Enter confirms it");
+    assert!(!p.screen.text().contains("already holds"), "{}", p.screen.text());
+    p.send("q");
+    p.wait_exit();
+}
+
+/// The next reading, when there is one, is offered on the Goal screen and Ctrl-N takes it.
+#[test]
+fn ctrl_n_takes_the_next_reading() {
+    let mut m = fresh();
+    update(&mut m, code(KeyCode::Right));
+    update(&mut m, code(KeyCode::Enter));
+    typed(&mut m, "beer in the fridge");
+    update(&mut m, code(KeyCode::Enter));
+    let text = "beer in the fridge".to_string();
+    update(
+        &mut m,
+        Msg::GoalParsed { text: text.clone(), result: Ok(vec!["(in beer fridge)".into()]) },
+    );
+    update(
+        &mut m,
+        Msg::GoalAlreadyHolds { text: text.clone(), atoms: vec!["(in beer fridge)".into()] },
+    );
+    let t = render(&m, 120, 40).backend().to_string();
+    assert!(t.contains("Looking for another reading"), "{t}");
+    update(&mut m, Msg::GoalNextReading { text, result: Ok(vec!["(holding robot beer)".into()]) });
+    let t = render(&m, 120, 40).backend().to_string();
+    assert!(t.contains("The parser's next reading: (holding robot beer)"), "{t}");
+    update(&mut m, ctrl_key('n'));
+    assert_eq!(m.goal.parsed, Some(vec!["(holding robot beer)".to_string()]));
+    assert!(m.goal.already_true.is_empty());
+    update(&mut m, code(KeyCode::Enter));
+    assert!(
+        matches!(&m.goal.confirmed, Some(GoalChoice::Atoms { atoms, .. }) if atoms == &vec!["(holding robot beer)".to_string()])
+    );
+}

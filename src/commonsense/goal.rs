@@ -44,6 +44,9 @@ const SYNONYMS: &[(&str, &str)] = &[
     ("right", "correct"),
     ("turn", "on"),
     ("switched", "on"),
+    ("bring", "holding"),
+    ("fetch", "holding"),
+    ("grab", "holding"),
 ];
 
 /// Prepositions and verbs that make a spatial predicate (`at`, `on`, `in`, ...) match.
@@ -80,12 +83,38 @@ pub struct GoalMatch {
     pub score: f64,
 }
 
+/// How much a reading that already holds loses against one that does not (a predicate word is
+/// worth 2, a whole argument 1): enough to break near ties, never a clear match.
+const HOLDS_PENALTY: f64 = 0.25;
+
+/// What the parser knows of the task besides its atoms.
+#[derive(Clone, Debug, Default)]
+pub struct GoalContext {
+    /// Atoms that hold in the initial state: a reading made of them changes nothing, so it
+    /// loses near ties.
+    pub holds: BTreeSet<String>,
+    /// The task's agents: an agent argument may go unnamed ("bring me a beer": the robot holds
+    /// it).
+    pub agents: BTreeSet<String>,
+    /// Atoms never to choose (readings already offered and passed over).
+    pub avoid: BTreeSet<String>,
+}
+
 /// Matches `text` against ground atoms (`(pred a b)` strings, e.g. a grounded task's facts).
 /// Returns one atom per clause that has a qualifying match, in clause order.
 pub fn parse_goal(text: &str, atoms: &[String]) -> Vec<GoalMatch> {
+    parse_goal_in(text, atoms, &GoalContext::default())
+}
+
+/// [`parse_goal`] knowing the task: atoms that already hold lose near ties, agent arguments
+/// may go unnamed, and the atoms of `ctx.avoid` are never chosen.
+pub fn parse_goal_in(text: &str, atoms: &[String], ctx: &GoalContext) -> Vec<GoalMatch> {
     let parsed: Vec<(String, Vec<String>)> = atoms
         .iter()
         .filter_map(|a| {
+            if ctx.avoid.contains(a.trim()) {
+                return None;
+            }
             let inner = a.trim().strip_prefix('(')?.strip_suffix(')')?;
             if inner.starts_with("not ") {
                 return None;
@@ -136,6 +165,8 @@ pub fn parse_goal(text: &str, atoms: &[String]) -> Vec<GoalMatch> {
                     arg_score += hits as f64 / toks.len() as f64;
                 } else if has_pronoun && last_objects.contains(a) {
                     arg_score += 0.5;
+                } else if ctx.agents.contains(a) {
+                    arg_score += 0.25;
                 } else {
                     ok = false;
                     break;
@@ -146,12 +177,15 @@ pub fn parse_goal(text: &str, atoms: &[String]) -> Vec<GoalMatch> {
             }
             let score = pred_hits as f64 * 2.0 + if pred_hits == 0 { 0.5 } else { 0.0 } + arg_score
                 - 0.01 * ptoks.len() as f64;
+            let atom = if args.is_empty() {
+                format!("({pred})")
+            } else {
+                format!("({pred} {})", args.join(" "))
+            };
+            // What already holds is a weaker reading (it changes nothing), not a forbidden one:
+            // a clear match that holds still wins, and is then reported as holding.
+            let score = if ctx.holds.contains(&atom) { score - HOLDS_PENALTY } else { score };
             if best.as_ref().is_none_or(|(s, _, _)| score > *s) {
-                let atom = if args.is_empty() {
-                    format!("({pred})")
-                } else {
-                    format!("({pred} {})", args.join(" "))
-                };
                 best = Some((score, atom, args.clone()));
             }
         }
@@ -199,6 +233,31 @@ mod tests {
         let m = parse_goal("open a beer and put it on the table", &a);
         let got: Vec<&str> = m.iter().map(|g| g.atom.as_str()).collect();
         assert_eq!(got, vec!["(bottle-open beer-bottle)", "(item-at beer-bottle table)"]);
+    }
+
+    #[test]
+    fn a_reading_that_already_holds_loses_and_can_be_passed_over() {
+        let a = atoms(&[
+            "(in-fridge beer-bottle)",
+            "(holding robot beer-bottle)",
+            "(item-at beer-bottle table)",
+        ]);
+        let ctx = GoalContext {
+            holds: ["(in-fridge beer-bottle)".to_string()].into(),
+            agents: ["robot".to_string()].into(),
+            avoid: BTreeSet::new(),
+        };
+        let first = parse_goal_in("bring me a beer", &a, &ctx);
+        assert_eq!(
+            first.iter().map(|m| m.atom.as_str()).collect::<Vec<_>>(),
+            vec!["(holding robot beer-bottle)"]
+        );
+        let next = GoalContext { avoid: ["(holding robot beer-bottle)".to_string()].into(), ..ctx };
+        let second = parse_goal_in("bring me a beer", &a, &next);
+        assert_eq!(
+            second.iter().map(|m| m.atom.as_str()).collect::<Vec<_>>(),
+            vec!["(in-fridge beer-bottle)"]
+        );
     }
 
     #[test]

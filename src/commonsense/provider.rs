@@ -172,7 +172,20 @@ impl Offline {
         let (domain, problem) = self.task(ctx)?;
         let text = ctx["goal_text"].as_str().unwrap_or("");
         let atoms = reachable_atoms(&domain, &problem)?;
-        let matches = goal::parse_goal(text, &atoms);
+        let strings = |key: &str| -> std::collections::BTreeSet<String> {
+            ctx[key]
+                .as_array()
+                .map(|a| a.iter().filter_map(|v| v.as_str().map(str::to_string)).collect())
+                .unwrap_or_default()
+        };
+        let agents =
+            crate::commonsense::agent::AgentAnalysis::of(&domain, &problem, &self.review.agents);
+        let task = goal::GoalContext {
+            holds: problem.init_atoms().map(crate::pddl::printer::print_atom).collect(),
+            agents: agents.agents.keys().cloned().collect(),
+            avoid: strings("avoid"),
+        };
+        let matches = goal::parse_goal_in(text, &atoms, &task);
         let atoms: Vec<String> = matches.into_iter().map(|m| m.atom).collect();
         Ok(json!({ "atoms": atoms }))
     }

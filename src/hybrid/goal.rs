@@ -25,32 +25,63 @@ pub fn parse_goal(
     max_attempts: u32,
     ctx: &mut Context,
 ) -> Result<ParsedGoal, HybridError> {
+    parse_goal_avoiding(domain, problem, text, &[], max_attempts, ctx)
+}
+
+/// [`parse_goal`] asking for another reading than `avoid` (readings already offered, which
+/// hold in the initial state and so would change nothing).
+pub fn parse_goal_avoiding(
+    domain: &Domain,
+    problem: &Problem,
+    text: &str,
+    avoid: &[String],
+    max_attempts: u32,
+    ctx: &mut Context,
+) -> Result<ParsedGoal, HybridError> {
     let objects = print_typed_list(&problem.objects);
-    let rendered = crate::llm::prompt::render(
-        Mode::ParseGoal,
-        &[
-            ("domain", &print_domain(domain)),
-            ("problem", &print_problem(problem)),
-            ("objects", &objects),
-            ("goal_text", text),
-        ],
-    )
-    .map_err(crate::llm::LlmError::from)?;
+    let avoid_text = if avoid.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "\n\n## Readings already offered\nThese hold in the initial state, so they would change \
+             nothing; give another reading of the goal, without them:\n{}",
+            avoid.iter().map(|a| format!("- {a}")).collect::<Vec<_>>().join("\n")
+        )
+    };
+    let mut vars = vec![
+        ("domain", print_domain(domain)),
+        ("problem", print_problem(problem)),
+        ("objects", objects),
+        ("goal_text", text.to_string()),
+    ];
+    if !avoid.is_empty() {
+        vars.push(("avoid", avoid_text));
+    }
+    let vars: Vec<(&str, &str)> = vars.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    let rendered =
+        crate::llm::prompt::render(Mode::ParseGoal, &vars).map_err(crate::llm::LlmError::from)?;
     let mut req = rendered.request();
     req.context = serde_json::json!({
         "domain": print_domain(domain),
         "problem": print_problem(problem),
         "goal_text": text,
     });
+    if !avoid.is_empty() {
+        req.context["avoid"] = serde_json::json!(avoid);
+    }
     (ctx.events)(&Event::LlmRequest {
         mode: Mode::ParseGoal,
         prompt_sha: req.prompt_sha.clone(),
         prompt: req.prompt.clone(),
     });
     let (d, p) = (domain.clone(), problem.clone());
+    let avoided = avoid.to_vec();
     let check = move |r: &ParseGoalReply| -> Result<(), String> {
         if r.atoms.is_empty() {
             return Err("no goal atom matches the text".into());
+        }
+        if !avoided.is_empty() && r.atoms.iter().all(|a| avoided.contains(a)) {
+            return Err("the reply repeats a reading already offered".into());
         }
         let fixes =
             FixSet::new(r.atoms.iter().map(|a| Fix::AddGoal { literal: a.clone() }).collect());

@@ -52,6 +52,8 @@ pub enum Action {
     EditGoal,
     /// Goal: use the problem's own goal.
     UseProblemGoal,
+    /// Goal: take the parser's next reading (offered when the parsed goal already holds).
+    NextReading,
     /// Goal: confirm the parsed atoms.
     ConfirmGoal,
     Accept,
@@ -152,6 +154,7 @@ pub const BINDINGS: &[Binding] = &[
         "type a goal in plain words (any letter but q and r starts typing)",
     ),
     b(On(Screen::Goal), &[ctrl('p')], "Ctrl-P", A::UseProblemGoal, "use the problem's own goal"),
+    b(On(Screen::Goal), &[ctrl('n')], "Ctrl-N", A::NextReading, "take the parser's next reading"),
     b(On(Screen::Goal), &[code(KeyCode::Enter)], "Enter", A::ConfirmGoal, "confirm parsed atoms"),
     b(On(Screen::Plan), &[k('a')], "a", A::Accept, "approve caching the plan"),
     b(On(Screen::Plan), &[k('x')], "x", A::Reject, "do not cache the plan"),

@@ -184,6 +184,9 @@ pub struct GoalState {
     pub scene: Option<String>,
     /// Parsed atoms that already hold in the initial state (running them changes nothing).
     pub already_true: Vec<String>,
+    /// The parser's next reading when the parsed goal already holds (`None` while it is
+    /// looked for), or why there is none.
+    pub next_reading: Option<Result<Vec<String>, String>>,
 }
 
 /// What the run is doing.

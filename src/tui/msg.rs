@@ -83,6 +83,8 @@ pub enum Msg {
     GoalParsed { text: String, result: Result<Vec<String>, String> },
     /// Parsed atoms of `text` that already hold in the problem's initial state.
     GoalAlreadyHolds { text: String, atoms: Vec<String> },
+    /// The parser's next reading of `text` (one that changes something), or why there is none.
+    GoalNextReading { text: String, result: Result<Vec<String>, String> },
     /// The hybrid loop asks the operator.
     Approval { item: ApprovalItem, reply: Reply },
     /// The ids of the review's items, before they are asked one by one.

@@ -432,15 +432,35 @@ impl Executor {
                 let tx = self.tx.clone();
                 let provider = (self.provider)(&CancelToken::new());
                 tokio::task::spawn_blocking(move || {
-                    let result = parse_goal(provider.as_ref(), &scene, &text, &tx);
+                    let result = parse_goal(provider.as_ref(), &scene, &text, &[], &tx);
                     let holding = match &result {
                         Ok(atoms) => already_true(&scene, atoms),
                         Err(_) => vec![],
                     };
                     let _ = tx.send(Msg::GoalParsed { text: text.clone(), result });
-                    if !holding.is_empty() {
-                        let _ = tx.send(Msg::GoalAlreadyHolds { text, atoms: holding });
+                    if holding.is_empty() {
+                        return;
                     }
+                    let _ = tx
+                        .send(Msg::GoalAlreadyHolds { text: text.clone(), atoms: holding.clone() });
+                    // The parser's next reading, passing over those that change nothing.
+                    let mut avoid = holding;
+                    let mut next = Err("no other reading".to_string());
+                    for _ in 0..NEXT_READINGS {
+                        next = parse_goal(provider.as_ref(), &scene, &text, &avoid, &tx);
+                        match &next {
+                            Ok(atoms) if already_true(&scene, atoms).is_empty() => break,
+                            Ok(atoms) => {
+                                avoid.extend(atoms.iter().cloned());
+                                next = Err(format!(
+                                    "every other reading holds already too ({})",
+                                    atoms.join(" ")
+                                ));
+                            }
+                            Err(_) => break,
+                        }
+                    }
+                    let _ = tx.send(Msg::GoalNextReading { text, result: next });
                 });
             }
             Command::StartSolve { scene, goal } => self.start_solve(scene, goal),
@@ -502,11 +522,15 @@ impl Executor {
     }
 }
 
-/// PARSE_GOAL for the scene (runs on a blocking thread).
+/// How many further readings are tried when the parsed goal already holds.
+const NEXT_READINGS: usize = 3;
+
+/// PARSE_GOAL for the scene (runs on a blocking thread), passing over the readings `avoid`.
 fn parse_goal(
     provider: &dyn Provider,
     scene: &SceneRef,
     text: &str,
+    avoid: &[String],
     tx: &UnboundedSender<Msg>,
 ) -> Result<Vec<String>, String> {
     let (domain, problem) =
@@ -525,7 +549,7 @@ fn parse_goal(
         memory: Memory::default(),
     };
     let attempts = Options::default().max_llm_attempts;
-    crate::hybrid::goal::parse_goal(&domain, &problem, text, attempts, &mut ctx)
+    crate::hybrid::goal::parse_goal_avoiding(&domain, &problem, text, avoid, attempts, &mut ctx)
         .map(|g| g.atoms)
         .map_err(|e| match e {
             // Name the provider that failed (`offline` is not a language model).

@@ -78,6 +78,7 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
                 match result {
                     Ok(atoms) => {
                         model.goal.already_true.clear();
+                        model.goal.next_reading = None;
                         model.log(Level::Info, format!("goal parsed: {}", atoms.join(" ")));
                         model.goal.parsed = Some(atoms);
                         model.goal.error = None;
@@ -97,6 +98,18 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
                     format!("the parsed goal already holds: {}", atoms.join(" ")),
                 );
                 model.goal.already_true = atoms;
+            }
+        }
+        Msg::GoalNextReading { text, result } => {
+            if text == model.goal.text {
+                match &result {
+                    Ok(atoms) => model.log(
+                        Level::Info,
+                        format!("the parser's next reading: {} (Ctrl-N takes it)", atoms.join(" ")),
+                    ),
+                    Err(e) => model.log(Level::Info, format!("no other reading: {e}")),
+                }
+                model.goal.next_reading = Some(result);
             }
         }
         Msg::Approval { item, reply } if model.accept_all => {
@@ -279,7 +292,11 @@ fn on_key(model: &mut Model, ev: KeyEvent, cmds: &mut Vec<Command>) {
         if let KeyCode::Char(c) = ev.code {
             let plain = !ev.modifiers.contains(KeyModifiers::CONTROL)
                 && !ev.modifiers.contains(KeyModifiers::ALT);
-            if plain && !c.is_ascii_digit() && !matches!(c, 'q' | 'r' | '?') && !c.is_control() {
+            let clear = c == 'u' && ev.modifiers.contains(KeyModifiers::CONTROL);
+            if clear
+                || plain && !c.is_ascii_digit() && !matches!(c, 'q' | 'r' | '?') && !c.is_control()
+            {
+                // Ctrl-U clears the field whether or not it is being typed in.
                 model.goal.editing = true;
                 model.goal.cursor = model.goal.text.chars().count();
             }
@@ -609,6 +626,19 @@ fn on_action(model: &mut Model, action: Action, cmds: &mut Vec<Command>) {
             model.goal.editing = true;
             model.goal.cursor = model.goal.text.chars().count();
         }
+        Action::NextReading => match model.goal.next_reading.take() {
+            Some(Ok(atoms)) => {
+                model.log(Level::Info, format!("goal parsed (next reading): {}", atoms.join(" ")));
+                model.goal.parsed = Some(atoms);
+                model.goal.already_true.clear();
+                model.flash = Some("the next reading; Enter confirms it".into());
+            }
+            Some(Err(e)) => {
+                model.flash = Some(format!("no other reading: {e}"));
+                model.goal.next_reading = Some(Err(e));
+            }
+            None => model.flash = Some("no other reading is on offer".into()),
+        },
         Action::UseProblemGoal => {
             model.goal.confirmed = Some(GoalChoice::ProblemGoal);
             model.flash = Some("using the problem's own goal; r runs".into());

@@ -76,9 +76,22 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
                     .yellow()
                     .bold(),
             ));
-            lines.push(dim(
-                "Say what should be true afterwards (e.g. \"hold the beer\", \"open the bottle\").",
-            ));
+            match &g.next_reading {
+                None => lines.push(dim("Looking for another reading…")),
+                Some(Ok(atoms)) => {
+                    lines.push(Line::from(vec![
+                        "The parser's next reading: ".bold(),
+                        Span::raw(atoms.join(" ")).fg(Color::Green),
+                        "  (Ctrl-N takes it)".fg(Color::Gray),
+                    ]));
+                }
+                Some(Err(e)) => {
+                    lines.push(dim(format!("No other reading ({e}).")));
+                    lines.push(dim(
+                        "Say what should be true afterwards (e.g. \"hold the beer\", \"open the bottle\").",
+                    ));
+                }
+            }
         }
         lines.push(dim("Enter confirms these atoms; typing edits the text again."));
     } else {
