@@ -178,6 +178,17 @@ fn durations_are_checked_once_for_every_command() {
             assert!(!err.contains("panicked"), "{err}");
         }
     }
+    // `sim --replan-time-limit` too (it panicked on inf, nan and 1e300).
+    for t in bad {
+        let out = run(cogent(home.path())
+            .args(["sim", "domains/cube-black-dot/domain.pddl"])
+            .args(["domains/cube-black-dot/problem.pddl"])
+            .arg(format!("--replan-time-limit={t}")));
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "sim --replan-time-limit {t}: {err}");
+        assert!(err.contains("--replan-time-limit"), "{t}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
     let out = run(cogent(home.path()).args(["replay", "sessions/x.jsonl", "--speed", "inf"]));
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("--speed"), "{}", text(&out.stderr));

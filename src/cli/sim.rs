@@ -58,8 +58,8 @@ pub struct SimArgs {
     /// Re-plans allowed after kernel mismatches.
     #[arg(long, default_value_t = 2)]
     pub max_replans: usize,
-    /// Time limit of each re-planning search (s).
-    #[arg(long, default_value_t = 30.0)]
+    /// Time limit of each re-planning search (s; positive, at most one week).
+    #[arg(long, default_value_t = 30.0, value_name = "SECONDS", value_parser = super::output::seconds)]
     pub replan_time_limit: f64,
 }
 
