@@ -59,8 +59,8 @@ pub struct SimArgs {
     /// Re-plans allowed after kernel mismatches.
     #[arg(long, default_value_t = 2)]
     pub max_replans: usize,
-    /// Time limit of each re-planning search (s).
-    #[arg(long, default_value_t = 30.0)]
+    /// Time limit of each re-planning search (s; positive, at most one week).
+    #[arg(long, default_value_t = 30.0, value_name = "SECONDS", value_parser = super::output::seconds)]
     pub replan_time_limit: f64,
     /// Camera frames per second of sim time in the log (`/camera/NAME/...`; 0: none).
     #[arg(long, default_value_t = crate::sim::mcap_log::CAMERA_HZ)]

@@ -91,6 +91,8 @@ pub struct SceneDetail {
     pub init: Vec<String>,
     /// The problem's own goal, as PDDL.
     pub goal: String,
+    /// The problem's signature (the cache key of a run with its own goal).
+    pub signature: String,
 }
 
 /// A domain directory with its problems.
@@ -125,6 +127,18 @@ pub struct ScenesState {
 }
 
 impl ScenesState {
+    /// The scene (`domain/problem`) and goal whose problem has `signature`.
+    pub fn by_signature(&self, signature: &str) -> Option<(String, String)> {
+        self.domains.iter().find_map(|d| {
+            d.problems.iter().find_map(|p| match &p.detail {
+                Ok(det) if det.signature == signature => {
+                    Some((format!("{}/{}", d.name, p.name), det.goal.clone()))
+                }
+                _ => None,
+            })
+        })
+    }
+
     /// The highlighted domain.
     pub fn domain(&self) -> Option<&DomainEntry> {
         self.domains.get(self.selected_domain)
@@ -175,6 +189,9 @@ pub struct GoalState {
     pub scene: Option<String>,
     /// Parsed atoms that already hold in the initial state (running them changes nothing).
     pub already_true: Vec<String>,
+    /// The parser's next reading when the parsed goal already holds (`None` while it is
+    /// looked for), or why there is none.
+    pub next_reading: Option<Result<Vec<String>, String>>,
 }
 
 /// What the run is doing.
@@ -272,6 +289,8 @@ pub struct RunState {
     /// Cache lookups: (table, hit).
     pub lookups: Vec<(String, bool)>,
     pub cache_writes: Vec<(String, String)>,
+    /// The ids of the current review's items, in the order they are asked.
+    pub review_ids: Vec<String>,
 }
 
 /// What the operator is asked to approve.
@@ -301,6 +320,8 @@ pub struct Pending {
     pub reply: Option<Reply>,
     /// Editing the literal (feedback only): the buffer and cursor.
     pub edit: Option<TextBuffer>,
+    /// Why the last edited literal was refused (it does not type-check against the task).
+    pub edit_error: Option<String>,
 }
 
 /// A small single-line text buffer with a char cursor.
@@ -391,6 +412,10 @@ pub struct CacheRow {
     pub model: String,
     pub approved_by: String,
     pub approved_at: String,
+    /// Who proposed it: `offline (symbolic-1)`, `anthropic (claude-…)`, or `planner`.
+    pub proposed_by: String,
+    /// How long ago it was approved (`5 min ago`), as of when the rows were read.
+    pub age: String,
     /// One line: the plan length or the fix count.
     pub summary: String,
     /// Everything else, one line each (plan steps, fixes JSON, rationale, feedback).
@@ -411,6 +436,11 @@ pub struct CacheState {
     pub confirm_delete: Option<usize>,
     pub error: Option<String>,
     pub loaded: bool,
+    /// Why runs go without the cache (it could not be opened and the cache is optional).
+    pub warning: Option<String>,
+    /// Typed goals of this session's runs: (signature, scene label, goal), so their entries
+    /// can be named (the problem's own goals are found through the catalogue).
+    pub known_goals: Vec<(String, String, String)>,
 }
 
 /// One joint of the arm as the sim panel shows it.

@@ -52,6 +52,10 @@ pub struct TuiConfig {
     pub provider_name: String,
     /// The cache file; `None` runs without a cache.
     pub cache_path: Option<PathBuf>,
+    /// A run whose cache cannot be opened runs without it (with a warning) instead of failing.
+    pub cache_optional: bool,
+    /// Why the TUI runs without the cache it was asked for (shown until it quits).
+    pub cache_warning: Option<String>,
     /// Where the session is recorded; `None` records nothing.
     pub recorder: Option<Recorder>,
     /// Ticks per second (the spinner; input is handled as it arrives).
@@ -102,19 +106,88 @@ impl Approver for TuiApprover {
     fn who(&self) -> String {
         self.who.clone()
     }
+
+    fn review_items(&mut self, items: &[Feedback]) {
+        let _ = self.tx.send(Msg::ReviewItems(items.iter().map(|f| f.id.clone()).collect()));
+    }
+
+    fn edit_refused(
+        &mut self,
+        feedback: &Feedback,
+        original: &Plan,
+        fixed: &Plan,
+        literal: &str,
+        error: &str,
+    ) -> Option<Decision> {
+        let (reply, rx) = Reply::channel();
+        let item = ApprovalItem::Feedback {
+            feedback: feedback.clone(),
+            original: original.clone(),
+            fixed: fixed.clone(),
+        };
+        let msg =
+            Msg::EditRefused { item, literal: literal.to_string(), error: error.into(), reply };
+        if self.tx.send(msg).is_err() {
+            return Some(Decision::Reject);
+        }
+        Some(rx.recv().unwrap_or(Decision::Reject))
+    }
 }
 
-/// Cache rows for the browser, newest approval first.
-pub fn cache_rows(export: &CacheExport) -> Vec<CacheRow> {
+/// How long before `now` an RFC 3339 time was: `just now`, `5 min ago`, `3 h ago`, `2 d ago`.
+pub fn age(at: &str, now: chrono::DateTime<chrono::Utc>) -> String {
+    let Ok(t) = chrono::DateTime::parse_from_rfc3339(at) else {
+        return "at an unreadable time".into();
+    };
+    let secs = (now - t.with_timezone(&chrono::Utc)).num_seconds();
+    match secs {
+        s if s < 0 => "in the future (clock skew)".into(),
+        s if s < 60 => "just now".into(),
+        s if s < 3600 => format!("{} min ago", s / 60),
+        s if s < 86_400 => format!("{} h ago", s / 3600),
+        s => format!("{} d ago", s / 86_400),
+    }
+}
+
+/// Who proposed an entry: the provider and its model (`offline (symbolic-1)`), as recorded.
+fn proposer(provider: Option<&str>, model: Option<&str>) -> String {
+    match (provider.filter(|p| !p.is_empty()), model.filter(|m| !m.is_empty())) {
+        // Models are recorded as `provider:model` or as the model alone.
+        (Some(p), Some(m)) => format!("{p} ({})", m.strip_prefix(&format!("{p}:")).unwrap_or(m)),
+        (Some(p), None) => p.to_string(),
+        (None, Some(m)) => m.to_string(),
+        (None, None) => "an unrecorded provider".into(),
+    }
+}
+
+/// Cache rows for the browser, newest approval first; ages as of `now`.
+pub fn cache_rows(export: &CacheExport, now: chrono::DateTime<chrono::Utc>) -> Vec<CacheRow> {
+    use crate::cache::PlanSource;
     let mut rows: Vec<CacheRow> = Vec::new();
     for p in &export.plans {
-        let mut detail = p.plan.lines();
-        detail.insert(0, format!("plan ({} steps, cost {}):", p.plan.len(), p.cost));
+        let by = proposer(p.provenance.provider.as_deref(), p.model.as_deref());
+        let (proposed_by, how) = match p.source {
+            PlanSource::Solver => ("the planner".to_string(), format!("planned, reviewed by {by}")),
+            PlanSource::LlmFixed => (by.clone(), format!("fixed plan from {by}")),
+            PlanSource::Compiled => {
+                ("the planner".to_string(), format!("planned for {by}'s feedback"))
+            }
+            PlanSource::Repaired => {
+                ("the planner".to_string(), format!("planned on {by}'s repair"))
+            }
+        };
+        let mut detail: Vec<String> =
+            vec![format!("plan ({} steps, cost {}):", p.plan.len(), p.cost)];
+        detail.extend(p.plan.lines().iter().enumerate().map(|(i, s)| format!("{:>3}. {s}", i + 1)));
         if !p.review_feedback.is_empty() {
             detail.push(String::new());
-            detail.push("review feedback:".into());
+            detail.push("review feedback it answers:".into());
             for f in &p.review_feedback {
-                detail.push(serde_json::to_string(f).unwrap_or_default());
+                let weight = f.weight.map(|w| format!(" (soft, weight {w})")).unwrap_or_default();
+                detail.push(format!("  {}{weight}: {}", f.literal, f.issue));
+                if !f.reason.is_empty() {
+                    detail.push(format!("    why: {}", f.reason));
+                }
             }
         }
         if let Some(sha) = &p.prompt_sha {
@@ -124,31 +197,36 @@ pub fn cache_rows(export: &CacheExport) -> Vec<CacheRow> {
             table: "known_plans".into(),
             signature: p.signature.clone(),
             domain_fp: p.domain_fp.clone(),
-            source: p.source.as_str().into(),
+            source: how.clone(),
             model: p.model.clone().unwrap_or_else(|| "–".into()),
             approved_by: p.approved_by.clone(),
             approved_at: p.approved_at.clone(),
-            summary: format!("{} steps, {}", p.plan.len(), p.source.as_str()),
+            proposed_by,
+            age: age(&p.approved_at, now),
+            summary: format!("{} steps, {how}", p.plan.len()),
             detail,
         });
     }
     for f in &export.flaws {
+        let by = proposer(f.provenance.provider.as_deref(), f.model.as_deref());
         let mut detail =
             vec![format!("rationale: {}", f.rationale), String::new(), "fixes:".into()];
-        let json = serde_json::to_string_pretty(&f.fixes).unwrap_or_default();
-        detail.extend(json.lines().map(str::to_string));
+        detail.extend(f.fixes.fixes.iter().map(|x| format!("  {}", x.summary())));
         if let Some(sha) = &f.prompt_sha {
             detail.push(format!("prompt sha: {sha}"));
         }
+        let n = f.fixes.fixes.len();
         rows.push(CacheRow {
             table: "known_flaws".into(),
             signature: f.signature.clone(),
             domain_fp: f.domain_fp.clone(),
-            source: "gap-analysis".into(),
+            source: format!("domain repair from {by}"),
             model: f.model.clone().unwrap_or_else(|| "–".into()),
             approved_by: f.approved_by.clone(),
             approved_at: f.approved_at.clone(),
-            summary: format!("{} fix(es)", f.fixes.fixes.len()),
+            proposed_by: by.clone(),
+            age: age(&f.approved_at, now),
+            summary: format!("{n} {} from {by}", if n == 1 { "fix" } else { "fixes" }),
             detail,
         });
     }
@@ -196,6 +274,7 @@ struct Executor {
     /// What the operator rejected, remembered across runs of this session.
     memory: Arc<std::sync::Mutex<Memory>>,
     cache_path: Option<PathBuf>,
+    cache_optional: bool,
     domains: PathBuf,
     catalogue: Option<Vec<DomainEntry>>,
     recorder: Option<Recorder>,
@@ -300,7 +379,7 @@ impl Executor {
                 tokio::task::spawn_blocking(move || {
                     let r = Cache::open(&path)
                         .and_then(|c| c.export())
-                        .map(|e| cache_rows(&e))
+                        .map(|e| cache_rows(&e, chrono::Utc::now()))
                         .map_err(|e| e.to_string());
                     let _ = tx.send(Msg::Cache(r));
                 });
@@ -355,15 +434,35 @@ impl Executor {
                 let tx = self.tx.clone();
                 let provider = (self.provider)(&CancelToken::new());
                 tokio::task::spawn_blocking(move || {
-                    let result = parse_goal(provider.as_ref(), &scene, &text, &tx);
+                    let result = parse_goal(provider.as_ref(), &scene, &text, &[], &tx);
                     let holding = match &result {
                         Ok(atoms) => already_true(&scene, atoms),
                         Err(_) => vec![],
                     };
                     let _ = tx.send(Msg::GoalParsed { text: text.clone(), result });
-                    if !holding.is_empty() {
-                        let _ = tx.send(Msg::GoalAlreadyHolds { text, atoms: holding });
+                    if holding.is_empty() {
+                        return;
                     }
+                    let _ = tx
+                        .send(Msg::GoalAlreadyHolds { text: text.clone(), atoms: holding.clone() });
+                    // The parser's next reading, passing over those that change nothing.
+                    let mut avoid = holding;
+                    let mut next = Err("no other reading".to_string());
+                    for _ in 0..NEXT_READINGS {
+                        next = parse_goal(provider.as_ref(), &scene, &text, &avoid, &tx);
+                        match &next {
+                            Ok(atoms) if already_true(&scene, atoms).is_empty() => break,
+                            Ok(atoms) => {
+                                avoid.extend(atoms.iter().cloned());
+                                next = Err(format!(
+                                    "every other reading holds already too ({})",
+                                    atoms.join(" ")
+                                ));
+                            }
+                            Err(_) => break,
+                        }
+                    }
+                    let _ = tx.send(Msg::GoalNextReading { text, result: next });
                 });
             }
             Command::StartSolve { scene, goal } => self.start_solve(scene, goal),
@@ -434,20 +533,30 @@ impl Executor {
         let tx = self.tx.clone();
         let provider = (self.provider)(&cancel);
         let cache_path = self.cache_path.clone();
+        let cache_optional = self.cache_optional;
         let memory = self.memory.clone();
         tokio::task::spawn_blocking(move || {
-            let job = SolveJob { cache_path: cache_path.as_deref(), scene: &scene, goal: &goal };
+            let job = SolveJob {
+                cache_path: cache_path.as_deref(),
+                cache_optional,
+                scene: &scene,
+                goal: &goal,
+            };
             let result = solve(provider.as_ref(), job, &tx, cancel, &memory);
             let _ = tx.send(Msg::SolveFinished(result));
         });
     }
 }
 
-/// PARSE_GOAL for the scene (runs on a blocking thread).
+/// How many further readings are tried when the parsed goal already holds.
+const NEXT_READINGS: usize = 3;
+
+/// PARSE_GOAL for the scene (runs on a blocking thread), passing over the readings `avoid`.
 fn parse_goal(
     provider: &dyn Provider,
     scene: &SceneRef,
     text: &str,
+    avoid: &[String],
     tx: &UnboundedSender<Msg>,
 ) -> Result<Vec<String>, String> {
     let (domain, problem) =
@@ -466,7 +575,7 @@ fn parse_goal(
         memory: Memory::default(),
     };
     let attempts = Options::default().max_llm_attempts;
-    crate::hybrid::goal::parse_goal(&domain, &problem, text, attempts, &mut ctx)
+    crate::hybrid::goal::parse_goal_avoiding(&domain, &problem, text, avoid, attempts, &mut ctx)
         .map(|g| g.atoms)
         .map_err(|e| match e {
             // Name the provider that failed (`offline` is not a language model).
@@ -557,6 +666,8 @@ pub fn summary(out: Outcome) -> RunSummary {
 /// What one solve works on.
 struct SolveJob<'a> {
     cache_path: Option<&'a std::path::Path>,
+    /// A cache that cannot be opened is a warning, and the run goes on without it.
+    cache_optional: bool,
     scene: &'a SceneRef,
     goal: &'a GoalChoice,
 }
@@ -574,8 +685,13 @@ fn solve(
     if let GoalChoice::Atoms { atoms, .. } = job.goal {
         problem.goal = goal_condition(atoms)?;
     }
-    let cache = match job.cache_path {
-        Some(p) => Some(Cache::open(p).map_err(|e| e.to_string())?),
+    let cache = match job.cache_path.map(Cache::open) {
+        Some(Ok(c)) => Some(c),
+        Some(Err(e)) if job.cache_optional => {
+            let _ = tx.send(Msg::CacheUnavailable(format!("running without the cache: {e}")));
+            None
+        }
+        Some(Err(e)) => return Err(e.to_string()),
         None => None,
     };
     if let Some(c) = &cache {
@@ -849,6 +965,9 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
             .map_or_else(|e| e.to_string(), |l| l.to_string())
     });
     model.session_path = config.recorder.as_ref().map(|r| r.path().display().to_string());
+    if let Some(w) = config.cache_warning {
+        update(&mut model, Msg::CacheUnavailable(w));
+    }
     model.perception.picker = Some(image_picker());
     model.save_root = directories::ProjectDirs::from("", "", "cogent")
         .map(|d| d.data_dir().join("saved").display().to_string())
@@ -858,6 +977,7 @@ pub fn run(config: TuiConfig) -> Result<(), TuiError> {
         provider: config.provider,
         memory: Default::default(),
         cache_path: config.cache_path,
+        cache_optional: config.cache_optional,
         domains: config.domains,
         catalogue: config.catalogue,
         recorder: config.recorder,
@@ -922,6 +1042,7 @@ pub fn run_replay(session: crate::session::Session, speed: f64) -> Result<(), Tu
         }),
         memory: Default::default(),
         cache_path: None,
+        cache_optional: false,
         domains: PathBuf::new(),
         catalogue: Some(vec![]),
         recorder: None,

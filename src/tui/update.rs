@@ -69,6 +69,12 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
             model.scenes.error = Some(e);
         }
         Msg::Hybrid(event) => on_event(model, event, &mut cmds),
+        Msg::CacheUnavailable(why) => {
+            if model.cache.warning.as_deref() != Some(why.as_str()) {
+                model.log(Level::Warn, why.clone());
+            }
+            model.cache.warning = Some(why);
+        }
         Msg::CacheRead { .. } => {}
         Msg::GoalParsed { text, result } => {
             model.waiting = None;
@@ -77,6 +83,7 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
                 match result {
                     Ok(atoms) => {
                         model.goal.already_true.clear();
+                        model.goal.next_reading = None;
                         model.log(Level::Info, format!("goal parsed: {}", atoms.join(" ")));
                         model.goal.parsed = Some(atoms);
                         model.goal.error = None;
@@ -96,6 +103,18 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
                     format!("the parsed goal already holds: {}", atoms.join(" ")),
                 );
                 model.goal.already_true = atoms;
+            }
+        }
+        Msg::GoalNextReading { text, result } => {
+            if text == model.goal.text {
+                match &result {
+                    Ok(atoms) => model.log(
+                        Level::Info,
+                        format!("the parser's next reading: {} (Ctrl-N takes it)", atoms.join(" ")),
+                    ),
+                    Err(e) => model.log(Level::Info, format!("no other reading: {e}")),
+                }
+                model.goal.next_reading = Some(result);
             }
         }
         Msg::Approval { item, reply } if model.accept_all => {
@@ -126,7 +145,33 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
             model.scroll.review = 0;
             model.scroll.patch = 0;
             model.log(Level::Info, format!("approval requested: {}", item.describe()));
-            model.pending = Some(Pending { item, reply: Some(reply), edit: None });
+            model.pending =
+                Some(Pending { item, reply: Some(reply), edit: None, edit_error: None });
+            if model.run.status == RunStatus::Solving {
+                model.run.status = RunStatus::AwaitingApproval;
+            }
+        }
+        Msg::ReviewItems(ids) => model.run.review_ids = ids,
+        Msg::EditRefused { item, literal, error, reply } => {
+            // The edit did not take: it leaves the history, and the item is pending again.
+            if let (Some(last), ApprovalItem::Feedback { feedback, .. }) =
+                (model.decided.last(), &item)
+            {
+                if matches!(&last.item, ApprovalItem::Feedback { feedback: f, .. } if f.id == feedback.id)
+                    && matches!(last.decision, Decision::Edit { .. })
+                {
+                    model.decided.pop();
+                }
+            }
+            model.log(Level::Warn, format!("{}: the edit was refused: {error}", item.describe()));
+            model.flash = Some("the edited literal does not type-check; fix it or Esc".into());
+            model.screen = Screen::Review;
+            model.pending = Some(Pending {
+                item,
+                reply: Some(reply),
+                edit: Some(TextBuffer::new(&literal)),
+                edit_error: Some(error),
+            });
             if model.run.status == RunStatus::Solving {
                 model.run.status = RunStatus::AwaitingApproval;
             }
@@ -257,7 +302,11 @@ fn on_key(model: &mut Model, ev: KeyEvent, cmds: &mut Vec<Command>) {
         if let KeyCode::Char(c) = ev.code {
             let plain = !ev.modifiers.contains(KeyModifiers::CONTROL)
                 && !ev.modifiers.contains(KeyModifiers::ALT);
-            if plain && !c.is_ascii_digit() && !matches!(c, 'q' | 'r' | '?') && !c.is_control() {
+            let clear = c == 'u' && ev.modifiers.contains(KeyModifiers::CONTROL);
+            if clear
+                || plain && !c.is_ascii_digit() && !matches!(c, 'q' | 'r' | '?') && !c.is_control()
+            {
+                // Ctrl-U clears the field whether or not it is being typed in.
                 model.goal.editing = true;
                 model.goal.cursor = model.goal.text.chars().count();
             }
@@ -588,6 +637,19 @@ fn on_action(model: &mut Model, action: Action, cmds: &mut Vec<Command>) {
             model.goal.editing = true;
             model.goal.cursor = model.goal.text.chars().count();
         }
+        Action::NextReading => match model.goal.next_reading.take() {
+            Some(Ok(atoms)) => {
+                model.log(Level::Info, format!("goal parsed (next reading): {}", atoms.join(" ")));
+                model.goal.parsed = Some(atoms);
+                model.goal.already_true.clear();
+                model.flash = Some("the next reading; Enter confirms it".into());
+            }
+            Some(Err(e)) => {
+                model.flash = Some(format!("no other reading: {e}"));
+                model.goal.next_reading = Some(Err(e));
+            }
+            None => model.flash = Some("no other reading is on offer".into()),
+        },
         Action::UseProblemGoal => {
             model.goal.confirmed = Some(GoalChoice::ProblemGoal);
             model.flash = Some("using the problem's own goal; r runs".into());
@@ -783,6 +845,15 @@ fn on_event(model: &mut Model, event: Event, cmds: &mut Vec<Command>) {
     let line: Option<(Level, String)> = match event {
         Event::Signature { signature, .. } => {
             let l = format!("signature {}", short(&signature));
+            // A typed goal's entries are named after the run that made them.
+            if let (Some(scene), Some(GoalChoice::Atoms { atoms, .. })) =
+                (run.scene.as_ref(), model.goal.confirmed.as_ref())
+            {
+                let known = (signature.clone(), scene.label.clone(), atoms.join(" "));
+                if !model.cache.known_goals.contains(&known) {
+                    model.cache.known_goals.push(known);
+                }
+            }
             run.signature = Some(signature);
             Some((Level::Info, l))
         }
