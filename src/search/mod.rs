@@ -229,7 +229,6 @@ impl CostType {
     }
 }
 
-
 impl FromStr for CostType {
     type Err = ParseConfigError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
