@@ -6,6 +6,7 @@
 //! truth itself (precision and recall 1 by definition); the figures here are the pixel
 //! reader's ratios to it.
 
+use super::parse_seeds;
 use crate::sim::perception::predicate_of;
 use crate::sim::shoot::capture;
 use crate::sim::Scene;
@@ -132,23 +133,6 @@ pub fn run(b: &PerceptionBench) -> anyhow::Result<PerceptionResult> {
         perceive_ms_mean: psum / n,
         failures,
     })
-}
-
-fn parse_seeds(text: &str) -> anyhow::Result<(u64, u64)> {
-    let (a, b) = text
-        .split_once("..")
-        .ok_or_else(|| anyhow::anyhow!("--seeds {text:?}: expected A..B, e.g. 100..149"))?;
-    let a: u64 =
-        a.trim().parse().map_err(|_| anyhow::anyhow!("--seeds {text:?}: {a:?} is not a number"))?;
-    let b: u64 = b
-        .trim()
-        .trim_start_matches('=')
-        .parse()
-        .map_err(|_| anyhow::anyhow!("--seeds {text:?}: {b:?} is not a number"))?;
-    if b < a {
-        anyhow::bail!("--seeds {text:?}: the last seed is below the first");
-    }
-    Ok((a, b))
 }
 
 /// Runs the benchmark over `seeds` (`A..B`, both included) and prints it (table or JSON).

@@ -1,4 +1,4 @@
-//! `cogent bench planner|cache|seeded-flaws ...`: parses the arguments and runs the benchmark
+//! `cogent bench planner|cache|seeded-flaws|perception|skills ...`: parses the arguments and runs the benchmark
 //! from the `bench` layer.
 
 use clap::{Args, Subcommand};
@@ -21,6 +21,8 @@ pub enum BenchWhat {
     SeededFlaws(bench::seeded_flaws::SeededArgs),
     /// Randomised scenes read from pixels against the physics truth: precision and recall.
     Perception(bench::perception::PerceptionArgs),
+    /// Every atomic household skill from randomised starts, judged by the perceived state.
+    Skills(bench::skills::SkillsArgs),
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
@@ -29,5 +31,6 @@ pub fn run(args: BenchArgs) -> anyhow::Result<i32> {
         BenchWhat::Cache(b) => bench::cache::run(b),
         BenchWhat::SeededFlaws(b) => bench::seeded_flaws::run(b),
         BenchWhat::Perception(a) => bench::perception::run_args(a),
+        BenchWhat::Skills(a) => bench::skills::run(a),
     }
 }

@@ -16,6 +16,9 @@ const BINDINGS: &[(&str, &str)] = &[
     ),
     ("cube-tabletop.binding.toml", include_str!("../../assets/scenes/cube-tabletop.binding.toml")),
     ("beer.binding.toml", include_str!("../../assets/scenes/beer.binding.toml")),
+    ("glass-of-water.binding.toml", include_str!("../../assets/scenes/glass-of-water.binding.toml")),
+    ("kitchen.binding.toml", include_str!("../../assets/scenes/kitchen.binding.toml")),
+    ("tidy-table.binding.toml", include_str!("../../assets/scenes/tidy-table.binding.toml")),
 ];
 
 /// The bundled scene files (name, text).

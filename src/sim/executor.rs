@@ -475,6 +475,33 @@ pub fn execute(
             outcome = Outcome::NoSkill { step: index, action: step.action.clone() };
             break;
         };
+        // A location with several work poses: the base first moves to the one the step works
+        // from, then the step is compiled against the world as it stands there.
+        let mut pre_notes = Vec::new();
+        if let Some(pre) =
+            super::household::work_pose(
+            kind,
+            skills.entry(&step.action),
+            step,
+            world,
+            &skills.params,
+        )
+        {
+            pre_notes = pre.notes.clone();
+            for seg in &pre.segments {
+                match run_segment(world, seg, &mut ctx, &mut pre_notes) {
+                    Ok(()) => {}
+                    Err(Stop::Cancelled) => {
+                        outcome = Outcome::Cancelled { step: index };
+                        break;
+                    }
+                    Err(Stop::Error(e)) => return Err(e),
+                }
+            }
+            if matches!(outcome, Outcome::Cancelled { .. }) {
+                break;
+            }
+        }
         let compiled = match super::household::compile(
             kind,
             skills.entry(&step.action),
@@ -489,7 +516,8 @@ pub fn execute(
                 break;
             }
         };
-        let mut notes = compiled.notes.clone();
+        let mut notes = pre_notes;
+        notes.extend(compiled.notes.iter().cloned());
         ctx.progress_total =
             compiled.segments.iter().map(|s| s.duration()).sum::<f64>() + REST_TIME;
         ctx.progress_base = 0.0;

@@ -29,8 +29,8 @@ fn follow_ik(
     what: &str,
 ) -> Result<kinematics::JointVector, String> {
     let opts = kinematics::IkOptions {
-        pos_tol: 3e-3,
-        rot_tol: 3e-2,
+        pos_tol: 6e-3,
+        rot_tol: 4e-2,
         max_iters: 300,
         restarts: 0,
         ..kinematics::IkOptions::default()
@@ -120,19 +120,7 @@ pub fn compile(
             ));
         }
         SkillKind::Open | SkillKind::Close | SkillKind::Press => {
-            let fixture = match entry.and_then(|e| e.fixture()) {
-                Some(f) => f.to_string(),
-                None => {
-                    let role = entry.and_then(|e| e.part()).unwrap_or(match kind {
-                        SkillKind::Press => "button",
-                        _ => "door",
-                    });
-                    step.args
-                        .iter()
-                        .find_map(|a| b.part(a, role).map(str::to_string))
-                        .ok_or_else(|| format!("no argument of {step} has a {role}"))?
-                }
-            };
+            let fixture = fixture_of(kind, entry, step, b)?;
             let f = spec.fixture(&fixture).ok_or_else(|| format!("no fixture {fixture}"))?;
             let now = world.fixture_value(&fixture).unwrap_or(0.0);
             let goal = match kind {
@@ -278,25 +266,7 @@ pub fn compile(
             let (obj, item) =
                 item_of().ok_or_else(|| format!("no argument of {step} is an item"))?;
             let it = spec.item(&item).ok_or("unknown item")?;
-            let (floor, slots): (f64, Vec<[f64; 2]>) = if kind == SkillKind::PutIn {
-                let v = step
-                    .args
-                    .iter()
-                    .rev()
-                    .find_map(|a| b.part(a, "volume"))
-                    .and_then(|v| spec.volume(v))
-                    .ok_or_else(|| format!("no argument of {step} has a volume"))?;
-                (v.center[2] - v.half_extents[2], v.slots.clone())
-            } else {
-                let s = step
-                    .args
-                    .iter()
-                    .rev()
-                    .find_map(|a| b.surfaces.get(a))
-                    .and_then(|s| spec.surface(s))
-                    .ok_or_else(|| format!("no argument of {step} is a location with a surface"))?;
-                (s.height, s.slots.clone())
-            };
+            let (floor, slots) = place_slots(kind, step, spec, b)?;
             let slot = free_slot(world, &item, &slots).ok_or("no free place to put it")?;
             let offset = world
                 .cube_pose(&item)
@@ -383,7 +353,10 @@ pub fn compile(
         }
         SkillKind::Wait => {
             let max = entry.and_then(|e| e.duration()).unwrap_or(30.0);
-            match step.args.iter().find_map(|a| b.part(a, "appliance")) {
+            let cycled = |a: &str| {
+                spec.appliance(a).map(|x| x.kind == super::kitchen::ApplianceKind::Microwave)
+            };
+            match step.args.iter().find_map(|a| b.part(a, "appliance")).filter(|a| cycled(a) == Some(true)) {
                 Some(a) => {
                     out.segments.push(Segment::WaitAppliance { appliance: a.to_string(), max })
                 }
@@ -393,6 +366,131 @@ pub fn compile(
         _ => return Err(format!("{kind:?} is not a household skill")),
     }
     Ok(out)
+}
+
+/// The fixture an open/close/press step works on: the entry's `fixture`, or the first argument
+/// with the entry's part (`door` by default, `button` for a press).
+fn fixture_of(
+    kind: SkillKind,
+    entry: Option<&ActionEntry>,
+    step: &PlanStep,
+    b: &super::binding::Binding,
+) -> Result<String, String> {
+    if let Some(f) = entry.and_then(|e| e.fixture()) {
+        return Ok(f.to_string());
+    }
+    let role = entry.and_then(|e| e.part()).unwrap_or(match kind {
+        SkillKind::Press => "button",
+        _ => "door",
+    });
+    step.args
+        .iter()
+        .find_map(|a| b.part(a, role).map(str::to_string))
+        .ok_or_else(|| format!("no argument of {step} has a {role}"))
+}
+
+/// Where a place/put-in step puts the item: the floor height and the slots of the last
+/// argument's volume (put-in) or surface (place).
+fn place_slots(
+    kind: SkillKind,
+    step: &PlanStep,
+    spec: &KitchenSpec,
+    b: &super::binding::Binding,
+) -> Result<(f64, Vec<[f64; 2]>), String> {
+    if kind == SkillKind::PutIn {
+        let v = step
+            .args
+            .iter()
+            .rev()
+            .find_map(|a| b.part(a, "volume"))
+            .and_then(|v| spec.volume(v))
+            .ok_or_else(|| format!("no argument of {step} has a volume"))?;
+        Ok((v.center[2] - v.half_extents[2], v.slots.clone()))
+    } else {
+        let s = step
+            .args
+            .iter()
+            .rev()
+            .find_map(|a| b.surfaces.get(a))
+            .and_then(|s| spec.surface(s))
+            .ok_or_else(|| format!("no argument of {step} is a location with a surface"))?;
+        Ok((s.height, s.slots.clone()))
+    }
+}
+
+/// The point (world) a manipulation step works at: the handle, the item, the free slot, the
+/// spout. None for skills that do not reach (drive, wait, the bottle opener).
+fn work_point(
+    kind: SkillKind,
+    entry: Option<&ActionEntry>,
+    step: &PlanStep,
+    world: &SimWorld,
+    spec: &KitchenSpec,
+    b: &super::binding::Binding,
+) -> Option<Vector3<f64>> {
+    let item = || step.args.iter().find_map(|a| b.items.get(a).cloned());
+    match kind {
+        SkillKind::Open | SkillKind::Close | SkillKind::Press => {
+            let name = fixture_of(kind, entry, step, b).ok()?;
+            let f = spec.fixture(&name)?;
+            Some(handle_grasp(f, world.fixture_value(&name).unwrap_or(0.0)).translation.vector)
+        }
+        SkillKind::PickItem | SkillKind::MountTool => {
+            world.cube_pose(&item()?).map(|p| p.translation.vector)
+        }
+        SkillKind::PlaceItem | SkillKind::PutIn => {
+            let (floor, slots) = place_slots(kind, step, spec, b).ok()?;
+            let slot = free_slot(world, &item()?, &slots)?;
+            Some(Vector3::new(slot[0], slot[1], floor))
+        }
+        SkillKind::Fill => {
+            let tap = step.args.iter().find_map(|a| b.part(a, "tap")).and_then(|t| spec.tap(t))?;
+            Some(vec3(tap.spout))
+        }
+        _ => None,
+    }
+}
+
+/// The base's move onto its work pose before a manipulation step, in the carry pose: the
+/// location's station (a binding may list several for one location) nearest, in the plane, to
+/// where the step works. The base is at a location when it is within 0.3 m and 0.3 rad of one
+/// of its stations (a start off the station, `--randomize`, is corrected here). None when the
+/// base already stands there (5 cm, 0.1 rad), is at no location, or the step does not reach.
+pub fn work_pose(
+    kind: SkillKind,
+    entry: Option<&ActionEntry>,
+    step: &PlanStep,
+    world: &SimWorld,
+    p: &SkillParams,
+) -> Option<Compiled> {
+    let (spec, b, state) = (world.scene.kitchen.as_ref()?, world.binding.as_ref()?, world.kitchen.as_ref()?);
+    let near = |s: &super::kitchen::StationSpec, d_max: f64, yaw_max: f64| {
+        let d = (state.base[0] - s.pose[0]).hypot(state.base[1] - s.pose[1]);
+        d < d_max && super::kitchen::angle_diff(state.base[2], s.pose[2]).abs() < yaw_max
+    };
+    // At the location: within 0.3 m and 0.3 rad of one of its work poses.
+    let (loc, stations) = b.stations.iter().find_map(|(loc, sts)| {
+        let sts: Vec<_> = sts.iter().filter_map(|s| spec.station(s)).collect();
+        sts.iter().any(|s| near(s, 0.3, 0.3)).then_some((loc.clone(), sts))
+    })?;
+    let here = |s: &super::kitchen::StationSpec| near(s, 0.05, 0.1);
+    let at = work_point(kind, entry, step, world, spec, b)?;
+    let dist = |s: &&super::kitchen::StationSpec| (s.pose[0] - at.x).hypot(s.pose[1] - at.y);
+    let best = stations.iter().min_by(|a, c| dist(a).total_cmp(&dist(c)))?;
+    if here(best) {
+        return None;
+    }
+    let from = state.base;
+    let d = (best.pose[0] - from[0]).hypot(best.pose[1] - from[1]);
+    let yaw = super::kitchen::angle_diff(best.pose[2], from[2]).abs();
+    let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
+    let q0 = world.robot.arm_target();
+    let segments = vec![
+        joint_move(&q0, &spec.base.carry, p.joint_speed_fraction, "carry pose"),
+        Segment::Base { from, to: best.pose, duration: t },
+    ];
+    let notes = vec![format!("at {loc}: to the work pose {} ({d:.2} m)", best.name)];
+    Some(Compiled { segments, notes })
 }
 
 /// The horizontal direction the base faces.

@@ -159,8 +159,8 @@ pub struct SurfaceSpec {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ApplianceKind {
-    /// A press of `button` with the door closed starts a cycle of `cycle_s`; opening the door
-    /// stops it; items inside heat while it runs.
+    /// A press of `button` with the door closed starts a cycle of `cycle_s`, a press while it
+    /// runs or opening the door stops it; items inside heat while it runs.
     Microwave,
     /// Heats items inside while `knob` is above `on_above` and the door is closed.
     Oven,
@@ -605,8 +605,14 @@ pub fn step(
                 let pressed =
                     a.button.as_deref().map(|b| value(state, b) > a.on_above).unwrap_or(false);
                 let was = state.pressed.insert(a.name.clone(), pressed).unwrap_or(false);
-                if pressed && !was && door_closed {
-                    state.cycles.insert(a.name.clone(), time + a.cycle_s);
+                // A start/stop button: a press starts a cycle (door closed) or stops the
+                // running one.
+                if pressed && !was {
+                    if state.cycles.contains_key(&a.name) {
+                        state.cycles.remove(&a.name);
+                    } else if door_closed {
+                        state.cycles.insert(a.name.clone(), time + a.cycle_s);
+                    }
                 }
                 if !door_closed {
                     state.cycles.remove(&a.name);

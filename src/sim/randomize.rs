@@ -48,6 +48,22 @@ pub fn perturb_scene(scene: &Scene, seed: u64) -> Scene {
     s
 }
 
+/// Largest shortfall of an open fixture's start from its `open_value`, as a fraction of it
+/// ([`perturb_open`]): an open door starts between 85% and 100% of its open angle.
+pub const OPEN_SPREAD: f64 = 0.15;
+
+/// Starts `fixture` of `scene` open, at its `open_value` less up to [`OPEN_SPREAD`] of it,
+/// drawn from `seed` (the same generator as [`perturb_scene`], on its own stream). A scene
+/// without that fixture is left unchanged.
+pub fn perturb_open(scene: &mut Scene, fixture: &str, seed: u64) {
+    let Some(f) = scene.kitchen.as_ref().and_then(|k| k.fixture(fixture)) else { return };
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(1 + fixture.bytes().map(u64::from).sum::<u64>());
+    let v = f.open_value * (1.0 - OPEN_SPREAD * rng.gen_range(0.0..=1.0));
+    let v = v.clamp(0.0, f.range[1]);
+    scene.fixture_start.insert(fixture.to_string(), v);
+}
+
 /// Where [`randomize`] put a cube.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Placement {
