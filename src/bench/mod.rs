@@ -43,4 +43,3 @@ pub fn parse_seeds(text: &str) -> anyhow::Result<(u64, u64)> {
     }
     Ok((a, b))
 }
-

@@ -185,20 +185,15 @@ fn case(skill: &str, seed: u64) -> Option<Case> {
         "PnPCounterToCab" => {
             c.at = "sink".into();
             c.open = vec!["cupboard-door"];
-            c.steps = s(&[
-                "(pick-up robot1 glass1 sink)",
-                "(put-in robot1 glass1 cupboard1 sink)",
-            ]);
+            c.steps = s(&["(pick-up robot1 glass1 sink)", "(put-in robot1 glass1 cupboard1 sink)"]);
             c.goal = s(&["(in glass1 cupboard1)", "(hand-empty robot1)"]);
         }
         "PnPCabToCounter" => {
             c.at = "sink".into();
             c.open = vec!["cupboard-door"];
             c.place = vec![("glass", GLASS_IN_CUPBOARD)];
-            c.steps = s(&[
-                "(take-out robot1 glass1 cupboard1 sink)",
-                "(put-down robot1 glass1 sink)",
-            ]);
+            c.steps =
+                s(&["(take-out robot1 glass1 cupboard1 sink)", "(put-down robot1 glass1 sink)"]);
             c.goal = s(&["(at_item glass1 sink)", "(hand-empty robot1)"]);
         }
         "PnPCounterToMicrowave" => {

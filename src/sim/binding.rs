@@ -16,7 +16,10 @@ const BINDINGS: &[(&str, &str)] = &[
     ),
     ("cube-tabletop.binding.toml", include_str!("../../assets/scenes/cube-tabletop.binding.toml")),
     ("beer.binding.toml", include_str!("../../assets/scenes/beer.binding.toml")),
-    ("glass-of-water.binding.toml", include_str!("../../assets/scenes/glass-of-water.binding.toml")),
+    (
+        "glass-of-water.binding.toml",
+        include_str!("../../assets/scenes/glass-of-water.binding.toml"),
+    ),
     ("kitchen.binding.toml", include_str!("../../assets/scenes/kitchen.binding.toml")),
     ("tidy-table.binding.toml", include_str!("../../assets/scenes/tidy-table.binding.toml")),
 ];
@@ -46,6 +49,10 @@ pub struct Binding {
     /// The domain's robot object (kitchen scenes).
     #[serde(default)]
     pub robot: Option<String>,
+    /// The station the base starts at (where the domain's problems put the robot); the
+    /// scene's own start when absent.
+    #[serde(default)]
+    pub base: Option<String>,
     /// Domain locations → scene stations (where the base stands; a location may have
     /// several work poses, the first is where `move` drives).
     #[serde(default)]
@@ -151,6 +158,12 @@ impl Binding {
     pub fn scene(&self) -> Result<Scene, SimError> {
         let mut scene = Scene::from_toml(lookup(SCENES, &self.scene, "scene")?)?;
         if let Some(k) = &mut scene.kitchen {
+            if let Some(st) = &self.base {
+                k.base.start = k.station(st).map(|s| s.pose).ok_or_else(|| SimError::Data {
+                    what: format!("scene binding of {}", self.domain),
+                    message: format!("base start at unknown station {st}"),
+                })?;
+            }
             for (item, at) in &self.start {
                 match k.items.iter_mut().find(|i| &i.name == item) {
                     Some(i) => i.position = *at,

@@ -493,15 +493,13 @@ pub fn execute(
         // A location with several work poses: the base first moves to the one the step works
         // from, then the step is compiled against the world as it stands there.
         let mut pre_notes = Vec::new();
-        if let Some(pre) =
-            super::household::work_pose(
+        if let Some(pre) = super::household::work_pose(
             kind,
             skills.entry(&step.action),
             step,
             world,
             &skills.params,
-        )
-        {
+        ) {
             pre_notes = pre.notes.clone();
             for seg in &pre.segments {
                 match run_segment(world, seg, &mut ctx, &mut pre_notes) {

@@ -388,7 +388,12 @@ pub fn compile(
             let cycled = |a: &str| {
                 spec.appliance(a).map(|x| x.kind == super::kitchen::ApplianceKind::Microwave)
             };
-            match step.args.iter().find_map(|a| b.part(a, "appliance")).filter(|a| cycled(a) == Some(true)) {
+            match step
+                .args
+                .iter()
+                .find_map(|a| b.part(a, "appliance"))
+                .filter(|a| cycled(a) == Some(true))
+            {
                 Some(a) => {
                     out.segments.push(Segment::WaitAppliance { appliance: a.to_string(), max })
                 }
@@ -495,7 +500,8 @@ pub fn work_pose(
     world: &SimWorld,
     p: &SkillParams,
 ) -> Option<Compiled> {
-    let (spec, b, state) = (world.scene.kitchen.as_ref()?, world.binding.as_ref()?, world.kitchen.as_ref()?);
+    let (spec, b, state) =
+        (world.scene.kitchen.as_ref()?, world.binding.as_ref()?, world.kitchen.as_ref()?);
     let near = |s: &super::kitchen::StationSpec, d_max: f64, yaw_max: f64| {
         let d = (state.base[0] - s.pose[0]).hypot(state.base[1] - s.pose[1]);
         d < d_max && super::kitchen::angle_diff(state.base[2], s.pose[2]).abs() < yaw_max

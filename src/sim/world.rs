@@ -191,7 +191,7 @@ impl SimWorld {
             }
             None => None,
         };
-        Ok(SimWorld {
+        let mut world = SimWorld {
             binding: None,
             kitchen,
             physics,
@@ -203,7 +203,13 @@ impl SimWorld {
             history: Default::default(),
             time: 0.0,
             steps: 0,
-        })
+        };
+        // The arm's root stands on the base's start pose from the first step (not only after
+        // the first drive).
+        if let Some(start) = world.kitchen.as_ref().map(|k| k.base) {
+            world.set_base(start);
+        }
+        Ok(world)
     }
 
     /// Advances one physics step (a held cube follows the hand).
