@@ -15,7 +15,7 @@ use super::perception::{check_kernel, perceive, KernelCheck};
 use super::skills::{Segment, SkillKind, SkillTable};
 use super::world::{SimWorld, DT};
 use super::SimError;
-use crate::validate::PlanStep;
+use crate::validate::{Plan, PlanStep};
 use serde::Serialize;
 use std::time::{Duration, Instant};
 
@@ -98,7 +98,7 @@ pub struct SimReport {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub enum SimEvent {
     /// The plan, in IPC form.
-    Started { steps: Vec<String> },
+    Started { steps: Plan },
     /// Joint state, about every 20 ms of sim time.
     Joints {
         sim_time: f64,
@@ -107,6 +107,9 @@ pub enum SimEvent {
         velocity: Vec<f64>,
         effort: Vec<f64>,
     },
+    /// Where the mobile base stands `(x, y, yaw)` and each fixture's joint value (rad or m),
+    /// with every `Joints` of a kitchen scene.
+    Fixtures { base: [f64; 3], values: Vec<(String, f64)> },
     /// The current action and its progress in `[0, 1]`.
     Progress { index: usize, step: String, progress: f64, sim_time: f64, real_time_factor: f64 },
     /// A kernel was checked before step `index` (`index == n`: the goal).
@@ -117,7 +120,7 @@ pub enum SimEvent {
     Finished(SimReport),
     /// A kernel failed before `before_step` and the planner planned again from the perceived
     /// state (`plan` empty: it found none).
-    Replanned { before_step: usize, missing: Vec<String>, plan: Vec<String> },
+    Replanned { before_step: usize, missing: Vec<String>, plan: Plan },
     /// The whole task ended (after any re-plans).
     TaskDone(Box<super::run::TaskReport>),
 }
@@ -197,6 +200,14 @@ impl Ctx<'_> {
                     velocity: st.velocity,
                     effort: st.effort,
                 });
+                if let (Some(k), Some(spec)) = (&world.kitchen, &world.scene.kitchen) {
+                    let values = spec
+                        .fixtures
+                        .iter()
+                        .filter_map(|f| world.fixture_value(&f.name).map(|v| (f.name.clone(), v)))
+                        .collect();
+                    (self.sink)(SimEvent::Fixtures { base: k.base, values });
+                }
                 (self.sink)(SimEvent::Progress {
                     index: self.index,
                     step: self.step_text.clone(),
@@ -425,9 +436,9 @@ pub fn execute(
     sink: &mut dyn FnMut(SimEvent),
 ) -> Result<SimReport, SimError> {
     if let Some(log) = log {
-        log.begin_attempt(world, &plan.iter().map(|s| s.to_string()).collect::<Vec<_>>())?;
+        log.begin_attempt(world, plan)?;
     }
-    sink(SimEvent::Started { steps: plan.iter().map(|s| s.to_string()).collect() });
+    sink(SimEvent::Started { steps: Plan::new(plan.to_vec()) });
     let names = world.joint_names();
     let mut ctx = Ctx {
         sink,
