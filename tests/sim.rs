@@ -559,3 +559,54 @@ fn cli_sim_exit_codes_follow_the_perceived_outcome() {
         Err(e) => eprintln!("SKIP py_compile: python3 not available ({e})"),
     }
 }
+
+/// The seed's beer pair in the kitchen, judged by the physics: the 7-step plan leaves the
+/// fridge door perceived open, the reviewed 8-step plan (with `close-fridge`) leaves it closed.
+/// The angles come from the run report's fixture values, the facts from the perceived state.
+#[test]
+fn beer_pair_leaves_the_fridge_door_open_then_closed() {
+    let beer = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/beer");
+    let binding = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/assets/scenes/beer.binding.toml"
+    ))
+    .unwrap_or_else(|e| panic!("{e}"));
+    let binding: toml::Value = toml::from_str(&binding).unwrap_or_else(|e| panic!("{e}"));
+    let threshold = |predicate: &str| {
+        binding["facts"]
+            .as_array()
+            .and_then(|f| f.iter().find(|f| f["predicate"].as_str() == Some(predicate)))
+            .and_then(|f| f["threshold"].as_float())
+            .unwrap_or_else(|| panic!("no threshold for {predicate}"))
+    };
+    let (open_above, closed_below) = (threshold("fridge-open"), threshold("fridge-closed"));
+    let run = |plan: &str| {
+        let (code, out, err) = cogent(&[
+            "sim",
+            &format!("{beer}/domain.pddl"),
+            &format!("{beer}/problem.pddl"),
+            &format!("{beer}/{plan}"),
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{plan}: {out}\n{err}");
+        let v: serde_json::Value =
+            serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+        assert_eq!(v["outcome"], serde_json::json!("completed"), "{plan}");
+        assert_eq!(v["goal_held"], serde_json::json!(true), "{plan}");
+        let angle = v["fixtures"]["fridge-door"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{plan}: no fridge-door angle in {out}"));
+        let perceived: Vec<String> = v["perceived"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|f| f.as_str().map(str::to_owned)).collect())
+            .unwrap_or_default();
+        (angle, perceived)
+    };
+    let (angle, perceived) = run("enhsp.plan");
+    assert!(angle > open_above, "7 steps: the door is at {angle} rad");
+    assert!(perceived.iter().any(|f| f == "(fridge-open)"), "{perceived:?}");
+    let (angle, perceived) = run("llm-close-fridge.plan");
+    assert!(angle < closed_below, "8 steps: the door is at {angle} rad");
+    assert!(perceived.iter().any(|f| f == "(fridge-closed)"), "{perceived:?}");
+    assert!(!perceived.iter().any(|f| f == "(fridge-open)"), "{perceived:?}");
+}
