@@ -14,11 +14,11 @@
 //! The peer on the same work is the case's own nominal start (seed-free): its sim time is
 //! reported beside the median, as the ratio of the randomised runs to it.
 
+use crate::pddl::Plan;
 use crate::sim::binding::Binding;
 use crate::sim::executor::{run_plan, Outcome, RunOptions};
 use crate::sim::randomize::{perturb_open, perturb_scene};
 use crate::sim::{perceive, Scene, SimWorld};
-use crate::validate::PlanStep;
 use clap::Args;
 use serde::Serialize;
 
@@ -79,8 +79,8 @@ struct Case {
     place: Vec<(&'static str, [f64; 3])>,
     /// Appliances running at the start.
     running: Vec<&'static str>,
-    /// The plan (IPC steps).
-    steps: Vec<String>,
+    /// The plan.
+    steps: Plan,
     /// Facts that must be perceived afterwards.
     goal: Vec<String>,
     /// Facts that must not be perceived afterwards.
@@ -124,12 +124,16 @@ pub const SKILLS: [&str; 13] = [
 
 fn case(skill: &str, seed: u64) -> Option<Case> {
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    // The cases' plans are this file's own text, so a parse error is a bug here.
+    let p = |v: &[String]| {
+        Plan::from_lines(v).unwrap_or_else(|e| panic!("bench skills: a case's plan: {e}"))
+    };
     let mut c = Case {
         at: String::new(),
         open: Vec::new(),
         place: Vec::new(),
         running: Vec::new(),
-        steps: Vec::new(),
+        steps: Plan::default(),
         goal: Vec::new(),
         not: Vec::new(),
     };
@@ -137,83 +141,86 @@ fn case(skill: &str, seed: u64) -> Option<Case> {
     match skill {
         "OpenDoor" => {
             c.at = door_at.into();
-            c.steps = vec![format!("(open-container robot1 {door} {door_at})")];
+            c.steps = p(&[format!("(open-container robot1 {door} {door_at})")]);
             c.goal = vec![format!("(open {door})")];
         }
         "CloseDoor" => {
             c.at = door_at.into();
             c.open = vec![door_fixture];
-            c.steps = vec![format!("(close-container robot1 {door} {door_at})")];
+            c.steps = p(&[format!("(close-container robot1 {door} {door_at})")]);
             c.goal = vec![format!("(closed {door})")];
         }
         "OpenDrawer" => {
             c.at = "drawer".into();
-            c.steps = s(&["(open-drawer robot1 drawer1 drawer)"]);
+            c.steps = p(&s(&["(open-drawer robot1 drawer1 drawer)"]));
             c.goal = s(&["(open drawer1)"]);
         }
         "CloseDrawer" => {
             c.at = "drawer".into();
             c.open = vec!["drawer"];
-            c.steps = s(&["(close-drawer robot1 drawer1 drawer)"]);
+            c.steps = p(&s(&["(close-drawer robot1 drawer1 drawer)"]));
             c.goal = s(&["(closed drawer1)"]);
         }
         "TurnOnMicrowave" => {
             c.at = "microwave".into();
             c.place = vec![("soup-bowl", SOUP_IN_MICROWAVE)];
-            c.steps = s(&["(start-microwave robot1 microwave1 soup microwave)"]);
+            c.steps = p(&s(&["(start-microwave robot1 microwave1 soup microwave)"]));
             c.goal = s(&["(running microwave1)"]);
         }
         "TurnOffMicrowave" => {
             c.at = "microwave".into();
             c.place = vec![("soup-bowl", SOUP_IN_MICROWAVE)];
             c.running = vec!["microwave"];
-            c.steps = s(&["(stop-microwave robot1 microwave1 microwave)"]);
+            c.steps = p(&s(&["(stop-microwave robot1 microwave1 microwave)"]));
             c.not = s(&["(running microwave1)"]);
             c.goal = s(&["(closed microwave1)"]);
         }
         "TurnOnSinkFaucet" => {
             c.at = "sink".into();
-            c.steps = s(&["(open-tap robot1 kitchen-tap sink)"]);
+            c.steps = p(&s(&["(open-tap robot1 kitchen-tap sink)"]));
             c.goal = s(&["(tap-open kitchen-tap)"]);
         }
         "TurnOffSinkFaucet" => {
             c.at = "sink".into();
             c.open = vec!["tap-lever"];
-            c.steps = s(&["(close-tap robot1 kitchen-tap sink)"]);
+            c.steps = p(&s(&["(close-tap robot1 kitchen-tap sink)"]));
             c.goal = s(&["(tap-closed kitchen-tap)"]);
         }
         "PnPCounterToCab" => {
             c.at = "sink".into();
             c.open = vec!["cupboard-door"];
-            c.steps = s(&["(pick-up robot1 glass1 sink)", "(put-in robot1 glass1 cupboard1 sink)"]);
+            c.steps =
+                p(&s(&["(pick-up robot1 glass1 sink)", "(put-in robot1 glass1 cupboard1 sink)"]));
             c.goal = s(&["(in glass1 cupboard1)", "(hand-empty robot1)"]);
         }
         "PnPCabToCounter" => {
             c.at = "sink".into();
             c.open = vec!["cupboard-door"];
             c.place = vec![("glass", GLASS_IN_CUPBOARD)];
-            c.steps =
-                s(&["(take-out robot1 glass1 cupboard1 sink)", "(put-down robot1 glass1 sink)"]);
+            c.steps = p(&s(&[
+                "(take-out robot1 glass1 cupboard1 sink)",
+                "(put-down robot1 glass1 sink)",
+            ]));
             c.goal = s(&["(at_item glass1 sink)", "(hand-empty robot1)"]);
         }
         "PnPCounterToMicrowave" => {
             c.at = "microwave".into();
             c.open = vec!["microwave-door"];
             c.place = vec![("soup-bowl", SOUP_ON_COUNTER)];
-            c.steps = s(&[
+            c.steps = p(&s(&[
                 "(pick-up robot1 soup microwave)",
                 "(put-in robot1 soup microwave1 microwave)",
-            ]);
+            ]));
             c.goal = s(&["(in soup microwave1)", "(hand-empty robot1)"]);
         }
         "PnPMicrowaveToCounter" => {
             c.at = "microwave".into();
             c.open = vec!["microwave-door"];
             c.place = vec![("soup-bowl", SOUP_IN_MICROWAVE)];
-            c.steps = s(&[
+            c.steps = p(&s(&[
                 "(take-out robot1 soup microwave1 microwave)",
                 "(put-down robot1 soup microwave)",
-            ]);
+            ]));
             c.goal = s(&["(at_item soup microwave)", "(hand-empty robot1)"]);
         }
         "NavigateKitchen" => {
@@ -221,7 +228,7 @@ fn case(skill: &str, seed: u64) -> Option<Case> {
             let from = PLACES[(seed % n) as usize];
             let to = PLACES[((seed % n + 1 + (seed / n) % (n - 1)) % n) as usize];
             c.at = from.into();
-            c.steps = vec![format!("(move robot1 {from} {to})")];
+            c.steps = p(&[format!("(move robot1 {from} {to})")]);
             c.goal = vec![format!("(at robot1 {to})")];
         }
         _ => return None,
@@ -284,17 +291,9 @@ pub fn run_one(skill: &str, seed: Option<u64>) -> Result<RunResult, String> {
     let c = case(skill, seed.unwrap_or(0)).ok_or_else(|| format!("no skill {skill}"))?;
     let mut w = world(&b, &c, seed)?;
     let table = b.skills().map_err(|e| e.to_string())?;
-    let plan = c
-        .steps
-        .iter()
-        .map(|s| {
-            let words: Vec<&str> = s.trim_matches(['(', ')']).split_whitespace().collect();
-            PlanStep::new(words[0], words[1..].iter().copied())
-        })
-        .collect::<Vec<_>>();
     let t0 = w.time;
     let report =
-        run_plan(&mut w, &plan, &table, &RunOptions::default()).map_err(|e| e.to_string())?;
+        run_plan(&mut w, &c.steps, &table, &RunOptions::default()).map_err(|e| e.to_string())?;
     let sim_s = w.time - t0;
     let facts = perceive(&w);
     let mut why = Vec::new();
@@ -412,7 +411,7 @@ mod tests {
         // Navigation never drives to where it starts.
         for seed in 0..40 {
             let c = case("NavigateKitchen", seed).unwrap_or_else(|| panic!("nav"));
-            assert!(!c.steps[0].ends_with(&format!(" {})", c.at)), "{:?}", c.steps);
+            assert!(!c.steps[0].to_string().ends_with(&format!(" {})", c.at)), "{}", c.steps);
         }
     }
 }
