@@ -780,6 +780,10 @@ fn simulate(
         })?;
     let mut world =
         SimWorld::new(binding.scene().map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
+    // The kitchen's skills and perception read the domain's objects through its binding.
+    if world.scene.kitchen.is_some() {
+        world.binding = Some(binding.clone());
+    }
     if let Some(seed) = seed {
         crate::sim::randomize::randomize(&mut world, seed).map_err(|e| e.to_string())?;
     }
