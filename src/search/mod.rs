@@ -94,20 +94,25 @@ pub enum ParseConfigError {
     UnknownCostType { value: String, expected: String },
 }
 
-/// Names joined as the error messages list them (`astar|wastar|...`).
-fn names<'a>(names: impl Iterator<Item = &'a str>) -> String {
-    names.collect::<Vec<_>>().join("|")
+/// The variant of `T` named `s` (its CLI name), or the error `unknown` makes of the value and
+/// every name joined as the messages list them (`astar|wastar|...`).
+fn by_name<T>(
+    s: &str,
+    unknown: fn(String, String) -> ParseConfigError,
+) -> Result<T, ParseConfigError>
+where
+    T: strum::VariantArray + Copy + Into<&'static str>,
+{
+    T::VARIANTS.iter().copied().find(|v| Into::<&str>::into(*v) == s).ok_or_else(|| {
+        let expected: Vec<&str> = T::VARIANTS.iter().map(|&v| v.into()).collect();
+        unknown(s.to_string(), expected.join("|"))
+    })
 }
 
 impl FromStr for Algorithm {
     type Err = ParseConfigError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Algorithm::ALL.iter().copied().find(|a| a.name() == s).ok_or_else(|| {
-            ParseConfigError::UnknownAlgorithm {
-                value: s.to_string(),
-                expected: names(Algorithm::ALL.iter().map(|a| a.name())),
-            }
-        })
+        by_name(s, |value, expected| ParseConfigError::UnknownAlgorithm { value, expected })
     }
 }
 
@@ -163,12 +168,7 @@ impl HeuristicKind {
 impl FromStr for HeuristicKind {
     type Err = ParseConfigError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        HeuristicKind::ALL.iter().copied().find(|h| h.name() == s).ok_or_else(|| {
-            ParseConfigError::UnknownHeuristic {
-                value: s.to_string(),
-                expected: names(HeuristicKind::ALL.iter().map(|h| h.name())),
-            }
-        })
+        by_name(s, |value, expected| ParseConfigError::UnknownHeuristic { value, expected })
     }
 }
 
@@ -232,12 +232,7 @@ impl CostType {
 impl FromStr for CostType {
     type Err = ParseConfigError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        CostType::ALL.iter().copied().find(|c| c.name() == s).ok_or_else(|| {
-            ParseConfigError::UnknownCostType {
-                value: s.to_string(),
-                expected: names(CostType::ALL.iter().map(|c| c.name())),
-            }
-        })
+        by_name(s, |value, expected| ParseConfigError::UnknownCostType { value, expected })
     }
 }
 

@@ -767,7 +767,7 @@ fn simulate(
     tx: &UnboundedSender<Msg>,
 ) -> Result<(), String> {
     use super::msg::{JointSample, SimSample};
-    use crate::sim::{spawn_task, Binding, RunConfig, SimEvent, SimWorld};
+    use crate::sim::{spawn_task, Binding, RunConfig, SimEvent};
     let (domain, problem) =
         load_files(&scene.domain_path, &scene.problem_path).map_err(|e| e.to_string())?;
     let binding =
@@ -778,12 +778,7 @@ fn simulate(
                 Binding::domains().unwrap_or_default().join(", ")
             )
         })?;
-    let mut world =
-        SimWorld::new(binding.scene().map_err(|e| e.to_string())?).map_err(|e| e.to_string())?;
-    // The kitchen's skills and perception read the domain's objects through its binding.
-    if world.scene.kitchen.is_some() {
-        world.binding = Some(binding.clone());
-    }
+    let mut world = binding.world(None).map_err(|e| e.to_string())?;
     if let Some(seed) = seed {
         crate::sim::randomize::randomize(&mut world, seed).map_err(|e| e.to_string())?;
     }
