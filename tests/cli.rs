@@ -4,6 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
+#[path = "support/gripper.rs"]
+mod gripper;
+
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
@@ -578,4 +581,44 @@ fn cache_list_on_an_unreachable_cache_is_an_error() {
         assert!(text(&out.stderr).contains("ermission denied"), "{}", text(&out.stderr));
     }
     std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+}
+
+/// Writes generated gripper files into `dir`.
+fn write_gripper(dir: &Path, balls: usize) -> (PathBuf, PathBuf) {
+    let (domain, problem) = gripper::pddl(balls);
+    let (d, p) = (dir.join("domain.pddl"), dir.join("problem.pddl"));
+    std::fs::write(&d, domain).expect("write the domain");
+    std::fs::write(&p, problem).expect("write the problem");
+    (d, p)
+}
+
+/// The optimal search cannot finish gripper with 24 balls in half a second; the loop hands
+/// over to the satisficing planner within the same limit, says so in the JSON, and the plan
+/// validates (`limit-reached` is what it printed before, with no plan).
+#[test]
+fn solve_falls_back_to_the_satisficing_planner_when_the_optimal_search_runs_out() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let (dom, prob) = write_gripper(home.path(), 24);
+    let out = run(cogent(home.path())
+        .args(["solve", "--json", "--no-cache", "--approve", "none", "--time-limit", "0.5", "-v"])
+        .arg(&dom)
+        .arg(&prob));
+    let (so, se) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(0), "{so}{se}");
+    let v: serde_json::Value = serde_json::from_str(&so).expect("one JSON object");
+    assert_eq!(v["search"], "satisficing", "{so}");
+    assert_eq!(v["validated"], true, "{so}");
+    assert_ne!(v["branch"], "limit-reached", "{so}");
+    // Gripper's closed form: 6 steps a pair of balls (pick, pick, move, drop, drop, move back;
+    // no move back at the end), so 24 balls need at least 3 * 24 - 1 = 71 steps.
+    let steps = v["plan"].as_array().map_or(0, |p| p.len());
+    assert!(steps >= 71, "{steps} steps is below the optimum: {so}");
+    assert_eq!(v["cost"].as_i64(), Some(steps as i64), "unit costs: {so}");
+    if let Some(a) = v["anytime"].as_object() {
+        assert!(a["final_cost"].as_i64() < a["first_cost"].as_i64(), "{so}");
+    }
+    // The optimal search ran first and reached its limit; the fallback is logged.
+    let first = se.lines().find(|l| l.contains("solver-finished")).unwrap_or_default();
+    assert!(first.contains("\"status\":\"limit\""), "{first}");
+    assert!(se.contains("falling back to the satisficing planner"), "{se}");
 }

@@ -1,4 +1,4 @@
-//! Acceptance of the hybrid loop (issue 3) with the offline provider: beer review, microwave
+//! Acceptance of the hybrid loop with the offline provider: beer review, microwave
 //! repair, both again from the cache with no LLM call, and a task with nothing to fix.
 
 use std::path::Path;
@@ -12,6 +12,9 @@ use cogent::llm::{LlmError, LlmRequest, LlmResponse, Mode, Provider};
 use cogent::pddl::Plan;
 use cogent::search::CancelToken;
 use cogent::validate::{parse_plan, validate};
+
+#[path = "support/gripper.rs"]
+mod gripper;
 
 fn input(dir: &str, problem: &str) -> Input {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains").join(dir);
@@ -396,6 +399,121 @@ fn subgoals_rescue_a_search_that_hits_its_limit_and_the_plan_validates() {
     assert_valid(&cube, &out.plan);
 }
 
+/// Runs the loop with `options`, collecting its events.
+fn run_with(input: &Input, options: &Options) -> (Outcome, Vec<Event>) {
+    let provider = Offline::new();
+    let mut approver = ApproveNone;
+    let mut events = Vec::new();
+    let mut sink = |e: &Event| events.push(e.clone());
+    let mut ctx = Context {
+        provider: &provider,
+        cache: None,
+        approver: &mut approver,
+        events: &mut sink,
+        cancel: CancelToken::new(),
+        memory: hybrid::Memory::default(),
+    };
+    let out = hybrid::get_plan(input, options, &mut ctx).expect("the loop runs");
+    drop(ctx);
+    (out, events)
+}
+
+/// The searches a run started and how each ended, in order.
+fn solver_runs(events: &[Event]) -> Vec<(String, String, Option<cogent::planner::Status>)> {
+    let mut runs: Vec<(String, String, Option<cogent::planner::Status>)> = Vec::new();
+    for e in events {
+        match e {
+            Event::SolverStarted { purpose, search } => {
+                runs.push((purpose.clone(), search.clone(), None))
+            }
+            Event::SolverFinished { status, .. } => {
+                if let Some(last) = runs.last_mut() {
+                    last.2 = Some(*status);
+                }
+            }
+            _ => {}
+        }
+    }
+    runs
+}
+
+/// A node budget A*+LM-cut cannot finish gripper with 12 balls in, but lazy GBFS can: the
+/// loop hands over to the satisficing planner (anytime) before asking for subgoals, and the
+/// outcome says which search found the plan.
+#[test]
+fn an_optimal_search_that_runs_out_hands_over_to_the_satisficing_planner() {
+    use cogent::planner::Status;
+    let (d, p) = gripper::pddl(12);
+    let task = Input {
+        domain: cogent::pddl::parse_domain(&d).expect("gripper domain"),
+        problem: cogent::pddl::parse_problem(&p).expect("gripper problem"),
+        label: "gripper-12".into(),
+    };
+    let options = Options {
+        limits: cogent::search::Limits { time: None, nodes: Some(2000) },
+        ..Options::default()
+    };
+    let (out, events) = run_with(&task, &options);
+    let runs = solver_runs(&events);
+    assert!(runs.len() >= 2, "{runs:?}");
+    assert_eq!(runs[0].0, "initial");
+    assert_eq!(runs[0].1, "astar(lmcut)");
+    assert_eq!(runs[0].2, Some(Status::Limit), "the optimal search runs out: {runs:?}");
+    assert_eq!(runs[1].0, "initial", "the fallback is the same solver run's: {runs:?}");
+    assert!(runs[1].1.starts_with("lazy-gbfs(ff"), "{runs:?}");
+    assert_eq!(runs[1].2, Some(Status::Solved), "{runs:?}");
+    let asked =
+        events.iter().any(|e| matches!(e, Event::LlmRequest { mode: Mode::SuggestSubgoals, .. }));
+    assert!(!asked, "no subgoals were needed");
+    assert!(out.validated, "{:?}", out.branch);
+    assert_eq!(out.search, Some(hybrid::SearchKind::Satisficing));
+    assert_valid(&task, &out.plan);
+    assert!(out.plan.len() >= 3 * 12 - 1, "not below the optimum: {}", out.plan.len());
+    if let Some(a) = out.anytime {
+        assert!(a.final_cost < a.first_cost && a.improvements >= 1, "{a:?}");
+        assert_eq!(Some(a.final_cost), out.cost, "the final plan is the anytime run's best");
+    }
+
+    // Within its budget, the optimal search's plan is reported as such.
+    let cube = input("cube-black-dot-large", "problem.pddl");
+    let (out, _) = run_with(&cube, &Options::default());
+    assert_eq!(out.search, Some(hybrid::SearchKind::Optimal));
+    assert_eq!(out.anytime, None);
+}
+
+/// Both searches run out: the subgoal stages are searched the satisficing way and each is
+/// named in the log (the original goal last).
+#[test]
+fn subgoal_stages_are_satisficing_and_named() {
+    let cube = input("cube-black-dot-large", "problem.pddl");
+    let options = Options {
+        limits: cogent::search::Limits { time: None, nodes: Some(3) },
+        ..Options::default()
+    };
+    let (_, events) = run_with(&cube, &options);
+    let runs = solver_runs(&events);
+    let stages: Vec<_> = runs.iter().filter(|r| r.0 == "subgoal").collect();
+    assert!(!stages.is_empty(), "the limit led to subgoal stages: {runs:?}");
+    assert!(stages.iter().all(|r| r.1.starts_with("lazy-gbfs(ff")), "{stages:?}");
+    let logs: Vec<&str> = events
+        .iter()
+        .filter_map(|e| match e {
+            Event::Log { message } => Some(message.as_str()),
+            _ => None,
+        })
+        .collect();
+    let solving: Vec<&&str> = logs.iter().filter(|l| l.starts_with("solving ")).collect();
+    assert_eq!(solving.len(), stages.len(), "{logs:?}");
+    assert!(solving[0].starts_with("solving subgoal 1 of "), "{logs:?}");
+    assert!(solving.iter().all(|l| !l.contains("  ")), "a stage without a name: {logs:?}");
+    if let Some(failed) = logs.iter().find(|l| l.contains("could not be reached")) {
+        assert!(
+            failed.starts_with("subgoal ") || failed.starts_with("the original goal (stage "),
+            "{failed}"
+        );
+    }
+}
+
 fn family(name: &str, problem: &str) -> Input {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/families").join(name);
     let (domain, problem) =
@@ -569,6 +687,16 @@ fn solver_statuses_have_one_name_for_display_parse_and_json() {
     }
     assert_eq!(Status::Limit.as_str(), "limit");
     assert!("LIMIT".parse::<Status>().is_err());
+}
+
+#[test]
+fn branches_have_one_name_for_display_and_json() {
+    use strum::VariantArray;
+    assert_eq!(Branch::VARIANTS.len(), 7);
+    for &b in Branch::VARIANTS {
+        assert_eq!(serde_json::to_value(b).ok(), Some(serde_json::json!(b.to_string())));
+    }
+    assert_eq!(Branch::LimitReached.to_string(), "limit-reached");
 }
 
 /// PARSE_GOAL with readings to avoid: the offline parser gives its next reading, never one it

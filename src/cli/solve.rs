@@ -55,7 +55,8 @@ pub struct SolveArgs {
     /// instead of failing with exit 2.
     #[arg(long)]
     pub cache_optional: bool,
-    /// Time limit of the first search, in seconds (positive, at most one week).
+    /// Time limit of each search, in seconds (positive, at most one week): the optimal search
+    /// first; when it runs out, the satisficing planner, anytime, within the same limit.
     #[arg(long, default_value_t = 30.0, value_parser = super::output::seconds)]
     pub time_limit: f64,
     /// Print one JSON object.
@@ -133,7 +134,10 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
     let verbose = args.verbose;
     let mut events = move |e: &Event| {
         if verbose {
-            eprintln!("{}", serde_json::to_string(e).unwrap_or_default());
+            match serde_json::to_string(e) {
+                Ok(line) => eprintln!("{line}"),
+                Err(err) => eprintln!("(an event that cannot be encoded as JSON: {err})"),
+            }
         }
     };
     let mut ctx = hybrid::Context {
@@ -167,32 +171,45 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
         _ if out.provider_failed => exit::PROVIDER_FAILED,
         _ => exit::UNSOLVABLE,
     };
+    let llm_calls = out.llm_calls + goal_calls;
     if args.json {
-        let v = json!({
-            "branch": out.branch,
-            "feedback": out.feedback,
-            "fixes": out.fixes,
-            "plan": out.plan,
-            "cost": out.cost,
-            "validated": out.validated,
-            "llm_calls": out.llm_calls + goal_calls,
-            "cache": if out.cache_hit { "hit" } else { "miss" },
-            "cached": out.cached,
-            "warnings": out.warnings,
-            "provider_failed": out.provider_failed,
-            "original_plan": out.original_plan,
-            "explanation": out.explanation,
-            "signature": out.signature,
-            "domain_fp": out.domain_fp,
-        });
-        println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(code);
+        println!("{}", serde_json::to_string_pretty(&outcome_json(&out, llm_calls))?);
+    } else {
+        print_outcome(&out, llm_calls);
     }
+    Ok(code)
+}
+
+/// The outcome as `cogent solve --json` prints it (a contract: fields are added, never renamed).
+fn outcome_json(out: &hybrid::Outcome, llm_calls: u32) -> serde_json::Value {
+    json!({
+        "branch": out.branch,
+        "feedback": out.feedback,
+        "fixes": out.fixes,
+        "plan": out.plan,
+        "cost": out.cost,
+        "search": out.search,
+        "anytime": out.anytime,
+        "validated": out.validated,
+        "llm_calls": llm_calls,
+        "cache": if out.cache_hit { "hit" } else { "miss" },
+        "cached": out.cached,
+        "warnings": out.warnings,
+        "provider_failed": out.provider_failed,
+        "original_plan": out.original_plan,
+        "explanation": out.explanation,
+        "signature": out.signature,
+        "domain_fp": out.domain_fp,
+    })
+}
+
+/// The outcome as text: the branch, the feedback and patches, the plan, warnings.
+fn print_outcome(out: &hybrid::Outcome, llm_calls: u32) {
     println!(
         "branch: {}  (cache {}, {} LLM call(s))",
         out.branch,
         if out.cache_hit { "hit" } else { "miss" },
-        out.llm_calls + goal_calls
+        llm_calls
     );
     for f in &out.feedback {
         println!(
@@ -232,6 +249,15 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
         for s in &out.plan {
             println!("{s}");
         }
+        if out.search == Some(hybrid::SearchKind::Satisficing) {
+            match &out.anytime {
+                Some(a) => println!(
+                    "; satisficing search (anytime: first cost {}, final {})",
+                    a.first_cost, a.final_cost
+                ),
+                None => println!("; satisficing search"),
+            }
+        }
     }
     for w in &out.warnings {
         println!("warning: {w}");
@@ -239,5 +265,4 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
     if out.cached {
         println!("; approved result cached");
     }
-    Ok(code)
 }

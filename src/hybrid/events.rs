@@ -28,8 +28,12 @@ mod table {
 }
 
 /// Which branch of GetPlan produced the result (a contract: `cogent solve --json` prints it).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// Its kebab-case name is the one spelling for JSON, `Display` and the text output.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, strum::Display, strum::VariantArray,
+)]
 #[serde(rename_all = "kebab-case")]
+#[strum(serialize_all = "kebab-case")]
 pub enum Branch {
     /// Branch 1: the signature was in known-plans and the plan re-validated.
     CachedPlan,
@@ -47,19 +51,25 @@ pub enum Branch {
     LimitReached,
 }
 
-impl std::fmt::Display for Branch {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let s = match self {
-            Branch::CachedPlan => "cached-plan",
-            Branch::KnownFlaw => "known-flaw",
-            Branch::ReviewedOk => "reviewed-ok",
-            Branch::ReviewedFixed => "reviewed-fixed",
-            Branch::Repaired => "repaired",
-            Branch::Unsolvable => "unsolvable",
-            Branch::LimitReached => "limit",
-        };
-        f.write_str(s)
-    }
+/// Which search found a plan (a contract: `cogent solve --json` prints it as `search`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, strum::Display)]
+#[serde(rename_all = "kebab-case")]
+#[strum(serialize_all = "kebab-case")]
+pub enum SearchKind {
+    /// A cost-optimal configuration (A* with an admissible heuristic) finished.
+    Optimal,
+    /// The satisficing planner found it: the optimal search ran out (anytime fallback) or
+    /// the stage was searched that way from the start (subgoal stages).
+    Satisficing,
+}
+
+/// The anytime fallback improved on its first plan: the costs of the first and the final one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Anytime {
+    pub first_cost: i64,
+    pub final_cost: i64,
+    /// How many better plans followed the first.
+    pub improvements: usize,
 }
 
 /// One piece of commonsense feedback from the review (e.g. "the fridge is left open").

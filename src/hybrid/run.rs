@@ -13,7 +13,7 @@ use std::time::Duration;
 
 use serde::Serialize;
 
-use super::events::{Approver, Branch, Event, Feedback, PatchProposal};
+use super::events::{Anytime, Approver, Branch, Event, Feedback, PatchProposal, SearchKind};
 use super::signature::{domain_fingerprint, problem_signature};
 use super::{cached, repair, review, subgoals};
 use crate::cache::{
@@ -23,7 +23,7 @@ use crate::llm::reply;
 use crate::llm::{complete_typed_logged, Exchange, LlmError, LlmRequest, Mode, Provider};
 use crate::pddl::printer::{print_domain, print_problem};
 use crate::pddl::{Domain, Problem};
-use crate::planner::{self, PlanOptions, PlanReport, Status};
+use crate::planner::{self, PlanOptions, PlanReport, RunControl, Status};
 use crate::search::{CancelToken, Limits, SearchConfig};
 use crate::validate::{self, Plan};
 
@@ -47,8 +47,10 @@ pub struct Options {
     pub fixed_plan_limits: Limits,
     /// Attempts per LLM request (an invalid reply is retried with the error appended).
     pub max_llm_attempts: u32,
-    /// Ask for subgoals when the first search hits its limits.
+    /// Ask for subgoals when the first search (and its satisficing fallback) hits its limits.
     pub subgoals: bool,
+    /// The search of each subgoal stage (satisficing: a stage needs a plan, not the cheapest).
+    pub subgoal_search: SearchConfig,
     /// Review a repaired plan for commonsense omissions too (the seed's SolveAndCache does
     /// not: its repaired microwave plan leaves the door open).
     pub review_repaired: bool,
@@ -64,6 +66,7 @@ impl Default for Options {
             fixed_plan_limits: Limits { time: Some(Duration::from_secs(10)), nodes: None },
             max_llm_attempts: 3,
             subgoals: true,
+            subgoal_search: SearchConfig::default(),
             review_repaired: true,
         }
     }
@@ -116,6 +119,12 @@ pub struct Outcome {
     /// The final plan (validated when `validated`); empty when there is none.
     pub plan: Plan,
     pub cost: Option<i64>,
+    /// Which search found the final plan: `optimal`, or `satisficing` when the optimal search
+    /// ran out and the anytime satisficing planner took over (or the plan joins subgoal
+    /// stages); `None` when no search of this run found it (a cached or LLM-written plan).
+    pub search: Option<SearchKind>,
+    /// The anytime fallback's first and final cost, when it improved on its first plan.
+    pub anytime: Option<Anytime>,
     pub validated: bool,
     pub llm_calls: u32,
     pub cache_hit: bool,
@@ -230,8 +239,18 @@ pub(super) struct Run<'a, 'b> {
     pub fp: String,
     llm_calls: u32,
     exchanges: Vec<Exchange>,
+    /// Every plan a solver run of this run found, and how (the final plan's search is looked
+    /// up here).
+    found: Vec<Found>,
     /// Why a cache write failed (the result is kept and shown, with one warning).
     cache_failure: Option<String>,
+}
+
+/// A plan a solver run found, and which search found it.
+struct Found {
+    plan: Plan,
+    search: SearchKind,
+    anytime: Option<Anytime>,
 }
 
 /// The model's view of a task: both files in canonical PDDL.
@@ -259,6 +278,8 @@ impl<'a, 'b> Run<'a, 'b> {
             Some((plan, cost)) => (plan, Some(cost)),
             None => (Plan::default(), None),
         };
+        let found = cost.and_then(|_| self.found.iter().rev().find(|f| f.plan == plan));
+        let (search, anytime) = found.map_or((None, None), |f| (Some(f.search), f.anytime));
         Outcome {
             branch: v.branch,
             feedback: v.feedback,
@@ -266,6 +287,8 @@ impl<'a, 'b> Run<'a, 'b> {
             validated: cost.is_some(),
             plan,
             cost,
+            search,
+            anytime,
             llm_calls: self.llm_calls,
             cache_hit: v.cache_hit,
             original_plan: v.original_plan,
@@ -285,7 +308,9 @@ impl<'a, 'b> Run<'a, 'b> {
         }
     }
 
-    /// One solver run, reported as events.
+    /// One solver run, reported as events. An optimal search that reaches its limit hands
+    /// over to the satisficing planner, anytime, within the same limits (see
+    /// [`Run::satisficing_fallback`]).
     pub fn solve(
         &mut self,
         domain: &Domain,
@@ -293,6 +318,65 @@ impl<'a, 'b> Run<'a, 'b> {
         search: &SearchConfig,
         limits: &Limits,
         purpose: &str,
+    ) -> Result<PlanReport, HybridError> {
+        let mut report = self.search_once(domain, problem, search, limits, purpose, None)?;
+        let mut kind =
+            if search.is_optimal() { SearchKind::Optimal } else { SearchKind::Satisficing };
+        let mut anytime = None;
+        if let Some(fallback) = fallback_search(search, &report, &self.ctx.cancel) {
+            (report, anytime) =
+                self.satisficing_fallback(domain, problem, &fallback, limits, purpose)?;
+            kind = SearchKind::Satisficing;
+        }
+        if report.status == Status::Solved {
+            self.found.push(Found { plan: report.plan.clone(), search: kind, anytime });
+        }
+        Ok(report)
+    }
+
+    /// The optimal search ran out: the satisficing planner, made anytime (a first plan, then
+    /// weighted-A* restarts that keep the cheapest), gets the same limits. Returns its report
+    /// and, when it improved on its first plan, the first and final cost.
+    fn satisficing_fallback(
+        &mut self,
+        domain: &Domain,
+        problem: &Problem,
+        search: &SearchConfig,
+        limits: &Limits,
+        purpose: &str,
+    ) -> Result<(PlanReport, Option<Anytime>), HybridError> {
+        self.log(format!(
+            "the optimal search reached its limit ({purpose}); falling back to the satisficing \
+             planner ({}, anytime) within the same limits",
+            planner::describe(search)
+        ));
+        let mut costs = Vec::new();
+        let report =
+            self.search_once(domain, problem, search, limits, purpose, Some(&mut costs))?;
+        let anytime = match (costs.first(), costs.last()) {
+            (Some(&first), Some(&last)) if costs.len() > 1 => {
+                self.log(format!(
+                    "anytime search: first plan cost {first}, final {last} after {} \
+                     improvement(s)",
+                    costs.len() - 1
+                ));
+                Some(Anytime { first_cost: first, final_cost: last, improvements: costs.len() - 1 })
+            }
+            _ => None,
+        };
+        Ok((report, anytime))
+    }
+
+    /// One planner call, reported as events; with `improvements`, the search is anytime and
+    /// the cost of each better plan is pushed there.
+    fn search_once(
+        &mut self,
+        domain: &Domain,
+        problem: &Problem,
+        search: &SearchConfig,
+        limits: &Limits,
+        purpose: &str,
+        improvements: Option<&mut Vec<i64>>,
     ) -> Result<PlanReport, HybridError> {
         self.emit(Event::SolverStarted {
             purpose: purpose.to_string(),
@@ -311,11 +395,24 @@ impl<'a, 'b> Run<'a, 'b> {
             })
         };
         let options = PlanOptions { search: search.clone(), limits: limits.clone() };
-        let mut report = planner::plan(domain, problem, &options, &cancel, &mut progress)?;
-        if let Some(fallback) = fallback_search(search, &report, &cancel) {
-            let fallback = PlanOptions { search: fallback, limits: limits.clone() };
-            report = planner::plan(domain, problem, &fallback, &cancel, &mut progress)?;
-        }
+        let report = match improvements {
+            None => planner::plan(domain, problem, &options, &cancel, &mut progress)?,
+            Some(costs) => {
+                let mut on_improvement = |i: &crate::search::anytime::Improvement| {
+                    costs.push(i.cost.min(i64::MAX as u64) as i64)
+                };
+                let mut control =
+                    RunControl { on_improvement: Some(&mut on_improvement), ..Default::default() };
+                planner::plan_phased(
+                    domain,
+                    problem,
+                    &options,
+                    &mut control,
+                    &cancel,
+                    &mut progress,
+                )?
+            }
+        };
         self.emit(Event::SolverFinished {
             status: report.status,
             cost: report.cost.map(|c| c.max(0) as u64),
@@ -331,6 +428,12 @@ impl<'a, 'b> Run<'a, 'b> {
             });
         }
         Ok(report)
+    }
+
+    /// Records that `plan` (one no single solver run returned, e.g. joined subgoal stages)
+    /// was found by `search`.
+    pub fn found_by(&mut self, plan: &Plan, search: SearchKind) {
+        self.found.push(Found { plan: plan.clone(), search, anytime: None });
     }
 
     /// Validates a plan; emits the result.
@@ -511,6 +614,7 @@ pub fn get_plan(
         fp: fp.clone(),
         llm_calls: 0,
         exchanges: Vec::new(),
+        found: Vec::new(),
         cache_failure: None,
     };
     run.emit(Event::Signature { signature: sig, domain_fp: fp });

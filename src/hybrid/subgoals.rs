@@ -2,7 +2,7 @@
 //! state each reaches, and accept the concatenation only if it validates against the original
 //! domain and goal (then it is reviewed like any solved plan).
 
-use super::events::Branch;
+use super::events::{Branch, SearchKind};
 use super::review::{feedback_literal_ok, review};
 use super::run::{context, HybridError, Input, Run, Verdict};
 use crate::llm::reply::SubgoalsReply;
@@ -29,6 +29,7 @@ pub(super) fn subgoals(
     };
     match run.check_plan(domain, problem, &plan) {
         Some(cost) => {
+            run.found_by(&plan, SearchKind::Satisficing);
             run.log(format!(
                 "the subgoals led to a valid plan of {} steps; reviewing it",
                 plan.len()
@@ -71,8 +72,9 @@ fn ask_subgoals(
         .ok())
 }
 
-/// Solves each subgoal from the state the previous one reached, the original goal last; the
-/// concatenated plan, or `None` when a stage cannot be reached.
+/// Solves each subgoal from the state the previous one reached, the original goal last, each
+/// stage by the satisficing search and named in the log; the concatenated plan, or `None` when
+/// a stage cannot be reached.
 fn solve_in_stages(
     run: &mut Run,
     domain: &Domain,
@@ -81,22 +83,29 @@ fn solve_in_stages(
 ) -> Result<Option<Plan>, HybridError> {
     let mut plan = Plan::default();
     let mut current = problem.clone();
-    let mut stages: Vec<String> = subgoals.to_vec();
-    stages.push(String::new()); // the original goal last
     let options = run.options;
-    for goal in stages {
-        let mut stage = current.clone();
-        if !goal.is_empty() {
-            match crate::pddl::parse_condition(&goal) {
-                Ok(c) => stage.goal = c,
-                Err(_) => continue,
+    let n = subgoals.len() + 1;
+    for i in 0..n {
+        let (name, goal) = match subgoals.get(i) {
+            Some(text) => {
+                let name = format!("subgoal {} of {n} {text}", i + 1);
+                match crate::pddl::parse_condition(text) {
+                    Ok(c) => (name, c),
+                    Err(e) => {
+                        run.log(format!("{name} does not parse ({e}); skipped"));
+                        continue;
+                    }
+                }
             }
-        } else {
-            stage.goal = problem.goal.clone();
-        }
-        let r = run.solve(domain, &stage, &options.search, &options.limits, "subgoal")?;
+            None => (format!("the original goal (stage {n} of {n})"), problem.goal.clone()),
+        };
+        run.log(format!("solving {name}"));
+        let mut stage = current.clone();
+        stage.goal = goal;
+        let search = &options.subgoal_search;
+        let r = run.solve(domain, &stage, search, &options.limits, "subgoal")?;
         if r.status != Status::Solved {
-            run.log(format!("subgoal {goal} could not be reached; giving up on subgoals"));
+            run.log(format!("{name} could not be reached ({}); giving up on subgoals", r.status));
             return Ok(None);
         }
         let Some(v) = r.validation.as_ref() else { break };
