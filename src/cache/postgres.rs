@@ -16,10 +16,11 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use backon::{BlockingRetryable, ExponentialBuilder};
+use postgres::types::ToSql;
 use postgres::{Client, NoTls, Statement};
 
 use super::location::{PgUrl, SslMode};
-use super::rows::{Columns, FlawRow, PlanRow, CONFIRM_COLS, FLAW_COLS, PLAN_COLS};
+use super::rows::{Columns, FlawRow, PlanRow, ProvenanceRow, CONFIRM_COLS, FLAW_COLS, PLAN_COLS};
 use super::sqlite::{kind_name, with_kind};
 use super::{CacheError, Confirmation, EntryKind, Store, SCHEMA_VERSION};
 
@@ -455,25 +456,9 @@ impl Store for PgStore {
                  ON CONFLICT (signature, domain_fp) DO NOTHING"
                 ),
             )?;
-            let n = c.execute(
-                &s,
-                &[
-                    &r.signature,
-                    &r.domain_fp,
-                    &r.plan,
-                    &r.cost,
-                    &r.source,
-                    &r.review_feedback,
-                    &r.model,
-                    &r.prompt_sha,
-                    &r.approved_by,
-                    &r.approved_at,
-                    &r.operator,
-                    &r.host,
-                    &r.robot,
-                    &r.provider,
-                ],
-            )?;
+            let head: [&(dyn ToSql + Sync); 6] =
+                [&r.signature, &r.domain_fp, &r.plan, &r.cost, &r.source, &r.review_feedback];
+            let n = c.execute(&s, &with_provenance(&head, &r.provenance))?;
             Ok(n == 1)
         })
     }
@@ -489,23 +474,9 @@ impl Store for PgStore {
                  ON CONFLICT (signature, domain_fp) DO NOTHING"
                 ),
             )?;
-            let n = c.execute(
-                &s,
-                &[
-                    &r.signature,
-                    &r.domain_fp,
-                    &r.fixes,
-                    &r.rationale,
-                    &r.model,
-                    &r.prompt_sha,
-                    &r.approved_by,
-                    &r.approved_at,
-                    &r.operator,
-                    &r.host,
-                    &r.robot,
-                    &r.provider,
-                ],
-            )?;
+            let head: [&(dyn ToSql + Sync); 4] =
+                [&r.signature, &r.domain_fp, &r.fixes, &r.rationale];
+            let n = c.execute(&s, &with_provenance(&head, &r.provenance))?;
             Ok(n == 1)
         })
     }
@@ -571,4 +542,23 @@ impl Store for PgStore {
             Ok(usize::try_from(a + b).unwrap_or(usize::MAX))
         })
     }
+}
+
+/// A row's own parameters followed by its eight provenance columns, in `PLAN_COLS` /
+/// `FLAW_COLS` order.
+fn with_provenance<'a>(
+    head: &[&'a (dyn ToSql + Sync)],
+    p: &'a ProvenanceRow,
+) -> Vec<&'a (dyn ToSql + Sync)> {
+    let tail: [&'a (dyn ToSql + Sync); 8] = [
+        &p.model,
+        &p.prompt_sha,
+        &p.approved_by,
+        &p.approved_at,
+        &p.operator,
+        &p.host,
+        &p.robot,
+        &p.provider,
+    ];
+    head.iter().copied().chain(tail).collect()
 }

@@ -26,6 +26,22 @@ pub struct ReviewNote {
     pub weight: Option<i64>,
 }
 
+/// The eight provenance columns both tables end with, in [`PROVENANCE_COLS`] order: which
+/// model and prompt proposed the entry, who approved it and when, and where.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ProvenanceRow {
+    pub model: Option<String>,
+    pub prompt_sha: Option<String>,
+    pub approved_by: String,
+    pub approved_at: String,
+    pub operator: String,
+    pub host: String,
+    /// Empty when no robot id was set.
+    pub robot: String,
+    /// Empty on rows from before provenance.
+    pub provider: String,
+}
+
 /// The columns of a `known_plans` row, as both backends store them.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PlanRow {
@@ -37,14 +53,7 @@ pub struct PlanRow {
     pub source: String,
     /// JSON array of [`ReviewNote`].
     pub review_feedback: String,
-    pub model: Option<String>,
-    pub prompt_sha: Option<String>,
-    pub approved_by: String,
-    pub approved_at: String,
-    pub operator: String,
-    pub host: String,
-    pub robot: String,
-    pub provider: String,
+    pub provenance: ProvenanceRow,
 }
 
 /// The columns of a `known_flaws` row.
@@ -55,22 +64,22 @@ pub struct FlawRow {
     /// JSON [`FixSet`].
     pub fixes: String,
     pub rationale: String,
-    pub model: Option<String>,
-    pub prompt_sha: Option<String>,
-    pub approved_by: String,
-    pub approved_at: String,
-    pub operator: String,
-    pub host: String,
-    pub robot: String,
-    pub provider: String,
+    pub provenance: ProvenanceRow,
 }
 
+/// The [`ProvenanceRow`] columns, in its order (the last eight of both tables).
+macro_rules! provenance_cols {
+    () => {
+        "model, prompt_sha, approved_by, approved_at, operator, host, robot, provider"
+    };
+}
+/// The [`ProvenanceRow`] columns, in its order.
+pub const PROVENANCE_COLS: &str = provenance_cols!();
 /// The `known_plans` columns in [`PlanRow`] order.
-pub const PLAN_COLS: &str = "signature, domain_fp, plan, cost, source, review_feedback, model, \
-     prompt_sha, approved_by, approved_at, operator, host, robot, provider";
+pub const PLAN_COLS: &str =
+    concat!("signature, domain_fp, plan, cost, source, review_feedback, ", provenance_cols!());
 /// The `known_flaws` columns in [`FlawRow`] order.
-pub const FLAW_COLS: &str = "signature, domain_fp, fixes, rationale, model, prompt_sha, \
-     approved_by, approved_at, operator, host, robot, provider";
+pub const FLAW_COLS: &str = concat!("signature, domain_fp, fixes, rationale, ", provenance_cols!());
 /// The `confirmations` columns in [`Confirmation`](super::Confirmation) order.
 pub const CONFIRM_COLS: &str =
     "kind, signature, domain_fp, operator, host, robot, approved_by, approved_at, provider, model, same";
@@ -84,6 +93,52 @@ pub trait Columns {
     fn int(&self, i: usize) -> Result<i64, Self::Error>;
 }
 
+impl ProvenanceRow {
+    /// The provenance columns of a result row, starting at column `first`.
+    pub fn read<C: Columns>(r: &C, first: usize) -> Result<ProvenanceRow, C::Error> {
+        Ok(ProvenanceRow {
+            model: r.maybe_text(first)?,
+            prompt_sha: r.maybe_text(first + 1)?,
+            approved_by: r.text(first + 2)?,
+            approved_at: r.text(first + 3)?,
+            operator: r.text(first + 4)?,
+            host: r.text(first + 5)?,
+            robot: r.text(first + 6)?,
+            provider: r.text(first + 7)?,
+        })
+    }
+
+    /// The columns that store an entry's model, prompt, approval and provenance.
+    pub fn encode(
+        model: &Option<String>,
+        prompt_sha: &Option<String>,
+        approved_by: &str,
+        approved_at: &str,
+        p: &Provenance,
+    ) -> ProvenanceRow {
+        ProvenanceRow {
+            model: model.clone(),
+            prompt_sha: prompt_sha.clone(),
+            approved_by: approved_by.to_string(),
+            approved_at: approved_at.to_string(),
+            operator: p.operator.clone(),
+            host: p.host.clone(),
+            robot: p.robot.clone().unwrap_or_default(),
+            provider: p.provider.clone().unwrap_or_default(),
+        }
+    }
+
+    /// Who, where and with which provider (an empty robot or provider column is none).
+    pub fn provenance(&self) -> Provenance {
+        Provenance {
+            operator: self.operator.clone(),
+            host: self.host.clone(),
+            robot: opt(self.robot.clone()),
+            provider: opt(self.provider.clone()),
+        }
+    }
+}
+
 impl PlanRow {
     /// The row of a `SELECT {PLAN_COLS}` result.
     pub fn read<C: Columns>(r: &C) -> Result<PlanRow, C::Error> {
@@ -94,14 +149,7 @@ impl PlanRow {
             cost: r.int(3)?,
             source: r.text(4)?,
             review_feedback: r.text(5)?,
-            model: r.maybe_text(6)?,
-            prompt_sha: r.maybe_text(7)?,
-            approved_by: r.text(8)?,
-            approved_at: r.text(9)?,
-            operator: r.text(10)?,
-            host: r.text(11)?,
-            robot: r.text(12)?,
-            provider: r.text(13)?,
+            provenance: ProvenanceRow::read(r, 6)?,
         })
     }
 }
@@ -114,14 +162,7 @@ impl FlawRow {
             domain_fp: r.text(1)?,
             fixes: r.text(2)?,
             rationale: r.text(3)?,
-            model: r.maybe_text(4)?,
-            prompt_sha: r.maybe_text(5)?,
-            approved_by: r.text(6)?,
-            approved_at: r.text(7)?,
-            operator: r.text(8)?,
-            host: r.text(9)?,
-            robot: r.text(10)?,
-            provider: r.text(11)?,
+            provenance: ProvenanceRow::read(r, 4)?,
         })
     }
 }
@@ -152,14 +193,13 @@ impl PlanRow {
             cost: p.cost,
             source: p.source.as_str().to_string(),
             review_feedback: to_json(&p.signature, "review_feedback", &p.review_feedback)?,
-            model: p.model.clone(),
-            prompt_sha: p.prompt_sha.clone(),
-            approved_by: p.approved_by.clone(),
-            approved_at: p.approved_at.clone(),
-            operator: p.provenance.operator.clone(),
-            host: p.provenance.host.clone(),
-            robot: p.provenance.robot.clone().unwrap_or_default(),
-            provider: p.provenance.provider.clone().unwrap_or_default(),
+            provenance: ProvenanceRow::encode(
+                &p.model,
+                &p.prompt_sha,
+                &p.approved_by,
+                &p.approved_at,
+                &p.provenance,
+            ),
         })
     }
 
@@ -183,16 +223,11 @@ impl PlanRow {
             cost: self.cost,
             source,
             review_feedback,
-            model: self.model,
-            prompt_sha: self.prompt_sha,
-            approved_by: self.approved_by,
-            approved_at: self.approved_at,
-            provenance: Provenance {
-                operator: self.operator,
-                host: self.host,
-                robot: opt(self.robot),
-                provider: opt(self.provider),
-            },
+            provenance: self.provenance.provenance(),
+            model: self.provenance.model,
+            prompt_sha: self.provenance.prompt_sha,
+            approved_by: self.provenance.approved_by,
+            approved_at: self.provenance.approved_at,
         })
     }
 }
@@ -205,14 +240,13 @@ impl FlawRow {
             domain_fp: f.domain_fp.clone(),
             fixes: to_json(&f.signature, "fixes", &f.fixes)?,
             rationale: f.rationale.clone(),
-            model: f.model.clone(),
-            prompt_sha: f.prompt_sha.clone(),
-            approved_by: f.approved_by.clone(),
-            approved_at: f.approved_at.clone(),
-            operator: f.provenance.operator.clone(),
-            host: f.provenance.host.clone(),
-            robot: f.provenance.robot.clone().unwrap_or_default(),
-            provider: f.provenance.provider.clone().unwrap_or_default(),
+            provenance: ProvenanceRow::encode(
+                &f.model,
+                &f.prompt_sha,
+                &f.approved_by,
+                &f.approved_at,
+                &f.provenance,
+            ),
         })
     }
 
@@ -228,16 +262,11 @@ impl FlawRow {
             domain_fp: self.domain_fp,
             fixes,
             rationale: self.rationale,
-            model: self.model,
-            prompt_sha: self.prompt_sha,
-            approved_by: self.approved_by,
-            approved_at: self.approved_at,
-            provenance: Provenance {
-                operator: self.operator,
-                host: self.host,
-                robot: opt(self.robot),
-                provider: opt(self.provider),
-            },
+            provenance: self.provenance.provenance(),
+            model: self.provenance.model,
+            prompt_sha: self.provenance.prompt_sha,
+            approved_by: self.provenance.approved_by,
+            approved_at: self.provenance.approved_at,
         })
     }
 }

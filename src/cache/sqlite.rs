@@ -10,7 +10,7 @@ use std::time::Duration;
 use rusqlite::{params, Connection, OpenFlags};
 use rusqlite_migration::{Migrations, M};
 
-use super::rows::{Columns, FlawRow, PlanRow, CONFIRM_COLS, FLAW_COLS, PLAN_COLS};
+use super::rows::{Columns, FlawRow, PlanRow, ProvenanceRow, CONFIRM_COLS, FLAW_COLS, PLAN_COLS};
 use super::{CacheError, Confirmation, EntryKind, Store, SCHEMA_VERSION};
 
 /// The migrations, in order; the schema version is their count.
@@ -326,22 +326,10 @@ impl Store for SqliteStore {
                  ON CONFLICT (signature, domain_fp) DO NOTHING"
             ))
             .map_err(self.write_err("writing a plan"))?
-            .execute(params![
-                r.signature,
-                r.domain_fp,
-                r.plan,
-                r.cost,
-                r.source,
-                r.review_feedback,
-                r.model,
-                r.prompt_sha,
-                r.approved_by,
-                r.approved_at,
-                r.operator,
-                r.host,
-                r.robot,
-                r.provider
-            ])
+            .execute(with_provenance(
+                &[&r.signature, &r.domain_fp, &r.plan, &r.cost, &r.source, &r.review_feedback],
+                &r.provenance,
+            ))
             .map_err(self.write_err("writing a plan"))?;
         Ok(n == 1)
     }
@@ -355,20 +343,10 @@ impl Store for SqliteStore {
                  ON CONFLICT (signature, domain_fp) DO NOTHING"
             ))
             .map_err(self.write_err("writing a flaw"))?
-            .execute(params![
-                r.signature,
-                r.domain_fp,
-                r.fixes,
-                r.rationale,
-                r.model,
-                r.prompt_sha,
-                r.approved_by,
-                r.approved_at,
-                r.operator,
-                r.host,
-                r.robot,
-                r.provider
-            ])
+            .execute(with_provenance(
+                &[&r.signature, &r.domain_fp, &r.fixes, &r.rationale],
+                &r.provenance,
+            ))
             .map_err(self.write_err("writing a flaw"))?;
         Ok(n == 1)
     }
@@ -523,6 +501,25 @@ impl Columns for rusqlite::Row<'_> {
     fn int(&self, i: usize) -> rusqlite::Result<i64> {
         self.get(i)
     }
+}
+
+/// A row's own parameters followed by its eight provenance columns, in `PLAN_COLS` /
+/// `FLAW_COLS` order.
+fn with_provenance<'a>(
+    head: &[&'a dyn rusqlite::ToSql],
+    p: &'a ProvenanceRow,
+) -> rusqlite::ParamsFromIter<Vec<&'a dyn rusqlite::ToSql>> {
+    let tail: [&'a dyn rusqlite::ToSql; 8] = [
+        &p.model,
+        &p.prompt_sha,
+        &p.approved_by,
+        &p.approved_at,
+        &p.operator,
+        &p.host,
+        &p.robot,
+        &p.provider,
+    ];
+    rusqlite::params_from_iter(head.iter().copied().chain(tail).collect::<Vec<_>>())
 }
 
 #[cfg(test)]

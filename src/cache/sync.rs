@@ -206,13 +206,13 @@ macro_rules! approved {
                     kind: Self::KIND,
                     signature: &self.signature,
                     domain_fp: &self.domain_fp,
-                    approved_by: &self.approved_by,
-                    approved_at: &self.approved_at,
-                    operator: &self.operator,
-                    host: &self.host,
-                    robot: &self.robot,
-                    provider: &self.provider,
-                    model: &self.model,
+                    approved_by: &self.provenance.approved_by,
+                    approved_at: &self.provenance.approved_at,
+                    operator: &self.provenance.operator,
+                    host: &self.provenance.host,
+                    robot: &self.provenance.robot,
+                    provider: &self.provenance.provider,
+                    model: &self.provenance.model,
                 }
             }
         }
