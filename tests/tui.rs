@@ -6,12 +6,8 @@ use std::ffi::OsStr;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use cogent::cache::EntryKind;
 use cogent::hybrid::{Branch, Decision, Event, Feedback, PatchProposal};
-use cogent::llm::Mode;
-use cogent::pddl::patch::{Fix, FixSet, ParamSpec};
 use cogent::pddl::Plan;
-use cogent::planner::Status;
 use cogent::tui::model::*;
 use cogent::tui::msg::{JointSample, Msg, Reply, SimSample, SimUpdate};
 use cogent::tui::update::{update, Command};
@@ -46,82 +42,157 @@ fn code(c: KeyCode) -> Msg {
     Msg::Key(KeyEvent::new(c, KeyModifiers::NONE))
 }
 
-fn s(v: &[&str]) -> Vec<String> {
-    v.iter().map(|x| x.to_string()).collect()
+/// A real run of the hybrid loop with the offline provider on a bundled task (no cache): the
+/// events it reported, with the clock taken out (every duration reads 0 ms) so the screens are
+/// the same on every machine; the approvals it asked for, each with the number of events
+/// reported before it; and its outcome.
+struct Recorded {
+    domain: &'static str,
+    events: Vec<Event>,
+    asked: Vec<(usize, ApprovalItem)>,
+    outcome: cogent::hybrid::Outcome,
 }
 
-fn plan(v: &[&str]) -> Plan {
-    Plan::from_lines(v).expect("a plan")
+/// Answers every approval with `decision` and records what was asked, and when.
+struct Recorder {
+    decision: Decision,
+    events: std::sync::Arc<std::sync::Mutex<Vec<Event>>>,
+    asked: std::sync::Arc<std::sync::Mutex<Vec<(usize, ApprovalItem)>>>,
+}
+
+impl Recorder {
+    fn ask(&mut self, item: ApprovalItem) -> Decision {
+        let n = self.events.lock().map(|e| e.len()).unwrap_or(0);
+        if let Ok(mut a) = self.asked.lock() {
+            a.push((n, item));
+        }
+        self.decision.clone()
+    }
+}
+
+impl cogent::hybrid::Approver for Recorder {
+    fn feedback(&mut self, feedback: &Feedback, original: &Plan, fixed: &Plan) -> Decision {
+        self.ask(ApprovalItem::Feedback {
+            feedback: feedback.clone(),
+            original: original.clone(),
+            fixed: fixed.clone(),
+        })
+    }
+    fn patch(&mut self, patch: &PatchProposal) -> Decision {
+        self.ask(ApprovalItem::Patch { patch: patch.clone() })
+    }
+    fn plan(&mut self, plan: &Plan, branch: Branch) -> Decision {
+        self.ask(ApprovalItem::Plan { plan: plan.clone(), branch })
+    }
+    fn who(&self) -> String {
+        "operator:tui".into()
+    }
+}
+
+/// Durations are the clock's, not the program's: zero them.
+fn without_clock(e: &Event) -> Event {
+    let mut e = e.clone();
+    match &mut e {
+        Event::SolverProgress { elapsed_ms, .. } => *elapsed_ms = 0,
+        Event::SolverFinished { ms, .. } | Event::LlmResponse { ms, .. } => *ms = 0,
+        _ => {}
+    }
+    e
+}
+
+/// Runs the loop on `domains/DOMAIN/problem.pddl`, answering every approval with `decision`.
+fn record(domain: &'static str, decision: Decision) -> Recorded {
+    record_in(domain, decision, None)
+}
+
+/// [`record`] with a cache (a solved plan the review accepts is then put to the operator).
+fn record_in(
+    domain: &'static str,
+    decision: Decision,
+    cache: Option<&cogent::cache::Cache>,
+) -> Recorded {
+    let dir = PathBuf::from("domains").join(domain);
+    let (d, p) = cogent::pddl::load_files(&dir.join("domain.pddl"), &dir.join("problem.pddl"))
+        .expect("bundled task");
+    let events = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let asked = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let mut approver = Recorder { decision, events: events.clone(), asked: asked.clone() };
+    let sink_events = events.clone();
+    let mut sink = move |e: &Event| {
+        if let Ok(mut v) = sink_events.lock() {
+            v.push(without_clock(e));
+        }
+    };
+    let provider = cogent::commonsense::Offline::new();
+    let mut ctx = cogent::hybrid::Context {
+        provider: &provider,
+        cache,
+        approver: &mut approver,
+        events: &mut sink,
+        cancel: cogent::search::CancelToken::new(),
+        memory: cogent::hybrid::Memory::default(),
+    };
+    let input = cogent::hybrid::Input { domain: d, problem: p, label: format!("{domain}/problem") };
+    let outcome = cogent::hybrid::get_plan(&input, &cogent::hybrid::Options::default(), &mut ctx)
+        .expect("the loop runs");
+    drop(ctx);
+    let events = events.lock().map(|e| e.clone()).unwrap_or_default();
+    let asked = std::mem::take(&mut *asked.lock().expect("asked"));
+    Recorded { domain, events, asked, outcome }
+}
+
+/// beer/problem: the review flags the fridge left open, the operator accepts the fix.
+fn beer() -> &'static Recorded {
+    static RUN: std::sync::OnceLock<Recorded> = std::sync::OnceLock::new();
+    RUN.get_or_init(|| record("beer", Decision::Accept))
+}
+
+/// microwave-flawed/problem: unsolvable; the gap analysis proposes a repair.
+fn microwave(decision: Decision) -> Recorded {
+    record("microwave-flawed", decision)
+}
+
+/// The first feedback item of the beer run, with the plan it was found on and the fixed plan.
+fn beer_review() -> (Feedback, Plan, Plan) {
+    beer()
+        .asked
+        .iter()
+        .find_map(|(_, item)| match item {
+            ApprovalItem::Feedback { feedback, original, fixed } => {
+                Some((feedback.clone(), original.clone(), fixed.clone()))
+            }
+            _ => None,
+        })
+        .expect("the beer review asks about the fridge")
+}
+
+fn beer_feedback() -> Feedback {
+    beer_review().0
 }
 
 fn beer_plan() -> Plan {
-    plan(&[
-        "(move robot counter fridge)",
-        "(open-fridge robot fridge)",
-        "(pick robot beer fridge)",
-        "(move robot fridge counter)",
-        "(pick robot opener counter)",
-        "(open-beer robot beer opener)",
-    ])
+    beer_review().1
 }
 
 fn beer_fixed() -> Plan {
-    plan(&[
-        "(move robot counter fridge)",
-        "(open-fridge robot fridge)",
-        "(pick robot beer fridge)",
-        "(close-fridge robot fridge)",
-        "(move robot fridge counter)",
-        "(pick robot opener counter)",
-        "(open-beer robot beer opener)",
-    ])
+    beer_review().2
 }
 
+/// The microwave repair the gap analysis proposed.
+fn microwave_patch() -> PatchProposal {
+    let run = microwave(Decision::Reject);
+    run.asked
+        .iter()
+        .find_map(|(_, item)| match item {
+            ApprovalItem::Patch { patch } => Some(patch.clone()),
+            _ => None,
+        })
+        .expect("the flawed microwave gets a patch")
+}
+
+/// The bundled domains, as the picker loads them.
 fn catalogue() -> Vec<DomainEntry> {
-    let beer = SceneDetail {
-        domain_name: "kitchen".into(),
-        problem_name: "beer".into(),
-        objects: s(&[
-            "robot - robot",
-            "fridge - fridge",
-            "counter - location",
-            "beer - bottle",
-            "opener - tool",
-            "a-very-long-object-name-that-has-to-wrap-somewhere - item",
-        ]),
-        init: s(&[
-            "(at robot counter)",
-            "(in beer fridge)",
-            "(at opener counter)",
-            "(fridge-closed fridge)",
-            "(hand-empty robot)",
-        ]),
-        goal: "(and (holding robot beer) (beer-open beer))".into(),
-        signature: "9f2c4e1a77b0d3e5aa01ffee".into(),
-    };
-    vec![
-        DomainEntry {
-            name: "kitchen".into(),
-            domain_path: PathBuf::from("domains/kitchen/domain.pddl"),
-            problems: vec![
-                ProblemEntry {
-                    name: "beer".into(),
-                    path: PathBuf::from("domains/kitchen/beer.pddl"),
-                    detail: Ok(beer),
-                },
-                ProblemEntry {
-                    name: "broken".into(),
-                    path: PathBuf::from("domains/kitchen/broken.pddl"),
-                    detail: Err("line 3: expected `(:objects`, found `(:init`".into()),
-                },
-            ],
-        },
-        DomainEntry {
-            name: "microwave".into(),
-            domain_path: PathBuf::from("domains/microwave/domain.pddl"),
-            problems: vec![],
-        },
-    ]
+    cogent::tui::scenes::load_catalogue(std::path::Path::new("domains")).expect("domains/ reads")
 }
 
 fn fresh() -> Model {
@@ -130,112 +201,117 @@ fn fresh() -> Model {
     m
 }
 
-fn beer_feedback() -> Feedback {
-    Feedback {
-        id: "f1".into(),
-        issue: "The fridge is left open".into(),
-        reason: "An open fridge wastes energy and spoils food; the plan opened it and never closed it, although a plan exists that closes it and still serves the beer.".into(),
-        literal: "(fridge-closed fridge)".into(),
-        weight: Some(10),
+/// Highlights `domain` in the picker, chooses its `problem` and presses `r`.
+fn start(m: &mut Model, domain: &str) {
+    for _ in 0..m.scenes.domains.len() {
+        if m.scenes.domains.get(m.scenes.selected_domain).is_some_and(|d| d.name == domain) {
+            break;
+        }
+        update(m, code(KeyCode::Down));
+    }
+    update(m, code(KeyCode::Right));
+    update(m, code(KeyCode::Enter));
+    let cmds = update(m, key('r'));
+    match cmds.as_slice() {
+        [Command::StartSolve { scene, .. }] => assert_eq!(scene.label, format!("{domain}/problem")),
+        other => panic!("{other:?}"),
     }
 }
 
-fn microwave_patch() -> PatchProposal {
-    PatchProposal {
-        id: "p1".into(),
-        fixes: FixSet::new(vec![Fix::AddAction {
-            name: "turn-on-microwave".into(),
-            parameters: vec![
-                ParamSpec { name: "?r".into(), ty: "robot".into() },
-                ParamSpec { name: "?m".into(), ty: "microwave".into() },
-            ],
-            precondition: "(and (door-closed ?m) (at ?r microwave-area))".into(),
-            effect: "(microwave-on ?m)".into(),
-        }]),
-        rationale: "Nothing achieves (microwave-on ?m), which heat-food requires: add an action that turns the microwave on.".into(),
-        diff: "--- domain.pddl\n+++ domain.pddl (patched)\n@@ -40,6 +40,11 @@\n   (:action close-door\n     :parameters (?r - robot ?m - microwave)\n     :effect (and (door-closed ?m) (not (door-open ?m))))\n+  (:action turn-on-microwave\n+    :parameters (?r - robot ?m - microwave)\n+    :precondition (and (door-closed ?m) (at ?r microwave-area))\n+    :effect (microwave-on ?m))\n-  ; no way to turn it on\n )\n".into(),
-        resolves: true,
-        plan: plan(&["(open-door robot mw)", "(put robot bowl mw)", "(close-door robot mw)", "(turn-on-microwave robot mw)"]),
+/// Feeds the recorded events `from..to` to the model, as the runtime forwards them.
+fn feed(m: &mut Model, run: &Recorded, from: usize, to: usize) {
+    for e in &run.events[from..to] {
+        update(m, Msg::Hybrid(e.clone()));
     }
 }
 
-/// A model that chose kitchen/beer and started a run, fed the loop's first events.
+/// The index just past the first solver run's progress (the search still running).
+fn searching(run: &Recorded) -> usize {
+    let started = run
+        .events
+        .iter()
+        .position(|e| matches!(e, Event::SolverStarted { .. }))
+        .expect("a solver run");
+    started
+        + 1
+        + run.events[started + 1..]
+            .iter()
+            .take_while(|e| matches!(e, Event::SolverProgress { .. }))
+            .count()
+}
+
+/// The run's approval `i` put to the model (as the runtime's approver does); returns where the
+/// answer goes.
+fn ask(m: &mut Model, run: &Recorded, i: usize) -> std::sync::mpsc::Receiver<Decision> {
+    let (reply, rx) = Reply::channel();
+    update(m, Msg::Approval { item: run.asked[i].1.clone(), reply });
+    rx
+}
+
+/// The run's outcome as the runtime hands it to the model.
+fn finish(m: &mut Model, run: &Recorded) {
+    let mut summary = cogent::tui::runtime::summary(run.outcome.clone());
+    summary.sim_unbound = cogent::tui::runtime::sim_unbound(run.domain, &summary.plan);
+    update(m, Msg::SolveFinished(Ok(summary)));
+}
+
+/// The whole run fed to a model that chose its problem: events, each approval answered on
+/// its screen as the run answered it (`a` accepts, `x` rejects), and the outcome.
+fn play(m: &mut Model, run: &Recorded) {
+    start(m, run.domain);
+    let mut at = 0;
+    for (i, (n, _)) in run.asked.iter().enumerate() {
+        feed(m, run, at, *n);
+        let rx = ask(m, run, i);
+        let answer = if run_accepts(run) { 'a' } else { 'x' };
+        run_cmds(update(m, key(answer)));
+        assert!(rx.recv().is_ok(), "answered");
+        at = *n;
+    }
+    feed(m, run, at, run.events.len());
+    finish(m, run);
+}
+
+/// How the recorded run answered its approvals (its approval events say).
+fn run_accepts(run: &Recorded) -> bool {
+    run.events.iter().any(|e| matches!(e, Event::Approval { decision: Decision::Accept, .. }))
+}
+
+/// Goal atoms for `text` on beer/problem, parsed by the offline provider.
+fn parse_beer_goal(text: &str) -> Vec<String> {
+    let (d, p) = cogent::pddl::load_files(
+        std::path::Path::new("domains/beer/domain.pddl"),
+        std::path::Path::new("domains/beer/problem.pddl"),
+    )
+    .expect("bundled");
+    let provider = cogent::commonsense::Offline::new();
+    let mut approver = cogent::hybrid::approve::ApproveNone;
+    let mut sink = |_: &Event| {};
+    let mut ctx = cogent::hybrid::Context {
+        provider: &provider,
+        cache: None,
+        approver: &mut approver,
+        events: &mut sink,
+        cancel: cogent::search::CancelToken::new(),
+        memory: cogent::hybrid::Memory::default(),
+    };
+    cogent::hybrid::goal::parse_goal(&d, &p, text, 3, &mut ctx).expect("parsed").atoms
+}
+
+/// A model that chose beer/problem and started a run, fed the loop's events up to the first
+/// search's progress.
 fn solving() -> Model {
     let mut m = fresh();
-    update(&mut m, code(KeyCode::Right));
-    update(&mut m, code(KeyCode::Enter));
-    let cmds = update(&mut m, key('r'));
-    assert!(matches!(cmds.as_slice(), [Command::StartSolve { .. }]), "{cmds:?}");
-    for e in [
-        Event::Signature { signature: "9f2c4e1a77b0d3e5aa01".into(), domain_fp: "fp1".into() },
-        Event::CacheLookup { table: EntryKind::Plan, hit: false },
-        Event::CacheLookup { table: EntryKind::Flaw, hit: false },
-        Event::SolverStarted { purpose: "initial".into(), search: "astar(hmax)".into() },
-    ] {
-        update(&mut m, Msg::Hybrid(e));
-    }
-    for i in 0..40u64 {
-        update(
-            &mut m,
-            Msg::Hybrid(Event::SolverProgress {
-                expanded: i * 25,
-                generated: i * 90,
-                evaluated: i * 80,
-                best_h: Some(12u64.saturating_sub(i / 4)),
-                f_layer: Some(6 + i / 10),
-                elapsed_ms: i * 5,
-            }),
-        );
-    }
+    start(&mut m, "beer");
+    feed(&mut m, beer(), 0, searching(beer()));
     m
-}
-
-fn finish_initial(m: &mut Model) {
-    update(
-        m,
-        Msg::Hybrid(Event::SolverFinished {
-            status: Status::Solved,
-            cost: Some(6),
-            plan_len: 6,
-            expanded: 975,
-            ms: 200,
-        }),
-    );
-    update(m, Msg::Hybrid(Event::Branch { branch: Branch::ReviewedFixed }));
-    update(
-        m,
-        Msg::Hybrid(Event::LlmRequest {
-            mode: Mode::ReviewCommonsense,
-            prompt_sha: "ab12cd34ef56ab12cd34".into(),
-            prompt: "review".into(),
-        }),
-    );
-    update(
-        m,
-        Msg::Hybrid(Event::LlmResponse {
-            mode: Mode::ReviewCommonsense,
-            model: "offline".into(),
-            text: "{}".into(),
-            ms: 3,
-        }),
-    );
 }
 
 fn review_pending() -> (Model, std::sync::mpsc::Receiver<Decision>) {
     let mut m = solving();
-    finish_initial(&mut m);
-    let (reply, rx) = Reply::channel();
-    update(
-        &mut m,
-        Msg::Approval {
-            item: ApprovalItem::Feedback {
-                feedback: beer_feedback(),
-                original: beer_plan(),
-                fixed: beer_fixed(),
-            },
-            reply,
-        },
-    );
+    let run = beer();
+    feed(&mut m, run, searching(run), run.asked[0].0);
+    let rx = ask(&mut m, run, 0);
     (m, rx)
 }
 
@@ -247,90 +323,70 @@ fn run_cmds(cmds: Vec<Command>) {
     }
 }
 
+/// The beer run to its end, the operator accepting the review's fix on the Review screen.
 fn approved() -> Model {
-    let (mut m, rx) = review_pending();
-    run_cmds(update(&mut m, key('a')));
-    assert_eq!(rx.recv().ok(), Some(Decision::Accept));
-    update(
-        &mut m,
-        Msg::Hybrid(Event::Validation { plan: beer_fixed(), valid: true, detail: String::new() }),
-    );
-    update(
-        &mut m,
-        Msg::Hybrid(Event::CacheWrite {
-            table: EntryKind::Plan,
-            signature: "9f2c4e1a77b0d3e5aa01".into(),
-        }),
-    );
-    update(
-        &mut m,
-        Msg::SolveFinished(Ok(RunSummary {
-            branch: Some(Branch::ReviewedFixed),
-            plan: beer_fixed(),
-            cost: Some(7),
-            validated: true,
-            llm_calls: 2,
-            cache_hit: false,
-            explanation: None,
-            feedback: vec!["f1".into()],
-            fixes: vec![],
-            exchanges: vec![],
-            sim_unbound: None,
-        })),
-    );
+    let mut m = fresh();
+    play(&mut m, beer());
     m
 }
 
+/// The flawed microwave's run up to its patch, pending on the Patch screen.
 fn patch_pending() -> Model {
-    let mut m = solving();
-    update(
-        &mut m,
-        Msg::Hybrid(Event::SolverFinished {
-            status: Status::Unsolvable,
-            cost: None,
-            plan_len: 0,
-            expanded: 31,
-            ms: 2,
-        }),
-    );
-    update(&mut m, Msg::Hybrid(Event::Branch { branch: Branch::Repaired }));
-    let (reply, _rx) = Reply::channel();
-    update(&mut m, Msg::Approval { item: ApprovalItem::Patch { patch: microwave_patch() }, reply });
+    let run = microwave(Decision::Reject);
+    let mut m = fresh();
+    start(&mut m, "microwave-flawed");
+    let i = run
+        .asked
+        .iter()
+        .position(|(_, item)| matches!(item, ApprovalItem::Patch { .. }))
+        .expect("a patch");
+    feed(&mut m, &run, 0, run.asked[i].0);
+    let _rx = ask(&mut m, &run, i);
     m
 }
 
+/// The cache after the beer run (fixed plan approved) and the flawed microwave's (repair
+/// approved), as the browser lists it. Approval times and who approved where are set to fixed
+/// values (they are the clock's and the machine's).
 fn cache_rows() -> Vec<CacheRow> {
-    vec![
-        CacheRow {
-            table: "known_plans".into(),
-            signature: "9f2c4e1a77b0d3e5aa01ffee".into(),
-            domain_fp: "3b9d0c".into(),
-            source: "fixed plan from offline (symbolic-1)".into(),
-            model: "offline".into(),
-            approved_by: "operator:tui".into(),
-            approved_at: "2026-12-13T06:40:00Z".into(),
-            proposed_by: "offline (symbolic-1)".into(),
-            age: "5 min ago".into(),
-            summary: "7 steps, fixed plan from offline (symbolic-1)".into(),
-            detail: beer_fixed().lines(),
-        },
-        CacheRow {
-            table: "known_flaws".into(),
-            signature: "51aa0e9c3d2b7f10c0de".into(),
-            domain_fp: "77ac01".into(),
-            source: "domain repair from offline (symbolic-1)".into(),
-            model: "offline".into(),
-            approved_by: "operator:tui".into(),
-            approved_at: "2026-12-13T06:45:00Z".into(),
-            proposed_by: "offline (symbolic-1)".into(),
-            age: "2 d ago".into(),
-            summary: "1 fix from offline (symbolic-1)".into(),
-            detail: s(&[
-                "rationale: nothing achieves (microwave-on ?m)",
-                "{\"kind\":\"add-action\",\"name\":\"turn-on-microwave\"}",
-            ]),
-        },
-    ]
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cache = cogent::cache::Cache::open(dir.path().join("cache.sqlite")).expect("cache");
+    for domain in ["beer", "microwave-flawed"] {
+        let dir = PathBuf::from("domains").join(domain);
+        let (d, p) = cogent::pddl::load_files(&dir.join("domain.pddl"), &dir.join("problem.pddl"))
+            .expect("bundled task");
+        let provider = cogent::commonsense::Offline::new();
+        let mut approver = cogent::hybrid::approve::ApproveAll;
+        let mut sink = |_: &Event| {};
+        let mut ctx = cogent::hybrid::Context {
+            provider: &provider,
+            cache: Some(&cache),
+            approver: &mut approver,
+            events: &mut sink,
+            cancel: cogent::search::CancelToken::new(),
+            memory: cogent::hybrid::Memory::default(),
+        };
+        let input =
+            cogent::hybrid::Input { domain: d, problem: p, label: format!("{domain}/problem") };
+        let out = cogent::hybrid::get_plan(&input, &cogent::hybrid::Options::default(), &mut ctx)
+            .expect("the loop runs");
+        assert!(out.cached, "{domain}: {:?}", out.branch);
+    }
+    let mut export = cache.export().expect("export");
+    for p in &mut export.plans {
+        p.approved_at = "2026-12-13T06:40:00Z".into();
+        p.provenance.operator = "alice".into();
+        p.provenance.host = "kitchen-lab".into();
+    }
+    for f in &mut export.flaws {
+        f.approved_at = "2026-12-11T06:45:00Z".into();
+        f.provenance.operator = "alice".into();
+        f.provenance.host = "kitchen-lab".into();
+    }
+    let now = chrono::DateTime::parse_from_rfc3339("2026-12-13T06:45:00Z")
+        .expect("time")
+        .with_timezone(&chrono::Utc);
+    cogent::tui::runtime::cache_rows(&export, now)
 }
 
 #[test]
@@ -345,7 +401,14 @@ fn scenes_picker() {
     snap("scenes_domains_80x24", &m, 80, 24);
     update(&mut m, code(KeyCode::Right));
     snap("scenes_beer_120x40", &m, 120, 40);
-    update(&mut m, code(KeyCode::Down));
+    // `cogent tui domains/beer/domain.pddl tests/tui/beer-unknown-object.pddl`.
+    let mut m = Model::new(PathBuf::from("domains"), "offline");
+    let broken = cogent::tui::scenes::single_scene(
+        std::path::Path::new("domains/beer/domain.pddl"),
+        std::path::Path::new("tests/tui/beer-unknown-object.pddl"),
+    );
+    update(&mut m, Msg::Scenes(Ok(vec![broken])));
+    update(&mut m, code(KeyCode::Right));
     snap("scenes_unreadable_problem_80x24", &m, 80, 24);
 }
 
@@ -356,20 +419,16 @@ fn goal_entry_and_parse() {
     update(&mut m, code(KeyCode::Enter));
     assert_eq!(m.screen, Screen::Goal);
     snap("goal_default_80x24", &m, 80, 24);
-    for c in "bring me an open beer".chars() {
+    for c in "open the beer bottle".chars() {
         update(&mut m, key(c));
     }
     snap("goal_typing_80x24", &m, 80, 24);
     let cmds = update(&mut m, code(KeyCode::Enter));
     let Some(Command::ParseGoal { text, .. }) = cmds.first() else { panic!("{cmds:?}") };
-    assert_eq!(text, "bring me an open beer");
-    update(
-        &mut m,
-        Msg::GoalParsed {
-            text: text.clone(),
-            result: Ok(s(&["(holding robot beer)", "(beer-open beer)"])),
-        },
-    );
+    assert_eq!(text, "open the beer bottle");
+    let atoms = parse_beer_goal(text);
+    assert!(atoms.contains(&"(bottle-open beer-bottle)".to_string()), "{atoms:?}");
+    update(&mut m, Msg::GoalParsed { text: text.clone(), result: Ok(atoms) });
     update(&mut m, code(KeyCode::Enter));
     assert!(matches!(m.goal.confirmed, Some(GoalChoice::Atoms { .. })));
     snap("goal_confirmed_80x24", &m, 80, 24);
@@ -379,7 +438,12 @@ fn goal_entry_and_parse() {
 fn solving_progress() {
     let m = solving();
     assert_eq!(m.run.status, RunStatus::Solving);
-    assert_eq!(m.run.history.len(), 40);
+    let progress = beer().events[..searching(beer())]
+        .iter()
+        .filter(|e| matches!(e, Event::SolverProgress { .. }))
+        .count();
+    assert!(progress > 0, "the search reported its progress");
+    assert_eq!(m.run.history.len(), progress);
     snap("solve_running_80x24", &m, 80, 24);
     snap("solve_running_120x40", &m, 120, 40);
 }
@@ -400,11 +464,11 @@ fn review_pane() {
     assert_eq!(m.screen, Screen::Review);
     snap("review_pending_80x24", &m, 80, 24);
     snap("review_pending_120x40", &m, 120, 40);
+    // The operator states the fix the other way round: the fridge not open.
+    let f = beer_feedback();
     update(&mut m, key('e'));
-    for _ in 0.."fridge)".len() {
-        update(&mut m, code(KeyCode::Backspace));
-    }
-    for c in "fridge1)".chars() {
+    update(&mut m, ctrl_key('u'));
+    for c in "(not (fridge-open))".chars() {
         update(&mut m, key(c));
     }
     snap("review_editing_80x24", &m, 80, 24);
@@ -412,7 +476,7 @@ fn review_pane() {
     let Some(Command::Reply { decision, .. }) = cmds.first() else { panic!("{cmds:?}") };
     assert_eq!(
         decision,
-        &Decision::Edit { literal: "(fridge-closed fridge1)".into(), weight: Some(10) }
+        &Decision::Edit { literal: "(not (fridge-open))".into(), weight: f.weight }
     );
 }
 
@@ -427,15 +491,19 @@ fn approved_plan() {
 
 #[test]
 fn plan_pending_approval() {
-    let mut m = solving();
-    let (reply, _rx) = Reply::channel();
-    update(
-        &mut m,
-        Msg::Approval {
-            item: ApprovalItem::Plan { plan: beer_fixed(), branch: Branch::ReviewedOk },
-            reply,
-        },
-    );
+    // The cube tabletop's plan has nothing to fix; with a cache, caching it is put first.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cache = cogent::cache::Cache::open(dir.path().join("cache.sqlite")).expect("cache");
+    let run = record_in("cube-tabletop", Decision::Reject, Some(&cache));
+    let i = run
+        .asked
+        .iter()
+        .position(|(_, item)| matches!(item, ApprovalItem::Plan { branch: Branch::ReviewedOk, .. }))
+        .expect("the plan is put to the operator");
+    let mut m = fresh();
+    start(&mut m, "cube-tabletop");
+    feed(&mut m, &run, 0, run.asked[i].0);
+    let _rx = ask(&mut m, &run, i);
     assert_eq!(m.screen, Screen::Plan);
     snap("plan_pending_80x24", &m, 80, 24);
 }
@@ -463,21 +531,31 @@ fn diff_is_coloured() {
             })
         })
     };
-    let (x, y) = find("+  (:action turn-on-microwave").expect("added line on screen");
+    // The real repair only adds lines: an added action under one hunk header.
+    let diff = microwave_patch().diff;
+    let added = diff.lines().find(|l| l.starts_with("+ ")).expect("an added line");
+    let hunk = diff.lines().find(|l| l.starts_with("@@")).expect("a hunk header");
+    let (x, y) = find(added).expect("added line on screen");
     assert_eq!(buf[(x, y)].fg, Color::Green, "added lines are green");
-    let (x, y) = find("-  ; no way").expect("removed line on screen");
-    assert_eq!(buf[(x, y)].fg, Color::Red, "removed lines are red");
-    let (x, y) = find("@@ -40,6").expect("hunk header on screen");
+    let (x, y) = find(hunk).expect("hunk header on screen");
     assert_eq!(buf[(x, y)].fg, Color::Cyan, "hunk headers are cyan");
+    // Removed lines (a repair that changes an effect has them) are red.
+    use cogent::tui::view::patch::diff_style;
+    assert_eq!(diff_style("-      (microwave-on ?m)))").fg, Some(Color::Red));
+    assert_eq!(diff_style("--- a/domain.pddl").fg, None, "file headers are bold, not red");
 }
 
 #[test]
 fn error_state() {
+    // The problem file was changed after the picker read it: the run cannot load it.
+    let error = cogent::pddl::load_files(
+        std::path::Path::new("domains/beer/domain.pddl"),
+        std::path::Path::new("tests/tui/beer-unknown-object.pddl"),
+    )
+    .expect_err("unreadable")
+    .to_string();
     let mut m = solving();
-    update(
-        &mut m,
-        Msg::SolveFinished(Err("problem.pddl:7:3: unknown object `fridge2` in (:init)".into())),
-    );
+    update(&mut m, Msg::SolveFinished(Err(error)));
     update(&mut m, key('4'));
     snap("plan_error_80x24", &m, 80, 24);
     update(&mut m, key('3'));
@@ -495,21 +573,13 @@ fn microwave_explanation() -> serde_json::Value {
 
 #[test]
 fn unsolvable_with_explanation() {
-    let mut m = solving();
-    update(
-        &mut m,
-        Msg::SolveFinished(Ok(RunSummary {
-            branch: Some(Branch::Unsolvable),
-            plan: Plan::default(),
-            cost: None,
-            validated: false,
-            llm_calls: 1,
-            cache_hit: false,
-            // The planner's real explanation of the bundled flawed microwave.
-            explanation: Some(microwave_explanation()),
-            ..Default::default()
-        })),
-    );
+    // The flawed microwave, its repair rejected: the loop ends unsolvable with the planner's
+    // explanation.
+    let run = microwave(Decision::Reject);
+    assert_eq!(run.outcome.branch, Branch::Unsolvable);
+    assert_eq!(run.outcome.explanation, Some(microwave_explanation()));
+    let mut m = fresh();
+    play(&mut m, &run);
     snap("plan_unsolvable_80x24", &m, 80, 24);
 }
 
@@ -525,12 +595,24 @@ fn cache_browser() {
     update(&mut m, Msg::Cache(Ok(cache_rows())));
     snap("cache_browser_80x24", &m, 80, 24);
     // The entry is named by its scene and goal, its age and who proposed it.
+    let rows = cache_rows();
+    let at = |table: &str, summary: &str| {
+        rows.iter()
+            .position(|r| r.table == table && r.summary.contains(summary))
+            .unwrap_or_else(|| panic!("no {table} row {summary}: {rows:?}"))
+    };
+    let (beer_row, flaw_row) = (at("known_plans", "8 steps"), at("known_flaws", "fix"));
+    for _ in 0..beer_row {
+        update(&mut m, code(KeyCode::Down));
+    }
     let t = render(&m, 120, 40).backend().to_string();
-    assert!(t.contains("kitchen/beer"), "{t}");
-    assert!(t.contains("(and (holding robot beer) (beer-open beer))"), "{t}");
+    assert!(t.contains("beer/problem"), "{t}");
+    assert!(t.contains("goal        (and (bottle-open beer-bottle) (item-at beer-bottle"), "{t}");
     assert!(t.contains("5 min ago"), "{t}");
     assert!(t.contains("proposed by offline (symbolic-1)"), "{t}");
-    update(&mut m, code(KeyCode::Down));
+    for _ in beer_row..flaw_row {
+        update(&mut m, code(KeyCode::Down));
+    }
     update(&mut m, code(KeyCode::Enter));
     snap("cache_inspect_flaw_120x40", &m, 120, 40);
     assert!(update(&mut m, key('d')).is_empty());
@@ -539,57 +621,69 @@ fn cache_browser() {
     let Some(Command::DeleteCacheEntry { table, signature }) = cmds.first() else {
         panic!("{cmds:?}")
     };
-    assert_eq!((table.as_str(), signature.as_str()), ("known_flaws", "51aa0e9c3d2b7f10c0de"));
+    let (_, flawed) = cogent::pddl::load_files(
+        std::path::Path::new("domains/microwave-flawed/domain.pddl"),
+        std::path::Path::new("domains/microwave-flawed/problem.pddl"),
+    )
+    .expect("bundled");
+    let sig = cogent::hybrid::signature::problem_signature(&flawed);
+    assert_eq!((table.as_str(), signature.as_str()), ("known_flaws", sig.as_str()));
     // Any other key keeps the entry.
     update(&mut m, key('d'));
     assert!(update(&mut m, key('n')).is_empty());
     assert_eq!(m.cache.confirm_delete, None);
 }
 
-fn sim_sample(t: f64) -> SimSample {
-    let names = [
-        "panda_joint1",
-        "panda_joint2",
-        "panda_joint3",
-        "panda_joint4",
-        "panda_joint5",
-        "panda_joint6",
-        "panda_joint7",
-    ];
-    let limits = [
-        (-2.8973, 2.8973),
-        (-1.7628, 1.7628),
-        (-2.8973, 2.8973),
-        (-3.0718, -0.0698),
-        (-2.8973, 2.8973),
-        (-0.0175, 3.7525),
-        (-2.8973, 2.8973),
-    ];
-    let joints = names
-        .iter()
-        .zip(limits)
-        .enumerate()
-        .map(|(i, (n, (lo, hi)))| JointSample {
-            name: n.to_string(),
-            position: lo + (hi - lo) * (0.1 + 0.12 * i as f64 + 0.001 * t),
-            min: lo,
-            max: hi,
-            velocity: 0.2 * ((i as f64 + t) * 0.7).sin(),
+/// The MCAP file the runtime names for a run (`cogent-STAMP.mcap` in the temp folder), at a
+/// fixed stamp.
+fn mcap_path() -> String {
+    std::env::temp_dir().join("cogent-20261216T120000Z.mcap").display().to_string()
+}
+
+/// The kitchen world of the beer domain's binding, at its start.
+fn beer_world() -> cogent::sim::SimWorld {
+    let binding = cogent::sim::Binding::for_domain("beer").expect("bindings").expect("beer bound");
+    binding.world(None).expect("the kitchen world")
+}
+
+/// A joint sample as the runtime makes it while `plan`'s step `step` runs: the real Panda's
+/// joints and limits (named without the `panda_` prefix, the fingers summed into the
+/// gripper), from the world's start pose moving a little with `t`.
+fn sim_sample(world: &mut cogent::sim::SimWorld, plan: &Plan, step: usize, t: f64) -> SimSample {
+    let st = world.robot.joint_state(&mut world.physics, false);
+    let mut joints = Vec::new();
+    let mut fingers = Vec::new();
+    for (i, j) in world.robot.joints.iter().enumerate() {
+        let q = st.position.get(i).copied().unwrap_or(0.0);
+        let swing = 0.02 * ((i as f64 + t) * 0.7).sin();
+        let s = JointSample {
+            name: j.name.trim_start_matches("panda_").to_string(),
+            position: (q + swing).clamp(j.lower, j.upper),
+            min: j.lower,
+            max: j.upper,
+            velocity: 0.2 * ((i as f64 + t) * 0.7).cos(),
             effort: 1.0,
-        })
-        .collect();
+        };
+        if j.name.contains("finger") {
+            fingers.push(s);
+        } else {
+            joints.push(s);
+        }
+    }
+    assert!(!fingers.is_empty(), "the Panda has fingers");
+    let gripper = JointSample {
+        name: "gripper".into(),
+        position: fingers.iter().map(|f| f.position).sum(),
+        min: fingers.iter().map(|f| f.min).sum(),
+        max: fingers.iter().map(|f| f.max).sum(),
+        velocity: 0.0,
+        effort: 0.0,
+    };
     SimSample {
         joints,
-        gripper: Some(JointSample {
-            name: "gripper".into(),
-            position: 0.031,
-            min: 0.0,
-            max: 0.08,
-            velocity: 0.01,
-            effort: 0.0,
-        }),
-        step: Some(3),
-        action: Some("(close-fridge robot fridge)".into()),
+        gripper: Some(gripper),
+        step: Some(step),
+        action: plan.get(step).map(|s| s.to_string()),
         progress: 0.42,
         sim_time: 12.5 + t * 0.01,
         real_time_factor: Some(0.98),
@@ -598,12 +692,18 @@ fn sim_sample(t: f64) -> SimSample {
 
 #[test]
 fn sim_running() {
+    // The reviewed beer plan (8 steps) in the kitchen, at its fourth step.
     let mut m = approved();
+    let plan = beer_fixed();
+    assert_eq!(plan.len(), 8);
     let cmds = update(&mut m, key('s'));
-    assert!(matches!(cmds.as_slice(), [Command::StartSim { plan }] if plan.len() == 7));
-    update(&mut m, Msg::Sim(SimUpdate::Started { mcap_path: Some("runs/beer-0001.mcap".into()) }));
+    assert!(matches!(cmds.as_slice(), [Command::StartSim { plan: p }] if *p == plan));
+    let mut world = beer_world();
+    update(&mut m, Msg::Sim(SimUpdate::Started { mcap_path: Some(mcap_path()) }));
+    let layout = cogent::tui::topdown::TopDown::of_world(&world);
+    update(&mut m, Msg::Sim(SimUpdate::Layout(layout)));
     for t in 0..30 {
-        update(&mut m, Msg::Sim(SimUpdate::Sample(sim_sample(t as f64))));
+        update(&mut m, Msg::Sim(SimUpdate::Sample(sim_sample(&mut world, &plan, 3, t as f64))));
     }
     update(&mut m, key('8'));
     snap("sim_running_80x24", &m, 80, 24);
@@ -1196,7 +1296,7 @@ fn r_on_another_scene_uses_its_own_goal() {
         &mut m,
         Msg::GoalParsed {
             text: "open the beer".into(),
-            result: Ok(vec!["(beer-open beer)".into()]),
+            result: Ok(parse_beer_goal("open the beer")),
         },
     );
     update(&mut m, code(KeyCode::Enter));
@@ -1205,11 +1305,11 @@ fn r_on_another_scene_uses_its_own_goal() {
     update(&mut m, code(KeyCode::Down));
     let t = render(&m, 120, 40).backend().to_string();
     let status = t.lines().last().unwrap_or_default().to_string();
-    assert!(status.contains("kitchen/broken"), "{status}");
+    assert!(status.contains("beer/problem-fridge-closed"), "{status}");
     let cmds = update(&mut m, key('r'));
     match cmds.as_slice() {
         [Command::StartSolve { scene, goal }] => {
-            assert_eq!(scene.label, "kitchen/broken");
+            assert_eq!(scene.label, "beer/problem-fridge-closed");
             assert_eq!(goal, &GoalChoice::ProblemGoal);
         }
         other => panic!("{other:?}"),
@@ -1300,14 +1400,13 @@ fn wording_and_goals_that_already_hold() {
     let mut m = fresh();
     update(&mut m, code(KeyCode::Right));
     update(&mut m, code(KeyCode::Enter));
-    typed(&mut m, "beer in the fridge");
+    typed(&mut m, "the beer in the fridge");
     update(&mut m, code(KeyCode::Enter));
-    let text = "beer in the fridge".to_string();
-    update(
-        &mut m,
-        Msg::GoalParsed { text: text.clone(), result: Ok(vec!["(in beer fridge)".into()]) },
-    );
-    update(&mut m, Msg::GoalAlreadyHolds { text, atoms: vec!["(in beer fridge)".into()] });
+    let text = "the beer in the fridge".to_string();
+    let atoms = parse_beer_goal(&text);
+    assert_eq!(atoms, vec!["(in-fridge beer-bottle)".to_string()], "it holds at the start");
+    update(&mut m, Msg::GoalParsed { text: text.clone(), result: Ok(atoms.clone()) });
+    update(&mut m, Msg::GoalAlreadyHolds { text, atoms });
     let t = render(&m, 120, 40).backend().to_string();
     assert!(t.contains("Parsed into 1 goal atom:"), "{t}");
     assert!(t.contains("already holds in the initial state"), "{t}");
@@ -1802,25 +1901,37 @@ fn camera_new_arrangement_matches_the_physics() {
 /// from a clean panel (no step of the last run stays on screen).
 #[test]
 fn sim_panel_top_down_checks_and_outcome() {
-    let world = cogent::sim::SimWorld::new(cogent::sim::Scene::cube_tabletop().expect("scene"))
+    let mut world = cogent::sim::SimWorld::new(cogent::sim::Scene::cube_tabletop().expect("scene"))
         .expect("world");
     let layout = cogent::tui::topdown::TopDown::of_world(&world);
     assert_eq!(layout.platforms.len(), 2);
     assert_eq!(layout.cubes.len(), 2);
-    let mut m = approved();
+    // The cube tabletop's own run (its plan has nothing to fix), simulated.
+    let run = record("cube-tabletop", Decision::Accept);
+    let plan = run.outcome.plan.clone();
+    let (d, p) = cogent::pddl::load_files(
+        std::path::Path::new("domains/cube-tabletop/domain.pddl"),
+        std::path::Path::new("domains/cube-tabletop/problem.pddl"),
+    )
+    .expect("bundled");
+    let kernels = cogent::sim::kernels(&d, &p, &plan).expect("kernels");
+    let mut m = fresh();
+    play(&mut m, &run);
     update(&mut m, key('s'));
-    update(&mut m, Msg::Sim(SimUpdate::Started { mcap_path: Some("runs/cube.mcap".into()) }));
+    update(&mut m, Msg::Sim(SimUpdate::Started { mcap_path: Some(mcap_path()) }));
     update(&mut m, Msg::Sim(SimUpdate::Layout(layout)));
     for t in 0..10 {
-        update(&mut m, Msg::Sim(SimUpdate::Sample(sim_sample(t as f64))));
+        update(&mut m, Msg::Sim(SimUpdate::Sample(sim_sample(&mut world, &plan, 3, t as f64))));
     }
+    let k = kernels[3].len();
+    assert!(k > 0, "{kernels:?}");
     update(
         &mut m,
         Msg::Sim(SimUpdate::Checked {
             index: 3,
             goal: false,
-            held: 2,
-            checked: 2,
+            held: k,
+            checked: k,
             missing: vec![],
         }),
     );
@@ -1828,12 +1939,15 @@ fn sim_panel_top_down_checks_and_outcome() {
     let t = render(&m, 120, 40).backend().to_string();
     assert!(t.contains("cube-tabletop from above"), "{t}");
     assert!(t.contains("platform-a") && t.contains("platform-b"), "{t}");
-    assert!(t.contains("before step 4: 2 of 2 facts hold"), "{t}");
-    assert!(t.contains("step 4: (close-fridge robot fridge)"), "{t}");
+    assert!(t.contains(&format!("before step 4: {k} of {k} facts hold")), "{t}");
+    let step4 = plan.get(3).expect("a fourth step").to_string();
+    assert!(t.contains(&format!("step 4: {step4}")), "{t}");
     snap("sim_topdown_120x40", &m, 120, 40);
+    let n = plan.len();
+    let g = kernels[n].len();
     update(
         &mut m,
-        Msg::Sim(SimUpdate::Checked { index: 7, goal: true, held: 1, checked: 1, missing: vec![] }),
+        Msg::Sim(SimUpdate::Checked { index: n, goal: true, held: g, checked: g, missing: vec![] }),
     );
     update(
         &mut m,
@@ -1841,7 +1955,7 @@ fn sim_panel_top_down_checks_and_outcome() {
     );
     let t = render(&m, 120, 40).backend().to_string();
     assert!(t.contains("finished — 100%"), "{t}");
-    assert!(t.contains("the goal: 1 of 1 facts hold"), "{t}");
+    assert!(t.contains(&format!("the goal: {g} of {g} facts hold")), "{t}");
     assert!(t.contains("Outcome  completed; goal held"), "{t}");
     assert!(!t.contains("action 42%"), "{t}");
     snap("sim_finished_80x24", &m, 80, 24);
@@ -1916,17 +2030,16 @@ fn pty_camera_accept_all_goal_and_plan() {
 /// door swings as the sim reports it) and the mobile base with the arm's reach where it stands.
 #[test]
 fn sim_panel_kitchen_from_above() {
-    let binding = cogent::sim::Binding::for_domain("beer").expect("bindings").expect("beer bound");
-    let world = cogent::sim::SimWorld::new(binding.scene().expect("kitchen")).expect("world");
+    let mut world = beer_world();
     let layout = cogent::tui::topdown::TopDown::of_world(&world);
     assert!(layout.furniture.iter().any(|f| f.name == "counter"), "{:?}", layout.furniture);
     let door = layout.fixtures.iter().find(|f| f.name == "fridge-door").expect("fridge door");
     let closed = door.corners();
     let mut m = approved();
     update(&mut m, key('s'));
-    update(&mut m, Msg::Sim(SimUpdate::Started { mcap_path: None }));
+    update(&mut m, Msg::Sim(SimUpdate::Started { mcap_path: Some(mcap_path()) }));
     update(&mut m, Msg::Sim(SimUpdate::Layout(layout.clone())));
-    update(&mut m, Msg::Sim(SimUpdate::Sample(sim_sample(0.0))));
+    update(&mut m, Msg::Sim(SimUpdate::Sample(sim_sample(&mut world, &beer_fixed(), 0, 0.0))));
     let base = [-1.2, 0.1, std::f64::consts::FRAC_PI_2];
     update(
         &mut m,

@@ -732,7 +732,7 @@ fn solve(
 
 /// Why the domain's bound simulator scene cannot execute `plan`: no scene binds the domain, or
 /// an action its skill table does not have. `None` when every step has a skill.
-fn sim_unbound(domain: &str, plan: &Plan) -> Option<String> {
+pub fn sim_unbound(domain: &str, plan: &Plan) -> Option<String> {
     let binding = match crate::sim::Binding::for_domain(domain) {
         Ok(Some(b)) => b,
         Ok(None) => {

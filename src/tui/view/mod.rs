@@ -14,7 +14,7 @@ mod common;
 mod goal;
 mod help;
 mod log;
-mod patch;
+pub mod patch;
 mod perception;
 mod plan;
 mod review;
