@@ -13,7 +13,7 @@ use crate::cli::sim_log::is_an_input;
 use crate::pddl::load::load_files;
 use crate::sim::mcap_log::{read_run_log, LogOptions, RunEnd, RunRecorder};
 use crate::sim::ros2_export::rclpy_script;
-use crate::sim::{run_task, CancelToken, RunConfig, SimWorld};
+use crate::sim::{run_task, CancelToken, RunConfig};
 use anyhow::Context;
 use clap::Args;
 use std::io::Write;
@@ -161,13 +161,13 @@ fn simulate(
         Ok(p) => p,
         Err(code) => return Ok(Err(code)),
     };
-    let Some((scene, skills)) =
+    let Some(setting) =
         load_scene_and_skills(domain.name.as_str(), args.scene.as_deref(), args.skills.as_deref())?
     else {
         eprintln!("error: domain {} has no scene binding; nothing was simulated", domain.name);
         return Ok(Err(exit::NO_SCENE));
     };
-    let mut world = SimWorld::new(scene)?;
+    let mut world = setting.world(setting.scene.clone())?;
     // The node needs the trajectory, not the pictures: no camera frames are rendered.
     let recorder = RunRecorder::in_memory_with(&world, LogOptions::without_cameras())?;
     let cfg = RunConfig { recorder: Some(recorder.clone()), ..RunConfig::default() };
@@ -176,7 +176,7 @@ fn simulate(
         &domain,
         &problem,
         &plan,
-        &skills,
+        &setting.skills,
         &cfg,
         &CancelToken::new(),
         &mut |_| {},

@@ -67,13 +67,34 @@ pub struct SimArgs {
     pub camera_rate: f64,
 }
 
+/// What a run executes in: the scene, the skill table and the domain's scene binding, read
+/// once.
+pub struct Setting {
+    pub scene: Scene,
+    pub skills: SkillTable,
+    /// The domain's bundled binding (a kitchen's household skills need it).
+    pub binding: Option<Binding>,
+}
+
+impl Setting {
+    /// The world of `scene` (this setting's, or a perturbed copy of it), given the binding
+    /// when it is a kitchen.
+    pub fn world(&self, scene: Scene) -> anyhow::Result<SimWorld> {
+        let mut world = SimWorld::new(scene)?;
+        if world.scene.kitchen.is_some() {
+            world.binding = self.binding.clone();
+        }
+        Ok(world)
+    }
+}
+
 /// The scene and skill table for `domain`: the files given, or the domain's bundled binding.
 /// `Ok(None)`: the domain has no binding.
 pub fn load_scene_and_skills(
     domain: &str,
     scene: Option<&Path>,
     skills: Option<&Path>,
-) -> anyhow::Result<Option<(Scene, SkillTable)>> {
+) -> anyhow::Result<Option<Setting>> {
     let binding = Binding::for_domain(domain)?;
     let skills = match (skills, &binding) {
         (Some(p), _) => SkillTable::from_file(p)?,
@@ -85,7 +106,7 @@ pub fn load_scene_and_skills(
         (None, Some(b)) => b.scene()?,
         (None, None) => return Ok(None),
     };
-    Ok(Some((scene, skills)))
+    Ok(Some(Setting { scene, skills, binding }))
 }
 
 /// This thread's CPU time (s) from `/proc/thread-self/schedstat` (Linux), if available.
@@ -155,7 +176,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         }
         None => Plan::default(),
     };
-    let Some((scene, skills)) =
+    let Some(setting) =
         load_scene_and_skills(domain.name.as_str(), args.scene.as_deref(), args.skills.as_deref())?
     else {
         let bound = Binding::domains()?;
@@ -189,14 +210,11 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         report.plan
     };
     let scene = match args.randomize {
-        Some(seed) => crate::sim::randomize::perturb_scene(&scene, seed),
-        None => scene,
+        Some(seed) => crate::sim::randomize::perturb_scene(&setting.scene, seed),
+        None => setting.scene.clone(),
     };
     let bench = if args.bench { Some(bench_stepping(&scene, 10.0)?) } else { None };
-    let mut world = SimWorld::new(scene)?;
-    if world.scene.kitchen.is_some() {
-        world.binding = Binding::for_domain(domain.name.as_str())?;
-    }
+    let mut world = setting.world(scene)?;
     let mut inputs: Vec<&Path> = vec![&args.domain, &args.problem];
     inputs
         .extend([&args.plan, &args.scene, &args.skills].into_iter().flatten().map(|p| p.as_path()));
@@ -226,7 +244,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         &domain,
         &problem,
         &plan,
-        &skills,
+        &setting.skills,
         &cfg,
         &CancelToken::new(),
         &mut |_| {},
