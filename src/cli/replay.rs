@@ -57,7 +57,12 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<i32> {
     let verbose = args.verbose;
     let mut events = |run: u32, e: &crate::hybrid::Event| {
         if verbose {
-            eprintln!("run {run}: {}", serde_json::to_string(e).unwrap_or_default());
+            match serde_json::to_string(e) {
+                Ok(line) => eprintln!("run {run}: {line}"),
+                Err(err) => {
+                    eprintln!("run {run}: (an event that cannot be encoded as JSON: {err})")
+                }
+            }
         }
     };
     let mut ctx = ReplayContext {

@@ -21,20 +21,14 @@ use crate::pddl::{Atom, Condition, Domain, Effect, Problem, Term};
 use crate::validate::PlanStep;
 use std::collections::{BTreeMap, BTreeSet};
 
-fn collect_condition(c: &Condition, out: &mut Vec<Atom>) {
-    match c {
-        Condition::And(parts) => parts.iter().for_each(|p| collect_condition(p, out)),
-        Condition::Atom(a) => out.push(a.clone()),
-        _ => {}
-    }
+/// The positive atoms of a condition's top-level conjunction.
+fn condition_atoms(c: &Condition) -> Vec<&Atom> {
+    c.literals().into_iter().filter(|l| l.positive && l.top_level).map(|l| l.atom).collect()
 }
 
-fn collect_adds(e: &Effect, out: &mut Vec<Atom>) {
-    match e {
-        Effect::And(parts) => parts.iter().for_each(|p| collect_adds(p, out)),
-        Effect::Add(a) => out.push(a.clone()),
-        _ => {}
-    }
+/// The atoms an effect adds unconditionally.
+fn effect_adds(e: &Effect) -> Vec<&Atom> {
+    e.literals().into_iter().filter(|l| l.positive && l.top_level).map(|l| l.atom).collect()
 }
 
 fn ground(atom: &Atom, binding: &BTreeMap<String, String>) -> String {
@@ -76,48 +70,36 @@ pub fn step_atoms(
         .zip(&step.args)
         .map(|(p, a)| (p.name.as_str().to_string(), a.clone()))
         .collect();
-    let mut pre = Vec::new();
-    collect_condition(&schema.precondition, &mut pre);
-    let mut add = Vec::new();
-    collect_adds(&schema.effect, &mut add);
+    let pre = condition_atoms(&schema.precondition);
+    let add = effect_adds(&schema.effect);
     Ok((
         pre.iter().map(|a| ground(a, &binding)).collect(),
         add.iter().map(|a| ground(a, &binding)).collect(),
     ))
 }
 
-fn collect_deletes(e: &Effect, out: &mut BTreeSet<String>) {
-    match e {
-        Effect::And(parts) => parts.iter().for_each(|p| collect_deletes(p, out)),
-        Effect::Delete(a) => {
-            out.insert(a.predicate.as_str().to_string());
-        }
-        Effect::When { body, .. } | Effect::Forall { body, .. } => collect_deletes(body, out),
-        _ => {}
-    }
-}
-
 /// The domain's predicates that no action deletes (not even conditionally): in the model
 /// their facts, once true, stay true, so they mean "has held".
 pub fn monotone_predicates(domain: &Domain) -> Vec<String> {
-    let mut deleted = BTreeSet::new();
-    for a in &domain.actions {
-        collect_deletes(&a.effect, &mut deleted);
-    }
+    let deleted: BTreeSet<&str> = domain
+        .actions
+        .iter()
+        .flat_map(|a| a.effect.literals())
+        .filter(|l| !l.positive)
+        .map(|l| l.atom.predicate.as_str())
+        .collect();
     domain
         .predicates
         .iter()
         .map(|p| p.name.as_str().to_string())
-        .filter(|p| !deleted.contains(p))
+        .filter(|p| !deleted.contains(p.as_str()))
         .collect()
 }
 
 /// Positive atoms of the problem's (hard) goal conjunction.
 pub fn goal_atoms(problem: &Problem) -> Vec<String> {
-    let mut atoms = Vec::new();
-    collect_condition(&problem.goal, &mut atoms);
     let none = BTreeMap::new();
-    atoms.iter().map(|a| ground(a, &none)).collect()
+    condition_atoms(&problem.goal).into_iter().map(|a| ground(a, &none)).collect()
 }
 
 /// The kernels of `plan`: `n + 1` sorted fact lists; entry `i < n` is checked before step `i`,
