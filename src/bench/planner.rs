@@ -262,18 +262,25 @@ fn cell<T: std::fmt::Display>(v: Option<T>) -> String {
     v.map(|x| x.to_string()).unwrap_or_else(|| "-".into())
 }
 
-/// Runs the planner benchmark; exit code 1 when an optimal cost differs from the reference.
-pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
-    anyhow::ensure!(b.every >= 1, "--every must be at least 1");
-    let ff_path: Option<PathBuf> =
-        b.ff.clone().map(|p| absolute(&p)).or_else(|| b.ferroplan.then(|| PathBuf::from("ff")));
+/// One benchmark task: its domain and problem names and files, and its reference row.
+struct BenchTask {
+    domain: String,
+    problem: String,
+    domain_file: PathBuf,
+    problem_file: PathBuf,
+    reference: Option<Reference>,
+}
+
+/// The tasks to run: every `--every`th row of the suite's `reference.tsv` (or, without one,
+/// of its problem files), at most `--first` a domain, only the `--domains` asked for.
+fn pick_tasks(b: &PlannerBench) -> anyhow::Result<Vec<BenchTask>> {
     let mut seen = 0usize;
     let mut sampled = move || {
         seen += 1;
         (seen - 1) % b.every == 0
     };
     let reference_path = b.suite.join("reference.tsv");
-    let mut tasks: Vec<(String, String, PathBuf, PathBuf, Option<Reference>)> = Vec::new();
+    let mut tasks = Vec::new();
     let filter: Option<Vec<String>> =
         b.domains.as_ref().map(|s| s.split(',').map(|x| x.trim().to_string()).collect());
     if reference_path.exists() {
@@ -288,13 +295,13 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
             }
             *n += 1;
             let dir = b.suite.join(&r.domain);
-            tasks.push((
-                r.domain.clone(),
-                r.problem.clone(),
-                dir.join(&r.domain_file),
-                dir.join(&r.problem),
-                Some(r),
-            ));
+            tasks.push(BenchTask {
+                domain: r.domain.clone(),
+                problem: r.problem.clone(),
+                domain_file: dir.join(&r.domain_file),
+                problem_file: dir.join(&r.problem),
+                reference: Some(r),
+            });
         }
     } else {
         let mut dirs: Vec<PathBuf> = std::fs::read_dir(&b.suite)
@@ -317,10 +324,25 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
             probs.sort();
             for p in probs.into_iter().filter(|_| sampled()).take(b.first) {
                 let pn = p.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
-                tasks.push((name.clone(), pn, dir.join("domain.pddl"), p, None));
+                tasks.push(BenchTask {
+                    domain: name.clone(),
+                    problem: pn,
+                    domain_file: dir.join("domain.pddl"),
+                    problem_file: p,
+                    reference: None,
+                });
             }
         }
     }
+    Ok(tasks)
+}
+
+/// Runs the planner benchmark; exit code 1 when an optimal cost differs from the reference.
+pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
+    anyhow::ensure!(b.every >= 1, "--every must be at least 1");
+    let ff_path: Option<PathBuf> =
+        b.ff.clone().map(|p| absolute(&p)).or_else(|| b.ferroplan.then(|| PathBuf::from("ff")));
+    let tasks = pick_tasks(&b)?;
     let variants: Vec<(String, SearchConfig)> =
         b.sat.split(',').map(|v| sat_variant(v.trim())).collect::<anyhow::Result<_>>()?;
     anyhow::ensure!(!variants.is_empty(), "--sat names no variant");
@@ -336,7 +358,14 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
     let (mut equal, mut mismatch) = (0, Vec::new());
     let mut ratios_opt = Vec::new();
     let mut ratios_sat = Vec::new();
-    for (dom, prob, dfile, pfile, reference) in &tasks {
+    for BenchTask {
+        domain: dom,
+        problem: prob,
+        domain_file: dfile,
+        problem_file: pfile,
+        reference,
+    } in &tasks
+    {
         eprint!("{dom}/{prob} ...");
         let o = if want_opt {
             ours(dfile, pfile, SearchConfig::optimal(), b.limit)
@@ -443,9 +472,11 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
         );
     }
     let ref_cov =
-        tasks.iter().filter(|t| t.4.as_ref().is_some_and(|r| r.opt_cost.is_some())).count();
-    let ref_lama =
-        tasks.iter().filter(|t| t.4.as_ref().is_some_and(|r| r.lama_cost.is_some())).count();
+        tasks.iter().filter(|t| t.reference.as_ref().is_some_and(|r| r.opt_cost.is_some())).count();
+    let ref_lama = tasks
+        .iter()
+        .filter(|t| t.reference.as_ref().is_some_and(|r| r.lama_cost.is_some()))
+        .count();
     let mut summary = String::new();
     let _ = writeln!(summary, "problems: {} (limit {} s each)", tasks.len(), b.limit);
     if want_opt {

@@ -228,57 +228,7 @@ pub fn run(args: CacheArgs) -> anyhow::Result<i32> {
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     if let CacheAction::Sync { from, to } = &args.action {
-        let from = match open_browse(from.as_os_str()) {
-            Ok(c) => c,
-            Err(e) => {
-                eprintln!("error: {e}");
-                return Ok(exit::INPUT_ERROR);
-            }
-        };
-        let to = match open_location(&to.clone().into_os_string()) {
-            Ok(c) => c,
-            Err(e) => {
-                eprintln!("error: {e:#}");
-                return Ok(exit::INPUT_ERROR);
-            }
-        };
-        let report = crate::cache::sync(&from, &to)?;
-        if args.json {
-            writeln!(out, "{}", serde_json::to_string_pretty(&report)?)?;
-        } else {
-            writeln!(out, "sync {} -> {}", report.from, report.to)?;
-            writeln!(
-                out,
-                "plans: {} added, {} skipped, {} conflicts",
-                report.plans.added, report.plans.skipped, report.plans.conflicts
-            )?;
-            writeln!(
-                out,
-                "flaws: {} added, {} skipped, {} conflicts",
-                report.flaws.added, report.flaws.skipped, report.flaws.conflicts
-            )?;
-            writeln!(
-                out,
-                "confirmations: {} added, {} skipped",
-                report.confirmations.added, report.confirmations.skipped
-            )?;
-            for c in &report.conflicts {
-                writeln!(
-                    out,
-                    "conflict {} {}: kept the approval by {} at {}; recorded the one by {} at {} as a confirmation",
-                    match c.kind {
-                        EntryKind::Plan => "plan",
-                        EntryKind::Flaw => "flaw",
-                    },
-                    c.signature,
-                    c.kept_approved_by,
-                    c.kept_approved_at,
-                    c.incoming_approved_by,
-                    c.incoming_approved_at
-                )?;
-            }
-        }
-        return Ok(exit::OK);
+        return sync(from, to, args.json, &mut out);
     }
     let cfg = CacheConfig::load(default_file().as_deref())?;
     let loc = resolve_location(args.cache.as_ref(), &cfg)
@@ -302,71 +252,7 @@ pub fn run(args: CacheArgs) -> anyhow::Result<i32> {
         }
     };
     match &args.action {
-        CacheAction::List { by } => {
-            let mut entries = cache.list()?;
-            let mut group = None;
-            if let Some(by) = by {
-                let (key, value) = match by.split_once('=') {
-                    Some((k, v)) => (k.trim(), Some(v.trim())),
-                    None => (by.trim(), None),
-                };
-                if !BY_KEYS.contains(&key) {
-                    eprintln!(
-                        "error: --by {by}: unknown key {key:?}; use one of {}, as KEY or KEY=VALUE",
-                        BY_KEYS.join(", ")
-                    );
-                    return Ok(exit::INPUT_ERROR);
-                }
-                match value {
-                    Some(v) => entries.retain(|e| key_of(e, key) == v),
-                    None => {
-                        entries.sort_by(|a, b| key_of(a, key).cmp(key_of(b, key)));
-                        group = Some(key.to_string());
-                    }
-                }
-            }
-            if args.json {
-                writeln!(out, "{}", serde_json::to_string_pretty(&entries)?)?;
-            } else if entries.is_empty() {
-                writeln!(out, "(empty cache: {shown})")?;
-            } else {
-                let w = entries.iter().map(|e| e.signature.len()).max().unwrap_or(9);
-                writeln!(
-                    out,
-                    "KIND  {:<w$}  DOMAIN{:15}{:<9} {:>9}  APPROVED BY, AT, PROVENANCE",
-                    "SIGNATURE", "", "SOURCE", "SIZE"
-                )?;
-                let mut last: Option<String> = None;
-                for e in &entries {
-                    if let Some(key) = &group {
-                        let v = or_dash(key_of(e, key)).to_string();
-                        if last.as_ref() != Some(&v) {
-                            writeln!(out, "{key} {v}:")?;
-                            last = Some(v);
-                        }
-                    }
-                    let (kind, unit) = match e.kind {
-                        EntryKind::Plan => ("plan", "steps"),
-                        EntryKind::Flaw => ("flaw", "fixes"),
-                    };
-                    writeln!(
-                        out,
-                        "{kind}  {}  domain {}  {:<9} {:>3} {unit}  {} {}  operator {} host {} robot {} provider {}",
-                        e.signature,
-                        short(&e.domain_fp),
-                        e.source,
-                        e.size,
-                        e.approved_by,
-                        e.approved_at,
-                        or_dash(&e.provenance.operator),
-                        or_dash(&e.provenance.host),
-                        e.provenance.robot.as_deref().unwrap_or("-"),
-                        e.provenance.provider.as_deref().unwrap_or("-"),
-                    )?;
-                }
-            }
-            Ok(exit::OK)
-        }
+        CacheAction::List { by } => list(&cache, by.as_deref(), args.json, &shown, &mut out),
         CacheAction::Show { signature } => {
             let Some(entries) = resolved(cache.show(signature))? else {
                 return Ok(exit::INPUT_ERROR);
@@ -413,4 +299,137 @@ pub fn run(args: CacheArgs) -> anyhow::Result<i32> {
         }
         CacheAction::Sync { .. } => Ok(exit::OK),
     }
+}
+
+/// `cogent cache sync --from A --to B`: copies approved entries, then reports what it did.
+fn sync(
+    from: &std::path::Path,
+    to: &std::path::Path,
+    json: bool,
+    out: &mut impl Write,
+) -> anyhow::Result<i32> {
+    let from = match open_browse(from.as_os_str()) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(exit::INPUT_ERROR);
+        }
+    };
+    let to = match open_location(&to.as_os_str().to_os_string()) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            return Ok(exit::INPUT_ERROR);
+        }
+    };
+    let report = crate::cache::sync(&from, &to)?;
+    if json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&report)?)?;
+    } else {
+        writeln!(out, "sync {} -> {}", report.from, report.to)?;
+        writeln!(
+            out,
+            "plans: {} added, {} skipped, {} conflicts",
+            report.plans.added, report.plans.skipped, report.plans.conflicts
+        )?;
+        writeln!(
+            out,
+            "flaws: {} added, {} skipped, {} conflicts",
+            report.flaws.added, report.flaws.skipped, report.flaws.conflicts
+        )?;
+        writeln!(
+            out,
+            "confirmations: {} added, {} skipped",
+            report.confirmations.added, report.confirmations.skipped
+        )?;
+        for c in &report.conflicts {
+            writeln!(
+                out,
+                "conflict {} {}: kept the approval by {} at {}; recorded the one by {} at {} as a confirmation",
+                match c.kind {
+                    EntryKind::Plan => "plan",
+                    EntryKind::Flaw => "flaw",
+                },
+                c.signature,
+                c.kept_approved_by,
+                c.kept_approved_at,
+                c.incoming_approved_by,
+                c.incoming_approved_at
+            )?;
+        }
+    }
+    Ok(exit::OK)
+}
+
+/// `cogent cache list [--by KEY[=VALUE]]`: one line per entry, grouped or filtered by a key.
+fn list(
+    cache: &Cache,
+    by: Option<&str>,
+    json: bool,
+    shown: &str,
+    out: &mut impl Write,
+) -> anyhow::Result<i32> {
+    let mut entries = cache.list()?;
+    let mut group = None;
+    if let Some(by) = by {
+        let (key, value) = match by.split_once('=') {
+            Some((k, v)) => (k.trim(), Some(v.trim())),
+            None => (by.trim(), None),
+        };
+        if !BY_KEYS.contains(&key) {
+            eprintln!(
+                "error: --by {by}: unknown key {key:?}; use one of {}, as KEY or KEY=VALUE",
+                BY_KEYS.join(", ")
+            );
+            return Ok(exit::INPUT_ERROR);
+        }
+        match value {
+            Some(v) => entries.retain(|e| key_of(e, key) == v),
+            None => {
+                entries.sort_by(|a, b| key_of(a, key).cmp(key_of(b, key)));
+                group = Some(key.to_string());
+            }
+        }
+    }
+    if json {
+        writeln!(out, "{}", serde_json::to_string_pretty(&entries)?)?;
+    } else if entries.is_empty() {
+        writeln!(out, "(empty cache: {shown})")?;
+    } else {
+        let w = entries.iter().map(|e| e.signature.len()).max().unwrap_or(9);
+        writeln!(
+            out,
+            "KIND  {:<w$}  DOMAIN{:15}{:<9} {:>9}  APPROVED BY, AT, PROVENANCE",
+            "SIGNATURE", "", "SOURCE", "SIZE"
+        )?;
+        let mut last: Option<String> = None;
+        for e in &entries {
+            if let Some(key) = &group {
+                let v = or_dash(key_of(e, key)).to_string();
+                if last.as_ref() != Some(&v) {
+                    writeln!(out, "{key} {v}:")?;
+                    last = Some(v);
+                }
+            }
+            let (kind, unit) = match e.kind {
+                EntryKind::Plan => ("plan", "steps"),
+                EntryKind::Flaw => ("flaw", "fixes"),
+            };
+            writeln!(
+                out,
+                "{kind}  {}  domain {}  {:<9} {:>3} {unit}  {} {}  operator {} host {} robot {} provider {}",
+                e.signature,
+                short(&e.domain_fp),
+                e.source,
+                e.size,
+                e.approved_by,
+                e.approved_at,
+                or_dash(&e.provenance.operator),
+                or_dash(&e.provenance.host),
+                e.provenance.robot.as_deref().unwrap_or("-"),
+                e.provenance.provider.as_deref().unwrap_or("-"),
+            )?;
+        }
+    }
+    Ok(exit::OK)
 }

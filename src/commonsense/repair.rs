@@ -980,64 +980,108 @@ pub fn repair(
             (i as u32 * scoring.hole_per_target, base + effect_base),
             scoring,
         ));
-        // Initial facts that complete their type's pattern first, then those no pattern
-        // judges, and those against the pattern only after new actions and effects.
-        let fits: Vec<InitFit> =
-            missing.iter().map(|a| init_fit(domain, problem, &agents, a)).collect();
-        let upto = |worst: InitFit| -> Vec<String> {
-            let allowed = |f: InitFit| match worst {
-                InitFit::FillsHole => f == InitFit::FillsHole,
-                InitFit::Completes => matches!(f, InitFit::FillsHole | InitFit::Completes),
-                InitFit::Unknown => f != InitFit::Breaks,
-                InitFit::Breaks => true,
-            };
-            missing
-                .iter()
-                .zip(&fits)
-                .filter(|(_, f)| allowed(**f))
-                .map(|(a, _)| a.clone())
-                .collect()
-        };
-        let mut offered: Vec<usize> = Vec::new();
-        for (worst, offset, why) in [
-            (
-                InitFit::FillsHole,
-                0,
-                ": the one object of its kind without the fact all the others have",
-            ),
-            (InitFit::Completes, 0, ": objects that lack the facts others of their type have"),
-            (InitFit::Unknown, scoring.init_unjudged, ""),
-            (
-                InitFit::Breaks,
-                scoring.init_breaks_pattern,
-                ", against the pattern of the facts it has",
-            ),
-        ] {
-            let atoms = upto(worst);
-            if atoms.is_empty() || offered.contains(&atoms.len()) {
-                continue;
-            }
-            offered.push(atoms.len());
-            // A hole in a uniform pattern is the clearest sign of a lost fact: it comes before
-            // every other fix, in the order of the links.
-            let rank = match worst {
-                InitFit::FillsHole => i as u32 * scoring.hole_per_target,
-                InitFit::Breaks => base + offset,
-                _ => base + init_rank + offset,
-            };
-            candidates.push(Candidate {
-                rank,
-                fixes: atoms.into_iter().map(|atom| Fix::AddInitFact { atom }).collect(),
-                rationale: format!(
-                    "`{pred}` facts the task needs are missing from the initial state{why}."
-                ),
-                missing_actions: vec![],
-            });
-        }
+        let ranks = InitRanks { target: i as u32, base, init_rank };
+        candidates
+            .extend(init_fact_candidates(domain, problem, &agents, pred, &missing, ranks, scoring));
     }
     candidates.sort_by_key(|c| c.rank);
+    let mut out = verified(domain, problem, candidates, options, start, cancel);
+    if out.is_empty() && start.elapsed() < options.budget && !cancel.is_cancelled() {
+        out.extend(missing_facts_fallback(
+            domain,
+            problem,
+            &init_preds,
+            &reachable,
+            &goal_atoms,
+            options,
+            start,
+            cancel,
+        ));
+    }
+    out
+}
+
+/// Where the initial-fact candidates of one blamed predicate rank: its place among the targets,
+/// its base rank and the rank of initial facts for its kind of diagnosis.
+#[derive(Clone, Copy)]
+struct InitRanks {
+    target: u32,
+    base: u32,
+    init_rank: u32,
+}
+
+/// Candidates that add `missing` facts of `pred` to the initial state, one set per pattern
+/// judgement: facts that fill the one hole in a uniform pattern first, then those that
+/// complete their type's pattern, those no pattern judges, and those against the pattern only
+/// after new actions and effects.
+fn init_fact_candidates(
+    domain: &Domain,
+    problem: &Problem,
+    agents: &AgentAnalysis,
+    pred: &str,
+    missing: &[String],
+    ranks: InitRanks,
+    scoring: &Scoring,
+) -> Vec<Candidate> {
+    let mut out = Vec::new();
+    let fits: Vec<InitFit> = missing.iter().map(|a| init_fit(domain, problem, agents, a)).collect();
+    let upto = |worst: InitFit| -> Vec<String> {
+        let allowed = |f: InitFit| match worst {
+            InitFit::FillsHole => f == InitFit::FillsHole,
+            InitFit::Completes => matches!(f, InitFit::FillsHole | InitFit::Completes),
+            InitFit::Unknown => f != InitFit::Breaks,
+            InitFit::Breaks => true,
+        };
+        missing.iter().zip(&fits).filter(|(_, f)| allowed(**f)).map(|(a, _)| a.clone()).collect()
+    };
+    let mut offered: Vec<usize> = Vec::new();
+    for (worst, offset, why) in [
+        (
+            InitFit::FillsHole,
+            0,
+            ": the one object of its kind without the fact all the others have",
+        ),
+        (InitFit::Completes, 0, ": objects that lack the facts others of their type have"),
+        (InitFit::Unknown, scoring.init_unjudged, ""),
+        (InitFit::Breaks, scoring.init_breaks_pattern, ", against the pattern of the facts it has"),
+    ] {
+        let atoms = upto(worst);
+        if atoms.is_empty() || offered.contains(&atoms.len()) {
+            continue;
+        }
+        offered.push(atoms.len());
+        // A hole in a uniform pattern is the clearest sign of a lost fact: it comes before
+        // every other fix, in the order of the links.
+        let rank = match worst {
+            InitFit::FillsHole => ranks.target * scoring.hole_per_target,
+            InitFit::Breaks => ranks.base + offset,
+            _ => ranks.base + ranks.init_rank + offset,
+        };
+        out.push(Candidate {
+            rank,
+            fixes: atoms.into_iter().map(|atom| Fix::AddInitFact { atom }).collect(),
+            rationale: format!(
+                "`{pred}` facts the task needs are missing from the initial state{why}."
+            ),
+            missing_actions: vec![],
+        });
+    }
+    out
+}
+
+/// Verifies the candidates best first (a set of initial facts is minimised and verified
+/// again), until `max_repairs`, the budget or a cancel; the verified repairs in rank order.
+fn verified(
+    domain: &Domain,
+    problem: &Problem,
+    candidates: Vec<Candidate>,
+    options: &RepairOptions,
+    start: Instant,
+    cancel: &CancelToken,
+) -> Vec<Repair> {
     let mut out: Vec<Repair> = Vec::new();
-    let mut seen: BTreeSet<String> = BTreeSet::new();
+    // The fix sets verified so far (two candidates can minimise to the same set).
+    let mut seen: Vec<FixSet> = Vec::new();
     for c in candidates {
         if out.len() >= options.max_repairs
             || start.elapsed() > options.budget
@@ -1051,10 +1095,10 @@ pub fn repair(
             continue;
         };
         let fixes = if is_init { minimise_init(domain, problem, fixes, &report) } else { fixes };
-        let key = serde_json::to_string(&fixes).unwrap_or_default();
-        if !seen.insert(key) {
+        if seen.contains(&fixes) {
             continue;
         }
+        seen.push(fixes.clone());
         // Re-verify a minimised set (it must still solve).
         let Some((fixes, report)) = verify(domain, problem, fixes, options, cancel) else {
             continue;
@@ -1076,18 +1120,6 @@ pub fn repair(
             plan: report.plan.clone(),
             cost: report.cost,
         });
-    }
-    if out.is_empty() && start.elapsed() < options.budget && !cancel.is_cancelled() {
-        out.extend(missing_facts_fallback(
-            domain,
-            problem,
-            &init_preds,
-            &reachable,
-            &goal_atoms,
-            options,
-            start,
-            cancel,
-        ));
     }
     out
 }

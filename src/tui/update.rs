@@ -76,26 +76,7 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
             model.cache.warning = Some(why);
         }
         Msg::CacheRead { .. } => {}
-        Msg::GoalParsed { text, result } => {
-            model.waiting = None;
-            if text == model.goal.text {
-                model.goal.parsing = false;
-                match result {
-                    Ok(atoms) => {
-                        model.goal.already_true.clear();
-                        model.goal.next_reading = None;
-                        model.log(Level::Info, format!("goal parsed: {}", atoms.join(" ")));
-                        model.goal.parsed = Some(atoms);
-                        model.goal.error = None;
-                    }
-                    Err(e) => {
-                        model.log(Level::Warn, format!("goal not understood: {e}"));
-                        model.goal.parsed = None;
-                        model.goal.error = Some(e);
-                    }
-                }
-            }
-        }
+        Msg::GoalParsed { text, result } => on_goal_parsed(model, text, result),
         Msg::GoalAlreadyHolds { text, atoms } => {
             if text == model.goal.text {
                 model.log(
@@ -127,54 +108,10 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
             });
             cmds.push(Command::Reply { reply, item, decision: Decision::Accept });
         }
-        Msg::Approval { item, reply } => {
-            if let Some(old) = model.pending.take() {
-                if let Some(r) = old.reply {
-                    cmds.push(Command::Reply {
-                        reply: r,
-                        item: old.item,
-                        decision: Decision::Reject,
-                    });
-                }
-            }
-            model.screen = match item {
-                ApprovalItem::Feedback { .. } => Screen::Review,
-                ApprovalItem::Patch { .. } => Screen::Patch,
-                ApprovalItem::Plan { .. } => Screen::Plan,
-            };
-            model.scroll.review = 0;
-            model.scroll.patch = 0;
-            model.log(Level::Info, format!("approval requested: {}", item.describe()));
-            model.pending =
-                Some(Pending { item, reply: Some(reply), edit: None, edit_error: None });
-            if model.run.status == RunStatus::Solving {
-                model.run.status = RunStatus::AwaitingApproval;
-            }
-        }
+        Msg::Approval { item, reply } => on_approval(model, item, reply, &mut cmds),
         Msg::ReviewItems(ids) => model.run.review_ids = ids,
         Msg::EditRefused { item, literal, error, reply } => {
-            // The edit did not take: it leaves the history, and the item is pending again.
-            if let (Some(last), ApprovalItem::Feedback { feedback, .. }) =
-                (model.decided.last(), &item)
-            {
-                if matches!(&last.item, ApprovalItem::Feedback { feedback: f, .. } if f.id == feedback.id)
-                    && matches!(last.decision, Decision::Edit { .. })
-                {
-                    model.decided.pop();
-                }
-            }
-            model.log(Level::Warn, format!("{}: the edit was refused: {error}", item.describe()));
-            model.flash = Some("the edited literal does not type-check; fix it or Esc".into());
-            model.screen = Screen::Review;
-            model.pending = Some(Pending {
-                item,
-                reply: Some(reply),
-                edit: Some(TextBuffer::new(&literal)),
-                edit_error: Some(error),
-            });
-            if model.run.status == RunStatus::Solving {
-                model.run.status = RunStatus::AwaitingApproval;
-            }
+            on_edit_refused(model, item, literal, error, reply)
         }
         Msg::RunStarted { scene } => {
             model.log(Level::Info, format!("run {}", scene.label));
@@ -184,37 +121,7 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
             model.screen = Screen::Solve;
         }
         Msg::ReplayDecision(decision) => answer(model, decision, &mut cmds),
-        Msg::SolveFinished(result) => {
-            model.pending = None;
-            model.waiting = None;
-            let cancelled = model.run.status == RunStatus::Cancelling;
-            match result {
-                Ok(summary) => {
-                    let branch = summary.branch.map(|b| b.to_string()).unwrap_or_default();
-                    model.log(
-                        Level::Info,
-                        format!(
-                            "done: {branch}, {} steps, validated {}, {}{}",
-                            summary.plan.len(),
-                            summary.validated,
-                            plural(summary.llm_calls as usize, "LLM call", "LLM calls"),
-                            if summary.cache_hit { ", cache hit" } else { "" }
-                        ),
-                    );
-                    model.run.branch = summary.branch.or(model.run.branch);
-                    model.run.summary = Some(summary);
-                    model.run.status = RunStatus::Done;
-                    model.screen = Screen::Plan;
-                    model.scroll.plan = 0;
-                }
-                Err(e) => {
-                    let e = if cancelled { format!("cancelled: {e}") } else { e };
-                    model.log(Level::Error, format!("solve failed: {e}"));
-                    model.run.status = RunStatus::Failed(e);
-                }
-            }
-            cmds.push(Command::LoadCache);
-        }
+        Msg::SolveFinished(result) => on_solve_finished(model, result, &mut cmds),
         Msg::Cache(Ok(rows)) => {
             model.cache.rows = rows;
             model.cache.loaded = true;
@@ -253,6 +160,117 @@ pub fn update(model: &mut Model, msg: Msg) -> Vec<Command> {
         }
     }
     cmds
+}
+
+/// The provider parsed `text` (ignored when the field has changed since).
+fn on_goal_parsed(model: &mut Model, text: String, result: Result<Vec<String>, String>) {
+    model.waiting = None;
+    if text == model.goal.text {
+        model.goal.parsing = false;
+        match result {
+            Ok(atoms) => {
+                model.goal.already_true.clear();
+                model.goal.next_reading = None;
+                model.log(Level::Info, format!("goal parsed: {}", atoms.join(" ")));
+                model.goal.parsed = Some(atoms);
+                model.goal.error = None;
+            }
+            Err(e) => {
+                model.log(Level::Warn, format!("goal not understood: {e}"));
+                model.goal.parsed = None;
+                model.goal.error = Some(e);
+            }
+        }
+    }
+}
+
+/// The loop asks for an approval: any older pending one is rejected, and the item's screen
+/// shows it.
+fn on_approval(model: &mut Model, item: ApprovalItem, reply: Reply, cmds: &mut Vec<Command>) {
+    if let Some(old) = model.pending.take() {
+        if let Some(r) = old.reply {
+            cmds.push(Command::Reply { reply: r, item: old.item, decision: Decision::Reject });
+        }
+    }
+    model.screen = match item {
+        ApprovalItem::Feedback { .. } => Screen::Review,
+        ApprovalItem::Patch { .. } => Screen::Patch,
+        ApprovalItem::Plan { .. } => Screen::Plan,
+    };
+    model.scroll.review = 0;
+    model.scroll.patch = 0;
+    model.log(Level::Info, format!("approval requested: {}", item.describe()));
+    model.pending = Some(Pending { item, reply: Some(reply), edit: None, edit_error: None });
+    if model.run.status == RunStatus::Solving {
+        model.run.status = RunStatus::AwaitingApproval;
+    }
+}
+
+/// An edited literal did not type-check: the item is pending again with the edit field open.
+fn on_edit_refused(
+    model: &mut Model,
+    item: ApprovalItem,
+    literal: String,
+    error: String,
+    reply: Reply,
+) {
+    // The edit did not take: it leaves the history, and the item is pending again.
+    if let (Some(last), ApprovalItem::Feedback { feedback, .. }) = (model.decided.last(), &item) {
+        if matches!(&last.item, ApprovalItem::Feedback { feedback: f, .. } if f.id == feedback.id)
+            && matches!(last.decision, Decision::Edit { .. })
+        {
+            model.decided.pop();
+        }
+    }
+    model.log(Level::Warn, format!("{}: the edit was refused: {error}", item.describe()));
+    model.flash = Some("the edited literal does not type-check; fix it or Esc".into());
+    model.screen = Screen::Review;
+    model.pending = Some(Pending {
+        item,
+        reply: Some(reply),
+        edit: Some(TextBuffer::new(&literal)),
+        edit_error: Some(error),
+    });
+    if model.run.status == RunStatus::Solving {
+        model.run.status = RunStatus::AwaitingApproval;
+    }
+}
+
+/// The run ended: its summary on the Plan screen, or its failure; the cache is read again.
+fn on_solve_finished(
+    model: &mut Model,
+    result: Result<RunSummary, String>,
+    cmds: &mut Vec<Command>,
+) {
+    model.pending = None;
+    model.waiting = None;
+    let cancelled = model.run.status == RunStatus::Cancelling;
+    match result {
+        Ok(summary) => {
+            let branch = summary.branch.map(|b| b.to_string()).unwrap_or_default();
+            model.log(
+                Level::Info,
+                format!(
+                    "done: {branch}, {} steps, validated {}, {}{}",
+                    summary.plan.len(),
+                    summary.validated,
+                    plural(summary.llm_calls as usize, "LLM call", "LLM calls"),
+                    if summary.cache_hit { ", cache hit" } else { "" }
+                ),
+            );
+            model.run.branch = summary.branch.or(model.run.branch);
+            model.run.summary = Some(summary);
+            model.run.status = RunStatus::Done;
+            model.screen = Screen::Plan;
+            model.scroll.plan = 0;
+        }
+        Err(e) => {
+            let e = if cancelled { format!("cancelled: {e}") } else { e };
+            model.log(Level::Error, format!("solve failed: {e}"));
+            model.run.status = RunStatus::Failed(e);
+        }
+    }
+    cmds.push(Command::LoadCache);
 }
 
 /// `1 goal atom`, `2 goal atoms`.
