@@ -1,4 +1,4 @@
-//! Hardening (issue 6): a fuzz smoke over every external-input entry point (seeded mutations of
+//! Hardening: a fuzz smoke over every external-input entry point (seeded mutations of
 //! the committed fuzz corpora and `domains/`), the crash regressions found by `cargo fuzz`
 //! (`tests/regressions/<target>/*`), the approval property (no operator decision sequence lets
 //! an unapproved plan or fix into a cache), and the secrets table (no written byte holds a key).
