@@ -359,6 +359,25 @@ fn rejected_feedback_is_not_proposed_again_in_the_session() {
     assert_eq!(approver.0, 1, "asked once");
 }
 
+/// Runs the loop with `options`, collecting its events (everything approved, no cache).
+fn run_with(input: &Input, options: &Options) -> (Outcome, Vec<Event>) {
+    let provider = Offline::new();
+    let mut approver = ApproveAll;
+    let mut events = Vec::new();
+    let mut sink = |e: &Event| events.push(e.clone());
+    let mut ctx = Context {
+        provider: &provider,
+        cache: None,
+        approver: &mut approver,
+        events: &mut sink,
+        cancel: CancelToken::new(),
+        memory: hybrid::Memory::default(),
+    };
+    let out = hybrid::get_plan(input, options, &mut ctx).expect("the loop runs");
+    drop(ctx);
+    (out, events)
+}
+
 #[test]
 fn subgoals_rescue_a_search_that_hits_its_limit_and_the_plan_validates() {
     let cube = input("cube-black-dot-large", "problem.pddl");
@@ -373,19 +392,7 @@ fn subgoals_rescue_a_search_that_hits_its_limit_and_the_plan_validates() {
         limits: cogent::search::Limits { time: None, nodes: Some(3000) },
         ..Options::default()
     };
-    let provider = Offline::new();
-    let mut approver = ApproveAll;
-    let mut events = Vec::new();
-    let mut sink = |e: &Event| events.push(e.clone());
-    let mut ctx = Context {
-        provider: &provider,
-        cache: None,
-        approver: &mut approver,
-        events: &mut sink,
-        cancel: CancelToken::new(),
-        memory: hybrid::Memory::default(),
-    };
-    let out = hybrid::get_plan(&cube, &options, &mut ctx).unwrap();
+    let (out, events) = run_with(&cube, &options);
     let asked =
         events.iter().any(|e| matches!(e, Event::LlmRequest { mode: Mode::SuggestSubgoals, .. }));
     assert!(asked, "the limit led to a subgoal request");
@@ -397,25 +404,6 @@ fn subgoals_rescue_a_search_that_hits_its_limit_and_the_plan_validates() {
     );
     assert_eq!(out.plan.len(), 15, "the stages add up to the shortest plan here");
     assert_valid(&cube, &out.plan);
-}
-
-/// Runs the loop with `options`, collecting its events.
-fn run_with(input: &Input, options: &Options) -> (Outcome, Vec<Event>) {
-    let provider = Offline::new();
-    let mut approver = ApproveNone;
-    let mut events = Vec::new();
-    let mut sink = |e: &Event| events.push(e.clone());
-    let mut ctx = Context {
-        provider: &provider,
-        cache: None,
-        approver: &mut approver,
-        events: &mut sink,
-        cancel: CancelToken::new(),
-        memory: hybrid::Memory::default(),
-    };
-    let out = hybrid::get_plan(input, options, &mut ctx).expect("the loop runs");
-    drop(ctx);
-    (out, events)
 }
 
 /// The searches a run started and how each ended, in order.
