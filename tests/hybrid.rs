@@ -361,14 +361,22 @@ fn rejected_feedback_is_not_proposed_again_in_the_session() {
 
 /// Runs the loop with `options`, collecting its events (everything approved, no cache).
 fn run_with(input: &Input, options: &Options) -> (Outcome, Vec<Event>) {
+    run_approved_by(input, options, &mut ApproveAll)
+}
+
+/// [`run_with`] with `approver` answering.
+fn run_approved_by(
+    input: &Input,
+    options: &Options,
+    approver: &mut dyn Approver,
+) -> (Outcome, Vec<Event>) {
     let provider = Offline::new();
-    let mut approver = ApproveAll;
     let mut events = Vec::new();
     let mut sink = |e: &Event| events.push(e.clone());
     let mut ctx = Context {
         provider: &provider,
         cache: None,
-        approver: &mut approver,
+        approver,
         events: &mut sink,
         cancel: CancelToken::new(),
         memory: hybrid::Memory::default(),
@@ -467,6 +475,28 @@ fn an_optimal_search_that_runs_out_hands_over_to_the_satisficing_planner() {
     let (out, _) = run_with(&cube, &Options::default());
     assert_eq!(out.search, Some(hybrid::SearchKind::Optimal));
     assert_eq!(out.anytime, None);
+}
+
+/// The kitchen under a 200-node budget: A*+LM-cut needs 689 expansions, so the anytime
+/// satisficing planner takes over; its first plan costs 25, a weighted-A* restart finds one of
+/// 21 (the optimum is 19), and the outcome reports both. The review's feedback is rejected, so
+/// the fallback's plan is the final one.
+#[test]
+fn the_anytime_fallback_reports_its_first_and_final_cost() {
+    let kitchen = input("kitchen", "problem.pddl");
+    let options = Options {
+        limits: cogent::search::Limits { time: None, nodes: Some(200) },
+        ..Options::default()
+    };
+    let (out, events) = run_approved_by(&kitchen, &options, &mut ApproveNone);
+    let runs = solver_runs(&events);
+    assert_eq!(runs[0].2, Some(cogent::planner::Status::Limit), "{runs:?}");
+    assert_eq!(out.branch, Branch::ReviewedOk, "{:?}", out.feedback);
+    assert_eq!(out.search, Some(hybrid::SearchKind::Satisficing));
+    let a = out.anytime.expect("the anytime run improved");
+    assert_eq!((a.first_cost, a.final_cost, a.improvements), (25, 21, 1), "{a:?}");
+    assert_eq!(out.cost, Some(21));
+    assert_valid(&kitchen, &out.plan);
 }
 
 /// Both searches run out: the subgoal stages are searched the satisficing way and each is
