@@ -270,14 +270,10 @@ fn run_scene_refuses_bad_input_with_a_clear_error() {
         cogent(&["run-scene", beer, "--scene", "cube-tabletop", "--goal", "get the beer"]);
     assert_eq!(code, 2, "another domain's scene: {err}");
     assert!(err.contains("runs in scene kitchen"), "{err}");
-    // The kitchen has a binding for beer, but its cameras read nothing of the beer domain.
-    let (code, _, err) =
-        cogent(&["run-scene", beer, "--scene", "kitchen", "--goal", "get the beer"]);
-    assert_eq!(code, 2, "{err}");
-    assert!(err.contains("nothing can be perceived"), "{err}");
+    // A kitchen is read through the domain's binding; a domain without one reads nothing there.
     let kitchen = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/kitchen.toml");
-    let beer_problem = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/beer/problem.pddl");
-    let (code, _, err) = cogent(&["perceive", beer, beer_problem, "--scene", kitchen]);
+    let mw_problem = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/microwave/problem.pddl");
+    let (code, _, err) = cogent(&["perceive", microwave, mw_problem, "--scene", kitchen]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("nothing can be perceived"), "{err}");
     // `ask` needs a terminal; the test's stdin is not one.

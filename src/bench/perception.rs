@@ -8,9 +8,9 @@
 
 use super::parse_seeds;
 use crate::sim::perception::predicate_of;
-use crate::sim::shoot::capture;
-use crate::sim::Scene;
-use crate::vision::{read_frame, CameraNoise, Comparison, SceneModel};
+use crate::sim::shoot::{capture, capture_bound};
+use crate::sim::{Binding, Scene};
+use crate::vision::{read_frame_with_odometry, CameraNoise, Comparison, SceneModel};
 use clap::Args;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -24,6 +24,8 @@ pub struct PerceptionBench {
     pub first: u64,
     pub last: u64,
     pub noise: Option<CameraNoise>,
+    /// A kitchen is read through a domain's binding (its rules and thresholds).
+    pub binding: Option<Binding>,
 }
 
 /// Counts of one predicate (or all).
@@ -62,6 +64,9 @@ pub struct PerceptionResult {
     pub camera: String,
     pub seeds: String,
     pub camera_noise: bool,
+    /// The bound domain a kitchen is read for, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub domain: Option<String>,
     pub precision: f64,
     pub recall: f64,
     pub by_predicate: BTreeMap<String, Score>,
@@ -70,21 +75,36 @@ pub struct PerceptionResult {
     pub render_ms_mean: f64,
     pub render_ms_max: f64,
     pub perceive_ms_mean: f64,
+    /// True facts the camera could not see (hidden parts, rules no image shows), not scored.
+    pub hidden: usize,
     /// Seeds with any difference.
     pub failures: Vec<SeedResult>,
 }
 
 /// Runs the benchmark.
 pub fn run(b: &PerceptionBench) -> anyhow::Result<PerceptionResult> {
-    let model = SceneModel::from_scene(&b.scene)?;
+    let model = match &b.binding {
+        Some(bd) => SceneModel::for_binding(&b.scene, bd)?,
+        None => SceneModel::from_scene(&b.scene)?,
+    };
+    let mut hidden = 0usize;
     let mut by: BTreeMap<String, Score> = BTreeMap::new();
     let mut overall = Score::default();
     let mut failures = Vec::new();
     let (mut rsum, mut rmax, mut psum, mut n) = (0.0f64, 0.0f64, 0.0f64, 0usize);
     for seed in b.first..=b.last {
-        let (_world, shot) = capture(&b.scene, Some(seed), &b.camera)?;
-        let (seen, read_ms) =
-            read_frame(&shot.frame, &shot.view, &model, b.noise.map(|x| (x, seed)))?;
+        let (_world, shot) = match &b.binding {
+            Some(bd) => capture_bound(bd, &b.scene, Some(seed), &b.camera)?,
+            None => capture(&b.scene, Some(seed), &b.camera)?,
+        };
+        let (seen, read_ms) = read_frame_with_odometry(
+            &shot.frame,
+            &shot.view,
+            &model,
+            b.noise.map(|x| (x, seed)),
+            shot.odometry,
+        )?;
+        hidden += shot.hidden.len();
         let cmp = Comparison::new(&seen.facts, &shot.truth);
         for a in &shot.truth {
             let s = by.entry(predicate_of(a).to_string()).or_default();
@@ -124,6 +144,7 @@ pub fn run(b: &PerceptionBench) -> anyhow::Result<PerceptionResult> {
         camera: b.camera.clone(),
         seeds: format!("{}..{}", b.first, b.last),
         camera_noise: b.noise.is_some(),
+        domain: b.binding.as_ref().map(|x| x.domain.clone()),
         precision: overall.precision,
         recall: overall.recall,
         by_predicate: by,
@@ -131,6 +152,7 @@ pub fn run(b: &PerceptionBench) -> anyhow::Result<PerceptionResult> {
         render_ms_mean: rsum / n,
         render_ms_max: rmax,
         perceive_ms_mean: psum / n,
+        hidden,
         failures,
     })
 }
@@ -138,30 +160,44 @@ pub fn run(b: &PerceptionBench) -> anyhow::Result<PerceptionResult> {
 /// Runs the benchmark over `seeds` (`A..B`, both included) and prints it (table or JSON).
 pub fn run_and_print(
     scene: Option<&std::path::Path>,
+    domain: Option<&str>,
     camera: &str,
     seeds: &str,
     camera_noise: bool,
     json: bool,
 ) -> anyhow::Result<i32> {
     let (first, last) = parse_seeds(seeds)?;
-    let scene = match scene {
-        Some(p) => Scene::from_file(p)?,
-        None => Scene::cube_tabletop()?,
+    let binding = match domain {
+        Some(d) => Some(Binding::for_domain(d)?.ok_or_else(|| {
+            anyhow::anyhow!(
+                "--domain {d}: no scene binding (bound: {})",
+                Binding::domains().map(|v| v.join(", ")).unwrap_or_default()
+            )
+        })?),
+        None => None,
     };
+    let scene = match (scene, &binding) {
+        (Some(p), _) => Scene::from_file(p)?,
+        (None, Some(b)) => b.scene()?,
+        (None, None) => Scene::cube_tabletop()?,
+    };
+    let binding = binding.filter(|_| scene.kitchen.is_some());
     let b = PerceptionBench {
         scene,
         camera: camera.to_string(),
         first,
         last,
         noise: camera_noise.then(CameraNoise::default),
+        binding,
     };
     let r = run(&b)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&r)?);
     } else {
         println!(
-            "bench perception: scene {} camera {} seeds {} ({}), {} camera noise",
+            "bench perception: scene {}{} camera {} seeds {} ({}), {} camera noise",
             r.scene,
+            r.domain.as_ref().map(|d| format!(" (read for {d})")).unwrap_or_default(),
             r.camera,
             r.seeds,
             last - first + 1,
@@ -181,6 +217,9 @@ pub fn run_and_print(
             "render {:.1} ms mean, {:.1} ms worst; read {:.1} ms mean (physics truth: precision = recall = 1 by definition)",
             r.render_ms_mean, r.render_ms_max, r.perceive_ms_mean
         );
+        if r.domain.is_some() {
+            println!("{} true facts hidden from the camera (not scored)", r.hidden);
+        }
         for f in &r.failures {
             println!("  seed {}: missing {:?} extra {:?}", f.seed, f.missing, f.extra);
         }
@@ -200,9 +239,13 @@ pub struct PerceptionArgs {
     /// Print JSON (`precision`, `recall`, `by_predicate`, timings, failures).
     #[arg(long)]
     pub json: bool,
-    /// Scene file (TOML); default: the bundled cube tabletop.
+    /// Scene file (TOML); default: the bundled cube tabletop, or the `--domain`'s scene.
     #[arg(long)]
     pub scene: Option<std::path::PathBuf>,
+    /// Read a kitchen through this domain's scene binding (e.g. `beer`), on scenes
+    /// rearranged from each seed (doors, items, the base's station).
+    #[arg(long)]
+    pub domain: Option<String>,
     /// Which camera of the scene.
     #[arg(long, default_value = "overview")]
     pub camera: String,
@@ -210,5 +253,12 @@ pub struct PerceptionArgs {
 
 /// Runs `cogent bench perception` from its arguments.
 pub fn run_args(a: PerceptionArgs) -> anyhow::Result<i32> {
-    run_and_print(a.scene.as_deref(), &a.camera, &a.seeds, a.camera_noise, a.json)
+    run_and_print(
+        a.scene.as_deref(),
+        a.domain.as_deref(),
+        &a.camera,
+        &a.seeds,
+        a.camera_noise,
+        a.json,
+    )
 }

@@ -6,10 +6,10 @@
 
 use crate::cli::exit;
 use crate::pddl::load::load_files;
-use crate::sim::shoot::capture;
-use crate::sim::Scene;
-use crate::vision::problem::check_atoms;
-use crate::vision::{read_frame, CameraNoise, Comparison, SceneModel};
+use crate::sim::shoot::{capture, capture_bound};
+use crate::sim::{Binding, Scene};
+use crate::vision::problem::{assumed_facts, check_atoms};
+use crate::vision::{read_frame_with_odometry, CameraNoise, Comparison, SceneModel};
 use anyhow::{bail, Context};
 use clap::Args;
 use std::io::Write;
@@ -32,7 +32,8 @@ pub struct PerceiveArgs {
     /// Print JSON: `facts`, `truth`, `missing`, `extra` (atoms as strings) and measurements.
     #[arg(long)]
     pub json: bool,
-    /// Scene file (TOML); default: the bundled cube tabletop.
+    /// Scene file (TOML); default: the domain's bound kitchen scene, else the bundled cube
+    /// tabletop.
     #[arg(long)]
     pub scene: Option<PathBuf>,
     /// Which camera of the scene.
@@ -55,13 +56,42 @@ pub fn load_scene(path: Option<&Path>) -> anyhow::Result<Scene> {
     })
 }
 
+/// The scene `perceive` reads for `domain`: `--scene`, else the domain's bound kitchen scene,
+/// else the cube tabletop; with the binding a kitchen is read through.
+pub fn scene_for(
+    domain: &crate::pddl::Domain,
+    path: Option<&Path>,
+) -> anyhow::Result<(Scene, Option<Binding>)> {
+    let binding = Binding::for_domain(domain.name.as_str())?;
+    let scene = match (path, &binding) {
+        (Some(p), _) => Scene::from_file(p)?,
+        (None, Some(b)) if b.scene()?.kitchen.is_some() => b.scene()?,
+        (None, _) => Scene::cube_tabletop()?,
+    };
+    // A binding reads only the kitchen it is for.
+    let binding = binding
+        .filter(|b| scene.kitchen.is_some() && b.scene.trim_end_matches(".toml") == scene.name);
+    Ok((scene, binding))
+}
+
+/// The predicates an image of `scene` can give (through `binding` in a kitchen).
+pub fn scene_predicates(scene: &Scene, binding: Option<&Binding>) -> Vec<String> {
+    match binding {
+        Some(b) if scene.kitchen.is_some() => {
+            b.facts.iter().filter(|f| f.rule.from_pixels()).map(|f| f.predicate.clone()).collect()
+        }
+        _ => scene.perception.predicates().into_iter().map(|s| s.to_string()).collect(),
+    }
+}
+
 /// The scene's perceivable predicates that `domain` has; an error when there is none (the
 /// camera would read nothing the domain can use, so a "perceived" state would be made up).
 pub fn readable_predicates(
     domain: &crate::pddl::Domain,
     scene: &Scene,
+    binding: Option<&Binding>,
 ) -> anyhow::Result<Vec<String>> {
-    let seen = scene.perception.predicates();
+    let seen = scene_predicates(scene, binding);
     let out: Vec<String> = domain
         .predicates
         .iter()
@@ -71,8 +101,8 @@ pub fn readable_predicates(
     if out.is_empty() {
         bail!(
             "scene {}: its cameras read {} and domain {} has none of them, so nothing can be \
-             perceived for it (the pixel reader reads cubes and platforms; fixtures, doors and \
-             household items are not read from images yet)",
+             perceived for it (the pixel reader reads cubes and platforms, and a kitchen through \
+             the scene binding of the domain it is read for)",
             scene.name,
             if seen.is_empty() { "no predicate".to_string() } else { seen.join(", ") },
             domain.name
@@ -111,20 +141,25 @@ pub fn run(args: PerceiveArgs) -> anyhow::Result<i32> {
             return Ok(exit::INPUT_ERROR);
         }
     };
-    let scene = load_scene(args.scene.as_deref())?;
-    if let Err(e) = readable_predicates(&domain, &scene) {
+    let (scene, binding) = scene_for(&domain, args.scene.as_deref())?;
+    if let Err(e) = readable_predicates(&domain, &scene, binding.as_ref()) {
         eprintln!("error: {e}");
         return Ok(exit::INPUT_ERROR);
     }
-    let model = SceneModel::from_scene(&scene)?;
-    let (_world, shot) = capture(&scene, args.randomize, &args.camera)?;
+    let (model, shot) = match &binding {
+        Some(b) => (
+            SceneModel::for_binding(&scene, b)?,
+            capture_bound(b, &scene, args.randomize, &args.camera)?.1,
+        ),
+        None => (SceneModel::from_scene(&scene)?, capture(&scene, args.randomize, &args.camera)?.1),
+    };
     let noise = args.camera_noise.then(|| (CameraNoise::default(), args.randomize.unwrap_or(0)));
-    let (mut seen, mut read_ms) = read_frame(&shot.frame, &shot.view, &model, noise)?;
+    let (mut seen, mut read_ms) =
+        read_frame_with_odometry(&shot.frame, &shot.view, &model, noise, shot.odometry)?;
     if args.llm != "offline" {
         let cancel = crate::search::CancelToken::new();
         let (provider, _) = crate::cli::solve::make_provider(Some(&args.llm), &cancel)?;
-        let predicates: Vec<String> =
-            scene.perception.predicates().iter().map(|s| s.to_string()).collect();
+        let predicates = scene_predicates(&scene, binding.as_ref());
         let t0 = std::time::Instant::now();
         let (facts, _) = crate::vision::vlm::perceive_with_model(
             provider.as_ref(),
@@ -153,6 +188,18 @@ pub fn run(args: PerceiveArgs) -> anyhow::Result<i32> {
         write_atomically(out, &png, &inputs)?;
     }
     let cmp = Comparison::new(&seen.facts, &shot.truth);
+    // What the image cannot tell, and the problem's facts kept for it (the prior, not seen).
+    let unknown: Vec<String> = seen
+        .kitchen
+        .iter()
+        .flat_map(|k| &k.unknown)
+        .map(|u| match &u.object {
+            Some(o) => format!("({} {o} ...): {}", u.predicate, u.why),
+            None => format!("({} ...): {}", u.predicate, u.why),
+        })
+        .collect();
+    let replaced = scene_predicates(&scene, binding.as_ref());
+    let assumed = assumed_facts(&problem, &replaced, |a| seen.knows(a));
     if args.json {
         let v = serde_json::json!({
             "facts": cmp.facts,
@@ -169,6 +216,11 @@ pub fn run(args: PerceiveArgs) -> anyhow::Result<i32> {
             "perceive_ms": read_ms,
             "cubes": seen.cubes,
             "platforms": seen.platforms,
+            "hidden": shot.hidden,
+            "unknown": unknown,
+            "assumed": assumed,
+            "fixtures": seen.kitchen.as_ref().map(|k| &k.fixtures),
+            "items": seen.kitchen.as_ref().map(|k| &k.items),
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -194,6 +246,11 @@ pub fn run(args: PerceiveArgs) -> anyhow::Result<i32> {
         list("physics truth", &cmp.truth);
         list("missing (true, not perceived)", &cmp.missing);
         list("extra (perceived, not true)", &cmp.extra);
+        if seen.kitchen.is_some() {
+            list("hidden from this camera (true, not scored)", &shot.hidden);
+            list("unknown from this image", &unknown);
+            list("assumed from the problem (not seen)", &assumed);
+        }
     }
     Ok(if cmp.missing.is_empty() && cmp.extra.is_empty() { exit::OK } else { exit::INVALID })
 }

@@ -129,6 +129,10 @@ impl Stages {
 /// What one look at the scene gave.
 struct Look {
     facts: Vec<String>,
+    /// What the pixel reader saw, with what it cannot tell (offline reading only).
+    seen: Option<crate::vision::Perceived>,
+    /// A digest of the rendered colour image (a fresh render of a changed scene differs).
+    digest: String,
     frame: RgbdFrame,
     view: CameraView,
     render_ms: f64,
@@ -177,12 +181,25 @@ fn look(
     let t0 = Instant::now();
     let (frame, view) = crate::sim::render::render(world, &spec)?;
     let render_ms = t0.elapsed().as_secs_f64() * 1e3;
+    // The base's drive reports its pose (odometry), as the arm reports the camera's.
+    let odometry = crate::sim::shoot::odometry(world);
+    let digest = {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        frame.rgb.as_raw().hash(&mut h);
+        format!("{:016x}", h.finish())
+    };
     let t1 = Instant::now();
-    let (facts, llm_calls) = match vlm {
-        None => (crate::vision::perceive(&frame, &view, model)?.facts, 0),
+    let (facts, seen, llm_calls) = match vlm {
+        None => {
+            // From the pixels alone: the physics-state readers trip while the reader runs.
+            let _poison = crate::sim::state_guard::poison();
+            let seen = crate::vision::perceive_with_odometry(&frame, &view, model, odometry)?;
+            (seen.facts.clone(), Some(seen), 0)
+        }
         Some(p) => {
-            let predicates: Vec<String> =
-                world.scene.perception.predicates().iter().map(|s| s.to_string()).collect();
+            let predicates =
+                crate::cli::perceive::scene_predicates(&world.scene, world.binding.as_ref());
             match crate::vision::vlm::perceive_with_model(
                 p,
                 &frame.rgb,
@@ -191,17 +208,21 @@ fn look(
                 &predicates,
                 attempts,
             ) {
-                Ok((facts, log)) => (facts, log.len()),
+                Ok((facts, log)) => (facts, None, log.len()),
                 Err(e) => return Ok(Err(e.to_string())),
             }
         }
     };
     let perceive_ms = t1.elapsed().as_secs_f64() * 1e3;
-    Ok(Ok(Look { facts, frame, view, render_ms, perceive_ms, llm_calls }))
+    Ok(Ok(Look { facts, seen, digest, frame, view, render_ms, perceive_ms, llm_calls }))
 }
 
-/// The predicates whose facts an image replaces (every perceivable one but the dot's).
-fn replaced_predicates(scene: &Scene) -> Vec<String> {
+/// The predicates whose facts an image replaces (every perceivable one but the dot's; in a
+/// kitchen, the binding's rules an image shows).
+fn replaced_predicates(scene: &Scene, binding: Option<&Binding>) -> Vec<String> {
+    if scene.kitchen.is_some() {
+        return crate::cli::perceive::scene_predicates(scene, binding);
+    }
     let p = &scene.perception;
     p.predicates().into_iter().filter(|s| *s != p.dot_on).map(|s| s.to_string()).collect()
 }
@@ -261,26 +282,27 @@ struct Scened {
 impl Scened {
     /// The problem for `facts`: the template's objects and unseen facts, plus `carried` (facts
     /// perception cannot tell, from the trace of executed steps), the perceived facts and
-    /// `goal`.
+    /// `goal`. Facts of perceivable predicates the image cannot tell (`seen`'s unknowns: an
+    /// item inside a closed fridge) are kept from the template or the trace: assumed, not seen.
     fn problem(
         &self,
         facts: &[String],
+        seen: Option<&crate::vision::Perceived>,
         carried: Option<&[String]>,
         goal: Option<&crate::pddl::Condition>,
     ) -> Result<Problem, String> {
         let replaced: Vec<&str> = self.replaced.iter().map(|s| s.as_str()).collect();
         let base = match carried {
             None => self.template.clone(),
-            Some(atoms) => {
-                let keep: Vec<String> = atoms
-                    .iter()
-                    .filter(|a| !self.replaced.contains(&predicate_of(a)))
-                    .cloned()
-                    .collect();
-                crate::pddl::with_initial_state(&self.template, &keep)
-            }
+            Some(atoms) => crate::pddl::with_initial_state(&self.template, atoms),
         };
-        let mut p = perceived_problem(&self.domain, &base, facts, &replaced)?;
+        let mut all = facts.to_vec();
+        if let Some(seen) = seen {
+            all.extend(crate::vision::problem::assumed_facts(&base, &self.replaced, |a| {
+                seen.knows(a)
+            }));
+        }
+        let mut p = perceived_problem(&self.domain, &base, &all, &replaced)?;
         if let Some(g) = goal {
             p.goal = g.clone();
         }
@@ -312,7 +334,18 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
             return Ok(exit::INPUT_ERROR);
         }
     };
-    let Some(binding) = Binding::for_domain(domain.name.as_str())? else {
+    let binding_found = Binding::for_domain(domain.name.as_str())?;
+    // A bundled scene by name is the domain's own bound scene (with its item starts).
+    let scene = match &binding_found {
+        Some(b)
+            if !Path::new(&args.scene).is_file()
+                && b.scene.trim_end_matches(".toml") == args.scene =>
+        {
+            b.scene()?
+        }
+        _ => scene,
+    };
+    let Some(binding) = binding_found else {
         eprintln!(
             "error: domain {} has no scene binding (bound domains: {}); nothing was executed",
             domain.name,
@@ -329,12 +362,15 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
         );
         return Ok(exit::INPUT_ERROR);
     }
-    if let Err(e) = crate::cli::perceive::readable_predicates(&domain, &scene) {
+    if let Err(e) = crate::cli::perceive::readable_predicates(&domain, &scene, Some(&binding)) {
         eprintln!("error: --scene {}: {e}", args.scene);
         return Ok(exit::INPUT_ERROR);
     }
     let skills = binding.skills()?;
-    let model = SceneModel::from_scene(&scene)?;
+    let model = match scene.kitchen {
+        Some(_) => SceneModel::for_binding(&scene, &binding)?,
+        None => SceneModel::from_scene(&scene)?,
+    };
     let mut inputs: Vec<&Path> = vec![&args.domain, &problem_path];
     if Path::new(&args.scene).is_file() {
         inputs.push(Path::new(&args.scene));
@@ -352,8 +388,19 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
         );
         return Ok(exit::INPUT_ERROR);
     }
-    let mut world = SimWorld::new(scene.clone())?;
-    if let Some(seed) = args.randomize {
+    let mut world = if scene.kitchen.is_some() {
+        // A kitchen is perturbed as `sim --randomize` does (the task stays the same).
+        let s = match args.randomize {
+            Some(seed) => crate::sim::randomize::perturb_scene(&scene, seed),
+            None => scene.clone(),
+        };
+        let mut w = SimWorld::new(s)?;
+        w.binding = Some(binding.clone());
+        w
+    } else {
+        SimWorld::new(scene.clone())?
+    };
+    if let (Some(seed), None) = (args.randomize, &scene.kitchen) {
         if let Err(e) = crate::sim::randomize::randomize(&mut world, seed) {
             eprintln!("error: --randomize {seed}: {e}");
             return Ok(exit::INPUT_ERROR);
@@ -365,8 +412,14 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
     // A language model (the flag's or the configured one) reads the image; offline, the pixels.
     let vlm = (provider.name() != "offline").then_some(provider.as_ref());
     let attempts = config.max_attempts;
-    let ctx_scene =
-        Scened { replaced: replaced_predicates(&scene), domain, template, scene, model };
+    let ctx_scene = Scened {
+        replaced: replaced_predicates(&scene, Some(&binding)),
+        domain,
+        template,
+        scene,
+        model,
+    };
+    let mut renders = 0usize;
 
     // Render and perceive.
     let first = match look(
@@ -408,13 +461,24 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
         );
         return Ok(exit::INPUT_ERROR);
     }
+    renders += 1;
+    let assumed_first = assumed_of(&ctx_scene, &ctx_scene.template, first.seen.as_ref());
     stages.push(
         "perceive",
         "ok",
         first.perceive_ms,
         json!({ "reader": if vlm.is_some() { "vlm" } else { "pixels" }, "facts": first.facts,
-                "llm_calls": first.llm_calls }),
-        first.facts.join("\n"),
+                "llm_calls": first.llm_calls, "render": renders, "frame": first.digest,
+                "assumed": assumed_first }),
+        format!(
+            "{}{}",
+            first.facts.join("\n"),
+            if assumed_first.is_empty() {
+                String::new()
+            } else {
+                format!("\n(not seen, kept from the problem: {})", assumed_first.join(" "))
+            }
+        ),
     );
 
     // Approve what was seen.
@@ -445,7 +509,8 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
     // The goal in words replaces the problem file's: it is parsed against a problem without
     // one, so the file's goal biases nothing.
     let no_goal = crate::pddl::Condition::And(Vec::new());
-    let seen_problem = match ctx_scene.problem(&accepted, None, Some(&no_goal)) {
+    let seen_problem = match ctx_scene.problem(&accepted, first.seen.as_ref(), None, Some(&no_goal))
+    {
         Ok(p) => p,
         Err(e) => {
             eprintln!("error: the perceived problem: {e}");
@@ -617,20 +682,24 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
             .ok()
             .and_then(|s| s.last().cloned())
             .unwrap_or_default();
+        renders += 1;
         stages.push(
             "re-perceive",
             "ok",
             again.render_ms + again.perceive_ms,
-            json!({ "facts": again.facts, "render_ms": again.render_ms, "perceive_ms": again.perceive_ms }),
+            json!({ "facts": again.facts, "render_ms": again.render_ms, "perceive_ms": again.perceive_ms,
+                    "render": renders, "frame": again.digest }),
             again.facts.join("\n"),
         );
-        let next = match ctx_scene.problem(&again.facts, Some(&carried), Some(&goal)) {
-            Ok(p) => p,
-            Err(e) => {
-                stages.push("re-perceive", "unfit", 0.0, json!({ "error": e }), e.clone());
-                break;
-            }
-        };
+        let next =
+            match ctx_scene.problem(&again.facts, again.seen.as_ref(), Some(&carried), Some(&goal))
+            {
+                Ok(p) => p,
+                Err(e) => {
+                    stages.push("re-perceive", "unfit", 0.0, json!({ "error": e }), e.clone());
+                    break;
+                }
+            };
         match plan_stage(&mut stages, &mut ctx, &ctx_scene, &next, &options, &label, "replan")? {
             Ok(Planned { steps: s, domain: d, problem: p, summary: sm }) => {
                 if let Some(r) = &recorder {
@@ -671,6 +740,7 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
         Ok(l) => (l.facts.clone(), l.render_ms + l.perceive_ms),
         Err(_) => (Vec::new(), 0.0),
     };
+    let final_seen = finals.as_ref().ok().and_then(|l| l.seen.as_ref());
     let dot = ctx_scene.scene.perception.dot_on.clone();
     let mut unseen = Vec::new();
     let held = last_report.outcome == RunOutcome::Completed
@@ -678,8 +748,9 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
         && goal_atoms.iter().all(|g| {
             let g = crate::sim::perception::normalise(g);
             let pred = predicate_of(&g);
-            let seen =
-                ctx_scene.replaced.contains(&pred) || (pred == dot && final_facts.contains(&g));
+            let seen = (ctx_scene.replaced.contains(&pred)
+                && final_seen.map(|s| s.knows(&g)).unwrap_or(true))
+                || (pred == dot && final_facts.contains(&g));
             if seen {
                 final_facts.contains(&g)
             } else {
@@ -764,6 +835,14 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
         obj.insert("facts".into(), json!(accepted));
     }
     finish_report(&stages, code, extra)
+}
+
+/// The facts of `base` kept for what the image cannot tell.
+fn assumed_of(sc: &Scened, base: &Problem, seen: Option<&crate::vision::Perceived>) -> Vec<String> {
+    match seen {
+        Some(s) => crate::vision::problem::assumed_facts(base, &sc.replaced, |a| s.knows(a)),
+        None => Vec::new(),
+    }
 }
 
 /// What the hybrid loop hands the executor: the validated plan, the task it is valid on (a

@@ -105,6 +105,14 @@ pub enum RuleKind {
     CapOff,
 }
 
+impl RuleKind {
+    /// Whether a camera can read this rule's facts: a running cycle, the heat an item took
+    /// and the water in a vessel do not show in a colour and depth image.
+    pub fn from_pixels(self) -> bool {
+        !matches!(self, RuleKind::Running | RuleKind::Heated | RuleKind::Full)
+    }
+}
+
 /// One perceivable predicate.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

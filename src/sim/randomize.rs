@@ -48,6 +48,68 @@ pub fn perturb_scene(scene: &Scene, seed: u64) -> Scene {
     s
 }
 
+/// `scene` rearranged for perception from `seed` (`perceive --randomize`, `bench perception`
+/// on a kitchen): [`perturb_scene`] first, then on a stream of its own the base at a random
+/// station of `binding` (or where it was), each fixture closed (inside its detent, 45 %), open
+/// (75-100 % of its `open_value`, 40 %) or, for revolute ones, ajar (0.15-0.35 rad, 15 %),
+/// and each item either where it was or at a random slot of a random surface or volume, ±2 cm,
+/// at least 10 cm from the items already placed (50 %). Buttons on a spring stay released.
+/// Values sit away from the bindings' thresholds (0.05 and 0.5 rad for doors, 0.1 and 1.0 for
+/// knobs), so a fact is decided by the scene, not by a hair's breadth.
+pub fn perception_scene(scene: &Scene, binding: &super::Binding, seed: u64) -> Scene {
+    let mut s = perturb_scene(scene, seed);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(0x7065_7263);
+    let Some(k) = &mut s.kitchen else { return s };
+    let stations: Vec<[f64; 3]> = binding
+        .stations
+        .values()
+        .flatten()
+        .filter_map(|n| k.station(n).map(|st| st.pose))
+        .collect();
+    if !stations.is_empty() && rng.gen_bool(0.7) {
+        k.base.start = stations[rng.gen_range(0..stations.len())];
+    }
+    for f in &k.fixtures {
+        let u: f64 = rng.gen_range(0.0..1.0);
+        let v = if f.spring > 0.0 || u < 0.45 {
+            continue;
+        } else if u < 0.85 || f.joint != super::kitchen::JointKind::Revolute {
+            f.open_value * rng.gen_range(0.75..=1.0)
+        } else {
+            rng.gen_range(0.15..=0.35)
+        };
+        s.fixture_start.insert(f.name.clone(), v.clamp(0.0, f.range[1]));
+    }
+    let mut places: Vec<[f64; 3]> = Vec::new();
+    for sv in &k.surfaces {
+        places.extend(sv.slots.iter().map(|sl| [sl[0], sl[1], sv.height]));
+    }
+    for v in &k.volumes {
+        places.extend(v.slots.iter().map(|sl| [sl[0], sl[1], v.center[2] - v.half_extents[2]]));
+    }
+    let mut placed: Vec<[f64; 3]> = Vec::new();
+    let mut order: Vec<usize> = (0..k.items.len()).collect();
+    // The items that stay go first, so a moved one keeps clear of them.
+    let moves: Vec<bool> = order.iter().map(|_| rng.gen_bool(0.5)).collect();
+    order.sort_by_key(|&i| moves[i]);
+    for i in order {
+        let it = &mut k.items[i];
+        if moves[i] && !places.is_empty() {
+            let p = places[rng.gen_range(0..places.len())];
+            let q = [p[0] + rng.gen_range(-0.02..=0.02), p[1] + rng.gen_range(-0.02..=0.02), p[2]];
+            let clear = placed
+                .iter()
+                .all(|o| ((o[0] - q[0]).powi(2) + (o[1] - q[1]).powi(2)).sqrt() >= 0.1);
+            if clear {
+                it.position = q;
+            }
+        }
+        placed.push(it.position);
+    }
+    s
+}
+
 /// Largest shortfall of an open fixture's start from its `open_value`, as a fraction of it
 /// ([`perturb_open`]): an open door starts between 85% and 100% of its open angle.
 pub const OPEN_SPREAD: f64 = 0.15;

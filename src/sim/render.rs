@@ -48,6 +48,17 @@ fn rgbf(c: Rgb) -> [f32; 3] {
 
 /// Renders one camera of `world`. The hand camera follows the simulated hand.
 pub fn render(world: &SimWorld, spec: &CameraSpec) -> Result<(RgbdFrame, CameraView), SimError> {
+    let (frame, view, _) = render_counted(world, spec)?;
+    Ok((frame, view))
+}
+
+/// Renders one camera and counts, per named kitchen part (item, cap `ITEM-cap`, fixture),
+/// the pixels where it is the nearest surface: the truth of what the camera can see
+/// (`seen_truth`), never handed to the pixel reader.
+pub fn render_counted(
+    world: &SimWorld,
+    spec: &CameraSpec,
+) -> Result<(RgbdFrame, CameraView, BTreeMap<String, usize>), SimError> {
     super::state_guard::check("render");
     let mount = match spec.mount {
         Mount::World => Isometry3::identity(),
@@ -60,6 +71,7 @@ pub fn render(world: &SimWorld, spec: &CameraSpec) -> Result<(RgbdFrame, CameraV
     let light = Vector3::new(LIGHT[0], LIGHT[1], LIGHT[2]).normalize();
     let painter = Painter::new(world);
     for (_, collider) in world.physics.colliders.iter() {
+        r.current = painter.part(collider);
         // A collider's own pose is synced from its body only at the next step; compose it
         // from the body so a just-moved body renders where it is.
         let iso = match (collider.parent(), collider.position_wrt_parent()) {
@@ -72,7 +84,13 @@ pub fn render(world: &SimWorld, spec: &CameraSpec) -> Result<(RgbdFrame, CameraV
         let mat = painter.material(collider);
         r.shape(collider.shape(), &iso, &to_cam, mat, &light);
     }
-    Ok((r.finish(), view))
+    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
+    for id in r.ids.iter().filter(|&&i| i > 0) {
+        if let Some(name) = painter.parts.get(*id as usize - 1) {
+            *counts.entry(name.clone()).or_default() += 1;
+        }
+    }
+    Ok((r.finish(), view, counts))
 }
 
 /// Decides each collider's colours from the scene.
@@ -81,6 +99,9 @@ struct Painter<'a> {
     cubes: Vec<(RigidBodyHandle, CubeLook)>,
     robot: Vec<RigidBodyHandle>,
     fixed: Vec<([f64; 3], Rgb)>,
+    /// Kitchen bodies (items, caps, fixtures) → index into `parts` and colour.
+    named: std::collections::HashMap<RigidBodyHandle, (usize, Rgb)>,
+    parts: Vec<String>,
 }
 
 #[derive(Clone)]
@@ -115,7 +136,37 @@ impl<'a> Painter<'a> {
         for p in &world.scene.platforms {
             fixed.push((p.center, app.object(&p.name)));
         }
-        Painter { app, cubes, robot, fixed }
+        for f in world.scene.kitchen.iter().flat_map(|k| &k.furniture) {
+            fixed.push((f.center, app.object(&f.name)));
+        }
+        let mut named = std::collections::HashMap::new();
+        let mut parts = Vec::new();
+        let mut name = |body: RigidBodyHandle, n: String| {
+            named.insert(body, (parts.len(), app.object(&n)));
+            parts.push(n);
+        };
+        if let Some(k) = &world.kitchen {
+            for (n, f) in &k.fixtures {
+                name(f.body, n.clone());
+            }
+            for (n, (cap, _)) in &k.caps {
+                name(*cap, format!("{n}-cap"));
+            }
+            for (n, cap) in &k.loose_caps {
+                name(*cap, format!("{n}-cap"));
+            }
+            for it in world.scene.kitchen.iter().flat_map(|k| &k.items) {
+                if let Some(c) = world.cubes.get(&it.name) {
+                    name(c.body, it.name.clone());
+                }
+            }
+        }
+        Painter { app, cubes, robot, fixed, named, parts }
+    }
+
+    /// 1 + the index of the named part a collider belongs to, 0 for none.
+    fn part(&self, c: &Collider) -> u32 {
+        c.parent().and_then(|p| self.named.get(&p)).map(|(i, _)| *i as u32 + 1).unwrap_or(0)
     }
 
     fn material(&self, c: &Collider) -> Look {
@@ -128,6 +179,9 @@ impl<'a> Painter<'a> {
             }
             if self.robot.contains(&parent) {
                 return Look::Flat(rgbf(self.app.robot));
+            }
+            if let Some((_, rgb)) = self.named.get(&parent) {
+                return Look::Flat(rgbf(*rgb));
             }
             return Look::Flat(rgbf(self.app.other));
         }
@@ -160,6 +214,9 @@ struct Raster {
     far: f32,
     colour: Vec<[f32; 3]>,
     depth: Vec<f32>,
+    /// Per pixel: the `Painter::part` of the nearest surface.
+    ids: Vec<u32>,
+    current: u32,
 }
 
 impl Raster {
@@ -176,6 +233,8 @@ impl Raster {
             far: spec.far as f32,
             colour: vec![rgbf(app.background); w * h],
             depth: vec![f32::INFINITY; w * h],
+            ids: vec![0; w * h],
+            current: 0,
         }
     }
 
@@ -404,6 +463,7 @@ impl Raster {
                     let idx = row + x;
                     if z < self.depth[idx] && z <= self.far {
                         self.depth[idx] = z;
+                        self.ids[idx] = self.current;
                         self.colour[idx] = match (flat, mat) {
                             (Some(c), _) => c,
                             (None, Material::Face { body, side, dot }) => {

@@ -9,6 +9,7 @@
 //! `sim::world`, `sim::perception`, `sim::render` and rapier).
 
 pub mod compare;
+pub mod kitchen;
 pub mod model;
 pub mod noise;
 pub mod problem;
@@ -19,7 +20,10 @@ pub mod vlm;
 pub use compare::Comparison;
 pub use model::SceneModel;
 pub use noise::{add_noise, CameraNoise};
-pub use reader::{perceive, read_frame, CubeSeen, Perceived, PlatformSeen};
+pub use reader::{
+    perceive, perceive_with_odometry, read_frame, read_frame_with_odometry, CubeSeen, Perceived,
+    PlatformSeen,
+};
 
 /// Errors of the pixel reader.
 #[derive(Debug, thiserror::Error)]

@@ -3,6 +3,8 @@
 
 use super::VisionError;
 use crate::sim::appearance::Rgb;
+use crate::sim::binding::Binding;
+use crate::sim::kitchen::{FixtureSpec, StationSpec, SurfaceSpec, VolumeSpec};
 use crate::sim::scene::{PerceptionSpec, Scene};
 use std::collections::BTreeMap;
 
@@ -26,6 +28,34 @@ pub struct SceneModel {
     pub robot: Rgb,
     pub dot: Rgb,
     pub perception: PerceptionSpec,
+    /// A kitchen's static map and its binding's rules (kitchen scenes read through a binding).
+    pub kitchen: Option<KitchenModel>,
+}
+
+/// An item as the reader knows it: size and colours, never where it is.
+#[derive(Clone, Debug)]
+pub struct ItemModel {
+    pub name: String,
+    pub radius: f64,
+    pub height: f64,
+    pub colour: Rgb,
+    /// The cap's colour, for a capped bottle (`ITEM-cap` in `[appearance.objects]`).
+    pub cap: Option<Rgb>,
+}
+
+/// What the reader knows of a kitchen: the static map (fixture geometry with hinges and
+/// slides, surfaces, volumes, stations: furniture a robot's map holds, like the intrinsics
+/// of its cameras), the items' sizes, the colours, and the binding's rules. No fixture
+/// value, no item position.
+#[derive(Clone, Debug)]
+pub struct KitchenModel {
+    /// Fixtures with a colour (the rest cannot be told in an image).
+    pub fixtures: Vec<(FixtureSpec, Rgb)>,
+    pub items: Vec<ItemModel>,
+    pub surfaces: Vec<SurfaceSpec>,
+    pub volumes: Vec<VolumeSpec>,
+    pub stations: Vec<StationSpec>,
+    pub binding: Binding,
 }
 
 impl SceneModel {
@@ -67,6 +97,52 @@ impl SceneModel {
             robot: app.robot,
             dot: app.dot,
             perception: scene.perception.clone(),
+            kitchen: None,
         })
+    }
+
+    /// The reader's knowledge of a kitchen scene read through `binding`: every bound item
+    /// needs a colour.
+    pub fn for_binding(scene: &Scene, binding: &Binding) -> Result<SceneModel, VisionError> {
+        let mut m = SceneModel::from_scene(scene)?;
+        let Some(k) = &scene.kitchen else { return Ok(m) };
+        let app = &scene.appearance;
+        let mut items = Vec::new();
+        for it in &k.items {
+            let Some(colour) = app.objects.get(&it.name).copied() else {
+                if binding.items.values().any(|i| i == &it.name) {
+                    return Err(VisionError::Scene {
+                        scene: scene.name.clone(),
+                        message: format!("[appearance.objects] has no colour for {}", it.name),
+                    });
+                }
+                continue;
+            };
+            items.push(ItemModel {
+                name: it.name.clone(),
+                radius: it.radius,
+                height: it.height,
+                colour,
+                cap: if it.cap {
+                    app.objects.get(&format!("{}-cap", it.name)).copied()
+                } else {
+                    None
+                },
+            });
+        }
+        let fixtures = k
+            .fixtures
+            .iter()
+            .filter_map(|f| app.objects.get(&f.name).map(|c| (f.clone(), *c)))
+            .collect();
+        m.kitchen = Some(KitchenModel {
+            fixtures,
+            items,
+            surfaces: k.surfaces.clone(),
+            volumes: k.volumes.clone(),
+            stations: k.stations.clone(),
+            binding: binding.clone(),
+        });
+        Ok(m)
     }
 }

@@ -33,3 +33,29 @@ pub fn check_atoms(domain: &Domain, problem: &Problem, facts: &[String]) -> Vec<
         })
         .collect()
 }
+
+/// The problem's init atoms over `replaced` predicates that the image cannot tell (`knows`
+/// false): the prior kept for what is unobserved (an item inside a closed fridge), reported
+/// as assumed, never as seen.
+pub fn assumed_facts(
+    problem: &Problem,
+    replaced: &[String],
+    knows: impl Fn(&str) -> bool,
+) -> Vec<String> {
+    let mut out: Vec<String> = problem
+        .init
+        .iter()
+        .filter_map(|item| match item {
+            InitItem::Atom(a) => {
+                let text = crate::pddl::printer::print_atom(a);
+                let pred = a.predicate.as_str();
+                (replaced.iter().any(|r| r.eq_ignore_ascii_case(pred)) && !knows(&text))
+                    .then_some(text)
+            }
+            InitItem::Assign { .. } => None,
+        })
+        .collect();
+    out.sort();
+    out.dedup();
+    out
+}

@@ -63,6 +63,16 @@ pub struct Perceived {
     pub cubes: Vec<CubeSeen>,
     /// Height of the table top, if seen.
     pub table_top: Option<f64>,
+    /// A kitchen's fixtures, items and what the image cannot tell.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kitchen: Option<super::kitchen::KitchenSeen>,
+}
+
+impl Perceived {
+    /// Whether the image can tell `atom` true or false (a kitchen's unknowns cannot).
+    pub fn knows(&self, atom: &str) -> bool {
+        self.kitchen.as_ref().map(|k| !k.unknown.iter().any(|u| u.covers(atom))).unwrap_or(true)
+    }
 }
 
 fn percentile(v: &mut [f64], q: f64) -> f64 {
@@ -91,6 +101,17 @@ pub fn perceive(
     camera: &CameraView,
     model: &SceneModel,
 ) -> Result<Perceived, VisionError> {
+    perceive_with_odometry(frame, camera, model, None)
+}
+
+/// Reads atoms off one RGB-D frame; a kitchen's base station comes from `odometry` (the
+/// base's `(x, y, yaw)` as its drive reports it), unknown without.
+pub fn perceive_with_odometry(
+    frame: &RgbdFrame,
+    camera: &CameraView,
+    model: &SceneModel,
+    odometry: Option<[f64; 3]>,
+) -> Result<Perceived, VisionError> {
     let intr = &camera.intrinsics;
     if frame.width() != intr.width || frame.height() != intr.height {
         return Err(VisionError::SizeMismatch {
@@ -110,6 +131,11 @@ pub fn perceive(
     let mut platforms: Vec<Vec<Point3<f64>>> = vec![Vec::new(); model.platforms.len()];
     let mut bodies: Vec<Vec<Point3<f64>>> = vec![Vec::new(); model.cubes.len()];
     let mut loose: Vec<(Point3<f64>, Option<String>)> = Vec::new();
+    let (nf, ni) =
+        model.kitchen.as_ref().map(|k| (k.fixtures.len(), k.items.len())).unwrap_or((0, 0));
+    let mut fixtures: Vec<Vec<Point3<f64>>> = vec![Vec::new(); nf];
+    let mut items: Vec<Vec<Point3<f64>>> = vec![Vec::new(); ni];
+    let mut caps: Vec<Vec<Point3<f64>>> = vec![Vec::new(); ni];
     for (v, row) in frame.rgb.rows().enumerate() {
         for (u, px) in row.enumerate() {
             let d = frame.depth[v * intr.width as usize + u];
@@ -124,9 +150,24 @@ pub fn perceive(
                 Some(Role::Cube(i)) => bodies[*i].push(p),
                 Some(Role::Side(s)) => loose.push((p, Some(s.clone()))),
                 Some(Role::Dot) => loose.push((p, None)),
+                Some(Role::Fixture(i)) => fixtures[*i].push(p),
+                Some(Role::Item(i)) => items[*i].push(p),
+                Some(Role::Cap(i)) => caps[*i].push(p),
                 Some(Role::Robot) | None => {}
             }
         }
+    }
+    if let Some(k) = &model.kitchen {
+        let eye = camera.pose.translation.vector;
+        let seen = super::kitchen::read(k, &fixtures, &items, &caps, &eye, odometry);
+        return Ok(Perceived {
+            camera: camera.name.clone(),
+            facts: seen.facts.clone(),
+            platforms: Vec::new(),
+            cubes: Vec::new(),
+            table_top: None,
+            kitchen: Some(seen),
+        });
     }
 
     let table_top = (table.len() >= MIN_PLATFORM_POINTS).then(|| top_band(&table).0);
@@ -284,6 +325,7 @@ pub fn perceive(
         platforms: seen_platforms,
         cubes: seen_cubes,
         table_top,
+        kitchen: None,
     })
 }
 
@@ -295,6 +337,17 @@ pub fn read_frame(
     model: &SceneModel,
     noise: Option<(super::CameraNoise, u64)>,
 ) -> Result<(Perceived, f64), VisionError> {
+    read_frame_with_odometry(frame, camera, model, noise, None)
+}
+
+/// [`read_frame`] with the base's odometry (kitchens).
+pub fn read_frame_with_odometry(
+    frame: &RgbdFrame,
+    camera: &CameraView,
+    model: &SceneModel,
+    noise: Option<(super::CameraNoise, u64)>,
+    odometry: Option<[f64; 3]>,
+) -> Result<(Perceived, f64), VisionError> {
     let noisy;
     let frame = match noise {
         Some((n, seed)) => {
@@ -304,6 +357,6 @@ pub fn read_frame(
         None => frame,
     };
     let t0 = std::time::Instant::now();
-    let p = perceive(frame, camera, model)?;
+    let p = perceive_with_odometry(frame, camera, model, odometry)?;
     Ok((p, t0.elapsed().as_secs_f64() * 1e3))
 }

@@ -14,6 +14,10 @@ pub enum Role {
     Platform(usize),
     Cube(usize),
     Side(String),
+    /// A kitchen fixture, item, item's cap (indices into the `KitchenModel`'s lists).
+    Fixture(usize),
+    Item(usize),
+    Cap(usize),
 }
 
 /// Brightness range a surface can show (the renderer's shading 0.78-1.0, with slack).
@@ -50,6 +54,17 @@ impl Palette {
                 if !seen.contains(&side) {
                     seen.push(side);
                     push(*colour, Role::Side(side.clone()));
+                }
+            }
+        }
+        if let Some(k) = &model.kitchen {
+            for (i, (_, c)) in k.fixtures.iter().enumerate() {
+                push(*c, Role::Fixture(i));
+            }
+            for (i, it) in k.items.iter().enumerate() {
+                push(it.colour, Role::Item(i));
+                if let Some(c) = it.cap {
+                    push(c, Role::Cap(i));
                 }
             }
         }
