@@ -95,6 +95,31 @@ fn top_band(points: &[Point3<f64>]) -> (f64, Vec<Point3<f64>>) {
     (top, band)
 }
 
+/// A pixel without a label.
+const NO_LABEL: u8 = u8::MAX;
+/// Of a kitchen item pixel's 8 neighbours, how many must carry its label.
+const MIN_AGREEING: usize = 5;
+
+fn neighbours_agreeing(labels: &[u8], w: usize, h: usize, u: usize, v: usize) -> usize {
+    let l = labels[v * w + u];
+    let mut n = 0;
+    for dv in [-1i64, 0, 1] {
+        for du in [-1i64, 0, 1] {
+            let (x, y) = (u as i64 + du, v as i64 + dv);
+            if (du, dv) != (0, 0)
+                && x >= 0
+                && y >= 0
+                && (x as usize) < w
+                && (y as usize) < h
+                && labels[y as usize * w + x as usize] == l
+            {
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
 /// Reads atoms off one RGB-D frame.
 pub fn perceive(
     frame: &RgbdFrame,
@@ -136,13 +161,34 @@ pub fn perceive_with_odometry(
     let mut fixtures: Vec<Vec<Point3<f64>>> = vec![Vec::new(); nf];
     let mut items: Vec<Vec<Point3<f64>>> = vec![Vec::new(); ni];
     let mut caps: Vec<Vec<Point3<f64>>> = vec![Vec::new(); ni];
-    for (v, row) in frame.rgb.rows().enumerate() {
-        for (u, px) in row.enumerate() {
-            let d = frame.depth[v * intr.width as usize + u];
-            if d <= 0.0 || !d.is_finite() {
+    let (w, h) = (intr.width as usize, intr.height as usize);
+    let labels: Vec<u8> = frame
+        .rgb
+        .pixels()
+        .zip(&frame.depth)
+        .map(|(px, &d)| {
+            if d > 0.0 && d.is_finite() {
+                palette.classify(px.0).unwrap_or(NO_LABEL)
+            } else {
+                NO_LABEL
+            }
+        })
+        .collect();
+    for v in 0..h {
+        for u in 0..w {
+            let label = labels[v * w + u];
+            if label == NO_LABEL {
                 continue;
             }
-            let Some(label) = palette.classify(px.0) else { continue };
+            // A kitchen item's pixel needs most of its neighbours to agree: a blur mixes the
+            // colours along every edge (a blue door beside grey furniture blends into the
+            // glass's light blue), in lines one or two pixels wide.
+            if matches!(palette.role(label), Some(Role::Item(_)))
+                && neighbours_agreeing(&labels, w, h, u, v) < MIN_AGREEING
+            {
+                continue;
+            }
+            let d = frame.depth[v * w + u];
             let p = camera.pose * intr.back_project(u as f64, v as f64, d as f64);
             match palette.role(label) {
                 Some(Role::Table) => table.push(p),
