@@ -35,9 +35,24 @@ use nalgebra::{Point3, Vector3};
 use serde::Serialize;
 use std::collections::BTreeSet;
 
-/// Fewest labelled points that make a fixture or an item seen (the truth's
-/// `sim::seen_truth::MIN_VISIBLE_PIXELS` counts the same for a part to be visible).
+/// Fewest labelled pixels that make a fixture or an item seen (the truth's
+/// `sim::seen_truth::MIN_VISIBLE_PIXELS` counts the same for a part to be visible)...
 pub const MIN_POINTS: usize = 20;
+/// ...of which this many must have most of their neighbours agree (the rest are blends).
+pub const MIN_SOLID_POINTS: usize = 8;
+/// Points a lever or a knob must show before its angle is read (a handle a few pixels across
+/// gives no direction).
+pub const MIN_HANDLE_POINTS: usize = 60;
+
+/// A frame's kitchen pixels as world points, by the model's fixture, item and cap index:
+/// the points of pixels whose neighbours agree, and the counts of every labelled pixel.
+pub struct Labelled {
+    pub fixtures: Vec<Vec<Point3<f64>>>,
+    pub items: Vec<Vec<Point3<f64>>>,
+    pub caps: Vec<Vec<Point3<f64>>>,
+    pub raw_fixtures: Vec<usize>,
+    pub raw_items: Vec<usize>,
+}
 /// Points a capped bottle must show before its cap is judged.
 pub const CAP_READABLE_POINTS: usize = 220;
 /// Slack of "its bottom is on that support" (m).
@@ -133,6 +148,13 @@ fn principal_angle(pts: &[(f64, f64)]) -> Option<f64> {
     Some(0.5 * (2.0 * sxy).atan2(sxx - syy))
 }
 
+/// Whether a revolute fixture is a door (its panel reaches away from the hinge).
+fn is_door(f: &FixtureSpec) -> bool {
+    let a = v3(f.axis).normalize();
+    let c = v3(f.panel_center);
+    (c - a * c.dot(&a)).norm() > 0.05
+}
+
 /// The joint value of `f` from its points (world), if they tell it.
 pub fn fixture_value(f: &FixtureSpec, pts: &[Point3<f64>]) -> Option<f64> {
     let o = v3(f.origin);
@@ -147,7 +169,7 @@ pub fn fixture_value(f: &FixtureSpec, pts: &[Point3<f64>]) -> Option<f64> {
         JointKind::Revolute => {
             let u0 = flat(v3(f.panel_center));
             let h0 = flat(v3(f.handle));
-            if u0.norm() > 0.05 {
+            if is_door(f) {
                 // A door: the panel's plane. Closed, it runs along the panel box's longest
                 // axis across the hinge, toward the panel.
                 let hh = v3(f.panel_half);
@@ -255,29 +277,32 @@ fn item_place(it: &ItemModel, pts: &[Point3<f64>], eye: &Vector3<f64>) -> (Vecto
     (Vector3::new(x + shift.x, y + shift.y, bottom + it.height / 2.0), bottom)
 }
 
-/// Reads a kitchen's facts off labelled world points: `fixtures[i]`, `items[i]` and `caps[i]`
-/// are the points of the model's fixture, item and cap `i`; `eye` the camera's optical centre;
+/// Reads a kitchen's facts off labelled world points; `eye` is the camera's optical centre,
 /// `odometry` the base's `(x, y, yaw)` if its drive reports it.
 pub fn read(
     model: &KitchenModel,
-    fixtures: &[Vec<Point3<f64>>],
-    items: &[Vec<Point3<f64>>],
-    caps: &[Vec<Point3<f64>>],
+    px: &Labelled,
     eye: &Vector3<f64>,
     odometry: Option<[f64; 3]>,
 ) -> KitchenSeen {
     let b = &model.binding;
     let mut out = KitchenSeen::default();
-    for ((f, _), pts) in model.fixtures.iter().zip(fixtures) {
-        if pts.len() < MIN_POINTS {
+    let seen = |raw: Option<&usize>, solid: usize| {
+        raw.copied().unwrap_or(0) >= MIN_POINTS && solid >= MIN_SOLID_POINTS
+    };
+    for (i, ((f, _), pts)) in model.fixtures.iter().zip(&px.fixtures).enumerate() {
+        if !seen(px.raw_fixtures.get(i), pts.len()) {
+            continue;
+        }
+        if f.joint == JointKind::Revolute && !is_door(f) && pts.len() < MIN_HANDLE_POINTS {
             continue;
         }
         if let Some(value) = fixture_value(f, pts) {
             out.fixtures.push(FixtureSeen { name: f.name.clone(), value, points: pts.len() });
         }
     }
-    for ((it, pts), cap) in model.items.iter().zip(items).zip(caps) {
-        if pts.len() < MIN_POINTS {
+    for (i, ((it, pts), cap)) in model.items.iter().zip(&px.items).zip(&px.caps).enumerate() {
+        if !seen(px.raw_items.get(i), pts.len()) {
             continue;
         }
         let (c, bottom) = item_place(it, pts, eye);

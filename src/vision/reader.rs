@@ -161,6 +161,7 @@ pub fn perceive_with_odometry(
     let mut fixtures: Vec<Vec<Point3<f64>>> = vec![Vec::new(); nf];
     let mut items: Vec<Vec<Point3<f64>>> = vec![Vec::new(); ni];
     let mut caps: Vec<Vec<Point3<f64>>> = vec![Vec::new(); ni];
+    let (mut raw_fixtures, mut raw_items) = (vec![0usize; nf], vec![0usize; ni]);
     let (w, h) = (intr.width as usize, intr.height as usize);
     let labels: Vec<u8> = frame
         .rgb
@@ -180,10 +181,15 @@ pub fn perceive_with_odometry(
             if label == NO_LABEL {
                 continue;
             }
-            // A kitchen item's pixel needs most of its neighbours to agree: a blur mixes the
+            // A kitchen part's pixel needs most of its neighbours to agree: a blur mixes the
             // colours along every edge (a blue door beside grey furniture blends into the
             // glass's light blue), in lines one or two pixels wide.
-            if matches!(palette.role(label), Some(Role::Item(_)))
+            match palette.role(label) {
+                Some(Role::Item(i)) => raw_items[*i] += 1,
+                Some(Role::Fixture(i)) => raw_fixtures[*i] += 1,
+                _ => {}
+            }
+            if matches!(palette.role(label), Some(Role::Item(_) | Role::Fixture(_)))
                 && neighbours_agreeing(&labels, w, h, u, v) < MIN_AGREEING
             {
                 continue;
@@ -205,7 +211,12 @@ pub fn perceive_with_odometry(
     }
     if let Some(k) = &model.kitchen {
         let eye = camera.pose.translation.vector;
-        let seen = super::kitchen::read(k, &fixtures, &items, &caps, &eye, odometry);
+        let seen = super::kitchen::read(
+            k,
+            &super::kitchen::Labelled { fixtures, items, caps, raw_fixtures, raw_items },
+            &eye,
+            odometry,
+        );
         return Ok(Perceived {
             camera: camera.name.clone(),
             facts: seen.facts.clone(),
