@@ -63,6 +63,16 @@ pub struct Perceived {
     pub cubes: Vec<CubeSeen>,
     /// Height of the table top, if seen.
     pub table_top: Option<f64>,
+    /// A kitchen's fixtures, items and what the image cannot tell.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kitchen: Option<super::kitchen::KitchenSeen>,
+}
+
+impl Perceived {
+    /// Whether the image can tell `atom` true or false (a kitchen's unknowns cannot).
+    pub fn knows(&self, atom: &str) -> bool {
+        self.kitchen.as_ref().map(|k| !k.unknown.iter().any(|u| u.covers(atom))).unwrap_or(true)
+    }
 }
 
 fn percentile(v: &mut [f64], q: f64) -> f64 {
@@ -85,11 +95,47 @@ fn top_band(points: &[Point3<f64>]) -> (f64, Vec<Point3<f64>>) {
     (top, band)
 }
 
+/// A pixel without a label.
+const NO_LABEL: u8 = u8::MAX;
+/// Of a kitchen item pixel's 8 neighbours, how many must carry its label.
+const MIN_AGREEING: usize = 5;
+
+fn neighbours_agreeing(labels: &[u8], w: usize, h: usize, u: usize, v: usize) -> usize {
+    let l = labels[v * w + u];
+    let mut n = 0;
+    for dv in [-1i64, 0, 1] {
+        for du in [-1i64, 0, 1] {
+            let (x, y) = (u as i64 + du, v as i64 + dv);
+            if (du, dv) != (0, 0)
+                && x >= 0
+                && y >= 0
+                && (x as usize) < w
+                && (y as usize) < h
+                && labels[y as usize * w + x as usize] == l
+            {
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
 /// Reads atoms off one RGB-D frame.
 pub fn perceive(
     frame: &RgbdFrame,
     camera: &CameraView,
     model: &SceneModel,
+) -> Result<Perceived, VisionError> {
+    perceive_with_odometry(frame, camera, model, None)
+}
+
+/// Reads atoms off one RGB-D frame; a kitchen's base station comes from `odometry` (the
+/// base's `(x, y, yaw)` as its drive reports it), unknown without.
+pub fn perceive_with_odometry(
+    frame: &RgbdFrame,
+    camera: &CameraView,
+    model: &SceneModel,
+    odometry: Option<[f64; 3]>,
 ) -> Result<Perceived, VisionError> {
     let intr = &camera.intrinsics;
     if frame.width() != intr.width || frame.height() != intr.height {
@@ -110,13 +156,45 @@ pub fn perceive(
     let mut platforms: Vec<Vec<Point3<f64>>> = vec![Vec::new(); model.platforms.len()];
     let mut bodies: Vec<Vec<Point3<f64>>> = vec![Vec::new(); model.cubes.len()];
     let mut loose: Vec<(Point3<f64>, Option<String>)> = Vec::new();
-    for (v, row) in frame.rgb.rows().enumerate() {
-        for (u, px) in row.enumerate() {
-            let d = frame.depth[v * intr.width as usize + u];
-            if d <= 0.0 || !d.is_finite() {
+    let (nf, ni) =
+        model.kitchen.as_ref().map(|k| (k.fixtures.len(), k.items.len())).unwrap_or((0, 0));
+    let mut fixtures: Vec<Vec<Point3<f64>>> = vec![Vec::new(); nf];
+    let mut items: Vec<Vec<Point3<f64>>> = vec![Vec::new(); ni];
+    let mut caps: Vec<Vec<Point3<f64>>> = vec![Vec::new(); ni];
+    let (mut raw_fixtures, mut raw_items) = (vec![0usize; nf], vec![0usize; ni]);
+    let (w, h) = (intr.width as usize, intr.height as usize);
+    let labels: Vec<u8> = frame
+        .rgb
+        .pixels()
+        .zip(&frame.depth)
+        .map(|(px, &d)| {
+            if d > 0.0 && d.is_finite() {
+                palette.classify(px.0).unwrap_or(NO_LABEL)
+            } else {
+                NO_LABEL
+            }
+        })
+        .collect();
+    for v in 0..h {
+        for u in 0..w {
+            let label = labels[v * w + u];
+            if label == NO_LABEL {
                 continue;
             }
-            let Some(label) = palette.classify(px.0) else { continue };
+            // A kitchen part's pixel needs most of its neighbours to agree: a blur mixes the
+            // colours along every edge (a blue door beside grey furniture blends into the
+            // glass's light blue), in lines one or two pixels wide.
+            match palette.role(label) {
+                Some(Role::Item(i)) => raw_items[*i] += 1,
+                Some(Role::Fixture(i)) => raw_fixtures[*i] += 1,
+                _ => {}
+            }
+            if matches!(palette.role(label), Some(Role::Item(_) | Role::Fixture(_)))
+                && neighbours_agreeing(&labels, w, h, u, v) < MIN_AGREEING
+            {
+                continue;
+            }
+            let d = frame.depth[v * w + u];
             let p = camera.pose * intr.back_project(u as f64, v as f64, d as f64);
             match palette.role(label) {
                 Some(Role::Table) => table.push(p),
@@ -124,9 +202,29 @@ pub fn perceive(
                 Some(Role::Cube(i)) => bodies[*i].push(p),
                 Some(Role::Side(s)) => loose.push((p, Some(s.clone()))),
                 Some(Role::Dot) => loose.push((p, None)),
+                Some(Role::Fixture(i)) => fixtures[*i].push(p),
+                Some(Role::Item(i)) => items[*i].push(p),
+                Some(Role::Cap(i)) => caps[*i].push(p),
                 Some(Role::Robot) | None => {}
             }
         }
+    }
+    if let Some(k) = &model.kitchen {
+        let eye = camera.pose.translation.vector;
+        let seen = super::kitchen::read(
+            k,
+            &super::kitchen::Labelled { fixtures, items, caps, raw_fixtures, raw_items },
+            &eye,
+            odometry,
+        );
+        return Ok(Perceived {
+            camera: camera.name.clone(),
+            facts: seen.facts.clone(),
+            platforms: Vec::new(),
+            cubes: Vec::new(),
+            table_top: None,
+            kitchen: Some(seen),
+        });
     }
 
     let table_top = (table.len() >= MIN_PLATFORM_POINTS).then(|| top_band(&table).0);
@@ -284,6 +382,7 @@ pub fn perceive(
         platforms: seen_platforms,
         cubes: seen_cubes,
         table_top,
+        kitchen: None,
     })
 }
 
@@ -295,6 +394,17 @@ pub fn read_frame(
     model: &SceneModel,
     noise: Option<(super::CameraNoise, u64)>,
 ) -> Result<(Perceived, f64), VisionError> {
+    read_frame_with_odometry(frame, camera, model, noise, None)
+}
+
+/// [`read_frame`] with the base's odometry (kitchens).
+pub fn read_frame_with_odometry(
+    frame: &RgbdFrame,
+    camera: &CameraView,
+    model: &SceneModel,
+    noise: Option<(super::CameraNoise, u64)>,
+    odometry: Option<[f64; 3]>,
+) -> Result<(Perceived, f64), VisionError> {
     let noisy;
     let frame = match noise {
         Some((n, seed)) => {
@@ -304,6 +414,6 @@ pub fn read_frame(
         None => frame,
     };
     let t0 = std::time::Instant::now();
-    let p = perceive(frame, camera, model)?;
+    let p = perceive_with_odometry(frame, camera, model, odometry)?;
     Ok((p, t0.elapsed().as_secs_f64() * 1e3))
 }
