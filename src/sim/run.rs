@@ -128,6 +128,8 @@ pub struct TaskReport {
     pub perceived: Vec<String>,
     /// The final joint value of every fixture (rad or m), as perceived.
     pub fixtures: std::collections::BTreeMap<String, f64>,
+    /// The final centre (x, y, z, m) of every kitchen item, as perceived.
+    pub items: std::collections::BTreeMap<String, [f64; 3]>,
     pub steps: Vec<StepRecord>,
     pub replans: Vec<ReplanRecord>,
     /// The given plan.
@@ -156,6 +158,7 @@ impl TaskReport {
             goal: goal_atoms(problem),
             perceived: Vec::new(),
             fixtures: Default::default(),
+            items: Default::default(),
             steps: Vec::new(),
             replans: Vec::new(),
             plan: Plan::new(plan.to_vec()),
@@ -350,6 +353,20 @@ pub fn run_task(
                 k.fixtures
                     .keys()
                     .filter_map(|n| world.fixture_value(n).map(|v| (n.clone(), v)))
+                    .collect()
+            })
+            .unwrap_or_default(),
+        items: world
+            .scene
+            .kitchen
+            .as_ref()
+            .map(|k| {
+                k.items
+                    .iter()
+                    .filter_map(|i| {
+                        let c = world.cube_pose(&i.name)?.translation.vector;
+                        Some((i.name.clone(), [c.x, c.y, c.z]))
+                    })
                     .collect()
             })
             .unwrap_or_default(),
