@@ -416,6 +416,16 @@ fn run_segment(
     Ok(())
 }
 
+/// Runs `segments` in order (no progress bookkeeping: a step's set-down and pick-up).
+fn run_segments(
+    world: &mut SimWorld,
+    segments: &[Segment],
+    ctx: &mut Ctx,
+    notes: &mut Vec<String>,
+) -> Result<(), Stop> {
+    segments.iter().try_for_each(|seg| run_segment(world, seg, ctx, notes))
+}
+
 fn log_event(log: &Option<&RunRecorder>, ev: &PlanEvent) -> Result<(), SimError> {
     match log {
         Some(l) => l.plan_event(ev),
@@ -526,6 +536,28 @@ pub fn execute(
                 break;
             }
         }
+        // With the fingers full, a step that grasps a handle sets the item down first (and
+        // picks it up again after the step).
+        let freed = super::household::hands_full(kind, skills.entry(&step.action), step, world);
+        if let Some((item, work)) = &freed {
+            let set_down = match super::household::set_down(world, item, *work, &skills.params) {
+                Ok(c) => c,
+                Err(message) => {
+                    outcome =
+                        Outcome::SkillFailed { step: index, action: step.action.clone(), message };
+                    break;
+                }
+            };
+            pre_notes.extend(set_down.notes.iter().cloned());
+            match run_segments(world, &set_down.segments, &mut ctx, &mut pre_notes) {
+                Ok(()) => {}
+                Err(Stop::Cancelled) => {
+                    outcome = Outcome::Cancelled { step: index };
+                    break;
+                }
+                Err(Stop::Error(e)) => return Err(e),
+            }
+        }
         let compiled = match super::household::compile(
             kind,
             skills.entry(&step.action),
@@ -560,6 +592,21 @@ pub fn execute(
                 break;
             }
             ctx.progress_base += seg.duration();
+        }
+        if let (None, Some((item, _))) = (&stopped, &freed) {
+            match super::household::pick_back(world, item, &skills.params) {
+                Ok(c) => {
+                    notes.extend(c.notes.iter().cloned());
+                    if let Err(stop) = run_segments(world, &c.segments, &mut ctx, &mut notes) {
+                        stopped = Some(stop);
+                    }
+                }
+                Err(message) => {
+                    outcome =
+                        Outcome::SkillFailed { step: index, action: step.action.clone(), message };
+                    break;
+                }
+            }
         }
         if stopped.is_none() {
             if let Err(stop) = ctx.hold(world, REST_TIME) {

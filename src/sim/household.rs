@@ -266,7 +266,8 @@ pub fn compile(
             let q_pre = ik(&local(&pre), &q0, "pre-grasp")?;
             out.segments
                 .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
-            out.segments.push(joint_move(&q0, &q_pre, p.joint_speed_fraction, "pre-grasp"));
+            let (staging, q_pre) = into_volume(world, &at, &pre, &q0, &q_pre, p)?;
+            out.segments.extend(staging);
             let (inward, q_g) = line(&q_pre, &local(&grasp), 0.1, "to the item")?;
             out.segments.push(inward);
             let lift_by = 0.03;
@@ -297,43 +298,10 @@ pub fn compile(
         SkillKind::PlaceItem | SkillKind::PutIn => {
             let (obj, item) =
                 item_of().ok_or_else(|| format!("no argument of {step} is an item"))?;
-            let it = spec.item(&item).ok_or("unknown item")?;
             let (floor, slots) = place_slots(kind, step, spec, b)?;
             let slot = free_slot(world, &item, &slots).ok_or("no free place to put it")?;
-            let offset = world
-                .cube_pose(&item)
-                .filter(|_| world.attached.is_some())
-                .map(|cp| cp.translation.vector - world.tcp_pose().translation.vector)
-                .unwrap_or_else(Vector3::zeros);
-            let dir = facing(world);
-            let rot = looking(&dir);
-            let centre = Vector3::new(slot[0], slot[1], floor + it.height / 2.0 + 0.005);
-            let at = centre - offset;
-            let above = at + Vector3::z() * 0.03;
-            let pre = Isometry3::from_parts(Translation3::from(above - dir * 0.15), rot);
-            let q_pre = ik(&local(&pre), &q0, "approach")?;
-            out.segments.push(joint_move(&q0, &q_pre, p.joint_speed_fraction, "approach"));
-            let (inward, q_in) = line(
-                &q_pre,
-                &local(&Isometry3::from_parts(Translation3::from(above), rot)),
-                0.1,
-                "in",
-            )?;
-            out.segments.push(inward);
-            let (down, q_d) = line(
-                &q_in,
-                &local(&Isometry3::from_parts(Translation3::from(at), rot)),
-                0.05,
-                "down",
-            )?;
-            out.segments.push(down);
-            out.segments.push(Segment::Release);
-            out.segments
-                .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
-            let back = Isometry3::from_parts(Translation3::from(at - dir * (STANDOFF + 0.12)), rot);
-            let (retreat, q_b) = line(&q_d, &local(&back), 0.1, "back out")?;
-            out.segments.push(retreat);
-            out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
+            let placed = place_at(world, &item, floor, slot, p)?;
+            out.segments.extend(placed.segments);
             out.notes.push(format!("{obj} put at ({:.2}, {:.2})", slot[0], slot[1]));
         }
         SkillKind::OpenBottle => {
@@ -403,6 +371,178 @@ pub fn compile(
         _ => return Err(format!("{kind:?} is not a household skill")),
     }
     Ok(out)
+}
+
+/// Puts the held `item` down at `slot` (x, y) on a floor at height `floor`: in from the base's
+/// side, down, open, back out, into the carry pose.
+fn place_at(
+    world: &SimWorld,
+    item: &str,
+    floor: f64,
+    slot: [f64; 2],
+    p: &SkillParams,
+) -> Result<Compiled, String> {
+    let spec = world.scene.kitchen.as_ref().ok_or("this skill needs a kitchen scene")?;
+    let it = spec.item(item).ok_or("unknown item")?;
+    let base = world.base_pose();
+    let local = |pose: &Isometry3<f64>| base.inverse() * pose;
+    let q0 = world.robot.arm_target();
+    let carry = spec.base.carry;
+    let mut out = Compiled::default();
+    let offset = world
+        .cube_pose(item)
+        .filter(|_| world.attached.is_some())
+        .map(|cp| cp.translation.vector - world.tcp_pose().translation.vector)
+        .unwrap_or_else(Vector3::zeros);
+    let dir = facing(world);
+    let rot = looking(&dir);
+    let centre = Vector3::new(slot[0], slot[1], floor + it.height / 2.0 + 0.005);
+    let at = centre - offset;
+    let above = at + Vector3::z() * 0.03;
+    let pre = Isometry3::from_parts(Translation3::from(above - dir * 0.15), rot);
+    let q_pre = ik(&local(&pre), &q0, "approach")?;
+    let (staging, q_pre) = into_volume(world, &centre, &pre, &q0, &q_pre, p)?;
+    out.segments.extend(staging);
+    let (inward, q_in) =
+        line(&q_pre, &local(&Isometry3::from_parts(Translation3::from(above), rot)), 0.1, "in")?;
+    out.segments.push(inward);
+    let (down, q_d) =
+        line(&q_in, &local(&Isometry3::from_parts(Translation3::from(at), rot)), 0.05, "down")?;
+    out.segments.push(down);
+    out.segments.push(Segment::Release);
+    out.segments.push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
+    let back = Isometry3::from_parts(Translation3::from(at - dir * (STANDOFF + 0.12)), rot);
+    let (retreat, q_b) = line(&q_d, &local(&back), 0.1, "back out")?;
+    out.segments.push(retreat);
+    out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
+    Ok(out)
+}
+
+/// The move from the arm's configuration `q0` to the pre-pose `pre` (solved as `q_pre`) of a
+/// hand that works at `at`: a joint move, except when `at` is inside one of the scene's volumes
+/// (an appliance, the cupboard): then a joint move to 0.25 m in front of the pre-pose and a
+/// straight line in, so the hand enters through the opening instead of sweeping through the
+/// appliance's walls. Returns the segments and the configuration at the pre-pose.
+fn into_volume(
+    world: &SimWorld,
+    at: &Vector3<f64>,
+    pre: &Isometry3<f64>,
+    q0: &kinematics::JointVector,
+    q_pre: &kinematics::JointVector,
+    p: &SkillParams,
+) -> Result<(Vec<Segment>, kinematics::JointVector), String> {
+    let direct = || (vec![joint_move(q0, q_pre, p.joint_speed_fraction, "pre-pose")], *q_pre);
+    let Some(spec) = world.scene.kitchen.as_ref() else { return Ok(direct()) };
+    if !spec.volumes.iter().any(|v| super::kitchen::inside(v, at)) {
+        return Ok(direct());
+    }
+    let base = world.base_pose();
+    let local = |pose: &Isometry3<f64>| base.inverse() * pose;
+    let stage = Isometry3::from_parts(
+        Translation3::from(pre.translation.vector - facing(world) * 0.25),
+        pre.rotation,
+    );
+    let Ok(q_stage) = ik(&local(&stage), q_pre, "in front of the opening") else {
+        return Ok(direct());
+    };
+    let (inward, q_in) = line(&q_stage, &local(pre), 0.1, "through the opening")?;
+    Ok((
+        vec![joint_move(q0, &q_stage, p.joint_speed_fraction, "in front of the opening"), inward],
+        q_in,
+    ))
+}
+
+/// The item a step must set down first: the one in the fingers when the step grasps a handle
+/// (an open, or a close that is not a push with the side of the hand: levers, knobs, drawers,
+/// bottom-hinged doors, doors already inside their detent). A one-armed robot with the fingers
+/// full puts the item down within reach, works the handle and picks the item up again
+/// ([`set_down`], [`pick_back`]); with it, the handle's position. None when the fingers are
+/// empty or the step does not grasp.
+pub fn hands_full(
+    kind: SkillKind,
+    entry: Option<&ActionEntry>,
+    step: &PlanStep,
+    world: &SimWorld,
+) -> Option<(String, Option<Vector3<f64>>)> {
+    let held = world.attached.as_ref()?.cube.clone();
+    let (spec, b) = (world.scene.kitchen.as_ref()?, world.binding.as_ref()?);
+    let grasps = match kind {
+        SkillKind::Open => true,
+        SkillKind::Close => {
+            let name = fixture_of(kind, entry, step, b).ok()?;
+            let f = spec.fixture(&name)?;
+            let now = world.fixture_value(&name).unwrap_or(0.0);
+            !(now > f.detent && super::kitchen::leaf(f, now).is_some())
+        }
+        _ => false,
+    };
+    let work = work_point(kind, entry, step, world, spec, b);
+    grasps.then_some((held, work))
+}
+
+/// Sets the held `item` down on a free surface slot (any surface of the scene) within 0.75 m of
+/// the base in the plane that the arm reaches: the one farthest in the plane from the handle
+/// the step works next (`work`: the hand's approach and the handle's travel stay clear of it),
+/// and 0.2 m from every handle.
+pub fn set_down(
+    world: &SimWorld,
+    item: &str,
+    work: Option<Vector3<f64>>,
+    p: &SkillParams,
+) -> Result<Compiled, String> {
+    let spec = world.scene.kitchen.as_ref().ok_or("this skill needs a kitchen scene")?;
+    let base = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
+    let handles: Vec<Vector3<f64>> = spec
+        .fixtures
+        .iter()
+        .map(|f| handle_grasp(f, world.fixture_value(&f.name).unwrap_or(0.0)).translation.vector)
+        .collect();
+    let mut spots: Vec<(f64, f64, [f64; 2], &str)> = spec
+        .surfaces
+        .iter()
+        .flat_map(|s| s.slots.iter().map(move |slot| (s, *slot)))
+        .filter(|(s, slot)| {
+            handles.iter().all(|h| (h - Vector3::new(slot[0], slot[1], s.height)).norm() > 0.2)
+                && (slot[0] - base[0]).hypot(slot[1] - base[1]) < 0.75
+        })
+        .filter(|(_, slot)| free_slot(world, item, &[*slot]).is_some())
+        .map(|(s, slot)| {
+            let away = work.map(|w| (w.x - slot[0]).hypot(w.y - slot[1])).unwrap_or(0.0);
+            (-away, s.height, slot, s.name.as_str())
+        })
+        .collect();
+    spots.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut errors = Vec::new();
+    for (_, floor, slot, surface) in spots {
+        match place_at(world, item, floor, slot, p) {
+            Ok(mut c) => {
+                c.notes.push(format!(
+                    "fingers full: {item} set down on {surface} at ({:.2}, {:.2})",
+                    slot[0], slot[1]
+                ));
+                return Ok(c);
+            }
+            Err(e) => errors.push(format!("{surface} ({:.2}, {:.2}): {e}", slot[0], slot[1])),
+        }
+    }
+    Err(format!(
+        "the fingers hold {item} and no free surface slot is within reach ({})",
+        errors.join("; ")
+    ))
+}
+
+/// Picks `item` (set down by [`set_down`]) up again.
+pub fn pick_back(world: &SimWorld, item: &str, p: &SkillParams) -> Result<Compiled, String> {
+    let b = world.binding.as_ref().ok_or("this skill needs the domain's scene binding")?;
+    let obj = b
+        .items
+        .iter()
+        .find(|(_, i)| i.as_str() == item)
+        .map(|(o, _)| o.clone())
+        .ok_or_else(|| format!("{item} is not bound to an object"))?;
+    let mut c = compile(SkillKind::PickItem, None, &PlanStep::new("pick-up", [obj]), world, p)?;
+    c.notes.push(format!("{item} picked up again"));
+    Ok(c)
 }
 
 /// The fixture an open/close/press step works on: the entry's `fixture`, or the first argument
