@@ -21,6 +21,7 @@ const BINDINGS: &[(&str, &str)] = &[
         include_str!("../../assets/scenes/glass-of-water.binding.toml"),
     ),
     ("kitchen.binding.toml", include_str!("../../assets/scenes/kitchen.binding.toml")),
+    ("microwave.binding.toml", include_str!("../../assets/scenes/microwave.binding.toml")),
     ("tidy-table.binding.toml", include_str!("../../assets/scenes/tidy-table.binding.toml")),
 ];
 
