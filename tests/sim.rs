@@ -610,3 +610,64 @@ fn beer_pair_leaves_the_fridge_door_open_then_closed() {
     assert!(perceived.iter().any(|f| f == "(fridge-closed)"), "{perceived:?}");
     assert!(!perceived.iter().any(|f| f == "(fridge-open)"), "{perceived:?}");
 }
+
+/// One `cogent sim --json` run of a bundled domain's plan that must complete with the goal
+/// held: the report (`fixtures`, `items`, ...) and the perceived facts at the end.
+fn sim_run(domain: &str, problem: &str, plan: &str) -> (serde_json::Value, Vec<String>) {
+    let dir = format!("{}/domains/{domain}", env!("CARGO_MANIFEST_DIR"));
+    let (code, out, err) = cogent(&[
+        "sim",
+        &format!("{dir}/domain.pddl"),
+        &format!("{dir}/{problem}"),
+        &format!("{dir}/{plan}"),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{domain} {plan}: {out}\n{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!(v["outcome"], serde_json::json!("completed"), "{domain} {plan}");
+    assert_eq!(v["goal_held"], serde_json::json!(true), "{domain} {plan}");
+    let perceived = v["perceived"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|f| f.as_str().map(str::to_owned)).collect())
+        .unwrap_or_default();
+    (v, perceived)
+}
+
+/// Tidy-table in the kitchen: the cup and the plate carried from the dining table to the open
+/// shelf, judged by where the physics leaves them (standing on the shelf's board, from the
+/// report's item positions and the scene's sizes) and by what perception reads off it.
+#[test]
+fn tidy_table_puts_the_cup_and_the_plate_on_the_shelf() {
+    let scene =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/kitchen.toml"))
+            .unwrap_or_else(|e| panic!("{e}"));
+    let scene: toml::Value = toml::from_str(&scene).unwrap_or_else(|e| panic!("{e}"));
+    let named = |table: &str, name: &str| {
+        scene["kitchen"][table]
+            .as_array()
+            .and_then(|a| a.iter().find(|t| t["name"].as_str() == Some(name)).cloned())
+            .unwrap_or_else(|| panic!("no {table} {name} in the kitchen"))
+    };
+    let num = |v: &toml::Value| v.as_float().unwrap_or_else(|| panic!("not a number: {v}"));
+    let shelf = named("surfaces", "shelf");
+    let extent: Vec<f64> =
+        shelf["extent"].as_array().map(|a| a.iter().map(num).collect()).unwrap_or_default();
+    let (v, perceived) = sim_run("tidy-table", "problem.pddl", "optimal.plan");
+    for item in ["cup", "plate"] {
+        assert!(
+            perceived.iter().any(|f| f == &format!("(at_item {item} kitchen-shelf)")),
+            "{perceived:?}"
+        );
+        let at: Vec<f64> = v["items"][item]
+            .as_array()
+            .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
+            .unwrap_or_default();
+        assert_eq!(at.len(), 3, "no position of {item} in {}", v["items"]);
+        let bottom = at[2] - num(&named("items", item)["height"]) / 2.0;
+        assert!(
+            at[0] > extent[0] && at[0] < extent[1] && at[1] > extent[2] && at[1] < extent[3],
+            "{item} at {at:?}, the shelf spans {extent:?}"
+        );
+        assert!((bottom - num(&shelf["height"])).abs() < 0.01, "{item} stands at {bottom} m");
+    }
+}
