@@ -671,3 +671,93 @@ fn tidy_table_puts_the_cup_and_the_plate_on_the_shelf() {
         assert!((bottom - num(&shelf["height"])).abs() < 0.01, "{item} stands at {bottom} m");
     }
 }
+
+/// A perception threshold of a bundled binding (`assets/scenes/NAME.binding.toml`).
+fn binding_threshold(name: &str, predicate: &str) -> f64 {
+    let path = format!("{}/assets/scenes/{name}.binding.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let binding: toml::Value = toml::from_str(&text).unwrap_or_else(|e| panic!("{path}: {e}"));
+    binding["facts"]
+        .as_array()
+        .and_then(|f| f.iter().find(|f| f["predicate"].as_str() == Some(predicate)))
+        .and_then(|f| f["threshold"].as_float())
+        .unwrap_or_else(|| panic!("{path}: no threshold for {predicate}"))
+}
+
+/// A fixture's perceived value from a run's `fixtures`.
+fn fixture(fixtures: &serde_json::Value, name: &str) -> f64 {
+    fixtures[name].as_f64().unwrap_or_else(|| panic!("no {name} value in {fixtures}"))
+}
+
+/// The microwave pair, judged by the door's angle: the optimal 11-step plan leaves the door
+/// open after taking the bowl out, the reviewed 12-step plan closes it. The bowl is held while
+/// the door is opened: it is set down beside the microwave and picked up again.
+#[test]
+#[ignore = "start-microwave's press starts no cycle that perception sees before wait-finish (docs/arch-sim.md)"]
+fn microwave_pair_leaves_the_door_open_then_closed() {
+    let (open_above, closed_below) = (
+        binding_threshold("microwave", "door-open"),
+        binding_threshold("microwave", "door-closed"),
+    );
+    let (report, perceived) = sim_run("microwave", "problem.pddl", "optimal.plan");
+    let angle = fixture(&report["fixtures"], "microwave-door");
+    assert!(angle > open_above, "11 steps: the door is at {angle} rad");
+    assert!(perceived.iter().any(|f| f == "(door-open microwave1)"), "{perceived:?}");
+    assert!(perceived.iter().any(|f| f == "(food-hot soup-bowl)"), "{perceived:?}");
+    let (report, perceived) = sim_run("microwave", "problem.pddl", "door-closed.plan");
+    let angle = fixture(&report["fixtures"], "microwave-door");
+    assert!(angle < closed_below, "12 steps: the door is at {angle} rad");
+    assert!(perceived.iter().any(|f| f == "(door-closed microwave1)"), "{perceived:?}");
+}
+
+/// The glass-of-water pair, judged by the tap lever's angle: the optimal 5-step plan leaves the
+/// water running, the reviewed 6-step plan shuts the tap before leaving the sink.
+#[test]
+#[ignore = "the glass is knocked over when picked up after the tap's lever is worked (docs/arch-sim.md)"]
+fn glass_of_water_pair_leaves_the_tap_running_then_shut() {
+    let (open_above, closed_below) = (
+        binding_threshold("glass-of-water", "tap-open"),
+        binding_threshold("glass-of-water", "tap-closed"),
+    );
+    let (report, perceived) = sim_run("glass-of-water", "problem.pddl", "optimal.plan");
+    let angle = fixture(&report["fixtures"], "tap-lever");
+    assert!(angle > open_above, "5 steps: the lever is at {angle} rad");
+    assert!(perceived.iter().any(|f| f == "(tap-open kitchen-tap)"), "{perceived:?}");
+    let (report, perceived) = sim_run("glass-of-water", "problem.pddl", "tap-closed.plan");
+    let angle = fixture(&report["fixtures"], "tap-lever");
+    assert!(angle < closed_below, "6 steps: the lever is at {angle} rad");
+    assert!(perceived.iter().any(|f| f == "(tap-closed kitchen-tap)"), "{perceived:?}");
+}
+
+/// The kitchen's supper pair, judged by the physics: the optimal 19-step plan leaves the
+/// fridge, the cupboard and the microwave open and the tap running; the reviewed 23-step plan
+/// closes all four.
+#[test]
+#[ignore = "needs the microwave's cycle and the glass picked up after the tap (docs/arch-sim.md)"]
+fn kitchen_pair_leaves_four_fixtures_open_then_closed() {
+    let (open_above, closed_below) =
+        (binding_threshold("kitchen", "open"), binding_threshold("kitchen", "closed"));
+    let (tap_open, tap_closed) =
+        (binding_threshold("kitchen", "tap-open"), binding_threshold("kitchen", "tap-closed"));
+    let doors = [
+        ("fridge-door", "fridge1"),
+        ("cupboard-door", "cupboard1"),
+        ("microwave-door", "microwave1"),
+    ];
+    let (report, perceived) = sim_run("kitchen", "problem.pddl", "optimal.plan");
+    for (door, obj) in doors {
+        let angle = fixture(&report["fixtures"], door);
+        assert!(angle > open_above, "optimal: {door} at {angle} rad");
+        assert!(perceived.iter().any(|f| f == &format!("(open {obj})")), "{perceived:?}");
+    }
+    let lever = fixture(&report["fixtures"], "tap-lever");
+    assert!(lever > tap_open, "optimal: the tap lever at {lever} rad");
+    let (report, perceived) = sim_run("kitchen", "problem.pddl", "all-closed.plan");
+    for (door, obj) in doors {
+        let angle = fixture(&report["fixtures"], door);
+        assert!(angle < closed_below, "all closed: {door} at {angle} rad");
+        assert!(perceived.iter().any(|f| f == &format!("(closed {obj})")), "{perceived:?}");
+    }
+    let lever = fixture(&report["fixtures"], "tap-lever");
+    assert!(lever < tap_closed, "all closed: the tap lever at {lever} rad");
+}
