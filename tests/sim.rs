@@ -733,7 +733,7 @@ fn glass_of_water_pair_leaves_the_tap_running_then_shut() {
 /// fridge, the cupboard and the microwave open and the tap running; the reviewed 23-step plan
 /// closes all four.
 #[test]
-#[ignore = "needs the microwave's cycle and the glass picked up after the tap (docs/arch-sim.md)"]
+#[ignore = "the held glass pulls the microwave door open on the drive to the table; the microwave cycle is not perceived (docs/arch-sim.md)"]
 fn kitchen_pair_leaves_four_fixtures_open_then_closed() {
     let (open_above, closed_below) =
         (binding_threshold("kitchen", "open"), binding_threshold("kitchen", "closed"));
