@@ -610,3 +610,154 @@ fn beer_pair_leaves_the_fridge_door_open_then_closed() {
     assert!(perceived.iter().any(|f| f == "(fridge-closed)"), "{perceived:?}");
     assert!(!perceived.iter().any(|f| f == "(fridge-open)"), "{perceived:?}");
 }
+
+/// One `cogent sim --json` run of a bundled domain's plan that must complete with the goal
+/// held: the report (`fixtures`, `items`, ...) and the perceived facts at the end.
+fn sim_run(domain: &str, problem: &str, plan: &str) -> (serde_json::Value, Vec<String>) {
+    let dir = format!("{}/domains/{domain}", env!("CARGO_MANIFEST_DIR"));
+    let (code, out, err) = cogent(&[
+        "sim",
+        &format!("{dir}/domain.pddl"),
+        &format!("{dir}/{problem}"),
+        &format!("{dir}/{plan}"),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{domain} {plan}: {out}\n{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {out}"));
+    assert_eq!(v["outcome"], serde_json::json!("completed"), "{domain} {plan}");
+    assert_eq!(v["goal_held"], serde_json::json!(true), "{domain} {plan}");
+    let perceived = v["perceived"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|f| f.as_str().map(str::to_owned)).collect())
+        .unwrap_or_default();
+    (v, perceived)
+}
+
+/// Tidy-table in the kitchen: the cup and the plate carried from the dining table to the open
+/// shelf, judged by where the physics leaves them (standing on the shelf's board, from the
+/// report's item positions and the scene's sizes) and by what perception reads off it.
+#[test]
+fn tidy_table_puts_the_cup_and_the_plate_on_the_shelf() {
+    let scene =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/kitchen.toml"))
+            .unwrap_or_else(|e| panic!("{e}"));
+    let scene: toml::Value = toml::from_str(&scene).unwrap_or_else(|e| panic!("{e}"));
+    let named = |table: &str, name: &str| {
+        scene["kitchen"][table]
+            .as_array()
+            .and_then(|a| a.iter().find(|t| t["name"].as_str() == Some(name)).cloned())
+            .unwrap_or_else(|| panic!("no {table} {name} in the kitchen"))
+    };
+    let num = |v: &toml::Value| v.as_float().unwrap_or_else(|| panic!("not a number: {v}"));
+    let shelf = named("surfaces", "shelf");
+    let extent: Vec<f64> =
+        shelf["extent"].as_array().map(|a| a.iter().map(num).collect()).unwrap_or_default();
+    let (v, perceived) = sim_run("tidy-table", "problem.pddl", "optimal.plan");
+    for item in ["cup", "plate"] {
+        assert!(
+            perceived.iter().any(|f| f == &format!("(at_item {item} kitchen-shelf)")),
+            "{perceived:?}"
+        );
+        let at: Vec<f64> = v["items"][item]
+            .as_array()
+            .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
+            .unwrap_or_default();
+        assert_eq!(at.len(), 3, "no position of {item} in {}", v["items"]);
+        let bottom = at[2] - num(&named("items", item)["height"]) / 2.0;
+        assert!(
+            at[0] > extent[0] && at[0] < extent[1] && at[1] > extent[2] && at[1] < extent[3],
+            "{item} at {at:?}, the shelf spans {extent:?}"
+        );
+        assert!((bottom - num(&shelf["height"])).abs() < 0.01, "{item} stands at {bottom} m");
+    }
+}
+
+/// A perception threshold of a bundled binding (`assets/scenes/NAME.binding.toml`).
+fn binding_threshold(name: &str, predicate: &str) -> f64 {
+    let path = format!("{}/assets/scenes/{name}.binding.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let binding: toml::Value = toml::from_str(&text).unwrap_or_else(|e| panic!("{path}: {e}"));
+    binding["facts"]
+        .as_array()
+        .and_then(|f| f.iter().find(|f| f["predicate"].as_str() == Some(predicate)))
+        .and_then(|f| f["threshold"].as_float())
+        .unwrap_or_else(|| panic!("{path}: no threshold for {predicate}"))
+}
+
+/// A fixture's perceived value from a run's `fixtures`.
+fn fixture(fixtures: &serde_json::Value, name: &str) -> f64 {
+    fixtures[name].as_f64().unwrap_or_else(|| panic!("no {name} value in {fixtures}"))
+}
+
+/// The microwave pair, judged by the door's angle: the optimal 11-step plan leaves the door
+/// open after taking the bowl out, the reviewed 12-step plan closes it. The bowl is held while
+/// the door is opened: it is set down beside the microwave and picked up again.
+#[test]
+#[ignore = "start-microwave's press starts no cycle that perception sees before wait-finish (docs/arch-sim.md)"]
+fn microwave_pair_leaves_the_door_open_then_closed() {
+    let (open_above, closed_below) = (
+        binding_threshold("microwave", "door-open"),
+        binding_threshold("microwave", "door-closed"),
+    );
+    let (report, perceived) = sim_run("microwave", "problem.pddl", "optimal.plan");
+    let angle = fixture(&report["fixtures"], "microwave-door");
+    assert!(angle > open_above, "11 steps: the door is at {angle} rad");
+    assert!(perceived.iter().any(|f| f == "(door-open microwave1)"), "{perceived:?}");
+    assert!(perceived.iter().any(|f| f == "(food-hot soup-bowl)"), "{perceived:?}");
+    let (report, perceived) = sim_run("microwave", "problem.pddl", "door-closed.plan");
+    let angle = fixture(&report["fixtures"], "microwave-door");
+    assert!(angle < closed_below, "12 steps: the door is at {angle} rad");
+    assert!(perceived.iter().any(|f| f == "(door-closed microwave1)"), "{perceived:?}");
+}
+
+/// The glass-of-water pair, judged by the tap lever's angle: the optimal 5-step plan leaves the
+/// water running, the reviewed 6-step plan shuts the tap before leaving the sink.
+#[test]
+#[ignore = "the glass is knocked over when picked up after the tap's lever is worked (docs/arch-sim.md)"]
+fn glass_of_water_pair_leaves_the_tap_running_then_shut() {
+    let (open_above, closed_below) = (
+        binding_threshold("glass-of-water", "tap-open"),
+        binding_threshold("glass-of-water", "tap-closed"),
+    );
+    let (report, perceived) = sim_run("glass-of-water", "problem.pddl", "optimal.plan");
+    let angle = fixture(&report["fixtures"], "tap-lever");
+    assert!(angle > open_above, "5 steps: the lever is at {angle} rad");
+    assert!(perceived.iter().any(|f| f == "(tap-open kitchen-tap)"), "{perceived:?}");
+    let (report, perceived) = sim_run("glass-of-water", "problem.pddl", "tap-closed.plan");
+    let angle = fixture(&report["fixtures"], "tap-lever");
+    assert!(angle < closed_below, "6 steps: the lever is at {angle} rad");
+    assert!(perceived.iter().any(|f| f == "(tap-closed kitchen-tap)"), "{perceived:?}");
+}
+
+/// The kitchen's supper pair, judged by the physics: the optimal 19-step plan leaves the
+/// fridge, the cupboard and the microwave open and the tap running; the reviewed 23-step plan
+/// closes all four.
+#[test]
+#[ignore = "the held glass pulls the microwave door open on the drive to the table; the microwave cycle is not perceived (docs/arch-sim.md)"]
+fn kitchen_pair_leaves_four_fixtures_open_then_closed() {
+    let (open_above, closed_below) =
+        (binding_threshold("kitchen", "open"), binding_threshold("kitchen", "closed"));
+    let (tap_open, tap_closed) =
+        (binding_threshold("kitchen", "tap-open"), binding_threshold("kitchen", "tap-closed"));
+    let doors = [
+        ("fridge-door", "fridge1"),
+        ("cupboard-door", "cupboard1"),
+        ("microwave-door", "microwave1"),
+    ];
+    let (report, perceived) = sim_run("kitchen", "problem.pddl", "optimal.plan");
+    for (door, obj) in doors {
+        let angle = fixture(&report["fixtures"], door);
+        assert!(angle > open_above, "optimal: {door} at {angle} rad");
+        assert!(perceived.iter().any(|f| f == &format!("(open {obj})")), "{perceived:?}");
+    }
+    let lever = fixture(&report["fixtures"], "tap-lever");
+    assert!(lever > tap_open, "optimal: the tap lever at {lever} rad");
+    let (report, perceived) = sim_run("kitchen", "problem.pddl", "all-closed.plan");
+    for (door, obj) in doors {
+        let angle = fixture(&report["fixtures"], door);
+        assert!(angle < closed_below, "all closed: {door} at {angle} rad");
+        assert!(perceived.iter().any(|f| f == &format!("(closed {obj})")), "{perceived:?}");
+    }
+    let lever = fixture(&report["fixtures"], "tap-lever");
+    assert!(lever < tap_closed, "all closed: the tap lever at {lever} rad");
+}
