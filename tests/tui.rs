@@ -2057,10 +2057,13 @@ fn sim_panel_kitchen_from_above() {
     snap("sim_kitchen_120x40", &m, 120, 40);
 }
 
-/// A scene the offline pixel reader cannot read (the kitchen) says so on the Camera screen,
-/// naming what can; nothing is proposed.
+/// The beer kitchen through its scene binding, read by the same entry point as `cogent
+/// perceive`: the seen facts are the physics truth, the bottle in the closed fridge is the
+/// problem's fact assumed for what the image cannot tell, listed after the seen ones and marked
+/// "assumed, not seen"; it needs approval like the rest. Accepting all gives the problem's own
+/// :init; a rejected fact is left out.
 #[test]
-fn camera_on_the_kitchen_offline_names_what_can_read_it() {
+fn camera_on_the_beer_kitchen_marks_the_assumed_facts() {
     let mut m = Model::new(PathBuf::from("domains"), "offline");
     let beer = cogent::tui::scenes::single_scene(
         std::path::Path::new("domains/beer/domain.pddl"),
@@ -2069,13 +2072,76 @@ fn camera_on_the_kitchen_offline_names_what_can_read_it() {
     update(&mut m, Msg::Scenes(Ok(vec![beer])));
     let cmds = update(&mut m, key('v'));
     let [Command::Perceive { scene, seed }] = cmds.as_slice() else { panic!("{cmds:?}") };
+    let scene = scene.clone();
     let provider = cogent::commonsense::provider::Offline::new();
-    let r = cogent::tui::see::look(scene, *seed, &provider);
-    let e = r.as_ref().err().cloned().expect("the offline reader refuses the kitchen");
-    assert!(e.contains("kitchen") && e.contains("--llm"), "{e}");
-    update(&mut m, Msg::Seen(Box::new(r)));
-    assert!(m.perception.facts.is_empty());
+    let seen = cogent::tui::see::look(&scene, *seed, &provider).expect("the kitchen is read");
+    let strings = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let seen_facts =
+        strings(&["(at robot table)", "(fridge-closed)", "(item-at bottle-opener table)"]);
+    assert_eq!(seen.facts, seen_facts);
+    assert_eq!(seen.truth, seen_facts, "what the camera can see is read right");
+    assert_eq!(seen.assumed, strings(&["(in-fridge beer-bottle)"]));
+    assert!(
+        seen.unknown.iter().any(|u| u.starts_with("(in-fridge beer-bottle")),
+        "{:?}",
+        seen.unknown
+    );
+    assert_eq!(seen.scene, "kitchen");
+    update(&mut m, Msg::Seen(Box::new(Ok(seen))));
+    let listed: Vec<(&str, bool)> =
+        m.perception.facts.iter().map(|f| (f.atom.as_str(), f.assumed)).collect();
+    assert_eq!(
+        listed,
+        [
+            ("(at robot table)", false),
+            ("(fridge-closed)", false),
+            ("(item-at bottle-opener table)", false),
+            ("(in-fridge beer-bottle)", true),
+        ]
+    );
     let t = render(&m, 120, 40).backend().to_string();
-    assert!(t.contains("The camera could not be read."), "{t}");
-    assert!(update(&mut m, code(KeyCode::Enter)).is_empty(), "nothing to use");
+    assert!(t.contains("(in-fridge beer-bottle)  assumed, not seen"), "{t}");
+    assert!(!t.contains("(fridge-closed)  assumed"), "{t}");
+    assert!(!t.contains("could not be read"), "{t}");
+    snap("camera_beer_kitchen_120x40", &m, 120, 40);
+
+    // The assumed fact needs approval too: nothing is used while it is undecided.
+    for _ in 0..3 {
+        update(&mut m, key('a'));
+    }
+    assert_eq!(m.perception.counts(), (1, 3, 0));
+    assert!(update(&mut m, code(KeyCode::Enter)).is_empty());
+    assert!(m.flash.as_deref().unwrap_or("").contains("1 facts undecided"), "{:?}", m.flash);
+
+    // All accepted: the perceived problem's :init is the problem file's.
+    let init_of = |text: &str| {
+        let written = cogent::tui::see::write_problem(&scene, text, None).expect("written");
+        let (_, p) =
+            cogent::pddl::load_files(&written.scene.domain_path, &written.scene.problem_path)
+                .expect("the perceived problem loads");
+        let mut v: Vec<String> = p.init_atoms().map(cogent::pddl::printer::print_atom).collect();
+        v.sort();
+        v
+    };
+    let (_, file) =
+        cogent::pddl::load_files(&scene.domain_path, &scene.problem_path).expect("beer");
+    let mut file_init: Vec<String> =
+        file.init_atoms().map(cogent::pddl::printer::print_atom).collect();
+    file_init.sort();
+    update(&mut m, key('A'));
+    let cmds = update(&mut m, code(KeyCode::Enter));
+    let [Command::UsePerception { problem, .. }] = cmds.as_slice() else { panic!("{cmds:?}") };
+    assert_eq!(init_of(problem), file_init);
+    assert!(init_of(problem).contains(&"(in-fridge beer-bottle)".to_string()));
+
+    // Rejecting the assumed fact leaves it out, and only it.
+    m.perception.applying = false;
+    update(&mut m, code(KeyCode::End));
+    assert!(m.perception.facts[m.perception.selected].assumed);
+    update(&mut m, key('x'));
+    let cmds = update(&mut m, code(KeyCode::Enter));
+    let [Command::UsePerception { problem, .. }] = cmds.as_slice() else { panic!("{cmds:?}") };
+    let without: Vec<String> =
+        file_init.iter().filter(|a| *a != "(in-fridge beer-bottle)").cloned().collect();
+    assert_eq!(init_of(problem), without);
 }

@@ -6,10 +6,11 @@
 
 use crate::cli::exit;
 use crate::pddl::load::load_files;
-use crate::sim::shoot::{capture, capture_bound};
-use crate::sim::{Binding, Scene};
-use crate::vision::problem::{assumed_facts, check_atoms};
-use crate::vision::{read_frame_with_odometry, CameraNoise, Comparison, SceneModel};
+use crate::sim::shoot::capture_for;
+use crate::sim::Scene;
+use crate::vision::look::{read_shot, ModelReader};
+use crate::vision::problem::check_atoms;
+use crate::vision::{CameraNoise, Comparison};
 use anyhow::{bail, Context};
 use clap::Args;
 use std::io::Write;
@@ -56,60 +57,7 @@ pub fn load_scene(path: Option<&Path>) -> anyhow::Result<Scene> {
     })
 }
 
-/// The scene `perceive` reads for `domain`: `--scene`, else the domain's bound kitchen scene,
-/// else the cube tabletop; with the binding a kitchen is read through.
-pub fn scene_for(
-    domain: &crate::pddl::Domain,
-    path: Option<&Path>,
-) -> anyhow::Result<(Scene, Option<Binding>)> {
-    let binding = Binding::for_domain(domain.name.as_str())?;
-    let scene = match (path, &binding) {
-        (Some(p), _) => Scene::from_file(p)?,
-        (None, Some(b)) if b.scene()?.kitchen.is_some() => b.scene()?,
-        (None, _) => Scene::cube_tabletop()?,
-    };
-    // A binding reads only the kitchen it is for.
-    let binding = binding
-        .filter(|b| scene.kitchen.is_some() && b.scene.trim_end_matches(".toml") == scene.name);
-    Ok((scene, binding))
-}
-
-/// The predicates an image of `scene` can give (through `binding` in a kitchen).
-pub fn scene_predicates(scene: &Scene, binding: Option<&Binding>) -> Vec<String> {
-    match binding {
-        Some(b) if scene.kitchen.is_some() => {
-            b.facts.iter().filter(|f| f.rule.from_pixels()).map(|f| f.predicate.clone()).collect()
-        }
-        _ => scene.perception.predicates().into_iter().map(|s| s.to_string()).collect(),
-    }
-}
-
-/// The scene's perceivable predicates that `domain` has; an error when there is none (the
-/// camera would read nothing the domain can use, so a "perceived" state would be made up).
-pub fn readable_predicates(
-    domain: &crate::pddl::Domain,
-    scene: &Scene,
-    binding: Option<&Binding>,
-) -> anyhow::Result<Vec<String>> {
-    let seen = scene_predicates(scene, binding);
-    let out: Vec<String> = domain
-        .predicates
-        .iter()
-        .map(|p| p.name.as_str().to_lowercase())
-        .filter(|p| seen.iter().any(|s| s.eq_ignore_ascii_case(p)))
-        .collect();
-    if out.is_empty() {
-        bail!(
-            "scene {}: its cameras read {} and domain {} has none of them, so nothing can be \
-             perceived for it (the pixel reader reads cubes and platforms, and a kitchen through \
-             the scene binding of the domain it is read for)",
-            scene.name,
-            if seen.is_empty() { "no predicate".to_string() } else { seen.join(", ") },
-            domain.name
-        );
-    }
-    Ok(out)
-}
+use crate::vision::look::{readable_predicates, scene_for};
 
 /// Writes `bytes` to `out` through a temporary file in the same folder, refusing to replace
 /// any of `inputs`.
@@ -146,32 +94,17 @@ pub fn run(args: PerceiveArgs) -> anyhow::Result<i32> {
         eprintln!("error: {e}");
         return Ok(exit::INPUT_ERROR);
     }
-    let (model, shot) = match &binding {
-        Some(b) => (
-            SceneModel::for_binding(&scene, b)?,
-            capture_bound(b, &scene, args.randomize, &args.camera)?.1,
-        ),
-        None => (SceneModel::from_scene(&scene)?, capture(&scene, args.randomize, &args.camera)?.1),
-    };
+    let (_world, shot) = capture_for(&scene, binding.as_ref(), args.randomize, &args.camera)?;
     let noise = args.camera_noise.then(|| (CameraNoise::default(), args.randomize.unwrap_or(0)));
-    let (mut seen, mut read_ms) =
-        read_frame_with_odometry(&shot.frame, &shot.view, &model, noise, shot.odometry)?;
-    if args.llm != "offline" {
-        let cancel = crate::search::CancelToken::new();
-        let (provider, _) = crate::cli::solve::make_provider(Some(&args.llm), &cancel)?;
-        let predicates = scene_predicates(&scene, binding.as_ref());
-        let t0 = std::time::Instant::now();
-        let (facts, _) = crate::vision::vlm::perceive_with_model(
-            provider.as_ref(),
-            &shot.frame.rgb,
-            &domain,
-            &problem,
-            &predicates,
-            3,
-        )?;
-        read_ms = t0.elapsed().as_secs_f64() * 1e3;
-        seen.facts = facts;
-    }
+    let cancel = crate::search::CancelToken::new();
+    let provider = match args.llm.as_str() {
+        "offline" => None,
+        llm => Some(crate::cli::solve::make_provider(Some(llm), &cancel)?.0),
+    };
+    let model = provider.as_deref().map(|p| ModelReader { provider: p, attempts: 3 });
+    let look = read_shot(&domain, &problem, &scene, binding.as_ref(), &shot, noise, model)?;
+    let (seen, read_ms, unknown, assumed) =
+        (&look.seen, look.read_ms, &look.unknown, &look.assumed);
     let bad = check_atoms(&domain, &problem, &seen.facts);
     if !bad.is_empty() {
         for (atom, e) in &bad {
@@ -188,18 +121,6 @@ pub fn run(args: PerceiveArgs) -> anyhow::Result<i32> {
         write_atomically(out, &png, &inputs)?;
     }
     let cmp = Comparison::new(&seen.facts, &shot.truth);
-    // What the image cannot tell, and the problem's facts kept for it (the prior, not seen).
-    let unknown: Vec<String> = seen
-        .kitchen
-        .iter()
-        .flat_map(|k| &k.unknown)
-        .map(|u| match &u.object {
-            Some(o) => format!("({} {o} ...): {}", u.predicate, u.why),
-            None => format!("({} ...): {}", u.predicate, u.why),
-        })
-        .collect();
-    let replaced = scene_predicates(&scene, binding.as_ref());
-    let assumed = assumed_facts(&problem, &replaced, |a| seen.knows(a));
     if args.json {
         let v = serde_json::json!({
             "facts": cmp.facts,
@@ -248,8 +169,8 @@ pub fn run(args: PerceiveArgs) -> anyhow::Result<i32> {
         list("extra (perceived, not true)", &cmp.extra);
         if seen.kitchen.is_some() {
             list("hidden from this camera (true, not scored)", &shot.hidden);
-            list("unknown from this image", &unknown);
-            list("assumed from the problem (not seen)", &assumed);
+            list("unknown from this image", unknown);
+            list("assumed from the problem (not seen)", assumed);
         }
     }
     Ok(if cmp.missing.is_empty() && cmp.extra.is_empty() { exit::OK } else { exit::INVALID })

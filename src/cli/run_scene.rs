@@ -199,7 +199,7 @@ fn look(
         }
         Some(p) => {
             let predicates =
-                crate::cli::perceive::scene_predicates(&world.scene, world.binding.as_ref());
+                crate::vision::look::scene_predicates(&world.scene, world.binding.as_ref());
             match crate::vision::vlm::perceive_with_model(
                 p,
                 &frame.rgb,
@@ -221,7 +221,7 @@ fn look(
 /// kitchen, the binding's rules an image shows).
 fn replaced_predicates(scene: &Scene, binding: Option<&Binding>) -> Vec<String> {
     if scene.kitchen.is_some() {
-        return crate::cli::perceive::scene_predicates(scene, binding);
+        return crate::vision::look::scene_predicates(scene, binding);
     }
     let p = &scene.perception;
     p.predicates().into_iter().filter(|s| *s != p.dot_on).map(|s| s.to_string()).collect()
@@ -362,7 +362,7 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
         );
         return Ok(exit::INPUT_ERROR);
     }
-    if let Err(e) = crate::cli::perceive::readable_predicates(&domain, &scene, Some(&binding)) {
+    if let Err(e) = crate::vision::look::readable_predicates(&domain, &scene, Some(&binding)) {
         eprintln!("error: --scene {}: {e}", args.scene);
         return Ok(exit::INPUT_ERROR);
     }

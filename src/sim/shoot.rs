@@ -78,3 +78,17 @@ pub fn capture_bound(
     let shot = shoot(&world, camera)?;
     Ok((world, shot))
 }
+
+/// Shoots `camera` of `scene`: through [`capture_bound`] when a kitchen `binding` is given,
+/// else [`capture`].
+pub fn capture_for(
+    scene: &super::Scene,
+    binding: Option<&super::Binding>,
+    seed: Option<u64>,
+    camera: &str,
+) -> Result<(SimWorld, Shot), SimError> {
+    match binding {
+        Some(b) => capture_bound(b, scene, seed, camera),
+        None => capture(scene, seed, camera),
+    }
+}

@@ -31,6 +31,11 @@ pub struct Seen {
     pub reader: String,
     /// The perceived atoms, sorted.
     pub facts: Vec<String>,
+    /// The problem file's atoms the image cannot tell (an item in a closed fridge): proposed
+    /// as assumed, not seen, decided like the rest (sorted).
+    pub assumed: Vec<String>,
+    /// What the image cannot tell, one line each (shown in the log).
+    pub unknown: Vec<String>,
     /// Perceived atoms that do not type-check against the domain, with the error.
     pub invalid: Vec<(String, String)>,
     /// What the physics says is true (shown in the log only: a real camera has no truth).
@@ -64,6 +69,8 @@ pub struct SeenFact {
     pub state: FactState,
     /// Why the atom does not type-check (such a fact cannot be accepted).
     pub error: Option<String>,
+    /// The camera did not see it: the problem file's fact kept for what the image cannot tell.
+    pub assumed: bool,
 }
 
 impl SeenFact {
@@ -202,14 +209,23 @@ pub fn on_seen(model: &mut Model, result: Result<Seen, String>) {
                     perceived: a.clone(),
                     state: FactState::Pending,
                     error: None,
+                    assumed: false,
                 })
                 .collect();
+            facts.extend(seen.assumed.iter().map(|a| SeenFact {
+                atom: a.clone(),
+                perceived: a.clone(),
+                state: FactState::Pending,
+                error: None,
+                assumed: true,
+            }));
             for (atom, e) in &seen.invalid {
                 facts.push(SeenFact {
                     atom: atom.clone(),
                     perceived: atom.clone(),
                     state: FactState::Rejected,
                     error: Some(e.clone()),
+                    assumed: false,
                 });
             }
             let truth: std::collections::BTreeSet<&String> = seen.truth.iter().collect();
@@ -218,14 +234,17 @@ pub fn on_seen(model: &mut Model, result: Result<Seen, String>) {
             let extra = facts_set.difference(&truth).count();
             let line = format!(
                 "{} saw {} facts in {}'s {} camera (render {:.0} ms, read {:.0} ms); \
-                 against the physics: {missing} missing, {extra} extra",
+                 against the physics: {missing} missing, {extra} extra; {} assumed from the \
+                 problem, not seen",
                 seen.reader,
                 seen.facts.len(),
                 seen.scene,
                 seen.camera,
                 seen.render_ms,
-                seen.read_ms
+                seen.read_ms,
+                seen.assumed.len()
             );
+            let unknown = seen.unknown.clone();
             p.facts = facts;
             p.selected = 0;
             p.error = None;
@@ -234,6 +253,9 @@ pub fn on_seen(model: &mut Model, result: Result<Seen, String>) {
                 *m = None;
             }
             model.log(Level::Info, line);
+            for u in unknown {
+                model.log(Level::Info, format!("not seen: {u}"));
+            }
         }
         Err(e) => {
             p.error = Some(e.clone());

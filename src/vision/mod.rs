@@ -10,6 +10,7 @@
 
 pub mod compare;
 pub mod kitchen;
+pub mod look;
 pub mod model;
 pub mod noise;
 pub mod problem;
@@ -34,4 +35,8 @@ pub enum VisionError {
     DepthSize { got: usize, expected: usize },
     #[error("scene {scene}: {message}")]
     Scene { scene: String, message: String },
+    #[error("{reader} could not read the image: {message}")]
+    Reader { reader: String, message: String },
+    #[error(transparent)]
+    Sim(#[from] crate::sim::SimError),
 }

@@ -1,5 +1,7 @@
 //! The Camera screen: the scene's camera image beside the facts perceived in it, each marked
-//! undecided, accepted, rejected or edited, with the type error of an edit on its field. The
+//! undecided, accepted, rejected or edited, with the type error of an edit on its field; the
+//! problem's facts the image cannot tell are listed after the seen ones, marked "assumed, not
+//! seen". The
 //! image is drawn by `ratatui-image`: kitty, sixel or iTerm2 graphics where the terminal has
 //! them, half-blocks elsewhere (tmux, snapshot tests).
 
@@ -141,7 +143,11 @@ fn draw_facts(model: &Model, area: Rect, frame: &mut Frame) {
                 }
             };
             let mut spans = vec![Span::styled(mark, style), Span::styled(f.atom.clone(), style)];
-            if f.edited() && !f.perceived.is_empty() {
+            if f.assumed && f.edited() {
+                spans.push(Span::raw(format!("  (assumed {})", f.perceived)).fg(Color::Magenta));
+            } else if f.assumed {
+                spans.push(Span::raw("  assumed, not seen").fg(Color::Magenta));
+            } else if f.edited() && !f.perceived.is_empty() {
                 spans.push(Span::raw(format!("  (seen {})", f.perceived)).fg(Color::Gray));
             } else if f.perceived.is_empty() {
                 spans.push(Span::raw("  (added)").fg(Color::Gray));
