@@ -9,7 +9,7 @@
 
 use std::path::Path;
 
-use super::problem::{assumed_facts, check_atoms};
+use super::problem::assumed_facts;
 use super::{read_frame_with_odometry, CameraNoise, Perceived, SceneModel, VisionError};
 use crate::llm::Provider;
 use crate::pddl::{Domain, InitItem, Problem};
@@ -95,13 +95,6 @@ pub struct Look {
     /// The problem's init atoms over `replaced` the image cannot tell: kept as the prior,
     /// never reported as seen (sorted).
     pub assumed: Vec<String>,
-}
-
-impl Look {
-    /// The perceived atoms that do not type-check against `domain` and `problem`, with the error.
-    pub fn invalid(&self, domain: &Domain, problem: &Problem) -> Vec<(String, String)> {
-        check_atoms(domain, problem, &self.seen.facts)
-    }
 }
 
 /// `problem` without its init atoms over `replaced` predicates: what perceived facts are added
