@@ -260,7 +260,7 @@ fn run_scene_refuses_bad_input_with_a_clear_error() {
     ]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("/nonexistent"), "{err}");
-    let microwave = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/microwave/domain.pddl");
+    let microwave = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/microwave-flawed/domain.pddl");
     let (code, _, err) =
         cogent(&["run-scene", microwave, "--scene", "cube-tabletop", "--goal", "heat the soup"]);
     assert_eq!(code, 13, "a domain without a scene binding: {err}");
@@ -272,7 +272,7 @@ fn run_scene_refuses_bad_input_with_a_clear_error() {
     assert!(err.contains("runs in scene kitchen"), "{err}");
     // A kitchen is read through the domain's binding; a domain without one reads nothing there.
     let kitchen = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/kitchen.toml");
-    let mw_problem = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/microwave/problem.pddl");
+    let mw_problem = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/microwave-flawed/problem.pddl");
     let (code, _, err) = cogent(&["perceive", microwave, mw_problem, "--scene", kitchen]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("nothing can be perceived"), "{err}");
