@@ -411,7 +411,6 @@ pub fn build(
                 .pose(from_iso(&pose0))
                 .linear_damping(2.0)
                 .angular_damping(2.0)
-                .can_sleep(false)
                 .build(),
         );
         let panel_mass = f.mass * 0.9;

@@ -16,8 +16,11 @@ use std::path::Path;
 
 /// Physics time step (s): 1 kHz.
 pub const DT: f64 = 0.001;
-/// Velocity solver iterations per step.
-pub const SOLVER_ITERATIONS: usize = 2;
+/// Solver substeps per step (rapier's `num_solver_iterations`: each substep updates the arm's
+/// multibody mass matrix, the largest cost of a step).
+pub const SOLVER_ITERATIONS: usize = 1;
+/// Velocity iterations inside each substep (cheap next to a substep).
+pub const PGS_ITERATIONS: usize = 2;
 
 /// A cube in the world.
 #[derive(Clone, Debug)]
@@ -94,9 +97,10 @@ impl SimWorld {
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -9.81);
         physics.integration_parameters.dt = DT as f32;
-        // At 1 kHz two solver iterations hold the contacts and the motors (default 4); this
-        // is the main lever on the real-time factor.
+        // At 1 kHz one substep with two velocity iterations holds the contacts and the motors
+        // (rapier: 4 substeps); this is the main lever on the real-time factor.
         physics.integration_parameters.num_solver_iterations = SOLVER_ITERATIONS;
+        physics.integration_parameters.num_internal_pgs_iterations = PGS_ITERATIONS;
 
         let base = match &scene.kitchen {
             Some(k) => from_iso(&super::kitchen::base_iso(k.base.start, k.base.mount_height)),
