@@ -271,8 +271,10 @@ fn world(b: &Binding, c: &Case, seed: Option<u64>) -> Result<SimWorld, String> {
     let mut w = SimWorld::new(scene).map_err(|e| e.to_string())?;
     w.binding = Some(b.clone());
     let cycle = |a: &str| w.scene.kitchen.as_ref().and_then(|k| k.appliance(a)).map(|a| a.cycle_s);
+    // A running appliance runs for the longest of its cycle and a minute (its end is sim
+    // time), so it is still running at the end of the run unless the skill stops it.
     let starts: Vec<(String, f64)> =
-        c.running.iter().map(|a| (a.to_string(), cycle(a).unwrap_or(0.0))).collect();
+        c.running.iter().map(|a| (a.to_string(), cycle(a).unwrap_or(0.0).max(60.0))).collect();
     if let Some(state) = &mut w.kitchen {
         for (a, cycle_s) in starts {
             state.cycles.insert(a, cycle_s);

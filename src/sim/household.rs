@@ -20,6 +20,26 @@ use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 
 /// How far in front of a handle or an item the hand waits before moving in (m).
 const STANDOFF: f64 = 0.10;
+/// How far the closed fingertips reach beyond the TCP along the approach (m): the finger
+/// pads' boxes end 0.1139 m out on the hand's z axis, the TCP is at 0.1034 m.
+const FINGERTIP: f64 = 0.0105;
+
+/// How far above a button's centre the fingertips press it (m): the upright hand's lower end
+/// (0.1 m below the TCP) then clears a counter top 0.1 m below the button, and the closed
+/// fingertips (±12 mm) stay on the microwave's 30 mm button.
+const PRESS_RAISE: f64 = 0.008;
+
+/// The drive's reach check of a station's targets (pre-grasp-like poses): IK with restarts
+/// within 2 cm and 0.2 rad, the slack the skills' own approaches take up when they run.
+fn reach_ik(
+    target: &Isometry3<f64>,
+    seed: &kinematics::JointVector,
+    what: &str,
+) -> Result<kinematics::JointVector, String> {
+    let opts =
+        kinematics::IkOptions { pos_tol: 2e-2, rot_tol: 2e-1, ..kinematics::IkOptions::default() };
+    kinematics::solve_ik(target, seed, &opts).map(|s| s.q).map_err(|e| format!("{what}: {e}"))
+}
 
 /// Differential IK along a path: continue from the last configuration, no random restarts
 /// (a restart could jump to another arm configuration mid-path), millimetre tolerance.
@@ -36,6 +56,27 @@ fn follow_ik(
         ..kinematics::IkOptions::default()
     };
     kinematics::solve_ik(target, seed, &opts).map(|s| s.q).map_err(|e| format!("{what}: {e}"))
+}
+
+/// [`follow_ik`], and where it does not converge (a target a few millimetres past the arm's
+/// reach), the nearest configuration within 2 cm and 0.1 rad, still continued from `seed`:
+/// what straight-line moves and followed handles accept (the grasp's spring and the
+/// fingers' opening take up the rest).
+fn follow_ik_near(
+    target: &Isometry3<f64>,
+    seed: &kinematics::JointVector,
+    what: &str,
+) -> Result<kinematics::JointVector, String> {
+    follow_ik(target, seed, what).or_else(|e| {
+        let opts = kinematics::IkOptions {
+            pos_tol: 2e-2,
+            rot_tol: 1e-1,
+            max_iters: 600,
+            restarts: 0,
+            ..kinematics::IkOptions::default()
+        };
+        kinematics::solve_ik(target, seed, &opts).map(|s| s.q).map_err(|_| e)
+    })
 }
 
 /// A straight-line TCP move (min-jerk timed) solved by differential IK at every sample.
@@ -55,8 +96,20 @@ fn line(
         let s = min_jerk(k as f64 / n as f64);
         let p = from.translation.vector.lerp(&to.translation.vector, s);
         let r = from.rotation.slerp(&to.rotation, s);
-        q = follow_ik(&Isometry3::from_parts(Translation3::from(p), r), &q, label)?;
+        q = follow_ik_near(&Isometry3::from_parts(Translation3::from(p), r), &q, label)?;
         samples.push(q);
+    }
+    // The end of the line to a millimetre where the arm reaches it (grasps, presses).
+    let fine = kinematics::IkOptions {
+        pos_tol: 1e-3,
+        rot_tol: 1e-2,
+        max_iters: 300,
+        restarts: 0,
+        ..kinematics::IkOptions::default()
+    };
+    if let (Ok(end), Some(last)) = (kinematics::solve_ik(to, &q, &fine), samples.last_mut()) {
+        q = end.q;
+        *last = q;
     }
     Ok((Segment::Arm { samples, dt: SAMPLE_DT, label }, q))
 }
@@ -110,7 +163,7 @@ pub fn compile(
             for r in &st.reach {
                 let target = reach_target(spec, world, r, &st.pose)
                     .ok_or_else(|| format!("station {station}: {r} has no position"))?;
-                ik(&(at.inverse() * target), &carry, &format!("reach {r} from {loc}"))?;
+                reach_ik(&(at.inverse() * target), &carry, &format!("reach {r} from {loc}"))?;
             }
             out.notes.push(format!(
                 "drive to {loc} ({:.2} m, {:.0}°); reach checked: {}",
@@ -135,8 +188,11 @@ pub fn compile(
             }
             let grasp = handle_grasp(f, now);
             let approach = grasp.rotation * Vector3::z();
+            let raise = if kind == SkillKind::Press { PRESS_RAISE } else { 0.0 };
             let pre = Isometry3::from_parts(
-                Translation3::from(grasp.translation.vector - approach * STANDOFF),
+                Translation3::from(
+                    grasp.translation.vector - approach * STANDOFF + Vector3::z() * raise,
+                ),
                 grasp.rotation,
             );
             // Seed the approach with a solution for the middle of the path, so the arm starts
@@ -151,9 +207,14 @@ pub fn compile(
             if kind == SkillKind::Press {
                 // Push the button in past its travel with closed fingers, then back off.
                 out.segments[0] = Segment::Gripper { position: 0.0, duration: p.gripper_time };
+                // The closed fingertips (FINGERTIP beyond the TCP) push the button's face (half
+                // its depth before its centre) in by its whole travel and 1 mm (the contact's
+                // give): past the appliance's threshold, against its stop.
+                let half = f.handle_half.iter().copied().fold(f64::INFINITY, f64::min);
+                let depth = -half + f.range[1] + 0.001 - FINGERTIP;
                 let pushed = Isometry3::from_parts(
                     Translation3::from(
-                        grasp.translation.vector + approach * (f.open_value + 0.004),
+                        grasp.translation.vector + approach * depth + Vector3::z() * PRESS_RAISE,
                     ),
                     grasp.rotation,
                 );
@@ -185,12 +246,33 @@ pub fn compile(
             let n = (t / SAMPLE_DT).ceil() as usize;
             let mut q = q_grasp;
             let mut samples = vec![q];
+            let mut reached = goal;
             for k in 1..=n {
                 let v = now + (goal - now) * min_jerk(k as f64 / n as f64);
                 let pose = super::kitchen::follow_pose(f, now, v, turn);
-                q = follow_ik(&local(&pose), &q, &format!("follow {fixture} at {v:.2}"))?;
+                match follow_ik_near(&local(&pose), &q, &format!("follow {fixture} at {v:.2}")) {
+                    Ok(next) => q = next,
+                    // Opening: past 60% of the way the arm stops where its reach ends (the
+                    // door stays there, opened); short of it, the step fails.
+                    Err(e)
+                        if kind == SkillKind::Open
+                            && (v - now).abs() < 0.6 * (goal - now).abs() =>
+                    {
+                        return Err(e)
+                    }
+                    Err(_) if kind == SkillKind::Open => {
+                        reached = samples
+                            .len()
+                            .checked_sub(1)
+                            .map(|j| now + (goal - now) * min_jerk(j as f64 / n as f64))
+                            .unwrap_or(now);
+                        break;
+                    }
+                    Err(e) => return Err(e),
+                }
                 samples.push(q);
             }
+            let goal = reached;
             out.segments.push(Segment::Arm { samples, dt: SAMPLE_DT, label: "follow the joint" });
             out.segments.push(Segment::Dwell { duration: 0.2 });
             out.segments.push(Segment::ReleaseFixture);
@@ -233,13 +315,21 @@ pub fn compile(
             );
             let (retreat, q_back) = line(&q, &local(&back), 0.1, "off the handle")?;
             out.segments.push(retreat);
-            // Then straight back toward the base, clear of the fixture's travel.
-            let clear = Isometry3::from_parts(
-                Translation3::from(back.translation.vector - facing(world) * 0.25),
-                back.rotation,
-            );
-            let (away, q_clear) = line(&q_back, &local(&clear), 0.15, "clear of the fixture")?;
-            out.segments.push(away);
+            // Then straight back toward the base, clear of the fixture's travel (as far as
+            // the arm reaches of 25 cm).
+            let mut q_clear = q_back;
+            for by in [0.25, 0.15, 0.08] {
+                let clear = Isometry3::from_parts(
+                    Translation3::from(back.translation.vector - facing(world) * by),
+                    back.rotation,
+                );
+                if let Ok((away, q_c)) = line(&q_back, &local(&clear), 0.15, "clear of the fixture")
+                {
+                    out.segments.push(away);
+                    q_clear = q_c;
+                    break;
+                }
+            }
             out.segments.push(joint_move(&q_clear, &carry, p.joint_speed_fraction, "carry pose"));
             out.notes.push(format!(
                 "{fixture}: {:.2} → {:.2} {}",
@@ -261,8 +351,12 @@ pub fn compile(
             let at = Vector3::new(c.x, c.y, grip_z);
             let rot = looking(&dir);
             let grasp = Isometry3::from_parts(Translation3::from(at), rot);
-            let pre =
-                Isometry3::from_parts(Translation3::from(at - dir * (STANDOFF + it.radius)), rot);
+            // The pre-grasp 5 cm further out than the standoff, so the joint move there keeps
+            // the fingers clear of a shelf's or cupboard's front edge.
+            let pre = Isometry3::from_parts(
+                Translation3::from(at - dir * (STANDOFF + it.radius + 0.05)),
+                rot,
+            );
             let q_pre = ik(&local(&pre), &q0, "pre-grasp")?;
             out.segments
                 .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
@@ -774,9 +868,21 @@ fn push_shut(
         });
     }
     out.segments.push(Segment::Dwell { duration: 0.3 });
-    let off = iso(station).inverse() * pose_at(end, contact + 0.1, roll_end);
-    let (off, q_off) = line(&q, &off, 0.1, "off the door")?;
-    out.segments.push(off);
+    // Off the face along its normal, as far as the arm reaches of 10 cm.
+    let mut off_err = String::new();
+    let mut q_off = None;
+    for by in [0.1, 0.06, 0.03] {
+        let off = iso(station).inverse() * pose_at(end, contact + by, roll_end);
+        match line(&q, &off, 0.1, "off the door") {
+            Ok((seg, q_o)) => {
+                out.segments.push(seg);
+                q_off = Some(q_o);
+                break;
+            }
+            Err(e) => off_err = e,
+        }
+    }
+    let q_off = q_off.ok_or(off_err)?;
     out.segments.push(joint_move(&q_off, &carry, p.joint_speed_fraction, "carry pose"));
     out.notes.push(format!(
         "{fixture}: {now:.2} → {end:.2} rad pushed by the side of the hand in {} stroke(s), then the seal",

@@ -42,6 +42,11 @@ pub fn perturb_scene(scene: &Scene, seed: u64) -> Scene {
         }
         for f in &k.fixtures {
             let v = (sym(1.0) * 0.5 + 0.5) * b.fixture_closed;
+            // A spring-returned button rests out (started pressed, it would start its
+            // appliance before the run).
+            if f.spring > 0.0 {
+                continue;
+            }
             s.fixture_start.insert(f.name.clone(), v.clamp(0.0, f.range[1]));
         }
     }
