@@ -5,8 +5,11 @@
 use cogent::bench::skills::{measure, run_one};
 
 /// Skills held to the target in CI, with their seeds (outside the bench's `0..19`).
-const HELD: [(&str, [u64; 2]); 2] =
-    [("NavigateKitchen", [1001, 1002]), ("TurnOnSinkFaucet", [1001, 1002])];
+const HELD: [(&str, [u64; 2]); 3] = [
+    ("NavigateKitchen", [1001, 1002]),
+    ("TurnOnSinkFaucet", [1001, 1002]),
+    ("CloseDrawer", [1001, 1002]),
+];
 
 #[test]
 fn the_held_skills_succeed_from_fresh_randomised_starts() {
