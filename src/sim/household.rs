@@ -86,19 +86,9 @@ fn line(
     speed: f64,
     label: &'static str,
 ) -> Result<(Segment, kinematics::JointVector), String> {
-    let from = kinematics::tcp_pose(seed);
-    let dist = (to.translation.vector - from.translation.vector).norm();
-    let t = (1.875 * dist / speed).max(0.3);
-    let n = (t / SAMPLE_DT).ceil() as usize;
-    let mut q = *seed;
-    let mut samples = vec![q];
-    for k in 1..=n {
-        let s = min_jerk(k as f64 / n as f64);
-        let p = from.translation.vector.lerp(&to.translation.vector, s);
-        let r = from.rotation.slerp(&to.rotation, s);
-        q = follow_ik_near(&Isometry3::from_parts(Translation3::from(p), r), &q, label)?;
-        samples.push(q);
-    }
+    let mut samples =
+        super::skills::line_samples(seed, to, speed, |pose, q| follow_ik_near(pose, q, label))?;
+    let mut q = samples.last().copied().unwrap_or(*seed);
     // The end of the line to a millimetre where the arm reaches it (grasps, presses).
     let fine = kinematics::IkOptions {
         pos_tol: 1e-3,

@@ -253,6 +253,20 @@ pub fn cartesian_move(
     speed: f64,
     label: &'static str,
 ) -> Result<(Segment, JointVector), String> {
+    let samples = line_samples(seed, to, speed, |pose, q| ik(pose, q, label))?;
+    let q = samples.last().copied().unwrap_or(*seed);
+    Ok((Segment::Arm { samples, dt: SAMPLE_DT, label }, q))
+}
+
+/// The joint samples of a straight-line TCP move from the TCP pose at `seed` to `to`, timed by
+/// min-jerk at `speed` (m/s, at least 0.3 s), each solved by `solve` from the sample before.
+/// The first sample is `seed`.
+pub fn line_samples(
+    seed: &JointVector,
+    to: &Isometry3<f64>,
+    speed: f64,
+    mut solve: impl FnMut(&Isometry3<f64>, &JointVector) -> Result<JointVector, String>,
+) -> Result<Vec<JointVector>, String> {
     let from = kinematics::tcp_pose(seed);
     let dist = (to.translation.vector - from.translation.vector).norm();
     let t = (1.875 * dist / speed).max(0.3);
@@ -263,11 +277,10 @@ pub fn cartesian_move(
         let s = min_jerk(k as f64 / n as f64);
         let p = from.translation.vector.lerp(&to.translation.vector, s);
         let r = from.rotation.slerp(&to.rotation, s);
-        let pose = Isometry3::from_parts(Translation3::from(p), r);
-        q = ik(&pose, &q, label)?;
+        q = solve(&Isometry3::from_parts(Translation3::from(p), r), &q)?;
         samples.push(q);
     }
-    Ok((Segment::Arm { samples, dt: SAMPLE_DT, label }, q))
+    Ok(samples)
 }
 
 /// Yaw of a cube about z, folded into `[-π/4, π/4]` (a cube looks the same every quarter turn).
