@@ -637,7 +637,6 @@ fn sim_run(domain: &str, problem: &str, plan: &str) -> (serde_json::Value, Vec<S
 /// shelf, judged by where the physics leaves them (standing on the shelf's board, from the
 /// report's item positions and the scene's sizes) and by what perception reads off it.
 #[test]
-#[ignore = "with one solver substep the plate's grasp misses on every try: 'the fingers do not both touch plate' (docs/arch-sim.md)"]
 fn tidy_table_puts_the_cup_and_the_plate_on_the_shelf() {
     let scene =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenes/kitchen.toml"))

@@ -79,6 +79,9 @@ fn follow_ik_near(
     })
 }
 
+/// The lowest grasp height above an item's base (m), where the item is tall enough.
+const GRIP_CLEARANCE: f64 = 0.035;
+
 /// A straight-line TCP move (min-jerk timed) solved by differential IK at every sample.
 fn line(
     seed: &kinematics::JointVector,
@@ -337,7 +340,12 @@ pub fn compile(
             let it = spec.item(&item).ok_or("unknown item")?;
             let c = world.cube_pose(&item).ok_or("item has no body")?.translation.vector;
             let dir = facing(world);
-            let grip_z = c.z - it.height / 2.0 + (it.height * 0.5).min(0.06);
+            // Halfway up (at most 6 cm), but at least 3.5 cm above the item's base where the item
+            // is tall enough: the hand's body reaches 3 cm below the fingertips' centre, and a
+            // horizontal grasp lower than that drags it over the surface (the 5 cm plate).
+            let bottom = c.z - it.height / 2.0;
+            let grip_z = (bottom + (it.height * 0.5).min(0.06))
+                .max(bottom + GRIP_CLEARANCE.min(it.height - 0.012));
             let at = Vector3::new(c.x, c.y, grip_z);
             let rot = looking(&dir);
             let grasp = Isometry3::from_parts(Translation3::from(at), rot);
