@@ -734,16 +734,13 @@ pub fn work_pose(
 ) -> Option<Compiled> {
     let (spec, b, state) =
         (world.scene.kitchen.as_ref()?, world.binding.as_ref()?, world.kitchen.as_ref()?);
-    let near = |s: &super::kitchen::StationSpec, d_max: f64, yaw_max: f64| {
-        let d = (state.base[0] - s.pose[0]).hypot(state.base[1] - s.pose[1]);
-        d < d_max && super::kitchen::angle_diff(state.base[2], s.pose[2]).abs() < yaw_max
-    };
+    use super::kitchen::{AT_LOCATION, ON_STATION};
     // At the location: within 0.3 m and 0.3 rad of one of its work poses.
     let (loc, stations) = b.stations.iter().find_map(|(loc, sts)| {
         let sts: Vec<_> = sts.iter().filter_map(|s| spec.station(s)).collect();
-        sts.iter().any(|s| near(s, 0.3, 0.3)).then_some((loc.clone(), sts))
+        sts.iter().any(|s| AT_LOCATION.holds(&state.base, &s.pose)).then_some((loc.clone(), sts))
     })?;
-    let here = |s: &super::kitchen::StationSpec| near(s, 0.05, 0.1);
+    let here = |s: &super::kitchen::StationSpec| ON_STATION.holds(&state.base, &s.pose);
     let at = work_point(kind, entry, step, world, spec, b)?;
     let dist = |s: &&super::kitchen::StationSpec| (s.pose[0] - at.x).hypot(s.pose[1] - at.y);
     let best = stations.iter().min_by(|a, c| dist(a).total_cmp(&dist(c)))?;

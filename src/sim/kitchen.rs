@@ -762,12 +762,10 @@ pub fn perceive_kitchen(
         match rule.rule {
             RuleKind::BaseAt => {
                 for (loc, sts) in &b.stations {
-                    let here = sts.iter().filter_map(|st| spec.station(st)).any(|s| {
-                        let d = ((state.base[0] - s.pose[0]).powi(2)
-                            + (state.base[1] - s.pose[1]).powi(2))
-                        .sqrt();
-                        d < 0.05 && angle_diff(state.base[2], s.pose[2]).abs() < 0.1
-                    });
+                    let here = sts
+                        .iter()
+                        .filter_map(|st| spec.station(st))
+                        .any(|s| AT_LOCATION.holds(&state.base, &s.pose));
                     if here {
                         out.push(format!("({p} {robot} {loc})"));
                     }
@@ -886,6 +884,29 @@ pub fn perceive_kitchen(
     out
 }
 
+/// The region around a station in which the base is at the station's location: 0.3 m and
+/// 0.3 rad. A manipulation step's work-pose move corrects the base from anywhere in it (a start
+/// off the station, `--randomize`), and perception reports the location for all of it, so the
+/// two agree. The stations of different locations lie further apart than twice this.
+pub const AT_LOCATION: Tolerance = Tolerance { xy: 0.3, yaw: 0.3 };
+/// The base stands on a station: 5 cm and 0.1 rad (no work-pose move is needed).
+pub const ON_STATION: Tolerance = Tolerance { xy: 0.05, yaw: 0.1 };
+
+/// A distance in the plane (m) and a yaw (rad) within which a base pose counts as at a pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerance {
+    pub xy: f64,
+    pub yaw: f64,
+}
+
+impl Tolerance {
+    /// Whether `base` `(x, y, yaw)` is within this tolerance of `pose`.
+    pub fn holds(&self, base: &[f64; 3], pose: &[f64; 3]) -> bool {
+        (base[0] - pose[0]).hypot(base[1] - pose[1]) < self.xy
+            && angle_diff(base[2], pose[2]).abs() < self.yaw
+    }
+}
+
 /// `a - b` folded into `(-π, π]`.
 pub fn angle_diff(a: f64, b: f64) -> f64 {
     let d = (a - b) % std::f64::consts::TAU;
@@ -985,5 +1006,30 @@ mod tests {
             assert!((i.position[1] - j.position[1]).abs() <= 0.03 + 1e-9);
         }
         assert!(a.item_yaw.values().all(|y| y.abs() <= 15f64.to_radians() + 1e-9));
+    }
+
+    /// A randomised base start stays at the start's location, as perception reads it: the
+    /// kitchen's bounds fit inside `AT_LOCATION`, and every seed's start is perceived there.
+    #[test]
+    fn a_randomised_base_start_is_perceived_at_its_location() {
+        let w = beer_world();
+        let k = w.scene.kitchen.as_ref().unwrap_or_else(|| panic!("kitchen"));
+        let r = &k.randomize;
+        assert!(r.base_xy * std::f64::consts::SQRT_2 < AT_LOCATION.xy, "{r:?}");
+        assert!(r.base_yaw < AT_LOCATION.yaw, "{r:?}");
+        let start = k.base.start;
+        assert!(ON_STATION.holds(&start, &start) && AT_LOCATION.holds(&start, &start));
+        let off = [start[0] + 0.2, start[1] - 0.1, start[2] + 0.2];
+        assert!(AT_LOCATION.holds(&off, &start) && !ON_STATION.holds(&off, &start));
+        assert!(!AT_LOCATION.holds(&[start[0] + 0.31, start[1], start[2]], &start));
+        assert!(!AT_LOCATION.holds(&[start[0], start[1], start[2] + 0.31], &start));
+        for seed in 0..20 {
+            let b = Binding::for_domain("beer")
+                .unwrap_or_else(|e| panic!("{e}"))
+                .unwrap_or_else(|| panic!("no beer binding"));
+            let world = b.world(Some(seed)).unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+            let facts = crate::sim::perception::perceive(&world);
+            assert!(facts.iter().any(|f| f == "(at robot table)"), "seed {seed}: {facts:?}");
+        }
     }
 }

@@ -376,12 +376,7 @@ pub fn read(
                     let here = sts
                         .iter()
                         .filter_map(|st| model.stations.iter().find(|s| &s.name == st))
-                        .any(|s| {
-                            let d = ((base[0] - s.pose[0]).powi(2) + (base[1] - s.pose[1]).powi(2))
-                                .sqrt();
-                            d < 0.05
-                                && crate::sim::kitchen::angle_diff(base[2], s.pose[2]).abs() < 0.1
-                        });
+                        .any(|s| crate::sim::kitchen::AT_LOCATION.holds(&base, &s.pose));
                     if here {
                         facts.insert(format!("({p} {robot} {loc})"));
                     }
