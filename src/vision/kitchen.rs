@@ -271,9 +271,13 @@ fn item_place(it: &ItemModel, pts: &[Point3<f64>], eye: &Vector3<f64>) -> (Vecto
     let mut ys: Vec<f64> = pts.iter().map(|p| p.y).collect();
     let mut zs: Vec<f64> = pts.iter().map(|p| p.z).collect();
     let (x, y, z) = (percentile(&mut xs, 0.5), percentile(&mut ys, 0.5), percentile(&mut zs, 0.5));
+    let top = percentile(&mut zs, 0.95);
     let away = Vector3::new(x - eye.x, y - eye.y, 0.0);
     let shift = if away.norm() > 1e-6 { away.normalize() * 0.5 * it.radius } else { away };
-    let bottom = z - it.height / 2.0;
+    // The median point is the middle of what shows; with the lower part hidden behind another
+    // item it lies too high, while the top (which the overview camera looks down on) does not,
+    // so the lower of the two estimates is the base.
+    let bottom = (z - it.height / 2.0).min(top - it.height);
     (Vector3::new(x + shift.x, y + shift.y, bottom + it.height / 2.0), bottom)
 }
 
