@@ -1,10 +1,13 @@
 //! Cameras, the rasteriser and the pixel reader, checked against the physics truth.
 
+#[path = "support/run_cogent.rs"]
+mod run_cogent;
 use cogent::sim::camera::{CameraView, RgbdFrame};
 use cogent::sim::randomize::randomize;
 use cogent::sim::render::render;
 use cogent::sim::{perception, state_guard, Scene, SimWorld};
 use cogent::vision::{self, add_noise, CameraNoise, SceneModel};
+use run_cogent::cogent;
 use std::collections::BTreeSet;
 
 fn world() -> SimWorld {
@@ -96,19 +99,6 @@ fn pixel_perception_reads_no_physics_state() {
     let got: BTreeSet<String> =
         got.facts.into_iter().filter(|f| !f.starts_with("(dot-on ")).collect();
     assert_eq!(got, want);
-}
-
-fn cogent(args: &[&str]) -> (i32, String, String) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run cogent: {e}"));
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 const DOMAIN: &str = "domains/cube-black-dot/domain.pddl";

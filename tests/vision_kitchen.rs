@@ -1,10 +1,13 @@
 //! The kitchen from pixels: fixture angles, items and the binding's facts read off rendered
 //! RGB-D images, checked against the physics truth for the camera on fixed seeds.
 
+#[path = "support/run_cogent.rs"]
+mod run_cogent;
 use cogent::sim::randomize::perception_scene;
 use cogent::sim::shoot::{capture_bound, shoot, Shot};
 use cogent::sim::{state_guard, Binding, SimWorld};
 use cogent::vision::{self, add_noise, CameraNoise, SceneModel};
+use run_cogent::cogent;
 use std::collections::BTreeSet;
 
 fn binding(domain: &str) -> Binding {
@@ -103,19 +106,6 @@ fn every_bound_kitchen_domain_reads_its_facts_on_a_seed() {
         let wrong = got.symmetric_difference(&want).count();
         assert!(wrong <= 1, "{}: seen {got:?}, truth {want:?}", b.domain);
     }
-}
-
-fn cogent(args: &[&str]) -> (i32, String, String) {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_cogent"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run cogent: {e}"));
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 const BEER: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/domains/beer/domain.pddl");
