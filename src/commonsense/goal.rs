@@ -132,14 +132,28 @@ pub fn parse_goal_in(text: &str, atoms: &[String], ctx: &GoalContext) -> Vec<Goa
         .map(|c| c.trim().to_string())
         .filter(|c| !c.is_empty())
         .collect();
+    let objects: BTreeSet<&str> =
+        parsed.iter().flat_map(|(_, args)| args.iter().map(String::as_str)).collect();
     let mut out = Vec::new();
     let mut last_objects: Vec<String> = Vec::new();
     for clause in clauses {
         let ws: Vec<String> = words(&clause);
         let content: BTreeSet<String> =
             ws.iter().filter(|w| !STOP.contains(&w.as_str())).map(|w| singular(w)).collect();
-        let mut mapped: BTreeSet<String> = content.clone();
-        for w in &ws {
+        // An object named in full ("cube-b") spends its words on being named: they do not also
+        // count as predicate words (else `correct-cube-on-platform` reads "cube-b on
+        // platform-b" better than `on-platform` does).
+        let predicate_words: Vec<String> = clause
+            .split(|c: char| !(c.is_alphanumeric() || c == '-' || c == '_'))
+            .filter(|w| !w.is_empty() && !objects.contains(w))
+            .flat_map(words)
+            .collect();
+        let mut mapped: BTreeSet<String> = predicate_words
+            .iter()
+            .filter(|w| !STOP.contains(&w.as_str()))
+            .map(|w| singular(w))
+            .collect();
+        for w in &predicate_words {
             for (from, to) in SYNONYMS {
                 if w == from {
                     mapped.insert((*to).to_string());
@@ -258,6 +272,22 @@ mod tests {
             second.iter().map(|m| m.atom.as_str()).collect::<Vec<_>>(),
             vec!["(in-fridge beer-bottle)"]
         );
+    }
+
+    #[test]
+    fn an_object_named_in_full_does_not_lend_its_words_to_a_predicate() {
+        let a = atoms(&[
+            "(on-platform cube-a platform-a)",
+            "(on-platform cube-b platform-b)",
+            "(on-platform cube-a platform-b)",
+            "(correct-cube-on-platform cube-a platform-b)",
+            "(correct-cube-on-platform cube-b platform-b)",
+        ]);
+        let m = parse_goal("cube-b on platform-b", &a);
+        assert_eq!(m.len(), 1);
+        assert_eq!(m[0].atom, "(on-platform cube-b platform-b)");
+        let m = parse_goal("the correct cube on platform-b", &a);
+        assert!(m[0].atom.starts_with("(correct-cube-on-platform "), "{m:?}");
     }
 
     #[test]
