@@ -1698,7 +1698,7 @@ fn pty_goals_that_already_hold_are_said_and_the_next_reading_offered() {
     p.send("\r");
     p.wait_for("(in-fridge beer-bottle)");
     p.wait_for("This goal already holds in the initial state");
-    p.wait_for("The parser's next reading: (item-at beer-bottle fridge)");
+    p.wait_for("The parser's next reading: (fridge-open)");
     p.send("\x0e");
     p.wait_for("the next reading; Enter confirms it");
     assert!(!p.screen.text().contains("already holds"), "{}", p.screen.text());

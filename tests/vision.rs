@@ -188,7 +188,7 @@ fn run_scene_goes_from_the_image_to_the_goal_and_the_second_look_is_a_cache_hit(
     assert_eq!(stage(&r, "perceive")["reader"], "pixels");
     assert_eq!(stage(&r, "execute")["outcome"], "completed");
     assert_eq!(stage(&r, "final-perceive")["goal_held"], true);
-    assert_eq!(r["goal"], serde_json::json!(["(correct-cube-on-platform cube-a platform-b)"]));
+    assert_eq!(r["goal"], serde_json::json!(["(on-platform cube-a platform-b)"]));
     assert_eq!((r["cache"].as_str(), r["cached"].as_bool()), (Some("miss"), Some(true)));
     // The cube was seen where the seed put it, and seen moved at the end.
     let facts = stage(&r, "perceive")["facts"].to_string();

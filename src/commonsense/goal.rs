@@ -87,6 +87,10 @@ pub struct GoalMatch {
 /// worth 2, a whole argument 1): enough to break near ties, never a clear match.
 const HOLDS_PENALTY: f64 = 0.25;
 
+/// What an argument named in full by its compound name scores (a partial naming scores the
+/// share of its words named, at most 1): "cube-a" names cube-a better than "cube" names cube-b.
+const FULL_NAME: f64 = 1.5;
+
 /// What the parser knows of the task besides its atoms.
 #[derive(Clone, Debug, Default)]
 pub struct GoalContext {
@@ -138,21 +142,26 @@ pub fn parse_goal_in(text: &str, atoms: &[String], ctx: &GoalContext) -> Vec<Goa
     let mut last_objects: Vec<String> = Vec::new();
     for clause in clauses {
         let ws: Vec<String> = words(&clause);
-        let content: BTreeSet<String> =
-            ws.iter().filter(|w| !STOP.contains(&w.as_str())).map(|w| singular(w)).collect();
-        // An object named in full ("cube-b") spends its words on being named: they do not also
-        // count as predicate words (else `correct-cube-on-platform` reads "cube-b on
-        // platform-b" better than `on-platform` does).
+        // An object named in full by a compound name ("cube-b") spends its words on being
+        // named: they count neither as predicate words (else `correct-cube-on-platform` reads
+        // "cube-b on platform-b" better than `on-platform` does) nor as a partial naming of
+        // another object (the "b" of platform-b does not name cube-b). A one-word name
+        // ("fridge") stays a word like any other: "the beer in the fridge" is `in-fridge`.
+        let named: BTreeSet<&str> = clause
+            .split(|c: char| !(c.is_alphanumeric() || c == '-' || c == '_'))
+            .filter(|w| w.contains(['-', '_']) && objects.contains(w))
+            .collect();
         let predicate_words: Vec<String> = clause
             .split(|c: char| !(c.is_alphanumeric() || c == '-' || c == '_'))
-            .filter(|w| !w.is_empty() && !objects.contains(w))
+            .filter(|w| !w.is_empty() && !named.contains(w))
             .flat_map(words)
             .collect();
-        let mut mapped: BTreeSet<String> = predicate_words
+        let content: BTreeSet<String> = predicate_words
             .iter()
             .filter(|w| !STOP.contains(&w.as_str()))
             .map(|w| singular(w))
             .collect();
+        let mut mapped: BTreeSet<String> = content.clone();
         for w in &predicate_words {
             for (from, to) in SYNONYMS {
                 if w == from {
@@ -175,7 +184,9 @@ pub fn parse_goal_in(text: &str, atoms: &[String], ctx: &GoalContext) -> Vec<Goa
             for a in args {
                 let toks = name_tokens(a);
                 let hits = toks.iter().filter(|t| content.contains(*t)).count();
-                if hits > 0 {
+                if named.contains(a.as_str()) {
+                    arg_score += FULL_NAME;
+                } else if hits > 0 {
                     arg_score += hits as f64 / toks.len() as f64;
                 } else if has_pronoun && last_objects.contains(a) {
                     arg_score += 0.5;
@@ -286,6 +297,8 @@ mod tests {
         let m = parse_goal("cube-b on platform-b", &a);
         assert_eq!(m.len(), 1);
         assert_eq!(m[0].atom, "(on-platform cube-b platform-b)");
+        let m = parse_goal("put cube-a on platform-b", &a);
+        assert_eq!(m[0].atom, "(on-platform cube-a platform-b)");
         let m = parse_goal("the correct cube on platform-b", &a);
         assert!(m[0].atom.starts_with("(correct-cube-on-platform "), "{m:?}");
     }
