@@ -27,7 +27,9 @@ use crate::llm::Provider;
 use crate::pddl::{Domain, Problem};
 use crate::sim::camera::{png_bytes, CameraView, RgbdFrame};
 use crate::sim::mcap_log::{LogOptions, PlanEvent, RunEnd, RunRecorder};
-use crate::sim::{run_task, Binding, CancelToken, RunConfig, RunOutcome, Scene, SimWorld};
+use crate::sim::{
+    run_task, Binding, CancelToken, RunConfig, RunOutcome, Scene, SimWorld, SkillTable,
+};
 use crate::validate::PlanStep;
 use crate::vision::problem::{check_atoms, perceived_problem};
 use crate::vision::SceneModel;
@@ -310,9 +312,19 @@ impl Scened {
     }
 }
 
-/// Runs `cogent run-scene`; returns the exit code.
-pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
-    let mut stages = Stages { list: Vec::new(), json: args.json };
+/// What a run has once its inputs are read and checked.
+struct Prepared {
+    problem_path: PathBuf,
+    sc: Scened,
+    skills: SkillTable,
+    world: SimWorld,
+    /// The scene file, when `--scene` names one (an input never to overwrite).
+    scene_file: Option<PathBuf>,
+}
+
+/// Reads the domain, the problem, the scene and its binding, checks the flags, and builds the
+/// world (perturbed by `--randomize`); an input error is its exit code.
+fn prepare(args: &RunSceneArgs) -> anyhow::Result<Result<Prepared, i32>> {
     let problem_path = match &args.problem {
         Some(p) => p.clone(),
         None => args.domain.parent().unwrap_or(Path::new(".")).join("problem.pddl"),
@@ -324,23 +336,21 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
             if args.problem.is_none() {
                 eprintln!("(the objects come from the problem beside the domain; give --problem)");
             }
-            return Ok(exit::INPUT_ERROR);
+            return Ok(Err(exit::INPUT_ERROR));
         }
     };
     let scene = match resolve_scene(&args.scene) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e:#}");
-            return Ok(exit::INPUT_ERROR);
+            return Ok(Err(exit::INPUT_ERROR));
         }
     };
+    let scene_file = Path::new(&args.scene).is_file().then(|| PathBuf::from(&args.scene));
     let binding_found = Binding::for_domain(domain.name.as_str())?;
     // A bundled scene by name is the domain's own bound scene (with its item starts).
     let scene = match &binding_found {
-        Some(b)
-            if !Path::new(&args.scene).is_file()
-                && b.scene.trim_end_matches(".toml") == args.scene =>
-        {
+        Some(b) if scene_file.is_none() && b.scene.trim_end_matches(".toml") == args.scene => {
             b.scene()?
         }
         _ => scene,
@@ -351,7 +361,7 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
             domain.name,
             Binding::domains()?.join(", ")
         );
-        return Ok(exit::NO_SCENE);
+        return Ok(Err(exit::NO_SCENE));
     };
     let bound = binding.scene()?;
     if bound.name != scene.name {
@@ -360,11 +370,11 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
              scene), not in {}",
             args.scene, domain.name, bound.name, scene.name
         );
-        return Ok(exit::INPUT_ERROR);
+        return Ok(Err(exit::INPUT_ERROR));
     }
     if let Err(e) = crate::vision::look::readable_predicates(&domain, &scene, Some(&binding)) {
         eprintln!("error: --scene {}: {e}", args.scene);
-        return Ok(exit::INPUT_ERROR);
+        return Ok(Err(exit::INPUT_ERROR));
     }
     let skills = binding.skills()?;
     let model = match scene.kitchen {
@@ -372,13 +382,11 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
         None => SceneModel::from_scene(&scene)?,
     };
     let mut inputs: Vec<&Path> = vec![&args.domain, &problem_path];
-    if Path::new(&args.scene).is_file() {
-        inputs.push(Path::new(&args.scene));
-    }
+    inputs.extend(scene_file.as_deref());
     for out in [&args.mcap, &args.ros2, &args.image].into_iter().flatten() {
         if crate::cli::sim_log::is_an_input(out, &inputs) {
             eprintln!("error: {} is one of the inputs; it would be overwritten", out.display());
-            return Ok(exit::INPUT_ERROR);
+            return Ok(Err(exit::INPUT_ERROR));
         }
     }
     if args.approve == ApproveMode::Ask && !std::io::stdin().is_terminal() {
@@ -386,7 +394,7 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
             "error: --approve ask asks on the terminal, and stdin is not one (use --approve all \
              or --approve none in scripts)"
         );
-        return Ok(exit::INPUT_ERROR);
+        return Ok(Err(exit::INPUT_ERROR));
     }
     let mut world = if scene.kitchen.is_some() {
         // A kitchen is perturbed as `sim --randomize` does (the task stays the same).
@@ -403,38 +411,47 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
     if let (Some(seed), None) = (args.randomize, &scene.kitchen) {
         if let Err(e) = crate::sim::randomize::randomize(&mut world, seed) {
             eprintln!("error: --randomize {seed}: {e}");
-            return Ok(exit::INPUT_ERROR);
+            return Ok(Err(exit::INPUT_ERROR));
         }
     }
-    let cancel = CancelToken::new();
-    let search_cancel = crate::search::CancelToken::new();
-    let (provider, config) = make_provider(args.llm.as_deref(), &search_cancel)?;
-    // A language model (the flag's or the configured one) reads the image; offline, the pixels.
-    let vlm = (provider.name() != "offline").then_some(provider.as_ref());
-    let attempts = config.max_attempts;
-    let ctx_scene = Scened {
+    let sc = Scened {
         replaced: replaced_predicates(&scene, Some(&binding)),
         domain,
         template,
         scene,
         model,
     };
-    let mut renders = 0usize;
+    Ok(Ok(Prepared { problem_path, sc, skills, world, scene_file }))
+}
 
-    // Render and perceive.
-    let first = match look(
-        &world,
-        &args.camera,
-        &ctx_scene.model,
-        vlm,
-        &ctx_scene.domain,
-        &ctx_scene.template,
-        attempts,
-    )? {
+/// How the run looks at the scene: the camera, and the model that reads the image (none: the
+/// offline pixel reader).
+struct Eye<'a> {
+    camera: &'a str,
+    vlm: Option<&'a dyn Provider>,
+    attempts: u32,
+}
+
+impl Eye<'_> {
+    fn look(&self, world: &SimWorld, sc: &Scened) -> anyhow::Result<Result<Look, String>> {
+        look(world, self.camera, &sc.model, self.vlm, &sc.domain, &sc.template, self.attempts)
+    }
+}
+
+/// The first look: render and perceive, write `--image`, and check the facts fit the problem.
+fn perceive_first(
+    args: &RunSceneArgs,
+    stages: &mut Stages,
+    p: &Prepared,
+    eye: &Eye<'_>,
+    inputs: &[&Path],
+) -> anyhow::Result<Result<Look, i32>> {
+    let sc = &p.sc;
+    let first = match eye.look(&p.world, sc)? {
         Ok(l) => l,
         Err(e) => {
             stages.push("perceive", "provider-failed", 0.0, json!({ "error": e }), e.clone());
-            return finish_report(&stages, exit::PROVIDER_FAILED, json!({}));
+            return Ok(Err(finish_report(stages, exit::PROVIDER_FAILED, json!({}))?));
         }
     };
     stages.push(
@@ -449,47 +466,54 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
         ),
     );
     if let Some(out) = &args.image {
-        write_atomically(out, &png_bytes(&first.frame.rgb)?, &inputs)?;
+        write_atomically(out, &png_bytes(&first.frame.rgb)?, inputs)?;
     }
-    let bad = check_atoms(&ctx_scene.domain, &ctx_scene.template, &first.facts);
+    let bad = check_atoms(&sc.domain, &sc.template, &first.facts);
     if !bad.is_empty() {
         let why: Vec<String> = bad.iter().map(|(a, e)| format!("{a}: {e}")).collect();
         eprintln!(
             "error: the perceived facts do not fit {}: {}",
-            problem_path.display(),
+            p.problem_path.display(),
             why.join("; ")
         );
-        return Ok(exit::INPUT_ERROR);
+        return Ok(Err(exit::INPUT_ERROR));
     }
-    renders += 1;
-    let assumed_first = assumed_of(&ctx_scene, &ctx_scene.template, first.seen.as_ref());
+    let assumed = assumed_of(sc, &sc.template, first.seen.as_ref());
     stages.push(
         "perceive",
         "ok",
         first.perceive_ms,
-        json!({ "reader": if vlm.is_some() { "vlm" } else { "pixels" }, "facts": first.facts,
-                "llm_calls": first.llm_calls, "render": renders, "frame": first.digest,
-                "assumed": assumed_first }),
+        json!({ "reader": if eye.vlm.is_some() { "vlm" } else { "pixels" }, "facts": first.facts,
+                "llm_calls": first.llm_calls, "render": 1, "frame": first.digest,
+                "assumed": assumed }),
         format!(
             "{}{}",
             first.facts.join("\n"),
-            if assumed_first.is_empty() {
+            if assumed.is_empty() {
                 String::new()
             } else {
-                format!("\n(not seen, kept from the problem: {})", assumed_first.join(" "))
+                format!("\n(not seen, kept from the problem: {})", assumed.join(" "))
             }
         ),
     );
+    Ok(Ok(first))
+}
 
-    // Approve what was seen.
+/// The operator's decision on the perceived facts: the accepted ones, or the exit code when
+/// every one was rejected.
+fn approve_perception(
+    args: &RunSceneArgs,
+    stages: &mut Stages,
+    facts: &[String],
+) -> anyhow::Result<Result<Vec<String>, i32>> {
     let t = Instant::now();
     let accepted = match args.approve {
-        ApproveMode::Ask => ask_facts(&first.facts),
-        ApproveMode::All | ApproveMode::None => first.facts.clone(),
+        ApproveMode::Ask => ask_facts(facts),
+        ApproveMode::All | ApproveMode::None => facts.to_vec(),
     };
-    let rejected: Vec<&String> = first.facts.iter().filter(|f| !accepted.contains(f)).collect();
+    let rejected: Vec<&String> = facts.iter().filter(|f| !accepted.contains(f)).collect();
     let approval = if args.approve == ApproveMode::None { "used-unapproved" } else { "accepted" };
-    if accepted.is_empty() && !first.facts.is_empty() {
+    if accepted.is_empty() && !facts.is_empty() {
         stages.push(
             "approve-perception",
             "declined",
@@ -497,7 +521,7 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
             json!({ "accepted": accepted, "rejected": rejected }),
             "every perceived fact was rejected; nothing is planned or executed".into(),
         );
-        return finish_report(&stages, exit::INVALID, json!({}));
+        return Ok(Err(finish_report(stages, exit::INVALID, json!({}))?));
     }
     stages.push(
         "approve-perception",
@@ -506,249 +530,170 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
         json!({ "accepted": accepted, "rejected": rejected, "by": format!("{:?}", args.approve).to_lowercase() }),
         format!("{} accepted, {} rejected", accepted.len(), rejected.len()),
     );
-    // The goal in words replaces the problem file's: it is parsed against a problem without
-    // one, so the file's goal biases nothing.
-    let no_goal = crate::pddl::Condition::And(Vec::new());
-    let seen_problem = match ctx_scene.problem(&accepted, first.seen.as_ref(), None, Some(&no_goal))
-    {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("error: the perceived problem: {e}");
-            return Ok(exit::INPUT_ERROR);
-        }
-    };
+    Ok(Ok(accepted))
+}
 
-    // The hybrid loop's context.
-    let cache = super::cache::open_for_run(args.cache.as_ref(), args.no_cache, false)?;
-    let mut approver: Box<dyn Approver> = match args.approve {
-        ApproveMode::All => Box::new(ApproveAll),
-        ApproveMode::None => Box::new(ApproveNone),
-        ApproveMode::Ask => {
-            Box::new(AskLines::new(std::io::BufReader::new(std::io::stdin()), std::io::stderr()))
-        }
-    };
-    let mut events = |_: &Event| {};
-    let mut ctx = hybrid::Context {
-        provider: provider.as_ref(),
-        cache: cache.as_ref(),
-        approver: approver.as_mut(),
-        events: &mut events,
-        cancel: search_cancel.clone(),
-        memory: hybrid::Memory::default(),
-    };
-    let mut options = Options { max_llm_attempts: attempts, ..Options::default() };
-    options.limits.time = Some(std::time::Duration::from_secs_f64(args.time_limit));
+/// The plan as it ran: the last execution's report, the steps and task it ran (after the last
+/// re-plan), the hybrid loop's summary and the re-plans made.
+struct Executed {
+    report: crate::sim::TaskReport,
+    steps: Vec<PlanStep>,
+    domain: Domain,
+    problem: Problem,
+    summary: Value,
+    replans: usize,
+}
 
-    // Parse the goal.
-    let t = Instant::now();
-    let parsed = match hybrid::goal::parse_goal(
-        &ctx_scene.domain,
-        &seen_problem,
-        &args.goal,
-        attempts,
-        &mut ctx,
-    ) {
-        Ok(g) => g,
-        Err(e) => {
-            let ms = t.elapsed().as_secs_f64() * 1e3;
-            stages.push(
-                "parse-goal",
-                "failed",
-                ms,
-                json!({ "error": e.to_string() }),
-                e.to_string(),
-            );
-            let code = if vlm.is_some() { exit::PROVIDER_FAILED } else { exit::INPUT_ERROR };
-            return finish_report(&stages, code, json!({}));
-        }
-    };
-    stages.push(
-        "parse-goal",
-        "ok",
-        t.elapsed().as_secs_f64() * 1e3,
-        json!({ "text": args.goal, "atoms": parsed.atoms, "llm_calls": parsed.exchanges.len() }),
-        parsed.atoms.join(" "),
-    );
-    let goal = parsed.condition.clone();
-    let mut problem = seen_problem.clone();
-    problem.goal = goal.clone();
-    let goal_atoms = crate::sim::goal_atoms(&problem);
-
-    // Plan, review or repair, approve (the hybrid loop).
-    let label = format!("{} --scene {}", args.domain.display(), args.scene);
-    let planned =
-        plan_stage(&mut stages, &mut ctx, &ctx_scene, &problem, &options, &label, "plan")?;
-    let Planned { steps, domain: mut exec_domain, problem: planned_problem, mut summary } =
-        match planned {
-            Ok(x) => x,
-            Err(code) => return finish_report(&stages, code, json!({ "goal": goal_atoms })),
-        };
-    if args.approve == ApproveMode::Ask
-        && !ask_yes(&format!("execute the {}-step plan?", steps.len()))
-    {
-        stages.push("approve-plan", "declined", 0.0, json!({}), "nothing executed".into());
-        return finish_report(&stages, exit::INVALID, summary);
-    }
-
-    // Execute with monitoring; after a mismatch, look again and re-plan.
-    let record = args.mcap.is_some() || args.ros2.is_some();
-    let slug = format!("{}-{}", ctx_scene.domain.name, ctx_scene.scene.name);
-    let recorder = match crate::cli::sim_log::open_recorder(
-        args.mcap.as_deref(),
-        None,
-        &slug,
-        &inputs,
-        &world,
-        LogOptions { camera_hz: args.camera_rate },
-    ) {
-        Ok(Some(r)) => Some(r),
-        // Only for the ROS 2 node: the trajectory, no pictures.
-        Ok(None) if record => {
-            Some(RunRecorder::in_memory_with(&world, LogOptions::without_cameras())?)
-        }
-        Ok(None) => None,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Ok(exit::INPUT_ERROR);
-        }
-    };
-    let mut current_problem = planned_problem;
-    let mut current_steps = steps;
-    let mut replans = 0;
-    let mut last_report;
-    loop {
-        let cfg = RunConfig {
-            max_replans: 0,
-            replan_time_limit: args.time_limit,
-            recorder: recorder.clone(),
-            ..RunConfig::default()
-        };
-        let t = Instant::now();
-        let report = run_task(
-            &mut world,
-            &exec_domain,
-            &current_problem,
-            &current_steps,
-            &skills,
-            &cfg,
-            &cancel,
-            &mut |_| {},
-        )?;
-        stages.push(
-            "execute",
-            report.outcome.as_str(),
-            t.elapsed().as_secs_f64() * 1e3,
-            json!({ "attempt": replans, "plan": report.plan, "steps_run": report.steps.len(),
-                    "sim_s": report.sim_s, "failure": report.failure }),
-            format!(
-                "{} of {} steps in {:.1} s of sim time{}",
-                report.steps.len(),
-                report.plan.len(),
-                report.sim_s,
-                report.failure.as_ref().map(|f| format!("; {f}")).unwrap_or_default()
-            ),
-        );
-        let mismatch = report.outcome == RunOutcome::Mismatch;
-        last_report = report;
-        if !mismatch || replans >= args.max_replans {
-            break;
-        }
-        replans += 1;
-        // A fresh image: what the camera sees now, never the physics state.
-        let again = match look(
-            &world,
-            &args.camera,
-            &ctx_scene.model,
-            vlm,
-            &ctx_scene.domain,
-            &ctx_scene.template,
-            attempts,
-        )? {
-            Ok(l) => l,
-            Err(e) => {
-                stages.push(
-                    "re-perceive",
-                    "provider-failed",
-                    0.0,
-                    json!({ "error": e }),
-                    e.clone(),
-                );
-                break;
-            }
-        };
+impl Executed {
+    /// The state the executed steps lead to, by the validator's trace.
+    fn symbolic_state(&self) -> Vec<String> {
         let done: Vec<PlanStep> =
-            current_steps.iter().take(last_report.steps.len()).cloned().collect();
-        let carried = crate::validate::trace(&exec_domain, &current_problem, &done)
+            self.steps.iter().take(self.report.steps.len()).cloned().collect();
+        crate::validate::trace(&self.domain, &self.problem, &done)
             .ok()
             .and_then(|s| s.last().cloned())
-            .unwrap_or_default();
-        renders += 1;
-        stages.push(
-            "re-perceive",
-            "ok",
-            again.render_ms + again.perceive_ms,
-            json!({ "facts": again.facts, "render_ms": again.render_ms, "perceive_ms": again.perceive_ms,
-                    "render": renders, "frame": again.digest }),
-            again.facts.join("\n"),
-        );
-        let next =
-            match ctx_scene.problem(&again.facts, again.seen.as_ref(), Some(&carried), Some(&goal))
-            {
-                Ok(p) => p,
+            .unwrap_or_default()
+    }
+}
+
+/// What executing needs beside the plan.
+struct Execution<'a, 'c> {
+    args: &'a RunSceneArgs,
+    p: &'a mut Prepared,
+    eye: &'a Eye<'a>,
+    ctx: &'a mut hybrid::Context<'c>,
+    options: &'a Options,
+    label: &'a str,
+    recorder: Option<RunRecorder>,
+}
+
+impl Execution<'_, '_> {
+    /// Executes `planned` with monitoring; after a mismatch, looks again at a fresh image,
+    /// re-plans from what it shows (what perception cannot tell carried by the trace of the
+    /// executed steps) and goes on, at most `--max-replans` times.
+    fn run(&mut self, stages: &mut Stages, planned: Planned) -> anyhow::Result<Executed> {
+        let Planned { steps, domain, problem, summary } = planned;
+        let goal = problem.goal.clone();
+        let cancel = CancelToken::new();
+        let mut renders = 1usize;
+        let mut replans = 0;
+        let (mut steps, mut domain, mut problem, mut summary) = (steps, domain, problem, summary);
+        loop {
+            let cfg = RunConfig {
+                max_replans: 0,
+                replan_time_limit: self.args.time_limit,
+                recorder: self.recorder.clone(),
+                ..RunConfig::default()
+            };
+            let t = Instant::now();
+            let report = run_task(
+                &mut self.p.world,
+                &domain,
+                &problem,
+                &steps,
+                &self.p.skills,
+                &cfg,
+                &cancel,
+                &mut |_| {},
+            )?;
+            stages.push(
+                "execute",
+                report.outcome.as_str(),
+                t.elapsed().as_secs_f64() * 1e3,
+                json!({ "attempt": replans, "plan": report.plan, "steps_run": report.steps.len(),
+                        "sim_s": report.sim_s, "failure": report.failure }),
+                format!(
+                    "{} of {} steps in {:.1} s of sim time{}",
+                    report.steps.len(),
+                    report.plan.len(),
+                    report.sim_s,
+                    report.failure.as_ref().map(|f| format!("; {f}")).unwrap_or_default()
+                ),
+            );
+            let mismatch = report.outcome == RunOutcome::Mismatch;
+            let ran = Executed { report, steps, domain, problem, summary, replans };
+            if !mismatch || replans >= self.args.max_replans {
+                return Ok(ran);
+            }
+            replans += 1;
+            // A fresh image: what the camera sees now, never the physics state.
+            let again = match self.eye.look(&self.p.world, &self.p.sc)? {
+                Ok(l) => l,
                 Err(e) => {
-                    stages.push("re-perceive", "unfit", 0.0, json!({ "error": e }), e.clone());
-                    break;
+                    stages.push(
+                        "re-perceive",
+                        "provider-failed",
+                        0.0,
+                        json!({ "error": e }),
+                        e.clone(),
+                    );
+                    return Ok(ran);
                 }
             };
-        match plan_stage(&mut stages, &mut ctx, &ctx_scene, &next, &options, &label, "replan")? {
-            Ok(Planned { steps: s, domain: d, problem: p, summary: sm }) => {
-                if let Some(r) = &recorder {
-                    r.plan_event(&PlanEvent {
-                        event: "replan".into(),
-                        sim_time: world.time,
-                        facts: again.facts.clone(),
-                        missing: last_report.last_check.missing(),
-                        notes: s.iter().map(|x| x.to_string()).collect(),
-                        ..PlanEvent::default()
-                    })?;
-                }
-                current_steps = s;
-                current_problem = p;
-                exec_domain = d;
-                summary = sm;
+            let carried = ran.symbolic_state();
+            renders += 1;
+            stages.push(
+                "re-perceive",
+                "ok",
+                again.render_ms + again.perceive_ms,
+                json!({ "facts": again.facts, "render_ms": again.render_ms, "perceive_ms": again.perceive_ms,
+                        "render": renders, "frame": again.digest }),
+                again.facts.join("\n"),
+            );
+            let sc = &self.p.sc;
+            let next =
+                match sc.problem(&again.facts, again.seen.as_ref(), Some(&carried), Some(&goal)) {
+                    Ok(p) => p,
+                    Err(e) => {
+                        stages.push("re-perceive", "unfit", 0.0, json!({ "error": e }), e.clone());
+                        return Ok(ran);
+                    }
+                };
+            let Ok(Planned { steps: s, domain: d, problem: p, summary: sm }) =
+                plan_stage(stages, self.ctx, sc, &next, self.options, self.label, "replan")?
+            else {
+                return Ok(ran);
+            };
+            if let Some(r) = &self.recorder {
+                r.plan_event(&PlanEvent {
+                    event: "replan".into(),
+                    sim_time: self.p.world.time,
+                    facts: again.facts.clone(),
+                    missing: ran.report.last_check.missing(),
+                    notes: s.iter().map(|x| x.to_string()).collect(),
+                    ..PlanEvent::default()
+                })?;
             }
-            Err(_) => break,
+            (steps, domain, problem, summary) = (s, d, p, sm);
         }
     }
+}
 
-    // The final state, from a last image.
-    let finals = look(
-        &world,
-        &args.camera,
-        &ctx_scene.model,
-        vlm,
-        &ctx_scene.domain,
-        &ctx_scene.template,
-        attempts,
-    )?;
-    let done: Vec<PlanStep> = current_steps.iter().take(last_report.steps.len()).cloned().collect();
-    let symbolic = crate::validate::trace(&exec_domain, &current_problem, &done)
-        .ok()
-        .and_then(|s| s.last().cloned())
-        .unwrap_or_default();
+/// The final state from a last image: whether the goal holds (each goal atom seen, or, where
+/// the image cannot tell it, made true by the executed steps), and the facts seen.
+fn final_perceive(
+    stages: &mut Stages,
+    p: &Prepared,
+    eye: &Eye<'_>,
+    ran: &Executed,
+    goal_atoms: &[String],
+) -> anyhow::Result<(bool, Vec<String>)> {
+    let sc = &p.sc;
+    let finals = eye.look(&p.world, sc)?;
+    let symbolic = ran.symbolic_state();
     let (final_facts, final_ms) = match &finals {
         Ok(l) => (l.facts.clone(), l.render_ms + l.perceive_ms),
         Err(_) => (Vec::new(), 0.0),
     };
     let final_seen = finals.as_ref().ok().and_then(|l| l.seen.as_ref());
-    let dot = ctx_scene.scene.perception.dot_on.clone();
+    let dot = sc.scene.perception.dot_on.clone();
     let mut unseen = Vec::new();
-    let held = last_report.outcome == RunOutcome::Completed
+    let held = ran.report.outcome == RunOutcome::Completed
         && finals.is_ok()
         && goal_atoms.iter().all(|g| {
             let g = crate::sim::perception::normalise(g);
             let pred = predicate_of(&g);
-            let seen = (ctx_scene.replaced.contains(&pred)
+            let seen = (sc.replaced.contains(&pred)
                 && final_seen.map(|s| s.knows(&g)).unwrap_or(true))
                 || (pred == dot && final_facts.contains(&g));
             if seen {
@@ -774,63 +719,234 @@ pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
             }
         ),
     );
-    let mut extra = summary;
-    if let Some(r) = &recorder {
-        let end = RunEnd {
-            completed: held,
-            facts: final_facts.clone(),
-            missing: last_report.last_check.missing(),
-            notes: last_report.failure.iter().cloned().collect(),
-        };
-        let t = Instant::now();
-        let recording = r.finish(&world, &end)?;
-        if let Some(p) = &recording.path {
+    Ok((held, final_facts))
+}
+
+/// Ends the recording (`--mcap`) and, when the goal held, writes the ROS 2 node (`--ros2`).
+#[allow(clippy::too_many_arguments)]
+fn record_and_export(
+    args: &RunSceneArgs,
+    stages: &mut Stages,
+    recorder: &RunRecorder,
+    world: &SimWorld,
+    ran: &Executed,
+    held: bool,
+    final_facts: &[String],
+    label: &str,
+    inputs: &[&Path],
+) -> anyhow::Result<()> {
+    let end = RunEnd {
+        completed: held,
+        facts: final_facts.to_vec(),
+        missing: ran.report.last_check.missing(),
+        notes: ran.report.failure.iter().cloned().collect(),
+    };
+    let t = Instant::now();
+    let recording = recorder.finish(world, &end)?;
+    if let Some(p) = &recording.path {
+        stages.push(
+            "mcap",
+            "written",
+            t.elapsed().as_secs_f64() * 1e3,
+            json!({ "path": p.display().to_string(), "camera_frames": recording.stats.camera_frames,
+                    "camera_ms": recording.stats.camera_ms }),
+            p.display().to_string(),
+        );
+    }
+    let Some(out) = &args.ros2 else { return Ok(()) };
+    let t = Instant::now();
+    let bytes = match (&recording.bytes, &recording.path) {
+        (Some(b), _) => b.clone(),
+        (None, Some(p)) => std::fs::read(p).with_context(|| format!("reading {}", p.display()))?,
+        (None, None) => Vec::new(),
+    };
+    if held {
+        let log = crate::sim::mcap_log::read_run_log(&bytes)?;
+        let py = crate::sim::ros2_export::rclpy_script(&log, label);
+        write_atomically(out, py.as_bytes(), inputs)?;
+        stages.push(
+            "export-ros2",
+            "written",
+            t.elapsed().as_secs_f64() * 1e3,
+            json!({ "path": out.display().to_string(), "points": log.joint_states.len(),
+                    "gripper_commands": log.gripper_commands.len() }),
+            out.display().to_string(),
+        );
+    } else {
+        stages.push(
+            "export-ros2",
+            "skipped",
+            0.0,
+            json!({ "why": "the run did not reach the goal" }),
+            "the run did not reach the goal, so it is not exported for a robot".into(),
+        );
+    }
+    Ok(())
+}
+
+/// Runs `cogent run-scene`; returns the exit code.
+pub fn run(args: RunSceneArgs) -> anyhow::Result<i32> {
+    let mut stages = Stages { list: Vec::new(), json: args.json };
+    let mut p = match prepare(&args)? {
+        Ok(p) => p,
+        Err(code) => return Ok(code),
+    };
+    let problem_path = p.problem_path.clone();
+    let scene_file = p.scene_file.clone();
+    let mut inputs: Vec<&Path> = vec![&args.domain, &problem_path];
+    inputs.extend(scene_file.as_deref());
+    let search_cancel = crate::search::CancelToken::new();
+    let (provider, config) = make_provider(args.llm.as_deref(), &search_cancel)?;
+    // A language model (the flag's or the configured one) reads the image; offline, the pixels.
+    let eye = Eye {
+        camera: &args.camera,
+        vlm: (provider.name() != "offline").then_some(provider.as_ref()),
+        attempts: config.max_attempts,
+    };
+
+    // Render, perceive, approve what was seen.
+    let first = match perceive_first(&args, &mut stages, &p, &eye, &inputs)? {
+        Ok(l) => l,
+        Err(code) => return Ok(code),
+    };
+    let accepted = match approve_perception(&args, &mut stages, &first.facts)? {
+        Ok(a) => a,
+        Err(code) => return Ok(code),
+    };
+    // The goal in words replaces the problem file's: it is parsed against a problem without
+    // one, so the file's goal biases nothing.
+    let no_goal = crate::pddl::Condition::And(Vec::new());
+    let seen_problem = match p.sc.problem(&accepted, first.seen.as_ref(), None, Some(&no_goal)) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: the perceived problem: {e}");
+            return Ok(exit::INPUT_ERROR);
+        }
+    };
+
+    // The hybrid loop's context.
+    let cache = super::cache::open_for_run(args.cache.as_ref(), args.no_cache, false)?;
+    let mut approver: Box<dyn Approver> = match args.approve {
+        ApproveMode::All => Box::new(ApproveAll),
+        ApproveMode::None => Box::new(ApproveNone),
+        ApproveMode::Ask => {
+            Box::new(AskLines::new(std::io::BufReader::new(std::io::stdin()), std::io::stderr()))
+        }
+    };
+    let mut events = |_: &Event| {};
+    let mut ctx = hybrid::Context {
+        provider: provider.as_ref(),
+        cache: cache.as_ref(),
+        approver: approver.as_mut(),
+        events: &mut events,
+        cancel: search_cancel.clone(),
+        memory: hybrid::Memory::default(),
+    };
+    let mut options = Options { max_llm_attempts: eye.attempts, ..Options::default() };
+    options.limits.time = Some(std::time::Duration::from_secs_f64(args.time_limit));
+
+    // Parse the goal.
+    let t = Instant::now();
+    let parsed = match hybrid::goal::parse_goal(
+        &p.sc.domain,
+        &seen_problem,
+        &args.goal,
+        eye.attempts,
+        &mut ctx,
+    ) {
+        Ok(g) => g,
+        Err(e) => {
+            let ms = t.elapsed().as_secs_f64() * 1e3;
             stages.push(
-                "mcap",
-                "written",
-                t.elapsed().as_secs_f64() * 1e3,
-                json!({ "path": p.display().to_string(), "camera_frames": recording.stats.camera_frames,
-                        "camera_ms": recording.stats.camera_ms }),
-                p.display().to_string(),
+                "parse-goal",
+                "failed",
+                ms,
+                json!({ "error": e.to_string() }),
+                e.to_string(),
             );
+            let code = if eye.vlm.is_some() { exit::PROVIDER_FAILED } else { exit::INPUT_ERROR };
+            return finish_report(&stages, code, json!({}));
         }
-        if let Some(out) = &args.ros2 {
-            let t = Instant::now();
-            let bytes = match (&recording.bytes, &recording.path) {
-                (Some(b), _) => b.clone(),
-                (None, Some(p)) => {
-                    std::fs::read(p).with_context(|| format!("reading {}", p.display()))?
-                }
-                (None, None) => Vec::new(),
-            };
-            if held {
-                let log = crate::sim::mcap_log::read_run_log(&bytes)?;
-                let py = crate::sim::ros2_export::rclpy_script(&log, &label);
-                write_atomically(out, py.as_bytes(), &inputs)?;
-                stages.push(
-                    "export-ros2",
-                    "written",
-                    t.elapsed().as_secs_f64() * 1e3,
-                    json!({ "path": out.display().to_string(), "points": log.joint_states.len(),
-                            "gripper_commands": log.gripper_commands.len() }),
-                    out.display().to_string(),
-                );
-            } else {
-                stages.push(
-                    "export-ros2",
-                    "skipped",
-                    0.0,
-                    json!({ "why": "the run did not reach the goal" }),
-                    "the run did not reach the goal, so it is not exported for a robot".into(),
-                );
-            }
+    };
+    stages.push(
+        "parse-goal",
+        "ok",
+        t.elapsed().as_secs_f64() * 1e3,
+        json!({ "text": args.goal, "atoms": parsed.atoms, "llm_calls": parsed.exchanges.len() }),
+        parsed.atoms.join(" "),
+    );
+    let mut problem = seen_problem.clone();
+    problem.goal = parsed.condition.clone();
+    let goal_atoms = crate::sim::goal_atoms(&problem);
+
+    // Plan, review or repair, approve (the hybrid loop).
+    let label = format!("{} --scene {}", args.domain.display(), args.scene);
+    let planned =
+        match plan_stage(&mut stages, &mut ctx, &p.sc, &problem, &options, &label, "plan")? {
+            Ok(x) => x,
+            Err(code) => return finish_report(&stages, code, json!({ "goal": goal_atoms })),
+        };
+    if args.approve == ApproveMode::Ask
+        && !ask_yes(&format!("execute the {}-step plan?", planned.steps.len()))
+    {
+        stages.push("approve-plan", "declined", 0.0, json!({}), "nothing executed".into());
+        return finish_report(&stages, exit::INVALID, planned.summary);
+    }
+
+    // Execute with monitoring; after a mismatch, look again and re-plan.
+    let record = args.mcap.is_some() || args.ros2.is_some();
+    let slug = format!("{}-{}", p.sc.domain.name, p.sc.scene.name);
+    let recorder = match crate::cli::sim_log::open_recorder(
+        args.mcap.as_deref(),
+        None,
+        &slug,
+        &inputs,
+        &p.world,
+        LogOptions { camera_hz: args.camera_rate },
+    ) {
+        Ok(Some(r)) => Some(r),
+        // Only for the ROS 2 node: the trajectory, no pictures.
+        Ok(None) if record => {
+            Some(RunRecorder::in_memory_with(&p.world, LogOptions::without_cameras())?)
         }
+        Ok(None) => None,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(exit::INPUT_ERROR);
+        }
+    };
+    let ran = Execution {
+        args: &args,
+        p: &mut p,
+        eye: &eye,
+        ctx: &mut ctx,
+        options: &options,
+        label: &label,
+        recorder: recorder.clone(),
+    }
+    .run(&mut stages, planned)?;
+
+    // The final state, from a last image.
+    let (held, final_facts) = final_perceive(&mut stages, &p, &eye, &ran, &goal_atoms)?;
+    if let Some(r) = &recorder {
+        record_and_export(
+            &args,
+            &mut stages,
+            r,
+            &p.world,
+            &ran,
+            held,
+            &final_facts,
+            &label,
+            &inputs,
+        )?;
     }
     let code = if held { exit::OK } else { exit::EXECUTION_FAILED };
+    let mut extra = ran.summary;
     if let Some(obj) = extra.as_object_mut() {
-        obj.insert("outcome".into(), json!(last_report.outcome.as_str()));
+        obj.insert("outcome".into(), json!(ran.report.outcome.as_str()));
         obj.insert("goal_held".into(), json!(held));
-        obj.insert("replans".into(), json!(replans));
+        obj.insert("replans".into(), json!(ran.replans));
         obj.insert("goal".into(), json!(goal_atoms));
         obj.insert("facts".into(), json!(accepted));
     }
