@@ -613,6 +613,9 @@ fn cache_browser() {
     for _ in beer_row..flaw_row {
         update(&mut m, code(KeyCode::Down));
     }
+    // The flawed microwave's problem has the microwave's signature: the row's domain decides.
+    let t = render(&m, 120, 40).backend().to_string();
+    assert!(t.contains("scene       microwave-flawed/problem"), "{t}");
     update(&mut m, code(KeyCode::Enter));
     snap("cache_inspect_flaw_120x40", &m, 120, 40);
     assert!(update(&mut m, key('d')).is_empty());

@@ -93,6 +93,8 @@ pub struct SceneDetail {
     pub goal: String,
     /// The problem's signature (the cache key of a run with its own goal).
     pub signature: String,
+    /// The domain's fingerprint: problems of two domains can share a signature.
+    pub domain_fp: String,
 }
 
 /// A domain directory with its problems.
@@ -127,11 +129,19 @@ pub struct ScenesState {
 }
 
 impl ScenesState {
-    /// The scene (`domain/problem`) and goal whose problem has `signature`.
-    pub fn by_signature(&self, signature: &str) -> Option<(String, String)> {
+    /// The scene (`domain/problem`) and goal whose problem has `signature`, of the domain
+    /// with fingerprint `domain_fp` when one is given.
+    pub fn by_signature(
+        &self,
+        signature: &str,
+        domain_fp: Option<&str>,
+    ) -> Option<(String, String)> {
         self.domains.iter().find_map(|d| {
             d.problems.iter().find_map(|p| match &p.detail {
-                Ok(det) if det.signature == signature => {
+                Ok(det)
+                    if det.signature == signature
+                        && domain_fp.is_none_or(|fp| det.domain_fp == fp) =>
+                {
                     Some((format!("{}/{}", d.name, p.name), det.goal.clone()))
                 }
                 _ => None,

@@ -32,6 +32,7 @@ pub fn scene_detail(domain: &Path, problem: &Path) -> Result<SceneDetail, String
         init: p.init_atoms().map(print_atom).collect(),
         goal,
         signature: crate::hybrid::signature::problem_signature(&p),
+        domain_fp: crate::hybrid::signature::domain_fingerprint(&d),
     })
 }
 

@@ -7,7 +7,7 @@ use ratatui::widgets::{List, ListItem, ListState, Paragraph, Wrap};
 use ratatui::Frame;
 
 use super::common::{attention_block, block, dim, field, scrolled};
-use crate::tui::model::Model;
+use crate::tui::model::{CacheRow, Model};
 use crate::tui::update::short;
 
 pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
@@ -65,7 +65,7 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         .map(|r| {
             let kind = if r.table.contains("flaw") { "flaw" } else { "plan" };
             let colour = if kind == "flaw" { Color::Magenta } else { Color::Green };
-            let (scene, _) = scene_of(model, &r.signature);
+            let (scene, _) = scene_of(model, r);
             ListItem::new(Line::from(vec![
                 Span::raw(format!("{kind:<5}")).fg(colour),
                 Span::raw(format!("{scene} ")),
@@ -85,7 +85,7 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
         &mut st,
     );
     if let Some(r) = c.rows.get(c.selected) {
-        let (scene, goal) = scene_of(model, &r.signature);
+        let (scene, goal) = scene_of(model, r);
         let mut lines = vec![
             field("scene", scene),
             field("goal", goal),
@@ -124,10 +124,23 @@ pub fn draw(model: &Model, area: Rect, frame: &mut Frame) {
     }
 }
 
-/// The scene and goal an entry's signature belongs to: a problem of the catalogue (its own
-/// goal), or a goal typed in this session; else said to be unknown here.
-fn scene_of(model: &Model, signature: &str) -> (String, String) {
-    if let Some(found) = model.scenes.by_signature(signature) {
+/// The scene and goal an entry belongs to: a problem of the catalogue (its own goal), or a
+/// goal typed in this session; else said to be unknown here. Problems of two domains can share
+/// a signature (microwave and microwave-flawed): the row's domain decides, and a repaired plan
+/// (on a patched domain no scene has) belongs to the scene whose domain's flaw has the same
+/// signature.
+fn scene_of(model: &Model, row: &CacheRow) -> (String, String) {
+    let signature = row.signature.as_str();
+    let found = model.scenes.by_signature(signature, Some(&row.domain_fp)).or_else(|| {
+        model
+            .cache
+            .rows
+            .iter()
+            .filter(|r| r.table == "known_flaws" && r.signature == signature)
+            .find_map(|r| model.scenes.by_signature(signature, Some(&r.domain_fp)))
+            .or_else(|| model.scenes.by_signature(signature, None))
+    });
+    if let Some(found) = found {
         return found;
     }
     if let Some((_, scene, goal)) = model.cache.known_goals.iter().find(|(s, ..)| s == signature) {
