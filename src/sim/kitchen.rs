@@ -658,9 +658,12 @@ pub fn step(
         let door_closed = value(state, &a.door) < a.door_closed_below;
         let on = match a.kind {
             ApplianceKind::Microwave => {
-                let pressed =
-                    a.button.as_deref().map(|b| value(state, b) > a.on_above).unwrap_or(false);
-                let was = state.pressed.insert(a.name.clone(), pressed).unwrap_or(false);
+                // Pressed past `on_above`, released below half of it (a switch's hysteresis:
+                // a button trembling about the threshold under the fingertips is one press).
+                let was = state.pressed.get(&a.name).copied().unwrap_or(false);
+                let at = if was { a.on_above * 0.5 } else { a.on_above };
+                let pressed = a.button.as_deref().map(|b| value(state, b) > at).unwrap_or(false);
+                state.pressed.insert(a.name.clone(), pressed);
                 // A start/stop button: a press starts a cycle (door closed) or stops the
                 // running one.
                 if pressed && !was {
