@@ -89,10 +89,9 @@ fn line(
     speed: f64,
     label: &'static str,
 ) -> Result<(Segment, kinematics::JointVector), String> {
-    let mut samples =
-        super::skills::line_samples(seed, to, speed, |pose, q| follow_ik_near(pose, q, label))?;
-    let mut q = samples.last().copied().unwrap_or(*seed);
-    // The end of the line to a millimetre where the arm reaches it (grasps, presses).
+    // Every sample to a millimetre where the arm reaches it, else [`follow_ik_near`]: with
+    // only follow_ik's 6 mm the hand went along in 6 mm stair-steps up to 6 mm off the line,
+    // and the open fingers (5 mm either side of the soup bowl) ran into the item.
     let fine = kinematics::IkOptions {
         pos_tol: 1e-3,
         rot_tol: 1e-2,
@@ -100,6 +99,13 @@ fn line(
         restarts: 0,
         ..kinematics::IkOptions::default()
     };
+    let mut samples = super::skills::line_samples(seed, to, speed, |pose, q| {
+        kinematics::solve_ik(pose, q, &fine)
+            .map(|s| s.q)
+            .or_else(|_| follow_ik_near(pose, q, label))
+    })?;
+    let mut q = samples.last().copied().unwrap_or(*seed);
+    // The end of the line to a millimetre where the arm reaches it (grasps, presses).
     if let (Ok(end), Some(last)) = (kinematics::solve_ik(to, &q, &fine), samples.last_mut()) {
         q = end.q;
         *last = q;
@@ -211,7 +217,23 @@ pub fn compile(
                     ),
                     grasp.rotation,
                 );
-                let (push, q_push) = line(&q_pre, &local(&pushed), 0.05, "press")?;
+                // In on the button's axis from 8 cm further out: a joint move straight to the
+                // pre-pose swept the upright hand past the door's handle bar beside the panel
+                // and pulled the door out of its seal (0.085 rad: the press started nothing).
+                let far = Isometry3::from_parts(
+                    Translation3::from(pre.translation.vector - approach * 0.08),
+                    pre.rotation,
+                );
+                let mut q_in = q_pre;
+                if let Ok(q_far) = ik(&local(&far), &q_pre, "in front of the button") {
+                    if let Ok((inward, q_l)) = line(&q_far, &local(&pre), 0.1, "to the button") {
+                        out.segments[1] =
+                            joint_move(&q0, &q_far, p.joint_speed_fraction, "to the button");
+                        out.segments.push(inward);
+                        q_in = q_l;
+                    }
+                }
+                let (push, q_push) = line(&q_in, &local(&pushed), 0.05, "press")?;
                 out.segments.push(push);
                 out.segments.push(Segment::Dwell { duration: 0.3 });
                 let (back, q_back) = line(&q_push, &local(&pre), 0.1, "release")?;
@@ -337,55 +359,10 @@ pub fn compile(
             if world.attached.is_some() && kind == SkillKind::PickItem {
                 return Err("the fingers already hold something".into());
             }
-            let it = spec.item(&item).ok_or("unknown item")?;
             let c = world.cube_pose(&item).ok_or("item has no body")?.translation.vector;
-            let dir = facing(world);
-            // Halfway up (at most 6 cm), but at least 3.5 cm above the item's base where the item
-            // is tall enough: the hand's body reaches 3 cm below the fingertips' centre, and a
-            // horizontal grasp lower than that drags it over the surface (the 5 cm plate).
-            let bottom = c.z - it.height / 2.0;
-            let grip_z = (bottom + (it.height * 0.5).min(0.06))
-                .max(bottom + GRIP_CLEARANCE.min(it.height - 0.012));
-            let at = Vector3::new(c.x, c.y, grip_z);
-            let rot = looking(&dir);
-            let grasp = Isometry3::from_parts(Translation3::from(at), rot);
-            // The pre-grasp 5 cm further out than the standoff, so the joint move there keeps
-            // the fingers clear of a shelf's or cupboard's front edge.
-            let pre = Isometry3::from_parts(
-                Translation3::from(at - dir * (STANDOFF + it.radius + 0.05)),
-                rot,
-            );
-            let q_pre = ik(&local(&pre), &q0, "pre-grasp")?;
-            out.segments
-                .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
-            let (staging, q_pre) = into_volume(world, &at, &pre, &q0, &q_pre, p)?;
-            out.segments.extend(staging);
-            let (inward, q_g) = line(&q_pre, &local(&grasp), 0.1, "to the item")?;
-            out.segments.push(inward);
-            let lift_by = 0.03;
-            let lifted =
-                Isometry3::from_parts(Translation3::from(at + Vector3::z() * lift_by), rot);
-            let back = Isometry3::from_parts(
-                Translation3::from(at + Vector3::z() * lift_by - dir * (STANDOFF + 0.1)),
-                rot,
-            );
-            if kind == SkillKind::MountTool {
-                out.segments.push(Segment::Dwell { duration: 0.3 });
-                out.segments.push(Segment::MountTool { item: item.clone() });
-                let (retreat, q_b) = line(&q_g, &local(&back), 0.1, "back")?;
-                out.segments.push(retreat);
-                out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
-                out.notes.push(format!("{obj} clipped onto the tool mount"));
-                return Ok(out);
-            }
-            out.segments
-                .push(Segment::Gripper { position: p.finger_closed, duration: p.gripper_time });
-            out.segments.push(Segment::Attach { cube: item.clone() });
-            let (up, q_up) = line(&q_g, &local(&lifted), 0.05, "lift")?;
-            out.segments.push(up);
-            let (retreat, q_b) = line(&q_up, &local(&back), 0.1, "back out")?;
-            out.segments.push(retreat);
-            out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
+            let picked = stepping_in(world, &c, |b| pick_from(world, kind, &obj, &item, b, p))?;
+            out.segments.extend(picked.segments);
+            out.notes.extend(picked.notes);
         }
         SkillKind::PlaceItem | SkillKind::PutIn => {
             let (obj, item) =
@@ -465,8 +442,82 @@ pub fn compile(
     Ok(out)
 }
 
-/// Puts the held `item` down at `slot` (x, y) on a floor at height `floor`: in from the base's
-/// side, down, open, back out, into the carry pose.
+/// Picks `item` (the step's object `obj`) from the base standing at `base`: the hand in front
+/// of it, in (through the opening of a volume, [`into_volume`]), the fingers closed, lifted,
+/// back out, into the carry pose; or, for the tool mount, clipped on and back.
+fn pick_from(
+    world: &SimWorld,
+    kind: SkillKind,
+    obj: &str,
+    item: &str,
+    base: [f64; 3],
+    p: &SkillParams,
+) -> Result<Compiled, String> {
+    let spec = world.scene.kitchen.as_ref().ok_or("this skill needs a kitchen scene")?;
+    let base_at = super::kitchen::base_iso(base, spec.base.mount_height);
+    let local = |pose: &Isometry3<f64>| base_at.inverse() * pose;
+    let q0 = world.robot.arm_target();
+    let carry = spec.base.carry;
+    let mut out = Compiled::default();
+    let it = spec.item(item).ok_or("unknown item")?;
+    let c = world.cube_pose(item).ok_or("item has no body")?.translation.vector;
+    let dir = facing(world);
+    // Halfway up (at most 6 cm), but at least 3.5 cm above the item's base where the item
+    // is tall enough: the hand's body reaches 3 cm below the fingertips' centre, and a
+    // horizontal grasp lower than that drags it over the surface (the 5 cm plate).
+    let bottom = c.z - it.height / 2.0;
+    let grip_z =
+        (bottom + (it.height * 0.5).min(0.06)).max(bottom + GRIP_CLEARANCE.min(it.height - 0.012));
+    let at = Vector3::new(c.x, c.y, grip_z);
+    let rot = looking(&dir);
+    let grasp = Isometry3::from_parts(Translation3::from(at), rot);
+    // The pre-grasp 5 cm further out than the standoff, so the joint move there keeps
+    // the fingers clear of a shelf's or cupboard's front edge.
+    let pre =
+        Isometry3::from_parts(Translation3::from(at - dir * (STANDOFF + it.radius + 0.05)), rot);
+    let q_pre = ik(&local(&pre), &q0, "pre-grasp")?;
+    out.segments.push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
+    let (staging, q_pre) = into_volume(world, &base_at, &at, &pre, &q0, &q_pre, p)?;
+    out.segments.extend(staging);
+    let (inward, q_g) = line(&q_pre, &local(&grasp), 0.1, "to the item")?;
+    out.segments.push(inward);
+    let lift_by = 0.03;
+    let lifted = Isometry3::from_parts(Translation3::from(at + Vector3::z() * lift_by), rot);
+    // Back out 0.2 m, and from inside a volume until the item is 3 cm clear of its opening
+    // (from the microwave, 0.2 m left the bowl's back in the doorway and the move to the
+    // carry pose swept it into the microwave's top).
+    let mut by = STANDOFF + 0.1;
+    while by < 0.6 && in_a_volume_by(world, &(c - dir * by), it.radius + 0.03) {
+        by += 0.01;
+    }
+    let back =
+        Isometry3::from_parts(Translation3::from(at + Vector3::z() * lift_by - dir * by), rot);
+    if kind == SkillKind::MountTool {
+        out.segments.push(Segment::Dwell { duration: 0.3 });
+        out.segments.push(Segment::MountTool { item: item.to_string() });
+        let (retreat, q_b) = line(&q_g, &local(&back), 0.1, "back")?;
+        out.segments.push(retreat);
+        out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
+        out.notes.push(format!("{obj} clipped onto the tool mount"));
+        return Ok(out);
+    }
+    out.segments.push(Segment::Gripper { position: p.finger_closed, duration: p.gripper_time });
+    out.segments.push(Segment::Attach { cube: item.to_string() });
+    let (up, q_up) = line(&q_g, &local(&lifted), 0.05, "lift")?;
+    out.segments.push(up);
+    let short = Isometry3::from_parts(
+        Translation3::from(at + Vector3::z() * lift_by - dir * (STANDOFF + 0.1)),
+        rot,
+    );
+    let (retreat, q_b) = line(&q_up, &local(&back), 0.1, "back out")
+        .or_else(|_| line(&q_up, &local(&short), 0.1, "back out"))?;
+    out.segments.push(retreat);
+    out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
+    Ok(out)
+}
+
+/// Puts the held `item` down at `slot` (x, y) on a floor at height `floor` ([`place_from`]
+/// the base's pose, or stepped in toward a volume's opening, [`stepping_in`]).
 fn place_at(
     world: &SimWorld,
     item: &str,
@@ -476,24 +527,44 @@ fn place_at(
 ) -> Result<Compiled, String> {
     let spec = world.scene.kitchen.as_ref().ok_or("this skill needs a kitchen scene")?;
     let it = spec.item(item).ok_or("unknown item")?;
-    let base = world.base_pose();
+    let centre = Vector3::new(slot[0], slot[1], floor + it.height / 2.0);
+    stepping_in(world, &centre, |b| place_from(world, b, item, floor, slot, p))
+}
+
+/// Puts the held `item` down at `slot` (x, y) on a floor at height `floor` from the base
+/// standing at `base`: in from the base's side, down, open, back out, into the carry pose.
+fn place_from(
+    world: &SimWorld,
+    base: [f64; 3],
+    item: &str,
+    floor: f64,
+    slot: [f64; 2],
+    p: &SkillParams,
+) -> Result<Compiled, String> {
+    let spec = world.scene.kitchen.as_ref().ok_or("this skill needs a kitchen scene")?;
+    let it = spec.item(item).ok_or("unknown item")?;
+    let base = super::kitchen::base_iso(base, spec.base.mount_height);
     let local = |pose: &Isometry3<f64>| base.inverse() * pose;
     let q0 = world.robot.arm_target();
     let carry = spec.base.carry;
     let mut out = Compiled::default();
+    let dir = facing(world);
+    let rot = looking(&dir);
+    // Where the held item sits off the TCP once the hand is turned to `rot`: the attach is
+    // rigid in the hand's frame (held in the carry pose, hand down, the bowl is 2.3 cm below
+    // the TCP; put down with the hand level, 2.3 cm ahead of it).
+    let tcp = world.tcp_pose();
     let offset = world
         .cube_pose(item)
         .filter(|_| world.attached.is_some())
-        .map(|cp| cp.translation.vector - world.tcp_pose().translation.vector)
+        .map(|cp| rot * (tcp.rotation.inverse() * (cp.translation.vector - tcp.translation.vector)))
         .unwrap_or_else(Vector3::zeros);
-    let dir = facing(world);
-    let rot = looking(&dir);
     let centre = Vector3::new(slot[0], slot[1], floor + it.height / 2.0 + 0.005);
     let at = centre - offset;
     let above = at + Vector3::z() * 0.03;
     let pre = Isometry3::from_parts(Translation3::from(above - dir * 0.15), rot);
     let q_pre = ik(&local(&pre), &q0, "approach")?;
-    let (staging, q_pre) = into_volume(world, &centre, &pre, &q0, &q_pre, p)?;
+    let (staging, q_pre) = into_volume(world, &base, &centre, &pre, &q0, &q_pre, p)?;
     out.segments.extend(staging);
     let (inward, q_in) =
         line(&q_pre, &local(&Isometry3::from_parts(Translation3::from(above), rot)), 0.1, "in")?;
@@ -515,8 +586,10 @@ fn place_at(
 /// (an appliance, the cupboard): then a joint move to 0.25 m in front of the pre-pose and a
 /// straight line in, so the hand enters through the opening instead of sweeping through the
 /// appliance's walls. Returns the segments and the configuration at the pre-pose.
+#[allow(clippy::too_many_arguments)]
 fn into_volume(
     world: &SimWorld,
+    base: &Isometry3<f64>,
     at: &Vector3<f64>,
     pre: &Isometry3<f64>,
     q0: &kinematics::JointVector,
@@ -524,11 +597,9 @@ fn into_volume(
     p: &SkillParams,
 ) -> Result<(Vec<Segment>, kinematics::JointVector), String> {
     let direct = || (vec![joint_move(q0, q_pre, p.joint_speed_fraction, "pre-pose")], *q_pre);
-    let Some(spec) = world.scene.kitchen.as_ref() else { return Ok(direct()) };
-    if !spec.volumes.iter().any(|v| super::kitchen::inside(v, at)) {
+    if !in_a_volume(world, at) {
         return Ok(direct());
     }
-    let base = world.base_pose();
     let local = |pose: &Isometry3<f64>| base.inverse() * pose;
     let stage = Isometry3::from_parts(
         Translation3::from(pre.translation.vector - facing(world) * 0.25),
@@ -542,6 +613,58 @@ fn into_volume(
         vec![joint_move(q0, &q_stage, p.joint_speed_fraction, "in front of the opening"), inward],
         q_in,
     ))
+}
+
+/// Whether `at` is inside one of the scene's volumes (an appliance, the cupboard).
+fn in_a_volume(world: &SimWorld, at: &Vector3<f64>) -> bool {
+    in_a_volume_by(world, at, 0.0)
+}
+
+/// Whether `at` is inside one of the scene's volumes grown by `margin` in the plane.
+fn in_a_volume_by(world: &SimWorld, at: &Vector3<f64>, margin: f64) -> bool {
+    world.scene.kitchen.as_ref().is_some_and(|spec| {
+        spec.volumes.iter().any(|v| {
+            let (c, h) = (vec3(v.center), vec3(v.half_extents));
+            (at.x - c.x).abs() <= h.x + margin
+                && (at.y - c.y).abs() <= h.y + margin
+                && (at.z - c.z).abs() <= h.z
+        })
+    })
+}
+
+/// How far the base steps in along its heading (m, tried in order) for a pick from or a place
+/// into a volume that the arm does not reach from where the base stands: the microwave's
+/// slot is 2 cm beyond the reach of a level hand from `microwave-front`.
+const STEP_IN: [f64; 3] = [0.04, 0.08, 0.12];
+
+/// A pick or a place at `at`, compiled by `build` for a base pose: from where the base stands;
+/// where that fails (the arm's reach) and `at` is inside a volume, from the first pose
+/// [`STEP_IN`] ahead along the base's heading that `build` compiles for, the base stepping in
+/// (the arm as it is) before and back onto its pose (the arm in its carry pose) after.
+fn stepping_in(
+    world: &SimWorld,
+    at: &Vector3<f64>,
+    build: impl Fn([f64; 3]) -> Result<Compiled, String>,
+) -> Result<Compiled, String> {
+    let Some(spec) = world.scene.kitchen.as_ref() else { return build([0.0; 3]) };
+    let base = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
+    let here = build(base);
+    if here.is_ok() || !in_a_volume(world, at) {
+        return here;
+    }
+    let (c, sn) = (base[2].cos(), base[2].sin());
+    for d in STEP_IN {
+        let ahead = [base[0] + d * c, base[1] + d * sn, base[2]];
+        if let Ok(mut built) = build(ahead) {
+            let mut segments = vec![base_move(spec, base, ahead)];
+            segments.append(&mut built.segments);
+            segments.push(base_move(spec, ahead, base));
+            built.segments = segments;
+            built.notes.push(format!("the base stepped in {d:.2} m toward the opening"));
+            return Ok(built);
+        }
+    }
+    here
 }
 
 /// The item a step must set down first: the one in the fingers when the step grasps a handle
@@ -735,11 +858,19 @@ pub fn work_pose(
     let (spec, b, state) =
         (world.scene.kitchen.as_ref()?, world.binding.as_ref()?, world.kitchen.as_ref()?);
     use super::kitchen::{AT_LOCATION, ON_STATION};
-    // At the location: within 0.3 m and 0.3 rad of one of its work poses.
-    let (loc, stations) = b.stations.iter().find_map(|(loc, sts)| {
+    // At the location: within 0.3 m and 0.3 rad of one of its work poses. Where a station
+    // serves several locations (the bench's counter-front: `counter` and `microwave`), the
+    // location the step names is the one it works at.
+    let at_loc = |loc: &String, sts: &Vec<String>| {
         let sts: Vec<_> = sts.iter().filter_map(|s| spec.station(s)).collect();
         sts.iter().any(|s| AT_LOCATION.holds(&state.base, &s.pose)).then_some((loc.clone(), sts))
-    })?;
+    };
+    let (loc, stations) = step
+        .args
+        .iter()
+        .rev()
+        .find_map(|a| b.stations.get_key_value(a).and_then(|(l, s)| at_loc(l, s)))
+        .or_else(|| b.stations.iter().find_map(|(l, s)| at_loc(l, s)))?;
     let here = |s: &super::kitchen::StationSpec| ON_STATION.holds(&state.base, &s.pose);
     let at = work_point(kind, entry, step, world, spec, b)?;
     let dist = |s: &&super::kitchen::StationSpec| (s.pose[0] - at.x).hypot(s.pose[1] - at.y);
@@ -752,12 +883,61 @@ pub fn work_pose(
     let yaw = super::kitchen::angle_diff(best.pose[2], from[2]).abs();
     let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
     let q0 = world.robot.arm_target();
-    let segments = vec![
-        joint_move(&q0, &spec.base.carry, p.joint_speed_fraction, "carry pose"),
-        Segment::Base { from, to: best.pose, duration: t },
-    ];
-    let notes = vec![format!("at {loc}: to the work pose {} ({d:.2} m)", best.name)];
+    let mut segments =
+        vec![joint_move(&q0, &spec.base.carry, p.joint_speed_fraction, "carry pose")];
+    let mut notes = vec![format!("at {loc}: to the work pose {} ({d:.2} m)", best.name)];
+    let back = leaf_clearance(world, spec, from, best.pose);
+    if back > 0.0 {
+        // Back, across, in: the carried hand and what it holds pass in front of an open
+        // door's leaf instead of through it.
+        let (c, sn) = (from[2].cos(), from[2].sin());
+        let off = |b: [f64; 3]| [b[0] - back * c, b[1] - back * sn, b[2]];
+        let (a, z) = (off(from), off(best.pose));
+        segments.extend([
+            base_move(spec, from, a),
+            base_move(spec, a, z),
+            base_move(spec, z, best.pose),
+        ]);
+        notes.push(format!("backed off {back:.2} m to pass an open door"));
+    } else {
+        segments.push(Segment::Base { from, to: best.pose, duration: t });
+    }
     Some(Compiled { segments, notes })
+}
+
+/// How far the base must back off (along its heading) for a sideways move from `from` to
+/// `to` with the arm in its carry pose to pass in front of every open door's leaf: the leaf's
+/// points within the sweep of the hand (what it holds included, 0.15 m either side of the
+/// path) must stay 0.15 m ahead of the carried hand. 0 when no leaf is in the way.
+fn leaf_clearance(world: &SimWorld, spec: &KitchenSpec, from: [f64; 3], to: [f64; 3]) -> f64 {
+    const MARGIN: f64 = 0.15;
+    let ahead = kinematics::tcp_pose(&spec.base.carry).translation.vector.x;
+    let h = Vector3::new(from[2].cos(), from[2].sin(), 0.0);
+    let side = Vector3::new(-h.y, h.x, 0.0);
+    let p0 = Vector3::new(from[0], from[1], 0.0);
+    let (s0, s1) = {
+        let s = Vector3::new(to[0], to[1], 0.0) - p0;
+        (0.0f64.min(s.dot(&side)), 0.0f64.max(s.dot(&side)))
+    };
+    let mut back: f64 = 0.0;
+    for f in &spec.fixtures {
+        let value = world.fixture_value(&f.name).unwrap_or(0.0);
+        if value <= f.detent.max(0.05) {
+            continue;
+        }
+        let Some(leaf) = super::kitchen::leaf(f, value) else { continue };
+        for k in 0..=20 {
+            let r = leaf.radius * k as f64 / 20.0;
+            for t in [0.0, leaf.face] {
+                let q = leaf.hinge + leaf.u * r + leaf.n * t - p0;
+                let (a, l) = (q.dot(&h), q.dot(&side));
+                if l > s0 - MARGIN && l < s1 + MARGIN && a > 0.0 {
+                    back = back.max(ahead + MARGIN - a);
+                }
+            }
+        }
+    }
+    back
 }
 
 /// How far the hand's centre line keeps from a door leaf's faces and its free edge while it
