@@ -693,7 +693,7 @@ fn fixture(fixtures: &serde_json::Value, name: &str) -> f64 {
 /// open after taking the bowl out, the reviewed 12-step plan closes it. The bowl is held while
 /// the door is opened: it is set down beside the microwave and picked up again.
 #[test]
-#[ignore = "start-microwave's press starts no cycle that perception sees before wait-finish (docs/arch-sim.md)"]
+#[ignore = "both plans exit 0, but the first take-out misses the bowl and the re-plan drops close-door, so the reviewed plan ends with the door open (docs/arch-sim.md)"]
 fn microwave_pair_leaves_the_door_open_then_closed() {
     let (open_above, closed_below) = (
         binding_threshold("microwave", "door-open"),
