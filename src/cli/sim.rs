@@ -150,6 +150,10 @@ pub fn bench_stepping(scene: &Scene, seconds: f64) -> anyhow::Result<StepBench> 
 
 /// Runs `cogent sim`; returns the exit code.
 pub fn run(args: SimArgs) -> anyhow::Result<i32> {
+    // `wall_s` and `cpu_s` cover the whole command (reading the files, planning, building the
+    // world, the run, finishing the log), all but the `--bench` stepping, timed on its own.
+    let started = Instant::now();
+    let cpu_started = thread_cpu_seconds();
     let (domain, problem) = match load_files(&args.domain, &args.problem) {
         Ok(dp) => dp,
         Err(e) => {
@@ -186,7 +190,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
             bound.join(", ")
         );
         let report = TaskReport::not_run(RunOutcome::NoScene, &problem, &plan, why.clone());
-        return finish(&args, &report, None, None, &why);
+        return finish(&args, &report, None, None, &why, None);
     };
     // Without a plan file the planner (which validates what it finds) plans first.
     let plan = if args.plan.is_some() {
@@ -202,7 +206,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         if report.status != crate::planner::Status::Solved {
             let why = format!("no plan to execute: the planner says {}", report.status.as_str());
             let r = TaskReport::not_run(RunOutcome::InvalidPlan, &problem, &[], why.clone());
-            return finish(&args, &r, None, None, &why);
+            return finish(&args, &r, None, None, &why, None);
         }
         if !args.json {
             eprintln!("planned {} steps (validated)", report.plan.len());
@@ -213,7 +217,14 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         Some(seed) => crate::sim::randomize::perturb_scene(&setting.scene, seed),
         None => setting.scene.clone(),
     };
+    let bench_started = Instant::now();
+    let bench_cpu_started = thread_cpu_seconds();
     let bench = if args.bench { Some(bench_stepping(&scene, 10.0)?) } else { None };
+    let bench_wall = bench_started.elapsed().as_secs_f64();
+    let bench_cpu = match (bench_cpu_started, thread_cpu_seconds()) {
+        (Some(a), Some(b)) => b - a,
+        _ => 0.0,
+    };
     let mut world = setting.world(scene)?;
     let mut inputs: Vec<&Path> = vec![&args.domain, &args.problem];
     inputs
@@ -238,8 +249,10 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         realtime: args.realtime,
         recorder,
         perturbations: Vec::new(),
+        // The sink below ignores every event.
+        quiet: true,
     };
-    let report = run_task(
+    let mut report = run_task(
         &mut world,
         &domain,
         &problem,
@@ -254,8 +267,14 @@ pub fn run(args: SimArgs) -> anyhow::Result<i32> {
         None => None,
     };
     let log_path = recording.and_then(|r| r.bag.or(r.path));
+    report.wall_s = started.elapsed().as_secs_f64() - bench_wall;
+    report.real_time_factor = if report.wall_s > 0.0 { report.sim_s / report.wall_s } else { 0.0 };
+    let cpu_s = match (cpu_started, thread_cpu_seconds()) {
+        (Some(a), Some(b)) => Some(b - a - bench_cpu),
+        _ => None,
+    };
     let why = report.failure.clone().unwrap_or_default();
-    finish(&args, &report, bench, log_path, &why)
+    finish(&args, &report, bench, log_path, &why, cpu_s)
 }
 
 /// Prints the report and returns the exit code.
@@ -265,6 +284,7 @@ fn finish(
     bench: Option<StepBench>,
     log_path: Option<PathBuf>,
     why: &str,
+    cpu_s: Option<f64>,
 ) -> anyhow::Result<i32> {
     let code = match report.outcome {
         RunOutcome::InvalidPlan => exit::INVALID,
@@ -282,6 +302,9 @@ fn finish(
                 );
             }
             m.insert("ok".into(), serde_json::json!(code == exit::OK));
+            if let Some(c) = cpu_s {
+                m.insert("cpu_s".into(), serde_json::json!(c));
+            }
             if let Some(p) = &log_path {
                 m.insert("log".into(), serde_json::json!(p.display().to_string()));
             }

@@ -44,6 +44,10 @@ pub struct RunOptions {
     /// Pace the simulation to wall-clock time.
     pub realtime: bool,
     pub perturbations: Vec<Perturbation>,
+    /// The sink ignores the per-tick stream (`Joints`, `Fixtures`, `Progress`): they are
+    /// neither made nor sent, nor are joint efforts estimated unless the log records them.
+    /// Every other event is sent.
+    pub quiet: bool,
 }
 
 /// How a run ended.
@@ -143,6 +147,7 @@ struct Ctx<'a> {
     log: Option<&'a RunRecorder>,
     cancel: &'a CancelToken,
     realtime: bool,
+    quiet: bool,
     wall_start: Instant,
     sim_start: f64,
     index: usize,
@@ -179,14 +184,16 @@ impl Ctx<'_> {
         }
         world.step();
         let n = world.steps;
-        if n % JOINTS_LOG_EVERY == 0 || n % EVENT_EVERY == 0 {
+        let log_joints = self.log.is_some() && n % JOINTS_LOG_EVERY == 0;
+        let stream = !self.quiet && n % EVENT_EVERY == 0;
+        if log_joints || stream {
             let st = world.robot.joint_state(&mut world.physics, true);
-            if n % JOINTS_LOG_EVERY == 0 {
+            if log_joints {
                 if let Some(log) = &self.log {
                     log.joint_state(world, &st)?;
                 }
             }
-            if n % EVENT_EVERY == 0 {
+            if stream {
                 let progress = if self.progress_total > 0.0 {
                     ((self.progress_base + segment_elapsed) / self.progress_total).clamp(0.0, 1.0)
                 } else {
@@ -455,6 +462,7 @@ pub fn execute(
         log,
         cancel,
         realtime: opts.realtime,
+        quiet: opts.quiet,
         wall_start: Instant::now(),
         sim_start: world.time,
         index: 0,
@@ -577,14 +585,16 @@ pub fn execute(
         ctx.progress_total =
             compiled.segments.iter().map(|s| s.duration()).sum::<f64>() + REST_TIME;
         ctx.progress_base = 0.0;
-        let rtf = ctx.rtf(world);
-        (ctx.sink)(SimEvent::Progress {
-            index,
-            step: ctx.step_text.clone(),
-            progress: 0.0,
-            sim_time: world.time,
-            real_time_factor: rtf,
-        });
+        if !ctx.quiet {
+            let rtf = ctx.rtf(world);
+            (ctx.sink)(SimEvent::Progress {
+                index,
+                step: ctx.step_text.clone(),
+                progress: 0.0,
+                sim_time: world.time,
+                real_time_factor: rtf,
+            });
+        }
         let mut stopped = None;
         for seg in &compiled.segments {
             if let Err(stop) = run_segment(world, seg, &mut ctx, &mut notes) {
@@ -667,12 +677,13 @@ pub fn execute(
     Ok(report)
 }
 
-/// Runs `plan` synchronously without a log (for tests and benchmarks).
+/// Runs `plan` synchronously without a log and without events (for tests and benchmarks).
 pub fn run_plan(
     world: &mut SimWorld,
     plan: &[PlanStep],
     skills: &SkillTable,
     opts: &RunOptions,
 ) -> Result<SimReport, SimError> {
-    execute(world, plan, skills, opts, &CancelToken::new(), None, &mut |_| {})
+    let opts = RunOptions { quiet: true, ..opts.clone() };
+    execute(world, plan, skills, &opts, &CancelToken::new(), None, &mut |_| {})
 }

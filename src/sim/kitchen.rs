@@ -17,7 +17,7 @@
 //! - the opener clips onto the hand's tool mount (an attach, stated), so the fingers stay free
 //!   for the bottle; opening the bottle releases its cap's fixed joint next to the opener.
 
-use super::world::{from_iso, to_iso};
+use super::world::{from_iso, to_iso, CubeBody};
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -577,7 +577,7 @@ pub fn step(
     physics: &mut PhysicsWorld,
     spec: &KitchenSpec,
     state: &mut KitchenState,
-    items: &BTreeMap<String, RigidBodyHandle>,
+    items: &BTreeMap<String, CubeBody>,
     tcp: &Vector3<f64>,
     time: f64,
     dt: f64,
@@ -651,7 +651,7 @@ pub fn step(
     let item_pos = |name: &str| -> Option<Vector3<f64>> {
         items
             .get(name)
-            .and_then(|h| physics.bodies.get(*h))
+            .and_then(|c| physics.bodies.get(c.body))
             .map(|b| to_iso(b.position()).translation.vector)
     };
     for a in &spec.appliances {

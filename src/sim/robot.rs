@@ -27,6 +27,12 @@ pub const FINGER_VELOCITY: f64 = 0.2;
 /// Finger stroke (m, each).
 pub const FINGER_MAX: f64 = 0.04;
 
+/// Within this of a revolute joint's limit (rad) its limit constraint is on
+/// ([`Robot::gate_limits`]): 20 steps at the Panda's fastest joint velocity.
+pub const LIMIT_MARGIN: f64 = 0.05;
+/// The same for the fingers (m): 25 steps at their velocity limit.
+pub const LIMIT_MARGIN_LINEAR: f64 = 0.005;
+
 /// Names of the controlled joints, arm first, in the order of every joint vector.
 pub const JOINT_NAMES: [&str; 9] = [
     "panda_joint1",
@@ -267,8 +273,34 @@ impl Robot {
                         j.damping,
                     );
                     data.set_motor_max_force(j.axis, j.effort_limit as f32);
-                    data.set_limits(j.axis, [j.lower as f32, j.upper as f32]);
                 }
+            }
+        }
+    }
+
+    /// Enables each joint's limit constraint only while the joint is within [`LIMIT_MARGIN`]
+    /// of a limit (or beyond it). rapier builds a limit row for every enabled limit at every
+    /// step, but it pushes only beyond the limit (its impulse bounds are zero inside), and the
+    /// motor clamps its target velocity by the limits only within one step's travel of them:
+    /// far from its limits a joint's motion is the same with the limit disabled, at half the
+    /// multibody's constraint rows. [`super::world::SimWorld::step`] calls it before every
+    /// physics step.
+    pub fn gate_limits(&self, world: &mut PhysicsWorld) {
+        for j in &self.joints {
+            let Some((mb, link_id)) = world.multibody_joints.get_mut(j.handle) else { continue };
+            let Some(link) = mb.link_mut(link_id) else { continue };
+            let q = link.joint.coords()[coord_index(j.axis)] as f64;
+            let margin = match j.axis {
+                JointAxis::LinX | JointAxis::LinY | JointAxis::LinZ => LIMIT_MARGIN_LINEAR,
+                _ => LIMIT_MARGIN,
+            };
+            let near = q < j.lower + margin || q > j.upper - margin;
+            let data = &mut link.joint.data;
+            let on = data.limit_axes.contains(j.axis.into());
+            if near && !on {
+                data.set_limits(j.axis, [j.lower as f32, j.upper as f32]);
+            } else if !near && on {
+                data.limit_axes.remove(j.axis.into());
             }
         }
     }

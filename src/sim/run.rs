@@ -33,6 +33,8 @@ pub struct RunConfig {
     pub recorder: Option<RunRecorder>,
     /// Changes to the world from outside (applied during the first plan).
     pub perturbations: Vec<Perturbation>,
+    /// The sink ignores the per-tick stream ([`RunOptions::quiet`]).
+    pub quiet: bool,
 }
 
 impl Default for RunConfig {
@@ -43,6 +45,7 @@ impl Default for RunConfig {
             realtime: false,
             recorder: None,
             perturbations: Vec::new(),
+            quiet: false,
         }
     }
 }
@@ -230,6 +233,7 @@ pub fn run_task(
             monotone: monotone_predicates(domain),
             realtime: cfg.realtime,
             perturbations: if attempt == 0 { cfg.perturbations.clone() } else { Vec::new() },
+            quiet: cfg.quiet,
         };
         let report = execute(world, &steps_now, skills, &opts, cancel, log, sink)?;
         for s in &report.steps {

@@ -236,14 +236,13 @@ impl SimWorld {
             }
         }
         if let (Some(k), Some(spec)) = (&mut self.kitchen, &self.scene.kitchen) {
-            let items: BTreeMap<String, RigidBodyHandle> =
-                self.cubes.iter().map(|(n, c)| (n.clone(), c.body)).collect();
             let tcp = (to_iso(&self.robot.hand_pose(&self.physics))
                 * Translation3::new(0.0, 0.0, super::kinematics::TCP_OFFSET))
             .translation
             .vector;
-            super::kitchen::step(&mut self.physics, spec, k, &items, &tcp, self.time, DT);
+            super::kitchen::step(&mut self.physics, spec, k, &self.cubes, &tcp, self.time, DT);
         }
+        self.robot.gate_limits(&mut self.physics);
         self.physics.step();
         self.time += DT;
         self.steps += 1;
