@@ -387,3 +387,53 @@ fn coord_index(axis: JointAxis) -> usize {
         JointAxis::AngZ => 5,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::scene::Scene;
+    use crate::sim::world::SimWorld;
+
+    fn limit_on(w: &SimWorld, j: &JointRef) -> bool {
+        w.physics
+            .multibody_joints
+            .get(j.handle)
+            .and_then(|(mb, id)| mb.link(id))
+            .map(|l| l.joint.data.limit_axes.contains(j.axis.into()))
+            .unwrap_or(false)
+    }
+
+    #[test]
+    fn limit_rows_are_on_only_near_a_limit_and_hold_the_joint_there() {
+        let scene = Scene::cube_tabletop().unwrap_or_else(|e| panic!("{e}"));
+        let mut w = SimWorld::new(scene).unwrap_or_else(|e| panic!("{e}"));
+        w.step();
+        // The start pose is far from every arm limit: no limit rows.
+        let arm: Vec<JointRef> = w.robot.joints.iter().take(ARM_DOF).cloned().collect();
+        for j in &arm {
+            assert!(!limit_on(&w, j), "{} has its limit row on at the start", j.name);
+        }
+        // Joint 4 0.2 rad below its upper limit (-0.0698 rad), its motor then driving it at
+        // 1 rad/s into the limit, behind the clamp of `set_targets`: the limit row comes on as
+        // the joint nears the limit and stops it there.
+        let j4 = arm[3].clone();
+        let mut q: Vec<f64> = w.robot.target_q.clone();
+        q[3] = j4.upper - 0.2;
+        w.robot.set_configuration(&mut w.physics, &q).unwrap_or_else(|e| panic!("{e}"));
+        w.step();
+        assert!(!limit_on(&w, &j4), "joint 4 at {:.4} with its limit row on", w.arm_q()[3]);
+        if let Some((mb, id)) = w.physics.multibody_joints.get_mut(j4.handle) {
+            if let Some(link) = mb.link_mut(id) {
+                link.joint.data.set_motor(j4.axis, 0.0, 1.0, 0.0, j4.damping);
+            }
+        }
+        let mut peak = f64::MIN;
+        for _ in 0..1000 {
+            w.step();
+            peak = peak.max(w.arm_q()[3]);
+        }
+        assert!(limit_on(&w, &j4), "joint 4 at {:.4} without its limit row", w.arm_q()[3]);
+        assert!(peak < j4.upper + 0.005, "joint 4 reached {peak:.4}, limit {:.4}", j4.upper);
+        assert!(w.arm_q()[3] > j4.upper - LIMIT_MARGIN, "joint 4 at {:.4}", w.arm_q()[3]);
+    }
+}
