@@ -27,6 +27,12 @@ pub const FINGER_VELOCITY: f64 = 0.2;
 /// Finger stroke (m, each).
 pub const FINGER_MAX: f64 = 0.04;
 
+/// Within this of a revolute joint's limit (rad) its limit constraint is on
+/// ([`Robot::gate_limits`]): 20 steps at the Panda's fastest joint velocity.
+pub const LIMIT_MARGIN: f64 = 0.05;
+/// The same for the fingers (m): 25 steps at their velocity limit.
+pub const LIMIT_MARGIN_LINEAR: f64 = 0.005;
+
 /// Names of the controlled joints, arm first, in the order of every joint vector.
 pub const JOINT_NAMES: [&str; 9] = [
     "panda_joint1",
@@ -267,8 +273,34 @@ impl Robot {
                         j.damping,
                     );
                     data.set_motor_max_force(j.axis, j.effort_limit as f32);
-                    data.set_limits(j.axis, [j.lower as f32, j.upper as f32]);
                 }
+            }
+        }
+    }
+
+    /// Enables each joint's limit constraint only while the joint is within [`LIMIT_MARGIN`]
+    /// of a limit (or beyond it). rapier builds a limit row for every enabled limit at every
+    /// step, but it pushes only beyond the limit (its impulse bounds are zero inside), and the
+    /// motor clamps its target velocity by the limits only within one step's travel of them:
+    /// far from its limits a joint's motion is the same with the limit disabled, at half the
+    /// multibody's constraint rows. [`super::world::SimWorld::step`] calls it before every
+    /// physics step.
+    pub fn gate_limits(&self, world: &mut PhysicsWorld) {
+        for j in &self.joints {
+            let Some((mb, link_id)) = world.multibody_joints.get_mut(j.handle) else { continue };
+            let Some(link) = mb.link_mut(link_id) else { continue };
+            let q = link.joint.coords()[coord_index(j.axis)] as f64;
+            let margin = match j.axis {
+                JointAxis::LinX | JointAxis::LinY | JointAxis::LinZ => LIMIT_MARGIN_LINEAR,
+                _ => LIMIT_MARGIN,
+            };
+            let near = q < j.lower + margin || q > j.upper - margin;
+            let data = &mut link.joint.data;
+            let on = data.limit_axes.contains(j.axis.into());
+            if near && !on {
+                data.set_limits(j.axis, [j.lower as f32, j.upper as f32]);
+            } else if !near && on {
+                data.limit_axes.remove(j.axis.into());
             }
         }
     }
@@ -353,5 +385,55 @@ fn coord_index(axis: JointAxis) -> usize {
         JointAxis::AngX => 3,
         JointAxis::AngY => 4,
         JointAxis::AngZ => 5,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::scene::Scene;
+    use crate::sim::world::SimWorld;
+
+    fn limit_on(w: &SimWorld, j: &JointRef) -> bool {
+        w.physics
+            .multibody_joints
+            .get(j.handle)
+            .and_then(|(mb, id)| mb.link(id))
+            .map(|l| l.joint.data.limit_axes.contains(j.axis.into()))
+            .unwrap_or(false)
+    }
+
+    #[test]
+    fn limit_rows_are_on_only_near_a_limit_and_hold_the_joint_there() {
+        let scene = Scene::cube_tabletop().unwrap_or_else(|e| panic!("{e}"));
+        let mut w = SimWorld::new(scene).unwrap_or_else(|e| panic!("{e}"));
+        w.step();
+        // The start pose is far from every arm limit: no limit rows.
+        let arm: Vec<JointRef> = w.robot.joints.iter().take(ARM_DOF).cloned().collect();
+        for j in &arm {
+            assert!(!limit_on(&w, j), "{} has its limit row on at the start", j.name);
+        }
+        // Joint 4 0.2 rad below its upper limit (-0.0698 rad), its motor then driving it at
+        // 1 rad/s into the limit, behind the clamp of `set_targets`: the limit row comes on as
+        // the joint nears the limit and stops it there.
+        let j4 = arm[3].clone();
+        let mut q: Vec<f64> = w.robot.target_q.clone();
+        q[3] = j4.upper - 0.2;
+        w.robot.set_configuration(&mut w.physics, &q).unwrap_or_else(|e| panic!("{e}"));
+        w.step();
+        assert!(!limit_on(&w, &j4), "joint 4 at {:.4} with its limit row on", w.arm_q()[3]);
+        if let Some((mb, id)) = w.physics.multibody_joints.get_mut(j4.handle) {
+            if let Some(link) = mb.link_mut(id) {
+                link.joint.data.set_motor(j4.axis, 0.0, 1.0, 0.0, j4.damping);
+            }
+        }
+        let mut peak = f64::MIN;
+        for _ in 0..1000 {
+            w.step();
+            peak = peak.max(w.arm_q()[3]);
+        }
+        assert!(limit_on(&w, &j4), "joint 4 at {:.4} without its limit row", w.arm_q()[3]);
+        assert!(peak < j4.upper + 0.005, "joint 4 reached {peak:.4}, limit {:.4}", j4.upper);
+        assert!(w.arm_q()[3] > j4.upper - LIMIT_MARGIN, "joint 4 at {:.4}", w.arm_q()[3]);
     }
 }
