@@ -270,8 +270,16 @@ pub fn describe(config: &SearchConfig) -> String {
     }
     if config.preferred_operators {
         s.push_str(", preferred");
+        if config.preferred_from_all && config.alternate.is_some() {
+            s.push_str(" by both");
+        }
     }
     let costs = config.heuristic_costs();
+    if config.improve > 0
+        && matches!(config.algorithm, search::Algorithm::Gbfs | search::Algorithm::LazyGbfs)
+    {
+        s.push_str(&format!(", improving for {}x", config.improve));
+    }
     if costs != search::CostType::Normal {
         s.push_str(&format!(", {costs}"));
     }

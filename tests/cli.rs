@@ -592,15 +592,15 @@ fn write_gripper(dir: &Path, balls: usize) -> (PathBuf, PathBuf) {
     (d, p)
 }
 
-/// The optimal search cannot finish gripper with 24 balls in half a second; the loop hands
-/// over to the satisficing planner within the same limit, says so in the JSON, and the plan
-/// validates (`limit-reached` is what it printed before, with no plan).
+/// The optimal search cannot finish gripper with 24 balls in a second (half of the 2 s limit);
+/// the loop hands over to the satisficing planner within the rest of the limit, says so in the
+/// JSON, and the plan validates (`limit-reached` is what it printed before, with no plan).
 #[test]
 fn solve_falls_back_to_the_satisficing_planner_when_the_optimal_search_runs_out() {
     let home = tempfile::tempdir().expect("tempdir");
     let (dom, prob) = write_gripper(home.path(), 24);
     let out = run(cogent(home.path())
-        .args(["solve", "--json", "--no-cache", "--approve", "none", "--time-limit", "0.5", "-v"])
+        .args(["solve", "--json", "--no-cache", "--approve", "none", "--time-limit", "2", "-v"])
         .arg(&dom)
         .arg(&prob));
     let (so, se) = (text(&out.stdout), text(&out.stderr));
@@ -621,4 +621,91 @@ fn solve_falls_back_to_the_satisficing_planner_when_the_optimal_search_runs_out(
     let first = se.lines().find(|l| l.contains("solver-finished")).unwrap_or_default();
     assert!(first.contains("\"status\":\"limit\""), "{first}");
     assert!(se.contains("falling back to the satisficing planner"), "{se}");
+}
+
+/// `../shared/benchmarks/ipc` beside the checkout (`../../shared` from a worktree under
+/// `wt/`), or `None` (skipped) where it is absent; CI must have it.
+fn ipc_suite() -> Option<PathBuf> {
+    let found = ["../shared/benchmarks/ipc", "../../shared/benchmarks/ipc"]
+        .into_iter()
+        .map(|rel| root().join(rel))
+        .find(|d| d.join("reference.tsv").is_file());
+    if found.is_none() {
+        assert!(std::env::var("CI").as_deref() != Ok("true"), "the IPC suite is absent under CI");
+        eprintln!("SKIPPED: the IPC suite is not beside the checkout");
+    }
+    found
+}
+
+/// The time limit bounds the whole run, the offline review included: depot p03's plan has
+/// many facts to check for side effects (at `--time-limit 2` the run took 23 s, nearly all of
+/// it the review). Now the run ends near the limit (6 s here, for an unoptimised build: 3 s of optimal
+/// search, 1.5 s of the satisficing fallback, the rest for the review), shows the validated
+/// plan, says the review was cut short and caches nothing.
+#[test]
+fn solve_keeps_the_review_within_the_time_limit() {
+    let Some(ipc) = ipc_suite() else { return };
+    let home = tempfile::tempdir().expect("tempdir");
+    let start = std::time::Instant::now();
+    let out = run(cogent(home.path())
+        .args(["solve", "--json", "--no-cache", "--approve", "all", "--time-limit", "6"])
+        .arg(ipc.join("depot/domain.pddl"))
+        .arg(ipc.join("depot/p03.pddl")));
+    let wall = start.elapsed().as_secs_f64();
+    let (so, se) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(0), "{so}{se}");
+    let v: serde_json::Value = serde_json::from_str(&so).expect("one JSON object");
+    assert_eq!(v["validated"], true, "{so}");
+    assert_eq!(v["cached"], false, "a cut review caches nothing: {so}");
+    let warnings = v["warnings"].as_array().cloned().unwrap_or_default();
+    assert!(warnings.iter().any(|w| w.as_str().is_some_and(|w| w.contains("cut short"))), "{so}");
+    // Start-up, parsing and grounding (an unoptimised build on a loaded machine) come on top
+    // of the 6 s, but not the 20 s more the whole review takes.
+    assert!(wall < 15.0, "the run took {wall:.1} s at --time-limit 6");
+}
+
+/// `bench planner --all` runs every problem file of a suite folder (not the domain files, also
+/// `orig-domain.pddl`), and its table has a cost and a wall-time column for every `--sat`
+/// variant, each row as wide as the header.
+#[test]
+fn bench_planner_tables_every_satisficing_variant() {
+    let home = tempfile::tempdir().expect("tempdir");
+    let suite = home.path().join("suite");
+    let dir = suite.join("gripper");
+    std::fs::create_dir_all(&dir).expect("mkdir");
+    for balls in [2, 3] {
+        let (domain, problem) = gripper::pddl(balls);
+        std::fs::write(dir.join("domain.pddl"), &domain).expect("write");
+        std::fs::write(dir.join("orig-domain.pddl"), &domain).expect("write");
+        std::fs::write(dir.join(format!("p{balls}.pddl")), problem).expect("write");
+    }
+    let tsv = home.path().join("table.tsv");
+    let out = run(cogent(home.path())
+        .args(["bench", "planner", "--all", "--configs", "sat", "--limit", "10", "--suite"])
+        .arg(&suite)
+        .args(["--sat", "plusone,one+lmcount+pref", "--out"])
+        .arg(&tsv));
+    let (so, se) = (text(&out.stdout), text(&out.stderr));
+    assert_eq!(out.status.code(), Some(0), "{so}{se}");
+    assert!(so.contains("problems: 2 "), "{so}");
+    assert!(so.contains("sat plusone: solved 2") && so.contains("sat one+lmcount+pref: solved 2"));
+    let table = std::fs::read_to_string(&tsv).expect("the table");
+    let rows: Vec<Vec<&str>> = table.lines().map(|l| l.split('\t').collect()).collect();
+    let header = &rows[0];
+    let col = |name: &str| {
+        header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("{name}: {header:?}"))
+    };
+    let (a, b) = (col("sat:plusone"), col("sat:one+lmcount+pref"));
+    col("sat:plusone_wall_s");
+    col("sat:one+lmcount+pref_wall_s");
+    assert_eq!(rows.len(), 3, "{table}");
+    for row in &rows[1..] {
+        assert_eq!(row.len(), header.len(), "{table}");
+        // Gripper's optimum is 3n - 1 steps: both variants' plans are at least that long.
+        let n: i64 = row[1].trim_start_matches('p').trim_end_matches(".pddl").parse().expect("n");
+        for c in [a, b] {
+            let cost: i64 = row[c].parse().unwrap_or_else(|_| panic!("{table}"));
+            assert!(cost >= 3 * n - 1, "{table}");
+        }
+    }
 }

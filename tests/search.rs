@@ -397,13 +397,21 @@ impl Rng {
 // ---------------------------------------------------------------------------------------
 // Helpers
 
+/// One engine with one heuristic (no second heuristic, no improvement phase), the heuristic
+/// under cost-type plus-one.
 fn config(algorithm: Algorithm, heuristic: HeuristicKind) -> SearchConfig {
+    SearchConfig { algorithm, heuristic, weight: 2, preferred_operators: true, ..single() }
+}
+
+/// The default search with h_FF alone: no landmark counting, no improvement phase, cost-type
+/// plus-one (the engines' tests were written against it).
+fn single() -> SearchConfig {
     SearchConfig {
-        algorithm,
-        heuristic,
-        weight: 2,
-        preferred_operators: true,
-        ..Default::default()
+        cost_type: CostType::PlusOne,
+        alternate: None,
+        preferred_from_all: false,
+        improve: 0,
+        ..SearchConfig::default()
     }
 }
 
@@ -527,7 +535,7 @@ fn satisficing_engines_find_valid_plans() {
                         heuristic: h,
                         weight: 3,
                         preferred_operators: pref,
-                        ..Default::default()
+                        ..single()
                     };
                     let what = format!("{name} {alg} {h} pref={pref}");
                     let cost = solved_cost(&task, &cfg, &what);
@@ -1075,6 +1083,40 @@ fn anytime_improves_to_the_optimum_and_proves_it() {
     assert!(improved_somewhere, "some first plan was improved on");
 }
 
+/// The default's bounded improvement phase (restarts with at most 4 times the first search's
+/// evaluations): never dearer than the first plan, the same plan on every run (it counts
+/// evaluations, not time), and cheaper than the first plan somewhere.
+#[test]
+fn bounded_improvement_is_deterministic_and_never_dearer() {
+    let mut cheaper = 0;
+    for (name, task, _) in named_tasks() {
+        let limits = Limits { time: Some(Duration::from_secs(60)), nodes: None };
+        let solve = |cfg: &SearchConfig| match search(
+            &task,
+            cfg,
+            &limits,
+            &CancelToken::new(),
+            &mut |_| {},
+        )
+        .outcome
+        {
+            Outcome::Solved { plan, cost } => {
+                check_plan(&task, &plan, cost, name);
+                (plan, cost)
+            }
+            other => panic!("{name}: {other:?}"),
+        };
+        let first = SearchConfig { improve: 0, ..SearchConfig::default() };
+        let (_, c0) = solve(&first);
+        let (p1, c1) = solve(&SearchConfig::default());
+        let (p2, _) = solve(&SearchConfig::default());
+        assert!(c1 <= c0, "{name}: improved {c1} > first {c0}");
+        assert_eq!(p1, p2, "{name}: the same plan on every run");
+        cheaper += usize::from(c1 < c0);
+    }
+    assert!(cheaper > 0, "some first plan was improved on");
+}
+
 // ---------------------------------------------------------------------------------------
 // Cost types and landmark counting
 
@@ -1121,7 +1163,7 @@ fn cost_type_plus_one_removes_the_zero_cost_plateau() {
     let task = zero_cost_plateau(12, 8);
     let run_with = |cost_type| {
         // Without preferred operators, so the heuristic alone has to guide the search.
-        let cfg = SearchConfig { cost_type, preferred_operators: false, ..SearchConfig::default() };
+        let cfg = SearchConfig { cost_type, preferred_operators: false, ..single() };
         let r = run(&task, &cfg);
         let Outcome::Solved { plan, cost } = &r.outcome else {
             panic!("{cost_type}: {:?}", r.outcome)
@@ -1135,7 +1177,9 @@ fn cost_type_plus_one_removes_the_zero_cost_plateau() {
     eprintln!("expansions: normal {normal}, plus-one {plus_one}");
     assert!(plus_one <= 14, "plus-one walks the chain: {plus_one} expansions");
     assert!(normal > 2 * plus_one, "the real costs leave a plateau: {normal} vs {plus_one}");
-    assert_eq!(SearchConfig::default().cost_type, CostType::PlusOne, "the default");
+    // The default (LAMA's first iteration) has the heuristics count every operator as 1.
+    assert_eq!(SearchConfig::default().cost_type, CostType::One, "the default");
+    assert_eq!(SearchConfig::default().alternate, Some(HeuristicKind::LmCount));
     // The optimal engines keep the real costs whatever the cost type.
     let astar = SearchConfig { cost_type: CostType::PlusOne, ..SearchConfig::optimal() };
     assert_eq!(astar.heuristic_costs(), CostType::Normal);
@@ -1157,7 +1201,7 @@ fn landmark_alternation_finds_valid_plans_and_proves_unsolvability() {
                 solved_cost(&task, &lama(ct), &what).unwrap_or_else(|| panic!("{what}: no plan"));
             assert!(cost >= opt, "{what}: cost {cost} below optimal {opt}");
         }
-        let alone = SearchConfig { heuristic: HeuristicKind::LmCount, ..SearchConfig::default() };
+        let alone = SearchConfig { heuristic: HeuristicKind::LmCount, ..single() };
         assert!(solved_cost(&task, &alone, name).is_some(), "{name}: lmcount alone");
     }
     let (mut solved, mut unsolvable) = (0, 0);

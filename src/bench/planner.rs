@@ -15,19 +15,31 @@ use clap::Args;
 use crate::planner::{self, PlanOptions, Status};
 use crate::search::{CancelToken, CostType, HeuristicKind, SearchConfig};
 
-/// One satisficing variant of `--sat`: its name and configuration.
+/// One satisficing variant of `--sat`: its name and configuration. `default`, or
+/// `COST-TYPE[+HEURISTIC][+pref|+ffpref][+anyK]` (a second heuristic alternated with h_FF,
+/// `none` for none; `pref`: preferred operators from both heuristics, `ffpref`: from h_FF
+/// only; `anyK`: anytime restarts after the first plan with K times the first search's
+/// evaluations).
 fn sat_variant(spec: &str) -> anyhow::Result<(String, SearchConfig)> {
     let mut config = SearchConfig::default();
     if spec != "default" {
-        let (costs, second) = match spec.split_once('+') {
-            Some((c, h)) => (c, Some(h)),
-            None => (spec, None),
-        };
-        config.cost_type = costs.parse::<CostType>()?;
-        config.alternate = match second {
-            None | Some("none") => None,
-            Some(h) => Some(h.parse::<HeuristicKind>()?),
-        };
+        // Lazy GBFS with h_FF and preferred operators, then what the spec names.
+        config.alternate = None;
+        config.preferred_from_all = false;
+        config.improve = 0;
+        let mut parts = spec.split('+');
+        config.cost_type = parts.next().unwrap_or_default().parse::<CostType>()?;
+        for part in parts {
+            match part {
+                "none" => config.alternate = None,
+                "pref" => config.preferred_from_all = true,
+                "ffpref" => config.preferred_from_all = false,
+                any if any.starts_with("any") && any[3..].parse::<u32>().is_ok() => {
+                    config.improve = any[3..].parse::<u32>().unwrap_or(0);
+                }
+                h => config.alternate = Some(h.parse::<HeuristicKind>()?),
+            }
+        }
     }
     Ok((spec.to_string(), config))
 }
@@ -69,12 +81,18 @@ pub struct PlannerBench {
     /// samples of the whole suite.
     #[arg(long, value_name = "K", default_value_t = 1)]
     pub every: usize,
+    /// Every problem file of the suite's domain folders, also when `reference.tsv` lists only
+    /// some (their reference rows are still used); in natural order per domain.
+    #[arg(long)]
+    pub all: bool,
     /// Which of our configurations: opt, sat or both.
     #[arg(long, default_value = "both")]
     pub configs: String,
     /// Our satisficing variants to run (comma-separated), each `COST-TYPE` or
-    /// `COST-TYPE+HEURISTIC` (the second heuristic alternated with h_FF), e.g.
-    /// `normal,plusone,plusone+lmcount`; `default` is the default configuration. The first
+    /// `COST-TYPE+HEURISTIC` (the second heuristic alternated with h_FF), optionally `+pref`
+    /// (preferred operators from both heuristics) or `+ffpref` (from h_FF only), `+anyK`
+    /// (anytime restarts with K times the first search's evaluations), e.g.
+    /// `normal,plusone,one+lmcount+pref+any4`; `default` is the default configuration. The first
     /// fills the `our_sat` columns; every variant gets a summary line.
     #[arg(long, default_value = "default")]
     pub sat: String,
@@ -283,7 +301,7 @@ fn pick_tasks(b: &PlannerBench) -> anyhow::Result<Vec<BenchTask>> {
     let mut tasks = Vec::new();
     let filter: Option<Vec<String>> =
         b.domains.as_ref().map(|s| s.split(',').map(|x| x.trim().to_string()).collect());
-    if reference_path.exists() {
+    if reference_path.exists() && !b.all {
         let mut per_domain: BTreeMap<String, usize> = BTreeMap::new();
         for r in read_reference(&reference_path)? {
             if filter.as_ref().is_some_and(|f| !f.contains(&r.domain)) || !sampled() {
@@ -304,6 +322,14 @@ fn pick_tasks(b: &PlannerBench) -> anyhow::Result<Vec<BenchTask>> {
             });
         }
     } else {
+        let references: BTreeMap<(String, String), Reference> = if reference_path.exists() {
+            read_reference(&reference_path)?
+                .into_iter()
+                .map(|r| ((r.domain.clone(), r.problem.clone()), r))
+                .collect()
+        } else {
+            BTreeMap::new()
+        };
         let mut dirs: Vec<PathBuf> = std::fs::read_dir(&b.suite)
             .with_context(|| format!("reading {}", b.suite.display()))?
             .filter_map(|e| e.ok().map(|e| e.path()))
@@ -318,18 +344,23 @@ fn pick_tasks(b: &PlannerBench) -> anyhow::Result<Vec<BenchTask>> {
             let mut probs: Vec<PathBuf> = std::fs::read_dir(&dir)?
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|p| {
-                    p.extension().is_some_and(|x| x == "pddl") && !p.ends_with("domain.pddl")
+                    // Not a problem: `domain.pddl`, `orig-domain.pddl`, `domain-p01.pddl`.
+                    let name = p.file_name().map(|n| n.to_string_lossy()).unwrap_or_default();
+                    name.ends_with(".pddl") && !name.contains("domain")
                 })
                 .collect();
             probs.sort();
             for p in probs.into_iter().filter(|_| sampled()).take(b.first) {
                 let pn = p.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+                let reference = references.get(&(name.clone(), pn.clone())).cloned();
+                let domain_file =
+                    dir.join(reference.as_ref().map_or("domain.pddl", |r| r.domain_file.as_str()));
                 tasks.push(BenchTask {
                     domain: name.clone(),
                     problem: pn,
-                    domain_file: dir.join("domain.pddl"),
+                    domain_file,
                     problem_file: p,
-                    reference: None,
+                    reference,
                 });
             }
         }
@@ -352,9 +383,18 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
     let want_opt = b.configs == "both" || b.configs == "opt";
     let want_sat = b.configs == "both" || b.configs == "sat";
     let mut table = String::from(
-        "domain\tproblem\tref_opt\tour_opt\tour_opt_exp\tour_opt_s\tfd_opt\tfd_opt_exp\tfd_opt_s\tref_lama\tour_sat\tour_sat_s\tfd_lama\tfd_lama_s\tff\tff_wall_s\n",
+        "domain\tproblem\tref_opt\tour_opt\tour_opt_exp\tour_opt_s\tfd_opt\tfd_opt_exp\tfd_opt_s\tref_lama\tour_sat\tour_sat_s\tfd_lama\tfd_lama_s\tff\tff_wall_s",
     );
+    // Then two columns per satisficing variant (the first repeats `our_sat`): its plan cost
+    // and its whole-run wall time.
+    if want_sat {
+        for (name, _) in &variants {
+            let _ = write!(table, "\tsat:{name}\tsat:{name}_wall_s");
+        }
+    }
+    table.push('\n');
     let (mut cov_opt, mut cov_fd_opt, mut cov_sat, mut cov_lama, mut cov_ff) = (0, 0, 0, 0, 0);
+    let mut cov_union = 0;
     let (mut equal, mut mismatch) = (0, Vec::new());
     let mut ratios_opt = Vec::new();
     let mut ratios_sat = Vec::new();
@@ -413,6 +453,7 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
         cov_sat += usize::from(s.solved);
         cov_lama += usize::from(fl.solved);
         cov_ff += usize::from(ff.solved);
+        cov_union += usize::from(fl.solved || ff.solved);
         let ref_opt = reference.as_ref().and_then(|r| r.opt_cost);
         if o.solved {
             match ref_opt.or(if fo.solved { fo.cost } else { None }) {
@@ -431,7 +472,7 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
                 ratios_sat.push(a.max(1e-4) / f.max(1e-4));
             }
         }
-        let _ = writeln!(
+        let _ = write!(
             table,
             "{dom}\t{prob}\t{}\t{}\t{}\t{:.3}\t{}\t{}\t{}\t{}\t{}\t{:.3}\t{}\t{}\t{}\t{:.3}",
             cell(ref_opt),
@@ -449,6 +490,15 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
             if ff.solved { cell(ff.cost) } else { "-".into() },
             ff.wall_s,
         );
+        for r in &runs {
+            let _ = write!(
+                table,
+                "\t{}\t{:.3}",
+                if r.solved { cell(r.cost) } else { "-".into() },
+                r.wall_s
+            );
+        }
+        table.push('\n');
         let sat_cells: Vec<String> =
             runs.iter().map(|r| if r.solved { cell(r.cost) } else { "-".into() }).collect();
         eprintln!(
@@ -509,6 +559,9 @@ pub fn run(b: PlannerBench) -> anyhow::Result<i32> {
     }
     if ff_path.is_some() {
         let _ = writeln!(summary, "ferroplan ff coverage: {cov_ff}");
+        if b.fd.is_some() && want_sat {
+            let _ = writeln!(summary, "lama-first or ff (union) coverage: {cov_union}");
+        }
     }
     if want_sat {
         for ((name, _), (solved, invalid, costs, times)) in variants.iter().zip(&per_variant) {

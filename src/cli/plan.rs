@@ -25,20 +25,24 @@ pub struct PlanArgs {
     /// Search algorithm: astar, wastar, gbfs, lazy-gbfs, bfs, idastar, ehc.
     #[arg(long)]
     pub search: Option<Algorithm>,
-    /// Heuristic: blind, goalcount, hmax, hadd, ff, lmcut.
+    /// Heuristic: blind, goalcount, hmax, hadd, ff, lmcut, lmcount.
     #[arg(long)]
     pub heuristic: Option<HeuristicKind>,
     /// Weight for weighted A*.
     #[arg(long)]
     pub weight: Option<u32>,
-    /// Operator costs the heuristics see: normal, one, plusone (default plusone; A*, IDA* and
+    /// Operator costs the heuristics see: normal, one, plusone (default one; A*, IDA* and
     /// bfs always use the real costs).
     #[arg(long)]
     pub cost_type: Option<CostType>,
     /// A second heuristic for lazy GBFS, with its own open lists alternated with the first
-    /// (e.g. lmcount), or none.
+    /// (default lmcount, whose preferred operators count too), or none.
     #[arg(long, value_name = "HEURISTIC|none")]
     pub alternate: Option<String>,
+    /// The greedy searches' improvement phase after the first plan: weighted-A* restarts
+    /// with at most K times the first search's heuristic evaluations (default 4; 0: none).
+    #[arg(long, value_name = "K")]
+    pub improve: Option<u32>,
     /// Time limit for the whole run (parsing, grounding, search, validation), in seconds
     /// (positive, at most one week).
     #[arg(long, value_name = "SECONDS", value_parser = super::output::seconds)]
@@ -103,6 +107,9 @@ impl PlanArgs {
                 );
                 config.alternate = Some(h.parse()?);
             }
+        }
+        if let Some(k) = self.improve {
+            config.improve = k;
         }
         let mut options = PlanOptions { search: config, ..Default::default() };
         if let Some(t) = self.time_limit {

@@ -2,6 +2,7 @@
 //! [--approve ask|all|none] [--cache LOCATION] [--cache-optional] [--json]`: runs GetPlan once.
 
 use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use clap::{Args, ValueEnum};
@@ -55,8 +56,9 @@ pub struct SolveArgs {
     /// instead of failing with exit 2.
     #[arg(long)]
     pub cache_optional: bool,
-    /// Time limit of each search, in seconds (positive, at most one week): the optimal search
-    /// first; when it runs out, the satisficing planner, anytime, within the same limit.
+    /// Time limit of the whole run, in seconds (positive, at most one week): the optimal search
+    /// gets half of it; when it runs out, the satisficing planner, anytime, half of the rest;
+    /// the review and a fixed plan what is left (a review cut short says so and caches nothing).
     #[arg(long, default_value_t = 30.0, value_parser = super::output::seconds)]
     pub time_limit: f64,
     /// Print one JSON object.
@@ -75,6 +77,15 @@ pub fn make_provider(
     flag: Option<&str>,
     cancel: &CancelToken,
 ) -> anyhow::Result<(Box<dyn Provider>, LlmConfig)> {
+    make_provider_until(flag, cancel, None)
+}
+
+/// [`make_provider`] whose offline reasoner ends its work by `deadline`.
+pub fn make_provider_until(
+    flag: Option<&str>,
+    cancel: &CancelToken,
+    deadline: Option<Instant>,
+) -> anyhow::Result<(Box<dyn Provider>, LlmConfig)> {
     let config = LlmConfig::load().context("reading the LLM configuration")?;
     let kind = match flag {
         Some(s) => s.parse::<ProviderKind>().map_err(|e| anyhow::anyhow!(e))?,
@@ -84,7 +95,11 @@ pub fn make_provider(
         ProviderKind::Offline => {
             let cs = crate::commonsense::config::CommonsenseConfig::load_default()
                 .context("reading the [commonsense] configuration")?;
-            Box::new(crate::commonsense::Offline::configured(cancel.clone(), &cs))
+            let offline = crate::commonsense::Offline::configured(cancel.clone(), &cs);
+            Box::new(match deadline {
+                Some(d) => offline.until(d),
+                None => offline,
+            })
         }
         ProviderKind::Replay(path) => {
             anyhow::bail!("replay:{} needs the session reader", path.display())
@@ -119,8 +134,10 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
             return Ok(exit::INPUT_ERROR);
         }
     };
+    // The time limit bounds the whole run: the searches, the review and the fixed plan.
+    let deadline = Instant::now() + Duration::from_secs_f64(args.time_limit);
     let cancel = CancelToken::new();
-    let (provider, config) = make_provider(args.llm.as_deref(), &cancel)?;
+    let (provider, config) = make_provider_until(args.llm.as_deref(), &cancel, Some(deadline))?;
     show_waits_on_stderr();
     let cache =
         super::cache::open_for_run(args.cache.as_ref(), args.no_cache, args.cache_optional)?;
@@ -153,7 +170,8 @@ pub fn run(args: SolveArgs) -> anyhow::Result<i32> {
         review_repaired: !args.no_review_repaired,
         ..Options::default()
     };
-    options.limits.time = Some(std::time::Duration::from_secs_f64(args.time_limit));
+    options.limits.time = Some(Duration::from_secs_f64(args.time_limit));
+    options.deadline = Some(deadline);
     let mut goal_calls = 0;
     if let Some(text) = &args.goal {
         let parsed =

@@ -15,7 +15,7 @@
 //! - subgoals: [`subgoals::landmark_levels`]: the task's fact landmarks, in the order of their
 //!   relaxed levels.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use serde_json::{json, Value};
 
@@ -35,6 +35,8 @@ pub struct Offline {
     pub repair: repair::RepairOptions,
     /// Time for the optimal solve of a fixed plan (then a satisficing one).
     pub fixed_plan_time: Duration,
+    /// Everything ends by then (see [`Offline::until`]).
+    pub deadline: Option<Instant>,
     cancel: CancelToken,
 }
 
@@ -44,6 +46,7 @@ impl Default for Offline {
             review: review::ReviewOptions::default(),
             repair: repair::RepairOptions::default(),
             fixed_plan_time: Duration::from_secs(10),
+            deadline: None,
             cancel: CancelToken::new(),
         }
     }
@@ -64,6 +67,19 @@ impl Offline {
     /// A provider whose long computations stop when `cancel` fires.
     pub fn with_cancel(cancel: CancelToken) -> Self {
         Offline { cancel, ..Offline::default() }
+    }
+
+    /// The same provider with every computation ending by `deadline`: each review check, the
+    /// fixed plan's solve and the repair get at most what is left then.
+    pub fn until(mut self, deadline: Instant) -> Self {
+        self.review.deadline = Some(deadline);
+        self.deadline = Some(deadline);
+        self
+    }
+
+    /// What is left of `limit` before the deadline.
+    fn within(&self, limit: Duration) -> Duration {
+        self.deadline.map_or(limit, |d| limit.min(d.saturating_duration_since(Instant::now())))
     }
 
     /// [`Offline::with_cancel`] with the `[commonsense]` settings of `config.toml` applied: the
@@ -135,7 +151,7 @@ impl Offline {
         for search in [SearchConfig::optimal(), SearchConfig::default()] {
             let options = PlanOptions {
                 search,
-                limits: Limits { time: Some(self.fixed_plan_time), nodes: None },
+                limits: Limits { time: Some(self.within(self.fixed_plan_time)), nodes: None },
             };
             let r = planner::plan(&d2, &p2, &options, &self.cancel, &mut |_| {})
                 .map_err(|e| bad(e.to_string()))?;
@@ -155,7 +171,10 @@ impl Offline {
             Ok(e) => e,
             Err(_) => crate::ground::explain::explain(&domain, &problem),
         };
-        let repairs = repair::repair(&domain, &problem, &explanation, &self.repair, &self.cancel);
+        let mut options = self.repair.clone();
+        options.budget = self.within(options.budget);
+        options.check_time = options.check_time.min(options.budget);
+        let repairs = repair::repair(&domain, &problem, &explanation, &options, &self.cancel);
         let missing_preconditions: Vec<Value> = repair::blamed(&explanation)
             .into_iter()
             .map(|(action, atom, why)| json!({"action": action, "atom": atom, "why": why}))

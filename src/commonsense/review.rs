@@ -13,7 +13,7 @@
 //! drawer), each cheapest first.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use super::agent::AgentAnalysis;
 use crate::pddl::patch::{self, Fix, FixSet};
@@ -114,11 +114,19 @@ pub struct ReviewOptions {
     /// Types or objects that are the acting agent, replacing the structural analysis (as a
     /// `;; cogent: agent NAME` comment in the domain does).
     pub agents: Vec<String>,
+    /// The review ends by then: each check gets at most what is left, and the candidates not
+    /// checked by then are counted in [`Review::unchecked`].
+    pub deadline: Option<Instant>,
 }
 
 impl Default for ReviewOptions {
     fn default() -> Self {
-        ReviewOptions { check_time: Duration::from_secs(2), max_candidates: 32, agents: Vec::new() }
+        ReviewOptions {
+            check_time: Duration::from_secs(2),
+            max_candidates: 32,
+            agents: Vec::new(),
+            deadline: None,
+        }
     }
 }
 
@@ -132,6 +140,8 @@ pub struct Review {
     /// Facts the plan changed that were not reviewed because they are the agent's own state
     /// (as literals that would restore them).
     pub agent_facts: Vec<String>,
+    /// Candidates left unchecked because the deadline passed (the review was cut short).
+    pub unchecked: usize,
 }
 
 impl Review {
@@ -258,15 +268,22 @@ pub fn side_effects(
     let trace = validate::trace(domain, problem, plan).ok();
     let mut found: Vec<SideEffect> = Vec::new();
     let mut covered: BTreeSet<String> = BTreeSet::new();
+    let mut unchecked = 0;
     for lit in &candidates {
         if covered.contains(lit) || cancel.is_cancelled() {
+            continue;
+        }
+        let left = options.deadline.map(|d| d.saturating_duration_since(Instant::now()));
+        if left.is_some_and(|l| l.is_zero()) {
+            unchecked += 1;
             continue;
         }
         let fixes = FixSet::new(vec![Fix::AddGoal { literal: lit.clone() }]);
         let (d2, p2) = patch::apply(domain, problem, &fixes)?;
         // Optimal first, so the extra cost is the true price of restoring; satisficing when
         // that runs out of time.
-        let half = options.check_time.as_secs_f64() / 2.0;
+        let half =
+            left.map_or(options.check_time, |l| l.min(options.check_time)).as_secs_f64() / 2.0;
         let opts = PlanOptions { search: SearchConfig::optimal(), ..Default::default() }
             .with_time_limit(half);
         let mut r = planner::plan(&d2, &p2, &opts, cancel, &mut |_| {})?;
@@ -309,7 +326,7 @@ pub fn side_effects(
         });
     }
     found.sort_by_key(|e| (order(&e.literal), e.extra_cost));
-    Ok(Review { effects: found, agents, agent_facts })
+    Ok(Review { effects: found, agents, agent_facts, unchecked })
 }
 
 /// The last step whose successor state differs from its predecessor on `atom`.

@@ -40,6 +40,17 @@ pub(super) fn review(
         }
     };
     let items = fresh_feedback(run, &reply);
+    if run.out_of_time() {
+        // The time limit ran out during the review: what it found stands, but it may have
+        // missed something, so the plan is shown unreviewed and nothing is cached.
+        let mut v = unchanged(items);
+        v.warnings.push(
+            "the time limit ran out during the review, so it was cut short: the plan may have \
+             side effects it did not check, and it is not cached"
+                .to_string(),
+        );
+        return Ok(v);
+    }
     if reply.is_good || items.is_empty() {
         let mut v = unchanged(Vec::new());
         v.cached = approve_and_cache_plan(run, &original, original_cost, review_sha)?;

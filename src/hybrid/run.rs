@@ -9,7 +9,7 @@
 //! [`Event::Branch`] the run reports, so the event and the outcome cannot disagree.
 
 use std::collections::BTreeSet;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
@@ -54,6 +54,10 @@ pub struct Options {
     /// Review a repaired plan for commonsense omissions too (the seed's SolveAndCache does
     /// not: its repaired microwave plan leaves the door open).
     pub review_repaired: bool,
+    /// The whole run ends by then: each search gets at most what is left (an optimal search
+    /// that may hand over to the satisficing planner half of it, the fallback half of the
+    /// rest, so the review keeps a share); `None`: only the per-search limits.
+    pub deadline: Option<Instant>,
 }
 
 impl Default for Options {
@@ -68,6 +72,7 @@ impl Default for Options {
             subgoals: true,
             subgoal_search: SearchConfig::default(),
             review_repaired: true,
+            deadline: None,
         }
     }
 }
@@ -319,19 +324,34 @@ impl<'a, 'b> Run<'a, 'b> {
         limits: &Limits,
         purpose: &str,
     ) -> Result<PlanReport, HybridError> {
-        let mut report = self.search_once(domain, problem, search, limits, purpose, None)?;
+        let first = self.within(limits, search.is_optimal());
+        let mut report = self.search_once(domain, problem, search, &first, purpose, None)?;
         let mut kind =
             if search.is_optimal() { SearchKind::Optimal } else { SearchKind::Satisficing };
         let mut anytime = None;
         if let Some(fallback) = fallback_search(search, &report, &self.ctx.cancel) {
+            let rest = self.within(limits, true);
             (report, anytime) =
-                self.satisficing_fallback(domain, problem, &fallback, limits, purpose)?;
+                self.satisficing_fallback(domain, problem, &fallback, &rest, purpose)?;
             kind = SearchKind::Satisficing;
         }
         if report.status == Status::Solved {
             self.found.push(Found { plan: report.plan.clone(), search: kind, anytime });
         }
         Ok(report)
+    }
+
+    /// `limits` cut to what is left before the deadline (half of it with `share`).
+    fn within(&self, limits: &Limits, share: bool) -> Limits {
+        let Some(deadline) = self.options.deadline else { return limits.clone() };
+        let left = deadline.saturating_duration_since(Instant::now());
+        let left = if share { left / 2 } else { left };
+        Limits { time: Some(limits.time.map_or(left, |t| t.min(left))), ..limits.clone() }
+    }
+
+    /// True once the deadline has passed.
+    pub fn out_of_time(&self) -> bool {
+        self.options.deadline.is_some_and(|d| Instant::now() >= d)
     }
 
     /// The optimal search ran out: the satisficing planner, made anytime (a first plan, then

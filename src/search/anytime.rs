@@ -13,8 +13,8 @@ use crate::task::{OpId, Task};
 use super::best_first::{BestFirst, Ordering};
 use super::heuristic;
 use super::{
-    drive, make_engine, mutex, CancelToken, CostType, HeuristicKind, Limits, Outcome, Progress,
-    SearchConfig, SearchResult, H2_BUDGET,
+    drive, make_engine, mutex, CancelToken, CostType, Counters, Engine, HeuristicKind, LimitKind,
+    Limits, Outcome, Progress, SearchConfig, SearchResult, H2_BUDGET,
 };
 
 /// The weights of the restarts after the first plan.
@@ -53,6 +53,45 @@ pub fn anytime(
     cancel: &CancelToken,
     on_improvement: &mut dyn FnMut(&Improvement),
 ) -> AnytimeResult {
+    anytime_bounded(task, first, limits, None, cancel, on_improvement)
+}
+
+/// The fewest heuristic evaluations a bounded improvement phase gets (tiny first searches
+/// would leave the restarts almost nothing).
+pub const MIN_IMPROVE_EVALUATIONS: u64 = 1000;
+
+/// An engine that stops once it has evaluated `max` states (deterministic, unlike a time
+/// limit).
+struct Budgeted<'e> {
+    inner: &'e mut dyn Engine,
+    max: u64,
+}
+
+impl Engine for Budgeted<'_> {
+    fn step(&mut self) -> Option<Outcome> {
+        if self.inner.counters().evaluated >= self.max {
+            return Some(Outcome::LimitReached(LimitKind::Nodes));
+        }
+        self.inner.step()
+    }
+
+    fn counters(&self) -> &Counters {
+        self.inner.counters()
+    }
+}
+
+/// [`anytime`] with, for `factor` K, a bounded improvement phase: the restarts together
+/// evaluate at most K times as many states as the first search did (at least
+/// [`MIN_IMPROVE_EVALUATIONS`]), within `limits` still. Counting evaluations, not time, keeps
+/// the result the same from run to run.
+pub fn anytime_bounded(
+    task: &Task,
+    first: &SearchConfig,
+    limits: &Limits,
+    factor: Option<u32>,
+    cancel: &CancelToken,
+    on_improvement: &mut dyn FnMut(&Improvement),
+) -> AnytimeResult {
     let start = Instant::now();
     let budget = limits.time.map_or(H2_BUDGET, |t| H2_BUDGET.min(t / 4));
     let pruned = mutex::prune(task, budget);
@@ -79,6 +118,10 @@ pub fn anytime(
     };
     on_improvement(&found);
     improvements.push(found);
+    // Evaluations the restarts may still make (`None`: no bound).
+    let mut left = factor.map(|k| {
+        (result.stats.evaluated.saturating_mul(u64::from(k))).max(MIN_IMPROVE_EVALUATIONS)
+    });
     let costed = CostType::PlusOne.adapt_task(t);
     let costed = costed.as_ref().unwrap_or(t);
     let mut proved_optimal = best.1 == 0;
@@ -86,13 +129,24 @@ pub fn anytime(
         if proved_optimal || cancel.is_cancelled() {
             break;
         }
-        if limits.time.is_some_and(|l| start.elapsed() >= l) {
+        if limits.time.is_some_and(|l| start.elapsed() >= l) || left == Some(0) {
             break;
         }
         let h = heuristic::make(HeuristicKind::Ff, costed);
         let order = if w == 1 { Ordering::Astar } else { Ordering::Weighted(w) };
         let mut engine = BestFirst::new(t, h, order, false).with_bound(best.1);
-        let r = drive(&mut engine, limits, cancel, &mut |_| {}, start);
+        let r = match left {
+            None => drive(&mut engine, limits, cancel, &mut |_| {}, start),
+            Some(max) => {
+                let mut budgeted = Budgeted { inner: &mut engine, max };
+                let r = drive(&mut budgeted, limits, cancel, &mut |_| {}, start);
+                left = Some(max.saturating_sub(r.stats.evaluated));
+                if r.outcome == Outcome::LimitReached(LimitKind::Nodes) {
+                    left = Some(0);
+                }
+                r
+            }
+        };
         result.stats = r.stats.clone();
         match r.outcome {
             Outcome::Solved { plan, cost } if cost < best.1 => {

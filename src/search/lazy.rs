@@ -4,7 +4,8 @@
 //! preferred open list, alternated with the main one and boosted by 1000 pops on each
 //! improvement of a best h. With a second heuristic (LAMA: h_FF and landmark counting), each
 //! heuristic has its own main and preferred lists keyed by its own value, all alternated;
-//! preferred operators come from the first heuristic. States are never reopened.
+//! preferred operators come from the first heuristic, or from all of them
+//! (`SearchConfig::preferred_from_all`). States are never reopened.
 
 use crate::task::{OpId, State, Task};
 
@@ -45,11 +46,19 @@ pub struct LazyGbfs<'a> {
     next: Vec<u64>,
     ops: Vec<OpId>,
     marks: PreferredMarks,
+    /// Preferred operators from every heuristic, not only the first.
+    from_all: bool,
 }
 
 impl<'a> LazyGbfs<'a> {
-    /// `hs`: one or more heuristics (at least one), the first giving preferred operators.
-    pub fn new(task: &'a Task, hs: Vec<Box<dyn Heuristic>>, preferred: bool) -> Self {
+    /// `hs`: one or more heuristics (at least one), the first giving preferred operators (all
+    /// of them with `from_all`).
+    pub fn new(
+        task: &'a Task,
+        hs: Vec<Box<dyn Heuristic>>,
+        preferred: bool,
+        from_all: bool,
+    ) -> Self {
         let words = task.initial_state().words().len();
         let n = hs.len();
         LazyGbfs {
@@ -68,6 +77,7 @@ impl<'a> LazyGbfs<'a> {
             next: Vec::new(),
             ops: Vec::new(),
             marks: PreferredMarks::new(task.operators.len()),
+            from_all,
         }
     }
 
@@ -105,6 +115,11 @@ impl<'a> LazyGbfs<'a> {
         self.counters.expanded += 1;
         if self.open.enabled() {
             self.marks.mark(self.hs[0].preferred_operators());
+            if self.from_all {
+                for h in &self.hs[1..] {
+                    self.marks.also(h.preferred_operators());
+                }
+            }
         }
         let mut ops = std::mem::take(&mut self.ops);
         self.succ.applicable(words, &mut ops);

@@ -252,21 +252,34 @@ pub struct SearchConfig {
     pub cost_type: CostType,
     /// A second heuristic for the greedy searches (GBFS, lazy GBFS), with its own open lists
     /// alternated with the first heuristic's (LAMA: h_FF with landmark counting). Preferred
-    /// operators come from the first heuristic.
+    /// operators come from the first heuristic, and from this one too with
+    /// `preferred_from_all`.
     pub alternate: Option<HeuristicKind>,
+    /// Lazy GBFS: an operator is preferred when any heuristic prefers it (LAMA-2011: landmark
+    /// counting prefers the operators reaching its next landmarks); else only the first
+    /// heuristic's count (Fast Downward's `lama-first`).
+    pub preferred_from_all: bool,
+    /// The greedy searches (GBFS, lazy GBFS): after the first plan, anytime weighted-A* restarts
+    /// ([`anytime::anytime_bounded`]) that together evaluate at most `improve` times as many
+    /// states as the first search did (within the limits); 0: the first plan is the result.
+    pub improve: u32,
 }
 
 impl Default for SearchConfig {
-    /// Satisficing: lazy GBFS with h_FF and preferred operators (LAMA-first style), the
-    /// heuristic under cost-type plus-one.
+    /// Satisficing, LAMA-2011's first iteration: lazy GBFS with h_FF and landmark counting
+    /// alternated, preferred operators from both, boosted, the heuristics under cost-type one;
+    /// then a bounded improvement phase (anytime weighted-A* restarts with 4 times the first
+    /// search's evaluations).
     fn default() -> Self {
         SearchConfig {
             algorithm: Algorithm::LazyGbfs,
             heuristic: HeuristicKind::Ff,
             weight: 5,
             preferred_operators: true,
-            cost_type: CostType::PlusOne,
-            alternate: None,
+            cost_type: CostType::One,
+            alternate: Some(HeuristicKind::LmCount),
+            preferred_from_all: true,
+            improve: 4,
         }
     }
 }
@@ -281,6 +294,8 @@ impl SearchConfig {
             preferred_operators: false,
             cost_type: CostType::Normal,
             alternate: None,
+            preferred_from_all: false,
+            improve: 0,
         }
     }
 
@@ -419,11 +434,17 @@ pub fn make_engine<'a>(task: &'a Task, config: &SearchConfig) -> Box<dyn Engine 
             Box::new(best_first::BestFirst::new(task, h, best_first::Ordering::Greedy, pref))
         }
         Algorithm::LazyGbfs => {
+            let all = pref && config.preferred_from_all;
+            let h = if all { heuristic::make_preferring(config.heuristic, h_task) } else { h };
             let mut hs = vec![h];
             if let Some(kind) = config.alternate {
-                hs.push(heuristic::make(kind, h_task));
+                hs.push(if all {
+                    heuristic::make_preferring(kind, h_task)
+                } else {
+                    heuristic::make(kind, h_task)
+                });
             }
-            Box::new(lazy::LazyGbfs::new(task, hs, pref))
+            Box::new(lazy::LazyGbfs::new(task, hs, pref, all))
         }
         Algorithm::Bfs => Box::new(bfs::BreadthFirst::new(task)),
         Algorithm::IdaStar => Box::new(idastar::IdaStar::new(task, h)),
@@ -444,6 +465,13 @@ pub fn search(
     cancel: &CancelToken,
     progress: &mut dyn FnMut(&Progress),
 ) -> SearchResult {
+    if config.improve > 0 && matches!(config.algorithm, Algorithm::Gbfs | Algorithm::LazyGbfs) {
+        let first = SearchConfig { improve: 0, ..config.clone() };
+        let factor = Some(config.improve);
+        let r = anytime::anytime_bounded(task, &first, limits, factor, cancel, &mut |_| {});
+        progress(&r.result.stats);
+        return r.result;
+    }
     let start = Instant::now();
     let budget = limits.time.map_or(H2_BUDGET, |t| H2_BUDGET.min(t / 4));
     let pruned = mutex::prune(task, budget);

@@ -94,6 +94,13 @@ impl PreferredMarks {
         }
     }
 
+    /// More preferred operators of the state last marked.
+    pub fn also(&mut self, ops: &[OpId]) {
+        for &op in ops {
+            self.marks[op as usize] = self.stamp;
+        }
+    }
+
     /// Whether `op` is preferred in the state last marked.
     pub fn is_preferred(&self, op: OpId) -> bool {
         self.stamp > 0 && self.marks[op as usize] == self.stamp

@@ -11,7 +11,7 @@
 
 use std::time::Duration;
 
-use crate::task::{State, Task};
+use crate::task::{FactId, OpId, State, Task};
 
 use super::landmarks::LandmarkGraph;
 use super::Heuristic;
@@ -31,6 +31,12 @@ pub struct LmCount {
     /// Per state id, its set's index in `arena` (in sets), or `NONE`.
     slot: Vec<u32>,
     scratch: Vec<u64>,
+    /// Per landmark, the operators that can make it true: (operator, its precondition plus the
+    /// condition of the effect that adds a fact of the landmark).
+    achievers: Vec<Vec<(OpId, Vec<FactId>)>>,
+    /// Preferred operators of the state last evaluated (when `preferring`).
+    preferred: Vec<OpId>,
+    preferring: bool,
 }
 
 #[inline]
@@ -43,10 +49,58 @@ impl LmCount {
         LmCount::with_graph(LandmarkGraph::new(task, LANDMARK_BUDGET))
     }
 
-    /// The heuristic over landmarks found already.
+    /// The heuristic over landmarks found already (no preferred operators).
     pub fn with_graph(graph: LandmarkGraph) -> Self {
         let words = graph.len().div_ceil(64).max(1);
-        LmCount { graph, words, arena: Vec::new(), slot: Vec::new(), scratch: vec![0; words] }
+        LmCount {
+            graph,
+            words,
+            arena: Vec::new(),
+            slot: Vec::new(),
+            scratch: vec![0; words],
+            achievers: Vec::new(),
+            preferred: Vec::new(),
+            preferring: false,
+        }
+    }
+
+    /// Landmark counting with preferred operators (LAMA's): in each state, the applicable
+    /// operators that reach a landmark not yet accepted whose ordered predecessors all are
+    /// (once every landmark is accepted: a goal that is false now); those reaching a single
+    /// fact when there are any, else those reaching a disjunction.
+    pub fn preferring(task: &Task) -> Self {
+        let mut h = LmCount::new(task);
+        let mut of_fact: Vec<Vec<u32>> = vec![Vec::new(); task.facts.len()];
+        for (i, lm) in h.graph.landmarks.iter().enumerate() {
+            for &f in &lm.facts {
+                of_fact[f as usize].push(i as u32);
+            }
+        }
+        let mut achievers: Vec<Vec<(OpId, Vec<FactId>)>> = vec![Vec::new(); h.graph.len()];
+        for (o, op) in task.operators.iter().enumerate() {
+            let mut lms: Vec<u32> =
+                op.add.iter().flat_map(|&f| of_fact[f as usize].clone()).collect();
+            lms.sort_unstable();
+            lms.dedup();
+            for &l in &lms {
+                achievers[l as usize].push((o as OpId, op.pre.clone()));
+            }
+            for ce in &op.cond_effects {
+                let mut pre: Vec<FactId> = op.pre.iter().chain(&ce.condition).copied().collect();
+                pre.sort_unstable();
+                pre.dedup();
+                for &f in &ce.add {
+                    for &l in &of_fact[f as usize] {
+                        if !lms.contains(&l) {
+                            achievers[l as usize].push((o as OpId, pre.clone()));
+                        }
+                    }
+                }
+            }
+        }
+        h.achievers = achievers;
+        h.preferring = true;
+        h
     }
 
     pub fn graph(&self) -> &LandmarkGraph {
@@ -73,6 +127,41 @@ impl LmCount {
         self.scratch = next;
     }
 
+    /// The preferred operators of `state` with `scratch` as its accepted set.
+    fn prefer(&mut self, state: &State) {
+        let (graph, acc) = (&self.graph, &self.scratch);
+        let all = (0..graph.len()).all(|i| get(acc, i));
+        let interesting = |i: usize| {
+            if all {
+                graph.landmarks[i].is_goal
+                    && !graph.landmarks[i].facts.iter().any(|&f| state.get(f))
+            } else {
+                !get(acc, i)
+                    && graph.gn_parents[i].iter().all(|&p| get(acc, p as usize))
+                    && graph.reasonable_parents[i].iter().all(|&p| get(acc, p as usize))
+            }
+        };
+        let (mut simple, mut disjunctive) = (std::mem::take(&mut self.preferred), Vec::new());
+        simple.clear();
+        for (i, lm) in graph.landmarks.iter().enumerate() {
+            if !interesting(i) {
+                continue;
+            }
+            let into = if lm.facts.len() == 1 { &mut simple } else { &mut disjunctive };
+            for (op, pre) in &self.achievers[i] {
+                if pre.iter().all(|&f| state.get(f)) {
+                    into.push(*op);
+                }
+            }
+        }
+        if simple.is_empty() {
+            simple = disjunctive;
+        }
+        simple.sort_unstable();
+        simple.dedup();
+        self.preferred = simple;
+    }
+
     /// h of `state` with `scratch` as its accepted set.
     fn value(&self, state: &State) -> u64 {
         let acc = &self.scratch;
@@ -94,6 +183,9 @@ impl LmCount {
 impl Heuristic for LmCount {
     fn evaluate(&mut self, state: &State) -> Option<u64> {
         self.progress(None, state);
+        if self.preferring {
+            self.prefer(state);
+        }
         Some(self.value(state))
     }
 
@@ -103,6 +195,9 @@ impl Heuristic for LmCount {
             .filter(|&s| s != NONE)
             .map(|s| s as usize);
         self.progress(from, state);
+        if self.preferring {
+            self.prefer(state);
+        }
         let h = self.value(state);
         let id = id as usize;
         if self.slot.len() <= id {
@@ -116,6 +211,10 @@ impl Heuristic for LmCount {
             self.arena[s..s + self.words].copy_from_slice(&self.scratch);
         }
         Some(h)
+    }
+
+    fn preferred_operators(&self) -> &[OpId] {
+        &self.preferred
     }
 
     fn is_admissible(&self) -> bool {
@@ -175,5 +274,38 @@ mod tests {
         // Without the path, the landmarks true in s2 are all that count as accepted.
         // (delivered and free; at-start has no achiever, so it costs nothing).
         assert_eq!(h.evaluate(&s2), Some(1 + 1), "delivered and free");
+    }
+
+    #[test]
+    fn preferred_operators_reach_the_next_landmarks() {
+        // Two landmarks on the way: at-b (by go) and holding (by pick); drop needs both.
+        let facts = ["(at-start)", "(holding)", "(at-b)", "(delivered)", "(free)"];
+        let task = Task {
+            facts: facts.iter().map(|s| s.to_string()).collect(),
+            operators: vec![
+                op("(pick)", &[0, 4], &[1], &[4]),
+                op("(go)", &[0], &[2], &[0]),
+                op("(drop)", &[1, 2], &[3, 4], &[1]),
+                op("(wait)", &[0], &[0], &[]),
+            ],
+            init: vec![0, 4],
+            goal: vec![3],
+            general_cost: false,
+            ..Task::default()
+        };
+        let mut plain = LmCount::new(&task);
+        let s0 = task.initial_state();
+        plain.evaluate_reached(None, 0, &s0);
+        assert!(plain.preferred_operators().is_empty(), "only the preferring variant prefers");
+        let mut h = LmCount::preferring(&task);
+        h.evaluate_reached(None, 0, &s0);
+        // Pick and go each reach a landmark whose predecessors are accepted; wait reaches none.
+        assert_eq!(h.preferred_operators(), &[0, 1]);
+        let s1 = task.apply(0, &s0);
+        h.evaluate_reached(Some(0), 1, &s1);
+        assert_eq!(h.preferred_operators(), &[1], "holding is accepted: go is left");
+        let s2 = task.apply(1, &s1);
+        h.evaluate_reached(Some(1), 2, &s2);
+        assert_eq!(h.preferred_operators(), &[2], "then drop, for the goal");
     }
 }

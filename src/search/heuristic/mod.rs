@@ -51,3 +51,12 @@ pub fn make(kind: HeuristicKind, task: &Task) -> Box<dyn Heuristic> {
         HeuristicKind::LmCount => Box::new(lmcount::LmCount::new(task)),
     }
 }
+
+/// [`make`], with the preferred operators a heuristic can give but does not by default
+/// (landmark counting's).
+pub fn make_preferring(kind: HeuristicKind, task: &Task) -> Box<dyn Heuristic> {
+    match kind {
+        HeuristicKind::LmCount => Box::new(lmcount::LmCount::preferring(task)),
+        other => make(other, task),
+    }
+}
