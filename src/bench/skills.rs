@@ -320,8 +320,30 @@ pub fn run_one(skill: &str, seed: Option<u64>) -> Result<RunResult, String> {
         if !notes.is_empty() {
             why.push(format!("notes: {}", notes.join(" | ")));
         }
+        why.push(format!("at the end: {}", end_state(&w, &b, &c)));
     }
     Ok(RunResult { success: why.is_empty(), sim_s, why: why.join("; ") })
+}
+
+/// The end state of what a case's plan works on: each fixture's joint value and each item's
+/// centre (x, y, z), as the physics has them.
+fn end_state(w: &SimWorld, b: &Binding, c: &Case) -> String {
+    let args: Vec<&str> =
+        c.steps.steps().iter().flat_map(|s| s.args.iter().map(String::as_str)).collect();
+    let mut out = Vec::new();
+    for a in &args {
+        for fixture in b.parts.get(*a).into_iter().flat_map(|p| p.values()) {
+            if let Some(v) = w.fixture_value(fixture) {
+                out.push(format!("{fixture} {v:.3}"));
+            }
+        }
+        if let Some(p) = b.items.get(*a).and_then(|i| w.cube_pose(i)) {
+            let v = p.translation.vector;
+            out.push(format!("{a} at ({:.3}, {:.3}, {:.3})", v.x, v.y, v.z));
+        }
+    }
+    out.dedup();
+    out.join(", ")
 }
 
 fn median(v: &mut [f64]) -> f64 {

@@ -93,6 +93,17 @@ fn line(
         super::skills::line_samples(seed, to, speed, |pose, q| follow_ik_near(pose, q, label))?;
     let mut q = samples.last().copied().unwrap_or(*seed);
     // The end of the line to a millimetre where the arm reaches it (grasps, presses).
+    if let (Some(end), Some(last)) = (refine_end(to, &q), samples.last_mut()) {
+        q = end;
+        *last = q;
+    }
+    Ok((Segment::Arm { samples, dt: SAMPLE_DT, label }, q))
+}
+
+/// The end of a followed path to a millimetre and 10 mrad, continued from `q`, where the arm
+/// reaches it: the path's samples stop within [`follow_ik`]'s tolerance, 6 mm behind the
+/// target (at the tap lever's 0.12 m that is 0.05 rad, its closed threshold).
+fn refine_end(to: &Isometry3<f64>, q: &kinematics::JointVector) -> Option<kinematics::JointVector> {
     let fine = kinematics::IkOptions {
         pos_tol: 1e-3,
         rot_tol: 1e-2,
@@ -100,11 +111,7 @@ fn line(
         restarts: 0,
         ..kinematics::IkOptions::default()
     };
-    if let (Ok(end), Some(last)) = (kinematics::solve_ik(to, &q, &fine), samples.last_mut()) {
-        q = end.q;
-        *last = q;
-    }
-    Ok((Segment::Arm { samples, dt: SAMPLE_DT, label }, q))
+    kinematics::solve_ik(to, q, &fine).ok().map(|s| s.q)
 }
 
 /// Compiles a step (household or tabletop skill).
@@ -240,6 +247,7 @@ pub fn compile(
             let mut q = q_grasp;
             let mut samples = vec![q];
             let mut reached = goal;
+            let mut whole = true;
             for k in 1..=n {
                 let v = now + (goal - now) * min_jerk(k as f64 / n as f64);
                 let pose = super::kitchen::follow_pose(f, now, v, turn);
@@ -259,6 +267,7 @@ pub fn compile(
                             .checked_sub(1)
                             .map(|j| now + (goal - now) * min_jerk(j as f64 / n as f64))
                             .unwrap_or(now);
+                        whole = false;
                         break;
                     }
                     Err(e) => return Err(e),
@@ -266,6 +275,15 @@ pub fn compile(
                 samples.push(q);
             }
             let goal = reached;
+            if whole && kind == SkillKind::Close {
+                // The path's end to a millimetre: a closed fixture ends closed, not 6 mm short.
+                let end = super::kitchen::follow_pose(f, now, goal, turn);
+                if let (Some(fine), Some(last)) = (refine_end(&local(&end), &q), samples.last_mut())
+                {
+                    q = fine;
+                    *last = q;
+                }
+            }
             out.segments.push(Segment::Arm { samples, dt: SAMPLE_DT, label: "follow the joint" });
             out.segments.push(Segment::Dwell { duration: 0.2 });
             out.segments.push(Segment::ReleaseFixture);
@@ -683,8 +701,65 @@ fn place_slots(
             .find_map(|a| b.surfaces.get(a))
             .and_then(|s| spec.surface(s))
             .ok_or_else(|| format!("no argument of {step} is a location with a surface"))?;
-        Ok((s.height, s.slots.clone()))
+        Ok((s.height, surface_places(s)))
     }
+}
+
+/// How far a place continuing a surface's row of slots keeps from the surface's edge (m).
+const EDGE_MARGIN: f64 = 0.06;
+
+/// Where items go on a surface: its slots, then its row of slots continued at the row's
+/// spacing on both ends (the nearer ends first) as far as the surface's extent reaches,
+/// [`EDGE_MARGIN`] in from its edges. A table holds more than its named places: with the
+/// dining table's three taken by the cup, the plate and the opener, the glass goes 0.15 m
+/// beyond the plate, on the same line.
+fn surface_places(s: &super::kitchen::SurfaceSpec) -> Vec<[f64; 2]> {
+    let mut out = s.slots.clone();
+    let (Some(first), true) = (s.slots.first(), s.slots.len() >= 2) else { return out };
+    let d = |a: &[f64; 2], b: &[f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    // The row's direction: from the first slot toward the slot farthest from it.
+    let far = s.slots.iter().max_by(|a, b| d(first, a).total_cmp(&d(first, b))).unwrap_or(first);
+    let len = d(first, far);
+    if len < 1e-6 {
+        return out;
+    }
+    let dir = [(far[0] - first[0]) / len, (far[1] - first[1]) / len];
+    let along = |p: &[f64; 2]| (p[0] - first[0]) * dir[0] + (p[1] - first[1]) * dir[1];
+    // Only a straight row continues.
+    if s.slots.iter().any(|p| {
+        (along(p) * dir[0] + first[0] - p[0]).hypot(along(p) * dir[1] + first[1] - p[1]) > 0.01
+    }) {
+        return out;
+    }
+    let mut spacing = f64::INFINITY;
+    for (i, a) in s.slots.iter().enumerate() {
+        for b in &s.slots[i + 1..] {
+            spacing = spacing.min(d(a, b));
+        }
+    }
+    if spacing < 0.02 {
+        return out;
+    }
+    let (lo, hi) = s.slots.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+        (lo.min(along(p)), hi.max(along(p)))
+    });
+    let [x0, x1, y0, y1] = s.extent;
+    let on = |p: &[f64; 2]| {
+        p[0] >= x0 + EDGE_MARGIN
+            && p[0] <= x1 - EDGE_MARGIN
+            && p[1] >= y0 + EDGE_MARGIN
+            && p[1] <= y1 - EDGE_MARGIN
+    };
+    let at = |t: f64| [first[0] + dir[0] * t, first[1] + dir[1] * t];
+    for k in 1.. {
+        let ends = [at(hi + spacing * k as f64), at(lo - spacing * k as f64)];
+        let inside: Vec<[f64; 2]> = ends.into_iter().filter(|p| on(p)).collect();
+        if inside.is_empty() {
+            break;
+        }
+        out.extend(inside);
+    }
+    out
 }
 
 /// The point (world) a manipulation step works at: the handle, the item, the free slot, the
@@ -1073,4 +1148,43 @@ fn reach_target(
         return None;
     };
     Some(Isometry3::from_parts(Translation3::from(p - dir * 0.05), rot))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::kitchen::SurfaceSpec;
+
+    /// A straight row of slots continues at its spacing within the surface (the dining
+    /// table: two more places, 0.15 m beyond each end); a lone slot does not.
+    #[test]
+    fn a_row_of_slots_continues_within_its_surface() {
+        let b = crate::sim::binding::Binding::for_domain("glass-of-water")
+            .unwrap_or_else(|e| panic!("{e}"))
+            .unwrap_or_else(|| panic!("no glass-of-water binding"));
+        let scene = b.scene().unwrap_or_else(|e| panic!("{e}"));
+        let k = scene.kitchen.as_ref().unwrap_or_else(|| panic!("no kitchen"));
+        let table = k.surface("dining-table").unwrap_or_else(|| panic!("no dining table"));
+        let places = surface_places(table);
+        assert_eq!(&places[..table.slots.len()], &table.slots[..]);
+        let more = &places[table.slots.len()..];
+        assert_eq!(more.len(), 2, "{places:?}");
+        for p in more {
+            let [x0, x1, y0, y1] = table.extent;
+            assert!(p[0] > x0 && p[0] < x1 && p[1] > y0 && p[1] < y1, "{p:?}");
+            let nearest = table
+                .slots
+                .iter()
+                .map(|s| (s[0] - p[0]).hypot(s[1] - p[1]))
+                .fold(f64::INFINITY, f64::min);
+            assert!((nearest - 0.15).abs() < 1e-9, "{p:?}: {nearest}");
+        }
+        let lone = SurfaceSpec {
+            name: "stool".into(),
+            height: 0.5,
+            extent: [-1.0, 1.0, -1.0, 1.0],
+            slots: vec![[0.0, 0.0]],
+        };
+        assert_eq!(surface_places(&lone), lone.slots);
+    }
 }
