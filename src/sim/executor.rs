@@ -341,7 +341,20 @@ fn run_segment(
             if world.try_attach(cube) {
                 notes.push(format!("grasped {cube} (both fingers in contact)"));
             } else {
-                notes.push(format!("grasp failed: the fingers do not both touch {cube}"));
+                // Where the item stands from the fingers' centre (the TCP's frame: z along
+                // the approach, y across the fingers), to tell a miss from a push.
+                let off = world.cube_pose(cube).map(|p| {
+                    world.tcp_pose().inverse_transform_point(&p.translation.vector.into())
+                });
+                let at = off
+                    .map(|o| {
+                        format!(
+                            " (its centre at {:.3}, {:.3}, {:.3} m from the TCP)",
+                            o.x, o.y, o.z
+                        )
+                    })
+                    .unwrap_or_default();
+                notes.push(format!("grasp failed: the fingers do not both touch {cube}{at}"));
             }
         }
         Segment::Release => {

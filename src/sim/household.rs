@@ -89,15 +89,89 @@ fn line(
     speed: f64,
     label: &'static str,
 ) -> Result<(Segment, kinematics::JointVector), String> {
-    let mut samples =
-        super::skills::line_samples(seed, to, speed, |pose, q| follow_ik_near(pose, q, label))?;
+    line_exact(seed, to, speed, label).map(|(seg, q, _)| (seg, q))
+}
+
+/// [`line`], and whether its end was reached to a millimetre.
+fn line_exact(
+    seed: &kinematics::JointVector,
+    to: &Isometry3<f64>,
+    speed: f64,
+    label: &'static str,
+) -> Result<(Segment, kinematics::JointVector, bool), String> {
+    line_solved(seed, to, speed, label, &|pose, q| follow_ik_near(pose, q, label))
+}
+
+/// [`line_exact`] with every sample solved to a millimetre and 10 mrad where the arm reaches
+/// it ([`follow_ik_near`] where not): the fingers' last approach to an item. At
+/// [`follow_ik`]'s 6 mm a sample may lie that far aside of the line, and the open fingers
+/// clear a 6.6 cm glass by 7 mm a side: a fingertip caught its edge and tipped it over.
+fn line_fine(
+    seed: &kinematics::JointVector,
+    to: &Isometry3<f64>,
+    speed: f64,
+    label: &'static str,
+) -> Result<(Segment, kinematics::JointVector, bool), String> {
+    line_solved(seed, to, speed, label, &|pose, q| {
+        refine_end(pose, q).ok_or(()).or_else(|_| follow_ik_near(pose, q, label))
+    })
+}
+
+/// IK for one sample of a path: the target and the configuration to continue from.
+type Solver =
+    dyn Fn(&Isometry3<f64>, &kinematics::JointVector) -> Result<kinematics::JointVector, String>;
+
+/// A straight line solved by `solve` at every sample, its end refined to a millimetre.
+fn line_solved(
+    seed: &kinematics::JointVector,
+    to: &Isometry3<f64>,
+    speed: f64,
+    label: &'static str,
+    solve: &Solver,
+) -> Result<(Segment, kinematics::JointVector, bool), String> {
+    let mut samples = super::skills::line_samples(seed, to, speed, solve)?;
     let mut q = samples.last().copied().unwrap_or(*seed);
     // The end of the line to a millimetre where the arm reaches it (grasps, presses).
+    let mut exact = false;
     if let (Some(end), Some(last)) = (refine_end(to, &q), samples.last_mut()) {
         q = end;
         *last = q;
+        exact = true;
     }
-    Ok((Segment::Arm { samples, dt: SAMPLE_DT, label }, q))
+    Ok((Segment::Arm { samples, dt: SAMPLE_DT, label }, q, exact))
+}
+
+/// How far the base steps toward an item or a slot inside a volume (the wall cupboard, the
+/// fridge's shelf, an appliance) when the arm does not reach it to a millimetre from the
+/// station (m), tried in this order; the base steps back onto the station after.
+const STEP_IN: [f64; 3] = [0.05, 0.10, 0.15];
+
+/// The first of the approaches `approach(by)` (by = 0, then each of [`STEP_IN`] when `inside`)
+/// whose end the arm reaches to a millimetre (`approach` says whether it did); else the first
+/// that compiled; else the station's error.
+fn first_exact<T>(
+    inside: bool,
+    approach: impl Fn(f64) -> Result<(T, bool), String>,
+) -> Result<T, String> {
+    let mut first_ok = None;
+    let mut first_err = None;
+    for by in std::iter::once(0.0).chain(STEP_IN.into_iter().filter(|_| inside)) {
+        match approach(by) {
+            Ok((a, true)) => return Ok(a),
+            Ok((a, false)) => {
+                first_ok.get_or_insert(a);
+            }
+            Err(e) => {
+                first_err.get_or_insert(e);
+            }
+        }
+    }
+    first_ok.ok_or_else(|| first_err.unwrap_or_default())
+}
+
+/// The base pose `by` metres ahead of `base` along its heading.
+fn stepped(base: [f64; 3], by: f64) -> [f64; 3] {
+    [base[0] + by * base[2].cos(), base[1] + by * base[2].sin(), base[2]]
 }
 
 /// The end of a followed path to a millimetre and 10 mrad, continued from `q`, where the arm
@@ -373,21 +447,65 @@ pub fn compile(
                 Translation3::from(at - dir * (STANDOFF + it.radius + 0.05)),
                 rot,
             );
-            let q_pre = ik(&local(&pre), &q0, "pre-grasp")?;
-            out.segments
-                .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
-            let (staging, q_pre) = into_volume(world, &at, &pre, &q0, &q_pre, p)?;
-            out.segments.extend(staging);
-            let (inward, q_g) = line(&q_pre, &local(&grasp), 0.1, "to the item")?;
-            out.segments.push(inward);
             let lift_by = 0.03;
             let lifted =
                 Isometry3::from_parts(Translation3::from(at + Vector3::z() * lift_by), rot);
-            let back = Isometry3::from_parts(
-                Translation3::from(at + Vector3::z() * lift_by - dir * (STANDOFF + 0.1)),
-                rot,
-            );
+            let inside = spec.volumes.iter().any(|v| super::kitchen::inside(v, &at));
+            // The approach from the station, or where the arm reaches an item inside a volume
+            // only near its limit (to a millimetre, and out again), from the base stepped
+            // toward it ([`STEP_IN`]). A pick backs out 0.2 m, out of a surface's way as far
+            // as the arm reaches, out of a volume all the way.
+            let station = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
+            let backs: &[f64] =
+                if inside { &[STANDOFF + 0.1] } else { &[STANDOFF + 0.1, 0.12, 0.06] };
+            let approach = |by: f64| -> Result<_, String> {
+                let base_at = stepped(station, by);
+                let iso = super::kitchen::base_iso(base_at, spec.base.mount_height);
+                let local = |pose: &Isometry3<f64>| iso.inverse() * pose;
+                let q_start = if by > 0.0 { carry } else { q0 };
+                let q_pre = ik(&local(&pre), &q_start, "pre-grasp")?;
+                let (staging, q_pre) = into_volume(world, &iso, &at, &pre, &q_start, &q_pre, p)?;
+                let (inward, q_g, exact) = line_fine(&q_pre, &local(&grasp), 0.1, "to the item")?;
+                let mut segs = Vec::new();
+                if by > 0.0 {
+                    segs.push(joint_move(&q0, &carry, p.joint_speed_fraction, "carry pose"));
+                    segs.push(base_move(spec, station, base_at));
+                }
+                segs.extend(staging);
+                segs.push(inward);
+                if kind == SkillKind::MountTool {
+                    return Ok(((segs, q_g, base_at, iso), exact));
+                }
+                segs.push(Segment::Gripper { position: p.finger_closed, duration: p.gripper_time });
+                segs.push(Segment::Attach { cube: item.clone() });
+                let (up, q_up) = line(&q_g, &local(&lifted), 0.05, "lift")?;
+                segs.push(up);
+                let mut out_of_way = Err(String::new());
+                for by in backs {
+                    let back = Isometry3::from_parts(
+                        Translation3::from(lifted.translation.vector - dir * *by),
+                        rot,
+                    );
+                    out_of_way = line(&q_up, &local(&back), 0.1, "back out");
+                    if out_of_way.is_ok() {
+                        break;
+                    }
+                }
+                let (retreat, q_b) = out_of_way?;
+                segs.push(retreat);
+                segs.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
+                Ok(((segs, q_g, base_at, iso), exact))
+            };
+            let (segs, q_g, base_at, base_iso) = first_exact(inside, approach)?;
+            let local = |pose: &Isometry3<f64>| base_iso.inverse() * pose;
+            out.segments
+                .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
+            out.segments.extend(segs);
             if kind == SkillKind::MountTool {
+                let back = Isometry3::from_parts(
+                    Translation3::from(at + Vector3::z() * lift_by - dir * (STANDOFF + 0.1)),
+                    rot,
+                );
                 out.segments.push(Segment::Dwell { duration: 0.3 });
                 out.segments.push(Segment::MountTool { item: item.clone() });
                 let (retreat, q_b) = line(&q_g, &local(&back), 0.1, "back")?;
@@ -396,14 +514,13 @@ pub fn compile(
                 out.notes.push(format!("{obj} clipped onto the tool mount"));
                 return Ok(out);
             }
-            out.segments
-                .push(Segment::Gripper { position: p.finger_closed, duration: p.gripper_time });
-            out.segments.push(Segment::Attach { cube: item.clone() });
-            let (up, q_up) = line(&q_g, &local(&lifted), 0.05, "lift")?;
-            out.segments.push(up);
-            let (retreat, q_b) = line(&q_up, &local(&back), 0.1, "back out")?;
-            out.segments.push(retreat);
-            out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
+            if base_at != station {
+                out.segments.push(base_move(spec, base_at, station));
+                out.notes.push(format!(
+                    "the base stepped {:.2} m toward {obj} and back",
+                    (base_at[0] - station[0]).hypot(base_at[1] - station[1])
+                ));
+            }
         }
         SkillKind::PlaceItem | SkillKind::PutIn => {
             let (obj, item) =
@@ -494,8 +611,6 @@ fn place_at(
 ) -> Result<Compiled, String> {
     let spec = world.scene.kitchen.as_ref().ok_or("this skill needs a kitchen scene")?;
     let it = spec.item(item).ok_or("unknown item")?;
-    let base = world.base_pose();
-    let local = |pose: &Isometry3<f64>| base.inverse() * pose;
     let q0 = world.robot.arm_target();
     let carry = spec.base.carry;
     let mut out = Compiled::default();
@@ -510,21 +625,64 @@ fn place_at(
     let at = centre - offset;
     let above = at + Vector3::z() * 0.03;
     let pre = Isometry3::from_parts(Translation3::from(above - dir * 0.15), rot);
-    let q_pre = ik(&local(&pre), &q0, "approach")?;
-    let (staging, q_pre) = into_volume(world, &centre, &pre, &q0, &q_pre, p)?;
-    out.segments.extend(staging);
-    let (inward, q_in) =
-        line(&q_pre, &local(&Isometry3::from_parts(Translation3::from(above), rot)), 0.1, "in")?;
-    out.segments.push(inward);
-    let (down, q_d) =
-        line(&q_in, &local(&Isometry3::from_parts(Translation3::from(at), rot)), 0.05, "down")?;
-    out.segments.push(down);
+    // From the station, or where the arm reaches a slot inside a volume only near its limit,
+    // from the base stepped toward it ([`STEP_IN`]).
+    let station = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
+    let approach = |by: f64| -> Result<_, String> {
+        let base_at = stepped(station, by);
+        let iso = super::kitchen::base_iso(base_at, spec.base.mount_height);
+        let local = |pose: &Isometry3<f64>| iso.inverse() * pose;
+        let q_start = if by > 0.0 { carry } else { q0 };
+        let q_pre = ik(&local(&pre), &q_start, "approach")?;
+        let (staging, q_pre) = into_volume(world, &iso, &centre, &pre, &q_start, &q_pre, p)?;
+        let (inward, q_in) = line(
+            &q_pre,
+            &local(&Isometry3::from_parts(Translation3::from(above), rot)),
+            0.1,
+            "in",
+        )?;
+        let (down, q_d, exact) = line_exact(
+            &q_in,
+            &local(&Isometry3::from_parts(Translation3::from(at), rot)),
+            0.05,
+            "down",
+        )?;
+        let mut segs = Vec::new();
+        if by > 0.0 {
+            segs.push(joint_move(&q0, &carry, p.joint_speed_fraction, "carry pose"));
+            segs.push(base_move(spec, station, base_at));
+        }
+        segs.extend(staging);
+        segs.push(inward);
+        segs.push(down);
+        Ok(((segs, q_d, base_at, iso), exact))
+    };
+    let inside = spec.volumes.iter().any(|v| super::kitchen::inside(v, &centre));
+    let (segs, q_d, base_at, iso) = first_exact(inside, approach)?;
+    let local = |pose: &Isometry3<f64>| iso.inverse() * pose;
+    out.segments.extend(segs);
     out.segments.push(Segment::Release);
     out.segments.push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
-    let back = Isometry3::from_parts(Translation3::from(at - dir * (STANDOFF + 0.12)), rot);
-    let (retreat, q_b) = line(&q_d, &local(&back), 0.1, "back out")?;
+    // Back out 0.22 m, from a surface as far as the arm reaches.
+    let backs: &[f64] = if inside { &[STANDOFF + 0.12] } else { &[STANDOFF + 0.12, 0.12, 0.06] };
+    let mut out_of_way = Err(String::new());
+    for by in backs {
+        let back = Isometry3::from_parts(Translation3::from(at - dir * *by), rot);
+        out_of_way = line(&q_d, &local(&back), 0.1, "back out");
+        if out_of_way.is_ok() {
+            break;
+        }
+    }
+    let (retreat, q_b) = out_of_way?;
     out.segments.push(retreat);
     out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
+    if base_at != station {
+        out.segments.push(base_move(spec, base_at, station));
+        out.notes.push(format!(
+            "the base stepped {:.2} m toward the slot and back",
+            (base_at[0] - station[0]).hypot(base_at[1] - station[1])
+        ));
+    }
     Ok(out)
 }
 
@@ -535,6 +693,7 @@ fn place_at(
 /// appliance's walls. Returns the segments and the configuration at the pre-pose.
 fn into_volume(
     world: &SimWorld,
+    base: &Isometry3<f64>,
     at: &Vector3<f64>,
     pre: &Isometry3<f64>,
     q0: &kinematics::JointVector,
@@ -546,7 +705,6 @@ fn into_volume(
     if !spec.volumes.iter().any(|v| super::kitchen::inside(v, at)) {
         return Ok(direct());
     }
-    let base = world.base_pose();
     let local = |pose: &Isometry3<f64>| base.inverse() * pose;
     let stage = Isometry3::from_parts(
         Translation3::from(pre.translation.vector - facing(world) * 0.25),
@@ -810,11 +968,15 @@ pub fn work_pose(
     let (spec, b, state) =
         (world.scene.kitchen.as_ref()?, world.binding.as_ref()?, world.kitchen.as_ref()?);
     use super::kitchen::{AT_LOCATION, ON_STATION};
-    // At the location: within 0.3 m and 0.3 rad of one of its work poses.
-    let (loc, stations) = b.stations.iter().find_map(|(loc, sts)| {
-        let sts: Vec<_> = sts.iter().filter_map(|s| spec.station(s)).collect();
+    // At the location: within 0.3 m and 0.3 rad of one of its work poses. The step's own
+    // location first (stations of two locations may lie closer than twice that: drawer-front
+    // is 0.27 m from counter-front), else the first location the base is at.
+    let at_loc = |loc: &String| {
+        let sts: Vec<_> = b.stations.get(loc)?.iter().filter_map(|s| spec.station(s)).collect();
         sts.iter().any(|s| AT_LOCATION.holds(&state.base, &s.pose)).then_some((loc.clone(), sts))
-    })?;
+    };
+    let (loc, stations) =
+        step.args.iter().rev().find_map(at_loc).or_else(|| b.stations.keys().find_map(at_loc))?;
     let here = |s: &super::kitchen::StationSpec| ON_STATION.holds(&state.base, &s.pose);
     let at = work_point(kind, entry, step, world, spec, b)?;
     let dist = |s: &&super::kitchen::StationSpec| (s.pose[0] - at.x).hypot(s.pose[1] - at.y);
