@@ -713,7 +713,6 @@ fn microwave_pair_leaves_the_door_open_then_closed() {
 /// The glass-of-water pair, judged by the tap lever's angle: the optimal 5-step plan leaves the
 /// water running, the reviewed 6-step plan shuts the tap before leaving the sink.
 #[test]
-#[ignore = "the glass is knocked over when picked up after the tap's lever is worked (docs/arch-sim.md)"]
 fn glass_of_water_pair_leaves_the_tap_running_then_shut() {
     let (open_above, closed_below) = (
         binding_threshold("glass-of-water", "tap-open"),
