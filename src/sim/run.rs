@@ -219,6 +219,7 @@ pub fn run_task(
     let goal = goal_atoms(problem);
     let sim_start = world.time;
     let steps_start = world.steps;
+    let restored = restorations(domain, problem, plan);
     let mut current = problem.clone();
     let mut steps_now: Vec<PlanStep> = plan.to_vec();
     let mut attempt = 0;
@@ -269,14 +270,26 @@ pub fn run_task(
         let mut init: Vec<String> = model.into_iter().filter(|a| !knowable(world, a)).collect();
         init.extend(report.final_facts.iter().cloned());
         let next = crate::pddl::with_initial_state(&current, &init);
-        let found = crate::planner::plan(
-            domain,
-            &next,
-            &crate::planner::PlanOptions::default().with_time_limit(cfg.replan_time_limit),
-            &crate::search::CancelToken::new(),
-            &mut |_| {},
-        )
-        .map_err(|e| SimError::Data { what: "re-planning".into(), message: e.to_string() })?;
+        let replan = |p: &Problem| {
+            crate::planner::plan(
+                domain,
+                p,
+                &crate::planner::PlanOptions::default().with_time_limit(cfg.replan_time_limit),
+                &crate::search::CancelToken::new(),
+                &mut |_| {},
+            )
+            .map_err(|e| SimError::Data { what: "re-planning".into(), message: e.to_string() })
+        };
+        // The new plan keeps what the approved plan puts back (a reviewed plan's closed door);
+        // only if that cannot be planned does it aim at the goal alone.
+        let kept = with_goal_atoms(&next, &restored);
+        let (next, found) = match replan(&kept)? {
+            f if f.status == crate::planner::Status::Solved || restored.is_empty() => (kept, f),
+            _ => {
+                let f = replan(&next)?;
+                (next, f)
+            }
+        };
         let solved = found.status == crate::planner::Status::Solved;
         let record = ReplanRecord {
             failed_plan: attempt,
@@ -396,6 +409,39 @@ impl From<&TaskReport> for RunEnd {
     }
 }
 
+/// What `plan` puts back: the facts true at its start and at its end and false somewhere in
+/// between (the fridge door it opens and closes again). A reviewed plan's commonsense fixes are
+/// of this kind, and a re-plan that aimed at the goal alone would drop them.
+pub fn restorations(domain: &Domain, problem: &Problem, plan: &[PlanStep]) -> Vec<String> {
+    let (Ok(states), start) = (
+        crate::validate::trace(domain, problem, plan),
+        initial_atoms(domain, problem).into_iter().collect::<std::collections::BTreeSet<_>>(),
+    ) else {
+        return Vec::new();
+    };
+    let Some(end) = states.last() else { return Vec::new() };
+    end.iter()
+        .filter(|a| start.contains(*a) && states.iter().any(|s| s.binary_search(a).is_err()))
+        .cloned()
+        .collect()
+}
+
+/// `problem` with `atoms` added to its goal.
+fn with_goal_atoms(problem: &Problem, atoms: &[String]) -> Problem {
+    let mut p = problem.clone();
+    let extra: Vec<crate::pddl::Condition> = atoms
+        .iter()
+        .filter_map(|a| crate::pddl::parse_literal(a).ok())
+        .filter(|l| l.positive)
+        .map(|l| crate::pddl::Condition::Atom(l.atom))
+        .collect();
+    if !extra.is_empty() {
+        let goal = std::mem::replace(&mut p.goal, crate::pddl::Condition::And(Vec::new()));
+        p.goal = crate::pddl::Condition::And(std::iter::once(goal).chain(extra).collect());
+    }
+    p
+}
+
 fn initial_atoms(domain: &Domain, problem: &Problem) -> Vec<String> {
     crate::validate::initial_state(domain, problem).unwrap_or_default()
 }
@@ -424,4 +470,31 @@ pub fn spawn_task(
         (world, result)
     });
     (handle, rx)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn restored(plan: &str) -> Vec<String> {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("domains/beer");
+        let (d, p) = crate::pddl::load_files(&dir.join("domain.pddl"), &dir.join("problem.pddl"))
+            .unwrap_or_else(|e| panic!("the bundled beer task: {e}"));
+        let text = std::fs::read_to_string(dir.join(plan)).unwrap_or_else(|e| panic!("{e}"));
+        let plan = Plan::parse(&text).unwrap_or_else(|e| panic!("{plan}: {e}"));
+        restorations(&d, &p, plan.steps())
+    }
+
+    /// The reviewed beer plan closes the fridge it opened, and the robot ends where it began;
+    /// the unreviewed plan leaves the door open, so the door is not among what it puts back.
+    #[test]
+    fn the_reviewed_plan_puts_the_fridge_door_back_and_the_unreviewed_one_does_not() {
+        let reviewed = restored("llm-close-fridge.plan");
+        assert!(reviewed.contains(&"(fridge-closed)".to_string()), "{reviewed:?}");
+        assert!(reviewed.contains(&"(at robot table)".to_string()), "{reviewed:?}");
+        let unreviewed = restored("enhsp.plan");
+        assert!(!unreviewed.contains(&"(fridge-closed)".to_string()), "{unreviewed:?}");
+        // A fact the plan never disturbs is not "put back".
+        assert!(!reviewed.iter().any(|a| a.contains("bottle-opener")), "{reviewed:?}");
+    }
 }
