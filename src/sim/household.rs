@@ -79,6 +79,65 @@ fn follow_ik_near(
     })
 }
 
+/// Differential IK (damped least squares, continued from `seed`, no restarts) for a hand that
+/// may turn freely about `axis` (mount frame): a bar handle turns in the fingers about the
+/// bar. The position and the other two rotations are met to [`follow_ik`]'s tolerances (the
+/// near-miss of [`follow_ik_near`] taken where it converges no closer), and the hand's turn
+/// about the axis away from `face` (the hand square to the door's face) stays within
+/// `max_turn`.
+fn follow_ik_about(
+    target: &Isometry3<f64>,
+    axis: &Vector3<f64>,
+    face: &UnitQuaternion<f64>,
+    max_turn: f64,
+    seed: &kinematics::JointVector,
+    what: &str,
+) -> Result<kinematics::JointVector, String> {
+    use nalgebra::{Matrix6, Matrix6x1};
+    let a = axis.normalize();
+    let drop_axis = nalgebra::Matrix3::identity() - a * a.transpose();
+    let mut q = *seed;
+    let mut best = (f64::INFINITY, f64::INFINITY, q);
+    for _ in 0..600 {
+        let now = kinematics::tcp_pose(&q);
+        let dp = target.translation.vector - now.translation.vector;
+        let dr_full = (target.rotation * now.rotation.inverse()).scaled_axis();
+        let dr = drop_axis * dr_full;
+        let (pe, re) = (dp.norm(), dr.norm());
+        if pe < best.0 && re < 1e-1 || pe + re < best.0 + best.1 {
+            best = (pe, re, q);
+        }
+        let turned = (face * now.rotation.inverse()).scaled_axis().dot(&a).abs();
+        if pe < 6e-3 && re < 4e-2 {
+            if turned > max_turn {
+                return Err(format!("{what}: the hand turns {turned:.2} rad on the bar"));
+            }
+            return Ok(q);
+        }
+        let mut j = kinematics::jacobian(&q);
+        let ang = drop_axis * j.fixed_view::<3, 7>(3, 0);
+        j.fixed_view_mut::<3, 7>(3, 0).copy_from(&ang);
+        let err = Matrix6x1::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z);
+        let jjt: Matrix6<f64> = j * j.transpose() + Matrix6::identity() * 0.0025;
+        let Some(inv) = jjt.try_inverse() else { break };
+        let dq = j.transpose() * (inv * err);
+        let largest = dq.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let scale = if largest > 0.2 { 0.2 / largest } else { 1.0 };
+        for i in 0..7 {
+            q[i] += dq[i] * scale;
+        }
+        kinematics::clamp_to_limits(&mut q);
+    }
+    let (pe, re, q) = best;
+    let turned = (face * kinematics::tcp_pose(&q).rotation.inverse()).scaled_axis().dot(&a).abs();
+    if pe < 2e-2 && re < 1e-1 && turned <= max_turn {
+        return Ok(q);
+    }
+    Err(format!(
+        "{what}: no IK about the bar (position error {pe:.4} m, orientation error {re:.4} rad)"
+    ))
+}
+
 /// The lowest grasp height above an item's base (m), where the item is tall enough.
 const GRIP_CLEARANCE: f64 = 0.035;
 
@@ -179,7 +238,12 @@ pub fn compile(
                     return push_shut(&fixture, f, &leaf, now, world, spec, p);
                 }
             }
-            let grasp = handle_grasp(f, now);
+            // The hand's turn is counted from the closed value, so a bar handle grasped on an
+            // open door (the oven's, facing down when open) is taken as the opening left it.
+            let bar = super::kitchen::bar_handle(f);
+            let turn = if bar { 0.4 } else { 1.0 };
+            let hand_at = |v: f64| super::kitchen::follow_pose(f, 0.0, v, turn);
+            let grasp = if kind == SkillKind::Press { handle_grasp(f, now) } else { hand_at(now) };
             let approach = grasp.rotation * Vector3::z();
             let raise = if kind == SkillKind::Press { PRESS_RAISE } else { 0.0 };
             let pre = Isometry3::from_parts(
@@ -188,18 +252,13 @@ pub fn compile(
                 ),
                 grasp.rotation,
             );
-            // Seed the approach with a solution for the middle of the path, so the arm starts
-            // in a configuration branch that covers the whole path.
-            let turn = if super::kitchen::bar_handle(f) { 0.4 } else { 1.0 };
-            let mid = super::kitchen::follow_pose(f, now, (now + goal) / 2.0, turn);
-            let seed = ik(&local(&mid), &q0, "middle of the path").unwrap_or(q0);
-            let q_pre = ik(&local(&pre), &seed, "handle approach")?;
-            out.segments
-                .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
-            out.segments.push(joint_move(&q0, &q_pre, p.joint_speed_fraction, "to the handle"));
             if kind == SkillKind::Press {
+                let mid = super::kitchen::follow_pose(f, now, (now + goal) / 2.0, turn);
+                let seed = ik(&local(&mid), &q0, "middle of the path").unwrap_or(q0);
+                let q_pre = ik(&local(&pre), &seed, "handle approach")?;
                 // Push the button in past its travel with closed fingers, then back off.
-                out.segments[0] = Segment::Gripper { position: 0.0, duration: p.gripper_time };
+                out.segments.push(Segment::Gripper { position: 0.0, duration: p.gripper_time });
+                out.segments.push(joint_move(&q0, &q_pre, p.joint_speed_fraction, "to the handle"));
                 // The closed fingertips (FINGERTIP beyond the TCP) push the button's face (half
                 // its depth before its centre) in by its whole travel and 1 mm (the contact's
                 // give): past the appliance's threshold, against its stop.
@@ -225,64 +284,100 @@ pub fn compile(
                 out.notes.push(format!("pressed {fixture}"));
                 return Ok(out);
             }
-            let (inward, q_grasp) = line(&q_pre, &local(&grasp), 0.1, "onto the handle")?;
+            // The handle's path, followed by the arm from where the base stands; where the arm
+            // alone does not reach it (the oven's handle comes down toward the base as its
+            // door opens), base and arm together, the base following a share of the handle's
+            // travel in the plane (from the closed handle), back onto its station at the end.
+            let station = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
+            // A bar handle turns in the fingers: where the hand turning by 0.4 of the door's
+            // turn does not reach, the hand may turn about the bar as the arm can (the oven's
+            // handle passes the shoulder's height, where the arm reaches a level hand only
+            // 0.7 m out or more, a hand pitched up by 0.6 rad from 0.4 m).
+            let closed = handle_grasp(f, 0.0).translation.vector;
+            let base_at = |share: f64, v: f64| {
+                let d = handle_grasp(f, v).translation.vector - closed;
+                [station[0] + share * d.x, station[1] + share * d.y, station[2]]
+            };
+            let iso = |b: [f64; 3]| super::kitchen::base_iso(b, spec.base.mount_height);
+            let bar_axis = bar.then(|| vec3(f.axis));
+            let mut tried = Vec::new();
+            let mut plan = None;
+            for (share, middle_out) in HANDLE_FOLLOW {
+                match follow_handle(
+                    kind,
+                    &fixture,
+                    f,
+                    now,
+                    goal,
+                    &|v| base_at(share, v),
+                    &hand_at,
+                    &pre,
+                    &grasp,
+                    &q0,
+                    spec,
+                    middle_out.then_some(bar_axis).flatten(),
+                    middle_out,
+                ) {
+                    Ok(found) => {
+                        plan = Some((share, found));
+                        break;
+                    }
+                    Err(e) => tried.push(format!("(base {share:.1}) {e}")),
+                }
+            }
+            let (share, (reached, q_pre, grasp, path)) = plan.ok_or_else(|| tried.join("; "))?;
+            let b0 = base_at(share, now);
+            let b1 = base_at(share, reached);
+            let moves = share > 0.0;
+            if moves {
+                out.segments.push(base_move(spec, station, b0));
+            }
+            out.segments
+                .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
+            out.segments.push(joint_move(&q0, &q_pre, p.joint_speed_fraction, "to the handle"));
+            let local0 = |pose: &Isometry3<f64>| iso(b0).inverse() * pose;
+            let (inward, q_g) = line(&q_pre, &local0(&grasp), 0.1, "onto the handle")?;
             out.segments.push(inward);
             out.segments.push(Segment::Gripper { position: 0.0, duration: p.gripper_time });
             out.segments.push(Segment::GraspFixture { fixture: fixture.clone() });
-            // Follow the joint's path with IK at every sample.
-            let span = (goal - now).abs();
-            let speed = match f.joint {
-                JointKind::Revolute => 0.6,
-                JointKind::Prismatic => 0.15,
-            };
-            let t = (1.875 * span / speed).max(0.5);
-            let n = (t / SAMPLE_DT).ceil() as usize;
-            let mut q = q_grasp;
-            let mut samples = vec![q];
-            let mut reached = goal;
-            for k in 1..=n {
-                let v = now + (goal - now) * min_jerk(k as f64 / n as f64);
-                let pose = super::kitchen::follow_pose(f, now, v, turn);
-                match follow_ik_near(&local(&pose), &q, &format!("follow {fixture} at {v:.2}")) {
-                    Ok(next) => q = next,
-                    // Opening: past 60% of the way the arm stops where its reach ends (the
-                    // door stays there, opened); short of it, the step fails.
-                    Err(e)
-                        if kind == SkillKind::Open
-                            && (v - now).abs() < 0.6 * (goal - now).abs() =>
-                    {
-                        return Err(e)
-                    }
-                    Err(_) if kind == SkillKind::Open => {
-                        reached = samples
-                            .len()
-                            .checked_sub(1)
-                            .map(|j| now + (goal - now) * min_jerk(j as f64 / n as f64))
-                            .unwrap_or(now);
-                        break;
-                    }
-                    Err(e) => return Err(e),
-                }
-                samples.push(q);
+            let q = path.last().map(|s| s.1).unwrap_or(q_g);
+            let mut samples: Vec<kinematics::JointVector> = path.iter().map(|s| s.1).collect();
+            if let Some(first) = samples.first_mut() {
+                *first = q_g;
             }
+            if moves {
+                let bases = path.iter().map(|s| base_at(share, s.0)).collect();
+                out.segments.push(Segment::Reach {
+                    bases,
+                    samples,
+                    dt: SAMPLE_DT,
+                    label: "follow the joint",
+                });
+            } else {
+                out.segments.push(Segment::Arm {
+                    samples,
+                    dt: SAMPLE_DT,
+                    label: "follow the joint",
+                });
+            }
+            let local = |pose: &Isometry3<f64>| iso(b1).inverse() * pose;
             let goal = reached;
-            out.segments.push(Segment::Arm { samples, dt: SAMPLE_DT, label: "follow the joint" });
             out.segments.push(Segment::Dwell { duration: 0.2 });
             out.segments.push(Segment::ReleaseFixture);
             out.segments
                 .push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
-            let end = super::kitchen::follow_pose(f, now, goal, turn);
+            // Where the hand ended (the hand may have turned on a bar).
+            let end = iso(b1) * kinematics::tcp_pose(&q);
             let out_dir = end.rotation * Vector3::z();
             if let Some(leaf) = super::kitchen::leaf(f, goal) {
                 // A door opened wide leaves the hand on its far face. The base steps back and
                 // toward the hinge (the open fingers slide straight off the bar); from there
                 // the hand goes round the door's free edge to the side the arm folds to, the
                 // arm folds, and the base steps back onto its station.
-                let station = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
-                let aside = side_step(station, &leaf.hinge);
+                let aside = side_step(b1, &leaf.hinge);
                 let base2 = super::kitchen::base_iso(aside, spec.base.mount_height);
                 let local2 = |pose: &Isometry3<f64>| base2.inverse() * pose;
-                out.segments.push(base_move(spec, station, aside));
+                out.segments.push(base_move(spec, b1, aside));
                 let hand = base2 * kinematics::tcp_pose(&q);
                 let carry_at = base2 * kinematics::tcp_pose(&carry);
                 let (segs, q_r) = round_the_edge(
@@ -302,11 +397,18 @@ pub fn compile(
                 return Ok(out);
             }
             // Back out along the hand's own approach axis, so the open fingers slide off the bar.
-            let back = Isometry3::from_parts(
-                Translation3::from(end.translation.vector - out_dir * STANDOFF),
-                end.rotation,
-            );
-            let (retreat, q_back) = line(&q, &local(&back), 0.1, "off the handle")?;
+            let mut off = Err(String::new());
+            for by in [STANDOFF, 0.06] {
+                let back = Isometry3::from_parts(
+                    Translation3::from(end.translation.vector - out_dir * by),
+                    end.rotation,
+                );
+                off = line(&q, &local(&back), 0.1, "off the handle").map(|l| (l, back));
+                if off.is_ok() {
+                    break;
+                }
+            }
+            let ((retreat, q_back), back) = off?;
             out.segments.push(retreat);
             // Then straight back toward the base, clear of the fixture's travel (as far as
             // the arm reaches of 25 cm).
@@ -324,11 +426,19 @@ pub fn compile(
                 }
             }
             out.segments.push(joint_move(&q_clear, &carry, p.joint_speed_fraction, "carry pose"));
+            if moves {
+                out.segments.push(base_move(spec, b1, station));
+            }
             out.notes.push(format!(
-                "{fixture}: {:.2} → {:.2} {}",
+                "{fixture}: {:.2} → {:.2} {}{}",
                 now,
                 goal,
-                if f.joint == JointKind::Revolute { "rad" } else { "m" }
+                if f.joint == JointKind::Revolute { "rad" } else { "m" },
+                if moves {
+                    format!(", the base following {share:.1} of the handle's travel")
+                } else {
+                    String::new()
+                }
             ));
         }
         SkillKind::PickItem | SkillKind::MountTool => {
@@ -463,6 +573,153 @@ pub fn compile(
         _ => return Err(format!("{kind:?} is not a household skill")),
     }
     Ok(out)
+}
+
+/// How far the hand may turn about a bar handle away from square to the door's face (rad):
+/// the finger pads stay on the bar and the hand's body off the face.
+const BAR_TURN: f64 = 1.2;
+
+/// How a handle's path is followed, tried in order: the share of the handle's travel (in the
+/// plane) the base follows, and whether the arm's branch is found from the path's middle
+/// (else from the grasp forward). The arm alone first, then base and arm together.
+const HANDLE_FOLLOW: [(f64, bool); 5] =
+    [(0.0, false), (0.0, true), (0.5, true), (0.8, true), (1.0, true)];
+
+/// The arm's configurations along a handle's path from `now` to `goal` (every 10 ms, min-jerk
+/// timed) with the base at `base_at(v)` for joint value `v` (differential IK, no restarts
+/// mid-path), from the grasp forward or from the path's middle both ways (`middle_out`, several
+/// seeds of the arm's branch; the hand free to turn about a bar handle's axis `free_about`,
+/// the grasp then as the path's first sample holds the bar). An opening whose path leaves the
+/// reach past 60% of the way stops there. Returns the value reached, the pre-grasp
+/// configuration, the grasp (world) and the samples with their joint values.
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn follow_handle(
+    kind: SkillKind,
+    fixture: &str,
+    f: &super::kitchen::FixtureSpec,
+    now: f64,
+    goal: f64,
+    base_at: &dyn Fn(f64) -> [f64; 3],
+    hand_at: &dyn Fn(f64) -> Isometry3<f64>,
+    pre: &Isometry3<f64>,
+    grasp: &Isometry3<f64>,
+    q0: &kinematics::JointVector,
+    spec: &KitchenSpec,
+    free_about: Option<Vector3<f64>>,
+    middle_out: bool,
+) -> Result<
+    (f64, kinematics::JointVector, Isometry3<f64>, Vec<(f64, kinematics::JointVector)>),
+    String,
+> {
+    let iso = |b: [f64; 3]| super::kitchen::base_iso(b, spec.base.mount_height);
+    let local_at = |v: f64, pose: &Isometry3<f64>| iso(base_at(v)).inverse() * pose;
+    let span = (goal - now).abs();
+    let speed = match f.joint {
+        JointKind::Revolute => 0.6,
+        JointKind::Prismatic => 0.15,
+    };
+    let t = (1.875 * span / speed).max(0.5);
+    let n = (t / SAMPLE_DT).ceil() as usize;
+    let v_k = |k: usize| now + (goal - now) * min_jerk(k as f64 / n as f64);
+    let follow = |k: usize, q: &kinematics::JointVector| {
+        let v = v_k(k);
+        let what = format!("follow {fixture} at {v:.2}");
+        match free_about {
+            Some(a) => {
+                let a = iso(base_at(v)).rotation.inverse() * a;
+                let face = local_at(v, &handle_grasp(f, v)).rotation;
+                follow_ik_about(&local_at(v, &hand_at(v)), &a, &face, BAR_TURN, q, &what)
+            }
+            None => follow_ik_near(&local_at(v, &hand_at(v)), q, &what),
+        }
+    };
+    // Opening: past 60% of the way the arm may stop where its reach ends (the door stays
+    // there, opened); short of it, the step fails.
+    let may_stop = |k: usize| kind == SkillKind::Open && (v_k(k) - now).abs() >= 0.6 * span;
+    if !middle_out {
+        // From the grasp forward, the approach seeded by a solution for the path's middle.
+        let mid = v_k(n / 2);
+        let seed = ik(&local_at(mid, &hand_at(mid)), q0, "middle of the path").unwrap_or(*q0);
+        let q_pre = ik(&local_at(now, pre), &seed, "handle approach")?;
+        let mut q = follow_ik_near(&local_at(now, grasp), &q_pre, "onto the handle")?;
+        let mut path = vec![(now, q)];
+        for k in 1..=n {
+            match follow(k, &q) {
+                Ok(next) => q = next,
+                Err(_) if may_stop(k) => break,
+                Err(e) => return Err(e),
+            }
+            path.push((v_k(k), q));
+        }
+        return Ok((path.last().map(|s| s.0).unwrap_or(now), q_pre, *grasp, path));
+    }
+    // The arm's branch: from a solution for the middle of the path (seeded from the arm's
+    // configuration, then from the carry pose turned at the shoulder), followed both ways;
+    // the first branch that covers the path from the grasp (to 60% of an opening) is taken.
+    let mut last = String::from("no branch");
+    let mut seeds = vec![*q0];
+    for j1 in [0.0, -0.6, 0.6] {
+        let mut s = spec.base.carry;
+        s[0] += j1;
+        seeds.push(s);
+    }
+    let k_mid = n / 2;
+    for seed in seeds {
+        let target = local_at(v_k(k_mid), &hand_at(v_k(k_mid)));
+        let seed = ik(&target, &seed, "middle of the path").unwrap_or(seed);
+        let Ok(mid) = follow(k_mid, &seed) else {
+            continue;
+        };
+        let mut samples = vec![mid; n + 1];
+        let mut ok = true;
+        for k in (0..k_mid).rev() {
+            match follow(k, &samples[k + 1]) {
+                Ok(q) => samples[k] = q,
+                Err(e) => {
+                    last = e;
+                    ok = false;
+                    break;
+                }
+            }
+        }
+        if !ok {
+            continue;
+        }
+        let mut end = n;
+        for k in k_mid + 1..=n {
+            match follow(k, &samples[k - 1]) {
+                Ok(q) => samples[k] = q,
+                Err(_) if may_stop(k - 1) => {
+                    end = k - 1;
+                    break;
+                }
+                Err(e) => {
+                    last = e;
+                    ok = false;
+                    break;
+                }
+            }
+        }
+        if !ok || (end < n && !may_stop(end)) {
+            continue;
+        }
+        // The grasp as the path's first sample holds the bar, approached along its own axis.
+        let grasp = iso(base_at(now)) * kinematics::tcp_pose(&samples[0]);
+        let approach = grasp.rotation * Vector3::z();
+        let Some(q_pre) = [STANDOFF, 0.06].iter().find_map(|by| {
+            let pre = Isometry3::from_parts(
+                Translation3::from(grasp.translation.vector - approach * *by),
+                grasp.rotation,
+            );
+            follow_ik_near(&local_at(now, &pre), &samples[0], "handle approach").ok()
+        }) else {
+            last = "handle approach: no IK from the path's branch".into();
+            continue;
+        };
+        let path = (0..=end).map(|k| (v_k(k), samples[k])).collect();
+        return Ok((v_k(end), q_pre, grasp, path));
+    }
+    Err(last)
 }
 
 /// Puts the held `item` down at `slot` (x, y) on a floor at height `floor`: in from the base's
