@@ -238,12 +238,10 @@ pub fn compile(
                     return push_shut(&fixture, f, &leaf, now, world, spec, p);
                 }
             }
-            // The hand's turn is counted from the closed value, so a bar handle grasped on an
-            // open door (the oven's, facing down when open) is taken as the opening left it.
             let bar = super::kitchen::bar_handle(f);
             let turn = if bar { 0.4 } else { 1.0 };
-            let hand_at = |v: f64| super::kitchen::follow_pose(f, 0.0, v, turn);
-            let grasp = if kind == SkillKind::Press { handle_grasp(f, now) } else { hand_at(now) };
+            let hand_at = |v: f64| super::kitchen::follow_pose(f, now, v, turn);
+            let grasp = handle_grasp(f, now);
             let approach = grasp.rotation * Vector3::z();
             let raise = if kind == SkillKind::Press { PRESS_RAISE } else { 0.0 };
             let pre = Isometry3::from_parts(
@@ -641,7 +639,8 @@ fn follow_handle(
         let mid = v_k(n / 2);
         let seed = ik(&local_at(mid, &hand_at(mid)), q0, "middle of the path").unwrap_or(*q0);
         let q_pre = ik(&local_at(now, pre), &seed, "handle approach")?;
-        let mut q = follow_ik_near(&local_at(now, grasp), &q_pre, "onto the handle")?;
+        // From where the straight line onto the handle ends (refined to a millimetre).
+        let (_, mut q) = line(&q_pre, &local_at(now, grasp), 0.1, "onto the handle")?;
         let mut path = vec![(now, q)];
         for k in 1..=n {
             match follow(k, &q) {
