@@ -57,7 +57,8 @@ pub struct SolveArgs {
     #[arg(long)]
     pub cache_optional: bool,
     /// Time limit of the whole run, in seconds (positive, at most one week): the optimal search
-    /// gets half of it; when it runs out, the satisficing planner, anytime, half of the rest;
+    /// gets a third of it; when it runs out, the satisficing planner, anytime, three quarters of
+    /// the rest;
     /// the review and a fixed plan what is left (a review cut short says so and caches nothing).
     #[arg(long, default_value_t = 30.0, value_parser = super::output::seconds)]
     pub time_limit: f64,

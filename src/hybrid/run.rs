@@ -55,8 +55,8 @@ pub struct Options {
     /// not: its repaired microwave plan leaves the door open).
     pub review_repaired: bool,
     /// The whole run ends by then: each search gets at most what is left (an optimal search
-    /// that may hand over to the satisficing planner half of it, the fallback half of the
-    /// rest, so the review keeps a share); `None`: only the per-search limits.
+    /// that may hand over to the satisficing planner a third of it, the fallback three
+    /// quarters of the rest, so the review keeps a share); `None`: only the per-search limits.
     pub deadline: Option<Instant>,
 }
 
@@ -324,13 +324,16 @@ impl<'a, 'b> Run<'a, 'b> {
         limits: &Limits,
         purpose: &str,
     ) -> Result<PlanReport, HybridError> {
-        let first = self.within(limits, search.is_optimal());
+        // An optimal search that may hand over gets a third of what is left; its fallback
+        // three quarters of the rest (a first satisficing plan is what a short budget needs
+        // most); the review and the fixed plan keep the remainder.
+        let first = self.within(limits, if search.is_optimal() { 1.0 / 3.0 } else { 1.0 });
         let mut report = self.search_once(domain, problem, search, &first, purpose, None)?;
         let mut kind =
             if search.is_optimal() { SearchKind::Optimal } else { SearchKind::Satisficing };
         let mut anytime = None;
         if let Some(fallback) = fallback_search(search, &report, &self.ctx.cancel) {
-            let rest = self.within(limits, true);
+            let rest = self.within(limits, 0.75);
             (report, anytime) =
                 self.satisficing_fallback(domain, problem, &fallback, &rest, purpose)?;
             kind = SearchKind::Satisficing;
@@ -341,11 +344,10 @@ impl<'a, 'b> Run<'a, 'b> {
         Ok(report)
     }
 
-    /// `limits` cut to what is left before the deadline (half of it with `share`).
-    fn within(&self, limits: &Limits, share: bool) -> Limits {
+    /// `limits` cut to `share` of what is left before the deadline.
+    fn within(&self, limits: &Limits, share: f64) -> Limits {
         let Some(deadline) = self.options.deadline else { return limits.clone() };
-        let left = deadline.saturating_duration_since(Instant::now());
-        let left = if share { left / 2 } else { left };
+        let left = deadline.saturating_duration_since(Instant::now()).mul_f64(share);
         Limits { time: Some(limits.time.map_or(left, |t| t.min(left))), ..limits.clone() }
     }
 
