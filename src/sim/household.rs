@@ -437,7 +437,7 @@ pub fn compile(
             }
             // Back out along the hand's own approach axis, so the open fingers slide off the bar.
             let mut off = Err(String::new());
-            for by in [STANDOFF, 0.06] {
+            for by in [STANDOFF, 0.06, 0.03] {
                 let back = Isometry3::from_parts(
                     Translation3::from(end.translation.vector - out_dir * by),
                     end.rotation,
