@@ -241,22 +241,29 @@ mod tests {
         }
     }
 
-    #[test]
-    fn accepted_landmarks_progress_along_the_path() {
-        // Pick up a at the start, carry it to b, drop it: at-b and holding are landmarks.
+    /// Pick up a at the start, carry it to b, drop it (at-b and holding are landmarks), with
+    /// `extra` operators after these three.
+    fn delivery(extra: Vec<Operator>) -> Task {
         let facts = ["(at-start)", "(holding)", "(at-b)", "(delivered)", "(free)"];
-        let task = Task {
+        let mut operators = vec![
+            op("(pick)", &[0, 4], &[1], &[4]),
+            op("(go)", &[0], &[2], &[0]),
+            op("(drop)", &[1, 2], &[3, 4], &[1]),
+        ];
+        operators.extend(extra);
+        Task {
             facts: facts.iter().map(|s| s.to_string()).collect(),
-            operators: vec![
-                op("(pick)", &[0, 4], &[1], &[4]),
-                op("(go)", &[0], &[2], &[0]),
-                op("(drop)", &[1, 2], &[3, 4], &[1]),
-            ],
+            operators,
             init: vec![0, 4],
             goal: vec![3],
             general_cost: false,
             ..Task::default()
-        };
+        }
+    }
+
+    #[test]
+    fn accepted_landmarks_progress_along_the_path() {
+        let task = delivery(Vec::new());
         let mut h = LmCount::new(&task);
         let names: Vec<Vec<u32>> = h.graph().landmarks.iter().map(|l| l.facts.clone()).collect();
         assert!(names.contains(&vec![1]) && names.contains(&vec![2]), "{names:?}");
@@ -279,20 +286,7 @@ mod tests {
     #[test]
     fn preferred_operators_reach_the_next_landmarks() {
         // Two landmarks on the way: at-b (by go) and holding (by pick); drop needs both.
-        let facts = ["(at-start)", "(holding)", "(at-b)", "(delivered)", "(free)"];
-        let task = Task {
-            facts: facts.iter().map(|s| s.to_string()).collect(),
-            operators: vec![
-                op("(pick)", &[0, 4], &[1], &[4]),
-                op("(go)", &[0], &[2], &[0]),
-                op("(drop)", &[1, 2], &[3, 4], &[1]),
-                op("(wait)", &[0], &[0], &[]),
-            ],
-            init: vec![0, 4],
-            goal: vec![3],
-            general_cost: false,
-            ..Task::default()
-        };
+        let task = delivery(vec![op("(wait)", &[0], &[0], &[])]);
         let mut plain = LmCount::new(&task);
         let s0 = task.initial_state();
         plain.evaluate_reached(None, 0, &s0);
