@@ -147,15 +147,17 @@ pub fn parse_goal_in(text: &str, atoms: &[String], ctx: &GoalContext) -> Vec<Goa
         // "cube-b on platform-b" better than `on-platform` does) nor as a partial naming of
         // another object (the "b" of platform-b does not name cube-b). A one-word name
         // ("fridge") stays a word like any other: "the beer in the fridge" is `in-fridge`.
-        let named: BTreeSet<&str> = clause
+        let names: Vec<&str> = clause
             .split(|c: char| !(c.is_alphanumeric() || c == '-' || c == '_'))
+            .filter(|w| !w.is_empty())
+            .collect();
+        let named: BTreeSet<&str> = names
+            .iter()
+            .copied()
             .filter(|w| w.contains(['-', '_']) && objects.contains(w))
             .collect();
-        let predicate_words: Vec<String> = clause
-            .split(|c: char| !(c.is_alphanumeric() || c == '-' || c == '_'))
-            .filter(|w| !w.is_empty() && !named.contains(w))
-            .flat_map(words)
-            .collect();
+        let predicate_words: Vec<String> =
+            names.iter().filter(|w| !named.contains(*w)).flat_map(|w| words(w)).collect();
         let content: BTreeSet<String> = predicate_words
             .iter()
             .filter(|w| !STOP.contains(&w.as_str()))

@@ -417,13 +417,11 @@ impl From<&TaskReport> for RunEnd {
 /// between (the fridge door it opens and closes again). A reviewed plan's commonsense fixes are
 /// of this kind, and a re-plan that aimed at the goal alone would drop them.
 pub fn restorations(domain: &Domain, problem: &Problem, plan: &[PlanStep]) -> Vec<String> {
-    let (Ok(states), start) = (
-        crate::validate::trace(domain, problem, plan),
-        initial_atoms(domain, problem).into_iter().collect::<std::collections::BTreeSet<_>>(),
-    ) else {
-        return Vec::new();
-    };
+    let Ok(states) = crate::validate::trace(domain, problem, plan) else { return Vec::new() };
     let Some(end) = states.last() else { return Vec::new() };
+    let start: std::collections::BTreeSet<String> =
+        initial_atoms(domain, problem).into_iter().collect();
+    // The traced states are sorted.
     end.iter()
         .filter(|a| start.contains(*a) && states.iter().any(|s| s.binary_search(a).is_err()))
         .cloned()
