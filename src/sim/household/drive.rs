@@ -1,0 +1,221 @@
+//! The base: drives between stations with the arm's reach checked at the goal, and the
+//! move onto the work pose a manipulation step needs, passing in front of open door leaves.
+
+use super::*;
+
+/// Drives the base to the station of the step's last location argument, the arm in its carry
+/// pose, and checks the arm's reach of the station's targets before it drives.
+pub(super) fn drive(cx: &Cx<'_>) -> Result<Compiled, String> {
+    let Cx { step, world, p, spec, b, q0, carry, .. } = *cx;
+    let mut out = Compiled::default();
+    let (loc, station) = step
+        .args
+        .iter()
+        .rev()
+        .find_map(|a| b.stations.get(a).and_then(|s| s.first()).map(|s| (a.clone(), s.clone())))
+        .ok_or_else(|| format!("no argument of {step} is a location with a station"))?;
+    let st = spec.station(&station).ok_or("unknown station")?;
+    let from = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
+    let d = ((st.pose[0] - from[0]).powi(2) + (st.pose[1] - from[1]).powi(2)).sqrt();
+    let yaw = crate::sim::kitchen::angle_diff(st.pose[2], from[2]).abs();
+    let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
+    out.segments.push(joint_move(&q0, &carry, p.joint_speed_fraction, "carry pose"));
+    out.segments.push(Segment::Base { from, to: st.pose, duration: t });
+    // The arm's reach from the station, checked now (before driving).
+    let at = crate::sim::kitchen::base_iso(st.pose, spec.base.mount_height);
+    for r in &st.reach {
+        let target = reach_target(spec, world, r, &st.pose)
+            .ok_or_else(|| format!("station {station}: {r} has no position"))?;
+        reach_ik(&(at.inverse() * target), &carry, &format!("reach {r} from {loc}"))?;
+    }
+    out.notes.push(format!(
+        "drive to {loc} ({:.2} m, {:.0}°); reach checked: {}",
+        d,
+        yaw.to_degrees(),
+        if st.reach.is_empty() { "-".to_string() } else { st.reach.join(", ") }
+    ));
+    Ok(out)
+}
+
+/// The drive's reach check of a station's targets (pre-grasp-like poses): IK with restarts
+/// within 2 cm and 0.2 rad, the slack the skills' own approaches take up when they run.
+pub(super) fn reach_ik(
+    target: &Isometry3<f64>,
+    seed: &kinematics::JointVector,
+    what: &str,
+) -> Result<kinematics::JointVector, String> {
+    let opts =
+        kinematics::IkOptions { pos_tol: 2e-2, rot_tol: 2e-1, ..kinematics::IkOptions::default() };
+    kinematics::solve_ik(target, seed, &opts).map(|s| s.q).map_err(|e| format!("{what}: {e}"))
+}
+
+/// The point (world) a manipulation step works at: the handle, the item, the free slot, the
+/// spout. None for skills that do not reach (drive, wait, the bottle opener).
+pub(super) fn work_point(
+    kind: SkillKind,
+    entry: Option<&ActionEntry>,
+    step: &PlanStep,
+    world: &SimWorld,
+    spec: &KitchenSpec,
+    b: &crate::sim::binding::Binding,
+) -> Option<Vector3<f64>> {
+    let item = || step.args.iter().find_map(|a| b.items.get(a).cloned());
+    match kind {
+        SkillKind::Open | SkillKind::Close | SkillKind::Press => {
+            let name = fixture_of(kind, entry, step, b).ok()?;
+            let f = spec.fixture(&name)?;
+            Some(handle_grasp(f, world.fixture_value(&name).unwrap_or(0.0)).translation.vector)
+        }
+        SkillKind::PickItem | SkillKind::MountTool => {
+            world.cube_pose(&item()?).map(|p| p.translation.vector)
+        }
+        SkillKind::PlaceItem | SkillKind::PutIn => {
+            let (floor, slots) = place_slots(kind, step, spec, b).ok()?;
+            let slot = free_slot(world, &item()?, &slots)?;
+            Some(Vector3::new(slot[0], slot[1], floor))
+        }
+        SkillKind::Fill => {
+            let tap = step.args.iter().find_map(|a| b.part(a, "tap")).and_then(|t| spec.tap(t))?;
+            Some(vec3(tap.spout))
+        }
+        _ => None,
+    }
+}
+
+/// The base's move onto its work pose before a manipulation step, in the carry pose: the
+/// location's station (a binding may list several for one location) nearest, in the plane, to
+/// where the step works. The base is at a location when it is within 0.3 m and 0.3 rad of one
+/// of its stations (a start off the station, `--randomize`, is corrected here). None when the
+/// base already stands there (5 cm, 0.1 rad), is at no location, or the step does not reach.
+pub fn work_pose(
+    kind: SkillKind,
+    entry: Option<&ActionEntry>,
+    step: &PlanStep,
+    world: &SimWorld,
+    p: &SkillParams,
+) -> Option<Compiled> {
+    let (spec, b, state) =
+        (world.scene.kitchen.as_ref()?, world.binding.as_ref()?, world.kitchen.as_ref()?);
+    use crate::sim::kitchen::{AT_LOCATION, ON_STATION};
+    // At the location: within 0.3 m and 0.3 rad of one of its work poses. Where a station
+    // serves several locations (the bench's counter-front: `counter` and `microwave`), the
+    // location the step names is the one it works at.
+    let at_loc = |loc: &String, sts: &Vec<String>| {
+        let sts: Vec<_> = sts.iter().filter_map(|s| spec.station(s)).collect();
+        sts.iter().any(|s| AT_LOCATION.holds(&state.base, &s.pose)).then_some((loc.clone(), sts))
+    };
+    let (loc, stations) = step
+        .args
+        .iter()
+        .rev()
+        .find_map(|a| b.stations.get_key_value(a).and_then(|(l, s)| at_loc(l, s)))
+        .or_else(|| b.stations.iter().find_map(|(l, s)| at_loc(l, s)))?;
+    let here = |s: &crate::sim::kitchen::StationSpec| ON_STATION.holds(&state.base, &s.pose);
+    let at = work_point(kind, entry, step, world, spec, b)?;
+    let dist = |s: &&crate::sim::kitchen::StationSpec| (s.pose[0] - at.x).hypot(s.pose[1] - at.y);
+    let best = stations.iter().min_by(|a, c| dist(a).total_cmp(&dist(c)))?;
+    if here(best) {
+        return None;
+    }
+    let from = state.base;
+    let d = (best.pose[0] - from[0]).hypot(best.pose[1] - from[1]);
+    let yaw = crate::sim::kitchen::angle_diff(best.pose[2], from[2]).abs();
+    let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
+    let q0 = world.robot.arm_target();
+    let mut segments =
+        vec![joint_move(&q0, &spec.base.carry, p.joint_speed_fraction, "carry pose")];
+    let mut notes = vec![format!("at {loc}: to the work pose {} ({d:.2} m)", best.name)];
+    let back = leaf_clearance(world, spec, from, best.pose);
+    if back > 0.0 {
+        // Back, across, in: the carried hand and what it holds pass in front of an open
+        // door's leaf instead of through it.
+        let (c, sn) = (from[2].cos(), from[2].sin());
+        let off = |b: [f64; 3]| [b[0] - back * c, b[1] - back * sn, b[2]];
+        let (a, z) = (off(from), off(best.pose));
+        segments.extend([
+            base_move(spec, from, a),
+            base_move(spec, a, z),
+            base_move(spec, z, best.pose),
+        ]);
+        notes.push(format!("backed off {back:.2} m to pass an open door"));
+    } else {
+        segments.push(Segment::Base { from, to: best.pose, duration: t });
+    }
+    Some(Compiled { segments, notes })
+}
+
+/// How far the base must back off (along its heading) for a sideways move from `from` to
+/// `to` with the arm in its carry pose to pass in front of every open door's leaf: the leaf's
+/// points within the sweep of the hand (what it holds included, 0.15 m either side of the
+/// path) must stay 0.15 m ahead of the carried hand. 0 when no leaf is in the way.
+pub(super) fn leaf_clearance(
+    world: &SimWorld,
+    spec: &KitchenSpec,
+    from: [f64; 3],
+    to: [f64; 3],
+) -> f64 {
+    const MARGIN: f64 = 0.15;
+    let ahead = kinematics::tcp_pose(&spec.base.carry).translation.vector.x;
+    let h = Vector3::new(from[2].cos(), from[2].sin(), 0.0);
+    let side = Vector3::new(-h.y, h.x, 0.0);
+    let p0 = Vector3::new(from[0], from[1], 0.0);
+    let (s0, s1) = {
+        let s = Vector3::new(to[0], to[1], 0.0) - p0;
+        (0.0f64.min(s.dot(&side)), 0.0f64.max(s.dot(&side)))
+    };
+    let mut back: f64 = 0.0;
+    for f in &spec.fixtures {
+        let value = world.fixture_value(&f.name).unwrap_or(0.0);
+        if value <= f.detent.max(0.05) {
+            continue;
+        }
+        let Some(leaf) = crate::sim::kitchen::leaf(f, value) else { continue };
+        for k in 0..=20 {
+            let r = leaf.radius * k as f64 / 20.0;
+            for t in [0.0, leaf.face] {
+                let q = leaf.hinge + leaf.u * r + leaf.n * t - p0;
+                let (a, l) = (q.dot(&h), q.dot(&side));
+                if l > s0 - MARGIN && l < s1 + MARGIN && a > 0.0 {
+                    back = back.max(ahead + MARGIN - a);
+                }
+            }
+        }
+    }
+    back
+}
+
+/// A base move (min-jerk, at the base's speed).
+pub(super) fn base_move(spec: &KitchenSpec, from: [f64; 3], to: [f64; 3]) -> Segment {
+    let d = ((to[0] - from[0]).powi(2) + (to[1] - from[1]).powi(2)).sqrt();
+    let yaw = crate::sim::kitchen::angle_diff(to[2], from[2]).abs();
+    let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
+    Segment::Base { from, to, duration: t }
+}
+
+/// A pre-grasp-like pose for a reach check.
+pub(super) fn reach_target(
+    spec: &KitchenSpec,
+    world: &SimWorld,
+    name: &str,
+    station: &[f64; 3],
+) -> Option<Isometry3<f64>> {
+    let dir = Vector3::new(station[2].cos(), station[2].sin(), 0.0);
+    let rot: UnitQuaternion<f64> = looking(&dir);
+    if let Some(f) = spec.fixture(name) {
+        let g = handle_grasp(f, world.fixture_value(name).unwrap_or(0.0));
+        return Some(g);
+    }
+    let p = if let Some(it) = spec.item(name) {
+        let c = world.cube_pose(name)?.translation.vector;
+        Vector3::new(c.x, c.y, c.z - it.height / 2.0 + (it.height * 0.5).min(0.06))
+    } else if let Some(s) = spec.surface(name) {
+        let slot = s.slots.first()?;
+        Vector3::new(slot[0], slot[1], s.height + 0.06)
+    } else if let Some(v) = spec.volume(name) {
+        let slot = v.slots.first()?;
+        Vector3::new(slot[0], slot[1], v.center[2] - v.half_extents[2] + 0.05)
+    } else {
+        return None;
+    };
+    Some(Isometry3::from_parts(Translation3::from(p - dir * 0.05), rot))
+}
