@@ -890,7 +890,11 @@ pub fn perceive_kitchen(
 /// The region around a station in which the base is at the station's location: 0.3 m and
 /// 0.3 rad. A manipulation step's work-pose move corrects the base from anywhere in it (a start
 /// off the station, `--randomize`), and perception reports the location for all of it, so the
-/// two agree. The stations of different locations lie further apart than twice this.
+/// two agree. In every domain's binding the stations of different locations lie further apart
+/// than twice this in the plane or in yaw, so one base pose is at one location
+/// (`no_base_pose_is_at_two_locations_of_a_domain`). The bench's binding is the exception:
+/// its `drawer-front` is 0.27 m from `counter-front`, and there the location a step names
+/// decides where it works (`household::work_pose`).
 pub const AT_LOCATION: Tolerance = Tolerance { xy: 0.3, yaw: 0.3 };
 /// The base stands on a station: 5 cm and 0.1 rad (no work-pose move is needed).
 pub const ON_STATION: Tolerance = Tolerance { xy: 0.05, yaw: 0.1 };
@@ -980,6 +984,41 @@ mod tests {
         }
         let v = w.fixture_value("fridge-door").unwrap_or(1.0);
         assert!(v.abs() < 0.01, "door at {v} after the detent");
+    }
+
+    /// No base pose is at two locations of one domain: every pair of stations of different
+    /// locations in a bundled domain binding lies more than twice `AT_LOCATION` apart in the
+    /// plane or in yaw (`microwave-front` and `table-front`, 0.55 m apart, face opposite ways).
+    #[test]
+    fn no_base_pose_is_at_two_locations_of_a_domain() {
+        let bindings = Binding::bundled().unwrap_or_else(|e| panic!("{e}"));
+        let mut pairs = 0;
+        for b in bindings.iter().filter(|b| !b.stations.is_empty()) {
+            let scene = b.scene().unwrap_or_else(|e| panic!("{}: {e}", b.domain));
+            let k = scene.kitchen.as_ref().unwrap_or_else(|| panic!("{}: no kitchen", b.domain));
+            let poses: Vec<(&String, [f64; 3])> = b
+                .stations
+                .iter()
+                .flat_map(|(loc, sts)| {
+                    sts.iter().map(move |s| {
+                        let st = k.station(s).unwrap_or_else(|| panic!("{}: no {s}", b.domain));
+                        (loc, st.pose)
+                    })
+                })
+                .collect();
+            for (i, (l1, p1)) in poses.iter().enumerate() {
+                for (l2, p2) in &poses[i + 1..] {
+                    if l1 == l2 {
+                        continue;
+                    }
+                    pairs += 1;
+                    let apart = (p1[0] - p2[0]).hypot(p1[1] - p2[1]) >= 2.0 * AT_LOCATION.xy
+                        || angle_diff(p1[2], p2[2]).abs() >= 2.0 * AT_LOCATION.yaw;
+                    assert!(apart, "{}: {l1} {p1:?} and {l2} {p2:?}", b.domain);
+                }
+            }
+        }
+        assert!(pairs >= 10, "only {pairs} pairs of stations checked");
     }
 
     #[test]
