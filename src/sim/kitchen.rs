@@ -360,6 +360,8 @@ pub struct KitchenState {
     pub caps: BTreeMap<String, (RigidBodyHandle, ImpulseJointHandle)>,
     /// Loose caps (after opening): item → cap body.
     pub loose_caps: BTreeMap<String, RigidBodyHandle>,
+    /// The floor's collider (not drawn by the cameras: they see the scene's background there).
+    pub floor: Option<ColliderHandle>,
 }
 
 /// Base pose as an isometry of the arm's mount.
@@ -378,6 +380,17 @@ pub fn build(
     start_values: &BTreeMap<String, f64>,
 ) -> KitchenState {
     let mut state = KitchenState { base: spec.base.start, ..KitchenState::default() };
+    // The floor (z = 0, 20 m square): an item knocked off a surface comes to rest on it
+    // instead of falling without end. It is not furniture: the cameras and the map leave it out.
+    state.floor = Some(
+        physics.insert_collider(
+            ColliderBuilder::cuboid(10.0, 10.0, 0.05)
+                .translation(rv(Vector3::new(0.0, 0.0, -0.05)))
+                .friction(0.8)
+                .build(),
+            None,
+        ),
+    );
     for f in &spec.furniture {
         physics.insert_collider(
             ColliderBuilder::cuboid(
@@ -936,6 +949,21 @@ mod tests {
             .unwrap_or_else(|e| panic!("{e}"))
             .unwrap_or_else(|| panic!("no beer binding"));
         b.world(None).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// An item dropped in the open comes to rest on the floor (z = 0), where no camera sees
+    /// a floor body.
+    #[test]
+    fn a_dropped_item_comes_to_rest_on_the_floor() {
+        let mut w = beer_world();
+        w.teleport_cube("cup", [0.0, -0.2, 0.6]).unwrap_or_else(|e| panic!("{e}"));
+        for _ in 0..2000 {
+            w.step();
+        }
+        let z = w.cube_pose("cup").map(|p| p.translation.vector.z).unwrap_or(f64::NAN);
+        assert!(z > 0.0 && z < 0.15, "the cup at z = {z}");
+        let floor = w.kitchen.as_ref().and_then(|k| k.floor);
+        assert!(floor.is_some_and(|h| w.physics.colliders.get(h).is_some()));
     }
 
     #[test]

@@ -70,7 +70,11 @@ pub fn render_counted(
     let to_cam = pose.inverse();
     let light = Vector3::new(LIGHT[0], LIGHT[1], LIGHT[2]).normalize();
     let painter = Painter::new(world);
-    for (_, collider) in world.physics.colliders.iter() {
+    let floor = world.kitchen.as_ref().and_then(|k| k.floor);
+    for (handle, collider) in world.physics.colliders.iter() {
+        if Some(handle) == floor {
+            continue;
+        }
         r.current = painter.part(collider);
         // A collider's own pose is synced from its body only at the next step; compose it
         // from the body so a just-moved body renders where it is.
