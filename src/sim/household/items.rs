@@ -23,18 +23,38 @@ pub(super) fn pick(cx: &Cx<'_>) -> Result<Compiled, String> {
     Ok(out)
 }
 
-/// Puts the held item on a free place of the step's surface or volume.
+/// Puts the held item on a free place of the step's surface or volume: the first free place
+/// (in the surface's or volume's order) the arm reaches. A randomised grasp shifts the held
+/// item in the hand, and with it the hand pose a place asks for: the bowl taken out of the
+/// microwave missed the counter's first slot by 5 mm of the arm's reach.
 pub(super) fn place(cx: &Cx<'_>) -> Result<Compiled, String> {
     let Cx { kind, step, world, p, spec, b, .. } = *cx;
     let item_of = || cx.item();
     let mut out = Compiled::default();
     let (obj, item) = item_of().ok_or_else(|| format!("no argument of {step} is an item"))?;
     let (floor, slots) = place_slots(kind, step, spec, b)?;
-    let slot = free_slot(world, &item, &slots).ok_or("no free place to put it")?;
-    let placed = place_at(world, &item, floor, slot, p)?;
-    out.segments.extend(placed.segments);
-    out.notes.push(format!("{obj} put at ({:.2}, {:.2})", slot[0], slot[1]));
-    Ok(out)
+    let free: Vec<[f64; 2]> =
+        slots.iter().copied().filter(|s| free_slot(world, &item, &[*s]).is_some()).collect();
+    if free.is_empty() {
+        return Err("no free place to put it".into());
+    }
+    let mut errors = Vec::new();
+    for slot in &free {
+        match place_at(world, &item, floor, *slot, p) {
+            Ok(placed) => {
+                out.segments.extend(placed.segments);
+                out.notes.extend(placed.notes);
+                out.notes.extend(errors.iter().map(|e| format!("not reached: {e}")));
+                out.notes.push(format!("{obj} put at ({:.2}, {:.2})", slot[0], slot[1]));
+                return Ok(out);
+            }
+            Err(e) => errors.push(format!("({:.2}, {:.2}): {e}", slot[0], slot[1])),
+        }
+    }
+    Err(match errors.len() {
+        1 => errors.remove(0).split_once(": ").map(|(_, e)| e.to_string()).unwrap_or_default(),
+        n => format!("none of the {n} free places is reached: {}", errors.join("; ")),
+    })
 }
 
 /// Picks `item` (the step's object `obj`) from the base standing at `base`: the hand in front
