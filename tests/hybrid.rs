@@ -479,8 +479,8 @@ fn an_optimal_search_that_runs_out_hands_over_to_the_satisficing_planner() {
 
 /// The kitchen under a 200-node budget: A*+LM-cut needs 689 expansions, so the anytime
 /// satisficing planner takes over; its first plan costs 23 (25 before landmark counting joined
-/// the default), a weighted-A* restart finds one of 21 (the optimum is 19), and the outcome
-/// reports both. The review's feedback is rejected, so
+/// the default), the lazy restarts (LAMA's) find two cheaper ones, the last of 20 (the optimum
+/// is 19), and the outcome reports the first and the final cost. The review's feedback is rejected, so
 /// the fallback's plan is the final one.
 #[test]
 fn the_anytime_fallback_reports_its_first_and_final_cost() {
@@ -495,8 +495,8 @@ fn the_anytime_fallback_reports_its_first_and_final_cost() {
     assert_eq!(out.branch, Branch::ReviewedOk, "{:?}", out.feedback);
     assert_eq!(out.search, Some(hybrid::SearchKind::Satisficing));
     let a = out.anytime.expect("the anytime run improved");
-    assert_eq!((a.first_cost, a.final_cost, a.improvements), (23, 21, 1), "{a:?}");
-    assert_eq!(out.cost, Some(21));
+    assert_eq!((a.first_cost, a.final_cost, a.improvements), (23, 20, 2), "{a:?}");
+    assert_eq!(out.cost, Some(20));
     assert_valid(&kitchen, &out.plan);
 }
 

@@ -1117,6 +1117,53 @@ fn bounded_improvement_is_deterministic_and_never_dearer() {
     assert!(cheaper > 0, "some first plan was improved on");
 }
 
+/// Lazy weighted A* (the restarts' engine) with h_FF and landmark counting under cost-type
+/// plus-one, pruned by a bound: with the optimal cost as the bound it runs out of entries
+/// (reopening makes that a proof), one above it only a plan of the optimal cost remains, and
+/// without a bound every weight finds a valid plan.
+#[test]
+fn bounded_lazy_weighted_astar_finds_only_cheaper_plans() {
+    use cogent::search::lazy::LazyGbfs;
+    use cogent::search::Engine;
+    let drive = |engine: &mut LazyGbfs, name: &str| {
+        for _ in 0..2_000_000 {
+            if let Some(o) = engine.step() {
+                return o;
+            }
+        }
+        panic!("{name}: no end within 2M steps")
+    };
+    for (name, task, _) in named_tasks() {
+        let opt = optimal_cost(&task).expect("solvable");
+        let costed = CostType::PlusOne.adapt_task(&task).expect("adapted");
+        let hs = || {
+            vec![
+                heuristic::make_preferring(HeuristicKind::Ff, &costed),
+                heuristic::make_preferring(HeuristicKind::LmCount, &costed),
+            ]
+        };
+        for w in [5, 3, 2, 1] {
+            let mut free = LazyGbfs::new(&task, hs(), true, true).weighted(w);
+            match drive(&mut free, name) {
+                Outcome::Solved { plan, cost } => {
+                    let c = check_plan(&task, &plan, cost, name);
+                    assert!(c >= opt, "{name}: w={w} below the optimum");
+                }
+                other => panic!("{name}: w={w}: {other:?}"),
+            }
+            let mut at = LazyGbfs::new(&task, hs(), true, true).weighted(w).with_bound(opt);
+            assert_eq!(drive(&mut at, name), Outcome::ProvedUnsolvable, "{name}: w={w}");
+            let mut above = LazyGbfs::new(&task, hs(), true, true).weighted(w).with_bound(opt + 1);
+            match drive(&mut above, name) {
+                Outcome::Solved { plan, cost } => {
+                    assert_eq!(check_plan(&task, &plan, cost, name), opt, "{name}: w={w}")
+                }
+                other => panic!("{name}: w={w} with bound {}: {other:?}", opt + 1),
+            }
+        }
+    }
+}
+
 // ---------------------------------------------------------------------------------------
 // Cost types and landmark counting
 

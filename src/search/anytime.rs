@@ -1,24 +1,30 @@
-//! Anytime improvement, as LAMA does it: a first plan from the satisficing search, then
-//! restarting weighted A* with weights 5, 3, 2 and 1, each pruning every node whose g reaches
-//! the best cost so far, until the time limit. The weighted searches use h_FF with
-//! cost-type plus-one (each operator costs one more inside the heuristic), so zero-cost
-//! operators do not make plateaus. A restart that runs out of nodes under the bound proves
-//! the best plan optimal (pruning is by g alone and closed nodes are reopened), which ends
-//! the run early.
+//! Anytime improvement, as LAMA-2011 does it: a first plan from the satisficing search, then
+//! restarts that each prune every successor whose g reaches the best cost so far: lazy greedy
+//! best-first search, then lazy weighted A* with weights 5, 3, 2 and 1 (Fast Downward's
+//! `lazy_greedy` and `lazy_wastar`), over h_FF and the first search's second heuristic
+//! (landmark counting in the default) alternated, with the first search's preferred operators,
+//! the heuristics under cost-type plus-one (each operator costs one more inside them, so
+//! zero-cost operators do not make plateaus) and g under the real costs. A weighted restart
+//! that runs out of entries under the bound proves the best plan optimal (pruning is by g
+//! alone and states reached more cheaply are reopened), which ends the run early.
 
 use std::time::Instant;
 
 use crate::task::{OpId, Task};
 
-use super::best_first::{BestFirst, Ordering};
-use super::heuristic;
+use super::heuristic::{self, Heuristic};
+use super::lazy::LazyGbfs;
 use super::{
     drive, make_engine, mutex, CancelToken, CostType, Counters, Engine, HeuristicKind, LimitKind,
     Limits, Outcome, Progress, SearchConfig, SearchResult, H2_BUDGET,
 };
 
-/// The weights of the restarts after the first plan.
+/// The weights of the lazy weighted-A* restarts, after the lazy greedy one.
 pub const WEIGHTS: [u64; 4] = [5, 3, 2, 1];
+
+/// The restarts in order: `None` for lazy greedy search, `Some(W)` for lazy weighted A*.
+const RESTARTS: [Option<u64>; 5] =
+    [None, Some(WEIGHTS[0]), Some(WEIGHTS[1]), Some(WEIGHTS[2]), Some(WEIGHTS[3])];
 
 /// One better plan found during an anytime run.
 #[derive(Clone, Debug, PartialEq)]
@@ -26,7 +32,7 @@ pub struct Improvement {
     /// In the task's own operator ids.
     pub plan: Vec<OpId>,
     pub cost: u64,
-    /// Which search found it: `first` or `wastar(w=5)`, ...
+    /// Which search found it: `first`, `lazy-gbfs(plus-one)`, `lazy-wastar(plus-one, w=5)`, ...
     pub by: String,
     /// Seconds since the run started.
     pub seconds: f64,
@@ -44,7 +50,7 @@ pub struct AnytimeResult {
     pub proved_optimal: bool,
 }
 
-/// Runs the first search with `first`, then the weighted-A* restarts, within `limits`;
+/// Runs the first search with `first`, then the restarts, within `limits`;
 /// `on_improvement` sees each better plan as it is found.
 pub fn anytime(
     task: &Task,
@@ -124,17 +130,35 @@ pub fn anytime_bounded(
     });
     let costed = CostType::PlusOne.adapt_task(t);
     let costed = costed.as_ref().unwrap_or(t);
+    // h_FF and the first search's second heuristic, preferring as the first search did; built
+    // once for all restarts.
+    let pref = first.preferred_operators;
+    let all = pref && first.preferred_from_all;
+    let mut hs: Option<Vec<Box<dyn Heuristic>>> = None;
     let mut proved_optimal = best.1 == 0;
-    for w in WEIGHTS {
+    for w in RESTARTS {
         if proved_optimal || cancel.is_cancelled() {
             break;
         }
         if limits.time.is_some_and(|l| start.elapsed() >= l) || left == Some(0) {
             break;
         }
-        let h = heuristic::make(HeuristicKind::Ff, costed);
-        let order = if w == 1 { Ordering::Astar } else { Ordering::Weighted(w) };
-        let mut engine = BestFirst::new(t, h, order, false).with_bound(best.1);
+        let hs_now = hs.take().unwrap_or_else(|| {
+            let make = |k| {
+                if all {
+                    heuristic::make_preferring(k, costed)
+                } else {
+                    heuristic::make(k, costed)
+                }
+            };
+            let mut v = vec![make(HeuristicKind::Ff)];
+            v.extend(first.alternate.map(make));
+            v
+        });
+        let mut engine = LazyGbfs::new(t, hs_now, pref, all).with_bound(best.1);
+        if let Some(w) = w {
+            engine = engine.weighted(w);
+        }
         let r = match left {
             None => drive(&mut engine, limits, cancel, &mut |_| {}, start),
             Some(max) => {
@@ -147,20 +171,26 @@ pub fn anytime_bounded(
                 r
             }
         };
+        hs = Some(engine.into_heuristics());
         result.stats = r.stats.clone();
         match r.outcome {
             Outcome::Solved { plan, cost } if cost < best.1 => {
+                let by = match w {
+                    None => "lazy-gbfs(plus-one)".to_string(),
+                    Some(w) => format!("lazy-wastar(plus-one, w={w})"),
+                };
                 let found = Improvement {
                     plan: original(&plan),
                     cost,
-                    by: format!("wastar(ff plus-one, w={w})"),
+                    by,
                     seconds: start.elapsed().as_secs_f64(),
                 };
                 on_improvement(&found);
                 improvements.push(found);
                 best = (plan, cost);
             }
-            Outcome::ProvedUnsolvable => proved_optimal = true,
+            // Only a search that reopens proves that no cheaper plan exists.
+            Outcome::ProvedUnsolvable if w.is_some() => proved_optimal = true,
             _ => {}
         }
     }

@@ -5,7 +5,12 @@
 //! improvement of a best h. With a second heuristic (LAMA: h_FF and landmark counting), each
 //! heuristic has its own main and preferred lists keyed by its own value, all alternated;
 //! preferred operators come from the first heuristic, or from all of them
-//! (`SearchConfig::preferred_from_all`). States are never reopened.
+//! (`SearchConfig::preferred_from_all`). Greedy: states are never reopened.
+//!
+//! [`LazyGbfs::weighted`] makes it Fast Downward's lazy weighted A* (LAMA's restarts): an
+//! entry is keyed by g(parent) + cost(operator) + W·h(parent), and a state reached again more
+//! cheaply is reopened (re-evaluated along the new path and expanded again).
+//! [`LazyGbfs::with_bound`] prunes every successor whose g reaches the bound.
 
 use crate::task::{OpId, State, Task};
 
@@ -48,6 +53,12 @@ pub struct LazyGbfs<'a> {
     marks: PreferredMarks,
     /// Preferred operators from every heuristic, not only the first.
     from_all: bool,
+    /// `Some(W)`: lazy weighted A* (keys g + W·h, reopening); `None`: greedy (keys h).
+    weight: Option<u64>,
+    /// Successors reached with g ≥ bound are not generated.
+    bound: u64,
+    /// Per registered state: the heuristics proved it a dead end.
+    dead: Vec<bool>,
 }
 
 impl<'a> LazyGbfs<'a> {
@@ -78,7 +89,31 @@ impl<'a> LazyGbfs<'a> {
             ops: Vec::new(),
             marks: PreferredMarks::new(task.operators.len()),
             from_all,
+            weight: None,
+            bound: u64::MAX,
+            dead: Vec::new(),
         }
+    }
+
+    /// Lazy weighted A* with weight `w` (≥ 1): entries keyed by the successor's g plus `w`
+    /// times the parent's h, and states reached more cheaply reopened.
+    pub fn weighted(mut self, w: u64) -> Self {
+        self.weight = Some(w.max(1));
+        self
+    }
+
+    /// Prunes every successor reached with g ≥ `bound` (real costs): the search then finds
+    /// only plans cheaper than `bound`; with reopening ([`LazyGbfs::weighted`]) running out of
+    /// entries proves there is none.
+    pub fn with_bound(mut self, bound: u64) -> Self {
+        self.bound = bound;
+        self
+    }
+
+    /// The heuristics back (to reuse them in another search: path-dependent ones overwrite
+    /// what they kept per state id, since every state is evaluated after its parent).
+    pub fn into_heuristics(self) -> Vec<Box<dyn Heuristic>> {
+        self.hs
     }
 
     fn plan_to(&self, id: StateId) -> Vec<OpId> {
@@ -95,6 +130,7 @@ impl<'a> LazyGbfs<'a> {
         let state = State::from_words(words.to_vec());
         for i in 0..self.hs.len() {
             let Some(h) = self.hs[i].evaluate_reached(parent, id, &state) else {
+                self.dead[id as usize] = true;
                 return Visit::DeadEnd;
             };
             self.values[i] = h;
@@ -123,12 +159,21 @@ impl<'a> LazyGbfs<'a> {
         }
         let mut ops = std::mem::take(&mut self.ops);
         self.succ.applicable(words, &mut ops);
+        let g = self.nodes[id as usize].0;
         for &op in &ops {
+            let succ_g = g.saturating_add(self.task.operators[op as usize].cost);
+            if succ_g >= self.bound {
+                continue;
+            }
             self.seq += 1;
             self.counters.generated += 1;
             let preferred = self.marks.is_preferred(op);
             for (i, &h) in self.values.iter().enumerate() {
-                self.open.push(i, (h, self.seq, id, op), preferred);
+                let key = match self.weight {
+                    None => h,
+                    Some(w) => succ_g.saturating_add(w.saturating_mul(h)),
+                };
+                self.open.push(i, (key, self.seq, id, op), preferred);
             }
         }
         self.ops = ops;
@@ -147,6 +192,7 @@ impl Engine for LazyGbfs<'_> {
             let init = self.task.initial_state();
             let (id, _) = self.reg.insert(init.words());
             self.nodes.push((0, ROOT, 0));
+            self.dead.push(false);
             return match self.visit(None, id, init.words()) {
                 Visit::DeadEnd => Some(Outcome::ProvedUnsolvable),
                 Visit::Expanded => None,
@@ -162,10 +208,18 @@ impl Engine for LazyGbfs<'_> {
         let mut next = std::mem::take(&mut self.next);
         apply_into(self.task, op, &cur, &mut next);
         let (id, is_new) = self.reg.insert(&next);
-        let r = if is_new {
-            let g =
-                self.nodes[parent as usize].0.saturating_add(self.task.operators[op as usize].cost);
+        let g = self.nodes[parent as usize].0.saturating_add(self.task.operators[op as usize].cost);
+        let reopen = !is_new
+            && self.weight.is_some()
+            && !self.dead[id as usize]
+            && g < self.nodes[id as usize].0;
+        if is_new {
             self.nodes.push((g, parent, op));
+            self.dead.push(false);
+        } else if reopen {
+            self.nodes[id as usize] = (g, parent, op);
+        }
+        let r = if is_new || reopen {
             match self.visit(Some(parent), id, &next) {
                 Visit::Solved(o) => Some(o),
                 Visit::DeadEnd | Visit::Expanded => None,
