@@ -9,8 +9,9 @@
 //! greedy-necessarily before `L`; when every first achiever needs some fact of one predicate
 //! (the name's first word) but not the same one, the set of those facts (at most
 //! [`MAX_DISJUNCTION`]) is a disjunctive landmark ordered the same way. Reasonable orderings
-//! between goal facts (`g` before `g'` when every achiever of `g` deletes `g'`) are added
-//! when they make no cycle. A conditional effect counts as an achiever with the operator's
+//! are approximated as Fast Downward's `lm_reasonable_orders_hps` does (see
+//! [`LandmarkGraph::reasonable_orderings`]: `a` before `b` when `a` interferes with `b`, by
+//! h² mutexes or deletes) and added when they make no cycle. A conditional effect counts as an achiever with the operator's
 //! precondition plus its condition.
 
 use std::collections::HashMap;
@@ -18,6 +19,7 @@ use std::time::{Duration, Instant};
 
 use crate::task::{FactId, Task};
 
+use super::super::mutex::H2;
 use super::relaxation::RelaxedTask;
 
 /// Most facts in a disjunctive landmark.
@@ -282,7 +284,10 @@ impl LandmarkGraph {
                 b.g.order(i, lm, true);
             }
         }
-        b.g.goal_orderings(task, &rt, &achievers);
+        // h² for the interference test, within what is left of the budget (at most 1 s).
+        let left = budget.saturating_sub(start.elapsed());
+        let h2 = H2::compute(task, left.min(Duration::from_secs(1)));
+        b.g.reasonable_orderings(task, &rt, &achievers, h2.as_ref(), start + budget);
         b.g
     }
 
@@ -303,56 +308,142 @@ impl LandmarkGraph {
         }
     }
 
-    /// True when `to` can be reached from `from` along parent → child orderings.
-    fn ordered_before(&self, from: u32, to: u32) -> bool {
-        let mut children: Vec<Vec<u32>> = vec![Vec::new(); self.landmarks.len()];
+    /// Reasonable orderings (Hoffmann, Porteous and Sebastia 2004, approximated as Fast
+    /// Downward's `lm_reasonable_orders_hps` does): `a` before `b` when `a` *interferes* with
+    /// `b`, so that reaching `b` first would mean deleting it again to reach `a`. Candidates:
+    /// for a goal `b`, every other single-fact landmark; for another `b` false initially, the
+    /// other greedy-necessary parents of `b`'s greedy-necessary children and their ancestors.
+    /// `a` interferes with `b` when they are h²-mutex, when every achiever of `a` deletes `b`
+    /// or adds a fact mutex with `b`, or when a greedy-necessary parent of `a` is mutex with
+    /// `b` (without h², only the deletes count). Orderings that would close a cycle are left
+    /// out; the whole pass stops at `deadline`.
+    fn reasonable_orderings(
+        &mut self,
+        task: &Task,
+        rt: &RelaxedTask,
+        achievers: &[Vec<u32>],
+        h2: Option<&H2>,
+        deadline: Instant,
+    ) {
+        let n = self.landmarks.len();
+        let single: Vec<Option<FactId>> =
+            self.landmarks.iter().map(|l| (l.facts.len() == 1).then(|| l.facts[0])).collect();
+        let mutex = |p: FactId, q: FactId| {
+            h2.is_some_and(|h| h.reachable(p) && h.reachable(q) && !h.pair(p, q))
+        };
+        // Per single-fact landmark: the facts every achiever adds (itself excluded) and the
+        // facts every achiever deletes (and does not add).
+        let mut shared_add: Vec<Vec<FactId>> = vec![Vec::new(); n];
+        let mut shared_del: Vec<Vec<FactId>> = vec![Vec::new(); n];
+        for i in 0..n {
+            let Some(f) = single[i] else { continue };
+            let ach = &achievers[f as usize];
+            let Some((&o0, rest)) = ach.split_first() else { continue };
+            let op0 = &task.operators[rt.op_of[o0 as usize] as usize];
+            let mut add: Vec<FactId> = rt.eff(o0).iter().copied().filter(|&e| e != f).collect();
+            add.sort_unstable();
+            add.dedup();
+            let mut del: Vec<FactId> =
+                op0.del.iter().copied().filter(|d| op0.add.binary_search(d).is_err()).collect();
+            for &o in rest {
+                let op = &task.operators[rt.op_of[o as usize] as usize];
+                let eff = rt.eff(o);
+                add.retain(|e| eff.contains(e));
+                del.retain(|d| op.del.binary_search(d).is_ok() && op.add.binary_search(d).is_err());
+            }
+            shared_add[i] = add;
+            shared_del[i] = del;
+        }
+        let interferes = |a: usize, b: usize| -> bool {
+            let (Some(fa), Some(fb)) = (single[a], single[b]) else { return false };
+            mutex(fa, fb)
+                || shared_del[a].binary_search(&fb).is_ok()
+                || shared_add[a].iter().any(|&e| mutex(e, fb))
+                || self.gn_parents[a]
+                    .iter()
+                    .any(|&x| single[x as usize].is_some_and(|fx| mutex(fx, fb)))
+        };
+        let mut found: Vec<(u32, u32)> = Vec::new();
+        let mut interesting = vec![false; n];
+        let mut listed: Vec<u32> = Vec::new();
+        for b in 0..n {
+            if Instant::now() >= deadline {
+                return;
+            }
+            if single[b].is_none()
+                || (self.landmarks[b].initially_true && !self.landmarks[b].is_goal)
+            {
+                continue;
+            }
+            if self.landmarks[b].is_goal {
+                if self.landmarks[b].initially_true {
+                    continue;
+                }
+                for a in 0..n {
+                    if a != b && interferes(a, b) {
+                        found.push((a as u32, b as u32));
+                    }
+                }
+                continue;
+            }
+            for &c in &self.gn_children[b] {
+                for &x in &self.gn_parents[c as usize] {
+                    if x as usize == b || single[x as usize].is_none() {
+                        continue;
+                    }
+                    // x and its greedy-necessary ancestors.
+                    let mut stack = vec![x];
+                    while let Some(y) = stack.pop() {
+                        if !std::mem::replace(&mut interesting[y as usize], true) {
+                            listed.push(y);
+                            stack.extend(self.gn_parents[y as usize].iter().copied());
+                        }
+                    }
+                }
+            }
+            for &a in &listed {
+                interesting[a as usize] = false;
+                if a as usize != b && interferes(a as usize, b) {
+                    found.push((a, b as u32));
+                }
+            }
+            listed.clear();
+        }
+        // Children along every ordering so far, kept up to date, for the cycle test.
+        let mut children: Vec<Vec<u32>> = vec![Vec::new(); n];
         for (c, ps) in self.gn_parents.iter().zip(&self.reasonable_parents).enumerate() {
             for &p in ps.0.iter().chain(ps.1) {
                 children[p as usize].push(c as u32);
             }
         }
-        let mut seen = vec![false; self.landmarks.len()];
-        let mut stack = vec![from];
-        while let Some(x) = stack.pop() {
-            if x == to {
-                return true;
+        let mut seen = vec![0u32; n];
+        let mut stamp = 0u32;
+        for (a, b) in found {
+            if Instant::now() >= deadline {
+                return;
             }
-            if !std::mem::replace(&mut seen[x as usize], true) {
-                stack.extend(children[x as usize].iter().copied());
-            }
-        }
-        false
-    }
-
-    /// Reasonable orderings between goal facts: `g` before `g'` when every achiever of `g`
-    /// deletes `g'` (reaching `g'` first would be undone), unless that closes a cycle.
-    fn goal_orderings(&mut self, task: &Task, rt: &RelaxedTask, achievers: &[Vec<u32>]) {
-        let goals: Vec<(u32, FactId)> = (0..self.landmarks.len() as u32)
-            .filter(|&i| self.landmarks[i as usize].is_goal)
-            .map(|i| (i, self.landmarks[i as usize].facts[0]))
-            .collect();
-        if goals.len() > 200 {
-            return;
-        }
-        let deletes = |o: u32, f: FactId| {
-            let op = &task.operators[rt.op_of[o as usize] as usize];
-            op.del.binary_search(&f).is_ok() && op.add.binary_search(&f).is_err()
-        };
-        let mut found = Vec::new();
-        for &(gi, g) in &goals {
-            let ach = &achievers[g as usize];
-            if ach.is_empty() {
+            if self.gn_parents[b as usize].contains(&a)
+                || self.reasonable_parents[b as usize].contains(&a)
+            {
                 continue;
             }
-            for &(hi, h) in &goals {
-                if gi != hi && ach.iter().all(|&o| deletes(o, h)) {
-                    found.push((gi, hi));
+            // A cycle when a is reachable from b.
+            stamp += 1;
+            let mut stack = vec![b];
+            let mut cycle = false;
+            while let Some(x) = stack.pop() {
+                if x == a {
+                    cycle = true;
+                    break;
+                }
+                if seen[x as usize] != stamp {
+                    seen[x as usize] = stamp;
+                    stack.extend(children[x as usize].iter().copied());
                 }
             }
-        }
-        for (a, b) in found {
-            if !self.ordered_before(b, a) {
+            if !cycle {
                 self.order(a, b, false);
+                children[a as usize].push(b);
             }
         }
     }
@@ -443,5 +534,30 @@ mod tests {
         assert_eq!(g.reasonable_parents[1], vec![0], "g0 is reasonably ordered before g1");
         assert!(g.reasonable_parents[0].is_empty() && g.gn_children[0].is_empty());
         assert!(g.landmarks[2].initially_true && g.gn_children[2].len() == 2);
+    }
+
+    #[test]
+    fn reasonable_orderings_follow_h2_mutexes() {
+        // g2 needs x, and x never holds with g1 (making g1 uses x up, getting x deletes g1):
+        // g2 must come before g1, not the other way round.
+        let facts = ["(g1)", "(g2)", "(x)", "(s)"];
+        let task = Task {
+            facts: facts.iter().map(|s| s.to_string()).collect(),
+            operators: vec![
+                op("(make-g1)", &[2], &[0], &[2]),
+                op("(get-x)", &[3], &[2], &[0]),
+                op("(make-g2)", &[2], &[1], &[]),
+            ],
+            init: vec![3],
+            goal: vec![0, 1],
+            general_cost: false,
+            ..Task::default()
+        };
+        let g = LandmarkGraph::new(&task, Duration::from_secs(5));
+        let facts: Vec<&[FactId]> = g.landmarks.iter().map(|l| l.facts.as_slice()).collect();
+        assert_eq!(&facts[..3], [&[0][..], &[1], &[2]], "the goals, then x");
+        assert_eq!(g.reasonable_parents[0], vec![1], "g2 is reasonably ordered before g1");
+        assert!(g.reasonable_parents[1].is_empty(), "and g1 not before g2");
+        assert!(g.gn_parents[1].contains(&2), "x is greedy-necessary for g2");
     }
 }

@@ -293,8 +293,10 @@ mod tests {
         assert!(plain.preferred_operators().is_empty(), "only the preferring variant prefers");
         let mut h = LmCount::preferring(&task);
         h.evaluate_reached(None, 0, &s0);
-        // Pick and go each reach a landmark whose predecessors are accepted; wait reaches none.
-        assert_eq!(h.preferred_operators(), &[0, 1]);
+        // Pick reaches holding; go reaches at-b, but at-b is reasonably after holding (pick
+        // needs at-start, which never holds with at-b); wait reaches nothing.
+        assert!(h.graph().reasonable_parents[2].contains(&1), "{:?}", h.graph());
+        assert_eq!(h.preferred_operators(), &[0]);
         let s1 = task.apply(0, &s0);
         h.evaluate_reached(Some(0), 1, &s1);
         assert_eq!(h.preferred_operators(), &[1], "holding is accepted: go is left");
