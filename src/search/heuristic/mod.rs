@@ -21,8 +21,9 @@ pub trait Heuristic {
     fn evaluate(&mut self, state: &State) -> Option<u64>;
     /// The value of `state` (the search's state `id`) reached from the state `parent` (`None`
     /// for the initial state). Path-dependent heuristics (landmark counting) keep what they
-    /// need per id; the others ignore the path. A search calls it at most once per `id`, after
-    /// the parent's own call.
+    /// need per id; the others ignore the path. A search calls it once per `id`, after the
+    /// parent's own call, and again when it reaches the state more cheaply and reopens it
+    /// (lazy weighted A*: what was kept for `id` is then replaced).
     fn evaluate_reached(&mut self, parent: Option<u32>, id: u32, state: &State) -> Option<u64> {
         let _ = (parent, id);
         self.evaluate(state)
