@@ -693,7 +693,6 @@ fn fixture(fixtures: &serde_json::Value, name: &str) -> f64 {
 /// open after taking the bowl out, the reviewed 12-step plan closes it. The bowl is held while
 /// the door is opened: it is set down beside the microwave and picked up again.
 #[test]
-#[ignore = "both plans exit 0 and the reviewed one ends with the door closed (the re-plan keeps what the plan puts back), but after the unreviewed plan's re-plan the door is swept shut on the drive from the microwave (docs/arch-sim.md)"]
 fn microwave_pair_leaves_the_door_open_then_closed() {
     let (open_above, closed_below) = (
         binding_threshold("microwave", "door-open"),
@@ -732,7 +731,7 @@ fn glass_of_water_pair_leaves_the_tap_running_then_shut() {
 /// fridge, the cupboard and the microwave open and the tap running; the reviewed 23-step plan
 /// closes all four.
 #[test]
-#[ignore = "optimal.plan and all-closed.plan fail at the fridge's open-container: the way out past the door's edge is out of reach (docs/arch-sim.md)"]
+#[ignore = "optimal.plan: the microwave door pushed shut stops at 0.2 rad (the push's arm lags, step 13); all-closed.plan: after the second take-out from the microwave misses the bowl, the re-plan's close of the microwave fails (docs/arch-sim.md)"]
 fn kitchen_pair_leaves_four_fixtures_open_then_closed() {
     let (open_above, closed_below) =
         (binding_threshold("kitchen", "open"), binding_threshold("kitchen", "closed"));

@@ -494,8 +494,16 @@ pub fn handle_grasp(spec: &FixtureSpec, value: f64) -> Isometry3<f64> {
     };
     let p = origin + shift + move_rot * vec3(spec.handle);
     let approach = move_rot * vec3(spec.approach);
-    let rot = super::kinematics::looking(&(-approach))
-        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), spec.grasp_roll_deg.to_radians());
+    let roll =
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), spec.grasp_roll_deg.to_radians());
+    // A hand approaching along the joint's axis (a knob) turns with the joint; looking along
+    // the same approach at every value, it did not, and the knob was never turned.
+    let along = vec3(spec.approach).normalize().cross(&axis).norm() < 1e-6;
+    let rot = if spec.joint == JointKind::Revolute && along {
+        move_rot * super::kinematics::looking(&(-vec3(spec.approach))) * roll
+    } else {
+        super::kinematics::looking(&(-approach)) * roll
+    };
     Isometry3::from_parts(Translation3::from(p), rot)
 }
 
@@ -578,10 +586,11 @@ pub fn step(
     spec: &KitchenSpec,
     state: &mut KitchenState,
     items: &BTreeMap<String, CubeBody>,
-    tcp: &Vector3<f64>,
+    tcp_pose: &Isometry3<f64>,
     time: f64,
     dt: f64,
 ) {
+    let tcp = &tcp_pose.translation.vector;
     // Detents and springs: a position motor toward 0 inside the detent (or everywhere for a
     // spring), friction only outside.
     let held = state.grasped.clone();
@@ -590,8 +599,14 @@ pub fn step(
         let v = fixture_value(physics, f, fb);
         if held.as_deref() == Some(f.name.as_str()) {
             // The grasp: a stiff spring between the fingers and the handle, acting through
-            // the fixture's own joint (the value whose handle point is nearest the hand).
-            let target = value_nearest(f, tcp).clamp(f.range[0], f.range[1]);
+            // the fixture's own joint (the value whose handle point is nearest the hand; for
+            // a handle on the joint's axis, a knob, the value the hand is turned to).
+            let target = if on_axis(f) {
+                value_turned(f, &tcp_pose.rotation)
+            } else {
+                value_nearest(f, tcp)
+            };
+            let target = target.clamp(f.range[0], f.range[1]);
             if let Some(j) = physics.impulse_joints.get_mut(fb.joint, true) {
                 let ax = match f.joint {
                     JointKind::Revolute => JointAxis::AngX,
@@ -739,6 +754,25 @@ pub fn value_nearest(spec: &FixtureSpec, p: &Vector3<f64>) -> f64 {
             s.atan2(c)
         }
     }
+}
+
+/// Whether a revolute fixture's handle lies on its axis (a knob): where the handle is does
+/// not tell the joint's value, how the hand holding it is turned does.
+pub fn on_axis(spec: &FixtureSpec) -> bool {
+    let (h, a) = (vec3(spec.handle), vec3(spec.axis).normalize());
+    spec.joint == JointKind::Revolute && (h - a * h.dot(&a)).norm() < 0.02
+}
+
+/// The joint value of a knob held by a hand turned to `rot`: the hand's turn about the joint's
+/// axis from the grasp at 0 ([`handle_grasp`]), within (-π, π].
+pub fn value_turned(spec: &FixtureSpec, rot: &UnitQuaternion<f64>) -> f64 {
+    let axis = vec3(spec.axis).normalize();
+    let flat = |v: Vector3<f64>| v - axis * v.dot(&axis);
+    let (x0, x) = (flat(handle_grasp(spec, 0.0).rotation * Vector3::x()), flat(rot * Vector3::x()));
+    if x0.norm() < 1e-6 || x.norm() < 1e-6 {
+        return 0.0;
+    }
+    axis.dot(&x0.cross(&x)).atan2(x0.dot(&x))
 }
 
 /// Whether a point lies inside a volume.
@@ -934,6 +968,25 @@ mod tests {
         b.world(None).unwrap_or_else(|e| panic!("{e}"))
     }
 
+    /// A knob's handle is on its axis, so where the hand is tells nothing: the value the
+    /// grasp pulls the knob to is how far the hand holding it is turned.
+    #[test]
+    fn a_grasped_knob_turns_with_the_hand() {
+        let w = beer_world();
+        let spec = w.scene.kitchen.as_ref().unwrap_or_else(|| panic!("kitchen"));
+        let knob = spec.fixture("oven-knob").unwrap_or_else(|| panic!("knob"));
+        assert!(on_axis(knob));
+        let door = spec.fixture("fridge-door").unwrap_or_else(|| panic!("door"));
+        assert!(!on_axis(door));
+        for v in [0.0, 0.4, 1.57, -0.3] {
+            let rot = handle_grasp(knob, v).rotation;
+            assert!((value_turned(knob, &rot) - v).abs() < 1e-9, "{v}");
+            // The nearest handle point is the same for every turn.
+            let at = handle_grasp(knob, v).translation.vector;
+            assert!(value_nearest(knob, &at).abs() < 1e-9);
+        }
+    }
+
     #[test]
     fn a_grasped_door_follows_the_hand_and_the_detent_shuts_it() {
         let mut w = beer_world();
@@ -953,7 +1006,15 @@ mod tests {
         let items = BTreeMap::new();
         for _ in 0..1000 {
             if let Some(k) = &mut w.kitchen {
-                step(&mut w.physics, &spec, k, &items, &hand, 0.0, 0.001);
+                step(
+                    &mut w.physics,
+                    &spec,
+                    k,
+                    &items,
+                    &Isometry3::from_parts(hand.into(), UnitQuaternion::identity()),
+                    0.0,
+                    0.001,
+                );
             }
             w.physics.step();
         }
@@ -965,7 +1026,15 @@ mod tests {
         let hand = handle_grasp(&f, 0.04).translation.vector;
         for _ in 0..800 {
             if let Some(k) = &mut w.kitchen {
-                step(&mut w.physics, &spec, k, &items, &hand, 0.0, 0.001);
+                step(
+                    &mut w.physics,
+                    &spec,
+                    k,
+                    &items,
+                    &Isometry3::from_parts(hand.into(), UnitQuaternion::identity()),
+                    0.0,
+                    0.001,
+                );
             }
             w.physics.step();
         }
@@ -974,7 +1043,15 @@ mod tests {
         }
         for _ in 0..1500 {
             if let Some(k) = &mut w.kitchen {
-                step(&mut w.physics, &spec, k, &items, &hand, 0.0, 0.001);
+                step(
+                    &mut w.physics,
+                    &spec,
+                    k,
+                    &items,
+                    &Isometry3::from_parts(hand.into(), UnitQuaternion::identity()),
+                    0.0,
+                    0.001,
+                );
             }
             w.physics.step();
         }

@@ -236,10 +236,8 @@ impl SimWorld {
             }
         }
         if let (Some(k), Some(spec)) = (&mut self.kitchen, &self.scene.kitchen) {
-            let tcp = (to_iso(&self.robot.hand_pose(&self.physics))
-                * Translation3::new(0.0, 0.0, super::kinematics::TCP_OFFSET))
-            .translation
-            .vector;
+            let tcp = to_iso(&self.robot.hand_pose(&self.physics))
+                * Translation3::new(0.0, 0.0, super::kinematics::TCP_OFFSET);
             super::kitchen::step(&mut self.physics, spec, k, &self.cubes, &tcp, self.time, DT);
         }
         self.robot.gate_limits(&mut self.physics);

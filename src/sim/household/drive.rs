@@ -20,7 +20,16 @@ pub(super) fn drive(cx: &Cx<'_>) -> Result<Compiled, String> {
     let yaw = crate::sim::kitchen::angle_diff(st.pose[2], from[2]).abs();
     let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
     out.segments.push(joint_move(&q0, &carry, p.joint_speed_fraction, "carry pose"));
-    out.segments.push(Segment::Base { from, to: st.pose, duration: t });
+    // Along a row of stations (the same heading), back, across and in where the carried hand
+    // would pass through a door (the drive from counter-front to oven-front pulled the oven's
+    // closed door open by its handle).
+    let back = if yaw < 0.1 { leaf_clearance(world, spec, from, st.pose) } else { 0.0 };
+    if back > 0.0 {
+        out.segments.extend(backed_off(spec, from, st.pose, back));
+        out.notes.push(format!("backed off {back:.2} m to pass a door"));
+    } else {
+        out.segments.push(Segment::Base { from, to: st.pose, duration: t });
+    }
     // The arm's reach from the station, checked now (before driving).
     let at = crate::sim::kitchen::base_iso(st.pose, spec.base.mount_height);
     for r in &st.reach {
@@ -64,7 +73,14 @@ pub(super) fn work_point(
         SkillKind::Open | SkillKind::Close | SkillKind::Press => {
             let name = fixture_of(kind, entry, step, b).ok()?;
             let f = spec.fixture(&name)?;
-            Some(handle_grasp(f, world.fixture_value(&name).unwrap_or(0.0)).translation.vector)
+            let now = world.fixture_value(&name).unwrap_or(0.0);
+            // A hinged door pushed shut is swept to where it closes ([`push_shut`] steps
+            // aside from that station and back onto it): the fridge's handle opened wide is
+            // nearer counter-front, from where no push reaches the door's far face.
+            let pushed = kind == SkillKind::Close
+                && now > f.detent
+                && crate::sim::kitchen::leaf(f, now).is_some();
+            Some(handle_grasp(f, if pushed { 0.0 } else { now }).translation.vector)
         }
         SkillKind::PickItem | SkillKind::MountTool => {
             world.cube_pose(&item()?).map(|p| p.translation.vector)
@@ -129,15 +145,8 @@ pub fn work_pose(
     if back > 0.0 {
         // Back, across, in: the carried hand and what it holds pass in front of an open
         // door's leaf instead of through it.
-        let (c, sn) = (from[2].cos(), from[2].sin());
-        let off = |b: [f64; 3]| [b[0] - back * c, b[1] - back * sn, b[2]];
-        let (a, z) = (off(from), off(best.pose));
-        segments.extend([
-            base_move(spec, from, a),
-            base_move(spec, a, z),
-            base_move(spec, z, best.pose),
-        ]);
-        notes.push(format!("backed off {back:.2} m to pass an open door"));
+        segments.extend(backed_off(spec, from, best.pose, back));
+        notes.push(format!("backed off {back:.2} m to pass a door"));
     } else {
         segments.push(Segment::Base { from, to: best.pose, duration: t });
     }
@@ -145,9 +154,10 @@ pub fn work_pose(
 }
 
 /// How far the base must back off (along its heading) for a sideways move from `from` to
-/// `to` with the arm in its carry pose to pass in front of every open door's leaf: the leaf's
+/// `to` with the arm in its carry pose to pass in front of every door's leaf: an open leaf's
 /// points within the sweep of the hand (what it holds included, 0.15 m either side of the
-/// path) must stay 0.15 m ahead of the carried hand. 0 when no leaf is in the way.
+/// path) must stay 0.15 m ahead of the carried hand, a closed door's outer face and handle
+/// [`CLOSED_CLEAR`] ahead of it. 0 when no leaf is in the way.
 pub(super) fn leaf_clearance(
     world: &SimWorld,
     spec: &KitchenSpec,
@@ -155,7 +165,8 @@ pub(super) fn leaf_clearance(
     to: [f64; 3],
 ) -> f64 {
     const MARGIN: f64 = 0.15;
-    let ahead = kinematics::tcp_pose(&spec.base.carry).translation.vector.x;
+    let carried = kinematics::tcp_pose(&spec.base.carry).translation.vector;
+    let (ahead, hand_z) = (carried.x, spec.base.mount_height + carried.z);
     let h = Vector3::new(from[2].cos(), from[2].sin(), 0.0);
     let side = Vector3::new(-h.y, h.x, 0.0);
     let p0 = Vector3::new(from[0], from[1], 0.0);
@@ -166,23 +177,70 @@ pub(super) fn leaf_clearance(
     let mut back: f64 = 0.0;
     for f in &spec.fixtures {
         let value = world.fixture_value(&f.name).unwrap_or(0.0);
-        if value <= f.detent.max(0.05) {
-            continue;
-        }
-        let Some(leaf) = crate::sim::kitchen::leaf(f, value) else { continue };
-        for k in 0..=20 {
-            let r = leaf.radius * k as f64 / 20.0;
-            for t in [0.0, leaf.face] {
-                let q = leaf.hinge + leaf.u * r + leaf.n * t - p0;
+        let closed = value <= f.detent.max(0.05);
+        let bar = f.handle_half.iter().copied().fold(f64::INFINITY, f64::min);
+        let Some(leaf) = crate::sim::kitchen::leaf(f, value) else {
+            // A closed door hinged along its foot (the oven's): its handle bar, where it is
+            // within 0.15 m of the carried hand's height.
+            let g = handle_grasp(f, value);
+            let outer = g.translation.vector - g.rotation * Vector3::z() * bar;
+            if closed && crate::sim::kitchen::bar_handle(f) && (outer.z - hand_z).abs() < MARGIN {
+                let q = outer - p0;
                 let (a, l) = (q.dot(&h), q.dot(&side));
                 if l > s0 - MARGIN && l < s1 + MARGIN && a > 0.0 {
-                    back = back.max(ahead + MARGIN - a);
+                    back = back.max(ahead + CLOSED_CLEAR - a);
                 }
+            }
+            continue;
+        };
+        let mut points: Vec<Vector3<f64>> = Vec::new();
+        let margin = if !closed {
+            for k in 0..=20 {
+                let r = leaf.radius * k as f64 / 20.0;
+                points.extend([0.0, leaf.face].map(|t| leaf.point(r, t, 0.0)));
+            }
+            MARGIN
+        } else {
+            // A closed door: its outer face and its handle bar. The hand carried at
+            // counter-front stands past the closed fridge's front (0.46 m ahead of the base,
+            // the door's face 0.26 m), so the move along the counter to fridge-front took the
+            // door's edge from behind and swung it open (1.33 rad).
+            for k in 0..=20 {
+                points.push(leaf.point(leaf.radius * k as f64 / 20.0, leaf.face, 0.0));
+            }
+            let (s, t, _) = leaf.coords(&handle_grasp(f, value).translation.vector);
+            points.push(leaf.point(s, t + bar, 0.0));
+            CLOSED_CLEAR
+        };
+        for point in points {
+            let q = point - p0;
+            let (a, l) = (q.dot(&h), q.dot(&side));
+            if l > s0 - MARGIN && l < s1 + MARGIN && a > 0.0 {
+                back = back.max(ahead + margin - a);
             }
         }
     }
     back
 }
+
+/// The base's moves from `from` to `to` backed off by `back` along `from`'s heading: back,
+/// across, in.
+pub(super) fn backed_off(
+    spec: &KitchenSpec,
+    from: [f64; 3],
+    to: [f64; 3],
+    back: f64,
+) -> [Segment; 3] {
+    let (c, sn) = (from[2].cos(), from[2].sin());
+    let off = |b: [f64; 3]| [b[0] - back * c, b[1] - back * sn, b[2]];
+    let (a, z) = (off(from), off(to));
+    [base_move(spec, from, a), base_move(spec, a, z), base_move(spec, z, to)]
+}
+
+/// How far ahead of the carried hand (m) a closed door's face and handle stay on a sideways
+/// move of the base ([`leaf_clearance`]): the carried hand's centre passes 3.7 cm in front of
+/// the closed microwave's handle on the way from counter-front to microwave-front, as it did.
+pub(super) const CLOSED_CLEAR: f64 = 0.03;
 
 /// A base move (min-jerk, at the base's speed).
 pub(super) fn base_move(spec: &KitchenSpec, from: [f64; 3], to: [f64; 3]) -> Segment {

@@ -17,7 +17,9 @@ pub(super) fn pick(cx: &Cx<'_>) -> Result<Compiled, String> {
         return Err("the fingers already hold something".into());
     }
     let c = world.cube_pose(&item).ok_or("item has no body")?.translation.vector;
-    let picked = stepping_in(world, &c, |b| pick_from(world, kind, &obj, &item, b, p))?;
+    let picked = stepping_in(world, &c, |b| {
+        tilting(world, &c, |tilt| pick_from(world, kind, &obj, &item, b, p, tilt))
+    })?;
     out.segments.extend(picked.segments);
     out.notes.extend(picked.notes);
     Ok(out)
@@ -38,8 +40,9 @@ pub(super) fn place(cx: &Cx<'_>) -> Result<Compiled, String> {
 }
 
 /// Picks `item` (the step's object `obj`) from the base standing at `base`: the hand in front
-/// of it, in (through the opening of a volume, [`into_volume`]), the fingers closed, lifted,
-/// back out, into the carry pose; or, for the tool mount, clipped on and back.
+/// of it (pitched down by `tilt`, [`tilted`]), in (through the opening of a volume,
+/// [`into_volume`]), the fingers closed, lifted, back out, into the carry pose; or, for the
+/// tool mount, clipped on and back.
 pub(super) fn pick_from(
     world: &SimWorld,
     kind: SkillKind,
@@ -47,6 +50,7 @@ pub(super) fn pick_from(
     item: &str,
     base: [f64; 3],
     p: &SkillParams,
+    tilt: f64,
 ) -> Result<Compiled, String> {
     let spec = world.scene.kitchen.as_ref().ok_or("this skill needs a kitchen scene")?;
     let base_at = crate::sim::kitchen::base_iso(base, spec.base.mount_height);
@@ -64,7 +68,7 @@ pub(super) fn pick_from(
     let grip_z =
         (bottom + (it.height * 0.5).min(0.06)).max(bottom + GRIP_CLEARANCE.min(it.height - 0.012));
     let at = Vector3::new(c.x, c.y, grip_z);
-    let rot = looking(&dir);
+    let rot = tilted(&dir, tilt);
     let grasp = Isometry3::from_parts(Translation3::from(at), rot);
     // The pre-grasp 5 cm further out than the standoff, so the joint move there keeps
     // the fingers clear of a shelf's or cupboard's front edge.
@@ -123,11 +127,14 @@ pub(super) fn place_at(
     let spec = world.scene.kitchen.as_ref().ok_or("this skill needs a kitchen scene")?;
     let it = spec.item(item).ok_or("unknown item")?;
     let centre = Vector3::new(slot[0], slot[1], floor + it.height / 2.0);
-    stepping_in(world, &centre, |b| place_from(world, b, item, floor, slot, p))
+    stepping_in(world, &centre, |b| {
+        tilting(world, &centre, |tilt| place_from(world, b, item, floor, slot, p, tilt))
+    })
 }
 
 /// Puts the held `item` down at `slot` (x, y) on a floor at height `floor` from the base
-/// standing at `base`: in from the base's side, down, open, back out, into the carry pose.
+/// standing at `base`: in from the base's side (the hand pitched down by `tilt`, [`tilted`]),
+/// down, open, back out, into the carry pose.
 pub(super) fn place_from(
     world: &SimWorld,
     base: [f64; 3],
@@ -135,6 +142,7 @@ pub(super) fn place_from(
     floor: f64,
     slot: [f64; 2],
     p: &SkillParams,
+    tilt: f64,
 ) -> Result<Compiled, String> {
     let spec = world.scene.kitchen.as_ref().ok_or("this skill needs a kitchen scene")?;
     let it = spec.item(item).ok_or("unknown item")?;
@@ -144,7 +152,7 @@ pub(super) fn place_from(
     let carry = spec.base.carry;
     let mut out = Compiled::default();
     let dir = facing(world);
-    let rot = looking(&dir);
+    let rot = tilted(&dir, tilt);
     // Where the held item sits off the TCP once the hand is turned to `rot`: the attach is
     // rigid in the hand's frame (held in the carry pose, hand down, the bowl is 2.3 cm below
     // the TCP; put down with the hand level, 2.3 cm ahead of it).
@@ -154,7 +162,9 @@ pub(super) fn place_from(
         .filter(|_| world.attached.is_some())
         .map(|cp| rot * (tcp.rotation.inverse() * (cp.translation.vector - tcp.translation.vector)))
         .unwrap_or_else(Vector3::zeros);
-    let centre = Vector3::new(slot[0], slot[1], floor + it.height / 2.0 + 0.005);
+    // Tilted with the hand, the item's lower edge comes down by its tilt.
+    let tipped = it.height / 2.0 * (tilt.cos() - 1.0) + it.radius * tilt.sin();
+    let centre = Vector3::new(slot[0], slot[1], floor + it.height / 2.0 + 0.005 + tipped);
     let at = centre - offset;
     let above = at + Vector3::z() * 0.03;
     let pre = Isometry3::from_parts(Translation3::from(above - dir * 0.15), rot);
@@ -221,6 +231,34 @@ pub(super) fn into_volume(
         vec![joint_move(q0, &q_stage, p.joint_speed_fraction, "in front of the opening"), inward],
         q_in,
     ))
+}
+
+/// How far the hand pitches down (rad, tried in order) to put an item into a volume or take it
+/// out: a level hand 0.27 m above the arm's mount and 0.5-0.8 m out needs joint 6 past its
+/// range (the oven's slot, its floor 0.2 m above the mount: IK 7 mm / 0.09 rad short from
+/// oven-front and from every step in); pitched down, the wrist bends less.
+pub(super) const TILTS: [f64; 3] = [0.0, 0.15, 0.3];
+
+/// The hand looking along `dir` (horizontal, [`looking`]), pitched down by `tilt` about the
+/// horizontal axis across it.
+pub(super) fn tilted(dir: &Vector3<f64>, tilt: f64) -> UnitQuaternion<f64> {
+    let across = Unit::new_normalize(Vector3::new(-dir.y, dir.x, 0.0));
+    UnitQuaternion::from_axis_angle(&across, tilt) * looking(dir)
+}
+
+/// A pick or a place at `at`, compiled by `build` for a tilt of the hand: level, and where
+/// that does not compile and `at` is inside a volume, pitched down by each of [`TILTS`]; the
+/// level hand's error when none compiles.
+pub(super) fn tilting(
+    world: &SimWorld,
+    at: &Vector3<f64>,
+    build: impl Fn(f64) -> Result<Compiled, String>,
+) -> Result<Compiled, String> {
+    let level = build(0.0);
+    if level.is_ok() || !in_a_volume(world, at) {
+        return level;
+    }
+    TILTS[1..].iter().find_map(|&tilt| build(tilt).ok()).map(Ok).unwrap_or(level)
 }
 
 /// Whether `at` is inside one of the scene's volumes (an appliance, the cupboard).
