@@ -39,7 +39,8 @@ pub struct PlanArgs {
     /// (default lmcount, whose preferred operators count too), or none.
     #[arg(long, value_name = "HEURISTIC|none")]
     pub alternate: Option<String>,
-    /// The greedy searches' improvement phase after the first plan: weighted-A* restarts
+    /// The greedy searches' improvement phase after the first plan: LAMA's restarts (lazy
+    /// greedy, then lazy weighted A* with weights 5, 3, 2, 1, pruned by the best cost so far)
     /// with at most K times the first search's heuristic evaluations (default 4; 0: none).
     #[arg(long, value_name = "K")]
     pub improve: Option<u32>,
@@ -56,9 +57,10 @@ pub struct PlanArgs {
     /// Also write the plan to FILE in IPC form.
     #[arg(long, value_name = "FILE")]
     pub plan_file: Option<PathBuf>,
-    /// Keep improving after the first plan (restarting weighted A* with weights 5, 3, 2, 1,
-    /// pruned by the best cost so far) until the time limit or a proof of optimality; each
-    /// better plan's cost is printed as it is found, then the best plan.
+    /// Keep improving after the first plan (LAMA's restarts: lazy greedy, then lazy weighted A*
+    /// with weights 5, 3, 2, 1, pruned by the best cost so far) until the time limit or a
+    /// proof of optimality; each better plan's cost is printed as it is found, then the best
+    /// plan.
     #[arg(long)]
     pub anytime: bool,
     /// Print one JSON object instead of the plan.
