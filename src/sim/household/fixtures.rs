@@ -519,12 +519,49 @@ pub(super) fn side_step(station: [f64; 3], hinge: &Vector3<f64>) -> [f64; 3] {
     ]
 }
 
+/// Where the base steps to make room beside a door: `back` m back from `station` and
+/// `sideways` m toward the door's hinge, and as far again as the hinge is beside the station
+/// when `past` (the base then stands on the wide-open door's outer side).
+pub(super) fn side_step_by(
+    station: [f64; 3],
+    hinge: &Vector3<f64>,
+    back: f64,
+    sideways: f64,
+    past: bool,
+) -> [f64; 3] {
+    let (c, sn) = (station[2].cos(), station[2].sin());
+    let right = Vector3::new(sn, -c, 0.0);
+    let to_hinge = Vector3::new(hinge.x - station[0], hinge.y - station[1], 0.0);
+    let lateral = to_hinge.dot(&right);
+    let side = if lateral >= 0.0 { 1.0 } else { -1.0 };
+    let by = sideways + if past { lateral.abs() } else { 0.0 };
+    [
+        station[0] - back * c + by * side * right.x,
+        station[1] - back * sn + by * side * right.y,
+        station[2],
+    ]
+}
+
+/// Where a door is pushed shut from, tried in order: the base's step from the station at the
+/// push's start (back, toward the hinge, m; and whether past the hinge, see [`side_step_by`]),
+/// and where along the leaf the hand pushes (share of the free edge's radius).
+pub(super) const PUSH_FROM: [(f64, f64, bool, f64); 7] = [
+    (0.25, 0.2, false, 0.6),
+    (0.25, 0.35, false, 0.6),
+    (0.25, 0.2, false, 0.75),
+    (0.3, 0.15, true, 0.6),
+    (0.3, 0.05, true, 0.6),
+    (0.3, 0.15, true, 0.75),
+    (0.4, 0.25, true, 0.6),
+];
+
 /// Closes a hinged door by pushing its outer face with the side of the hand, whatever the
 /// fingers hold: the base steps aside, the hand goes round the free edge to the door's far
 /// face and sweeps the arc back to just inside the seal's detent (which pulls the door shut)
 /// while the base steps back onto its station; then it backs off and folds. The door moves
 /// only by the hand's contact. Where one arm branch does not cover the sweep, it is done in
-/// strokes, the hand set back on the face in between.
+/// strokes, the hand set back on the face in between; where no stroke plan is reachable from
+/// the first step aside, the others of [`PUSH_FROM`] are tried.
 pub(super) fn push_shut(
     fixture: &str,
     f: &crate::sim::kitchen::FixtureSpec,
@@ -538,13 +575,10 @@ pub(super) fn push_shut(
     let q0 = world.robot.arm_target();
     let carry = spec.base.carry;
     let station = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
-    let aside = side_step(station, &leaf.hinge);
-    out.segments.push(joint_move(&q0, &carry, p.joint_speed_fraction, "carry pose"));
-    out.segments.push(base_move(spec, station, aside));
     let iso = |b: [f64; 3]| crate::sim::kitchen::base_iso(b, spec.base.mount_height);
     let end = (f.detent * 0.4).max(0.0);
     // The base's progress from the side step back onto the station follows the door's.
-    let base_for = |v: f64| {
+    let base_for = |aside: [f64; 3], v: f64| {
         let s = ((now - v) / (now - end).max(1e-9)).clamp(0.0, 1.0);
         [
             aside[0] + (station[0] - aside[0]) * s,
@@ -552,15 +586,14 @@ pub(super) fn push_shut(
             aside[2] + crate::sim::kitchen::angle_diff(station[2], aside[2]) * s,
         ]
     };
-    // Where the hand pushes: 60 % of the way to the free edge (clear of the handle bar), the
-    // side of the hand (half its 0.2 m width) on the face, at the handle's height; the side
-    // stays parallel to the face. The hand is symmetric under a half turn about its approach
-    // axis, so either roll will do.
+    // Where the hand pushes: a share of the way to the free edge (clear of the handle bar),
+    // the side of the hand (half its 0.2 m width) on the face, at the handle's height; the
+    // side stays parallel to the face. The hand is symmetric under a half turn about its
+    // approach axis, so either roll will do.
     let (_, _, w) = leaf.coords(&handle_grasp(f, now).translation.vector);
-    let r = leaf.radius * 0.6;
     let contact = leaf.face + 0.1 - 0.004;
     let axis = Unit::new_normalize(leaf.axis);
-    let pose_at = |v: f64, t: f64, roll: f64| {
+    let pose_at = |r: f64, v: f64, t: f64, roll: f64| {
         let turn = UnitQuaternion::from_axis_angle(&axis, v - now);
         let (u, n) = (turn * leaf.u, turn * leaf.n);
         let at = leaf.hinge + u * r + n * t + leaf.axis * w;
@@ -570,15 +603,20 @@ pub(super) fn push_shut(
     // One stroke from `v0` to `v1`, whole-body, with IK against the moving base at every
     // sample: the arm's branch is chosen for the stroke's middle and followed from there both
     // ways, for the first roll and seed that cover it.
-    let stroke = |v0: f64, v1: f64| -> Result<(Vec<kinematics::JointVector>, f64), String> {
+    let stroke = |aside: [f64; 3],
+                  r: f64,
+                  v0: f64,
+                  v1: f64|
+     -> Result<(Vec<kinematics::JointVector>, f64), String> {
         let t = (1.875 * (v0 - v1).abs() / 0.6).max(0.5);
         let n = (t / SAMPLE_DT).ceil() as usize;
         let v_k = |k: usize| v0 + (v1 - v0) * min_jerk(k as f64 / n as f64);
         let k_mid = n / 2;
         let mut last = String::new();
         for roll in [0.0, std::f64::consts::PI] {
-            let target =
-                |k: usize| iso(base_for(v_k(k))).inverse() * pose_at(v_k(k), contact, roll);
+            let target = |k: usize| {
+                iso(base_for(aside, v_k(k))).inverse() * pose_at(r, v_k(k), contact, roll)
+            };
             for j1 in [0.0, -0.8, 0.8] {
                 let mut seed = carry;
                 seed[0] += j1;
@@ -588,11 +626,8 @@ pub(super) fn push_shut(
                     (0..k_mid).rev().map(|k| (k, k + 1)).chain((k_mid + 1..=n).map(|k| (k, k - 1)));
                 let mut ok = true;
                 for (k, from) in order {
-                    match follow_ik(
-                        &target(k),
-                        &samples[from],
-                        &format!("push {fixture} at {:.2}", v_k(k)),
-                    ) {
+                    let what = format!("push {fixture} at {:.2}", v_k(k));
+                    match follow_ik(&target(k), &samples[from], &what) {
                         Ok(q) => samples[k] = q,
                         Err(e) => {
                             last = e;
@@ -608,42 +643,60 @@ pub(super) fn push_shut(
         }
         Err(last)
     };
-    let mut parts = None;
+    let mut found = None;
     let mut errors = Vec::new();
-    for count in 1..=4 {
-        let cuts: Vec<f64> =
-            (0..=count).map(|i| now + (end - now) * i as f64 / count as f64).collect();
-        match cuts
-            .windows(2)
-            .map(|c| stroke(c[0], c[1]).map(|s| (c[0], c[1], s)))
-            .collect::<Result<Vec<_>, _>>()
-        {
-            Ok(v) => {
-                parts = Some(v);
-                break;
+    'from: for (back, sideways, past, share) in PUSH_FROM {
+        let aside = side_step_by(station, &leaf.hinge, back, sideways, past);
+        let r = leaf.radius * share;
+        for count in 1..=4 {
+            let cuts: Vec<f64> =
+                (0..=count).map(|i| now + (end - now) * i as f64 / count as f64).collect();
+            match cuts
+                .windows(2)
+                .map(|c| stroke(aside, r, c[0], c[1]).map(|s| (c[0], c[1], s)))
+                .collect::<Result<Vec<_>, _>>()
+            {
+                Ok(v) => {
+                    found = Some((aside, r, v));
+                    break 'from;
+                }
+                Err(e) => {
+                    if !e.is_empty() {
+                        errors.push(e);
+                    }
+                }
             }
-            Err(e) => errors.push(e),
         }
     }
-    let parts =
-        parts.ok_or_else(|| format!("{fixture}: no reachable push ({})", errors.join("; ")))?;
+    let (aside, r, parts) =
+        found.ok_or_else(|| format!("{fixture}: no reachable push ({})", errors.join("; ")))?;
+    out.segments.push(joint_move(&q0, &carry, p.joint_speed_fraction, "carry pose"));
+    out.segments.push(base_move(spec, station, aside));
     let mut q = carry;
     let mut roll_end = 0.0;
     for (i, (v0, v1, (samples, roll))) in parts.iter().enumerate() {
         let n = samples.len() - 1;
-        let bases: Vec<[f64; 3]> =
-            (0..=n).map(|k| base_for(v0 + (v1 - v0) * min_jerk(k as f64 / n as f64))).collect();
+        let bases: Vec<[f64; 3]> = (0..=n)
+            .map(|k| base_for(aside, v0 + (v1 - v0) * min_jerk(k as f64 / n as f64)))
+            .collect();
         let b0 = iso(bases[0]);
-        let set_back = pose_at(*v0, contact + 0.05, *roll);
-        let q_back = ik(&(b0.inverse() * set_back), &samples[0], "to the door's far face")?;
+        let set_back = pose_at(r, *v0, contact + 0.05, *roll);
+        // 5 cm off the face: where the exact IK misses (the fridge's by 0.1 mm), the near-miss
+        // of a path's sample continued from the stroke's first.
+        let q_back = ik(&(b0.inverse() * set_back), &samples[0], "to the door's far face")
+            .or_else(|e| {
+                follow_ik_near(&(b0.inverse() * set_back), &samples[0], "").map_err(|_| e)
+            })?;
         if i == 0 {
             let carry_at = b0 * kinematics::tcp_pose(&carry);
             let mut q_prev = carry;
             for p_w in
                 edge_waypoints(leaf, &carry_at.translation.vector, &set_back.translation.vector)
             {
-                let target = Isometry3::from_parts(Translation3::from(p_w), set_back.rotation);
-                let q_w = ik(&(b0.inverse() * target), &q_back, "round the door's edge")?;
+                let target = b0.inverse()
+                    * Isometry3::from_parts(Translation3::from(p_w), set_back.rotation);
+                let q_w = ik(&target, &q_back, "round the door's edge")
+                    .or_else(|e| follow_ik_near(&target, &q_back, "").map_err(|_| e))?;
                 out.segments.push(joint_move(
                     &q_prev,
                     &q_w,
@@ -661,7 +714,7 @@ pub(super) fn push_shut(
         } else {
             // Off the face (straight out along its normal), into the next stroke's branch,
             // back onto the face.
-            let off = b0.inverse() * pose_at(*v0, contact + 0.08, roll_end);
+            let off = b0.inverse() * pose_at(r, *v0, contact + 0.08, roll_end);
             let (away, q_off) = line(&q, &off, 0.05, "off the door")?;
             out.segments.push(away);
             out.segments.push(joint_move(
@@ -686,7 +739,7 @@ pub(super) fn push_shut(
     let mut off_err = String::new();
     let mut q_off = None;
     for by in [0.1, 0.06, 0.03] {
-        let off = iso(station).inverse() * pose_at(end, contact + by, roll_end);
+        let off = iso(station).inverse() * pose_at(r, end, contact + by, roll_end);
         match line(&q, &off, 0.1, "off the door") {
             Ok((seg, q_o)) => {
                 out.segments.push(seg);
@@ -699,8 +752,11 @@ pub(super) fn push_shut(
     let q_off = q_off.ok_or(off_err)?;
     out.segments.push(joint_move(&q_off, &carry, p.joint_speed_fraction, "carry pose"));
     out.notes.push(format!(
-        "{fixture}: {now:.2} → {end:.2} rad pushed by the side of the hand in {} stroke(s), then the seal",
-        parts.len()
+        "{fixture}: {now:.2} → {end:.2} rad pushed by the side of the hand in {} stroke(s) from \
+         ({:.2}, {:.2}), then the seal",
+        parts.len(),
+        aside[0],
+        aside[1]
     ));
     Ok(out)
 }
