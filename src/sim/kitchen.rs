@@ -360,6 +360,8 @@ pub struct KitchenState {
     pub caps: BTreeMap<String, (RigidBodyHandle, ImpulseJointHandle)>,
     /// Loose caps (after opening): item → cap body.
     pub loose_caps: BTreeMap<String, RigidBodyHandle>,
+    /// The floor's collider (not drawn by the cameras: they see the scene's background there).
+    pub floor: Option<ColliderHandle>,
 }
 
 /// Base pose as an isometry of the arm's mount.
@@ -378,6 +380,17 @@ pub fn build(
     start_values: &BTreeMap<String, f64>,
 ) -> KitchenState {
     let mut state = KitchenState { base: spec.base.start, ..KitchenState::default() };
+    // The floor (z = 0, 20 m square): an item knocked off a surface comes to rest on it
+    // instead of falling without end. It is not furniture: the cameras and the map leave it out.
+    state.floor = Some(
+        physics.insert_collider(
+            ColliderBuilder::cuboid(10.0, 10.0, 0.05)
+                .translation(rv(Vector3::new(0.0, 0.0, -0.05)))
+                .friction(0.8)
+                .build(),
+            None,
+        ),
+    );
     for f in &spec.furniture {
         physics.insert_collider(
             ColliderBuilder::cuboid(
@@ -890,7 +903,11 @@ pub fn perceive_kitchen(
 /// The region around a station in which the base is at the station's location: 0.3 m and
 /// 0.3 rad. A manipulation step's work-pose move corrects the base from anywhere in it (a start
 /// off the station, `--randomize`), and perception reports the location for all of it, so the
-/// two agree. The stations of different locations lie further apart than twice this.
+/// two agree. In every domain's binding the stations of different locations lie further apart
+/// than twice this in the plane or in yaw, so one base pose is at one location
+/// (`no_base_pose_is_at_two_locations_of_a_domain`). The bench's binding is the exception:
+/// its `drawer-front` is 0.27 m from `counter-front`, and there the location a step names
+/// decides where it works (`household::work_pose`).
 pub const AT_LOCATION: Tolerance = Tolerance { xy: 0.3, yaw: 0.3 };
 /// The base stands on a station: 5 cm and 0.1 rad (no work-pose move is needed).
 pub const ON_STATION: Tolerance = Tolerance { xy: 0.05, yaw: 0.1 };
@@ -932,6 +949,21 @@ mod tests {
             .unwrap_or_else(|e| panic!("{e}"))
             .unwrap_or_else(|| panic!("no beer binding"));
         b.world(None).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// An item dropped in the open comes to rest on the floor (z = 0), where no camera sees
+    /// a floor body.
+    #[test]
+    fn a_dropped_item_comes_to_rest_on_the_floor() {
+        let mut w = beer_world();
+        w.teleport_cube("cup", [0.0, -0.2, 0.6]).unwrap_or_else(|e| panic!("{e}"));
+        for _ in 0..2000 {
+            w.step();
+        }
+        let z = w.cube_pose("cup").map(|p| p.translation.vector.z).unwrap_or(f64::NAN);
+        assert!(z > 0.0 && z < 0.15, "the cup at z = {z}");
+        let floor = w.kitchen.as_ref().and_then(|k| k.floor);
+        assert!(floor.is_some_and(|h| w.physics.colliders.get(h).is_some()));
     }
 
     #[test]
@@ -980,6 +1012,41 @@ mod tests {
         }
         let v = w.fixture_value("fridge-door").unwrap_or(1.0);
         assert!(v.abs() < 0.01, "door at {v} after the detent");
+    }
+
+    /// No base pose is at two locations of one domain: every pair of stations of different
+    /// locations in a bundled domain binding lies more than twice `AT_LOCATION` apart in the
+    /// plane or in yaw (`microwave-front` and `table-front`, 0.55 m apart, face opposite ways).
+    #[test]
+    fn no_base_pose_is_at_two_locations_of_a_domain() {
+        let bindings = Binding::bundled().unwrap_or_else(|e| panic!("{e}"));
+        let mut pairs = 0;
+        for b in bindings.iter().filter(|b| !b.stations.is_empty()) {
+            let scene = b.scene().unwrap_or_else(|e| panic!("{}: {e}", b.domain));
+            let k = scene.kitchen.as_ref().unwrap_or_else(|| panic!("{}: no kitchen", b.domain));
+            let poses: Vec<(&String, [f64; 3])> = b
+                .stations
+                .iter()
+                .flat_map(|(loc, sts)| {
+                    sts.iter().map(move |s| {
+                        let st = k.station(s).unwrap_or_else(|| panic!("{}: no {s}", b.domain));
+                        (loc, st.pose)
+                    })
+                })
+                .collect();
+            for (i, (l1, p1)) in poses.iter().enumerate() {
+                for (l2, p2) in &poses[i + 1..] {
+                    if l1 == l2 {
+                        continue;
+                    }
+                    pairs += 1;
+                    let apart = (p1[0] - p2[0]).hypot(p1[1] - p2[1]) >= 2.0 * AT_LOCATION.xy
+                        || angle_diff(p1[2], p2[2]).abs() >= 2.0 * AT_LOCATION.yaw;
+                    assert!(apart, "{}: {l1} {p1:?} and {l2} {p2:?}", b.domain);
+                }
+            }
+        }
+        assert!(pairs >= 10, "only {pairs} pairs of stations checked");
     }
 
     #[test]
