@@ -691,9 +691,9 @@ fn fixture(fixtures: &serde_json::Value, name: &str) -> f64 {
 
 /// The microwave pair, judged by the door's angle: the optimal 11-step plan leaves the door
 /// open after taking the bowl out, the reviewed 12-step plan closes it. The bowl is held while
-/// the door is opened: it is set down beside the microwave and picked up again.
+/// the door is opened: it is set down beside the microwave and picked up again. The drive
+/// back to the counter passes in front of the open door's leaf (it swept the door shut).
 #[test]
-#[ignore = "both plans exit 0 and the reviewed one ends with the door closed (the re-plan keeps what the plan puts back), but after the unreviewed plan's re-plan the door is swept shut on the drive from the microwave (docs/arch-sim.md)"]
 fn microwave_pair_leaves_the_door_open_then_closed() {
     let (open_above, closed_below) = (
         binding_threshold("microwave", "door-open"),
@@ -702,6 +702,8 @@ fn microwave_pair_leaves_the_door_open_then_closed() {
     let (report, perceived) = sim_run("microwave", "problem.pddl", "optimal.plan");
     let angle = fixture(&report["fixtures"], "microwave-door");
     assert!(angle > open_above, "11 steps: the door is at {angle} rad");
+    // The bowl is taken out of the microwave at the first try: no re-plan.
+    assert_eq!(report["replans"], serde_json::json!([]), "11 steps");
     assert!(perceived.iter().any(|f| f == "(door-open microwave1)"), "{perceived:?}");
     assert!(perceived.iter().any(|f| f == "(food-hot soup-bowl)"), "{perceived:?}");
     let (report, perceived) = sim_run("microwave", "problem.pddl", "door-closed.plan");

@@ -20,7 +20,15 @@ pub(super) fn drive(cx: &Cx<'_>) -> Result<Compiled, String> {
     let yaw = crate::sim::kitchen::angle_diff(st.pose[2], from[2]).abs();
     let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
     out.segments.push(joint_move(&q0, &carry, p.joint_speed_fraction, "carry pose"));
-    out.segments.push(Segment::Base { from, to: st.pose, duration: t });
+    let back = leaf_clearance(world, spec, from, st.pose);
+    if back > 0.0 {
+        // Back, across, in (as onto a work pose): the base, the carried hand and what it
+        // holds pass in front of an open door's leaf instead of sweeping it shut.
+        out.segments.extend(around_leaves(spec, from, st.pose, back));
+        out.notes.push(format!("backed off {back:.2} m to pass an open door"));
+    } else {
+        out.segments.push(Segment::Base { from, to: st.pose, duration: t });
+    }
     // The arm's reach from the station, checked now (before driving).
     let at = crate::sim::kitchen::base_iso(st.pose, spec.base.mount_height);
     for r in &st.reach {
@@ -182,6 +190,19 @@ pub(super) fn leaf_clearance(
         }
     }
     back
+}
+
+/// The base's way from `from` to `to` backed off by `back` (m): straight back along the
+/// heading at `from`, across to `back` behind `to` along the heading at `to`, straight in.
+pub(super) fn around_leaves(
+    spec: &KitchenSpec,
+    from: [f64; 3],
+    to: [f64; 3],
+    back: f64,
+) -> [Segment; 3] {
+    let off = |b: [f64; 3]| [b[0] - back * b[2].cos(), b[1] - back * b[2].sin(), b[2]];
+    let (a, z) = (off(from), off(to));
+    [base_move(spec, from, a), base_move(spec, a, z), base_move(spec, z, to)]
 }
 
 /// A base move (min-jerk, at the base's speed).

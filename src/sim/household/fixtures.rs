@@ -13,10 +13,18 @@ pub(super) const FINGERTIP: f64 = 0.0105;
 /// fingertips (±12 mm) stay on the microwave's 30 mm button.
 pub(super) const PRESS_RAISE: f64 = 0.008;
 
+/// The station within 0.3 m of the base `from` (the nearest), where the base stands off its
+/// pose by more than 5 mm or 0.01 rad; None where it stands on it or near no station.
+pub(super) fn onto_station(spec: &KitchenSpec, from: [f64; 3]) -> Option<[f64; 3]> {
+    let d = |s: &[f64; 3]| (s[0] - from[0]).hypot(s[1] - from[1]);
+    let st = spec.stations.iter().map(|s| s.pose).min_by(|a, b| d(a).total_cmp(&d(b)))?;
+    let yaw = crate::sim::kitchen::angle_diff(st[2], from[2]).abs();
+    (d(&st) < 0.3 && (d(&st) > 0.005 || yaw > 0.01)).then_some(st)
+}
+
 /// Opens, closes or presses the step's fixture.
 pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
     let Cx { kind, entry, step, world, p, spec, b, q0, carry, .. } = *cx;
-    let local = |pose: &Isometry3<f64>| cx.base.inverse() * pose;
     let mut out = Compiled::default();
     let fixture = fixture_of(kind, entry, step, b)?;
     let f = spec.fixture(&fixture).ok_or_else(|| format!("no fixture {fixture}"))?;
@@ -42,6 +50,20 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
         grasp.rotation,
     );
     if kind == SkillKind::Press {
+        // From the station's own pose: the approach clears the door's handle bar beside the
+        // panel by a few centimetres, and from a base standing 2-4 cm nearer the microwave
+        // (within the work pose's tolerance) the hand caught the bar on its way and pulled
+        // the door 0.1 rad open: the press went in, but started nothing.
+        let from = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
+        let onto = onto_station(spec, from);
+        let at = onto.map(|s| crate::sim::kitchen::base_iso(s, spec.base.mount_height));
+        let at = at.unwrap_or(cx.base);
+        let local = |pose: &Isometry3<f64>| at.inverse() * pose;
+        if let Some(s) = onto {
+            out.segments.push(base_move(spec, from, s));
+            out.notes.push("onto the station's pose to press".into());
+        }
+        let to = out.segments.len() + 1;
         let mid = crate::sim::kitchen::follow_pose(f, now, (now + goal) / 2.0, turn);
         let seed = ik(&local(&mid), &q0, "middle of the path").unwrap_or(q0);
         let q_pre = ik(&local(&pre), &seed, "handle approach")?;
@@ -69,7 +91,7 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
         let mut q_in = q_pre;
         if let Ok(q_far) = ik(&local(&far), &q_pre, "in front of the button") {
             if let Ok((inward, q_l)) = line(&q_far, &local(&pre), 0.1, "to the button") {
-                out.segments[1] = joint_move(&q0, &q_far, p.joint_speed_fraction, "to the button");
+                out.segments[to] = joint_move(&q0, &q_far, p.joint_speed_fraction, "to the button");
                 out.segments.push(inward);
                 q_in = q_l;
             }
@@ -206,7 +228,24 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
             break;
         }
     }
-    let ((retreat, q_back), back) = off?;
+    let ((retreat, q_back), back) = match off {
+        Ok(found) => found,
+        Err(_) if !moves && f.joint == JointKind::Prismatic => {
+            // A drawer pulled out toward the base leaves the hand too near it for the arm
+            // to back off along the approach: the base steps back instead (the arm as it
+            // is, the open fingers slide off the handle), the arm folds, the base returns.
+            let (c, sn) = (station[2].cos(), station[2].sin());
+            let behind = [station[0] - STANDOFF * c, station[1] - STANDOFF * sn, station[2]];
+            out.segments.push(base_move(spec, station, behind));
+            out.segments.push(joint_move(&q, &carry, p.joint_speed_fraction, "carry pose"));
+            out.segments.push(base_move(spec, behind, station));
+            out.notes.push(format!(
+                "{fixture}: {now:.2} → {goal:.2} m; the base stepped back off the handle"
+            ));
+            return Ok(out);
+        }
+        Err(e) => return Err(e),
+    };
     out.segments.push(retreat);
     // Then straight back toward the base, clear of the fixture's travel (as far as
     // the arm reaches of 25 cm).

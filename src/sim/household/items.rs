@@ -7,6 +7,9 @@ use super::*;
 /// The lowest grasp height above an item's base (m), where the item is tall enough.
 pub(super) const GRIP_CLEARANCE: f64 = 0.035;
 
+/// The lowest grasp height above an item's base (m) when the item stands inside a volume.
+pub(super) const VOLUME_GRIP_CLEARANCE: f64 = 0.05;
+
 /// Picks the step's item (or clips the opener onto the tool mount).
 pub(super) fn pick(cx: &Cx<'_>) -> Result<Compiled, String> {
     let Cx { kind, step, world, p, .. } = *cx;
@@ -63,6 +66,15 @@ pub(super) fn pick_from(
     let bottom = c.z - it.height / 2.0;
     let grip_z =
         (bottom + (it.height * 0.5).min(0.06)).max(bottom + GRIP_CLEARANCE.min(it.height - 0.012));
+    // Inside a volume the hand's body passes over the front edge of the volume's floor, on
+    // which the item stands: 1.5 cm higher again, below the item's top by 2 cm (at 3.5 cm
+    // above the floor the soup bowl's grasp left the hand 5 mm over the microwave's floor,
+    // and the hand caught on its front edge).
+    let grip_z = if in_a_volume(world, &c) {
+        grip_z.max((bottom + VOLUME_GRIP_CLEARANCE).min(bottom + it.height - 0.02))
+    } else {
+        grip_z
+    };
     let at = Vector3::new(c.x, c.y, grip_z);
     let rot = looking(&dir);
     let grasp = Isometry3::from_parts(Translation3::from(at), rot);
@@ -104,8 +116,21 @@ pub(super) fn pick_from(
         Translation3::from(at + Vector3::z() * lift_by - dir * (STANDOFF + 0.1)),
         rot,
     );
+    // Where the arm does not reach back that far with the hand level (an item near the
+    // front edge, close to the base), 12 or 6 cm: the item is lifted clear of the surface.
+    let nearer = |by: f64| {
+        Isometry3::from_parts(Translation3::from(at + Vector3::z() * lift_by - dir * by), rot)
+    };
     let (retreat, q_b) = line(&q_up, &local(&back), 0.1, "back out")
-        .or_else(|_| line(&q_up, &local(&short), 0.1, "back out"))?;
+        .or_else(|_| line(&q_up, &local(&short), 0.1, "back out"))
+        .or_else(|e| {
+            if in_a_volume(world, &c) {
+                return Err(e);
+            }
+            line(&q_up, &local(&nearer(0.12)), 0.1, "back out")
+                .or_else(|_| line(&q_up, &local(&nearer(0.06)), 0.1, "back out"))
+                .map_err(|_| e)
+        })?;
     out.segments.push(retreat);
     out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
     Ok(out)
