@@ -223,16 +223,15 @@ pub(super) fn leaf_clearance(
     back
 }
 
-/// The base's moves from `from` to `to` backed off by `back` along `from`'s heading: back,
-/// across, in.
+/// The base's way from `from` to `to` backed off by `back` (m): straight back along the
+/// heading at `from`, across to `back` behind `to` along the heading at `to`, straight in.
 pub(super) fn backed_off(
     spec: &KitchenSpec,
     from: [f64; 3],
     to: [f64; 3],
     back: f64,
 ) -> [Segment; 3] {
-    let (c, sn) = (from[2].cos(), from[2].sin());
-    let off = |b: [f64; 3]| [b[0] - back * c, b[1] - back * sn, b[2]];
+    let off = |b: [f64; 3]| [b[0] - back * b[2].cos(), b[1] - back * b[2].sin(), b[2]];
     let (a, z) = (off(from), off(to));
     [base_move(spec, from, a), base_move(spec, a, z), base_move(spec, z, to)]
 }
