@@ -34,3 +34,13 @@ fn the_same_seed_gives_the_same_run_and_figures_count_runs() {
     let e = run_one("Juggle", Some(1)).err().unwrap_or_default();
     assert!(e.contains("Juggle"), "{e}");
 }
+
+/// CloseDoor on the oven (every seed that is 2 modulo 4): its bottom-hinged door, fallen open
+/// to its stop, is lifted shut by the fingertips from below, judged by the perceived angle.
+#[test]
+fn the_oven_door_fallen_open_is_lifted_shut() {
+    for seed in [1002, 1006] {
+        let r = run_one("CloseDoor", Some(seed)).unwrap_or_else(|e| panic!("{seed}: {e}"));
+        assert!(r.success, "CloseDoor seed {seed}: {}", r.why);
+    }
+}

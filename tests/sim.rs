@@ -734,7 +734,6 @@ fn glass_of_water_pair_leaves_the_tap_running_then_shut() {
 /// fridge, the cupboard and the microwave open and the tap running; the reviewed 23-step plan
 /// closes all four.
 #[test]
-#[ignore = "optimal.plan: the microwave door pushed shut stops at 0.2 rad (the push's arm lags, step 13); all-closed.plan: after the second take-out from the microwave misses the bowl, the re-plan's close of the microwave fails (docs/arch-sim.md)"]
 fn kitchen_pair_leaves_four_fixtures_open_then_closed() {
     let (open_above, closed_below) =
         (binding_threshold("kitchen", "open"), binding_threshold("kitchen", "closed"));

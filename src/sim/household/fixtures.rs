@@ -34,9 +34,18 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
         SkillKind::Close => 0.0,
         _ => f.open_value,
     };
+    let mut lift_failed = None;
     if kind == SkillKind::Close && now > f.detent {
         if let Some(leaf) = crate::sim::kitchen::leaf(f, now) {
             return push_shut(&fixture, f, &leaf, now, world, spec, p);
+        }
+        if crate::sim::kitchen::bar_handle(f) && vec3(f.axis).z.abs() < 0.1 {
+            // Hinged along its foot: lifted shut where the fingertips reach its face, else
+            // the handle is followed (below).
+            match lift_shut(&fixture, f, now, world, spec, p) {
+                Ok(lifted) => return Ok(lifted),
+                Err(e) => lift_failed = Some(e),
+            }
         }
     }
     let bar = crate::sim::kitchen::bar_handle(f);
@@ -121,7 +130,7 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
     };
     let iso = |b: [f64; 3]| crate::sim::kitchen::base_iso(b, spec.base.mount_height);
     let bar_axis = bar.then(|| vec3(f.axis));
-    let mut tried = Vec::new();
+    let mut tried: Vec<String> = lift_failed.into_iter().collect();
     let mut plan = None;
     for (share, middle_out) in HANDLE_FOLLOW {
         match follow_handle(
@@ -796,6 +805,288 @@ pub(super) fn push_shut(
         parts.len(),
         aside[0],
         aside[1]
+    ));
+    Ok(out)
+}
+
+/// A door hinged along its foot, in its own frame (from the hinge: `s` up the panel, `t` out
+/// along the outer normal, `l` along the hinge): the panel's slab and the handle's bar.
+struct DoorSlab {
+    radius: f64,
+    face: f64,
+    half: f64,
+    /// The bar's centre (s, t, l).
+    bar: (f64, f64, f64),
+    bar_half: f64,
+    bar_radius: f64,
+}
+
+impl DoorSlab {
+    /// Whether the arm at `q` (the base at `base`) keeps clear of the door with its frame at
+    /// (`u`, `n`): points along the links from the mount to the hand's frame (not the
+    /// fingers, which touch it) stay [`LINK_CLEAR`] off the slab and the bar. An IK branch
+    /// whose forearm comes down through the open door (the elbow high beyond its free edge)
+    /// is refused.
+    fn clear_of(
+        &self,
+        q: &kinematics::JointVector,
+        base: &Isometry3<f64>,
+        hinge: &Vector3<f64>,
+        axis: &Vector3<f64>,
+        u: &Vector3<f64>,
+        n: &Vector3<f64>,
+    ) -> bool {
+        let frames = kinematics::link_frames(q);
+        let mut chain = vec![Vector3::zeros()];
+        chain.extend([0, 2, 3, 4, 6].map(|i| frames[i].translation.vector));
+        chain.push(kinematics::hand_pose(q).translation.vector);
+        let m = LINK_CLEAR;
+        let (bs, bt, bl) = self.bar;
+        chain.windows(2).all(|w| {
+            (0..=6).all(|k| {
+                let p = base * nalgebra::Point3::from(w[0] + (w[1] - w[0]) * (k as f64 / 6.0));
+                let rel = p.coords - hinge;
+                let (s, t, l) = (rel.dot(u), rel.dot(n), rel.dot(axis));
+                let in_slab = s > -m
+                    && s < self.radius + m
+                    && t > -m
+                    && t < self.face + m
+                    && l.abs() < self.half + m;
+                let on_bar = (s - bs).hypot(t - bt) < self.bar_radius + m
+                    && (l - bl).abs() < self.bar_half + m;
+                !in_slab && !on_bar
+            })
+        })
+    }
+}
+
+/// How far (m) the arm's links keep off a door they do not push: about a link's radius.
+pub(super) const LINK_CLEAR: f64 = 0.05;
+
+/// The bases (m back from the station along its heading) a door hinged along its foot is
+/// lifted shut from, tried in order; the base comes back onto its station as the door rises.
+pub(super) const LIFT_FROM: [f64; 4] = [0.3, 0.4, 0.2, 0.5];
+
+/// Where on a door hinged along its foot the closed fingertips lift it, as shares of the
+/// door's height: below the handle bar, so the hand's body (along the approach, behind the
+/// fingertips) stays clear of the bar while the door lies open.
+pub(super) const LIFT_AT: [f64; 3] = [0.55, 0.7, 0.4];
+
+/// Closes a door hinged along its foot (the oven's) by lifting its outer face with the closed
+/// fingertips: the hand pitched halfway between the open door's and the closed door's face
+/// normals, so one orientation pushes along the whole arc, the fingers spread along the hinge
+/// (both tips on the face). The base stands back at the start (the open door's face lies
+/// close to it) and comes back onto its station as the door rises, to just inside the seal's
+/// detent, which holds it shut. No grasp: the door moves only by the fingertips' contact.
+pub(super) fn lift_shut(
+    fixture: &str,
+    f: &crate::sim::kitchen::FixtureSpec,
+    now: f64,
+    world: &SimWorld,
+    spec: &KitchenSpec,
+    p: &SkillParams,
+) -> Result<Compiled, String> {
+    let axis = vec3(f.axis).normalize();
+    let flat = |v: Vector3<f64>| v - axis * v.dot(&axis);
+    let (c, h) = (vec3(f.panel_center), vec3(f.panel_half));
+    let u0 = flat(c);
+    let n0 = flat(vec3(f.approach));
+    if u0.norm() < 1e-6 || n0.norm() < 1e-6 {
+        return Err(format!("{fixture}: no door face to lift"));
+    }
+    let (u0, n0) = (u0.normalize(), n0.normalize());
+    // The panel's extent from the hinge and its outer face's offset (along the outward normal).
+    let (mut radius, mut face) = (0.0f64, 0.0f64);
+    for corner in [-1.0, 1.0].iter().flat_map(|&sx| {
+        [-1.0, 1.0].into_iter().flat_map(move |sy| {
+            [-1.0, 1.0].into_iter().map(move |sz| Vector3::new(sx * h.x, sy * h.y, sz * h.z))
+        })
+    }) {
+        radius = radius.max((c + corner).dot(&u0));
+        face = face.max((c + corner).dot(&n0));
+    }
+    let w = vec3(f.handle).dot(&axis);
+    let hinge = vec3(f.origin);
+    let q0 = world.robot.arm_target();
+    let carry = spec.base.carry;
+    // From the station's own pose: the lift's reach is planned for the station, and a base
+    // a few centimetres off it (within the work pose's tolerance) left a seed with no lift.
+    let from = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
+    let station = onto_station(spec, from).unwrap_or(from);
+    let iso = |b: [f64; 3]| crate::sim::kitchen::base_iso(b, spec.base.mount_height);
+    let end = (f.detent * 0.4).max(0.0);
+    let turn = |v: f64| UnitQuaternion::from_axis_angle(&Unit::new_normalize(axis), v);
+    // What the arm keeps off: the panel's slab and the handle's bar (in the door's frame).
+    let door = DoorSlab {
+        radius,
+        face,
+        half: h.dot(&axis.abs()),
+        bar: (vec3(f.handle).dot(&u0), vec3(f.handle).dot(&n0), w),
+        bar_half: f.handle_half.iter().copied().fold(0.0, f64::max),
+        bar_radius: f.handle_half.iter().copied().fold(f64::INFINITY, f64::min),
+    };
+    let clear = |q: &kinematics::JointVector, b: [f64; 3], v: f64| {
+        door.clear_of(q, &iso(b), &hinge, &axis, &(turn(v) * u0), &(turn(v) * n0))
+    };
+    // One approach for the whole arc: into the face at the arc's middle.
+    let d = turn((now + end) / 2.0) * -n0;
+    let rot = |flip: bool| {
+        let y = if flip { -axis } else { axis };
+        let x = y.cross(&d);
+        UnitQuaternion::from_matrix(&nalgebra::Matrix3::from_columns(&[x, y, d]))
+    };
+    // The TCP with the fingertips `gap` short of the face (negative: pressed into it).
+    let tcp_at = |r: f64, v: f64, gap: f64, flip: bool| {
+        let on_face = hinge + turn(v) * (u0 * r + n0 * face) + axis * w;
+        Isometry3::from_parts(Translation3::from(on_face - d * (FINGERTIP + gap)), rot(flip))
+    };
+    let t = (1.875 * (now - end).abs() / 0.5).max(0.5);
+    let n = (t / SAMPLE_DT).ceil() as usize;
+    let v_k = |k: usize| now + (end - now) * min_jerk(k as f64 / n as f64);
+    let base_for = |back: f64, v: f64| {
+        let s = ((now - v) / (now - end).max(1e-9)).clamp(0.0, 1.0);
+        let b = back * (1.0 - s);
+        [station[0] - b * station[2].cos(), station[1] - b * station[2].sin(), station[2]]
+    };
+    let mut errors = Vec::new();
+    let mut found = None;
+    'plan: for back in LIFT_FROM {
+        for share in LIFT_AT {
+            let r = radius * share;
+            for flip in [false, true] {
+                let target = |k: usize| {
+                    iso(base_for(back, v_k(k))).inverse() * tcp_at(r, v_k(k), -0.004, flip)
+                };
+                for j1 in [0.0, -0.6, 0.6] {
+                    let mut seed = carry;
+                    seed[0] += j1;
+                    let k_mid = n / 2;
+                    let Ok(mid) = ik(&target(k_mid), &seed, "middle of the lift") else {
+                        continue;
+                    };
+                    let mut samples = vec![mid; n + 1];
+                    let order = (0..k_mid)
+                        .rev()
+                        .map(|k| (k, k + 1))
+                        .chain((k_mid + 1..=n).map(|k| (k, k - 1)));
+                    let mut ok = true;
+                    for (k, from) in order {
+                        let what = format!("lift {fixture} at {:.2}", v_k(k));
+                        // The near-miss where the exact IK misses by millimetres: the
+                        // fingertips press the face 4 mm in, and the door gives.
+                        match follow_ik_near(&target(k), &samples[from], &what) {
+                            Ok(q) => samples[k] = q,
+                            Err(e) => {
+                                errors.push(format!("(back {back:.1}, at {share:.2}) {e}"));
+                                ok = false;
+                                break;
+                            }
+                        }
+                    }
+                    if !ok {
+                        continue;
+                    }
+                    if !(0..=n)
+                        .step_by(5)
+                        .all(|k| clear(&samples[k], base_for(back, v_k(k)), v_k(k)))
+                    {
+                        errors.push(format!(
+                            "(back {back:.1}, at {share:.2}) the arm through the door"
+                        ));
+                        continue;
+                    }
+                    // In front of the door's free edge and below it, then up under the
+                    // face (6 cm back along the approach): the carried hand stands above
+                    // the open door, and a joint move straight under it went through it.
+                    let b0 = iso(base_for(back, now));
+                    let front = Isometry3::from_parts(
+                        Translation3::from(
+                            hinge + turn(now) * (u0 * (radius + 0.12) + n0 * (face + 0.08)),
+                        ),
+                        rot(flip),
+                    );
+                    let Ok(q_front) = ik(&(b0.inverse() * front), &samples[0], "before the door")
+                    else {
+                        errors.push(format!("(back {back:.1}) before the door: no IK"));
+                        continue;
+                    };
+                    let aside = base_for(back, now);
+                    let via = |a: &kinematics::JointVector, b: &kinematics::JointVector| {
+                        (0..=12).all(|i| {
+                            let x = i as f64 / 12.0;
+                            let q: kinematics::JointVector =
+                                std::array::from_fn(|j| a[j] + (b[j] - a[j]) * x);
+                            clear(&q, aside, now)
+                        })
+                    };
+                    if !via(&carry, &q_front) {
+                        errors.push(format!("(back {back:.1}) before the door: through the door"));
+                        continue;
+                    }
+                    let under = b0.inverse() * tcp_at(r, now, 0.06, flip);
+                    let Ok((up, q_under)) = line(&q_front, &under, 0.1, "under the door") else {
+                        errors.push(format!("(back {back:.1}, at {share:.2}) under the door"));
+                        continue;
+                    };
+                    let Ok((onto, _)) = line(&q_under, &target(0), 0.05, "onto the door") else {
+                        errors.push(format!("(back {back:.1}, at {share:.2}) onto the door"));
+                        continue;
+                    };
+                    if let Segment::Arm { samples: up_samples, .. } = &up {
+                        if !up_samples.iter().step_by(5).all(|q| clear(q, aside, now)) {
+                            errors.push(format!(
+                                "(back {back:.1}, at {share:.2}) up through the door"
+                            ));
+                            continue;
+                        }
+                    }
+                    found = Some((back, r, flip, samples, q_front, up, onto));
+                    break 'plan;
+                }
+            }
+        }
+    }
+    let Some((back, r, flip, samples, q_front, up, onto)) = found else {
+        errors.dedup();
+        return Err(format!("{fixture}: no reachable lift ({})", errors.join("; ")));
+    };
+    let mut out = Compiled::default();
+    let aside = base_for(back, now);
+    out.segments.push(joint_move(&q0, &carry, p.joint_speed_fraction, "carry pose"));
+    out.segments.push(base_move(spec, from, aside));
+    out.segments.push(Segment::Gripper { position: 0.0, duration: p.gripper_time });
+    out.segments.push(joint_move(&carry, &q_front, p.joint_speed_fraction, "before the door"));
+    out.segments.push(up);
+    out.segments.push(onto);
+    let bases: Vec<[f64; 3]> = (0..=n).map(|k| base_for(back, v_k(k))).collect();
+    let q = samples[n];
+    out.segments.push(Segment::Reach {
+        bases,
+        samples,
+        dt: SAMPLE_DT,
+        label: "lift the door shut",
+    });
+    out.segments.push(Segment::Dwell { duration: 0.3 });
+    // Off the face along the approach, as far as the arm reaches of 10 cm.
+    let mut off_err = String::new();
+    let mut q_off = None;
+    for by in [0.1, 0.06, 0.03] {
+        let off = iso(station).inverse() * tcp_at(r, end, by, flip);
+        match line(&q, &off, 0.1, "off the door") {
+            Ok((seg, q_o)) => {
+                out.segments.push(seg);
+                q_off = Some(q_o);
+                break;
+            }
+            Err(e) => off_err = e,
+        }
+    }
+    let q_off = q_off.ok_or(off_err)?;
+    out.segments.push(joint_move(&q_off, &carry, p.joint_speed_fraction, "carry pose"));
+    out.segments.push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
+    out.notes.push(format!(
+        "{fixture}: {now:.2} → {end:.2} rad lifted by the fingertips {r:.2} m up the door, the \
+         base {back:.1} m back at the start, then the seal"
     ));
     Ok(out)
 }
