@@ -669,23 +669,12 @@ pub(super) fn push_shut(
                 let mut seed = carry;
                 seed[0] += j1;
                 let Ok(mid) = ik(&target(k_mid), &seed, "middle of the push") else { continue };
-                let mut samples = vec![mid; n + 1];
-                let order =
-                    (0..k_mid).rev().map(|k| (k, k + 1)).chain((k_mid + 1..=n).map(|k| (k, k - 1)));
-                let mut ok = true;
-                for (k, from) in order {
-                    let what = format!("push {fixture} at {:.2}", v_k(k));
-                    match follow_ik(&target(k), &samples[from], &what) {
-                        Ok(q) => samples[k] = q,
-                        Err(e) => {
-                            last = e;
-                            ok = false;
-                            break;
-                        }
-                    }
-                }
-                if ok {
-                    return Ok((samples, roll));
+                let follow = |k: usize, from: &kinematics::JointVector| {
+                    follow_ik(&target(k), from, &format!("push {fixture} at {:.2}", v_k(k)))
+                };
+                match middle_out(mid, n, follow) {
+                    Ok(samples) => return Ok((samples, roll)),
+                    Err(e) => last = e,
                 }
             }
         }
@@ -783,21 +772,10 @@ pub(super) fn push_shut(
         });
     }
     out.segments.push(Segment::Dwell { duration: 0.3 });
-    // Off the face along its normal, as far as the arm reaches of 10 cm.
-    let mut off_err = String::new();
-    let mut q_off = None;
-    for by in [0.1, 0.06, 0.03] {
-        let off = iso(station).inverse() * pose_at(r, end, contact + by, roll_end);
-        match line(&q, &off, 0.1, "off the door") {
-            Ok((seg, q_o)) => {
-                out.segments.push(seg);
-                q_off = Some(q_o);
-                break;
-            }
-            Err(e) => off_err = e,
-        }
-    }
-    let q_off = q_off.ok_or(off_err)?;
+    // Off the face along its normal.
+    let (away, q_off) =
+        off_the_face(&q, |by| iso(station).inverse() * pose_at(r, end, contact + by, roll_end))?;
+    out.segments.push(away);
     out.segments.push(joint_move(&q_off, &carry, p.joint_speed_fraction, "carry pose"));
     out.notes.push(format!(
         "{fixture}: {now:.2} → {end:.2} rad pushed by the side of the hand in {} stroke(s) from \
@@ -964,28 +942,22 @@ pub(super) fn lift_shut(
                     let Ok(mid) = ik(&target(k_mid), &seed, "middle of the lift") else {
                         continue;
                     };
-                    let mut samples = vec![mid; n + 1];
-                    let order = (0..k_mid)
-                        .rev()
-                        .map(|k| (k, k + 1))
-                        .chain((k_mid + 1..=n).map(|k| (k, k - 1)));
-                    let mut ok = true;
-                    for (k, from) in order {
-                        let what = format!("lift {fixture} at {:.2}", v_k(k));
-                        // The near-miss where the exact IK misses by millimetres: the
-                        // fingertips press the face 4 mm in, and the door gives.
-                        match follow_ik_near(&target(k), &samples[from], &what) {
-                            Ok(q) => samples[k] = q,
-                            Err(e) => {
-                                errors.push(format!("(back {back:.1}, at {share:.2}) {e}"));
-                                ok = false;
-                                break;
-                            }
+                    // The near-miss where the exact IK misses by millimetres: the fingertips
+                    // press the face 4 mm in, and the door gives.
+                    let follow = |k: usize, from: &kinematics::JointVector| {
+                        follow_ik_near(
+                            &target(k),
+                            from,
+                            &format!("lift {fixture} at {:.2}", v_k(k)),
+                        )
+                    };
+                    let samples = match middle_out(mid, n, follow) {
+                        Ok(samples) => samples,
+                        Err(e) => {
+                            errors.push(format!("(back {back:.1}, at {share:.2}) {e}"));
+                            continue;
                         }
-                    }
-                    if !ok {
-                        continue;
-                    }
+                    };
                     if !(0..=n)
                         .step_by(5)
                         .all(|k| clear(&samples[k], base_for(back, v_k(k)), v_k(k)))
@@ -1067,21 +1039,9 @@ pub(super) fn lift_shut(
         label: "lift the door shut",
     });
     out.segments.push(Segment::Dwell { duration: 0.3 });
-    // Off the face along the approach, as far as the arm reaches of 10 cm.
-    let mut off_err = String::new();
-    let mut q_off = None;
-    for by in [0.1, 0.06, 0.03] {
-        let off = iso(station).inverse() * tcp_at(r, end, by, flip);
-        match line(&q, &off, 0.1, "off the door") {
-            Ok((seg, q_o)) => {
-                out.segments.push(seg);
-                q_off = Some(q_o);
-                break;
-            }
-            Err(e) => off_err = e,
-        }
-    }
-    let q_off = q_off.ok_or(off_err)?;
+    // Off the face along the approach.
+    let (away, q_off) = off_the_face(&q, |by| iso(station).inverse() * tcp_at(r, end, by, flip))?;
+    out.segments.push(away);
     out.segments.push(joint_move(&q_off, &carry, p.joint_speed_fraction, "carry pose"));
     out.segments.push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
     out.notes.push(format!(
@@ -1089,4 +1049,37 @@ pub(super) fn lift_shut(
          base {back:.1} m back at the start, then the seal"
     ));
     Ok(out)
+}
+
+/// A path's samples `0..=n` by differential IK from `mid`, the solution for sample `n / 2`,
+/// followed both ways (`follow(k, from)` solves sample `k` continued from its neighbour's
+/// configuration); the first sample that fails ends it with that error.
+fn middle_out(
+    mid: kinematics::JointVector,
+    n: usize,
+    follow: impl Fn(usize, &kinematics::JointVector) -> Result<kinematics::JointVector, String>,
+) -> Result<Vec<kinematics::JointVector>, String> {
+    let k_mid = n / 2;
+    let mut samples = vec![mid; n + 1];
+    let order = (0..k_mid).rev().map(|k| (k, k + 1)).chain((k_mid + 1..=n).map(|k| (k, k - 1)));
+    for (k, from) in order {
+        samples[k] = follow(k, &samples[from])?;
+    }
+    Ok(samples)
+}
+
+/// The straight move off a door's face to the pose `off_at(by)` by `by` out, as far as the arm
+/// reaches of 10 cm (then 6, then 3).
+fn off_the_face(
+    q: &kinematics::JointVector,
+    off_at: impl Fn(f64) -> Isometry3<f64>,
+) -> Result<(Segment, kinematics::JointVector), String> {
+    let mut err = String::new();
+    for by in [0.1, 0.06, 0.03] {
+        match line(q, &off_at(by), 0.1, "off the door") {
+            Ok(found) => return Ok(found),
+            Err(e) => err = e,
+        }
+    }
+    Err(err)
 }
