@@ -250,11 +250,15 @@ fn world(b: &Binding, c: &Case, seed: Option<u64>) -> Result<SimWorld, String> {
         .and_then(|s| s.first())
         .and_then(|s| k.station(s))
         .ok_or_else(|| format!("no station for {}", c.at))?;
-    k.base.start = station.pose;
+    let pose = station.pose;
+    // The arm starts in the station's carry pose, as a drive there leaves it.
+    let arm = k.carry_at(&pose);
+    k.base.start = pose;
     for (item, at) in &c.place {
         let it = k.items.iter_mut().find(|i| i.name == *item).ok_or("unknown item")?;
         it.position = *at;
     }
+    scene.start = arm;
     let mut scene = match seed {
         Some(s) => perturb_scene(&scene, s),
         None => scene,

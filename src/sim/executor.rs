@@ -12,7 +12,7 @@
 
 use super::mcap_log::{PlanEvent, RunRecorder};
 use super::perception::{check_kernel, perceive, KernelCheck};
-use super::skills::{Segment, SkillKind, SkillTable};
+use super::skills::{Compiled, Segment, SkillKind, SkillTable};
 use super::world::{SimWorld, DT};
 use super::SimError;
 use crate::validate::{Plan, PlanStep};
@@ -446,6 +446,22 @@ fn run_segments(
     segments.iter().try_for_each(|seg| run_segment(world, seg, ctx, notes))
 }
 
+/// Runs a step's preparation (a base move, a set-down) and keeps its notes; false when the
+/// run was cancelled.
+fn run_pre(
+    world: &mut SimWorld,
+    pre: &Compiled,
+    ctx: &mut Ctx,
+    notes: &mut Vec<String>,
+) -> Result<bool, SimError> {
+    notes.extend(pre.notes.iter().cloned());
+    match run_segments(world, &pre.segments, ctx, notes) {
+        Ok(()) => Ok(true),
+        Err(Stop::Cancelled) => Ok(false),
+        Err(Stop::Error(e)) => Err(e),
+    }
+}
+
 fn log_event(log: &Option<&RunRecorder>, ev: &PlanEvent) -> Result<(), SimError> {
     match log {
         Some(l) => l.plan_event(ev),
@@ -559,9 +575,23 @@ pub fn execute(
         }
         // With the fingers full, a step that grasps a handle sets the item down first (and
         // picks it up again after the step).
+        // Where no surface is within reach there, the base first moves to another station of
+        // the location to set it down, and back onto the step's work pose after.
         let freed = super::household::hands_full(kind, skills.entry(&step.action), step, world);
         if let Some((item, work)) = &freed {
-            let set_down = match super::household::set_down(world, item, *work, &skills.params) {
+            let mut set_down = super::household::set_down(world, item, *work, &skills.params);
+            let mut moved = false;
+            if set_down.is_err() {
+                if let Some(mv) = super::household::set_down_station(world, item, &skills.params) {
+                    if !run_pre(world, &mv, &mut ctx, &mut pre_notes)? {
+                        outcome = Outcome::Cancelled { step: index };
+                        break;
+                    }
+                    moved = true;
+                    set_down = super::household::set_down(world, item, *work, &skills.params);
+                }
+            }
+            let set_down = match set_down {
                 Ok(c) => c,
                 Err(message) => {
                     outcome =
@@ -569,14 +599,19 @@ pub fn execute(
                     break;
                 }
             };
-            pre_notes.extend(set_down.notes.iter().cloned());
-            match run_segments(world, &set_down.segments, &mut ctx, &mut pre_notes) {
-                Ok(()) => {}
-                Err(Stop::Cancelled) => {
+            if !run_pre(world, &set_down, &mut ctx, &mut pre_notes)? {
+                outcome = Outcome::Cancelled { step: index };
+                break;
+            }
+            let entry = skills.entry(&step.action);
+            if let Some(pre) = moved
+                .then(|| super::household::work_pose(kind, entry, step, world, &skills.params))
+                .flatten()
+            {
+                if !run_pre(world, &pre, &mut ctx, &mut pre_notes)? {
                     outcome = Outcome::Cancelled { step: index };
                     break;
                 }
-                Err(Stop::Error(e)) => return Err(e),
             }
         }
         let compiled = match super::household::compile(
@@ -615,6 +650,15 @@ pub fn execute(
                 break;
             }
             ctx.progress_base += seg.duration();
+        }
+        if let (None, Some((item, _))) = (&stopped, &freed) {
+            // From the station it was set down at.
+            if let Some(pre) = super::household::pick_back_pose(world, item, &skills.params) {
+                notes.extend(pre.notes.iter().cloned());
+                if let Err(stop) = run_segments(world, &pre.segments, &mut ctx, &mut notes) {
+                    stopped = Some(stop);
+                }
+            }
         }
         if let (None, Some((item, _))) = (&stopped, &freed) {
             match super::household::pick_back(world, item, &skills.params) {

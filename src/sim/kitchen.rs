@@ -72,6 +72,11 @@ pub struct StationSpec {
     /// Fixtures, items and surfaces the arm must reach from here (checked on arrival).
     #[serde(default)]
     pub reach: Vec<String>,
+    /// The arm's carry pose while the base stands here, where the base's own carry pose
+    /// would put the hand into a fixture (a closed door's handle bar right in front of the
+    /// station); the base's carry elsewhere.
+    #[serde(default)]
+    pub carry: Option<[f64; 7]>,
 }
 
 /// Fixed furniture: a box.
@@ -299,6 +304,17 @@ impl KitchenSpec {
     }
     pub fn station(&self, name: &str) -> Option<&StationSpec> {
         self.stations.iter().find(|f| f.name == name)
+    }
+    /// The arm's carry pose for a base at `base`: the nearest station's own (within
+    /// [`AT_LOCATION`]) if it states one, else the base's.
+    pub fn carry_at(&self, base: &[f64; 3]) -> [f64; 7] {
+        let d = |s: &&StationSpec| (s.pose[0] - base[0]).hypot(s.pose[1] - base[1]);
+        self.stations
+            .iter()
+            .filter(|s| AT_LOCATION.holds(base, &s.pose))
+            .min_by(|a, b| d(a).total_cmp(&d(b)))
+            .and_then(|s| s.carry)
+            .unwrap_or(self.base.carry)
     }
     pub fn volume(&self, name: &str) -> Option<&VolumeSpec> {
         self.volumes.iter().find(|f| f.name == name)

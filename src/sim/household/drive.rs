@@ -19,23 +19,27 @@ pub(super) fn drive(cx: &Cx<'_>) -> Result<Compiled, String> {
     let d = ((st.pose[0] - from[0]).powi(2) + (st.pose[1] - from[1]).powi(2)).sqrt();
     let yaw = crate::sim::kitchen::angle_diff(st.pose[2], from[2]).abs();
     let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
-    out.segments.push(joint_move(&q0, &carry, p.joint_speed_fraction, "carry pose"));
+    let (held, arrive) = drive_carry(spec, carry, st.pose);
+    out.segments.push(joint_move(&q0, &held, p.joint_speed_fraction, "carry pose"));
     // Along a row of stations (the same heading), back, across and in where the carried hand
     // would pass through a door (the drive from counter-front to oven-front pulled the oven's
     // closed door open by its handle).
-    let back = if yaw < 0.1 { leaf_clearance(world, spec, from, st.pose) } else { 0.0 };
+    let back = if yaw < 0.1 { leaf_clearance(world, spec, &held, from, st.pose) } else { 0.0 };
     if back > 0.0 {
         out.segments.extend(backed_off(spec, from, st.pose, back));
         out.notes.push(format!("backed off {back:.2} m to pass a door"));
     } else {
         out.segments.push(Segment::Base { from, to: st.pose, duration: t });
     }
+    if arrive != held {
+        out.segments.push(joint_move(&held, &arrive, p.joint_speed_fraction, "carry pose"));
+    }
     // The arm's reach from the station, checked now (before driving).
     let at = crate::sim::kitchen::base_iso(st.pose, spec.base.mount_height);
     for r in &st.reach {
         let target = reach_target(spec, world, r, &st.pose)
             .ok_or_else(|| format!("station {station}: {r} has no position"))?;
-        reach_ik(&(at.inverse() * target), &carry, &format!("reach {r} from {loc}"))?;
+        reach_ik(&(at.inverse() * target), &arrive, &format!("reach {r} from {loc}"))?;
     }
     out.notes.push(format!(
         "drive to {loc} ({:.2} m, {:.0}°); reach checked: {}",
@@ -137,20 +141,63 @@ pub fn work_pose(
     let d = (best.pose[0] - from[0]).hypot(best.pose[1] - from[1]);
     let yaw = crate::sim::kitchen::angle_diff(best.pose[2], from[2]).abs();
     let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
+    let mut out = station_move(world, p, best.pose, t);
+    out.notes.insert(0, format!("at {loc}: to the work pose {} ({d:.2} m)", best.name));
+    Some(out)
+}
+
+/// The base's move from where it stands to `to` within a location (`t`: the straight move's
+/// duration), in the carry pose ([`drive_carry`]): back, across and in where the carried hand
+/// and what it holds would pass through an open door's leaf.
+pub(super) fn station_move(world: &SimWorld, p: &SkillParams, to: [f64; 3], t: f64) -> Compiled {
+    let Some(spec) = world.scene.kitchen.as_ref() else { return Compiled::default() };
+    let from = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
     let q0 = world.robot.arm_target();
-    let mut segments =
-        vec![joint_move(&q0, &spec.base.carry, p.joint_speed_fraction, "carry pose")];
-    let mut notes = vec![format!("at {loc}: to the work pose {} ({d:.2} m)", best.name)];
-    let back = leaf_clearance(world, spec, from, best.pose);
+    let (held, arrive) = drive_carry(spec, spec.carry_at(&from), to);
+    let mut segments = vec![joint_move(&q0, &held, p.joint_speed_fraction, "carry pose")];
+    let mut notes = Vec::new();
+    let back = leaf_clearance(world, spec, &held, from, to);
     if back > 0.0 {
-        // Back, across, in: the carried hand and what it holds pass in front of an open
-        // door's leaf instead of through it.
-        segments.extend(backed_off(spec, from, best.pose, back));
+        segments.extend(backed_off(spec, from, to, back));
         notes.push(format!("backed off {back:.2} m to pass a door"));
     } else {
-        segments.push(Segment::Base { from, to: best.pose, duration: t });
+        segments.push(Segment::Base { from, to, duration: t });
     }
-    Some(Compiled { segments, notes })
+    if arrive != held {
+        segments.push(joint_move(&held, &arrive, p.joint_speed_fraction, "carry pose"));
+    }
+    Compiled { segments, notes }
+}
+
+/// The stations of the location the base is at (within [`AT_LOCATION`] of one of them).
+pub(super) fn location_stations<'a>(
+    world: &'a SimWorld,
+) -> Vec<&'a crate::sim::kitchen::StationSpec> {
+    let (Some(spec), Some(b), Some(state)) =
+        (world.scene.kitchen.as_ref(), world.binding.as_ref(), world.kitchen.as_ref())
+    else {
+        return Vec::new();
+    };
+    b.stations
+        .values()
+        .map(|sts| sts.iter().filter_map(|s| spec.station(s)).collect::<Vec<_>>())
+        .find(|sts| {
+            sts.iter().any(|s| crate::sim::kitchen::AT_LOCATION.holds(&state.base, &s.pose))
+        })
+        .unwrap_or_default()
+}
+
+/// The arm's pose on a drive to `to` from a station whose carry pose is `leaving`, and its
+/// pose on arrival ([`KitchenSpec::carry_at`]): a station's own carry pose (the hand tucked
+/// nearer the base) is held for the whole drive, into it and out of it, so the hand never
+/// stands where that station's fixtures are; the base's own is taken on arrival elsewhere.
+pub(super) fn drive_carry(
+    spec: &KitchenSpec,
+    leaving: kinematics::JointVector,
+    to: [f64; 3],
+) -> (kinematics::JointVector, kinematics::JointVector) {
+    let arrive = spec.carry_at(&to);
+    (if arrive != spec.base.carry { arrive } else { leaving }, arrive)
 }
 
 /// How far the base must back off (along its heading) for a sideways move from `from` to
@@ -161,11 +208,12 @@ pub fn work_pose(
 pub(super) fn leaf_clearance(
     world: &SimWorld,
     spec: &KitchenSpec,
+    carry: &kinematics::JointVector,
     from: [f64; 3],
     to: [f64; 3],
 ) -> f64 {
     const MARGIN: f64 = 0.15;
-    let carried = kinematics::tcp_pose(&spec.base.carry).translation.vector;
+    let carried = kinematics::tcp_pose(carry).translation.vector;
     let (ahead, hand_z) = (carried.x, spec.base.mount_height + carried.z);
     let h = Vector3::new(from[2].cos(), from[2].sin(), 0.0);
     let side = Vector3::new(-h.y, h.x, 0.0);

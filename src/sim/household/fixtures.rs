@@ -621,8 +621,8 @@ pub(super) fn push_shut(
 ) -> Result<Compiled, String> {
     let mut out = Compiled::default();
     let q0 = world.robot.arm_target();
-    let carry = spec.base.carry;
     let station = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
+    let carry = spec.carry_at(&station);
     let iso = |b: [f64; 3]| crate::sim::kitchen::base_iso(b, spec.base.mount_height);
     let end = (f.detent * 0.4).max(0.0);
     // The base's progress from the side step back onto the station follows the door's.
@@ -847,8 +847,10 @@ pub(super) const LIFT_FROM: [f64; 4] = [0.3, 0.4, 0.2, 0.5];
 
 /// Where on a door hinged along its foot the closed fingertips lift it, as shares of the
 /// door's height: below the handle bar, so the hand's body (along the approach, behind the
-/// fingertips) stays clear of the bar while the door lies open.
-pub(super) const LIFT_AT: [f64; 3] = [0.55, 0.7, 0.4];
+/// fingertips) stays clear of the bar while the door lies open; as far out as that first, as
+/// the wrist carries the door's weight (12 N·m at joints 5-7: the oven's 5 kg door lifted at
+/// 0.55 of its height held the wrist back, and the lift stalled at 1.09 rad).
+pub(super) const LIFT_AT: [f64; 3] = [0.7, 0.55, 0.4];
 
 /// Closes a door hinged along its foot (the oven's) by lifting its outer face with the closed
 /// fingertips: the hand pitched halfway between the open door's and the closed door's face
@@ -886,13 +888,16 @@ pub(super) fn lift_shut(
     let w = vec3(f.handle).dot(&axis);
     let hinge = vec3(f.origin);
     let q0 = world.robot.arm_target();
-    let carry = spec.base.carry;
     // From the station's own pose: the lift's reach is planned for the station, and a base
     // a few centimetres off it (within the work pose's tolerance) left a seed with no lift.
     let from = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
     let station = onto_station(spec, from).unwrap_or(from);
+    let carry = spec.carry_at(&station);
     let iso = |b: [f64; 3]| crate::sim::kitchen::base_iso(b, spec.base.mount_height);
-    let end = (f.detent * 0.4).max(0.0);
+    // Pressed past closed (the fingertips 6 mm into the seal at 0.28 m up the door): a lift
+    // ending on the seal's edge left the door 0.09 rad open, outside the detent, and it fell
+    // back open when the hand let go.
+    let end = -f.detent * 0.4;
     let turn = |v: f64| UnitQuaternion::from_axis_angle(&Unit::new_normalize(axis), v);
     // What the arm keeps off: the panel's slab and the handle's bar (in the door's frame).
     let door = DoorSlab {
@@ -936,7 +941,7 @@ pub(super) fn lift_shut(
                     iso(base_for(back, v_k(k))).inverse() * tcp_at(r, v_k(k), -0.004, flip)
                 };
                 for j1 in [0.0, -0.6, 0.6] {
-                    let mut seed = carry;
+                    let mut seed = spec.base.carry;
                     seed[0] += j1;
                     let k_mid = n / 2;
                     let Ok(mid) = ik(&target(k_mid), &seed, "middle of the lift") else {

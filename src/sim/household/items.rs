@@ -79,7 +79,7 @@ pub(super) fn pick_from(
     let base_at = crate::sim::kitchen::base_iso(base, spec.base.mount_height);
     let local = |pose: &Isometry3<f64>| base_at.inverse() * pose;
     let q0 = world.robot.arm_target();
-    let carry = spec.base.carry;
+    let carry = spec.carry_at(&base);
     let mut out = Compiled::default();
     let it = spec.item(item).ok_or("unknown item")?;
     let c = world.cube_pose(item).ok_or("item has no body")?.translation.vector;
@@ -191,10 +191,10 @@ pub(super) fn place_from(
 ) -> Result<Compiled, String> {
     let spec = world.scene.kitchen.as_ref().ok_or("this skill needs a kitchen scene")?;
     let it = spec.item(item).ok_or("unknown item")?;
+    let carry = spec.carry_at(&base);
     let base = crate::sim::kitchen::base_iso(base, spec.base.mount_height);
     let local = |pose: &Isometry3<f64>| base.inverse() * pose;
     let q0 = world.robot.arm_target();
-    let carry = spec.base.carry;
     let mut out = Compiled::default();
     let dir = facing(world);
     let rot = tilted(&dir, tilt);
@@ -398,20 +398,9 @@ pub fn set_down(
 ) -> Result<Compiled, String> {
     let spec = world.scene.kitchen.as_ref().ok_or("this skill needs a kitchen scene")?;
     let base = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
-    let handles: Vec<Vector3<f64>> = spec
-        .fixtures
-        .iter()
-        .map(|f| handle_grasp(f, world.fixture_value(&f.name).unwrap_or(0.0)).translation.vector)
-        .collect();
-    let mut spots: Vec<(f64, f64, [f64; 2], &str)> = spec
-        .surfaces
-        .iter()
-        .flat_map(|s| s.slots.iter().map(move |slot| (s, *slot)))
-        .filter(|(s, slot)| {
-            handles.iter().all(|h| (h - Vector3::new(slot[0], slot[1], s.height)).norm() > 0.2)
-                && (slot[0] - base[0]).hypot(slot[1] - base[1]) < 0.75
-        })
-        .filter(|(_, slot)| free_slot(world, item, &[*slot]).is_some())
+    let mut spots: Vec<(f64, f64, [f64; 2], &str)> = free_spots(world, item)
+        .into_iter()
+        .filter(|(_, slot)| (slot[0] - base[0]).hypot(slot[1] - base[1]) < SET_DOWN_REACH)
         .map(|(s, slot)| {
             let away = work.map(|w| (w.x - slot[0]).hypot(w.y - slot[1])).unwrap_or(0.0);
             (-away, s.height, slot, s.name.as_str())
@@ -437,8 +426,59 @@ pub fn set_down(
     ))
 }
 
-/// Picks `item` (set down by [`set_down`]) up again.
-pub fn pick_back(world: &SimWorld, item: &str, p: &SkillParams) -> Result<Compiled, String> {
+/// How far from the base (in the plane) [`set_down`] looks for a free slot (m).
+const SET_DOWN_REACH: f64 = 0.75;
+
+/// The free surface slots (any surface of the scene) `item` may be set down on: 0.2 m from
+/// every handle.
+fn free_spots<'a>(
+    world: &'a SimWorld,
+    item: &str,
+) -> Vec<(&'a crate::sim::kitchen::SurfaceSpec, [f64; 2])> {
+    let Some(spec) = world.scene.kitchen.as_ref() else { return Vec::new() };
+    let handles: Vec<Vector3<f64>> = spec
+        .fixtures
+        .iter()
+        .map(|f| handle_grasp(f, world.fixture_value(&f.name).unwrap_or(0.0)).translation.vector)
+        .collect();
+    spec.surfaces
+        .iter()
+        .flat_map(|s| s.slots.iter().map(move |slot| (s, *slot)))
+        .filter(|(s, slot)| {
+            handles.iter().all(|h| (h - Vector3::new(slot[0], slot[1], s.height)).norm() > 0.2)
+        })
+        .filter(|(_, slot)| free_slot(world, item, &[*slot]).is_some())
+        .collect()
+}
+
+/// Where no free slot is within [`set_down`]'s reach of the base: the base's move to the
+/// nearest other station of its location from which one is (at the oven: the counter's end
+/// beside it), in the carry pose. None where no station of the location has one.
+pub fn set_down_station(world: &SimWorld, item: &str, p: &SkillParams) -> Option<Compiled> {
+    let spec = world.scene.kitchen.as_ref()?;
+    let base = world.kitchen.as_ref()?.base;
+    let spots = free_spots(world, item);
+    let d =
+        |s: &&crate::sim::kitchen::StationSpec| (s.pose[0] - base[0]).hypot(s.pose[1] - base[1]);
+    let to = super::drive::location_stations(world)
+        .into_iter()
+        .filter(|s| !crate::sim::kitchen::ON_STATION.holds(&base, &s.pose))
+        .filter(|s| {
+            spots
+                .iter()
+                .any(|(_, slot)| (slot[0] - s.pose[0]).hypot(slot[1] - s.pose[1]) < SET_DOWN_REACH)
+        })
+        .min_by(|a, b| d(a).total_cmp(&d(b)))?;
+    let dist = d(&to);
+    let yaw = crate::sim::kitchen::angle_diff(to.pose[2], base[2]).abs();
+    let t = (1.875 * dist / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
+    let mut out = super::drive::station_move(world, p, to.pose, t);
+    out.notes.insert(0, format!("to {} ({dist:.2} m) to set {item} down", to.name));
+    Some(out)
+}
+
+/// The pick of `item` (set down by [`set_down`]) as a step of its own.
+fn pick_step(world: &SimWorld, item: &str) -> Result<PlanStep, String> {
     let b = world.binding.as_ref().ok_or("this skill needs the domain's scene binding")?;
     let obj = b
         .items
@@ -446,7 +486,18 @@ pub fn pick_back(world: &SimWorld, item: &str, p: &SkillParams) -> Result<Compil
         .find(|(_, i)| i.as_str() == item)
         .map(|(o, _)| o.clone())
         .ok_or_else(|| format!("{item} is not bound to an object"))?;
-    let mut c = compile(SkillKind::PickItem, None, &PlanStep::new("pick-up", [obj]), world, p)?;
+    Ok(PlanStep::new("pick-up", [obj]))
+}
+
+/// The base's move back to where `item` was set down (the location's station nearest it),
+/// before [`pick_back`]; None where the base stands there.
+pub fn pick_back_pose(world: &SimWorld, item: &str, p: &SkillParams) -> Option<Compiled> {
+    work_pose(SkillKind::PickItem, None, &pick_step(world, item).ok()?, world, p)
+}
+
+/// Picks `item` (set down by [`set_down`]) up again.
+pub fn pick_back(world: &SimWorld, item: &str, p: &SkillParams) -> Result<Compiled, String> {
+    let mut c = compile(SkillKind::PickItem, None, &pick_step(world, item)?, world, p)?;
     c.notes.push(format!("{item} picked up again"));
     Ok(c)
 }

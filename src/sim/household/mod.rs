@@ -15,7 +15,7 @@ mod items;
 mod tools;
 
 pub use self::drive::work_pose;
-pub use self::items::{hands_full, pick_back, set_down};
+pub use self::items::{hands_full, pick_back, pick_back_pose, set_down, set_down_station};
 use self::{drive::*, fixtures::*, items::*, tools::*};
 use super::kinematics::{self, looking};
 use super::kitchen::{handle_grasp, vec3, JointKind, KitchenSpec};
@@ -159,7 +159,7 @@ pub fn compile(
         b,
         base: world.base_pose(),
         q0: world.robot.arm_target(),
-        carry: spec.base.carry,
+        carry: spec.carry_at(&world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start)),
     };
     match kind {
         SkillKind::Drive => drive(&cx),
