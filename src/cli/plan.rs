@@ -36,9 +36,14 @@ pub struct PlanArgs {
     #[arg(long)]
     pub cost_type: Option<CostType>,
     /// A second heuristic for lazy GBFS, with its own open lists alternated with the first
-    /// (default lmcount, whose preferred operators count too), or none.
+    /// (default lmcount), or none.
     #[arg(long, value_name = "HEURISTIC|none")]
     pub alternate: Option<String>,
+    /// Lazy GBFS with a second heuristic: whose preferred operators count, the first
+    /// heuristic's (default, as Fast Downward's lama-first) or every heuristic's (landmark
+    /// counting then also prefers the operators reaching its next landmarks).
+    #[arg(long, value_name = "first|all")]
+    pub preferred_from: Option<String>,
     /// The greedy searches' improvement phase after the first plan: LAMA's restarts (lazy
     /// greedy, then lazy weighted A* with weights 5, 3, 2, 1, pruned by the best cost so far)
     /// with at most K times the first search's heuristic evaluations (default 4; 0: none).
@@ -109,6 +114,12 @@ impl PlanArgs {
                 );
                 config.alternate = Some(h.parse()?);
             }
+        }
+        match self.preferred_from.as_deref() {
+            None => {}
+            Some("first") => config.preferred_from_all = false,
+            Some("all") => config.preferred_from_all = true,
+            Some(other) => anyhow::bail!("--preferred-from is first or all, not {other:?}"),
         }
         if let Some(k) = self.improve {
             config.improve = k;

@@ -255,9 +255,10 @@ pub struct SearchConfig {
     /// operators come from the first heuristic, and from this one too with
     /// `preferred_from_all`.
     pub alternate: Option<HeuristicKind>,
-    /// Lazy GBFS: an operator is preferred when any heuristic prefers it (LAMA-2011: landmark
-    /// counting prefers the operators reaching its next landmarks); else only the first
-    /// heuristic's count (Fast Downward's `lama-first`).
+    /// Lazy GBFS: an operator is preferred when any heuristic prefers it (LAMA-2011 as
+    /// published: landmark counting prefers the operators reaching its next landmarks); else
+    /// only the first heuristic's count (Fast Downward's `lama-first`, whose landmark sum has
+    /// `pref=false`; the default).
     pub preferred_from_all: bool,
     /// The greedy searches (GBFS, lazy GBFS): after the first plan, anytime weighted-A* restarts
     /// ([`anytime::anytime_bounded`]) that together evaluate at most `improve` times as many
@@ -266,10 +267,11 @@ pub struct SearchConfig {
 }
 
 impl Default for SearchConfig {
-    /// Satisficing, LAMA-2011's first iteration: lazy GBFS with h_FF and landmark counting
-    /// alternated, preferred operators from both, boosted, the heuristics under cost-type one;
-    /// then a bounded improvement phase (anytime weighted-A* restarts with 4 times the first
-    /// search's evaluations).
+    /// Satisficing, LAMA-2011's first iteration as Fast Downward's `lama-first`: lazy GBFS
+    /// with h_FF and landmark counting alternated, h_FF's preferred operators (in a preferred
+    /// list per heuristic), boosted, the heuristics under cost-type one; then a bounded
+    /// improvement phase (the lazy restarts of [`anytime`] with 4 times the first search's
+    /// evaluations).
     fn default() -> Self {
         SearchConfig {
             algorithm: Algorithm::LazyGbfs,
@@ -278,7 +280,7 @@ impl Default for SearchConfig {
             preferred_operators: true,
             cost_type: CostType::One,
             alternate: Some(HeuristicKind::LmCount),
-            preferred_from_all: true,
+            preferred_from_all: false,
             improve: 4,
         }
     }
