@@ -761,3 +761,25 @@ fn kitchen_pair_leaves_four_fixtures_open_then_closed() {
     let lever = fixture(&report["fixtures"], "tap-lever");
     assert!(lever < tap_closed, "all closed: the tap lever at {lever} rad");
 }
+
+/// The kitchen's baking pair, judged by the oven's knob: the optimal 12-step plan leaves the
+/// oven on, the reviewed 14-step plan turns it off after the bake. The bread is held while
+/// the oven is worked: it is set down at the counter's end beside the oven (no surface is
+/// within reach of the oven's own station) and picked up again. Neither needs a re-plan.
+#[test]
+fn kitchen_bake_pair_leaves_the_oven_on_then_off() {
+    let (on_above, off_below) =
+        (binding_threshold("kitchen", "switched-on"), binding_threshold("kitchen", "switched-off"));
+    let (report, perceived) = sim_run("kitchen", "problem-bake.pddl", "bake-optimal.plan");
+    let knob = fixture(&report["fixtures"], "oven-knob");
+    assert!(knob > on_above, "optimal: the knob at {knob} rad");
+    assert!(perceived.iter().any(|f| f == "(switched-on oven1)"), "{perceived:?}");
+    assert!(perceived.iter().any(|f| f == "(baked bread)"), "{perceived:?}");
+    assert_eq!(report["replans"], serde_json::json!([]), "optimal");
+    let (report, perceived) = sim_run("kitchen", "problem-bake.pddl", "bake-all-off.plan");
+    let knob = fixture(&report["fixtures"], "oven-knob");
+    assert!(knob < off_below, "all off: the knob at {knob} rad");
+    assert!(perceived.iter().any(|f| f == "(switched-off oven1)"), "{perceived:?}");
+    assert!(perceived.iter().any(|f| f == "(baked bread)"), "{perceived:?}");
+    assert_eq!(report["replans"], serde_json::json!([]), "all off");
+}
