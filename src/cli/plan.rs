@@ -39,9 +39,9 @@ pub struct PlanArgs {
     /// (default lmcount), or none.
     #[arg(long, value_name = "HEURISTIC|none")]
     pub alternate: Option<String>,
-    /// Lazy GBFS with a second heuristic: whose preferred operators count, the first
-    /// heuristic's (default, as Fast Downward's lama-first) or every heuristic's (landmark
-    /// counting then also prefers the operators reaching its next landmarks).
+    /// Lazy GBFS with a second heuristic: whose preferred operators count, every
+    /// heuristic's (default: landmark counting also prefers the operators reaching its next
+    /// single-fact landmarks) or the first heuristic's alone (as Fast Downward's lama-first).
     #[arg(long, value_name = "first|all")]
     pub preferred_from: Option<String>,
     /// The greedy searches' improvement phase after the first plan: LAMA's restarts (lazy

@@ -256,9 +256,9 @@ pub struct SearchConfig {
     /// `preferred_from_all`.
     pub alternate: Option<HeuristicKind>,
     /// Lazy GBFS: an operator is preferred when any heuristic prefers it (LAMA-2011 as
-    /// published: landmark counting prefers the operators reaching its next landmarks); else
-    /// only the first heuristic's count (Fast Downward's `lama-first`, whose landmark sum has
-    /// `pref=false`; the default).
+    /// published: landmark counting prefers the operators reaching its next single-fact
+    /// landmarks; the default); else only the first heuristic's count (Fast Downward's
+    /// `lama-first`, whose landmark sum has `pref=false`).
     pub preferred_from_all: bool,
     /// The greedy searches (GBFS, lazy GBFS): after the first plan, anytime weighted-A* restarts
     /// ([`anytime::anytime_bounded`]) that together evaluate at most `improve` times as many
@@ -280,7 +280,7 @@ impl Default for SearchConfig {
             preferred_operators: true,
             cost_type: CostType::One,
             alternate: Some(HeuristicKind::LmCount),
-            preferred_from_all: false,
+            preferred_from_all: true,
             improve: 4,
         }
     }

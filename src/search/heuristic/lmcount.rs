@@ -65,9 +65,12 @@ impl LmCount {
     }
 
     /// Landmark counting with preferred operators (LAMA's): in each state, the applicable
-    /// operators that reach a landmark not yet accepted whose ordered predecessors all are
-    /// (once every landmark is accepted: a goal that is false now); those reaching a single
-    /// fact when there are any, else those reaching a disjunction.
+    /// operators that reach a single-fact landmark not yet accepted whose ordered predecessors
+    /// all are (once every landmark is accepted: a goal that is false now). A disjunctive
+    /// landmark's achievers are not preferred, not even where no single-fact landmark has
+    /// one (Fast Downward's fallback): in childsnack the disjunctions `(at tray1 table) |
+    /// (at tray2 table)` made every move of an empty tray preferred, and boosted by each, the
+    /// search filled with empty trays carried between the tables.
     pub fn preferring(task: &Task) -> Self {
         let mut h = LmCount::new(task);
         let mut of_fact: Vec<Vec<u32>> = vec![Vec::new(); task.facts.len()];
@@ -141,21 +144,17 @@ impl LmCount {
                     && graph.reasonable_parents[i].iter().all(|&p| get(acc, p as usize))
             }
         };
-        let (mut simple, mut disjunctive) = (std::mem::take(&mut self.preferred), Vec::new());
+        let mut simple = std::mem::take(&mut self.preferred);
         simple.clear();
         for (i, lm) in graph.landmarks.iter().enumerate() {
-            if !interesting(i) {
+            if !interesting(i) || lm.facts.len() != 1 {
                 continue;
             }
-            let into = if lm.facts.len() == 1 { &mut simple } else { &mut disjunctive };
             for (op, pre) in &self.achievers[i] {
                 if pre.iter().all(|&f| state.get(f)) {
-                    into.push(*op);
+                    simple.push(*op);
                 }
             }
-        }
-        if simple.is_empty() {
-            simple = disjunctive;
         }
         simple.sort_unstable();
         simple.dedup();
