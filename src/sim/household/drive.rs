@@ -130,7 +130,15 @@ pub fn work_pose(
     let at = work_point(kind, entry, step, world, spec, b)?;
     let dist = |s: &&crate::sim::kitchen::StationSpec| (s.pose[0] - at.x).hypot(s.pose[1] - at.y);
     let best = stations.iter().min_by(|a, c| dist(a).total_cmp(&dist(c)))?;
-    if here(best) {
+    // On the station's tolerance, a base standing nearer an open door's leaf than the station
+    // moves onto the station for a pick or put: 4-5 cm toward the open cupboard door, the
+    // joint moves between the carry pose and the glass's pre-grasp swung the hand and the
+    // glass into the door's lower corner (pushed to its stop, then swung shut).
+    let fetch = matches!(kind, SkillKind::PickItem | SkillKind::PlaceItem | SkillKind::PutIn);
+    let (near, there) =
+        (open_leaf_clearance(world, spec, state.base), open_leaf_clearance(world, spec, best.pose));
+    let crowded = fetch && near < LEAF_NEAR && there > near + 0.01;
+    if here(best) && !crowded {
         return None;
     }
     let from = state.base;
@@ -221,6 +229,39 @@ pub(super) fn leaf_clearance(
         }
     }
     back
+}
+
+/// How near (m) the carried hand may stand to an open door's leaf before a pick or put moves
+/// the base onto its station ([`work_pose`]).
+pub(super) const LEAF_NEAR: f64 = 0.12;
+
+/// The clearance (m) between the hand carried from the base at `base` (its box as a ball of
+/// the hand's half width, 0.1 m) and the nearest open door's leaf (its slab); infinite where
+/// no door with a vertical hinge stands open.
+pub(super) fn open_leaf_clearance(world: &SimWorld, spec: &KitchenSpec, base: [f64; 3]) -> f64 {
+    let mount = crate::sim::kitchen::base_iso(base, spec.base.mount_height);
+    let hand = mount * kinematics::hand_pose(&spec.base.carry) * Translation3::new(0.0, 0.0, 0.028);
+    let p = hand.translation.vector;
+    let mut clear = f64::INFINITY;
+    for f in &spec.fixtures {
+        let value = world.fixture_value(&f.name).unwrap_or(0.0);
+        if value <= f.detent.max(0.05) {
+            continue;
+        }
+        let Some(leaf) = crate::sim::kitchen::leaf(f, value) else { continue };
+        let (s, t, w) = leaf.coords(&p);
+        let axis = leaf.axis.normalize();
+        let (wc, wh) = (vec3(f.panel_center).dot(&axis), vec3(f.panel_half).dot(&axis.abs()));
+        let out = |x: f64, lo: f64, hi: f64| (lo - x).max(x - hi).max(0.0);
+        let d = Vector3::new(
+            out(s, 0.0, leaf.radius),
+            out(t, 0.0, leaf.face),
+            out(w, wc - wh, wc + wh),
+        )
+        .norm();
+        clear = clear.min(d - 0.1);
+    }
+    clear
 }
 
 /// The base's way from `from` to `to` backed off by `back` (m): straight back along the
