@@ -675,24 +675,13 @@ pub(super) fn push_shut(
     // Where the hand pushes: a share of the way to the free edge (clear of the handle bar),
     // the side of the hand (half its 0.2 m width) on the face, at the handle's height; the
     // side stays parallel to the face. The hand is symmetric under a half turn about its
-    // approach axis, so either roll will do. Along the face is `u` without its share along
-    // `n`: the leaf's `u` points at the panel's centre, which stands off the hinge's line (the
-    // fridge's by 2 cm over 0.225 m), so the hand was put 2.4 cm out from the face and left
-    // the door at about 0.1 rad, outside its 0.06 rad seal.
+    // approach axis, so either roll will do.
     let (_, _, w) = leaf.coords(&handle_grasp(f, now).translation.vector);
     let contact = leaf.face + 0.1 - 0.004;
     let axis = Unit::new_normalize(leaf.axis);
-    let along = (leaf.u - leaf.n * leaf.u.dot(&leaf.n)).normalize();
-    // The hand's body (from the TCP back to the flange) ends short of the handle bar by
-    // 1.5 cm: lying over the bar (proud of the face by 1-3 cm), the hand's side held the door
-    // short of its seal, and moving off the face it dragged the bar and the door open again
-    // (the microwave's, 0.2 rad).
-    let bar_at = (handle_grasp(f, now).translation.vector - leaf.hinge).dot(&along);
-    let bar_half = f.handle_half.iter().copied().fold(f64::INFINITY, f64::min);
-    let r_clear = bar_at - bar_half - kinematics::TCP_OFFSET - 0.015;
     let pose_at = |r: f64, v: f64, t: f64, roll: f64| {
         let turn = UnitQuaternion::from_axis_angle(&axis, v - now);
-        let (u, n) = (turn * along, turn * leaf.n);
+        let (u, n) = (turn * leaf.u, turn * leaf.n);
         let at = leaf.hinge + u * r + n * t + leaf.axis * w;
         let rot = looking(&(-u)) * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
         Isometry3::from_parts(Translation3::from(at), rot)
@@ -733,7 +722,7 @@ pub(super) fn push_shut(
     let mut errors = Vec::new();
     'from: for (back, sideways, past, share) in PUSH_FROM {
         let aside = side_step_by(station, &leaf.hinge, back, sideways, past);
-        let r = (leaf.radius * share).min(r_clear);
+        let r = leaf.radius * share;
         for count in 1..=4 {
             let cuts: Vec<f64> =
                 (0..=count).map(|i| now + (end - now) * i as f64 / count as f64).collect();
@@ -781,8 +770,19 @@ pub(super) fn push_shut(
             {
                 let target = b0.inverse()
                     * Isometry3::from_parts(Translation3::from(p_w), set_back.rotation);
+                // A waypoint in free space, LEAF_CLEAR off the edge: within 5 cm / 0.15 rad
+                // will do where the near-miss does not (the bench's fridge on seed 11, 4.3 cm
+                // out of reach).
                 let q_w = ik(&target, &q_back, "round the door's edge")
-                    .or_else(|e| follow_ik_near(&target, &q_back, "").map_err(|_| e))?;
+                    .or_else(|e| follow_ik_near(&target, &q_back, "").map_err(|_| e))
+                    .or_else(|e| {
+                        let loose = kinematics::IkOptions {
+                            pos_tol: 0.05,
+                            rot_tol: 0.15,
+                            ..kinematics::IkOptions::default()
+                        };
+                        kinematics::solve_ik(&target, &q_back, &loose).map(|s| s.q).map_err(|_| e)
+                    })?;
                 out.segments.push(joint_move(
                     &q_prev,
                     &q_w,
