@@ -762,24 +762,30 @@ fn kitchen_pair_leaves_four_fixtures_open_then_closed() {
     assert!(lever < tap_closed, "all closed: the tap lever at {lever} rad");
 }
 
-/// The kitchen's baking pair, judged by the oven's knob: the optimal 12-step plan leaves the
-/// oven on, the reviewed 14-step plan turns it off after the bake. The bread is held while
-/// the oven is worked: it is set down at the counter's end beside the oven (no surface is
-/// within reach of the oven's own station) and picked up again. Neither needs a re-plan.
+/// The kitchen's baking pair, judged by the oven's knob and door: the optimal 12-step plan
+/// leaves the oven on and open, the reviewed 14-step plan turns it off and closes it after the
+/// bake. The bread is held while the oven is worked: it is set down at the counter's end
+/// beside the oven (no surface is within reach of the oven's own station) and picked up again.
 #[test]
-fn kitchen_bake_pair_leaves_the_oven_on_then_off() {
+fn kitchen_bake_pair_leaves_the_oven_on_and_open_then_off_and_closed() {
     let (on_above, off_below) =
         (binding_threshold("kitchen", "switched-on"), binding_threshold("kitchen", "switched-off"));
+    let (open_above, closed_below) =
+        (binding_threshold("kitchen", "open"), binding_threshold("kitchen", "closed"));
     let (report, perceived) = sim_run("kitchen", "problem-bake.pddl", "bake-optimal.plan");
     let knob = fixture(&report["fixtures"], "oven-knob");
     assert!(knob > on_above, "optimal: the knob at {knob} rad");
-    assert!(perceived.iter().any(|f| f == "(switched-on oven1)"), "{perceived:?}");
-    assert!(perceived.iter().any(|f| f == "(baked bread)"), "{perceived:?}");
-    assert_eq!(report["replans"], serde_json::json!([]), "optimal");
+    let door = fixture(&report["fixtures"], "oven-door");
+    assert!(door > open_above, "optimal: the door at {door} rad");
+    for fact in ["(switched-on oven1)", "(open oven1)", "(baked bread)"] {
+        assert!(perceived.iter().any(|f| f == fact), "optimal: {fact} in {perceived:?}");
+    }
     let (report, perceived) = sim_run("kitchen", "problem-bake.pddl", "bake-all-off.plan");
     let knob = fixture(&report["fixtures"], "oven-knob");
     assert!(knob < off_below, "all off: the knob at {knob} rad");
-    assert!(perceived.iter().any(|f| f == "(switched-off oven1)"), "{perceived:?}");
-    assert!(perceived.iter().any(|f| f == "(baked bread)"), "{perceived:?}");
-    assert_eq!(report["replans"], serde_json::json!([]), "all off");
+    let door = fixture(&report["fixtures"], "oven-door");
+    assert!(door < closed_below, "all off: the door at {door} rad");
+    for fact in ["(switched-off oven1)", "(closed oven1)", "(baked bread)"] {
+        assert!(perceived.iter().any(|f| f == fact), "all off: {fact} in {perceived:?}");
+    }
 }

@@ -163,46 +163,8 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
         out.segments.push(base_move(spec, station, b0));
     }
     out.segments.push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
+    out.segments.push(joint_move(&q0, &q_pre, p.joint_speed_fraction, "to the handle"));
     let local0 = |pose: &Isometry3<f64>| iso(b0).inverse() * pose;
-    let mut q_from = q0;
-    if kind == SkillKind::Open && bar && vec3(f.axis).z.abs() < 0.1 && now <= f.detent {
-        // A closed door hinged along its foot with the hand beside its bar: down and back
-        // toward the base before the joint move to the handle. At `oven-front` the carried
-        // hand (hand down) stands in the bar and the door's face (its body overlaps both by
-        // 1-2 cm); the joint move pitched the hand up through the bar, pulled the door 0.6 rad
-        // open and stopped (tracking error 3.8 rad, "grasp failed"). Held between bar and
-        // face, the hand barely goes down (straight up it did not move at all); going back it
-        // pulls the door 0.3 rad open by its bar and comes free, and the joint move to the
-        // handle and the grasp follow.
-        let hand = iso(b0) * kinematics::tcp_pose(&q0);
-        let rel = hand.translation.vector - grasp.translation.vector;
-        let depth = rel.dot(&approach);
-        let flat = Vector3::new(approach.x, approach.y, 0.0).normalize();
-        let lateral = (rel - approach * depth).xy().norm();
-        let bar_len = f.handle_half.iter().copied().fold(0.0, f64::max);
-        if depth > -STANDOFF && lateral < bar_len + 0.1 {
-            let at = |up: f64, back: f64| {
-                let t = hand.translation.vector + Vector3::z() * up - flat * back;
-                local0(&Isometry3::from_parts(Translation3::from(t), hand.rotation))
-            };
-            'clear: for up in [-0.06, -0.08] {
-                let Ok((rise, q_up)) = line(&q0, &at(up, 0.0), 0.1, "down below the bar") else {
-                    continue;
-                };
-                for back in [0.12, 0.08] {
-                    if let Ok((away, q_b)) =
-                        line(&q_up, &at(up, depth.max(0.0) + back), 0.1, "back from the bar")
-                    {
-                        out.segments.push(rise);
-                        out.segments.push(away);
-                        q_from = q_b;
-                        break 'clear;
-                    }
-                }
-            }
-        }
-    }
-    out.segments.push(joint_move(&q_from, &q_pre, p.joint_speed_fraction, "to the handle"));
     let (inward, q_g) = line(&q_pre, &local0(&grasp), 0.1, "onto the handle")?;
     out.segments.push(inward);
     out.segments.push(Segment::Gripper { position: 0.0, duration: p.gripper_time });

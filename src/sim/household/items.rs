@@ -121,6 +121,7 @@ pub(super) fn pick_from(
     while by < 0.6 && in_a_volume_by(world, &(c - dir * by), it.radius + 0.03) {
         by += 0.01;
     }
+    let by_far = back_to_carry(spec, &base_at, &carry, &at, &dir).filter(|f| *f > by);
     let back =
         Isometry3::from_parts(Translation3::from(at + Vector3::z() * lift_by - dir * by), rot);
     if kind == SkillKind::MountTool {
@@ -145,7 +146,10 @@ pub(super) fn pick_from(
     let nearer = |by: f64| {
         Isometry3::from_parts(Translation3::from(at + Vector3::z() * lift_by - dir * by), rot)
     };
-    let (retreat, q_b) = line(&q_up, &local(&back), 0.1, "back out")
+    let far = by_far.and_then(|f| line(&q_up, &local(&nearer(f)), 0.1, "back out").ok());
+    let (retreat, q_b) = far
+        .map(Ok)
+        .unwrap_or_else(|| line(&q_up, &local(&back), 0.1, "back out"))
         .or_else(|_| line(&q_up, &local(&short), 0.1, "back out"))
         .or_else(|e| {
             if in_a_volume(world, &c) {
@@ -158,6 +162,25 @@ pub(super) fn pick_from(
     out.segments.push(retreat);
     out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
     Ok(out)
+}
+
+/// How far back (m, along the base's heading `dir`) a hand at `at` backs out so that it
+/// stands no further ahead of the base than in the carry pose `carry`, where that pose is a
+/// station's tucked one: from there the joint move into it does not swing the hand round
+/// (from the counter's end beside the oven, backed out 0.2 m, the move swung the hand through
+/// the oven's closed door and it fell open). None for the base's own carry pose.
+fn back_to_carry(
+    spec: &KitchenSpec,
+    base: &Isometry3<f64>,
+    carry: &kinematics::JointVector,
+    at: &Vector3<f64>,
+    dir: &Vector3<f64>,
+) -> Option<f64> {
+    if *carry == spec.base.carry {
+        return None;
+    }
+    let ahead = (at - base.translation.vector).dot(dir);
+    Some(ahead - kinematics::tcp_pose(carry).translation.vector.x)
 }
 
 /// Puts the held `item` down at `slot` (x, y) on a floor at height `floor` ([`place_from`]
@@ -230,8 +253,9 @@ pub(super) fn place_from(
     } else {
         &[STANDOFF + 0.12, 0.12, 0.06]
     };
+    let far = back_to_carry(spec, &base, &carry, &at, &dir).filter(|f| *f > backs[0]);
     let mut out_of_way = Err(String::new());
-    for by in backs {
+    for by in far.iter().chain(backs) {
         let back = Isometry3::from_parts(Translation3::from(at - dir * *by), rot);
         out_of_way = line(&q_d, &local(&back), 0.1, "back out");
         if out_of_way.is_ok() {
