@@ -178,9 +178,7 @@ pub(super) fn station_move(world: &SimWorld, p: &SkillParams, to: [f64; 3], t: f
 }
 
 /// The stations of the location the base is at (within [`AT_LOCATION`] of one of them).
-pub(super) fn location_stations<'a>(
-    world: &'a SimWorld,
-) -> Vec<&'a crate::sim::kitchen::StationSpec> {
+pub(super) fn location_stations(world: &SimWorld) -> Vec<&crate::sim::kitchen::StationSpec> {
     let (Some(spec), Some(b), Some(state)) =
         (world.scene.kitchen.as_ref(), world.binding.as_ref(), world.kitchen.as_ref())
     else {
