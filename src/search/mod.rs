@@ -267,11 +267,11 @@ pub struct SearchConfig {
 }
 
 impl Default for SearchConfig {
-    /// Satisficing, LAMA-2011's first iteration as Fast Downward's `lama-first`: lazy GBFS
-    /// with h_FF and landmark counting alternated, h_FF's preferred operators (in a preferred
-    /// list per heuristic), boosted, the heuristics under cost-type one; then a bounded
-    /// improvement phase (the lazy restarts of [`anytime`] with 4 times the first search's
-    /// evaluations).
+    /// Satisficing, LAMA-2011's first iteration: lazy GBFS with h_FF and landmark counting
+    /// alternated, preferred operators from both (landmark counting's of single-fact
+    /// landmarks; a preferred list per heuristic), boosted, the heuristics under cost-type
+    /// one; then a bounded improvement phase (the lazy restarts of [`anytime`] with 4 times
+    /// the first search's evaluations).
     fn default() -> Self {
         SearchConfig {
             algorithm: Algorithm::LazyGbfs,

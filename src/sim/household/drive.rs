@@ -145,19 +145,16 @@ pub fn work_pose(
     if here(best) && !crowded {
         return None;
     }
-    let from = state.base;
-    let d = (best.pose[0] - from[0]).hypot(best.pose[1] - from[1]);
-    let yaw = crate::sim::kitchen::angle_diff(best.pose[2], from[2]).abs();
-    let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
-    let mut out = station_move(world, p, best.pose, t);
+    let d = (best.pose[0] - state.base[0]).hypot(best.pose[1] - state.base[1]);
+    let mut out = station_move(world, p, best.pose);
     out.notes.insert(0, format!("at {loc}: to the work pose {} ({d:.2} m)", best.name));
     Some(out)
 }
 
-/// The base's move from where it stands to `to` within a location (`t`: the straight move's
-/// duration), in the carry pose ([`drive_carry`]): back, across and in where the carried hand
-/// and what it holds would pass through an open door's leaf.
-pub(super) fn station_move(world: &SimWorld, p: &SkillParams, to: [f64; 3], t: f64) -> Compiled {
+/// The base's move from where it stands to `to` within a location, in the carry pose
+/// ([`drive_carry`]): back, across and in where the carried hand and what it holds would pass
+/// through an open door's leaf.
+pub(super) fn station_move(world: &SimWorld, p: &SkillParams, to: [f64; 3]) -> Compiled {
     let Some(spec) = world.scene.kitchen.as_ref() else { return Compiled::default() };
     let from = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
     let q0 = world.robot.arm_target();
@@ -169,7 +166,7 @@ pub(super) fn station_move(world: &SimWorld, p: &SkillParams, to: [f64; 3], t: f
         segments.extend(backed_off(spec, from, to, back));
         notes.push(format!("backed off {back:.2} m to pass a door"));
     } else {
-        segments.push(Segment::Base { from, to, duration: t });
+        segments.push(base_move(spec, from, to));
     }
     if arrive != held {
         segments.push(joint_move(&held, &arrive, p.joint_speed_fraction, "carry pose"));
@@ -286,7 +283,8 @@ pub(super) const LEAF_NEAR: f64 = 0.12;
 /// no door with a vertical hinge stands open.
 pub(super) fn open_leaf_clearance(world: &SimWorld, spec: &KitchenSpec, base: [f64; 3]) -> f64 {
     let mount = crate::sim::kitchen::base_iso(base, spec.base.mount_height);
-    let hand = mount * kinematics::hand_pose(&spec.base.carry) * Translation3::new(0.0, 0.0, 0.028);
+    let hand =
+        mount * kinematics::hand_pose(&spec.carry_at(&base)) * Translation3::new(0.0, 0.0, 0.028);
     let p = hand.translation.vector;
     let mut clear = f64::INFINITY;
     for f in &spec.fixtures {

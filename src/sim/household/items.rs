@@ -479,7 +479,6 @@ fn free_spots<'a>(
 /// nearest other station of its location from which one is (at the oven: the counter's end
 /// beside it), in the carry pose. None where no station of the location has one.
 pub fn set_down_station(world: &SimWorld, item: &str, p: &SkillParams) -> Option<Compiled> {
-    let spec = world.scene.kitchen.as_ref()?;
     let base = world.kitchen.as_ref()?.base;
     let spots = free_spots(world, item);
     let d =
@@ -494,9 +493,7 @@ pub fn set_down_station(world: &SimWorld, item: &str, p: &SkillParams) -> Option
         })
         .min_by(|a, b| d(a).total_cmp(&d(b)))?;
     let dist = d(&to);
-    let yaw = crate::sim::kitchen::angle_diff(to.pose[2], base[2]).abs();
-    let t = (1.875 * dist / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
-    let mut out = super::drive::station_move(world, p, to.pose, t);
+    let mut out = super::drive::station_move(world, p, to.pose);
     out.notes.insert(0, format!("to {} ({dist:.2} m) to set {item} down", to.name));
     Some(out)
 }
