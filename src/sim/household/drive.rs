@@ -221,9 +221,20 @@ pub(super) fn leaf_clearance(
     let h = Vector3::new(from[2].cos(), from[2].sin(), 0.0);
     let side = Vector3::new(-h.y, h.x, 0.0);
     let p0 = Vector3::new(from[0], from[1], 0.0);
-    let (s0, s1) = {
-        let s = Vector3::new(to[0], to[1], 0.0) - p0;
-        (0.0f64.min(s.dot(&side)), 0.0f64.max(s.dot(&side)))
+    let s = Vector3::new(to[0], to[1], 0.0) - p0;
+    let (lat, fwd) = (s.dot(&side), s.dot(&h));
+    let (s0, s1) = (0.0f64.min(lat), 0.0f64.max(lat));
+    // How far the base has come forward (along its heading) while the hand passes the
+    // sideways offset `l`, what it holds included: the straight move goes forward in step
+    // with its sideways progress (fridge-front stands 0.29 m behind microwave-front, and the
+    // bowl carried between them rubbed the closed fridge's face near its hinge and dragged
+    // the door open to 0.07 rad, outside its seal).
+    let forward_at = |l: f64| {
+        if lat.abs() < 1e-6 {
+            return fwd.max(0.0);
+        }
+        let at = |x: f64| (x / lat).clamp(0.0, 1.0) * fwd;
+        at(l - MARGIN).max(at(l + MARGIN)).max(0.0)
     };
     let mut back: f64 = 0.0;
     for f in &spec.fixtures {
@@ -239,7 +250,7 @@ pub(super) fn leaf_clearance(
                 let q = outer - p0;
                 let (a, l) = (q.dot(&h), q.dot(&side));
                 if l > s0 - MARGIN && l < s1 + MARGIN && a > 0.0 {
-                    back = back.max(ahead + CLOSED_CLEAR - a);
+                    back = back.max(ahead + CLOSED_CLEAR + forward_at(l) - a);
                 }
             }
             continue;
@@ -267,7 +278,7 @@ pub(super) fn leaf_clearance(
             let q = point - p0;
             let (a, l) = (q.dot(&h), q.dot(&side));
             if l > s0 - MARGIN && l < s1 + MARGIN && a > 0.0 {
-                back = back.max(ahead + margin - a);
+                back = back.max(ahead + margin + forward_at(l) - a);
             }
         }
     }

@@ -637,13 +637,23 @@ pub(super) fn push_shut(
     // Where the hand pushes: a share of the way to the free edge (clear of the handle bar),
     // the side of the hand (half its 0.2 m width) on the face, at the handle's height; the
     // side stays parallel to the face. The hand is symmetric under a half turn about its
-    // approach axis, so either roll will do.
+    // approach axis, so either roll will do. Along the face is `u` without its share along
+    // `n`: the leaf's `u` points at the panel's centre, which stands off the hinge's line (the
+    // fridge's by 2 cm over 0.225 m), so along `u` the hand stood 2.4 cm out from the face
+    // and left the door outside its seal.
     let (_, _, w) = leaf.coords(&handle_grasp(f, now).translation.vector);
     let contact = leaf.face + 0.1 - 0.004;
     let axis = Unit::new_normalize(leaf.axis);
+    let along = (leaf.u - leaf.n * leaf.u.dot(&leaf.n)).normalize();
+    // The hand's body (from the TCP back to the flange) ends short of the handle bar by
+    // 1.5 cm: lying over the bar (proud of the face by 1-3 cm), the hand's side held the door
+    // short of its seal, and moving off the face it dragged the bar and the door open again.
+    let bar_at = (handle_grasp(f, now).translation.vector - leaf.hinge).dot(&along);
+    let bar_half = f.handle_half.iter().copied().fold(f64::INFINITY, f64::min);
+    let r_clear = bar_at - bar_half - kinematics::TCP_OFFSET - 0.015;
     let pose_at = |r: f64, v: f64, t: f64, roll: f64| {
         let turn = UnitQuaternion::from_axis_angle(&axis, v - now);
-        let (u, n) = (turn * leaf.u, turn * leaf.n);
+        let (u, n) = (turn * along, turn * leaf.n);
         let at = leaf.hinge + u * r + n * t + leaf.axis * w;
         let rot = looking(&(-u)) * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
         Isometry3::from_parts(Translation3::from(at), rot)
@@ -684,7 +694,7 @@ pub(super) fn push_shut(
     let mut errors = Vec::new();
     'from: for (back, sideways, past, share) in PUSH_FROM {
         let aside = side_step_by(station, &leaf.hinge, back, sideways, past);
-        let r = leaf.radius * share;
+        let r = (leaf.radius * share).min(r_clear);
         for count in 1..=4 {
             let cuts: Vec<f64> =
                 (0..=count).map(|i| now + (end - now) * i as f64 / count as f64).collect();
