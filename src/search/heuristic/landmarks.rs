@@ -8,7 +8,13 @@
 //! before `L`). A fact in the precondition of every first achiever is a landmark, ordered
 //! greedy-necessarily before `L`; when every first achiever needs some fact of one predicate
 //! (the name's first word) but not the same one, the set of those facts (at most
-//! [`MAX_DISJUNCTION`]) is a disjunctive landmark ordered the same way. Reasonable orderings
+//! [`MAX_DISJUNCTION`]) is a disjunctive landmark ordered the same way. Where every first
+//! achiever needs a fact of one *group* (one predicate and one first argument, as a finite
+//! domain variable would hold them: a stone's cells, a truck's places), each fact of the group
+//! is tested (at most [`MAX_VERIFIED`], within a quarter of the budget): it is a landmark when
+//! the landmark is unreachable in the relaxation without the operators that add it, as the
+//! cells of a corridor every way passes are (Hoffmann, Porteous and Sebastia 2004 verify
+//! landmarks so; RHW's domain transition graphs find them in SAS+). Reasonable orderings
 //! are approximated as Fast Downward's `lm_reasonable_orders_hps` does (see
 //! [`LandmarkGraph::reasonable_orderings`]: `a` before `b` when `a` interferes with `b`, by
 //! h² mutexes or deletes) and added when they make no cycle. A conditional effect counts as an achiever with the operator's
@@ -24,6 +30,9 @@ use super::relaxation::RelaxedTask;
 
 /// Most facts in a disjunctive landmark.
 pub const MAX_DISJUNCTION: usize = 4;
+
+/// Most facts of a group tested per landmark by relaxed reachability.
+pub const MAX_VERIFIED: usize = 256;
 
 /// Most landmarks generated (the back-chaining stops there; every landmark found is valid).
 pub const MAX_LANDMARKS: usize = 5000;
@@ -198,6 +207,31 @@ impl LandmarkGraph {
             b.g.landmarks[i as usize].is_goal = true;
         }
         let mut reach = Reach::new(&rt);
+        // Groups of facts: one predicate and one first argument.
+        let mut group = vec![0u32; nf];
+        let mut members: Vec<Vec<FactId>> = Vec::new();
+        {
+            let mut ids: HashMap<(String, String), u32> = HashMap::new();
+            for (f, name) in task.facts.iter().enumerate().take(nf) {
+                let first = name
+                    .trim_start_matches('(')
+                    .split([' ', ')'])
+                    .filter(|w| !w.is_empty())
+                    .nth(if name.starts_with("(not ") { 2 } else { 1 })
+                    .unwrap_or("")
+                    .trim_start_matches('(')
+                    .to_string();
+                let next = ids.len() as u32;
+                let id = *ids.entry((pred[f].clone(), first)).or_insert(next);
+                if id as usize == members.len() {
+                    members.push(Vec::new());
+                }
+                members[id as usize].push(f as FactId);
+                group[f] = id;
+            }
+        }
+        // The relaxed test of group facts gets at most a quarter of the budget.
+        let verify_budget = budget / 4;
         let mut in_lm = vec![false; nf];
         let mut count = vec![0u32; nf];
         let mut head = 0;
@@ -282,6 +316,46 @@ impl LandmarkGraph {
                 let c = cost_of(&d);
                 let i = b.add(d, c);
                 b.g.order(i, lm, true);
+            }
+            // Facts of a group (one predicate, one first argument: a stone's cells, a
+            // truck's places) every first achiever needs one of: each is a landmark before
+            // `lm` when `lm` is unreachable in the relaxation without it (a cell a stone must
+            // pass on every way to its goal). Relaxed unreachability holds for the real task
+            // too, so every landmark found so is one.
+            if facts.len() != 1 || start.elapsed() >= verify_budget {
+                continue;
+            }
+            let mut keys: Option<Vec<u32>> = None;
+            for &o in &first {
+                let mut ks: Vec<u32> = rt.pre(o).iter().map(|&p| group[p as usize]).collect();
+                ks.sort_unstable();
+                ks.dedup();
+                keys = Some(match keys {
+                    None => ks,
+                    Some(k) => k.into_iter().filter(|x| ks.binary_search(x).is_ok()).collect(),
+                });
+            }
+            let mut candidates: Vec<FactId> = keys
+                .unwrap_or_default()
+                .iter()
+                .flat_map(|&k| members[k as usize].iter().copied())
+                .filter(|&p| {
+                    !b.init_true[p as usize]
+                        && b.simple[p as usize] == u32::MAX
+                        && !facts.contains(&p)
+                        && !achievers[p as usize].is_empty()
+                })
+                .collect();
+            candidates.truncate(MAX_VERIFIED);
+            for p in candidates {
+                if start.elapsed() >= verify_budget {
+                    break;
+                }
+                let adders = &achievers[p as usize];
+                reach.run(&rt, &task.init, &|o| adders.binary_search(&o).is_ok());
+                if !reach.reached[facts[0] as usize] {
+                    b.add(vec![p], cost_of(&[p]));
+                }
             }
         }
         // h² for the interference test, within what is left of the budget (at most 1 s).
@@ -514,6 +588,32 @@ mod tests {
         assert!(g.gn_parents[goal as usize].contains(&room));
         assert_eq!(g.landmarks[key as usize].cost, 1);
         assert!(find(&[1]).is_none() && find(&[2]).is_none(), "neither room alone is one");
+    }
+
+    #[test]
+    fn a_place_every_way_passes_is_a_landmark() {
+        // From a, the robot reaches the goal g from any of five rooms, each entered from b
+        // only: too many rooms for a disjunction, so back-chaining alone misses (at r b).
+        let mut facts = vec!["(at r a)".to_string(), "(at r b)".to_string()];
+        facts.extend((1..=5).map(|i| format!("(at r c{i})")));
+        facts.push("(at r g)".into());
+        let mut operators = vec![op("(go a b)", &[0], &[1], &[0])];
+        for i in 0..5u32 {
+            operators.push(op("(go b c)", &[1], &[2 + i], &[1]));
+            operators.push(op("(go c g)", &[2 + i], &[7], &[2 + i]));
+        }
+        let task = Task {
+            facts,
+            operators,
+            init: vec![0],
+            goal: vec![7],
+            general_cost: false,
+            ..Task::default()
+        };
+        let g = LandmarkGraph::new(&task, Duration::from_secs(5));
+        let found: Vec<&[FactId]> = g.landmarks.iter().map(|l| l.facts.as_slice()).collect();
+        assert!(found.contains(&&[1][..]), "(at r b) is a landmark: {found:?}");
+        assert!((2..7).all(|c| !found.contains(&&[c][..])), "no single room is: {found:?}");
     }
 
     #[test]
