@@ -131,6 +131,31 @@ fn predicate(name: &str) -> String {
     t.split([' ', ')']).next().unwrap_or("").to_string()
 }
 
+/// The first argument of a fact's display name: `(at truck a)` → `truck`; `(not (p a))` →
+/// `a`; empty for none.
+fn first_argument(name: &str) -> &str {
+    let skip = if name.starts_with("(not ") { 2 } else { 1 };
+    name.split(['(', ' ', ')']).filter(|w| !w.is_empty()).nth(skip).unwrap_or("")
+}
+
+/// Each fact's group (one predicate and one first argument, as a finite-domain variable
+/// holds them) and each group's facts; `pred` is the facts' [`predicate`]s.
+fn groups(pred: &[String], task: &Task) -> (Vec<u32>, Vec<Vec<FactId>>) {
+    let mut ids: HashMap<(&str, &str), u32> = HashMap::new();
+    let mut group = Vec::with_capacity(pred.len());
+    let mut members: Vec<Vec<FactId>> = Vec::new();
+    for (f, (p, name)) in pred.iter().zip(&task.facts).enumerate() {
+        let next = ids.len() as u32;
+        let id = *ids.entry((p.as_str(), first_argument(name))).or_insert(next);
+        if id == next {
+            members.push(Vec::new());
+        }
+        members[id as usize].push(f as FactId);
+        group.push(id);
+    }
+    (group, members)
+}
+
 /// The graph being built, with its indexes.
 struct Builder {
     g: LandmarkGraph,
@@ -207,29 +232,7 @@ impl LandmarkGraph {
             b.g.landmarks[i as usize].is_goal = true;
         }
         let mut reach = Reach::new(&rt);
-        // Groups of facts: one predicate and one first argument.
-        let mut group = vec![0u32; nf];
-        let mut members: Vec<Vec<FactId>> = Vec::new();
-        {
-            let mut ids: HashMap<(String, String), u32> = HashMap::new();
-            for (f, name) in task.facts.iter().enumerate().take(nf) {
-                let first = name
-                    .trim_start_matches('(')
-                    .split([' ', ')'])
-                    .filter(|w| !w.is_empty())
-                    .nth(if name.starts_with("(not ") { 2 } else { 1 })
-                    .unwrap_or("")
-                    .trim_start_matches('(')
-                    .to_string();
-                let next = ids.len() as u32;
-                let id = *ids.entry((pred[f].clone(), first)).or_insert(next);
-                if id as usize == members.len() {
-                    members.push(Vec::new());
-                }
-                members[id as usize].push(f as FactId);
-                group[f] = id;
-            }
-        }
+        let (group, members) = groups(&pred, task);
         // The relaxed test of group facts gets at most a quarter of the budget.
         let verify_budget = budget / 4;
         let mut in_lm = vec![false; nf];
@@ -318,10 +321,12 @@ impl LandmarkGraph {
                 b.g.order(i, lm, true);
             }
             // Facts of a group (one predicate, one first argument: a stone's cells, a
-            // truck's places) every first achiever needs one of: each is a landmark before
-            // `lm` when `lm` is unreachable in the relaxation without it (a cell a stone must
-            // pass on every way to its goal). Relaxed unreachability holds for the real task
-            // too, so every landmark found so is one.
+            // truck's places) every first achiever needs one of: each is a landmark when
+            // `lm` is unreachable in the relaxation without it (a cell a stone must pass on
+            // every way to its goal). Relaxed unreachability holds for the real task too, so
+            // every landmark found so is one. It is true before `lm` first is, but that
+            // (natural) ordering is not kept: h and the preferred operators read only the
+            // greedy-necessary and reasonable ones.
             if facts.len() != 1 || start.elapsed() >= verify_budget {
                 continue;
             }

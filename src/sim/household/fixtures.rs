@@ -641,14 +641,15 @@ pub(super) fn push_shut(
     // `n`: the leaf's `u` points at the panel's centre, which stands off the hinge's line (the
     // fridge's by 2 cm over 0.225 m), so along `u` the hand stood 2.4 cm out from the face
     // and left the door outside its seal.
-    let (_, _, w) = leaf.coords(&handle_grasp(f, now).translation.vector);
+    let bar_centre = handle_grasp(f, now).translation.vector;
+    let (_, _, w) = leaf.coords(&bar_centre);
     let contact = leaf.face + 0.1 - 0.004;
     let axis = Unit::new_normalize(leaf.axis);
     let along = (leaf.u - leaf.n * leaf.u.dot(&leaf.n)).normalize();
     // The hand's body (from the TCP back to the flange) ends short of the handle bar by
     // 1.5 cm: lying over the bar (proud of the face by 1-3 cm), the hand's side held the door
     // short of its seal, and moving off the face it dragged the bar and the door open again.
-    let bar_at = (handle_grasp(f, now).translation.vector - leaf.hinge).dot(&along);
+    let bar_at = (bar_centre - leaf.hinge).dot(&along);
     let bar_half = f.handle_half.iter().copied().fold(f64::INFINITY, f64::min);
     let r_clear = bar_at - bar_half - kinematics::TCP_OFFSET - 0.015;
     let pose_at = |r: f64, v: f64, t: f64, roll: f64| {
