@@ -383,11 +383,11 @@ fn run_segment(
         }
         Segment::Dwell { duration } => ctx.hold(world, *duration)?,
         Segment::Look { cube, camera } => world.look(cube, camera),
-        Segment::Base { from, to, duration } => {
-            let n = ((duration / DT).round() as usize).max(1);
+        Segment::Base { from, to, timing } => {
+            let n = ((timing.duration / DT).round() as usize).max(1);
             let dyaw = super::kitchen::angle_diff(to[2], from[2]);
             for k in 1..=n {
-                let s = super::skills::min_jerk(k as f64 / n as f64);
+                let s = timing.at(timing.duration * k as f64 / n as f64);
                 world.set_base([
                     from[0] + (to[0] - from[0]) * s,
                     from[1] + (to[1] - from[1]) * s,

@@ -44,6 +44,8 @@ pub const Q_MIN: JointVector = [-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.
 pub const Q_MAX: JointVector = [2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973];
 /// Velocity limits (rad/s).
 pub const QD_MAX: JointVector = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61];
+/// Acceleration limits (rad/s²).
+pub const QDD_MAX: JointVector = [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0];
 /// Effort limits (N m).
 pub const TAU_MAX: JointVector = [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0];
 /// The "ready" configuration: hand pointing down above the table.

@@ -58,6 +58,9 @@ pub struct BaseSpec {
     /// Top speed (m/s) and yaw rate (rad/s) of drives.
     pub speed: f64,
     pub yaw_rate: f64,
+    /// Top acceleration (m/s²) and yaw acceleration (rad/s²) of drives.
+    pub accel: f64,
+    pub yaw_accel: f64,
     /// Arm configuration while driving and between skills.
     pub carry: [f64; 7],
 }

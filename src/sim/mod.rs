@@ -31,6 +31,7 @@ pub mod seen_truth;
 pub mod shoot;
 pub mod skills;
 pub mod state_guard;
+pub mod timing;
 pub mod world;
 
 pub use binding::Binding;

@@ -8,6 +8,7 @@
 
 use super::kinematics::{self, looking, solve_ik, top_down, IkOptions, JointVector, ARM_DOF};
 use super::perception;
+use super::timing::{Axis, Scaling};
 use super::world::SimWorld;
 use super::SimError;
 use crate::validate::PlanStep;
@@ -175,8 +176,8 @@ pub enum Segment {
     /// Base and arm together (whole-body): at sample `k` the base stands at `bases[k]` and
     /// the arm tracks `samples[k]`, both at `dt` spacing.
     Reach { bases: Vec<[f64; 3]>, samples: Vec<JointVector>, dt: f64, label: &'static str },
-    /// Drive the base from `from` to `to` (`x, y, yaw`) in `duration` (min-jerk).
-    Base { from: [f64; 3], to: [f64; 3], duration: f64 },
+    /// Drive the base from `from` to `to` (`x, y, yaw`), straight, on `timing`.
+    Base { from: [f64; 3], to: [f64; 3], timing: Scaling },
     /// Attach the hand to a fixture's handle if both fingers touch it.
     GraspFixture { fixture: String },
     /// Let go of the fixture.
@@ -199,7 +200,7 @@ impl Segment {
             Segment::Gripper { duration, .. }
             | Segment::TurnHeld { duration, .. }
             | Segment::Dwell { duration } => *duration,
-            Segment::Base { duration, .. } => *duration,
+            Segment::Base { timing, .. } => timing.duration,
             Segment::WaitAppliance { max, .. } => *max,
             Segment::Attach { .. }
             | Segment::Release
@@ -220,17 +221,24 @@ pub fn min_jerk(s: f64) -> f64 {
     s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
 }
 
-/// A min-jerk joint-space move from `a` to `b`, timed so no joint exceeds `fraction` of its
-/// velocity limit (min-jerk peaks at 1.875 × the mean speed).
+/// Top acceleration of straight-line TCP moves (m/s²).
+pub const CARTESIAN_ACCEL: f64 = 1.0;
+
+/// A joint-space move from `a` to `b` ([`Scaling`]: rest to rest, at least 0.3 s), timed so
+/// no joint exceeds `fraction` of its velocity or acceleration limit.
 pub fn joint_move(a: &JointVector, b: &JointVector, fraction: f64, label: &'static str) -> Segment {
-    let mut t: f64 = 0.3;
-    for i in 0..ARM_DOF {
-        t = t.max(1.875 * (b[i] - a[i]).abs() / (fraction * kinematics::QD_MAX[i]));
-    }
-    let n = (t / SAMPLE_DT).ceil() as usize;
-    let samples = (0..=n)
-        .map(|k| {
-            let s = min_jerk(k as f64 / n as f64);
+    let axes: Vec<Axis> = (0..ARM_DOF)
+        .map(|i| Axis {
+            distance: b[i] - a[i],
+            speed: fraction * kinematics::QD_MAX[i],
+            accel: fraction * kinematics::QDD_MAX[i],
+        })
+        .collect();
+    let timing = Scaling::fastest(&axes, 0.3);
+    let n = (timing.duration / SAMPLE_DT).ceil() as usize;
+    let samples = timing
+        .samples(n)
+        .map(|s| {
             let mut q = *a;
             for i in 0..ARM_DOF {
                 q[i] = a[i] + (b[i] - a[i]) * s;
@@ -259,8 +267,8 @@ pub fn cartesian_move(
 }
 
 /// The joint samples of a straight-line TCP move from the TCP pose at `seed` to `to`, timed by
-/// min-jerk at `speed` (m/s, at least 0.3 s), each solved by `solve` from the sample before.
-/// The first sample is `seed`.
+/// [`Scaling`] at `speed` (m/s) and [`CARTESIAN_ACCEL`] (at least 0.3 s), each solved by
+/// `solve` from the sample before. The first sample is `seed`.
 pub fn line_samples(
     seed: &JointVector,
     to: &Isometry3<f64>,
@@ -269,12 +277,11 @@ pub fn line_samples(
 ) -> Result<Vec<JointVector>, String> {
     let from = kinematics::tcp_pose(seed);
     let dist = (to.translation.vector - from.translation.vector).norm();
-    let t = (1.875 * dist / speed).max(0.3);
-    let n = (t / SAMPLE_DT).ceil() as usize;
+    let timing = Scaling::fastest(&[Axis { distance: dist, speed, accel: CARTESIAN_ACCEL }], 0.3);
+    let n = (timing.duration / SAMPLE_DT).ceil() as usize;
     let mut q = *seed;
     let mut samples = vec![q];
-    for k in 1..=n {
-        let s = min_jerk(k as f64 / n as f64);
+    for s in timing.samples(n).skip(1) {
         let p = from.translation.vector.lerp(&to.translation.vector, s);
         let r = from.rotation.slerp(&to.rotation, s);
         q = solve(&Isometry3::from_parts(Translation3::from(p), r), &q)?;

@@ -18,7 +18,6 @@ pub(super) fn drive(cx: &Cx<'_>) -> Result<Compiled, String> {
     let from = world.kitchen.as_ref().map(|k| k.base).unwrap_or(spec.base.start);
     let d = ((st.pose[0] - from[0]).powi(2) + (st.pose[1] - from[1]).powi(2)).sqrt();
     let yaw = crate::sim::kitchen::angle_diff(st.pose[2], from[2]).abs();
-    let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
     let (held, arrive) = drive_carry(spec, carry, st.pose);
     out.segments.push(joint_move(&q0, &held, p.joint_speed_fraction, "carry pose"));
     // Along a row of stations (the same heading), back, across and in where the carried hand
@@ -29,7 +28,7 @@ pub(super) fn drive(cx: &Cx<'_>) -> Result<Compiled, String> {
         out.segments.extend(backed_off(spec, from, st.pose, back));
         out.notes.push(format!("backed off {back:.2} m to pass a door"));
     } else {
-        out.segments.push(Segment::Base { from, to: st.pose, duration: t });
+        out.segments.push(base_move(spec, from, st.pose));
     }
     if arrive != held {
         out.segments.push(joint_move(&held, &arrive, p.joint_speed_fraction, "carry pose"));
@@ -337,12 +336,15 @@ pub(super) fn backed_off(
 /// the closed microwave's handle on the way from counter-front to microwave-front, as it did.
 pub(super) const CLOSED_CLEAR: f64 = 0.03;
 
-/// A base move (min-jerk, at the base's speed).
+/// A straight base move within the base's speed, yaw rate and accelerations (at least 0.5 s).
 pub(super) fn base_move(spec: &KitchenSpec, from: [f64; 3], to: [f64; 3]) -> Segment {
     let d = ((to[0] - from[0]).powi(2) + (to[1] - from[1]).powi(2)).sqrt();
-    let yaw = crate::sim::kitchen::angle_diff(to[2], from[2]).abs();
-    let t = (1.875 * d / spec.base.speed).max(1.875 * yaw / spec.base.yaw_rate).max(0.5);
-    Segment::Base { from, to, duration: t }
+    let yaw = crate::sim::kitchen::angle_diff(to[2], from[2]);
+    let axes = [
+        Axis { distance: d, speed: spec.base.speed, accel: spec.base.accel },
+        Axis { distance: yaw, speed: spec.base.yaw_rate, accel: spec.base.yaw_accel },
+    ];
+    Segment::Base { from, to, timing: Scaling::fastest(&axes, 0.5) }
 }
 
 /// A pre-grasp-like pose for a reach check.

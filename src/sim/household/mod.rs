@@ -22,6 +22,7 @@ use super::kitchen::{handle_grasp, vec3, JointKind, KitchenSpec};
 use super::skills::{
     ik, joint_move, min_jerk, ActionEntry, Compiled, Segment, SkillKind, SkillParams, SAMPLE_DT,
 };
+use super::timing::{Axis, Scaling};
 use super::world::SimWorld;
 use crate::sim::binding::Binding;
 use crate::validate::PlanStep;
