@@ -163,8 +163,26 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
         out.segments.push(base_move(spec, station, b0));
     }
     out.segments.push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
-    out.segments.push(joint_move(&q0, &q_pre, p.joint_speed_fraction, "to the handle"));
     let local0 = |pose: &Isometry3<f64>| iso(b0).inverse() * pose;
+    // In on the approach axis from 8 cm further out, as at a button: a joint move straight to
+    // the pre-pose turned the wrist over 10 cm from the fridge's closed door and caught its
+    // bar (a base turned 5° by the seed; the door pulled 0.4 rad open, the grasp missed).
+    // The line is solved outward from the pre-pose and run backward, so it ends on it.
+    let far = Isometry3::from_parts(
+        Translation3::from(pre.translation.vector - approach * 0.08),
+        pre.rotation,
+    );
+    // Only where the arm moves as a line 8 cm long needs (a wrist turned over on the way
+    // out is no approach).
+    let near = |q: &kinematics::JointVector| q.iter().zip(&q_pre).all(|(a, b)| (a - b).abs() < 0.5);
+    match line(&q_pre, &local0(&far), 0.1, "to the handle") {
+        Ok((Segment::Arm { mut samples, dt, label }, q_far)) if near(&q_far) => {
+            samples.reverse();
+            out.segments.push(joint_move(&q0, &q_far, p.joint_speed_fraction, "before the handle"));
+            out.segments.push(Segment::Arm { samples, dt, label });
+        }
+        _ => out.segments.push(joint_move(&q0, &q_pre, p.joint_speed_fraction, "to the handle")),
+    }
     let (inward, q_g) = line(&q_pre, &local0(&grasp), 0.1, "onto the handle")?;
     out.segments.push(inward);
     out.segments.push(Segment::Gripper { position: 0.0, duration: p.gripper_time });
@@ -209,14 +227,26 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
         // toward the hinge (the open fingers slide straight off the bar); from there
         // the hand goes round the door's free edge to the side the arm folds to, the
         // arm folds, and the base steps back onto its station.
-        let aside = side_step(b1, &leaf.hinge);
-        let base2 = crate::sim::kitchen::base_iso(aside, spec.base.mount_height);
-        let local2 = |pose: &Isometry3<f64>| base2.inverse() * pose;
+        // The first step aside of [`OPEN_ASIDE`] from which the arm reaches round the edge.
+        let mut tried = Vec::new();
+        let mut found = None;
+        for (back, sideways) in OPEN_ASIDE {
+            let aside = side_step_by(b1, &leaf.hinge, back, sideways, false);
+            let base2 = crate::sim::kitchen::base_iso(aside, spec.base.mount_height);
+            let local2 = |pose: &Isometry3<f64>| base2.inverse() * pose;
+            let hand = base2 * kinematics::tcp_pose(&q);
+            let carry_at = base2 * kinematics::tcp_pose(&carry);
+            let to = carry_at.translation.vector;
+            match round_the_edge(&leaf, &q, &hand, &to, hand.rotation, &local2) {
+                Ok(way) => {
+                    found = Some((aside, way));
+                    break;
+                }
+                Err(e) => tried.push(format!("(aside {back:.2} back, {sideways:.2} over) {e}")),
+            }
+        }
+        let (aside, (segs, q_r)) = found.ok_or_else(|| tried.join("; "))?;
         out.segments.push(base_move(spec, b1, aside));
-        let hand = base2 * kinematics::tcp_pose(&q);
-        let carry_at = base2 * kinematics::tcp_pose(&carry);
-        let (segs, q_r) =
-            round_the_edge(&leaf, &q, &hand, &carry_at.translation.vector, hand.rotation, &local2)?;
         out.segments.extend(segs);
         out.segments.push(joint_move(&q_r, &carry, p.joint_speed_fraction, "carry pose"));
         out.segments.push(base_move(spec, aside, station));
@@ -553,19 +583,11 @@ pub(super) fn round_the_edge(
     Ok((segs, q))
 }
 
-/// Where the base steps to make room beside a door: 0.25 m back from `station` and 0.2 m
-/// sideways toward the door's hinge.
-pub(super) fn side_step(station: [f64; 3], hinge: &Vector3<f64>) -> [f64; 3] {
-    let (c, sn) = (station[2].cos(), station[2].sin());
-    let right = Vector3::new(sn, -c, 0.0);
-    let to_hinge = Vector3::new(hinge.x - station[0], hinge.y - station[1], 0.0);
-    let side = if to_hinge.dot(&right) >= 0.0 { 1.0 } else { -1.0 };
-    [
-        station[0] - 0.25 * c + 0.2 * side * right.x,
-        station[1] - 0.25 * sn + 0.2 * side * right.y,
-        station[2],
-    ]
-}
+/// Where the base steps to after pulling a door open, tried in order until the hand reaches
+/// round the door's free edge ([`side_step_by`]: back and toward the hinge, m). The others
+/// stand straight back or farther back, for an arm that ended the pull on another branch (a
+/// base turned 0.09 rad left the fridge's way round out of reach by 2.5 cm from the first).
+pub(super) const OPEN_ASIDE: [(f64, f64); 4] = [(0.25, 0.2), (0.25, 0.0), (0.35, 0.1), (0.4, 0.3)];
 
 /// Where the base steps to make room beside a door: `back` m back from `station` and
 /// `sideways` m toward the door's hinge, and as far again as the hinge is beside the station
