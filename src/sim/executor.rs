@@ -386,8 +386,7 @@ fn run_segment(
         Segment::Base { from, to, timing } => {
             let n = ((timing.duration / DT).round() as usize).max(1);
             let dyaw = super::kitchen::angle_diff(to[2], from[2]);
-            for k in 1..=n {
-                let s = timing.at(timing.duration * k as f64 / n as f64);
+            for (k, s) in timing.samples(n).enumerate().skip(1) {
                 world.set_base([
                     from[0] + (to[0] - from[0]) * s,
                     from[1] + (to[1] - from[1]) * s,

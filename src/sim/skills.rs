@@ -227,13 +227,11 @@ pub const CARTESIAN_ACCEL: f64 = 1.0;
 /// A joint-space move from `a` to `b` ([`Scaling`]: rest to rest, at least 0.3 s), timed so
 /// no joint exceeds `fraction` of its velocity or acceleration limit.
 pub fn joint_move(a: &JointVector, b: &JointVector, fraction: f64, label: &'static str) -> Segment {
-    let axes: Vec<Axis> = (0..ARM_DOF)
-        .map(|i| Axis {
-            distance: b[i] - a[i],
-            speed: fraction * kinematics::QD_MAX[i],
-            accel: fraction * kinematics::QDD_MAX[i],
-        })
-        .collect();
+    let axes: [Axis; ARM_DOF] = std::array::from_fn(|i| Axis {
+        distance: b[i] - a[i],
+        speed: fraction * kinematics::QD_MAX[i],
+        accel: fraction * kinematics::QDD_MAX[i],
+    });
     let timing = Scaling::fastest(&axes, 0.3);
     let n = (timing.duration / SAMPLE_DT).ceil() as usize;
     let samples = timing
