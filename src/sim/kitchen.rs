@@ -427,16 +427,7 @@ pub fn build(
         let origin = vec3(f.origin);
         let axis = Unit::new_normalize(vec3(f.axis));
         let v0 = start_values.get(&f.name).copied().unwrap_or(0.0);
-        let pose0 = match f.joint {
-            JointKind::Revolute => Isometry3::from_parts(
-                Translation3::from(origin),
-                UnitQuaternion::from_axis_angle(&axis, v0),
-            ),
-            JointKind::Prismatic => Isometry3::from_parts(
-                Translation3::from(origin + axis.into_inner() * v0),
-                UnitQuaternion::identity(),
-            ),
-        };
+        let pose0 = part_pose(f, v0);
         let anchor = physics.insert_body(RigidBodyBuilder::fixed().translation(rv(origin)).build());
         let body = physics.insert_body(
             RigidBodyBuilder::dynamic()
@@ -498,6 +489,23 @@ pub fn build(
         );
     }
     state
+}
+
+/// The world pose of a fixture's moving part (the body its panel and handle hang on) at
+/// joint value `value`: turned about the hinge through `origin`, or slid along the axis.
+pub fn part_pose(spec: &FixtureSpec, value: f64) -> Isometry3<f64> {
+    let origin = vec3(spec.origin);
+    let axis = Unit::new_normalize(vec3(spec.axis));
+    match spec.joint {
+        JointKind::Revolute => Isometry3::from_parts(
+            Translation3::from(origin),
+            UnitQuaternion::from_axis_angle(&axis, value),
+        ),
+        JointKind::Prismatic => Isometry3::from_parts(
+            Translation3::from(origin + axis.into_inner() * value),
+            UnitQuaternion::identity(),
+        ),
+    }
 }
 
 /// The joint value of a fixture (rad or m), read off its body pose.

@@ -99,16 +99,16 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
         );
         let mut q_in = q_pre;
         if let Ok(q_far) = ik(&local(&far), &q_pre, "in front of the button") {
-            if let Ok((inward, q_l)) = line(&q_far, &local(&pre), 0.1, "to the button") {
+            if let Ok((inward, q_l)) = line(&q_far, &local(&pre), APPROACH, "to the button") {
                 out.segments[to] = joint_move(&q0, &q_far, p.joint_speed_fraction, "to the button");
                 out.segments.push(inward);
                 q_in = q_l;
             }
         }
-        let (push, q_push) = line(&q_in, &local(&pushed), 0.05, "press")?;
+        let (push, q_push) = line(&q_in, &local(&pushed), TOUCH, "press")?;
         out.segments.push(push);
         out.segments.push(Segment::Dwell { duration: 0.3 });
-        let (back, q_back) = line(&q_push, &local(&pre), 0.1, "release")?;
+        let (back, q_back) = line(&q_push, &local(&pre), APPROACH, "release")?;
         out.segments.push(back);
         out.segments.push(joint_move(&q_back, &carry, p.joint_speed_fraction, "carry pose"));
         out.notes.push(format!("pressed {fixture}"));
@@ -175,15 +175,37 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
     // Only where the arm moves as a line 8 cm long needs (a wrist turned over on the way
     // out is no approach).
     let near = |q: &kinematics::JointVector| q.iter().zip(&q_pre).all(|(a, b)| (a - b).abs() < 0.5);
-    match line(&q_pre, &local0(&far), 0.1, "to the handle") {
+    match line(&q_pre, &local0(&far), APPROACH, "to the handle") {
         Ok((Segment::Arm { mut samples, dt, label }, q_far)) if near(&q_far) => {
             samples.reverse();
-            out.segments.push(joint_move(&q0, &q_far, p.joint_speed_fraction, "before the handle"));
+            let (to, note) = clear_joint_move(
+                world,
+                &iso(b0),
+                &[],
+                &q0,
+                &q_far,
+                p.joint_speed_fraction,
+                "before the handle",
+            );
+            out.segments.extend(to);
+            out.notes.extend(note);
             out.segments.push(Segment::Arm { samples, dt, label });
         }
-        _ => out.segments.push(joint_move(&q0, &q_pre, p.joint_speed_fraction, "to the handle")),
+        _ => {
+            let (to, note) = clear_joint_move(
+                world,
+                &iso(b0),
+                &[],
+                &q0,
+                &q_pre,
+                p.joint_speed_fraction,
+                "to the handle",
+            );
+            out.segments.extend(to);
+            out.notes.extend(note);
+        }
     }
-    let (inward, q_g) = line(&q_pre, &local0(&grasp), 0.1, "onto the handle")?;
+    let (inward, q_g) = line(&q_pre, &local0(&grasp), APPROACH, "onto the handle")?;
     out.segments.push(inward);
     out.segments.push(Segment::Gripper { position: 0.0, duration: p.gripper_time });
     out.segments.push(Segment::GraspFixture { fixture: fixture.clone() });
@@ -248,7 +270,18 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
         let (aside, (segs, q_r)) = found.ok_or_else(|| tried.join("; "))?;
         out.segments.push(base_move(spec, b1, aside));
         out.segments.extend(segs);
-        out.segments.push(joint_move(&q_r, &carry, p.joint_speed_fraction, "carry pose"));
+        let set = [(fixture.as_str(), goal)];
+        let (fold, note) = clear_joint_move(
+            world,
+            &iso(aside),
+            &set,
+            &q_r,
+            &carry,
+            p.joint_speed_fraction,
+            "carry pose",
+        );
+        out.segments.extend(fold);
+        out.notes.extend(note);
         out.segments.push(base_move(spec, aside, station));
         out.notes.push(format!(
             "{fixture}: {now:.2} → {goal:.2} rad; the hand went round the door's edge"
@@ -262,7 +295,7 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
             Translation3::from(end.translation.vector - out_dir * by),
             end.rotation,
         );
-        off = line(&q, &local(&back), 0.1, "off the handle").map(|l| (l, back));
+        off = line(&q, &local(&back), RETREAT, "off the handle").map(|l| (l, back));
         if off.is_ok() {
             break;
         }
@@ -276,7 +309,18 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
             let (c, sn) = (station[2].cos(), station[2].sin());
             let behind = [station[0] - STANDOFF * c, station[1] - STANDOFF * sn, station[2]];
             out.segments.push(base_move(spec, station, behind));
-            out.segments.push(joint_move(&q, &carry, p.joint_speed_fraction, "carry pose"));
+            let set = [(fixture.as_str(), goal)];
+            let (fold, note) = clear_joint_move(
+                world,
+                &iso(behind),
+                &set,
+                &q,
+                &carry,
+                p.joint_speed_fraction,
+                "carry pose",
+            );
+            out.segments.extend(fold);
+            out.notes.extend(note);
             out.segments.push(base_move(spec, behind, station));
             out.notes.push(format!(
                 "{fixture}: {now:.2} → {goal:.2} m; the base stepped back off the handle"
@@ -294,13 +338,24 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
             Translation3::from(back.translation.vector - facing(world) * by),
             back.rotation,
         );
-        if let Ok((away, q_c)) = line(&q_back, &local(&clear), 0.15, "clear of the fixture") {
+        if let Ok((away, q_c)) = line(&q_back, &local(&clear), RETREAT, "clear of the fixture") {
             out.segments.push(away);
             q_clear = q_c;
             break;
         }
     }
-    out.segments.push(joint_move(&q_clear, &carry, p.joint_speed_fraction, "carry pose"));
+    let set = [(fixture.as_str(), goal)];
+    let (fold, note) = clear_joint_move(
+        world,
+        &iso(b1),
+        &set,
+        &q_clear,
+        &carry,
+        p.joint_speed_fraction,
+        "carry pose",
+    );
+    out.segments.extend(fold);
+    out.notes.extend(note);
     if moves {
         out.segments.push(base_move(spec, b1, station));
     }
@@ -444,7 +499,7 @@ pub(super) fn follow_handle(
         let seed = ik(&local_at(mid, &hand_at(mid)), q0, "middle of the path").unwrap_or(*q0);
         let q_pre = ik(&local_at(now, pre), &seed, "handle approach")?;
         // From where the straight line onto the handle ends (refined to a millimetre).
-        let (_, mut q) = line(&q_pre, &local_at(now, grasp), 0.1, "onto the handle")?;
+        let (_, mut q) = line(&q_pre, &local_at(now, grasp), APPROACH, "onto the handle")?;
         let mut path = vec![(now, q)];
         for k in 1..=n {
             match follow(k, &q) {
@@ -576,7 +631,7 @@ pub(super) fn round_the_edge(
     for (p, label) in points.into_iter().zip(["out past the door's edge", "round the door's edge"])
     {
         let target = Isometry3::from_parts(Translation3::from(p), rot);
-        let (seg, q_n) = line(&q, &local(&target), 0.15, label)?;
+        let (seg, q_n) = line(&q, &local(&target), RETREAT, label)?;
         segs.push(seg);
         q = q_n;
     }
@@ -796,7 +851,7 @@ pub(super) fn push_shut(
             // Off the face (straight out along its normal), into the next stroke's branch,
             // back onto the face.
             let off = b0.inverse() * pose_at(r, *v0, contact + 0.08, roll_end);
-            let (away, q_off) = line(&q, &off, 0.05, "off the door")?;
+            let (away, q_off) = line(&q, &off, TOUCH, "off the door")?;
             out.segments.push(away);
             out.segments.push(joint_move(
                 &q_off,
@@ -1045,11 +1100,12 @@ pub(super) fn lift_shut(
                         continue;
                     }
                     let under = b0.inverse() * tcp_at(r, now, 0.06, flip);
-                    let Ok((up, q_under)) = line(&q_front, &under, 0.1, "under the door") else {
+                    let Ok((up, q_under)) = line(&q_front, &under, APPROACH, "under the door")
+                    else {
                         errors.push(format!("(back {back:.1}, at {share:.2}) under the door"));
                         continue;
                     };
-                    let Ok((onto, _)) = line(&q_under, &target(0), 0.05, "onto the door") else {
+                    let Ok((onto, _)) = line(&q_under, &target(0), TOUCH, "onto the door") else {
                         errors.push(format!("(back {back:.1}, at {share:.2}) onto the door"));
                         continue;
                     };
@@ -1125,7 +1181,7 @@ fn off_the_face(
 ) -> Result<(Segment, kinematics::JointVector), String> {
     let mut err = String::new();
     for by in [0.1, 0.06, 0.03] {
-        match line(q, &off_at(by), 0.1, "off the door") {
+        match line(q, &off_at(by), APPROACH, "off the door") {
             Ok(found) => return Ok(found),
             Err(e) => err = e,
         }

@@ -108,9 +108,10 @@ pub(super) fn pick_from(
         Isometry3::from_parts(Translation3::from(at - dir * (STANDOFF + it.radius + 0.05)), rot);
     let q_pre = ik(&local(&pre), &q0, "pre-grasp")?;
     out.segments.push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
-    let (staging, q_pre) = into_volume(world, &base_at, &at, &pre, &q0, &q_pre, p)?;
+    let (staging, note, q_pre) = into_volume(world, &base_at, &at, &pre, &q0, &q_pre, p)?;
     out.segments.extend(staging);
-    let (inward, q_g) = line(&q_pre, &local(&grasp), 0.1, "to the item")?;
+    out.notes.extend(note);
+    let (inward, q_g) = line(&q_pre, &local(&grasp), APPROACH, "to the item")?;
     out.segments.push(inward);
     let lift_by = 0.03;
     let lifted = Isometry3::from_parts(Translation3::from(at + Vector3::z() * lift_by), rot);
@@ -127,7 +128,7 @@ pub(super) fn pick_from(
     if kind == SkillKind::MountTool {
         out.segments.push(Segment::Dwell { duration: 0.3 });
         out.segments.push(Segment::MountTool { item: item.to_string() });
-        let (retreat, q_b) = line(&q_g, &local(&back), 0.1, "back")?;
+        let (retreat, q_b) = line(&q_g, &local(&back), RETREAT, "back")?;
         out.segments.push(retreat);
         out.segments.push(joint_move(&q_b, &carry, p.joint_speed_fraction, "carry pose"));
         out.notes.push(format!("{obj} clipped onto the tool mount"));
@@ -135,7 +136,7 @@ pub(super) fn pick_from(
     }
     out.segments.push(Segment::Gripper { position: p.finger_closed, duration: p.gripper_time });
     out.segments.push(Segment::Attach { cube: item.to_string() });
-    let (up, q_up) = line(&q_g, &local(&lifted), 0.05, "lift")?;
+    let (up, q_up) = line(&q_g, &local(&lifted), TOUCH, "lift")?;
     out.segments.push(up);
     let short = Isometry3::from_parts(
         Translation3::from(at + Vector3::z() * lift_by - dir * (STANDOFF + 0.1)),
@@ -146,17 +147,17 @@ pub(super) fn pick_from(
     let nearer = |by: f64| {
         Isometry3::from_parts(Translation3::from(at + Vector3::z() * lift_by - dir * by), rot)
     };
-    let far = by_far.and_then(|f| line(&q_up, &local(&nearer(f)), 0.1, "back out").ok());
+    let far = by_far.and_then(|f| line(&q_up, &local(&nearer(f)), RETREAT, "back out").ok());
     let (retreat, q_b) = far
         .map(Ok)
-        .unwrap_or_else(|| line(&q_up, &local(&back), 0.1, "back out"))
-        .or_else(|_| line(&q_up, &local(&short), 0.1, "back out"))
+        .unwrap_or_else(|| line(&q_up, &local(&back), RETREAT, "back out"))
+        .or_else(|_| line(&q_up, &local(&short), RETREAT, "back out"))
         .or_else(|e| {
             if in_a_volume(world, &c) {
                 return Err(e);
             }
-            line(&q_up, &local(&nearer(0.12)), 0.1, "back out")
-                .or_else(|_| line(&q_up, &local(&nearer(0.06)), 0.1, "back out"))
+            line(&q_up, &local(&nearer(0.12)), RETREAT, "back out")
+                .or_else(|_| line(&q_up, &local(&nearer(0.06)), RETREAT, "back out"))
                 .map_err(|_| e)
         })?;
     out.segments.push(retreat);
@@ -237,13 +238,18 @@ pub(super) fn place_from(
     let above = at + Vector3::z() * 0.03;
     let pre = Isometry3::from_parts(Translation3::from(above - dir * 0.15), rot);
     let q_pre = ik(&local(&pre), &q0, "approach")?;
-    let (staging, q_pre) = into_volume(world, &base, &centre, &pre, &q0, &q_pre, p)?;
+    let (staging, note, q_pre) = into_volume(world, &base, &centre, &pre, &q0, &q_pre, p)?;
     out.segments.extend(staging);
-    let (inward, q_in) =
-        line(&q_pre, &local(&Isometry3::from_parts(Translation3::from(above), rot)), 0.1, "in")?;
+    out.notes.extend(note);
+    let (inward, q_in) = line(
+        &q_pre,
+        &local(&Isometry3::from_parts(Translation3::from(above), rot)),
+        APPROACH,
+        "in",
+    )?;
     out.segments.push(inward);
     let (down, q_d) =
-        line(&q_in, &local(&Isometry3::from_parts(Translation3::from(at), rot)), 0.05, "down")?;
+        line(&q_in, &local(&Isometry3::from_parts(Translation3::from(at), rot)), TOUCH, "down")?;
     out.segments.push(down);
     out.segments.push(Segment::Release);
     out.segments.push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
@@ -257,7 +263,7 @@ pub(super) fn place_from(
     let mut out_of_way = Err(String::new());
     for by in far.iter().chain(backs) {
         let back = Isometry3::from_parts(Translation3::from(at - dir * *by), rot);
-        out_of_way = line(&q_d, &local(&back), 0.1, "back out");
+        out_of_way = line(&q_d, &local(&back), RETREAT, "back out");
         if out_of_way.is_ok() {
             break;
         }
@@ -272,7 +278,9 @@ pub(super) fn place_from(
 /// hand that works at `at`: a joint move, except when `at` is inside one of the scene's volumes
 /// (an appliance, the cupboard): then a joint move to 0.25 m in front of the pre-pose and a
 /// straight line in, so the hand enters through the opening instead of sweeping through the
-/// appliance's walls. Returns the segments and the configuration at the pre-pose.
+/// appliance's walls. Either joint move goes round the fixtures it would sweep
+/// ([`clear_joint_move`]). Returns the segments, a note of such a detour and the
+/// configuration at the pre-pose.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn into_volume(
     world: &SimWorld,
@@ -282,8 +290,12 @@ pub(super) fn into_volume(
     q0: &kinematics::JointVector,
     q_pre: &kinematics::JointVector,
     p: &SkillParams,
-) -> Result<(Vec<Segment>, kinematics::JointVector), String> {
-    let direct = || (vec![joint_move(q0, q_pre, p.joint_speed_fraction, "pre-pose")], *q_pre);
+) -> Result<(Vec<Segment>, Option<String>, kinematics::JointVector), String> {
+    let direct = || {
+        let (to, note) =
+            clear_joint_move(world, base, &[], q0, q_pre, p.joint_speed_fraction, "pre-pose");
+        (to, note, *q_pre)
+    };
     if !in_a_volume(world, at) {
         return Ok(direct());
     }
@@ -295,11 +307,12 @@ pub(super) fn into_volume(
     let Ok(q_stage) = ik(&local(&stage), q_pre, "in front of the opening") else {
         return Ok(direct());
     };
-    let (inward, q_in) = line(&q_stage, &local(pre), 0.1, "through the opening")?;
-    Ok((
-        vec![joint_move(q0, &q_stage, p.joint_speed_fraction, "in front of the opening"), inward],
-        q_in,
-    ))
+    let (inward, q_in) = line(&q_stage, &local(pre), APPROACH, "through the opening")?;
+    let label = "in front of the opening";
+    let (mut segments, note) =
+        clear_joint_move(world, base, &[], q0, &q_stage, p.joint_speed_fraction, label);
+    segments.push(inward);
+    Ok((segments, note, q_in))
 }
 
 /// How far the hand pitches down (rad, tried in order) to put an item into a volume or take it

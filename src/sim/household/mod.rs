@@ -12,11 +12,12 @@
 mod drive;
 mod fixtures;
 mod items;
+mod sweep;
 mod tools;
 
 pub use self::drive::work_pose;
 pub use self::items::{hands_full, pick_back, pick_back_pose, set_down, set_down_station};
-use self::{drive::*, fixtures::*, items::*, tools::*};
+use self::{drive::*, fixtures::*, items::*, sweep::*, tools::*};
 use super::kinematics::{self, looking};
 use super::kitchen::{handle_grasp, vec3, JointKind, KitchenSpec};
 use super::skills::{
@@ -30,6 +31,15 @@ use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 
 /// How far in front of a handle or an item the hand waits before moving in (m).
 const STANDOFF: f64 = 0.10;
+
+/// Top speed (m/s) of a line that ends in contact or moves a held item onto its support:
+/// a press, a lift, a set-down, the hand on or off a door's face.
+const TOUCH: f64 = 0.05;
+/// Top speed (m/s) of a line onto a handle, an item or a button, or into an opening.
+const APPROACH: f64 = 0.1;
+/// Top speed (m/s) of a line away from what the hand let go of or holds clear: backing out,
+/// off a handle, round a door's edge.
+const RETREAT: f64 = 0.25;
 
 /// Differential IK along a path: continue from the last configuration, no random restarts
 /// (a restart could jump to another arm configuration mid-path), millimetre tolerance.
@@ -69,7 +79,7 @@ fn follow_ik_near(
     })
 }
 
-/// A straight-line TCP move (min-jerk timed) solved by differential IK at every sample.
+/// A straight-line TCP move (timed by [`Scaling`] at `speed`) solved by differential IK at every sample.
 fn line(
     seed: &kinematics::JointVector,
     to: &Isometry3<f64>,
