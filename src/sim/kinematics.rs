@@ -75,7 +75,11 @@ pub fn link_frames(q: &JointVector) -> [Isometry3<f64>; ARM_DOF] {
 
 /// The hand frame (the URDF's `panda_hand` link) in the base frame.
 pub fn hand_pose(q: &JointVector) -> Isometry3<f64> {
-    let frames = link_frames(q);
+    hand_on(&link_frames(q))
+}
+
+/// The hand frame from the link frames ([`link_frames`]) of a configuration.
+pub fn hand_on(frames: &[Isometry3<f64>; ARM_DOF]) -> Isometry3<f64> {
     frames[ARM_DOF - 1]
         * Isometry3::from_parts(Translation3::new(0.0, 0.0, FLANGE_D), UnitQuaternion::identity())
         * Isometry3::rotation(Vector3::z() * HAND_YAW)

@@ -238,6 +238,16 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
     }
     let local = |pose: &Isometry3<f64>| iso(b1).inverse() * pose;
     let goal = reached;
+    // The fold into the carry pose from `q` with the base at `at`, round the fixture where it
+    // now stands ([`clear_joint_move`]).
+    let fold = |out: &mut Compiled, at: [f64; 3], q: &kinematics::JointVector| {
+        let set = [(fixture.as_str(), goal)];
+        let label = "carry pose";
+        let (segments, note) =
+            clear_joint_move(world, &iso(at), &set, q, &carry, p.joint_speed_fraction, label);
+        out.segments.extend(segments);
+        out.notes.extend(note);
+    };
     out.segments.push(Segment::Dwell { duration: 0.2 });
     out.segments.push(Segment::ReleaseFixture);
     out.segments.push(Segment::Gripper { position: p.finger_open, duration: p.gripper_time });
@@ -270,18 +280,7 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
         let (aside, (segs, q_r)) = found.ok_or_else(|| tried.join("; "))?;
         out.segments.push(base_move(spec, b1, aside));
         out.segments.extend(segs);
-        let set = [(fixture.as_str(), goal)];
-        let (fold, note) = clear_joint_move(
-            world,
-            &iso(aside),
-            &set,
-            &q_r,
-            &carry,
-            p.joint_speed_fraction,
-            "carry pose",
-        );
-        out.segments.extend(fold);
-        out.notes.extend(note);
+        fold(&mut out, aside, &q_r);
         out.segments.push(base_move(spec, aside, station));
         out.notes.push(format!(
             "{fixture}: {now:.2} → {goal:.2} rad; the hand went round the door's edge"
@@ -309,18 +308,7 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
             let (c, sn) = (station[2].cos(), station[2].sin());
             let behind = [station[0] - STANDOFF * c, station[1] - STANDOFF * sn, station[2]];
             out.segments.push(base_move(spec, station, behind));
-            let set = [(fixture.as_str(), goal)];
-            let (fold, note) = clear_joint_move(
-                world,
-                &iso(behind),
-                &set,
-                &q,
-                &carry,
-                p.joint_speed_fraction,
-                "carry pose",
-            );
-            out.segments.extend(fold);
-            out.notes.extend(note);
+            fold(&mut out, behind, &q);
             out.segments.push(base_move(spec, behind, station));
             out.notes.push(format!(
                 "{fixture}: {now:.2} → {goal:.2} m; the base stepped back off the handle"
@@ -344,18 +332,7 @@ pub(super) fn operate(cx: &Cx<'_>) -> Result<Compiled, String> {
             break;
         }
     }
-    let set = [(fixture.as_str(), goal)];
-    let (fold, note) = clear_joint_move(
-        world,
-        &iso(b1),
-        &set,
-        &q_clear,
-        &carry,
-        p.joint_speed_fraction,
-        "carry pose",
-    );
-    out.segments.extend(fold);
-    out.notes.extend(note);
+    fold(&mut out, b1, &q_clear);
     if moves {
         out.segments.push(base_move(spec, b1, station));
     }

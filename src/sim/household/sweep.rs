@@ -9,6 +9,8 @@
 
 use crate::sim::kinematics::{self, JointVector, ARM_DOF};
 use crate::sim::kitchen::part_pose;
+// The fingers are taken open, the widest the hand is.
+use crate::sim::robot::FINGER_MAX;
 use crate::sim::skills::{joint_move, Segment};
 use crate::sim::world::{from_iso, SimWorld};
 use nalgebra::{Isometry3, Translation3};
@@ -30,8 +32,6 @@ const GROW: f64 = 0.3;
 const TRIES: usize = 400;
 /// What [`Sweep::touching_any`] calls the scene's obstacles (with the collider's index).
 pub(super) const SCENE: &str = "the scene";
-/// Finger travel the check assumes (m): open, the widest the hand is.
-const FINGER_OPEN: f64 = 0.04;
 /// The fingers' joint origin on the hand (m, the URDF's `panda_finger_joint*`).
 const FINGER_Z: f64 = 0.0584;
 
@@ -138,13 +138,13 @@ impl Sweep {
     /// The arm's shapes placed for configuration `q` (world).
     fn arm_at(&self, q: &JointVector) -> impl Iterator<Item = (Pose, &SharedShape)> + '_ {
         let frames = kinematics::link_frames(q);
-        let hand = kinematics::hand_pose(q);
+        let hand = kinematics::hand_on(&frames);
         self.arm.iter().map(move |(link, local, shape)| {
             let frame = match link {
                 Link::Mount => Isometry3::identity(),
                 Link::Arm(i) => frames[*i],
                 Link::Hand => hand,
-                Link::Finger(side) => hand * Translation3::new(0.0, side * FINGER_OPEN, FINGER_Z),
+                Link::Finger(side) => hand * Translation3::new(0.0, side * FINGER_MAX, FINGER_Z),
             };
             (from_iso(&(self.base * frame * local)), shape)
         })
@@ -337,9 +337,9 @@ pub(super) fn clear_joint_move(
     let sweep = Sweep::new(world, base, set);
     let Some(fixture) = sweep.hit(from, to) else { return (direct(), None) };
     let ends = sweep.ends(from, to, true);
+    let same =
+        |a: &JointVector, b: &JointVector| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
     for (via, how) in Sweep::detours(from, to, &tucked) {
-        let same =
-            |a: &JointVector, b: &JointVector| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
         if same(&via, from) || same(&via, to) {
             continue;
         }
