@@ -762,6 +762,22 @@ fn kitchen_pair_leaves_four_fixtures_open_then_closed() {
     assert!(lever < tap_closed, "all closed: the tap lever at {lever} rad");
 }
 
+/// Every grasp of the run held, and `fixture`'s handle was grasped `times` times.
+fn assert_grasped(report: &serde_json::Value, fixture: &str, times: usize) {
+    let notes: Vec<&str> = report["steps"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .flat_map(|s| s["notes"].as_array().into_iter().flatten())
+        .filter_map(|n| n.as_str())
+        .collect();
+    let failed: Vec<&&str> = notes.iter().filter(|n| n.starts_with("grasp failed")).collect();
+    assert!(failed.is_empty(), "failed grasps: {failed:?}");
+    let grasped = format!("grasped the handle of {fixture} ");
+    let n = notes.iter().filter(|n| n.starts_with(&grasped)).count();
+    assert_eq!(n, times, "grasps of {fixture}'s handle in {notes:?}");
+}
+
 /// The kitchen's baking pair, judged by the oven's knob and door: the optimal 12-step plan
 /// leaves the oven on and open, the reviewed 14-step plan turns it off and closes it after the
 /// bake. The bread is held while the oven is worked: it is set down at the counter's end
@@ -775,6 +791,8 @@ fn kitchen_bake_pair_leaves_the_oven_on_and_open_then_off_and_closed() {
     let (report, perceived) = sim_run("kitchen", "problem-bake.pddl", "bake-optimal.plan");
     let knob = fixture(&report["fixtures"], "oven-knob");
     assert!(knob > on_above, "optimal: the knob at {knob} rad");
+    // Turned in the fingers, not dragged round by one of them.
+    assert_grasped(&report, "oven-knob", 1);
     let door = fixture(&report["fixtures"], "oven-door");
     assert!(door > open_above, "optimal: the door at {door} rad");
     for fact in ["(switched-on oven1)", "(open oven1)", "(baked bread)"] {
@@ -783,6 +801,7 @@ fn kitchen_bake_pair_leaves_the_oven_on_and_open_then_off_and_closed() {
     let (report, perceived) = sim_run("kitchen", "problem-bake.pddl", "bake-all-off.plan");
     let knob = fixture(&report["fixtures"], "oven-knob");
     assert!(knob < off_below, "all off: the knob at {knob} rad");
+    assert_grasped(&report, "oven-knob", 2);
     let door = fixture(&report["fixtures"], "oven-door");
     assert!(door < closed_below, "all off: the door at {door} rad");
     for fact in ["(switched-off oven1)", "(closed oven1)", "(baked bread)"] {

@@ -399,8 +399,21 @@ fn run_segment(
             if world.grasp_fixture(fixture) {
                 notes.push(format!("grasped the handle of {fixture} (both fingers in contact)"));
             } else {
+                let at = world
+                    .handle_from_tcp(fixture)
+                    .map(|(o, touching)| {
+                        let n = touching.iter().filter(|t| **t).count();
+                        format!(
+                            " (its centre at {:.3}, {:.3}, {:.3} m from the TCP; {n} of {} fingers touch it)",
+                            o.x,
+                            o.y,
+                            o.z,
+                            touching.len()
+                        )
+                    })
+                    .unwrap_or_default();
                 notes.push(format!(
-                    "grasp failed: the fingers do not both touch {fixture}'s handle"
+                    "grasp failed: the fingers do not both touch {fixture}'s handle{at}"
                 ));
             }
         }

@@ -9,7 +9,7 @@ use super::kinematics::JointVector;
 use super::robot::{Robot, JOINT_NAMES};
 use super::scene::Scene;
 use super::SimError;
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -276,13 +276,31 @@ impl SimWorld {
         let Some(fb) = self.kitchen.as_ref().and_then(|k| k.fixtures.get(fixture)) else {
             return false;
         };
-        !self.robot.finger_colliders.is_empty()
-            && self.robot.finger_colliders.iter().all(|&f| {
+        let touching = self.finger_contacts(fb.handle_collider);
+        !touching.is_empty() && touching.iter().all(|t| *t)
+    }
+
+    /// Per finger, whether it touches `collider`.
+    fn finger_contacts(&self, collider: ColliderHandle) -> Vec<bool> {
+        self.robot
+            .finger_colliders
+            .iter()
+            .map(|&f| {
                 self.physics
-                    .contact_pair(f, fb.handle_collider)
+                    .contact_pair(f, collider)
                     .map(|p| p.has_any_active_contact())
                     .unwrap_or(false)
             })
+            .collect()
+    }
+
+    /// Where a fixture's handle stands from the fingers' centre (the TCP's frame: z along the
+    /// approach, y across the fingers) and which fingers touch it, to tell a miss from a slip.
+    pub fn handle_from_tcp(&self, fixture: &str) -> Option<(Vector3<f64>, Vec<bool>)> {
+        let fb = self.kitchen.as_ref()?.fixtures.get(fixture)?;
+        let at = to_iso(self.physics.colliders.get(fb.handle_collider)?.position());
+        let off = self.tcp_pose().inverse_transform_point(&at.translation.vector.into());
+        Some((off.coords, self.finger_contacts(fb.handle_collider)))
     }
 
     /// Couples the hand to a fixture's handle if both fingers touch it (see
@@ -353,13 +371,8 @@ impl SimWorld {
     /// Whether both fingers touch the cube.
     pub fn fingers_touch(&self, cube: &str) -> bool {
         let Some(c) = self.cubes.get(cube) else { return false };
-        !self.robot.finger_colliders.is_empty()
-            && self.robot.finger_colliders.iter().all(|&f| {
-                self.physics
-                    .contact_pair(f, c.collider)
-                    .map(|p| p.has_any_active_contact())
-                    .unwrap_or(false)
-            })
+        let touching = self.finger_contacts(c.collider);
+        !touching.is_empty() && touching.iter().all(|t| *t)
     }
 
     /// Attaches `cube` to the hand if both fingers touch it. Returns whether it did.
