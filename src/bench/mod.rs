@@ -31,15 +31,35 @@ pub fn parse_seeds(text: &str) -> anyhow::Result<(u64, u64)> {
     let (a, b) = text
         .split_once("..")
         .ok_or_else(|| anyhow::anyhow!("--seeds {text:?}: expected A..B, e.g. 100..149"))?;
-    let a: u64 =
-        a.trim().parse().map_err(|_| anyhow::anyhow!("--seeds {text:?}: {a:?} is not a number"))?;
-    let b: u64 = b
-        .trim()
-        .trim_start_matches('=')
-        .parse()
-        .map_err(|_| anyhow::anyhow!("--seeds {text:?}: {b:?} is not a number"))?;
+    let seed = |s: &str| -> anyhow::Result<u64> {
+        s.parse().map_err(|e: std::num::ParseIntError| match e.kind() {
+            std::num::IntErrorKind::PosOverflow => {
+                anyhow::anyhow!("--seeds {text:?}: {s:?} is past the largest seed, {}", u64::MAX)
+            }
+            _ => anyhow::anyhow!("--seeds {text:?}: {s:?} is not a seed (a whole number from 0)"),
+        })
+    };
+    let a = seed(a.trim())?;
+    let b = seed(b.trim().trim_start_matches('='))?;
     if b < a {
         anyhow::bail!("--seeds {text:?}: the last seed is below the first");
     }
     Ok((a, b))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_seeds;
+
+    #[test]
+    fn seeds_parse_and_bad_ranges_say_what_is_wrong() {
+        assert_eq!(parse_seeds("3..7").ok(), Some((3, 7)));
+        assert_eq!(parse_seeds("3..=7").ok(), Some((3, 7)));
+        let err = |t: &str| parse_seeds(t).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(err("7..3").contains("below the first"), "{}", err("7..3"));
+        assert!(err("0..99999999999999999999").contains("past the largest seed"));
+        assert!(err("a..3").contains("\"a\" is not a seed"), "{}", err("a..3"));
+        assert!(err("-1..3").contains("\"-1\" is not a seed"));
+        assert!(err("12").contains("expected A..B"));
+    }
 }

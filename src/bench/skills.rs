@@ -395,6 +395,9 @@ pub fn measure(first: u64, last: u64, only: Option<&str>) -> Result<Vec<SkillFig
 /// `cogent bench skills --seeds A..B [--json]`: prints the table (or JSON); exit 0.
 pub fn run(a: SkillsArgs) -> anyhow::Result<i32> {
     let (first, last) = super::parse_seeds(&a.seeds)?;
+    if let Some(o) = a.only.as_deref().filter(|o| !SKILLS.iter().any(|s| s.contains(o))) {
+        anyhow::bail!("--only {o:?} matches no skill; the skills are {}", SKILLS.join(", "));
+    }
     let figures = measure(first, last, a.only.as_deref()).map_err(anyhow::Error::msg)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&figures)?);
@@ -436,6 +439,11 @@ mod tests {
             assert!(b.stations.contains_key(&c.at), "{s}: {}", c.at);
         }
         assert!(case("Juggle", 0).is_none());
+        // A filter that matches nothing is an input error naming the skills, not an empty table.
+        let args = SkillsArgs { seeds: "0..0".into(), only: Some("Juggle".into()), json: true };
+        let e = run(args).map(|_| ()).map_err(|e| e.to_string());
+        let e = e.err().unwrap_or_default();
+        assert!(e.contains("\"Juggle\" matches no skill") && e.contains("OpenDrawer"), "{e}");
         // Navigation never drives to where it starts.
         for seed in 0..40 {
             let c = case("NavigateKitchen", seed).unwrap_or_else(|| panic!("nav"));

@@ -370,8 +370,8 @@ impl LogOptions {
     }
 }
 
-fn io_err(path: &Path, source: std::io::Error) -> SimError {
-    SimError::Io { path: path.to_path_buf(), source }
+fn io_err(path: &Path, reason: std::io::Error) -> SimError {
+    SimError::Io { path: path.to_path_buf(), reason }
 }
 
 /// A temporary file beside the target, readable like any file the user writes.

@@ -51,12 +51,10 @@ use std::path::PathBuf;
 /// Errors of the simulation layer.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    #[error("cannot read {path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    /// The reason is in the message, not a source as well: an error chain printed whole
+    /// would say it twice.
+    #[error("cannot read {path}: {reason}")]
+    Io { path: PathBuf, reason: std::io::Error },
     #[error("invalid {what}: {message}")]
     Data { what: String, message: String },
     #[error("robot model: {0}")]

@@ -161,7 +161,7 @@ impl Scene {
     /// Reads a scene file.
     pub fn from_file(path: &Path) -> Result<Scene, SimError> {
         let text = std::fs::read_to_string(path)
-            .map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
+            .map_err(|reason| SimError::Io { path: path.to_path_buf(), reason })?;
         Scene::from_toml(&text)
     }
 

@@ -136,7 +136,7 @@ impl SkillTable {
     /// Reads a skill table file.
     pub fn from_file(path: &Path) -> Result<SkillTable, SimError> {
         let text = std::fs::read_to_string(path)
-            .map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
+            .map_err(|reason| SimError::Io { path: path.to_path_buf(), reason })?;
         SkillTable::from_toml(&text)
     }
 
