@@ -21,6 +21,11 @@ pub const DT: f64 = 0.001;
 pub const SOLVER_ITERATIONS: usize = 1;
 /// Velocity iterations inside each substep (cheap next to a substep).
 pub const PGS_ITERATIONS: usize = 2;
+/// How far apart (m) two shapes get contacts before they touch (rapier's
+/// `normalized_prediction_distance`, default 2 cm). At 2 cm the hand passing a glass 1.7 cm
+/// away at 0.8 m/s pushed it off the counter through such a contact; at 1 kHz a hand at
+/// 1 m/s covers 1 mm a step, so 5 mm still catches every contact before it happens.
+pub const PREDICTION: f32 = 0.005;
 
 /// A cube in the world.
 #[derive(Clone, Debug)]
@@ -101,6 +106,7 @@ impl SimWorld {
         // (rapier: 4 substeps); this is the main lever on the real-time factor.
         physics.integration_parameters.num_solver_iterations = SOLVER_ITERATIONS;
         physics.integration_parameters.num_internal_pgs_iterations = PGS_ITERATIONS;
+        physics.integration_parameters.normalized_prediction_distance = PREDICTION;
 
         let base = match &scene.kitchen {
             Some(k) => from_iso(&super::kitchen::base_iso(k.base.start, k.base.mount_height)),
