@@ -364,9 +364,15 @@ fn median(v: &mut [f64]) -> f64 {
 }
 
 /// Runs every skill (or those matching `only`) over `first..=last`.
+/// A filter that matches no skill is an error naming the skills, not an empty table.
 pub fn measure(first: u64, last: u64, only: Option<&str>) -> Result<Vec<SkillFigures>, String> {
+    let chosen: Vec<&str> =
+        SKILLS.iter().copied().filter(|s| only.is_none_or(|o| s.contains(o))).collect();
+    if let (Some(o), true) = (only, chosen.is_empty()) {
+        return Err(format!("--only {o:?} matches no skill; the skills are {}", SKILLS.join(", ")));
+    }
     let mut out = Vec::new();
-    for skill in SKILLS.iter().filter(|s| only.map(|o| s.contains(o)).unwrap_or(true)) {
+    for skill in chosen {
         let nominal = run_one(skill, None)?;
         let mut times = Vec::new();
         let mut failures = Vec::new();
@@ -395,9 +401,6 @@ pub fn measure(first: u64, last: u64, only: Option<&str>) -> Result<Vec<SkillFig
 /// `cogent bench skills --seeds A..B [--json]`: prints the table (or JSON); exit 0.
 pub fn run(a: SkillsArgs) -> anyhow::Result<i32> {
     let (first, last) = super::parse_seeds(&a.seeds)?;
-    if let Some(o) = a.only.as_deref().filter(|o| !SKILLS.iter().any(|s| s.contains(o))) {
-        anyhow::bail!("--only {o:?} matches no skill; the skills are {}", SKILLS.join(", "));
-    }
     let figures = measure(first, last, a.only.as_deref()).map_err(anyhow::Error::msg)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&figures)?);
@@ -441,8 +444,7 @@ mod tests {
         assert!(case("Juggle", 0).is_none());
         // A filter that matches nothing is an input error naming the skills, not an empty table.
         let args = SkillsArgs { seeds: "0..0".into(), only: Some("Juggle".into()), json: true };
-        let e = run(args).map(|_| ()).map_err(|e| e.to_string());
-        let e = e.err().unwrap_or_default();
+        let e = run(args).err().map(|e| e.to_string()).unwrap_or_default();
         assert!(e.contains("\"Juggle\" matches no skill") && e.contains("OpenDrawer"), "{e}");
         // Navigation never drives to where it starts.
         for seed in 0..40 {

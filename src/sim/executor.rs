@@ -350,16 +350,9 @@ fn run_segment(
             } else {
                 // Where the item stands from the fingers' centre (the TCP's frame: z along
                 // the approach, y across the fingers), to tell a miss from a push.
-                let off = world.cube_pose(cube).map(|p| {
-                    world.tcp_pose().inverse_transform_point(&p.translation.vector.into())
-                });
-                let at = off
-                    .map(|o| {
-                        format!(
-                            " (its centre at {:.3}, {:.3}, {:.3} m from the TCP)",
-                            o.x, o.y, o.z
-                        )
-                    })
+                let at = world
+                    .cube_pose(cube)
+                    .map(|p| centre_note(&world.from_tcp(&p.translation.vector), ""))
                     .unwrap_or_default();
                 notes.push(format!("grasp failed: the fingers do not both touch {cube}{at}"));
             }
@@ -403,13 +396,7 @@ fn run_segment(
                     .handle_from_tcp(fixture)
                     .map(|(o, touching)| {
                         let n = touching.iter().filter(|t| **t).count();
-                        format!(
-                            " (its centre at {:.3}, {:.3}, {:.3} m from the TCP; {n} of {} fingers touch it)",
-                            o.x,
-                            o.y,
-                            o.z,
-                            touching.len()
-                        )
+                        centre_note(&o, &format!("; {n} of {} fingers touch it", touching.len()))
                     })
                     .unwrap_or_default();
                 notes.push(format!(
@@ -446,6 +433,12 @@ fn run_segment(
         }
     }
     Ok(())
+}
+
+/// " (its centre at x, y, z m from the TCP{more})": where a grasp's target stood from the
+/// fingers' centre, to tell a miss from a push or a slip.
+fn centre_note(o: &nalgebra::Vector3<f64>, more: &str) -> String {
+    format!(" (its centre at {:.3}, {:.3}, {:.3} m from the TCP{more})", o.x, o.y, o.z)
 }
 
 /// Runs `segments` in order (no progress bookkeeping: a step's set-down and pick-up).

@@ -305,8 +305,12 @@ impl SimWorld {
     pub fn handle_from_tcp(&self, fixture: &str) -> Option<(Vector3<f64>, Vec<bool>)> {
         let fb = self.kitchen.as_ref()?.fixtures.get(fixture)?;
         let at = to_iso(self.physics.colliders.get(fb.handle_collider)?.position());
-        let off = self.tcp_pose().inverse_transform_point(&at.translation.vector.into());
-        Some((off.coords, self.finger_contacts(fb.handle_collider)))
+        Some((self.from_tcp(&at.translation.vector), self.finger_contacts(fb.handle_collider)))
+    }
+
+    /// A world point in the TCP's frame (z along the approach, y across the fingers).
+    pub fn from_tcp(&self, point: &Vector3<f64>) -> Vector3<f64> {
+        self.tcp_pose().inverse_transform_point(&(*point).into()).coords
     }
 
     /// Couples the hand to a fixture's handle if both fingers touch it (see
